@@ -1,0 +1,65 @@
+# Every target sets up a local virtual environment on first use (.venv, the project installed editable).
+# make sweep           run the default grid, then draw its heatmap
+# make test            lint (ruff) and the test suite
+# make heatmap|best|plots|video [RUN=outputs/<date>/<time>]   analyse a run (default outputs/latest)
+# make cpg-plots [GAIT=trot]                                  oscillator time series and limit cycle
+# make replay PORT=/dev/ttyUSB0 [RUN=...]                     replay a run's best gait on a Bittle
+# make bench           speed of the harness against bare PyBullet
+
+PYTHON ?= python3
+VENV ?= .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-stamp
+RUN ?= outputs/latest
+GAIT ?= trot
+ARGS ?=
+
+.PHONY: install sweep test lint format heatmap best plots video cpg-plots replay bench clean
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[dev]'
+	@touch $(STAMP)
+
+sweep: $(STAMP)
+	$(PY) -m sweep $(ARGS)
+	$(PY) -m analysis.heatmap outputs/latest
+
+test: $(STAMP) lint
+	$(PY) -m pytest $(ARGS)
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+format: $(STAMP)
+	$(VENV)/bin/ruff format .
+	$(VENV)/bin/ruff check --fix .
+
+heatmap: $(STAMP)
+	$(PY) -m analysis.heatmap $(RUN) $(ARGS)
+
+best: $(STAMP)
+	$(PY) -m analysis.best $(RUN) $(ARGS)
+
+plots: $(STAMP)
+	$(PY) -m analysis.plots $(RUN) $(ARGS)
+
+video: $(STAMP)
+	$(PY) -m analysis.video $(RUN) $(ARGS)
+
+cpg-plots: $(STAMP)
+	$(PY) -m analysis.cpg_plots --gait $(GAIT) $(ARGS)
+
+replay: $(STAMP)
+	@test -n "$(PORT)" || { echo "make replay needs PORT=<serial port>, e.g. PORT=/dev/ttyUSB0 (python -m bittle replay --list-ports lists them)"; exit 2; }
+	$(PY) -m bittle replay $(RUN)/best.yaml --port $(PORT) $(ARGS)
+
+bench: $(STAMP)
+	$(PY) -m bench $(ARGS)
+
+clean:
+	rm -rf $(VENV) .pytest_cache .ruff_cache *.egg-info

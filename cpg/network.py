@@ -1,0 +1,179 @@
+"""The network of four coupled modified Hopf oscillators (paper, equations (1)-(3)), integrated at a fixed step.
+
+State is two arrays ``x, y`` of shape (4,) in leg order LF, RF, LH, RH; every operation is vectorised over legs.
+
+The integrator is compiled with numba from the same numpy source as :func:`hopf_derivative`: on (4,) arrays
+numpy spends ~75 us per RK4 step in call overhead, a quarter of one PyBullet step of the Laikago, while the
+compiled step costs ~2 us. No fast-math: results are IEEE-exact and repeat bit for bit.
+
+Step size (measured with ``tests/test_cpg_network.py::test_rk4_step_size_is_converged`` and the README's
+table): with b = 100 the stance/swing switch is sharp in y but y crosses zero at a finite speed, so RK4 is not
+stiff here. For the trot at omega_stance = 4, omega_swing = 2 (x6 rad/s, gamma = 5) the period at
+dt = 1/240 s differs from the dt = 1/8000 s reference by 1.5e-4 (relative), at 1/1200 s by < 1e-6, at 1/60 s
+by 6e-3. The default ``cpg.dt`` is 1/1200 s: converged, and it divides both a 60 Hz and a 50 Hz control period.
+Forward Euler (``integrator="euler"``) is offered for comparison only: at 1/1200 s its period is off by ~1e-3.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from .params import LEGS, HopfParams
+
+N_LEGS = len(LEGS)
+INTEGRATORS = ("rk4", "euler")
+
+
+def hopf_derivative(x, y, alpha, beta, b, mu, w_stance, w_swing, gK):
+    """Right-hand side of equations (1)-(3) for all legs at once.
+
+    ``w_stance``/``w_swing`` in rad/s (already scaled); ``gK`` is gamma times the coupling matrix, so that
+    row i holds gamma*k_ij. Returns (dx/dt, dy/dt), arrays of shape (4,), 1/s.
+    """
+    m = mu - (x * x + y * y)
+    omega = w_stance / (1.0 + np.exp(-b * y)) + w_swing / (1.0 + np.exp(b * y))
+    dx = alpha * m * x - omega * y
+    dy = beta * m * y + omega * x + (gK * y).sum(axis=1)
+    return dx, dy
+
+
+_derivative = numba.njit(cache=True)(hopf_derivative)
+
+
+@numba.njit(cache=True)
+def _step(x, y, dt, rk4, alpha, beta, b, mu, w_stance, w_swing, gK):
+    if not rk4:
+        dx, dy = _derivative(x, y, alpha, beta, b, mu, w_stance, w_swing, gK)
+        return x + dt * dx, y + dt * dy
+    h = 0.5 * dt
+    k1x, k1y = _derivative(x, y, alpha, beta, b, mu, w_stance, w_swing, gK)
+    k2x, k2y = _derivative(x + h * k1x, y + h * k1y, alpha, beta, b, mu, w_stance, w_swing, gK)
+    k3x, k3y = _derivative(x + h * k2x, y + h * k2y, alpha, beta, b, mu, w_stance, w_swing, gK)
+    k4x, k4y = _derivative(x + dt * k3x, y + dt * k3y, alpha, beta, b, mu, w_stance, w_swing, gK)
+    s = dt / 6.0
+    return (x + s * (k1x + 2.0 * k2x + 2.0 * k3x + k4x), y + s * (k1y + 2.0 * k2y + 2.0 * k3y + k4y))
+
+
+@numba.njit(cache=True)
+def _advance(x, y, dt, steps, rk4, alpha, beta, b, mu, w_stance, w_swing, gK):
+    for _ in range(steps):
+        x, y = _step(x, y, dt, rk4, alpha, beta, b, mu, w_stance, w_swing, gK)
+    return x, y
+
+
+@numba.njit(cache=True)
+def _rollout(x, y, dt, steps, rk4, alpha, beta, b, mu, w_stance, w_swing, gK):
+    xs = np.empty((steps + 1, x.shape[0]))
+    ys = np.empty((steps + 1, x.shape[0]))
+    xs[0] = x
+    ys[0] = y
+    for i in range(steps):
+        x, y = _step(x, y, dt, rk4, alpha, beta, b, mu, w_stance, w_swing, gK)
+        xs[i + 1] = x
+        ys[i + 1] = y
+    return xs, ys
+
+
+def validate_coupling(K: object, source: str = "coupling matrix") -> np.ndarray:
+    """Return K as a float (4, 4) array; raise ValueError naming ``source`` if it is not 4x4 with a zero diagonal."""
+    try:
+        arr = np.asarray(K, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{source}: coupling must be a 4x4 matrix of numbers, got {K!r}") from exc
+    if arr.shape != (N_LEGS, N_LEGS):
+        raise ValueError(f"{source}: coupling must be a 4x4 matrix (legs {', '.join(LEGS)}), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{source}: coupling must be finite, got {arr.tolist()}")
+    diag = np.diag(arr)
+    if np.any(diag != 0):
+        raise ValueError(f"{source}: coupling diagonal must be zero (no self-coupling), got {diag.tolist()}")
+    return arr
+
+
+def amplitude_ramp(t: np.ndarray | float, ramp_s: float) -> np.ndarray | float:
+    """Smooth 0 -> 1 gain over ``ramp_s`` seconds (smoothstep 3s^2 - 2s^3); 1 everywhere when ramp_s = 0."""
+    if ramp_s <= 0:
+        return np.ones_like(t, dtype=float) if isinstance(t, np.ndarray) else 1.0
+    s = np.clip(np.asarray(t, dtype=float) / ramp_s, 0.0, 1.0)
+    out = s * s * (3.0 - 2.0 * s)
+    return out if isinstance(t, np.ndarray) else float(out)
+
+
+def _state(name: str, value: object) -> np.ndarray:
+    arr = np.array(value, dtype=float)
+    if arr.shape != (N_LEGS,):
+        raise ValueError(f"{name} must have shape (4,) (legs {', '.join(LEGS)}), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+    return arr
+
+
+class HopfNetwork:
+    """Four coupled Hopf oscillators with coupling matrix ``K`` (k_ij: influence of oscillator j on i)."""
+
+    def __init__(self, params: HopfParams, K: object, integrator: str = "rk4") -> None:
+        if integrator not in INTEGRATORS:
+            raise ValueError(f"integrator must be one of {', '.join(INTEGRATORS)}, got {integrator!r}")
+        self.params = params
+        self.K = validate_coupling(K)
+        self.integrator = integrator
+        self._gK = np.ascontiguousarray(params.gamma * self.K)
+        self._args = (
+            integrator == "rk4",
+            params.alpha,
+            params.beta,
+            params.b,
+            params.mu,
+            params.omega_stance_rad_s,
+            params.omega_swing_rad_s,
+            self._gK,
+        )
+
+    def derivative(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """dx/dt, dy/dt at state (x, y), 1/s (plain numpy)."""
+        _, alpha, beta, b, mu, ws, wsw, gK = self._args
+        return hopf_derivative(_state("x", x), _state("y", y), alpha, beta, b, mu, ws, wsw, gK)
+
+    def step(self, x: np.ndarray, y: np.ndarray, dt: float, steps: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """State after ``steps`` fixed steps of ``dt`` seconds."""
+        _check_step(dt, steps)
+        return _advance(_state("x", x), _state("y", y), float(dt), int(steps), *self._args)
+
+    def rollout(self, x0: np.ndarray, y0: np.ndarray, dt: float, steps: int) -> tuple[np.ndarray, np.ndarray]:
+        """Trajectory (x, y), each of shape (steps + 1, 4); row 0 is the initial state, row k time k*dt."""
+        _check_step(dt, steps)
+        return _rollout(_state("x0", x0), _state("y0", y0), float(dt), int(steps), *self._args)
+
+    def outputs(self, x: np.ndarray, y: np.ndarray, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Oscillator outputs handed to the mapping: normalised by sqrt(mu) if asked, scaled by the ramp at t (s).
+
+        ``t`` is the time since the CPG started: a scalar, or one value per row of ``x``.
+        """
+        p = self.params
+        gain = amplitude_ramp(t, p.ramp_s)
+        if p.normalize:
+            gain = gain / math.sqrt(p.mu)
+        if isinstance(gain, np.ndarray) and np.ndim(x) == 2:
+            gain = gain[:, None]
+        return x * gain, y * gain
+
+
+def initial_state(seed: int, scale: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
+    """Small random start (x0, y0), each uniform in [-scale, scale], from its own generator seeded with ``seed``."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0):
+        raise ValueError(f"init_scale must be > 0, got {scale!r}")
+    rng = np.random.default_rng(int(seed))
+    xy = rng.uniform(-scale, scale, size=(2, N_LEGS))
+    return xy[0].copy(), xy[1].copy()
+
+
+def _check_step(dt: float, steps: int) -> None:
+    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be > 0 (s), got {dt!r}")
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 0:
+        raise ValueError(f"steps must be an integer >= 0, got {steps!r}")
