@@ -1,0 +1,35 @@
+# The experiment: one gait on one robot, swept over a grid. Every key is typed by sweep/config.py's schema;
+# an unknown key, a wrong type or an out-of-range value stops the run before the first trial.
+defaults:
+  - base_config
+  - gait: trot
+  - grid: omega
+  - robot: laikago
+  - cpg: table1
+  - mapping: table1
+  - sim: laikago
+  - trial: default
+  - _self_
+
+seeds: 3          # trials per grid cell, each with its own seed (seeds=1: the paper's single run per cell)
+n_jobs: -1        # worker processes; -1 = all cores
+backend: loky     # loky (local processes) | dask (an existing cluster at dask.address)
+dask:
+  address: null   # e.g. tcp://127.0.0.1:8786
+  timeout_s: 600  # a trial not back after this long becomes an error row
+resume: null      # a run directory to complete (trials already in it are skipped)
+progress: true
+
+# Limits a cell must keep (means over seeds) to count as stable for `make best`.
+stability:
+  lateral_max_m: 1.0
+  yaw_max_rad: 0.5
+  roll_rms_max_rad: 0.15
+  pitch_rms_max_rad: 0.15
+
+hydra:
+  run:
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S.%f}
+  job:
+    chdir: false
+  output_subdir: .hydra

@@ -1,0 +1,7 @@
+# The paper's grid (Figure 6): omega_stance x omega_swing, 2.0 to 4.5 in steps of 0.5 (36 cells),
+# everything else at Table I's values.
+name: omega
+axes:
+  cpg:
+    omega_stance: {start: 2.0, stop: 4.5, step: 0.5}
+    omega_swing: {start: 2.0, stop: 4.5, step: 0.5}

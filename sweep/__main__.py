@@ -1,0 +1,9 @@
+"""``python -m sweep gait=trot grid=omega [key=value ...]``: run a grid of trials (see README)."""
+
+import sys
+
+from sweep.cli import main, resume_argv
+
+if __name__ == "__main__":
+    sys.argv = [sys.argv[0], *resume_argv(sys.argv[1:])]
+    main()

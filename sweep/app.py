@@ -1,0 +1,213 @@
+"""A sweep from start to summary: check every input, run what is missing, store rows as they finish, summarise."""
+
+from __future__ import annotations
+
+import datetime as dt
+import math
+import os
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+
+import pandas as pd
+from omegaconf import DictConfig, OmegaConf
+
+from .config import BACKENDS, ConfigError, trial_spec
+from .grid import Axis, Cell, Task, tasks
+from .runner import TrialRunner, backend
+from .sim import World, world_key
+from .store import ResultStore, config_columns, load_results, run_schema
+
+PROJECT_ROOT = Path(__file__).resolve().parent.parent
+CONFIG_NAME = "config.yaml"
+"""The resolved config of a run, saved beside its data."""
+
+
+@dataclass
+class Plan:
+    axes: list[Axis]
+    cells: list[Cell]
+    tasks: list[Task]
+    columns: dict[str, dict] = field(default_factory=dict)  # cell key -> config columns
+
+
+def check(cfg: DictConfig) -> Plan:
+    """Validate every key and every cell before the first trial; load each robot once to check its joints."""
+    if cfg.backend not in BACKENDS:
+        raise ConfigError(f"backend must be one of {', '.join(BACKENDS)}, got {cfg.backend!r}")
+    if cfg.n_jobs == 0 or cfg.n_jobs < -1:
+        raise ConfigError(f"n_jobs must be >= 1 or -1 (all cores), got {cfg.n_jobs!r}")
+    if cfg.dask.timeout_s is not None and not cfg.dask.timeout_s > 0:
+        raise ConfigError(f"dask.timeout_s must be > 0, got {cfg.dask.timeout_s!r}")
+    axes, cells, task_list = tasks(cfg)
+    seen = set()
+    for cell in cells:
+        spec = trial_spec(cell.config)
+        key = world_key(spec.robot, spec.sim)
+        if key not in seen:  # joint and link names, URDF path: checked by building the world once
+            World(spec.robot, spec.sim).close()
+            seen.add(key)
+    plan = Plan(axes, cells, task_list)
+    for cell in cells:
+        plan.columns[cell.key] = config_columns(cell.config)
+    return plan
+
+
+def provenance() -> dict[str, str]:
+    try:
+        project_version = version("cpg-gait-harness")
+    except PackageNotFoundError:
+        project_version = "unknown"
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=PROJECT_ROOT, capture_output=True, text=True, timeout=5, check=False
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        commit = ""
+    return {"project_version": project_version, "git_commit": commit}
+
+
+def _progress(total: int, enabled: bool):
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="trial", disable=not enabled, dynamic_ncols=True, file=sys.stderr)
+
+
+def run_sweep(cfg: DictConfig, run_dir: Path | str) -> dict:
+    """Run the sweep of ``cfg`` into ``run_dir`` (completing what is missing there); return its summary."""
+    run_dir = Path(run_dir)
+    plan = check(cfg)
+    first = plan.cells[0]
+    values, types = plan.columns[first.key]
+    store = ResultStore(run_dir, run_schema(types))
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / CONFIG_NAME).write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    done = store.done_keys()
+    todo = [t for t in plan.tasks if t.key not in done]
+    cell_of = {c.key: c for c in plan.cells}
+    prov = provenance()
+    dt_s = float(cfg.sim.dt)
+    stats = {"run": 0, "fell": 0, "error": 0, "sim_steps": 0}
+    wall0 = time.perf_counter()
+    runner = TrialRunner(n_jobs=int(cfg.n_jobs), timeout_s=float(cfg.dask.timeout_s))
+    bar = _progress(len(todo), bool(cfg.progress))
+    by_key = {t.key: t for t in todo}
+    try:
+        with backend(cfg.backend, cfg.dask.address, int(cfg.n_jobs)):
+            for row in runner.run(todo):
+                task = by_key[row["trial_key"]]
+                cell = cell_of[task.cell_key]
+                cols, _ = plan.columns[cell.key]
+                full = {
+                    **cols,
+                    **row,
+                    **prov,
+                    "cell_key": task.cell_key,
+                    "gait": cell.config.gait.name,
+                    "robot": cell.config.robot.name,
+                    "seed": task.seed,
+                    "seed_index": task.seed_index,
+                }
+                store.append([full])
+                stats["run"] += 1
+                stats["fell"] += row["status"] == "fell"
+                stats["error"] += row["status"] == "error"
+                stats["sim_steps"] += int(row.get("sim_steps") or 0)
+                bar.set_postfix(falls=stats["fell"], errors=stats["error"], refresh=False)
+                bar.update()
+    finally:
+        bar.close()
+    wall = time.perf_counter() - wall0
+    results = store.compact()
+    update_latest(run_dir)
+    df = load_results(run_dir)
+    summary = summarize(df, plan, run_dir, wall, stats, dt_s)
+    summary["results"] = str(results)
+    summary["skipped"] = len(plan.tasks) - len(todo)
+    summary["lost_workers"] = runner.lost_workers
+    return summary
+
+
+def summarize(df: pd.DataFrame, plan: Plan, run_dir: Path, wall: float, stats: dict, dt_s: float) -> dict:
+    """Counts, the best cell by mean speed among cells where no seed fell or failed, and the throughput."""
+    axis_keys = [a.key for a in plan.axes]
+    mine = df[df["cell_key"].isin({c.key for c in plan.cells})]
+    best = None
+    if len(mine):
+        g = mine.groupby("cell_key")
+        stable = g.filter(lambda s: (s["status"] == "ok").all())
+        if len(stable):
+            means = stable.groupby("cell_key")["speed_bls"].mean().sort_values(ascending=False, kind="stable")
+            key = means.index[0]
+            cell = next(c for c in plan.cells if c.key == key)
+            rows = stable[stable["cell_key"] == key]
+            best = {
+                "cell": cell.values,
+                "speed_bls": float(means.iloc[0]),
+                "speed_mps": float(rows["speed_mps"].mean()),
+                "distance_m": float(rows["distance_m"].mean()),
+                "seeds": len(rows),
+            }
+    simulated = stats["sim_steps"] * dt_s
+    return {
+        "run_dir": str(run_dir),
+        "trials": len(plan.tasks),
+        "trials_run": stats["run"],
+        "falls": int((mine["status"] == "fell").sum()) if len(mine) else 0,
+        "errors": int((mine["status"] == "error").sum()) if len(mine) else 0,
+        "cells": len(plan.cells),
+        "axes": axis_keys,
+        "best": best,
+        "wall_s": wall,
+        "simulated_s": simulated,
+        "throughput": simulated / wall if wall > 0 else math.nan,
+        "body_length": str(mine["robot.body_length.definition"].iloc[0]) if len(mine) else "",
+    }
+
+
+def format_summary(s: dict) -> str:
+    lines = [
+        f"run        {s['run_dir']}",
+        f"trials     {s['trials']} in {s['cells']} cells ({s['trials_run']} run now, {s['skipped']} already done)",
+        f"falls      {s['falls']}    errors {s['errors']}"
+        + (f"    workers lost {s['lost_workers']}" if s.get("lost_workers") else ""),
+    ]
+    b = s["best"]
+    if b:
+        where = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in b["cell"].items())
+        lines.append(
+            f"best       {where or 'the single cell'}: {b['speed_bls']:.3f} BL/s ({b['speed_mps']:.3f} m/s, "
+            f"{b['distance_m']:.2f} m) mean of {b['seeds']} seed(s), no fall"
+        )
+        lines.append(f"           BL = {s['body_length']}")
+    else:
+        lines.append("best       no cell where every seed stayed up")
+    lines.append(f"dataset    {s['results']}")
+    if s["trials_run"]:
+        lines.append(
+            f"throughput {s['simulated_s']:.0f} simulated s in {s['wall_s']:.1f} wall s "
+            f"= {s['throughput']:.1f} x real time"
+        )
+    return "\n".join(lines)
+
+
+def update_latest(run_dir: Path) -> None:
+    """Point ``outputs/latest`` (beside the run's date folder) at ``run_dir``, atomically."""
+    outputs = _outputs_root(run_dir)
+    if outputs is None:
+        return
+    link = outputs / "latest"
+    tmp = outputs / f".latest.{os.getpid()}.{dt.datetime.now().timestamp():.6f}"
+    target = os.path.relpath(run_dir.resolve(), outputs.resolve())
+    os.symlink(target, tmp)
+    os.replace(tmp, link)
+
+
+def _outputs_root(run_dir: Path) -> Path | None:
+    for parent in run_dir.resolve().parents:
+        if parent.name == "outputs":
+            return parent
+    return None

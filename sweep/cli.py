@@ -1,0 +1,77 @@
+"""Command-line entry of ``python -m sweep``: Hydra composes the config, :func:`main` hands it to run_sweep."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig
+
+from cpg.gaits import CONF_DIR
+
+from .app import format_summary, run_sweep
+from .config import HYDRA_VERSION_BASE, ConfigError
+from .store import load_results
+
+SHOWN_METRICS = (
+    "status",
+    "fall_cause",
+    "fall_time_s",
+    "distance_m",
+    "speed_mps",
+    "speed_bls",
+    "lateral_m",
+    "yaw_rad",
+    "roll_rms_rad",
+    "pitch_rms_rad",
+    "height_rms_m",
+    "duty_LF",
+    "duty_RF",
+    "duty_LH",
+    "duty_RH",
+    "stride_hz",
+    "contact_lag_RF",
+    "contact_lag_LH",
+    "contact_lag_RH",
+    "cost_of_transport",
+    "sim_steps",
+    "wall_s",
+    "error",
+)
+
+
+def resume_argv(argv: list[str]) -> list[str]:
+    """``resume=<dir>`` means: run into that directory (Hydra's run dir), completing what is missing."""
+    resume = [a.split("=", 1)[1] for a in argv if a.startswith("resume=")]
+    if resume and resume[-1] not in ("", "null") and not any(a.startswith("hydra.run.dir=") for a in argv):
+        run = Path(resume[-1])
+        if not (run / "results").is_dir():
+            sys.stderr.write(f"error: resume={resume[-1]} is not a run directory (no results/ in it)\n")
+            raise SystemExit(2)
+        argv = [*argv, f"hydra.run.dir={run}"]
+    return argv
+
+
+def report_single_cell(run_dir: Path) -> str:
+    df = load_results(run_dir)
+    if df["cell_key"].nunique() != 1:
+        return ""
+    cols = [c for c in SHOWN_METRICS if c in df.columns]
+    table = df.sort_values("seed_index")[["seed_index", "seed", *cols]].set_index("seed_index").T
+    return table.to_string(float_format=lambda v: f"{v:.4g}")
+
+
+@hydra.main(version_base=HYDRA_VERSION_BASE, config_path=str(CONF_DIR), config_name="config")
+def main(cfg: DictConfig) -> None:
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    try:
+        summary = run_sweep(cfg, run_dir)
+    except ConfigError as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        raise SystemExit(2) from None
+    single = report_single_cell(run_dir)
+    if single:
+        print(single)
+    print(format_summary(summary))

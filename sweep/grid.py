@@ -1,0 +1,146 @@
+"""Grids: axes over dotted config keys, expanded to cells (cartesian product) and trials (cells x seeds).
+
+An axis is a leaf of ``grid.axes`` given as a list of values or as ``{start, stop, step}`` (stop included).
+Nested keys spell the dotted config key: ``axes: {cpg: {omega_swing: [2, 3]}}`` sweeps ``cpg.omega_swing``.
+Every cell's config is checked (types by the schema, ranges by :func:`sweep.config.trial_spec`) before any trial.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from omegaconf import DictConfig, ListConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from .config import TRIAL_GROUPS, ConfigError, config_hash, derive_seed, trial_config, trial_key, trial_spec
+
+RANGE_KEYS = frozenset({"start", "stop", "step"})
+MAX_TRIALS = 1_000_000
+
+
+@dataclass(frozen=True)
+class Axis:
+    key: str  # dotted config key, e.g. "cpg.omega_stance"
+    values: tuple[Any, ...]
+
+
+@dataclass(frozen=True)
+class Cell:
+    index: int
+    values: dict[str, Any]  # axis key -> value of this cell
+    config: DictConfig  # the full config with this cell's values
+    key: str  # stable hash of the cell's trial config
+
+
+@dataclass(frozen=True)
+class Task:
+    """One trial to run: plain, picklable data."""
+
+    key: str  # trial_key
+    cell_key: str
+    cell_index: int
+    seed_index: int
+    seed: int
+    config: dict[str, Any]  # trial config (the groups in TRIAL_GROUPS), plain data
+
+
+def expand_range(key: str, spec: dict) -> tuple[float, ...]:
+    """Values start, start + step, ... up to stop included (within 1e-9 of a step), rounded to 12 decimals."""
+    start, stop, step = (spec[k] for k in ("start", "stop", "step"))
+    for name, v in (("start", start), ("stop", stop), ("step", step)):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ConfigError(f"grid.axes.{key}.{name} must be a number, got {v!r}")
+    if step <= 0:
+        raise ConfigError(f"grid.axes.{key}.step must be > 0, got {step!r}")
+    if stop < start:
+        raise ConfigError(f"grid.axes.{key}.stop must be >= start ({start!r}), got {stop!r}")
+    n = int(math.floor((stop - start) / step + 1e-9)) + 1
+    return tuple(round(start + i * step, 12) for i in range(n))
+
+
+def parse_axes(axes: DictConfig | dict) -> list[Axis]:
+    """Flatten ``grid.axes`` to a list of axes with dotted keys, in the order written."""
+    data = OmegaConf.to_container(axes, resolve=True) if isinstance(axes, DictConfig) else dict(axes)
+    out: list[Axis] = []
+
+    def walk(prefix: str, node: Any) -> None:
+        if isinstance(node, dict) and set(node) == RANGE_KEYS:
+            out.append(Axis(prefix, expand_range(prefix, node)))
+        elif isinstance(node, dict):
+            if not node:
+                if prefix:
+                    raise ConfigError(f"grid.axes.{prefix} must hold values, got an empty mapping")
+                return
+            for k, v in node.items():
+                walk(f"{prefix}.{k}" if prefix else str(k), v)
+        elif isinstance(node, list):
+            if not node:
+                raise ConfigError(f"grid.axes.{prefix} must list at least one value, got []")
+            if any(isinstance(v, (list, dict)) for v in node):
+                raise ConfigError(f"grid.axes.{prefix} must list scalar values, got {node!r}")
+            out.append(Axis(prefix, tuple(node)))
+        else:
+            out.append(Axis(prefix, (node,)))
+
+    walk("", data)
+    return out
+
+
+def _apply(cfg: DictConfig, key: str, value: Any) -> None:
+    group = key.split(".", 1)[0]
+    if group not in TRIAL_GROUPS or "." not in key:
+        raise ConfigError(f"grid.axes.{key} must be a key inside one of {', '.join(TRIAL_GROUPS)}, got {key!r}")
+    try:
+        node = OmegaConf.select(cfg, key, throw_on_missing=False, default=KeyError)
+    except OmegaConfBaseException as exc:
+        raise ConfigError(f"grid.axes.{key}: {str(exc).splitlines()[0]}") from None
+    if node is KeyError:
+        raise ConfigError(f"grid.axes.{key} must name an existing config key, got {key!r} (no such key)")
+    if isinstance(node, (DictConfig, ListConfig)):
+        raise ConfigError(f"grid.axes.{key} must name a scalar config key, got a {type(node).__name__}")
+    try:
+        OmegaConf.update(cfg, key, value, merge=False)
+    except OmegaConfBaseException as exc:
+        raise ConfigError(f"grid.axes.{key}: value {value!r}: {str(exc).splitlines()[0]}") from None
+
+
+def cells(cfg: DictConfig) -> tuple[list[Axis], list[Cell]]:
+    """The grid's axes and its cells, each with a checked config (ConfigError naming the key otherwise)."""
+    axes = parse_axes(cfg.grid.axes)
+    keys = [a.key for a in axes]
+    if len(set(keys)) != len(keys):
+        raise ConfigError(f"grid.axes must name each key once, got {keys}")
+    out = []
+    for i, combo in enumerate(itertools.product(*(a.values for a in axes))):
+        cell_cfg = copy.deepcopy(cfg)
+        values = dict(zip(keys, combo, strict=True))
+        for key, value in values.items():
+            _apply(cell_cfg, key, value)
+        try:
+            trial_spec(cell_cfg)
+        except ConfigError as exc:
+            where = ", ".join(f"{k}={v!r}" for k, v in values.items())
+            raise ConfigError(f"{exc} (in grid cell {where})" if where else str(exc)) from None
+        out.append(Cell(i, values, cell_cfg, config_hash(trial_config(cell_cfg))))
+    return axes, out
+
+
+def tasks(cfg: DictConfig) -> tuple[list[Axis], list[Cell], list[Task]]:
+    """Axes, cells and the trials of the sweep: ``seeds`` per cell, each seed derived from cell and index."""
+    seeds = cfg.seeds
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+        raise ConfigError(f"seeds must be an integer >= 1, got {seeds!r}")
+    axes, cell_list = cells(cfg)
+    if len(cell_list) * seeds > MAX_TRIALS:
+        raise ConfigError(f"grid must have at most {MAX_TRIALS} trials, got {len(cell_list) * seeds}")
+    out = []
+    for cell in cell_list:
+        tc = trial_config(cell.config)
+        for s in range(seeds):
+            seed = derive_seed(cell.key, s)
+            out.append(Task(trial_key(tc, seed), cell.key, cell.index, s, seed, tc))
+    return axes, cell_list, out

@@ -1,0 +1,112 @@
+"""Gait metrics from a recorded episode: pure numpy on named arrays, SI units, one flat dict per trial."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from cpg import LEGS
+from cpg.signals import phase_lags
+
+MIN_AIR_SAMPLES = 2
+"""A foot must be off the ground for this many samples before its next contact counts as a touchdown
+(contacts chatter for a sample or two at impact)."""
+GAIT_SKIP_S = 1.0
+"""Seconds after the CPG starts that stride and phase measurements skip (oscillator transient)."""
+
+METRIC_COLUMNS = (
+    "distance_m",
+    "speed_mps",
+    "speed_bls",
+    "lateral_m",
+    "yaw_rad",
+    "yaw_max_rad",
+    "height_rms_m",
+    "roll_rms_rad",
+    "roll_max_rad",
+    "pitch_rms_rad",
+    "pitch_max_rad",
+    *(f"duty_{leg}" for leg in LEGS),
+    "stride_hz",
+    *(f"contact_lag_{leg}" for leg in LEGS[1:]),
+    "cost_of_transport",
+    "energy_j",
+    "walked_s",
+)
+
+
+@dataclass
+class Episode:
+    """Samples of the CPG phase of a trial, one row per control step (after the physics of that step)."""
+
+    t: np.ndarray  # (n,) s since the CPG started
+    pos: np.ndarray  # (n, 3) base position, m
+    rpy: np.ndarray  # (n, 3) roll, pitch, yaw, rad
+    feet: np.ndarray  # (n, 4) bool, foot on the ground
+    start_pos: np.ndarray  # (3,) base position when the CPG started, m
+    start_yaw: float  # rad, heading when the CPG started
+    energy_j: float  # mechanical work of the joints, sum |tau * omega| dt, J
+
+
+def touchdowns(contact: np.ndarray, t: np.ndarray, min_air: int = MIN_AIR_SAMPLES) -> np.ndarray:
+    """Times (s) at which a foot lands after at least ``min_air`` samples in the air."""
+    c = np.asarray(contact, dtype=bool)
+    out = []
+    air = 0
+    for i, on in enumerate(c):
+        if on:
+            if air >= min_air and i > 0:
+                out.append(t[i])
+            air = 0
+        else:
+            air += 1
+    return np.asarray(out, dtype=float)
+
+
+def episode_metrics(
+    ep: Episode, nominal_height_m: float, body_length_m: float, mass_kg: float, gravity: float
+) -> dict[str, float]:
+    """The trial's gait metrics (see METRIC_COLUMNS); NaN where a metric is undefined (e.g. no strides)."""
+    n = len(ep.t)
+    out = dict.fromkeys(METRIC_COLUMNS, math.nan)
+    if n == 0:
+        out.update(distance_m=0.0, speed_mps=0.0, speed_bls=0.0, walked_s=0.0, energy_j=ep.energy_j)
+        return out
+    heading = np.array([math.cos(ep.start_yaw), math.sin(ep.start_yaw)])
+    normal = np.array([-heading[1], heading[0]])
+    d = ep.pos[:, :2] - ep.start_pos[:2]
+    forward, lateral = d @ heading, d @ normal
+    yaw = np.arctan2(np.sin(ep.rpy[:, 2] - ep.start_yaw), np.cos(ep.rpy[:, 2] - ep.start_yaw))
+    walked = float(ep.t[-1])
+    distance = float(forward[-1])
+    speed = distance / walked if walked > 0 else 0.0
+    out.update(
+        distance_m=distance,
+        speed_mps=speed,
+        speed_bls=speed / body_length_m,
+        lateral_m=float(lateral[-1]),
+        yaw_rad=float(yaw[-1]),
+        yaw_max_rad=float(np.max(np.abs(yaw))),
+        height_rms_m=float(np.sqrt(np.mean((ep.pos[:, 2] - nominal_height_m) ** 2))),
+        roll_rms_rad=float(np.sqrt(np.mean(ep.rpy[:, 0] ** 2))),
+        roll_max_rad=float(np.max(np.abs(ep.rpy[:, 0]))),
+        pitch_rms_rad=float(np.sqrt(np.mean(ep.rpy[:, 1] ** 2))),
+        pitch_max_rad=float(np.max(np.abs(ep.rpy[:, 1]))),
+        energy_j=float(ep.energy_j),
+        walked_s=walked,
+    )
+    for i, leg in enumerate(LEGS):
+        out[f"duty_{leg}"] = float(np.mean(ep.feet[:, i]))
+    if distance > 0:
+        out["cost_of_transport"] = float(ep.energy_j / (mass_kg * gravity * distance))
+    keep = ep.t >= GAIT_SKIP_S
+    events = [touchdowns(ep.feet[keep, i], ep.t[keep]) for i in range(len(LEGS))]
+    if events[0].size >= 3:
+        period = float(np.median(np.diff(events[0])))
+        out["stride_hz"] = 1.0 / period
+        lags = phase_lags(events, period)
+        for i, leg in enumerate(LEGS[1:], start=1):
+            out[f"contact_lag_{leg}"] = float(lags[i])
+    return out

@@ -1,0 +1,223 @@
+"""One trial: the CPG walking a robot in PyBullet, headless, from spawn to fall or time-out, as a row of metrics.
+
+A trial is a function of its resolved config and seed. Phases: spawn in the standing pose, settle for
+``trial.settle_s`` with the CPG held at its initial state, then run the CPG for ``trial.duration_s``. Each control
+step (``sim.control_every`` physics steps) commands all driven joints at once, then steps the physics, then reads
+the base pose and foot contacts once (fall checks and metrics need no more), then advances the CPG by its own
+fixed steps. The seed sets the oscillators' initial state and nothing else.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+import cpg
+
+from .config import ConfigError, TrialSpec, steps_per, trial_spec
+from .falls import FallLimits, fall_cause
+from .metrics import METRIC_COLUMNS, Episode, episode_metrics
+from .sim import World, close_worlds, get_world
+
+STATUSES = ("ok", "fell", "error")
+ROW_COLUMNS = (
+    "status",
+    "error",
+    "fell",
+    "fall_time_s",
+    "fall_cause",
+    *METRIC_COLUMNS,
+    "sim_steps",
+    "wall_s",
+    "body_length_m",
+    "mass_kg",
+)
+"""Columns of the row a trial returns (the sweep adds keys, config columns and provenance)."""
+
+Observer = Callable[[World, float], None]
+"""Called after every control step of the CPG phase with the world and the time since the CPG started (s)."""
+
+
+@dataclass
+class Recording:
+    """Time series of the CPG phase, one row per control step (``trial.record: true``)."""
+
+    t: np.ndarray  # (n,) s since the CPG started
+    pos: np.ndarray  # (n, 3) m
+    rpy: np.ndarray  # (n, 3) rad
+    feet: np.ndarray  # (n, 4) bool
+    targets: np.ndarray  # (n, 8) commanded hip (4) then knee (4) angles, URDF space, rad
+    angles: np.ndarray  # (n, 8) measured hip then knee angles, rad
+    cpg_x: np.ndarray  # (n, 4) oscillator states
+    cpg_y: np.ndarray  # (n, 4)
+
+
+def empty_row() -> dict[str, object]:
+    row: dict[str, object] = dict.fromkeys(ROW_COLUMNS, math.nan)
+    row.update(status="error", error="", fell=False, fall_cause="", sim_steps=0, wall_s=0.0)
+    return row
+
+
+def run_trial(cfg, seed: int) -> dict[str, object]:
+    """Run one trial of a resolved config (DictConfig or plain dict) with ``seed``; return its row of metrics.
+
+    A bad config raises ConfigError before any step. Anything that goes wrong while stepping (including
+    non-finite state) returns a row with ``status = "error"`` and the error text.
+    """
+    spec = trial_spec(cfg)
+    row, _ = simulate(spec, seed)
+    return row
+
+
+def simulate(
+    spec: TrialSpec, seed: int, observer: Observer | None = None, record: bool | None = None
+) -> tuple[dict[str, object], Recording | None]:
+    """Run the trial of ``spec``; return (row, recording). ``record`` defaults to ``spec.trial.record``."""
+    wall0 = time.perf_counter()
+    record = spec.trial.record if record is None else record
+    world = get_world(spec.robot, spec.sim)  # ConfigError (joint names, URDF) before any step
+    row = empty_row()
+    row.update(body_length_m=world.body_length_m, mass_kg=world.mass_kg)
+    try:
+        rec = _episode(spec, seed, world, row, observer, record)
+    except Exception as exc:  # a failed trial is a row with its error; the sweep goes on
+        row.update(status="error", error=f"{type(exc).__name__}: {exc}", fell=False)
+        row["error"] += "\n" + "".join(traceback.format_exception(exc)[-3:])
+        close_worlds()  # never reuse a world in an unknown state
+        rec = None
+    row["wall_s"] = time.perf_counter() - wall0
+    return row, rec
+
+
+def _episode(
+    spec: TrialSpec, seed: int, world: World, row: dict, observer: Observer | None, record: bool
+) -> Recording | None:
+    sim, robot, trial = spec.sim, spec.robot, spec.trial
+    if trial.fault == "raise":
+        raise RuntimeError("fault injected by trial.fault=raise")
+    if trial.fault == "exit":
+        os._exit(70)  # simulates a trial that kills its worker process
+    net = cpg.HopfNetwork(spec.hopf, spec.coupling, spec.integrator)
+    x, y = cpg.initial_state(seed, spec.init_scale)
+    n_settle = round(trial.settle_s / spec.control_dt)
+    n_run = round(trial.duration_s / spec.control_dt)
+    every = sim.control_every
+    control_dt = spec.control_dt
+    cpg_dt, n_cpg = spec.cpg_dt, spec.cpg_steps_per_control
+    mapping = spec.mapping
+    resolution = robot.motor.resolution_rad
+    latency = (
+        steps_per("robot.motor.latency_s", robot.motor.latency_s, "sim.dt", sim.dt) if robot.motor.latency_s else 0
+    )
+    limits = FallLimits(
+        h_min_m=sim.fall.h_min_frac * robot.nominal_height_m,
+        roll_max_rad=sim.fall.roll_max_rad,
+        pitch_max_rad=sim.fall.pitch_max_rad,
+        body_contact=sim.fall.body_contact,
+    )
+
+    def targets_at(x: np.ndarray, y: np.ndarray, t: float) -> np.ndarray:
+        hip, knee = cpg.joint_angles(*net.outputs(x, y, t), mapping)
+        q = world.urdf_targets(hip, knee)
+        return np.round(q / resolution) * resolution if resolution > 0 else q
+
+    t_arr = np.empty(n_run)
+    pos_arr = np.empty((n_run, 3))
+    rpy_arr = np.empty((n_run, 3))
+    feet_arr = np.zeros((n_run, 4), dtype=bool)
+    if record:
+        tgt_arr, ang_arr = np.empty((n_run, 8)), np.empty((n_run, 8))
+        cx_arr, cy_arr = np.empty((n_run, 4)), np.empty((n_run, 4))
+
+    world.reset(tuple(trial.spawn_rpy))
+    world.command(targets_at(x, y, 0.0))  # settle: the CPG held at rest at its initial state
+    pending: list[tuple[int, np.ndarray]] = []  # commands in flight (latency), (physics step due, targets)
+    steps = 0
+    energy = 0.0
+    n = 0  # samples of the CPG phase
+    start_pos, start_yaw = np.zeros(3), 0.0
+    cause, fall_t = None, math.nan
+    for k in range(n_settle + n_run):
+        running = k >= n_settle
+        if running:
+            t = (k - n_settle) * control_dt
+            if k == n_settle:
+                base = world.base_state()
+                start_pos, start_yaw = np.array(base.pos), base.rpy[2]
+            q = targets_at(x, y, t)
+            if latency:
+                pending.append((steps + latency, q))
+            else:
+                world.command(q)
+        for _ in range(every):
+            if pending and pending[0][0] <= steps:
+                world.command(pending.pop(0)[1])
+            world.step()
+            steps += 1
+        base = world.base_state()
+        feet, body_touching = world.contacts()
+        if not (np.all(np.isfinite(base.pos)) and np.all(np.isfinite(base.rpy))):
+            raise FloatingPointError(f"non-finite base state at step {steps}: pos={base.pos}, rpy={base.rpy}")
+        if running:
+            energy += world.joint_power_w() * control_dt
+            t_arr[n] = t + control_dt
+            pos_arr[n] = base.pos
+            rpy_arr[n] = base.rpy
+            feet_arr[n] = feet
+            if record:
+                tgt_arr[n] = q[:8]
+                ang_arr[n] = world.joint_angles()[:8]
+                cx_arr[n], cy_arr[n] = x, y
+            n += 1
+            if observer is not None:
+                observer(world, t + control_dt)
+            x, y = net.step(x, y, cpg_dt, n_cpg)
+            if trial.fault == "nan" and k == n_settle + n_run // 2:
+                x = np.full(4, np.nan)
+            if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+                raise FloatingPointError(f"non-finite CPG state at t={t + control_dt:.3f} s")
+        cause = fall_cause(base.pos[2], base.rpy[0], base.rpy[1], body_touching, limits)
+        if cause is not None:
+            fall_t = max(0.0, (k + 1 - n_settle) * control_dt)
+            break
+
+    ep = Episode(
+        t=t_arr[:n],
+        pos=pos_arr[:n],
+        rpy=rpy_arr[:n],
+        feet=feet_arr[:n],
+        start_pos=start_pos,
+        start_yaw=start_yaw,
+        energy_j=energy,
+    )
+    row.update(episode_metrics(ep, robot.nominal_height_m, world.body_length_m, world.mass_kg, sim.gravity))
+    fell = cause is not None
+    row.update(
+        status="fell" if fell else "ok",
+        error="",
+        fell=fell,
+        fall_time_s=fall_t,
+        fall_cause=cause or "",
+        sim_steps=steps,
+    )
+    if not record:
+        return None
+    return Recording(
+        t=t_arr[:n],
+        pos=pos_arr[:n],
+        rpy=rpy_arr[:n],
+        feet=feet_arr[:n],
+        targets=tgt_arr[:n],
+        angles=ang_arr[:n],
+        cpg_x=cx_arr[:n],
+        cpg_y=cy_arr[:n],
+    )
+
+
+__all__ = ["ROW_COLUMNS", "STATUSES", "ConfigError", "Recording", "empty_row", "run_trial", "simulate"]
