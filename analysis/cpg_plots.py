@@ -18,7 +18,7 @@ from cpg.signals import circular_distance, rhythm
 
 from .style import figure_module, markdown_table
 
-DEFAULT_DT = 1 / 1200  # s, the default cpg.dt
+DEFAULT_DT = 1 / 300  # s, the default cpg.dt
 SETTLE_S = 10.0  # s, transient skipped before measuring the rhythm
 MEASURE_S = 10.0  # s, window over which period and lags are measured
 

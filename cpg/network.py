@@ -6,12 +6,13 @@ The integrator is compiled with numba from the same numpy source as :func:`hopf_
 numpy spends ~75 us per RK4 step in call overhead, a quarter of one PyBullet step of the Laikago, while the
 compiled step costs ~2 us. No fast-math: results are IEEE-exact and repeat bit for bit.
 
-Step size (measured with ``tests/test_cpg_network.py::test_rk4_step_size_is_converged`` and the README's
-table): with b = 100 the stance/swing switch is sharp in y but y crosses zero at a finite speed, so RK4 is not
-stiff here. For the trot at omega_stance = 4, omega_swing = 2 (x6 rad/s, gamma = 5) the period at
-dt = 1/240 s differs from the dt = 1/8000 s reference by 1.5e-4 (relative), at 1/1200 s by < 1e-6, at 1/60 s
-by 6e-3. The default ``cpg.dt`` is 1/1200 s: converged, and it divides both a 60 Hz and a 50 Hz control period.
-Forward Euler (``integrator="euler"``) is offered for comparison only: at 1/1200 s its period is off by ~1e-3.
+Step size (measured with ``tests/test_cpg_network.py::test_rk4_step_size_is_converged``): with b = 100 the
+stance/swing switch is sharp in y, but y crosses zero at a finite speed, so RK4 is not stiff here. For the trot at
+omega_stance = 4, omega_swing = 2 (x6 rad/s, gamma = 5) the period at dt = 1/600 s and 1/300 s differs from a
+dt = 1/8000 s reference by less than 2e-5 (relative; the resolution of the measurement), at 1/240 s by 1e-4, at
+1/120 s by 1.5e-3, at 1/60 s by 5.7e-3. The default ``cpg.dt`` is 1/300 s: converged, cheap (5 steps per 60 Hz
+control step, ~1.3 us each), and a whole number of steps in both a 60 Hz and a 50 Hz control period.
+Forward Euler (``integrator="euler"``) is offered for comparison only: at 1/300 s its period is off by 7.7e-4.
 """
 
 from __future__ import annotations
@@ -141,6 +142,10 @@ class HopfNetwork:
         """State after ``steps`` fixed steps of ``dt`` seconds."""
         _check_step(dt, steps)
         return _advance(_state("x", x), _state("y", y), float(dt), int(steps), *self._args)
+
+    def advance(self, x: np.ndarray, y: np.ndarray, dt: float, steps: int) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`step` without argument checks, for a control loop that passes float arrays of shape (4,)."""
+        return _advance(x, y, dt, steps, *self._args)
 
     def rollout(self, x0: np.ndarray, y0: np.ndarray, dt: float, steps: int) -> tuple[np.ndarray, np.ndarray]:
         """Trajectory (x, y), each of shape (steps + 1, 4); row 0 is the initial state, row k time k*dt."""

@@ -92,11 +92,12 @@ def run_sweep(cfg: DictConfig, run_dir: Path | str) -> dict:
     dt_s = float(cfg.sim.dt)
     stats = {"run": 0, "fell": 0, "error": 0, "sim_steps": 0}
     wall0 = time.perf_counter()
-    runner = TrialRunner(n_jobs=int(cfg.n_jobs), timeout_s=float(cfg.dask.timeout_s))
     bar = _progress(len(todo), bool(cfg.progress))
     by_key = {t.key: t for t in todo}
+    runner = None
     try:
-        with backend(cfg.backend, cfg.dask.address, int(cfg.n_jobs)):
+        with backend(cfg.backend, cfg.dask.address, int(cfg.n_jobs)) as client:
+            runner = TrialRunner(n_jobs=int(cfg.n_jobs), timeout_s=float(cfg.dask.timeout_s), client=client)
             for row in runner.run(todo):
                 task = by_key[row["trial_key"]]
                 cell = cell_of[task.cell_key]
@@ -127,7 +128,7 @@ def run_sweep(cfg: DictConfig, run_dir: Path | str) -> dict:
     summary = summarize(df, plan, run_dir, wall, stats, dt_s)
     summary["results"] = str(results)
     summary["skipped"] = len(plan.tasks) - len(todo)
-    summary["lost_workers"] = runner.lost_workers
+    summary["lost_workers"] = runner.lost_workers if runner else 0
     return summary
 
 

@@ -43,15 +43,15 @@ SHOWN_METRICS = (
 
 
 def resume_argv(argv: list[str]) -> list[str]:
-    """``resume=<dir>`` means: run into that directory (Hydra's run dir), completing what is missing."""
+    """``resume=<dir>`` means: run into that directory (Hydra's run dir), completing what is missing there."""
     resume = [a.split("=", 1)[1] for a in argv if a.startswith("resume=")]
-    if resume and resume[-1] not in ("", "null") and not any(a.startswith("hydra.run.dir=") for a in argv):
-        run = Path(resume[-1])
-        if not (run / "results").is_dir():
-            sys.stderr.write(f"error: resume={resume[-1]} is not a run directory (no results/ in it)\n")
-            raise SystemExit(2)
-        argv = [*argv, f"hydra.run.dir={run}"]
-    return argv
+    if not resume or resume[-1] in ("", "null"):
+        return argv
+    run = Path(resume[-1])
+    if not (run / "results").is_dir():
+        sys.stderr.write(f"error: resume={resume[-1]} is not a run directory (no results/ in it)\n")
+        raise SystemExit(2)
+    return [*(a for a in argv if not a.startswith("hydra.run.dir=")), f"hydra.run.dir={run}"]
 
 
 def report_single_cell(run_dir: Path) -> str:

@@ -1,6 +1,8 @@
 """Grids: axes over dotted config keys, expanded to cells (cartesian product) and trials (cells x seeds).
 
-An axis is a leaf of ``grid.axes`` given as a list of values or as ``{start, stop, step}`` (stop included).
+An axis is a leaf of ``grid.axes`` given as a list of values, or as a range (stop included) spelled
+``"start:stop:step"`` or ``{start: .., stop: .., step: ..}``. The shipped grids use the string form, which a
+command-line override can replace by a list or another range (Hydra cannot merge a list into a mapping).
 Nested keys spell the dotted config key: ``axes: {cpg: {omega_swing: [2, 3]}}`` sweeps ``cpg.omega_swing``.
 Every cell's config is checked (types by the schema, ranges by :func:`sweep.config.trial_spec`) before any trial.
 """
@@ -77,6 +79,13 @@ def parse_axes(axes: DictConfig | dict) -> list[Axis]:
                 return
             for k, v in node.items():
                 walk(f"{prefix}.{k}" if prefix else str(k), v)
+        elif isinstance(node, str) and node.count(":") == 2:
+            parts = node.split(":")
+            try:
+                start, stop, step = (float(p) for p in parts)
+            except ValueError:
+                raise ConfigError(f"grid.axes.{prefix} must be start:stop:step numbers, got {node!r}") from None
+            out.append(Axis(prefix, expand_range(prefix, {"start": start, "stop": stop, "step": step})))
         elif isinstance(node, list):
             if not node:
                 raise ConfigError(f"grid.axes.{prefix} must list at least one value, got []")
@@ -111,6 +120,7 @@ def _apply(cfg: DictConfig, key: str, value: Any) -> None:
 def cells(cfg: DictConfig) -> tuple[list[Axis], list[Cell]]:
     """The grid's axes and its cells, each with a checked config (ConfigError naming the key otherwise)."""
     axes = parse_axes(cfg.grid.axes)
+    trial_spec(cfg)  # every fixed value is checked too, even one that an axis then replaces
     keys = [a.key for a in axes]
     if len(set(keys)) != len(keys):
         raise ConfigError(f"grid.axes must name each key once, got {keys}")

@@ -11,6 +11,7 @@ joblib's timeout also covers the case of a Dask cluster that stops answering.
 from __future__ import annotations
 
 import datetime as dt
+import logging
 import socket
 import traceback
 from collections.abc import Iterator
@@ -34,7 +35,15 @@ _PYBULLET_VERSION = str(getattr(pybullet, "__version__", "") or "3.2.x")
 
 
 def _worker_lost_errors() -> tuple[type[BaseException], ...]:
-    errors: list[type[BaseException]] = [TerminatedWorkerError, BrokenExecutor, TimeoutError, FutureCancelled]
+    import multiprocessing
+
+    errors: list[type[BaseException]] = [
+        TerminatedWorkerError,
+        BrokenExecutor,
+        TimeoutError,
+        multiprocessing.TimeoutError,  # what joblib raises when a result is later than its timeout
+        FutureCancelled,
+    ]
     try:
         from distributed.client import FutureCancelledError
         from distributed.comm.core import CommClosedError
@@ -73,7 +82,7 @@ def backend(name: str, address: str | None = None, n_jobs: int = -1):
         raise ConfigError(f"backend must be one of {', '.join(BACKENDS)}, got {name!r}")
     if name == "loky":
         with parallel_config(backend="loky", n_jobs=n_jobs):
-            yield
+            yield None
         return
     if not address:
         raise ConfigError("dask.address must be the scheduler's address (tcp://host:port) with backend=dask, got null")
@@ -95,8 +104,18 @@ def backend(name: str, address: str | None = None, n_jobs: int = -1):
                 f"dask workers must be single-threaded (dask worker --nthreads 1): pybullet holds the GIL and a "
                 f"client cannot be shared by threads; got {len(threaded)} worker(s) with more threads"
             )
-        with parallel_config(backend="dask"):
-            yield
+        # A worker killed mid-task makes distributed log the lost task from its event loop (and joblib wait
+        # for it); the runner handles that itself, so keep those messages out of the user's way.
+        quiet = [logging.getLogger(n) for n in ("tornado.application", "distributed.client")]
+        levels = [log.level for log in quiet]
+        for log in quiet:
+            log.setLevel(logging.CRITICAL)
+        try:
+            with parallel_config(backend="dask"):
+                yield client
+        finally:
+            for log, level in zip(quiet, levels, strict=True):
+                log.setLevel(level)
     finally:
         client.close()
 
@@ -104,9 +123,10 @@ def backend(name: str, address: str | None = None, n_jobs: int = -1):
 class TrialRunner:
     """Runs tasks through joblib on the current backend and yields their rows as they finish."""
 
-    def __init__(self, n_jobs: int = -1, timeout_s: float | None = None) -> None:
+    def __init__(self, n_jobs: int = -1, timeout_s: float | None = None, client=None) -> None:
         self.n_jobs = n_jobs
         self.timeout_s = timeout_s
+        self.client = client  # a distributed.Client when the backend is Dask
         self.lost_workers = 0
 
     def _parallel(self, tasks: list[Task], dispatched: set[str], n_jobs: int | None = None) -> Iterator[dict]:
@@ -115,9 +135,9 @@ class TrialRunner:
                 dispatched.add(task.key)
                 yield delayed(trial_entry)(task)
 
-        par = Parallel(
-            n_jobs=n_jobs or self.n_jobs, return_as="generator_unordered", timeout=self.timeout_s, batch_size=1
-        )
+        n_jobs = n_jobs or self.n_jobs
+        timeout = None if n_jobs == 1 else self.timeout_s  # n_jobs=1 runs in this process: no timeout there
+        par = Parallel(n_jobs=n_jobs, return_as="generator_unordered", timeout=timeout, batch_size=1)
         return par(feed())
 
     def run(self, tasks: list[Task]) -> Iterator[dict]:
@@ -140,8 +160,14 @@ class TrialRunner:
                 yield self._alone(task, reason, lost)
 
     def _alone(self, task: Task, reason: str, lost: tuple[type[BaseException], ...]) -> dict:
-        """Rerun one suspect by itself in a worker: its own row, or an error row if it breaks its worker again."""
+        """Rerun one suspect by itself in a worker: its own row, or an error row if it breaks its worker again.
+
+        On Dask the task is submitted through the client itself: its future raises KilledWorker as soon as the
+        scheduler gives up on it, where joblib's Dask backend would wait for the timeout.
+        """
         try:
+            if self.client is not None:
+                return self.client.submit(trial_entry, task, pure=False).result(timeout=self.timeout_s)
             return list(self._parallel([task], set(), n_jobs=2))[0]
         except lost as exc:
             self.lost_workers += 1

@@ -162,7 +162,7 @@ def _episode(
             steps += 1
         base = world.base_state()
         feet, body_touching = world.contacts()
-        if not (np.all(np.isfinite(base.pos)) and np.all(np.isfinite(base.rpy))):
+        if not math.isfinite(sum(base.pos) + sum(base.rpy)):
             raise FloatingPointError(f"non-finite base state at step {steps}: pos={base.pos}, rpy={base.rpy}")
         if running:
             energy += world.joint_power_w() * control_dt
@@ -177,10 +177,10 @@ def _episode(
             n += 1
             if observer is not None:
                 observer(world, t + control_dt)
-            x, y = net.step(x, y, cpg_dt, n_cpg)
+            x, y = net.advance(x, y, cpg_dt, n_cpg)
             if trial.fault == "nan" and k == n_settle + n_run // 2:
                 x = np.full(4, np.nan)
-            if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+            if not math.isfinite(x.sum() + y.sum()):
                 raise FloatingPointError(f"non-finite CPG state at t={t + control_dt:.3f} s")
         cause = fall_cause(base.pos[2], base.rpy[0], base.rpy[1], body_touching, limits)
         if cause is not None:

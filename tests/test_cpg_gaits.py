@@ -6,7 +6,7 @@ import pytest
 import cpg
 from cpg.signals import circular_distance, rhythm
 
-DT = 1 / 1200
+DT = 1 / 300
 # Expected lags against LF, leg order LF, RF, LH, RH (cycles).
 EXPECTED = {
     "trot": [0.0, 0.5, 0.5, 0.0],

@@ -25,9 +25,9 @@ def test_ranges_are_as_configured():
 def test_table1_defaults_over_a_limit_cycle():
     p = cpg.HopfParams(gamma=0.0)
     net = cpg.HopfNetwork(p, np.zeros((4, 4)))
-    xs, ys = net.rollout(*cpg.initial_state(0), 1 / 1200, 6000)
-    hip, knee = cpg.joint_angles(xs[-1200:], ys[-1200:], cpg.MappingParams())
-    assert hip.shape == knee.shape == (1200, 4)
+    xs, ys = net.rollout(*cpg.initial_state(0), 1 / 300, 1500)
+    hip, knee = cpg.joint_angles(xs[-300:], ys[-300:], cpg.MappingParams())
+    assert hip.shape == knee.shape == (300, 4)
     np.testing.assert_allclose([hip.min(), hip.max()], [0.05, 0.55], atol=0.01)
     np.testing.assert_allclose([knee.min(), knee.max()], [-1.8, -0.8], atol=0.01)
 

@@ -10,6 +10,6 @@ omega_swing: 2.0
 omega_scale: 6.0
 ramp_s: 0.0          # s; amplitude ramp-in from zero (the paper's suggested improvement); 0 = off
 normalize: false     # divide x, y by sqrt(mu) before the mapping (the paper's other suggestion); off
-dt: 0.0008333333333333334   # s = 1/1200: fixed integration step (see cpg/network.py for the measurement)
+dt: 0.0033333333333333335   # s = 1/300: fixed integration step (see cpg/network.py for the measurement)
 integrator: rk4      # rk4 | euler
 init_scale: 0.1      # initial x_i, y_i drawn uniformly in [-init_scale, init_scale] from the trial's seed

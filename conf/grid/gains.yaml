@@ -2,8 +2,8 @@
 name: gains
 axes:
   cpg:
-    omega_stance: {start: 2.0, stop: 4.5, step: 0.5}
-    omega_swing: {start: 2.0, stop: 4.5, step: 0.5}
+    omega_stance: "2.0:4.5:0.5"   # start:stop:step, stop included
+    omega_swing: "2.0:4.5:0.5"   # start:stop:step, stop included
   mapping:
     hip_range: [0.15, 0.25, 0.35]
     knee_range: [0.6, 1.0, 1.4]

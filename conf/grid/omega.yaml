@@ -3,5 +3,5 @@
 name: omega
 axes:
   cpg:
-    omega_stance: {start: 2.0, stop: 4.5, step: 0.5}
-    omega_swing: {start: 2.0, stop: 4.5, step: 0.5}
+    omega_stance: "2.0:4.5:0.5"   # start:stop:step, stop included
+    omega_swing: "2.0:4.5:0.5"   # start:stop:step, stop included

@@ -34,7 +34,10 @@ body_links: [chassis]        # the chassis touching the ground is a fall
 
 motor:
   force_nm: 100.0            # the URDF's effort limit for every joint
-  position_gain: 0.1         # PyBullet POSITION_CONTROL defaults
+  # PyBullet POSITION_CONTROL gains. PyBullet's defaults (kp 0.1, kd 1.0) track the CPG so stiffly that the
+  # 25 kg robot hops (front duty ~0.15) and 97 of 108 trials of grid=omega fall; at kp 0.05 it trots with
+  # clean diagonal pairs and 88 of 108 stay up (README, "The actuator changes the answer").
+  position_gain: 0.05
   velocity_gain: 1.0
   max_speed_rad_s: null
   latency_s: 0.0

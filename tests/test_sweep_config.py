@@ -1,0 +1,137 @@
+"""Config composition and grids: each grid expands to the right product; every bad input says what is wrong."""
+
+import subprocess
+import sys
+
+import pytest
+from hydra.errors import ConfigCompositionException, HydraException
+from omegaconf.errors import OmegaConfBaseException
+
+from sweep import ConfigError, compose_config
+from sweep.config import derive_seed, trial_config, trial_key
+from sweep.grid import cells, expand_range, tasks
+
+OMEGAS = (2.0, 2.5, 3.0, 3.5, 4.0, 4.5)
+
+
+def test_omega_grid_is_the_papers_36_cells_at_table1():
+    cfg = compose_config(["grid=omega"])
+    axes, cell_list = cells(cfg)
+    assert [a.key for a in axes] == ["cpg.omega_stance", "cpg.omega_swing"]
+    assert [a.values for a in axes] == [OMEGAS, OMEGAS]
+    assert len(cell_list) == 36
+    assert {(c.values["cpg.omega_stance"], c.values["cpg.omega_swing"]) for c in cell_list} == {
+        (a, b) for a in OMEGAS for b in OMEGAS
+    }
+    c = cell_list[7]
+    assert c.config.cpg.omega_stance == c.values["cpg.omega_stance"]
+    assert (c.config.cpg.alpha, c.config.cpg.beta, c.config.cpg.b, c.config.cpg.gamma) == (20, 20, 100, 5)
+    assert c.config.cpg.omega_scale == 6 and c.config.mapping.hip_base == 0.3
+    assert len({c.key for c in cell_list}) == 36
+
+
+def test_gains_grid_adds_the_mapping_gains():
+    axes, cell_list = cells(compose_config(["grid=gains"]))
+    assert [a.key for a in axes] == ["cpg.omega_stance", "cpg.omega_swing", "mapping.hip_range", "mapping.knee_range"]
+    assert len(cell_list) == 6 * 6 * 3 * 3
+
+
+def test_none_grid_is_one_point_and_takes_overrides():
+    axes, cell_list = cells(compose_config(["grid=none", "cpg.omega_stance=4", "cpg.omega_swing=2.5"]))
+    assert axes == [] and len(cell_list) == 1
+    assert cell_list[0].config.cpg.omega_swing == 2.5
+
+
+def test_axes_can_be_overridden_from_the_command_line():
+    _, c = cells(compose_config(["grid.axes.cpg.omega_swing=[2,3]"]))
+    assert len(c) == 12
+    _, c = cells(compose_config(["grid.axes.cpg.omega_stance={start:2,stop:3,step:0.5}"]))
+    assert len(c) == 3 * 6
+    axes, c = cells(compose_config(["+grid.axes.mapping.hip_range=[0.2,0.3]"]))
+    assert axes[-1].key == "mapping.hip_range" and len(c) == 72
+    assert {x.config.mapping.hip_range for x in c} == {0.2, 0.3}
+
+
+def test_seeds_per_cell_are_derived_from_cell_and_index_and_repeat():
+    cfg = compose_config(["grid=none", "seeds=3"])
+    _, _, t1 = tasks(cfg)
+    _, _, t2 = tasks(compose_config(["grid=none", "seeds=3"]))
+    assert [t.seed for t in t1] == [t.seed for t in t2]
+    assert len({t.seed for t in t1}) == 3
+    assert t1[0].seed == derive_seed(t1[0].cell_key, 0)
+    assert t1[0].key == trial_key(t1[0].config, t1[0].seed)
+    # the key ignores int/float spelling and key order, and changes with any trial parameter
+    tc = trial_config(cfg)
+    assert trial_key(tc, 1) == trial_key({k: tc[k] for k in reversed(list(tc))}, 1)
+    other = trial_config(compose_config(["grid=none", "mapping.knee_range=0.9"]))
+    assert trial_key(tc, 1) != trial_key(other, 1)
+
+
+def test_range_includes_stop_without_float_drift():
+    assert expand_range("a", {"start": 2.0, "stop": 4.5, "step": 0.5}) == OMEGAS
+    assert expand_range("a", {"start": 0.1, "stop": 0.3, "step": 0.1}) == (0.1, 0.2, 0.3)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (["cpg.omega_swing=-2"], r"cpg\.omega_swing must be > 0, got -2\.0"),
+        (
+            ["grid.axes.cpg.omega_swing=[2,-1]"],
+            r"cpg\.omega_swing must be > 0, got -1\.0 \(in grid cell .*omega_swing=-1",
+        ),
+        (["trial.duration_s=-3"], r"trial\.duration_s must be > 0, got -3\.0"),
+        (["seeds=0"], r"seeds must be an integer >= 1, got 0"),
+        (["+grid.axes.cpg.omega_swingg=[1]"], r"grid\.axes\.cpg\.omega_swingg must name an existing config key"),
+        (["+grid.axes.seeds=[1,2]"], r"grid\.axes\.seeds must be a key inside one of gait, cpg"),
+        (
+            ["grid.axes.cpg.omega_stance={start:2,stop:3,step:0}"],
+            r"grid\.axes\.cpg\.omega_stance\.step must be > 0, got 0",
+        ),
+        (["grid.axes.cpg.omega_stance=[]"], r"grid\.axes\.cpg\.omega_stance must list at least one value"),
+        (["+grid.axes.mapping.hip_range=[a,b]"], r"grid\.axes\.mapping\.hip_range: value 'a'"),
+    ],
+)
+def test_bad_values_are_rejected_before_any_trial(overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        tasks(compose_config(overrides))
+
+
+@pytest.mark.parametrize(
+    ("overrides", "fragment"),
+    [
+        (["cpg.omega_swingg=3"], "omega_swingg"),
+        (["cpg.omega_swing=fast"], "cpg.omega_swing"),
+        (["gait=gallop"], "gait"),
+    ],
+)
+def test_typos_wrong_types_and_unknown_gaits_are_hydra_errors_naming_the_key(overrides, fragment):
+    with pytest.raises((ConfigCompositionException, HydraException, OmegaConfBaseException)) as exc:
+        compose_config(overrides)
+    assert fragment in str(exc.value)
+
+
+@pytest.mark.parametrize(
+    ("args", "fragments"),
+    [
+        (["cpg.omega_swingg=3"], ["cpg.omega_swingg", "not in"]),
+        (["cpg.omega_swing=fast"], ["cpg.omega_swing", "fast"]),
+        (["gait=gallop"], ["gait", "gallop", "trot"]),
+        (["seeds=0"], ["seeds must be an integer >= 1, got 0"]),
+        (["trial.duration_s=-1"], ["trial.duration_s must be > 0, got -1.0"]),
+        (["cpg.omega_stance=0"], ["cpg.omega_stance must be > 0, got 0.0"]),
+        (["backend=spark"], ["backend must be one of loky, dask, got 'spark'"]),
+    ],
+)
+def test_the_command_line_names_the_key_and_exits_non_zero(tmp_path, args, fragments):
+    proc = subprocess.run(
+        [sys.executable, "-m", "sweep", *args, f"hydra.run.dir={tmp_path}/run"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode != 0
+    text = proc.stdout + proc.stderr
+    for fragment in fragments:
+        assert fragment in text, text
+    assert not (tmp_path / "run" / "results").exists() or not list((tmp_path / "run" / "results").glob("*.parquet"))

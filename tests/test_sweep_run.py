@@ -1,0 +1,194 @@
+"""Sweeps end to end through the command line: the dataset, resume after SIGKILL, failing and dying trials, Dask."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+
+from sweep.app import update_latest
+from sweep.metrics import METRIC_COLUMNS
+from sweep.store import load_results
+
+TINY = [
+    "grid.axes.cpg.omega_stance=[3.5,4.5]",
+    "grid.axes.cpg.omega_swing=[2.5]",
+    "seeds=2",
+    "trial.settle_s=0.2",
+    "trial.duration_s=0.5",
+    "progress=false",
+]
+VOLATILE = {"wall_s", "started_at", "host", "git_commit", "project_version"}
+
+
+def sweep(run: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    proc = subprocess.run(
+        [sys.executable, "-m", "sweep", *args, f"hydra.run.dir={run}"],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return proc
+
+
+def comparable(df: pd.DataFrame) -> pd.DataFrame:
+    cols = [c for c in df.columns if c not in VOLATILE]
+    return df[cols].sort_values("trial_key").reset_index(drop=True)
+
+
+def test_a_tiny_sweep_writes_one_row_per_trial_with_the_fixed_schema(tmp_path):
+    run = tmp_path / "run"
+    proc = sweep(run, *TINY)
+    df = pd.read_parquet(run / "results")
+    assert len(df) == 4 and df["trial_key"].is_unique
+    for col in (
+        "trial_key",
+        "gait",
+        "robot",
+        "seed",
+        "cpg.omega_stance",
+        "cpg.omega_swing",
+        "mapping.hip_range",
+        "robot.motor.force_nm",
+        "sim.dt",
+        "status",
+        "error",
+        "project_version",
+        "git_commit",
+        "pybullet_version",
+        "started_at",
+        *METRIC_COLUMNS,
+    ):
+        assert col in df.columns, col
+    assert set(df["cpg.omega_stance"]) == {3.5, 4.5}
+    assert (df["gait"] == "trot").all() and (df["robot"] == "laikago").all()
+    assert set(df["status"]) <= {"ok", "fell"}
+    schema = pq.read_schema(run / "results" / "results.parquet")
+    assert str(schema.field("cpg.omega_stance").type) == "double"
+    assert str(schema.field("seed").type) == "int64"
+    assert (run / "config.yaml").is_file()
+    assert "trials     4 in 2 cells" in proc.stdout and "throughput" in proc.stdout
+    # a rerun into the same directory has nothing left to do
+    again = sweep(run, *TINY)
+    assert "0 run now, 4 already done" in again.stdout
+    assert len(load_results(run)) == 4
+
+
+def test_results_do_not_depend_on_n_jobs(tmp_path):
+    sweep(tmp_path / "a", *TINY, "n_jobs=1")
+    sweep(tmp_path / "b", *TINY, "n_jobs=2")
+    pd.testing.assert_frame_equal(comparable(load_results(tmp_path / "a")), comparable(load_results(tmp_path / "b")))
+
+
+def test_a_sweep_killed_with_sigkill_resumes_to_the_same_result(tmp_path):
+    args = [
+        "grid.axes.cpg.omega_stance=[3.0,3.5,4.0,4.5]",
+        "grid.axes.cpg.omega_swing=[2.0,2.5]",
+        "seeds=1",
+        "trial.duration_s=4",
+        "n_jobs=1",
+        "progress=false",
+    ]
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "sweep", *args, f"hydra.run.dir={killed}"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list((killed / "results").glob("part-*.parquet"))) < 2:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    partial = load_results(killed)
+    assert 2 <= len(partial) < 8, "the kill must land mid-run"
+    resumed = sweep(tmp_path / "ignored", *args, f"resume={killed}")
+    assert f"{8 - len(partial)} run now, {len(partial)} already done" in resumed.stdout
+    whole = sweep(tmp_path / "whole", *args)
+    assert whole.returncode == 0
+    pd.testing.assert_frame_equal(comparable(load_results(killed)), comparable(load_results(tmp_path / "whole")))
+
+
+def test_a_trial_that_raises_becomes_an_error_row_and_the_sweep_goes_on(tmp_path):
+    run = tmp_path / "run"
+    proc = sweep(run, *TINY, "+grid.axes.trial.fault=[none,raise]")
+    df = load_results(run)
+    assert len(df) == 8
+    bad = df[df["trial.fault"] == "raise"]
+    assert (bad["status"] == "error").all() and bad["error"].str.contains("fault injected").all()
+    assert (df[df["trial.fault"] == "none"]["status"] != "error").all()
+    assert "errors 4" in proc.stdout
+
+
+def test_a_trial_that_kills_its_worker_becomes_an_error_row_on_loky(tmp_path):
+    run = tmp_path / "run"
+    proc = sweep(run, *TINY, "+grid.axes.trial.fault=[none,exit]", "n_jobs=2", timeout=600)
+    df = load_results(run)
+    assert len(df) == 8
+    dead = df[df["trial.fault"] == "exit"]
+    assert (dead["status"] == "error").all() and dead["error"].str.contains("worker lost").all()
+    assert (df[df["trial.fault"] == "none"]["status"] != "error").all()
+    assert "workers lost" in proc.stdout
+
+
+def test_update_latest_points_at_the_newest_run(tmp_path):
+    outputs = tmp_path / "outputs"
+    first, second = outputs / "2026-01-01" / "10-00-00.000001", outputs / "2026-01-01" / "10-00-00.000002"
+    for d in (first, second):
+        d.mkdir(parents=True)
+        update_latest(d)
+    assert (outputs / "latest").resolve() == second.resolve()
+
+
+# --------------------------------------------------------------------------------------------------- Dask
+@pytest.fixture(scope="module")
+def dask_address():
+    distributed = pytest.importorskip("distributed")
+    cluster = distributed.LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+        worker_dashboard_address=None,
+    )
+    try:
+        yield cluster.scheduler_address
+    finally:
+        cluster.close()
+
+
+def test_dask_cluster_gives_the_same_results_as_loky(tmp_path, dask_address):
+    assert dask_address.startswith("tcp://127.0.0.1:")
+    loky = sweep(tmp_path / "loky", *TINY)
+    dask = sweep(tmp_path / "dask", *TINY, "backend=dask", f"dask.address={dask_address}")
+    assert loky.returncode == dask.returncode == 0
+    pd.testing.assert_frame_equal(
+        comparable(load_results(tmp_path / "loky")), comparable(load_results(tmp_path / "dask"))
+    )
+
+
+def test_a_trial_that_kills_its_dask_worker_becomes_an_error_row_without_hanging(tmp_path, dask_address):
+    run = tmp_path / "run"
+    t0 = time.time()
+    sweep(
+        run,
+        *TINY,
+        "+grid.axes.trial.fault=[none,exit]",
+        "backend=dask",
+        f"dask.address={dask_address}",
+        "dask.timeout_s=20",
+        timeout=900,
+    )
+    df = load_results(run)
+    assert len(df) == 8
+    assert (df[df["trial.fault"] == "exit"]["status"] == "error").all()
+    assert (df[df["trial.fault"] == "none"]["status"] != "error").all()
+    assert time.time() - t0 < 800

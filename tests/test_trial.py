@@ -1,0 +1,177 @@
+"""One headless PyBullet trial of the Laikago: standing, falls, walking, determinism, world reuse, bad config."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from sweep import ConfigError, compose_config, run_trial, simulate, trial_spec
+from sweep.sim import close_worlds
+
+WALKING = ["cpg.omega_stance=3.5", "cpg.omega_swing=3.0"]  # a cell of the walking region (README heatmap)
+METRICS = ("distance_m", "lateral_m", "yaw_rad", "roll_rms_rad", "duty_LF", "contact_lag_RH", "energy_j")
+
+
+def trial(*overrides, seed=0):
+    return run_trial(compose_config(list(overrides)), seed)
+
+
+def same(a: dict, b: dict) -> bool:
+    keys = [k for k in a if k not in ("wall_s",)]
+    for k in keys:
+        x, y = a[k], b[k]
+        if isinstance(x, float) and math.isnan(x) and isinstance(y, float) and math.isnan(y):
+            continue
+        if x != y:
+            return False
+    return True
+
+
+def test_standing_with_zero_amplitude_stays_up_at_nominal_height():
+    cfg = compose_config(["mapping.hip_range=0", "mapping.knee_range=0", "trial.duration_s=5", "trial.record=true"])
+    spec = trial_spec(cfg)
+    row, rec = simulate(spec, 0)
+    assert row["status"] == "ok" and not row["fell"]
+    H = spec.robot.nominal_height_m
+    assert np.all(np.abs(rec.pos[:, 2] - H) < 0.02), (rec.pos[:, 2].min(), rec.pos[:, 2].max(), H)
+    assert np.all(np.abs(rec.rpy[:, :2]) < 0.05)
+    assert abs(row["distance_m"]) < 0.01
+    assert row["walked_s"] == pytest.approx(5.0)
+
+
+def test_body_length_is_measured_from_the_model():
+    row = trial("trial.duration_s=0.1")
+    assert row["body_length_m"] == pytest.approx(0.585, abs=0.01)  # chassis collision box along x
+    assert row["mass_kg"] == pytest.approx(25.57, abs=0.05)
+
+
+def test_upside_down_spawn_is_a_roll_fall_and_stops_at_once():
+    row = trial(f"trial.spawn_rpy=[{math.pi},0,0]")
+    assert row["fell"] and row["status"] == "fell"
+    assert row["fall_cause"] == "roll"
+    assert row["fall_time_s"] == 0.0
+    full = round((1.0 + 10.0) / (1 / 240))
+    assert row["sim_steps"] < full / 50
+
+
+def test_tipped_past_gamma_max_is_a_roll_fall():
+    row = trial("trial.spawn_rpy=[0.7,0,0]", "sim.fall.roll_max_rad=0.6")
+    assert row["fall_cause"] == "roll"
+    assert row["sim_steps"] < 100
+
+
+def test_pitched_forward_past_its_limit_is_a_pitch_fall():
+    row = trial("trial.spawn_rpy=[0,0.8,0]")
+    assert row["fall_cause"] == "pitch"
+
+
+def test_a_collapsed_robot_is_a_height_fall():
+    # knees folded far past the standing pose: the chassis sinks below 0.6 H before anything tips
+    row = trial(
+        "mapping.knee_base=-2.6",
+        "mapping.hip_base=1.2",
+        "mapping.hip_range=0",
+        "mapping.knee_range=0",
+        "sim.fall.body_contact=false",
+    )
+    assert row["fell"] and row["fall_cause"] == "height"
+    assert row["sim_steps"] < 2640
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_trot_from_the_walking_region_walks_forward_with_diagonal_pairs_in_phase(seed):
+    row = trial(*WALKING, seed=seed)
+    assert row["status"] == "ok", row
+    assert row["distance_m"] > 3.0
+    assert row["speed_bls"] == pytest.approx(row["distance_m"] / 10.0 / row["body_length_m"])
+    for leg in ("LF", "RF", "LH", "RH"):
+        assert 0.05 < row[f"duty_{leg}"] < 0.95  # each foot both carries and swings
+    # trot: RH lands with LF, RF and LH half a cycle later
+    assert min(row["contact_lag_RH"], 1 - row["contact_lag_RH"]) < 0.15
+    assert abs(row["contact_lag_RF"] - 0.5) < 0.15
+    assert abs(row["contact_lag_LH"] - 0.5) < 0.15
+    # one stride per oscillator cycle: coupled period 1.088 x (pi/21 + pi/18) = 0.35 s here
+    assert row["stride_hz"] == pytest.approx(1 / 0.353, rel=0.05)
+    assert 0 < row["cost_of_transport"] < 5
+
+
+def test_same_config_and_seed_repeat_bit_for_bit_after_other_trials():
+    args = ["trial.duration_s=3", *WALKING]
+    first = trial(*args, seed=5)
+    trial("trial.duration_s=2", "cpg.omega_stance=2", "cpg.omega_swing=4.5", seed=9)  # a different predecessor
+    trial("trial.duration_s=1", "mapping.knee_range=0.3", seed=1)
+    again = trial(*args, seed=5)
+    assert same(first, again)
+
+
+def test_a_reused_world_equals_a_fresh_world():
+    args = ["trial.duration_s=3", *WALKING]
+    close_worlds()
+    fresh = trial(*args, seed=3)
+    close_worlds()
+    trial("trial.duration_s=2", "gait=bound", seed=4)  # leaves the world in another state
+    reused = trial(*args, seed=3)
+    assert same(fresh, reused)
+    assert fresh["distance_m"] != 0
+
+
+def test_same_config_and_seed_repeat_in_a_fresh_process():
+    args = ["trial.duration_s=3", *WALKING]
+    here = trial(*args, seed=11)
+    code = (
+        "import json, sys; from sweep import compose_config, run_trial; "
+        f"r = run_trial(compose_config({args!r}), 11); "
+        f"print(json.dumps({{k: r[k] for k in {list(METRICS)!r}}}))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    there = json.loads(out.strip().splitlines()[-1])
+    assert same({k: here[k] for k in METRICS}, there)
+
+
+def test_the_seed_changes_the_initial_state_and_so_the_result_nothing_else():
+    args = ["trial.duration_s=2", *WALKING]
+    a, b = trial(*args, seed=1), trial(*args, seed=2)
+    assert a["distance_m"] != b["distance_m"]
+    assert a["body_length_m"] == b["body_length_m"] and a["sim_steps"] == b["sim_steps"]
+    # with zero amplitude the initial state has nothing to move: different seeds, identical standing
+    still = ["trial.duration_s=1", "mapping.hip_range=0", "mapping.knee_range=0"]
+    assert same(trial(*still, seed=1), trial(*still, seed=2))
+
+
+def test_non_finite_state_is_an_error_row_not_a_number():
+    row = trial("trial.duration_s=1", "trial.fault=nan")
+    assert row["status"] == "error"
+    assert "non-finite" in row["error"]
+
+
+def test_an_exception_inside_a_trial_is_an_error_row():
+    row = trial("trial.duration_s=1", "trial.fault=raise")
+    assert row["status"] == "error" and "fault injected" in row["error"]
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        (
+            "robot.legs.LF.hip=FL_thigh_joint",
+            r"robot\.legs\.LF\.hip must name a joint of laikago_toes_zup\.urdf, got 'FL_thigh_joint'",
+        ),
+        (
+            "robot.urdf=laikago/missing.urdf",
+            r"robot\.urdf must name an existing URDF file, got 'laikago/missing\.urdf'",
+        ),
+        ("robot.body_links=[belly]", r"robot\.body_links must name a link of .*, got 'belly'"),
+        ("sim.dt=0.003", r"control period .* = 0\.012 s is not a whole number of cpg\.dt = 0\.00333"),
+        ("cpg.dt=0.007", r"is not a whole number of cpg\.dt = 0\.007 s"),
+        ("cpg.omega_swing=-2", r"cpg\.omega_swing must be > 0, got -2\.0"),
+        ("trial.duration_s=-1", r"trial\.duration_s must be > 0, got -1\.0"),
+        ("sim.fall.h_min_frac=1.5", r"sim\.fall\.h_min_frac must be between 0 and 1"),
+    ],
+)
+def test_bad_config_fails_before_stepping_naming_key_and_value(override, message):
+    with pytest.raises(ConfigError, match=message):
+        trial(override)
