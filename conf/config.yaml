@@ -4,10 +4,10 @@ defaults:
   - base_config
   - gait: trot
   - grid: omega
-  - robot: laikago
   - cpg: table1
   - mapping: table1
   - sim: laikago
+  - robot: laikago      # after cpg, mapping, sim: a robot file may pick its own (robot/bittle.yaml does)
   - trial: default
   - _self_
 

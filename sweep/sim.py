@@ -20,6 +20,7 @@ import pybullet_data
 from cpg import LEGS
 
 from .config import ConfigError, RobotConfig, SimConfig, config_hash
+from .robot import JointConversion
 
 PROJECT_ROBOTS = Path(__file__).resolve().parent / "robots"
 """URDF models shipped with the project (``urdf_root: project``)."""
@@ -115,10 +116,7 @@ class World:
         self._forces = [robot.motor.force_nm] * n
         self._kp = [robot.motor.position_gain] * n
         self._kd = [robot.motor.velocity_gain] * n
-        self.hip_sign = np.array([legs[leg].hip_sign for leg in LEGS])
-        self.hip_offset = np.array([legs[leg].hip_offset for leg in LEGS])
-        self.knee_sign = np.array([legs[leg].knee_sign for leg in LEGS])
-        self.knee_offset = np.array([legs[leg].knee_offset for leg in LEGS])
+        self.conversion = JointConversion.of(robot)
 
         if robot.foot_friction is not None:
             for group in self.foot_links:
@@ -153,9 +151,8 @@ class World:
 
     def urdf_targets(self, hip: np.ndarray, knee: np.ndarray) -> np.ndarray:
         """Targets for ``self.driven`` from mapping-space angles (4,) each: urdf = sign*angle + offset, rad."""
-        return np.concatenate(
-            (self.hip_sign * hip + self.hip_offset, self.knee_sign * knee + self.knee_offset, self.fixed_angles)
-        )
+        model_hip, model_knee = self.conversion.model_angles(hip, knee)
+        return np.concatenate((model_hip, model_knee, self.fixed_angles))
 
     def urdf_targets_from_urdf_pose(self, hip: float, knee: float) -> np.ndarray:
         """Targets for ``self.driven`` with every hip at ``hip`` and every knee at ``knee`` (URDF space, rad)."""

@@ -23,6 +23,7 @@ import cpg
 from .config import ConfigError, TrialSpec, steps_per, trial_spec
 from .falls import FallLimits, fall_cause
 from .metrics import METRIC_COLUMNS, Episode, episode_metrics
+from .robot import quantize
 from .sim import World, close_worlds, get_world
 
 STATUSES = ("ok", "fell", "error")
@@ -124,8 +125,7 @@ def _episode(
 
     def targets_at(x: np.ndarray, y: np.ndarray, t: float) -> np.ndarray:
         hip, knee = cpg.joint_angles(*net.outputs(x, y, t), mapping)
-        q = world.urdf_targets(hip, knee)
-        return np.round(q / resolution) * resolution if resolution > 0 else q
+        return quantize(world.urdf_targets(hip, knee), resolution)
 
     t_arr = np.empty(n_run)
     pos_arr = np.empty((n_run, 3))
