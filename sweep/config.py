@@ -27,6 +27,12 @@ import cpg
 from cpg.gaits import CONF_DIR
 
 HYDRA_VERSION_BASE = "1.3"
+HYDRA_RUN = {
+    "run": {"dir": "outputs/${now:%Y-%m-%d}/${now:%H-%M-%S.%f}"},  # sub-second: two runs never collide
+    "job": {"chdir": False},
+    "output_subdir": ".hydra",
+}
+"""Hydra's run settings, as in ``conf/config.yaml``; written into every primary config we generate (best.yaml)."""
 TRIAL_GROUPS = ("gait", "cpg", "mapping", "robot", "sim", "trial")
 """Top-level keys that define one trial: the trial key hashes exactly these (and the seed)."""
 FAULTS = ("none", "raise", "exit", "nan")

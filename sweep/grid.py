@@ -99,7 +99,8 @@ def parse_axes(axes: DictConfig | dict) -> list[Axis]:
     return out
 
 
-def _apply(cfg: DictConfig, key: str, value: Any) -> None:
+def set_key(cfg: DictConfig, key: str, value: Any) -> None:
+    """Set the dotted trial key ``key`` of ``cfg`` to ``value``, checked by the schema; ConfigError naming it."""
     group = key.split(".", 1)[0]
     if group not in TRIAL_GROUPS or "." not in key:
         raise ConfigError(f"grid.axes.{key} must be a key inside one of {', '.join(TRIAL_GROUPS)}, got {key!r}")
@@ -129,7 +130,7 @@ def cells(cfg: DictConfig) -> tuple[list[Axis], list[Cell]]:
         cell_cfg = copy.deepcopy(cfg)
         values = dict(zip(keys, combo, strict=True))
         for key, value in values.items():
-            _apply(cell_cfg, key, value)
+            set_key(cell_cfg, key, value)
         try:
             trial_spec(cell_cfg)
         except ConfigError as exc:

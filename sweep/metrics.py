@@ -13,6 +13,8 @@ from cpg.signals import phase_lags
 MIN_AIR_SAMPLES = 2
 """A foot must be off the ground for this many samples before its next contact counts as a touchdown
 (contacts chatter for a sample or two at impact)."""
+MIN_COT_DISTANCE_M = 0.05
+"""Cost of transport is reported only past this forward distance (it diverges as the distance goes to 0)."""
 GAIT_SKIP_S = 1.0
 """Seconds after the CPG starts that stride and phase measurements skip (oscillator transient)."""
 
@@ -33,6 +35,7 @@ METRIC_COLUMNS = (
     *(f"contact_lag_{leg}" for leg in LEGS[1:]),
     "cost_of_transport",
     "energy_j",
+    "tracking_rms_rad",
     "walked_s",
 )
 
@@ -99,7 +102,7 @@ def episode_metrics(
     )
     for i, leg in enumerate(LEGS):
         out[f"duty_{leg}"] = float(np.mean(ep.feet[:, i]))
-    if distance > 0:
+    if distance >= MIN_COT_DISTANCE_M:
         out["cost_of_transport"] = float(ep.energy_j / (mass_kg * gravity * distance))
     keep = ep.t >= GAIT_SKIP_S
     events = [touchdowns(ep.feet[keep, i], ep.t[keep]) for i in range(len(LEGS))]

@@ -208,14 +208,10 @@ class World:
                 body = True
         return feet, body
 
-    def joint_power_w(self) -> float:
-        """Mechanical power of the driven joints, sum of |torque * velocity|, W."""
+    def joint_state(self) -> tuple[list[float], float]:
+        """Measured angles of the driven joints (rad, URDF space) and their mechanical power sum |tau*omega| (W)."""
         states = pb.getJointStates(self.body, self.driven, physicsClientId=self.client)
-        return float(sum(abs(s[1] * s[3]) for s in states))
-
-    def joint_angles(self) -> np.ndarray:
-        """Measured angles (rad, URDF space) of the driven joints."""
-        return np.array([s[0] for s in pb.getJointStates(self.body, self.driven, physicsClientId=self.client)])
+        return [s[0] for s in states], sum(abs(s[1] * s[3]) for s in states)
 
     def render(
         self,

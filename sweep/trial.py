@@ -136,10 +136,12 @@ def _episode(
         cx_arr, cy_arr = np.empty((n_run, 4)), np.empty((n_run, 4))
 
     world.reset(tuple(trial.spawn_rpy))
-    world.command(targets_at(x, y, 0.0))  # settle: the CPG held at rest at its initial state
+    q_applied = targets_at(x, y, 0.0)  # the targets the motors hold now
+    world.command(q_applied)  # settle: the CPG held at rest at its initial state
     pending: list[tuple[int, np.ndarray]] = []  # commands in flight (latency), (physics step due, targets)
     steps = 0
     energy = 0.0
+    tracking_sq = 0.0  # sum over samples of the squared joint errors (measured - commanded), rad^2
     n = 0  # samples of the CPG phase
     start_pos, start_yaw = np.zeros(3), 0.0
     cause, fall_t = None, math.nan
@@ -154,10 +156,12 @@ def _episode(
             if latency:
                 pending.append((steps + latency, q))
             else:
+                q_applied = q
                 world.command(q)
         for _ in range(every):
             if pending and pending[0][0] <= steps:
-                world.command(pending.pop(0)[1])
+                q_applied = pending.pop(0)[1]
+                world.command(q_applied)
             world.step()
             steps += 1
         base = world.base_state()
@@ -165,14 +169,17 @@ def _episode(
         if not math.isfinite(sum(base.pos) + sum(base.rpy)):
             raise FloatingPointError(f"non-finite base state at step {steps}: pos={base.pos}, rpy={base.rpy}")
         if running:
-            energy += world.joint_power_w() * control_dt
+            angles, power = world.joint_state()
+            energy += power * control_dt
+            err = np.subtract(angles[:8], q_applied[:8])
+            tracking_sq += float(err @ err)
             t_arr[n] = t + control_dt
             pos_arr[n] = base.pos
             rpy_arr[n] = base.rpy
             feet_arr[n] = feet
             if record:
                 tgt_arr[n] = q[:8]
-                ang_arr[n] = world.joint_angles()[:8]
+                ang_arr[n] = angles[:8]
                 cx_arr[n], cy_arr[n] = x, y
             n += 1
             if observer is not None:
@@ -197,6 +204,7 @@ def _episode(
         energy_j=energy,
     )
     row.update(episode_metrics(ep, robot.nominal_height_m, world.body_length_m, world.mass_kg, sim.gravity))
+    row["tracking_rms_rad"] = math.sqrt(tracking_sq / (8 * n)) if n else math.nan
     fell = cause is not None
     row.update(
         status="fell" if fell else "ok",

@@ -135,3 +135,13 @@ def test_the_command_line_names_the_key_and_exits_non_zero(tmp_path, args, fragm
     for fragment in fragments:
         assert fragment in text, text
     assert not (tmp_path / "run" / "results").exists() or not list((tmp_path / "run" / "results").glob("*.parquet"))
+
+
+def test_generated_configs_use_the_same_run_directory_pattern_as_config_yaml():
+    from omegaconf import OmegaConf
+
+    from cpg.gaits import CONF_DIR
+    from sweep.config import HYDRA_RUN
+
+    hydra = OmegaConf.to_container(OmegaConf.load(CONF_DIR / "config.yaml"), resolve=False)["hydra"]
+    assert hydra == HYDRA_RUN

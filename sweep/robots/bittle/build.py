@@ -73,7 +73,7 @@ def _box(xyz: tuple[float, float, float], size: tuple[float, float, float], rgba
     origin = f'<origin xyz="{xyz[0]:.6g} {xyz[1]:.6g} {xyz[2]:.6g}"/>'
     geom = f'<geometry><box size="{size[0]:.6g} {size[1]:.6g} {size[2]:.6g}"/></geometry>'
     return (
-        f"    <visual>{origin}{geom}<material name=\"c{rgba.replace(' ', '_')}\"><color rgba=\"{rgba}\"/>"
+        f'    <visual>{origin}{geom}<material name="c{rgba.replace(" ", "_")}"><color rgba="{rgba}"/>'
         f"</material></visual>\n    <collision>{origin}{geom}</collision>\n"
     )
 

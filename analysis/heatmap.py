@@ -1,0 +1,173 @@
+"""The paper's Figure 6 for a run: a metric over omega_stance x omega_swing, falls crossed out.
+
+``python -m analysis.heatmap [RUN] [--metric distance_m]`` (``make heatmap [RUN=...]``) writes, per gait,
+``heatmap_<gait>_<metric>.png`` and the table behind it as ``.csv`` into the run directory and prints the paths.
+Extra grid axes (e.g. mapping gains) become a grid of small heatmaps on one colour scale.
+:func:`heatmap_table` computes, :func:`draw_heatmap` draws.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .run import DEFAULT_RUN, Run, RunError, load_run
+from .style import figure_module
+
+X_AXIS = "cpg.omega_swing"
+Y_AXIS = "cpg.omega_stance"
+FIXED_IN_TITLE = (
+    "cpg.alpha",
+    "cpg.beta",
+    "cpg.b",
+    "cpg.gamma",
+    "cpg.mu",
+    "cpg.omega_scale",
+    "mapping.hip_base",
+    "mapping.hip_range",
+    "mapping.knee_base",
+    "mapping.knee_range",
+)
+UNITS = {"distance_m": "m", "speed_mps": "m/s", "speed_bls": "BL/s", "lateral_m": "m", "cost_of_transport": ""}
+
+
+def plane_axes(axis_keys: list[str]) -> tuple[str | None, str | None, list[str]]:
+    """(y, x, facets): the paper's omega axes when swept, else the first two axes; the rest become facets."""
+    keys = list(axis_keys)
+    if Y_AXIS in keys and X_AXIS in keys:
+        y, x = Y_AXIS, X_AXIS
+    else:
+        y = keys[0] if keys else None
+        x = keys[1] if len(keys) > 1 else None
+    return y, x, [k for k in keys if k not in (x, y)]
+
+
+def heatmap_table(df: pd.DataFrame, metric: str, axis_keys: list[str]) -> pd.DataFrame:
+    """One row per gait and cell: mean of ``metric`` over seeds, seeds, falls, errors, survival, all_fell.
+
+    The mean is over every seed that produced the metric (a fallen trial counts with what it did before it
+    fell; an errored trial has no value). Cells where every seed fell are kept.
+    """
+    if metric not in df.columns:
+        raise RunError(f"--metric must be a column of the results, got {metric!r}")
+    keys = ["gait", *axis_keys]
+    d = df.assign(_error=df["status"] == "error", _fell=df["status"] == "fell")
+    g = d.groupby(keys, dropna=False, sort=True)
+    out = g.agg(
+        mean=(metric, "mean"),
+        std=(metric, "std"),
+        seeds=("trial_key", "count"),
+        fell=("_fell", "sum"),
+        errors=("_error", "sum"),
+    ).reset_index()
+    out["up"] = out["seeds"] - out["fell"] - out["errors"]
+    out["survival"] = out["up"].astype(str) + "/" + out["seeds"].astype(str)
+    out["all_fell"] = out["fell"] == out["seeds"]
+    out.insert(len(keys), "metric", metric)
+    return out
+
+
+def draw_heatmap(table: pd.DataFrame, gait: str, axis_keys: list[str], title: str):
+    """Figure 6 for one gait: colour = mean metric, value in each cell, red cross where a seed fell."""
+    plt = figure_module()
+    t = table[table["gait"] == gait]
+    y, x, facets = plane_axes(axis_keys)
+    combos = list(itertools.product(*(sorted(t[f].unique()) for f in facets))) if facets else [()]
+    ncols = math.ceil(math.sqrt(len(combos)))
+    nrows = math.ceil(len(combos) / ncols)
+    xs = sorted(t[x].unique()) if x else [None]
+    ys = sorted(t[y].unique()) if y else [None]
+    size = (1.0 + 0.75 * len(xs) * ncols + 1.2, 1.2 + 0.6 * len(ys) * nrows + 1.0)
+    fig, axes = plt.subplots(nrows, ncols, figsize=size, squeeze=False)
+    finite = t["mean"][np.isfinite(t["mean"])]
+    vmin, vmax = (float(finite.min()), float(finite.max())) if len(finite) else (0.0, 1.0)
+    if vmin == vmax:
+        vmin, vmax = vmin - 0.5, vmax + 0.5
+    cmap = plt.get_cmap("Blues").with_extremes(bad="lightgrey")
+    image = None
+    metric = t["metric"].iloc[0] if len(t) else ""
+    for ax, combo in zip(axes.flat, combos, strict=False):
+        sel = t
+        for f, v in zip(facets, combo, strict=True):
+            sel = sel[sel[f] == v]
+        grid = np.full((len(ys), len(xs)), np.nan)
+        for _, row in sel.iterrows():
+            i = ys.index(row[y]) if y else 0
+            j = xs.index(row[x]) if x else 0
+            grid[i, j] = row["mean"]
+            mid = (vmin + vmax) / 2
+            color = "white" if np.isfinite(row["mean"]) and row["mean"] > mid else "black"
+            text = "err" if row["errors"] == row["seeds"] else f"{row['mean']:.2f}"
+            ax.text(j, i - (0.18 if row["seeds"] > 1 else 0), text, ha="center", va="center", fontsize=7, color=color)
+            if row["fell"] > 0:
+                ax.plot(j, i, marker="x", color="red", markersize=16, markeredgewidth=2, alpha=0.8)
+            if row["seeds"] > 1:
+                ax.text(j, i + 0.25, row["survival"], ha="center", va="center", fontsize=6, color=color)
+        image = ax.imshow(grid, origin="lower", cmap=cmap, vmin=vmin, vmax=vmax, aspect="auto")
+        ax.set_xticks(range(len(xs)), [f"{v:g}" if v is not None else "" for v in xs])
+        ax.set_yticks(range(len(ys)), [f"{v:g}" if v is not None else "" for v in ys])
+        ax.set_xlabel(x.split(".")[-1] if x else "")
+        ax.set_ylabel(y.split(".")[-1] if y else "")
+        if facets:
+            ax.set_title(", ".join(f"{f.split('.')[-1]}={v:g}" for f, v in zip(facets, combo, strict=True)), fontsize=8)
+    for ax in list(axes.flat)[len(combos) :]:
+        ax.axis("off")
+    if image is not None:
+        unit = UNITS.get(metric, "")
+        fig.colorbar(image, ax=axes, shrink=0.8, label=f"mean {metric}" + (f" ({unit})" if unit else ""))
+    fig.suptitle(title, fontsize=8)
+    return fig
+
+
+def title_for(run: Run, gait: str, metric: str) -> str:
+    df = run.results
+    first = df.iloc[0]
+    fixed = ", ".join(
+        f"{k.split('.')[-1]}={first[k]:g}" for k in FIXED_IN_TITLE if k in df.columns and k not in run.axis_keys
+    )
+    seeds = int(df.groupby("cell_key")["trial_key"].count().max())
+    return (
+        f"{gait} on {first['robot']}: mean {metric} over {seeds} seed(s), "
+        f"{first['trial.duration_s']:g} s trials; red x = a seed fell (survival shown)\n"
+        f"BL = {first['robot.body_length.definition']} = {first['body_length_m']:.3f} m\n{fixed}"
+    )
+
+
+def write_heatmaps(run: Run, metric: str = "distance_m") -> list[Path]:
+    """Compute and draw the heatmap of every gait in the run; write PNG and CSV; return their paths."""
+    table = heatmap_table(run.results, metric, run.axis_keys)
+    plt = figure_module()
+    paths = []
+    for gait in sorted(table["gait"].unique()):
+        stem = run.path / f"heatmap_{gait}_{metric}"
+        table[table["gait"] == gait].to_csv(stem.with_suffix(".csv"), index=False)
+        fig = draw_heatmap(table, gait, run.axis_keys, title_for(run, gait, metric))
+        fig.savefig(stem.with_suffix(".png"), dpi=130, bbox_inches="tight")
+        plt.close(fig)
+        paths += [stem.with_suffix(".png"), stem.with_suffix(".csv")]
+    return paths
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m analysis.heatmap", description=__doc__.splitlines()[0])
+    ap.add_argument("run", nargs="?", default=str(DEFAULT_RUN), help="run directory (default outputs/latest)")
+    ap.add_argument("--metric", default="distance_m", help="results column to colour by (default distance_m)")
+    args = ap.parse_args(argv)
+    try:
+        paths = write_heatmaps(load_run(args.run), args.metric)
+    except RunError as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        return 2
+    for p in paths:
+        print(f"wrote {p}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,196 @@
+"""Analysis: heatmap tables, best-cell selection, best.yaml round trip, plots and video files."""
+
+import subprocess
+import sys
+
+import imageio.v3 as iio
+import numpy as np
+import pandas as pd
+import pytest
+from matplotlib.image import imread
+from omegaconf import OmegaConf
+
+from analysis import best, heatmap, plots, video
+from analysis.run import load_run
+from sweep.config import HYDRA_RUN, StabilityConfig
+from sweep.store import load_results
+
+AXES = ["cpg.omega_stance", "cpg.omega_swing"]
+LOOSE = StabilityConfig(lateral_max_m=10, yaw_max_rad=3, roll_rms_max_rad=1, pitch_rms_max_rad=1)
+
+
+def synthetic(rows):
+    """Rows of (stance, swing, seed_index, status, distance, speed, lateral)."""
+    out = []
+    for ws, wsw, s, status, dist, speed, lateral in rows:
+        out.append(
+            {
+                "trial_key": f"{ws}-{wsw}-{s}",
+                "cell_key": f"{ws}-{wsw}",
+                "gait": "trot",
+                "cpg.omega_stance": ws,
+                "cpg.omega_swing": wsw,
+                "seed_index": s,
+                "status": status,
+                "fell": status == "fell",
+                "distance_m": dist,
+                "speed_bls": speed,
+                "speed_mps": speed * 0.5,
+                "lateral_m": lateral,
+                "yaw_rad": 0.1,
+                "roll_rms_rad": 0.05,
+                "pitch_rms_rad": 0.05,
+            }
+        )
+    return pd.DataFrame(out)
+
+
+def test_heatmap_table_means_over_seeds_survival_and_all_fell_cells_kept():
+    df = synthetic(
+        [
+            (2.0, 2.0, 0, "ok", 4.0, 1.0, 0.1),
+            (2.0, 2.0, 1, "fell", 2.0, 0.5, 0.1),
+            (2.0, 2.0, 2, "ok", 6.0, 1.5, 0.1),
+            (3.0, 2.0, 0, "fell", 1.0, 0.2, 0.1),
+            (3.0, 2.0, 1, "fell", 3.0, 0.4, 0.1),
+            (3.0, 2.0, 2, "error", np.nan, np.nan, np.nan),
+            (2.0, 3.0, 0, "fell", 0.5, 0.1, 0.1),
+            (2.0, 3.0, 1, "fell", 1.5, 0.1, 0.1),
+            (2.0, 3.0, 2, "fell", 1.0, 0.1, 0.1),
+        ]
+    )
+    t = heatmap.heatmap_table(df, "distance_m", AXES).set_index(AXES)
+    assert t.loc[(2.0, 2.0), "mean"] == pytest.approx(4.0)
+    assert t.loc[(2.0, 2.0), "survival"] == "2/3"
+    assert t.loc[(3.0, 2.0), "mean"] == pytest.approx(2.0)  # the errored seed has no value
+    assert t.loc[(3.0, 2.0), "survival"] == "0/3" and t.loc[(3.0, 2.0), "errors"] == 1
+    assert t.loc[(2.0, 3.0), "all_fell"] and t.loc[(2.0, 3.0), "mean"] == pytest.approx(1.0)
+    assert len(t) == 3
+    with pytest.raises(Exception, match="--metric must be a column"):
+        heatmap.heatmap_table(df, "speed_furlongs", AXES)
+
+
+def test_extra_axes_become_facets_on_a_shared_scale(tmp_path):
+    df = synthetic([(2.0, 2.0, 0, "ok", 1.0, 1, 0), (2.0, 3.0, 0, "ok", 2.0, 1, 0)])
+    df = pd.concat([df.assign(**{"mapping.hip_range": h}) for h in (0.2, 0.3)], ignore_index=True)
+    df["distance_m"] = [1.0, 2.0, 3.0, 4.0]
+    keys = [*AXES, "mapping.hip_range"]
+    assert heatmap.plane_axes(keys) == ("cpg.omega_stance", "cpg.omega_swing", ["mapping.hip_range"])
+    table = heatmap.heatmap_table(df, "distance_m", keys)
+    fig = heatmap.draw_heatmap(table, "trot", keys, "t")
+    images = [a.images[0] for a in fig.axes if a.images]
+    assert len(images) == 2
+    assert all(im.get_clim() == (1.0, 4.0) for im in images)
+
+
+def test_best_respects_the_stability_limits_and_breaks_ties_deterministically():
+    df = synthetic(
+        [
+            (2.0, 2.0, 0, "ok", 5, 2.0, 0.1),  # fast but drifts sideways: excluded by lateral_max_m
+            (2.0, 2.0, 1, "ok", 5, 2.0, 3.0),
+            (3.0, 2.0, 0, "ok", 4, 1.5, 0.1),  # tie with the next cell
+            (3.0, 2.0, 1, "ok", 4, 1.5, 0.1),
+            (2.0, 3.0, 0, "ok", 4, 1.5, 0.1),
+            (2.0, 3.0, 1, "ok", 4, 1.5, 0.1),
+            (4.0, 4.0, 0, "ok", 9, 3.0, 0.1),  # fastest, but one seed fell
+            (4.0, 4.0, 1, "fell", 2, 1.0, 0.1),
+        ]
+    )
+    limits = StabilityConfig(lateral_max_m=1.0, yaw_max_rad=0.5, roll_rms_max_rad=0.15, pitch_rms_max_rad=0.15)
+    choice = best.select_best(df, AXES, limits)
+    assert choice.values == {"cpg.omega_stance": 2.0, "cpg.omega_swing": 3.0}  # tie: smaller omega_stance first
+    assert choice.speed_bls == pytest.approx(1.5)
+    shuffled = df.sample(frac=1, random_state=3)
+    assert best.select_best(shuffled, AXES, limits) == choice
+    loose = StabilityConfig(lateral_max_m=5.0, yaw_max_rad=0.5, roll_rms_max_rad=0.15, pitch_rms_max_rad=0.15)
+    assert best.select_best(df, AXES, loose).values == {"cpg.omega_stance": 2.0, "cpg.omega_swing": 2.0}
+    with pytest.raises(Exception, match="no stable cell"):
+        best.select_best(df[df["cpg.omega_stance"] == 4.0], AXES, limits)
+
+
+# ------------------------------------------------------------------------------------------- on a real run
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    run = tmp_path_factory.mktemp("analysis") / "run"
+    args = [
+        "grid.axes.cpg.omega_stance=[3.5,4.5]",
+        "grid.axes.cpg.omega_swing=[3.0]",
+        "seeds=2",
+        "trial.duration_s=2",
+        "progress=false",
+        f"hydra.run.dir={run}",
+    ]
+    subprocess.run([sys.executable, "-m", "sweep", *args], check=True, capture_output=True, timeout=300)
+    return run
+
+
+def test_heatmap_command_writes_png_and_csv(run_dir, capsys):
+    assert heatmap.main([str(run_dir), "--metric", "speed_bls"]) == 0
+    out = capsys.readouterr().out
+    png, csv = run_dir / "heatmap_trot_speed_bls.png", run_dir / "heatmap_trot_speed_bls.csv"
+    assert str(png) in out and str(csv) in out
+    img = imread(png)
+    assert img.shape[0] > 200 and np.var(img[..., :3]) > 0.001
+    assert len(pd.read_csv(csv)) == 2
+
+
+def test_best_yaml_round_trips_to_the_same_trials_and_metrics(run_dir, tmp_path, capsys):
+    assert best.main([str(run_dir), "--lateral-max", "10", "--yaw-max", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "1.94 BL/s" in out and "0.68 BL/s" in out and "BL/s =" in out
+    best_yaml = run_dir / "best.yaml"
+    cfg = OmegaConf.load(best_yaml)
+    assert cfg.grid.name == "none"
+    assert OmegaConf.to_container(cfg, resolve=False)["hydra"]["run"]["dir"] == HYDRA_RUN["run"]["dir"]
+    rerun = tmp_path / "rerun"
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "sweep",
+            "--config-dir",
+            str(run_dir),
+            "--config-name",
+            "best",
+            "progress=false",
+            f"hydra.run.dir={rerun}",
+        ],
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
+    original, again = load_results(run_dir), load_results(rerun)
+    chosen = original[original["cpg.omega_stance"] == cfg.cpg.omega_stance]
+    assert sorted(again["trial_key"]) == sorted(chosen["trial_key"])
+    cols = ["trial_key", "distance_m", "speed_bls", "lateral_m", "energy_j", "status"]
+    pd.testing.assert_frame_equal(
+        again[cols].sort_values("trial_key").reset_index(drop=True),
+        chosen[cols].sort_values("trial_key").reset_index(drop=True),
+    )
+
+
+def test_no_stable_cell_is_a_clear_error_and_writes_nothing(run_dir, capsys):
+    (run_dir / "best.yaml").unlink(missing_ok=True)
+    assert best.main([str(run_dir), "--lateral-max", "0.000001"]) == 1
+    assert "no stable cell" in capsys.readouterr().err
+    assert not (run_dir / "best.yaml").exists()
+
+
+def test_plots_and_video_are_files_of_the_right_size_and_not_blank(run_dir):
+    best.write_best(load_run(run_dir), LOOSE)
+    for path in plots.write_plots(run_dir, seconds=1.0):
+        img = imread(path)
+        assert img.shape[0] >= 300 and img.shape[1] >= 500, path
+        assert np.var(img[..., :3]) > 0.001, path
+    gif, mp4 = video.render_best(run_dir, duration_s=0.6, width=160, height=120, fps=20)
+    for path in (gif, mp4):
+        frames = iio.imread(path, index=None)
+        assert frames.shape[1:3] == (120, 160), (path, frames.shape)
+        assert len(frames) >= 5
+        assert float(np.var(frames[..., :3])) > 1.0
+        assert float(np.abs(frames[-1].astype(float) - frames[0].astype(float)).mean()) > 0.1  # the picture moves
+
+
+def test_analysis_of_a_missing_run_says_so(tmp_path, capsys):
+    assert heatmap.main([str(tmp_path / "nope")]) == 2
+    assert "no run at" in capsys.readouterr().err
