@@ -56,10 +56,11 @@ def cell_summary(df: pd.DataFrame, axis_keys: list[str]) -> pd.DataFrame:
 
 
 def stable_cells(summary: pd.DataFrame, limits: StabilityConfig) -> pd.DataFrame:
-    """Cells where no seed fell or failed and the mean drift, |yaw| and roll/pitch RMS keep within ``limits``."""
+    """Cells where no seed fell or failed and the mean drift (relative to the distance walked), |yaw| and
+    roll/pitch RMS keep within ``limits``."""
     return summary[
         summary["all_ok"]
-        & (summary["lateral_m"] <= limits.lateral_max_m)
+        & (summary["lateral_m"] <= limits.lateral_max_frac * summary["distance_m"])
         & (summary["yaw_rad"] <= limits.yaw_max_rad)
         & (summary["roll_rms_rad"] <= limits.roll_rms_max_rad)
         & (summary["pitch_rms_rad"] <= limits.pitch_rms_max_rad)
@@ -145,7 +146,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("run", nargs="?", default=str(DEFAULT_RUN), help="run directory (default outputs/latest)")
     names = {f.name: f for f in fields(StabilityConfig)}
     flags = {
-        "lateral_max_m": "--lateral-max",
+        "lateral_max_frac": "--lateral-max-frac",
         "yaw_max_rad": "--yaw-max",
         "roll_rms_max_rad": "--roll-rms-max",
         "pitch_rms_max_rad": "--pitch-rms-max",

@@ -20,10 +20,11 @@ dask:
 resume: null      # a run directory to complete (trials already in it are skipped)
 progress: true
 
-# Limits a cell must keep (means over seeds) to count as stable for `make best`.
+# Limits a cell must keep (means over seeds) to count as stable for `make best`. Drift is relative to the
+# distance walked, so the same limits suit a 25 kg Laikago walking 15 m and a Bittle walking 2 m.
 stability:
-  lateral_max_m: 1.0
-  yaw_max_rad: 0.5
+  lateral_max_frac: 0.5    # mean |lateral_m| / mean distance_m
+  yaw_max_rad: 1.0         # mean |yaw_rad| at the end
   roll_rms_max_rad: 0.15
   pitch_rms_max_rad: 0.15
 

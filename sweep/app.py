@@ -16,7 +16,7 @@ import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
 from .config import BACKENDS, ConfigError, trial_spec
-from .grid import Axis, Cell, Task, tasks
+from .grid import Axis, Cell, Task, parse_axes, tasks
 from .runner import TrialRunner, backend
 from .sim import World, world_key
 from .store import ResultStore, config_columns, load_results, run_schema
@@ -76,10 +76,32 @@ def _progress(total: int, enabled: bool):
     return tqdm(total=total, unit="trial", disable=not enabled, dynamic_ncols=True, file=sys.stderr)
 
 
+def check_same_experiment(cfg: DictConfig, plan: Plan, run_dir: Path) -> None:
+    """A run directory holds one experiment: resuming it with other fixed values would mix two datasets.
+
+    Grid axes may differ (a resumed grid can grow); every other trial parameter must be the same.
+    """
+    saved = run_dir / CONFIG_NAME
+    if not saved.is_file():
+        return
+    old_cfg = OmegaConf.load(saved)
+    axes = {a.key for a in plan.axes} | {a.key for a in parse_axes(old_cfg.grid.axes)}
+    new, _ = config_columns(cfg)
+    old, _ = config_columns(old_cfg)
+    differ = sorted(k for k in set(new) | set(old) if k not in axes and new.get(k) != old.get(k))
+    if differ:
+        shown = ", ".join(f"{k}: {old.get(k)!r} there, {new.get(k)!r} now" for k in differ[:3])
+        raise ConfigError(
+            f"{run_dir} holds a run of another config ({shown}{', ...' if len(differ) > 3 else ''}); "
+            "resume it with the config it was started with, or run into a new directory"
+        )
+
+
 def run_sweep(cfg: DictConfig, run_dir: Path | str) -> dict:
     """Run the sweep of ``cfg`` into ``run_dir`` (completing what is missing there); return its summary."""
     run_dir = Path(run_dir)
     plan = check(cfg)
+    check_same_experiment(cfg, plan, run_dir)
     first = plan.cells[0]
     values, types = plan.columns[first.key]
     store = ResultStore(run_dir, run_schema(types))

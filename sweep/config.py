@@ -150,6 +150,9 @@ class RobotConfig:
     motor: MotorConfig = field(default_factory=MotorConfig)
     self_collision: bool = False
     foot_friction: float | None = None  # lateral friction of the foot links; null = the URDF's
+    foot_spinning_friction: float | None = None  # m, torsional friction of the feet; null = the URDF's
+    foot_stiffness: float | None = None  # N/m, contact stiffness of the feet (compliant feet/legs); null = rigid
+    foot_damping: float | None = None  # N*s/m, contact damping of the feet, with foot_stiffness
     firmware: FirmwareConfig | None = None
 
 
@@ -200,8 +203,8 @@ class DaskConfig:
 class StabilityConfig:
     """Limits a cell must keep (mean over seeds) to count as stable when picking the best one."""
 
-    lateral_max_m: float = 1.0
-    yaw_max_rad: float = 0.5
+    lateral_max_frac: float = 0.5  # mean |lateral drift| over mean forward distance (0.5: ~27 deg off course)
+    yaw_max_rad: float = 1.0  # mean |final heading change|
     roll_rms_max_rad: float = 0.15
     pitch_rms_max_rad: float = 0.15
 
@@ -452,8 +455,12 @@ def _check_robot(robot: RobotConfig) -> None:
     _positive("robot.motor.resolution_rad", m.resolution_rad, allow_zero=True)
     if robot.body_length.axis not in ("x", "y", "z"):
         _fail("robot.body_length.axis", "x, y or z", robot.body_length.axis)
-    if robot.foot_friction is not None:
-        _positive("robot.foot_friction", robot.foot_friction)
+    for name in ("foot_friction", "foot_spinning_friction", "foot_stiffness", "foot_damping"):
+        value = getattr(robot, name)
+        if value is not None:
+            _positive(f"robot.{name}", value, allow_zero=name == "foot_spinning_friction")
+    if (robot.foot_stiffness is None) != (robot.foot_damping is None):
+        _fail("robot.foot_damping", "set together with robot.foot_stiffness (both or neither)", robot.foot_damping)
 
 
 # ----------------------------------------------------------------------------------------------- keys

@@ -118,10 +118,17 @@ class World:
         self._kd = [robot.motor.velocity_gain] * n
         self.conversion = JointConversion.of(robot)
 
+        contact = {}
         if robot.foot_friction is not None:
+            contact["lateralFriction"] = robot.foot_friction
+        if robot.foot_spinning_friction is not None:
+            contact["spinningFriction"] = robot.foot_spinning_friction
+        if robot.foot_stiffness is not None:
+            contact.update(contactStiffness=robot.foot_stiffness, contactDamping=robot.foot_damping)
+        if contact:
             for group in self.foot_links:
                 for lk in group:
-                    pb.changeDynamics(self.body, lk, lateralFriction=robot.foot_friction, physicsClientId=c)
+                    pb.changeDynamics(self.body, lk, physicsClientId=c, **contact)
         # PyBullet's default velocity motors on every joint would fight the position control: we drive
         # all of self.driven explicitly each control step; switch off the motors of any other joint.
         for name, j in self.joint_index.items():

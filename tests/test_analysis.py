@@ -16,7 +16,7 @@ from sweep.config import HYDRA_RUN, StabilityConfig
 from sweep.store import load_results
 
 AXES = ["cpg.omega_stance", "cpg.omega_swing"]
-LOOSE = StabilityConfig(lateral_max_m=10, yaw_max_rad=3, roll_rms_max_rad=1, pitch_rms_max_rad=1)
+LOOSE = StabilityConfig(lateral_max_frac=10, yaw_max_rad=3, roll_rms_max_rad=1, pitch_rms_max_rad=1)
 
 
 def synthetic(rows):
@@ -86,7 +86,7 @@ def test_extra_axes_become_facets_on_a_shared_scale(tmp_path):
 def test_best_respects_the_stability_limits_and_breaks_ties_deterministically():
     df = synthetic(
         [
-            (2.0, 2.0, 0, "ok", 5, 2.0, 0.1),  # fast but drifts sideways: excluded by lateral_max_m
+            (2.0, 2.0, 0, "ok", 5, 2.0, 0.1),  # fast but drifts sideways: excluded by lateral_max_frac
             (2.0, 2.0, 1, "ok", 5, 2.0, 3.0),
             (3.0, 2.0, 0, "ok", 4, 1.5, 0.1),  # tie with the next cell
             (3.0, 2.0, 1, "ok", 4, 1.5, 0.1),
@@ -96,13 +96,13 @@ def test_best_respects_the_stability_limits_and_breaks_ties_deterministically():
             (4.0, 4.0, 1, "fell", 2, 1.0, 0.1),
         ]
     )
-    limits = StabilityConfig(lateral_max_m=1.0, yaw_max_rad=0.5, roll_rms_max_rad=0.15, pitch_rms_max_rad=0.15)
+    limits = StabilityConfig(lateral_max_frac=0.25, yaw_max_rad=0.5, roll_rms_max_rad=0.15, pitch_rms_max_rad=0.15)
     choice = best.select_best(df, AXES, limits)
     assert choice.values == {"cpg.omega_stance": 2.0, "cpg.omega_swing": 3.0}  # tie: smaller omega_stance first
     assert choice.speed_bls == pytest.approx(1.5)
     shuffled = df.sample(frac=1, random_state=3)
     assert best.select_best(shuffled, AXES, limits) == choice
-    loose = StabilityConfig(lateral_max_m=5.0, yaw_max_rad=0.5, roll_rms_max_rad=0.15, pitch_rms_max_rad=0.15)
+    loose = StabilityConfig(lateral_max_frac=1.0, yaw_max_rad=0.5, roll_rms_max_rad=0.15, pitch_rms_max_rad=0.15)
     assert best.select_best(df, AXES, loose).values == {"cpg.omega_stance": 2.0, "cpg.omega_swing": 2.0}
     with pytest.raises(Exception, match="no stable cell"):
         best.select_best(df[df["cpg.omega_stance"] == 4.0], AXES, limits)
@@ -135,7 +135,7 @@ def test_heatmap_command_writes_png_and_csv(run_dir, capsys):
 
 
 def test_best_yaml_round_trips_to_the_same_trials_and_metrics(run_dir, tmp_path, capsys):
-    assert best.main([str(run_dir), "--lateral-max", "10", "--yaw-max", "3"]) == 0
+    assert best.main([str(run_dir), "--lateral-max-frac", "10", "--yaw-max", "3"]) == 0
     out = capsys.readouterr().out
     assert "1.94 BL/s" in out and "0.68 BL/s" in out and "BL/s =" in out
     best_yaml = run_dir / "best.yaml"
@@ -171,7 +171,7 @@ def test_best_yaml_round_trips_to_the_same_trials_and_metrics(run_dir, tmp_path,
 
 def test_no_stable_cell_is_a_clear_error_and_writes_nothing(run_dir, capsys):
     (run_dir / "best.yaml").unlink(missing_ok=True)
-    assert best.main([str(run_dir), "--lateral-max", "0.000001"]) == 1
+    assert best.main([str(run_dir), "--lateral-max-frac", "0.000001"]) == 1
     assert "no stable cell" in capsys.readouterr().err
     assert not (run_dir / "best.yaml").exists()
 

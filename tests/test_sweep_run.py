@@ -192,3 +192,19 @@ def test_a_trial_that_kills_its_dask_worker_becomes_an_error_row_without_hanging
     assert (df[df["trial.fault"] == "exit"]["status"] == "error").all()
     assert (df[df["trial.fault"] == "none"]["status"] != "error").all()
     assert time.time() - t0 < 800
+
+
+def test_resuming_a_run_with_other_fixed_values_is_refused(tmp_path):
+    run = tmp_path / "run"
+    sweep(run, *TINY)
+    proc = subprocess.run(
+        [sys.executable, "-m", "sweep", *TINY, "mapping.knee_range=0.7", f"hydra.run.dir={run}"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode != 0
+    assert "holds a run of another config (mapping.knee_range: 1.0 there, 0.7 now)" in proc.stderr
+    assert len(load_results(run)) == 4
+    grown = sweep(run, *TINY[1:], "grid.axes.cpg.omega_stance=[3.5,4.5,4.0]")  # a grid may grow
+    assert "2 run now, 4 already done" in grown.stdout

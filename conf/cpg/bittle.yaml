@@ -10,7 +10,7 @@ mu: 1.0
 omega_stance: 4.0
 omega_swing: 2.0
 omega_scale: 9.0      # rad/s per grid unit: see the header
-ramp_s: 0.0          # s; amplitude ramp-in from zero (the paper's suggested improvement); 0 = off
+ramp_s: 2.0          # s; amplitude ramp-in from zero: the replay's default (--ramp 2), so sim and robot start alike
 normalize: false     # divide x, y by sqrt(mu) before the mapping (the paper's other suggestion); off
 dt: 0.0033333333333333335   # s = 1/300: fixed integration step (see cpg/network.py for the measurement)
 integrator: rk4      # rk4 | euler

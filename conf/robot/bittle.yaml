@@ -40,7 +40,13 @@ motor:
   resolution_rad: 0.017453292519943295   # whole degrees: the serial protocol carries integers
 
 self_collision: false
-foot_friction: 1.0           # rubber feet
+foot_friction: 1.0           # rubber feet (the paper's custom rubber shoes)
+# Torsional friction of a foot, m: about the friction coefficient times the radius of the contact patch
+# (~3-5 mm on a rubber foot). With 0 (PyBullet's default for a URDF link) the point feet twist freely; 0.005
+# doubled the cells that stayed up in a scan of 0, 0.002, 0.005 (README, Bittle).
+foot_spinning_friction: 0.005
+foot_stiffness: null         # rigid contacts: the legs' springs are not modelled
+foot_damping: null
 firmware:
   source: >-
     OpenCat firmware (PetoiCamp/OpenCat, OpenCatEsp32): shoulders 8 LF, 9 RF, 10 RB, 11 LB; knees 12 LF,

@@ -44,5 +44,8 @@ motor:
   resolution_rad: 0.0
 
 self_collision: false        # the paper's model; self-collision costs 1.5-2x stepping time
-foot_friction: null          # the URDF's
+foot_friction: null          # the URDF's (toes: lateral 1.0, spinning 0.1, stiffness 3e4 N/m, damping 1e3)
+foot_spinning_friction: null
+foot_stiffness: null
+foot_damping: null
 firmware: null

@@ -1,0 +1,288 @@
+"""The serial link to a Bittle's board (pyserial): open, wait for boot, handshake, stand, gyro off, frames, rest.
+
+The serial object is passed in (a real port from :func:`open_port`, or anything with pyserial's ``read``, ``write``,
+``in_waiting``, ``flush``, ``reset_input_buffer`` and ``close``). Expected faults (no such port, no reply, a cable
+pulled) raise :class:`LinkError` with a one-line message; pyserial's own errors are ``serial.SerialException``
+(an ``OSError`` from the port) and are caught one level up. Used as a context manager, the link sends ``d`` (rest)
+on the way out whenever it has moved the robot, whatever ended the block, and closes the port.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import serial
+from serial.tools import list_ports
+
+from . import protocol as P
+
+
+class LinkError(Exception):
+    """An expected fault of the link or the board; the message is one line for the user."""
+
+
+class PortNotFound(LinkError):
+    pass
+
+
+class HandshakeError(LinkError):
+    pass
+
+
+@dataclass(frozen=True)
+class LinkTiming:
+    """Timeouts of the link, s. The defaults are for a real board; tests pass shorter ones."""
+
+    boot_timeout_s: float = 5.0  # the NyBoard resets on open and prints "Ready!" a few seconds later
+    query_timeout_s: float = 2.0  # per attempt, for the reply to "?"
+    query_attempts: int = 2  # a NyBoard still booting after boot_timeout_s gets a second "?"
+    skill_timeout_s: float = 5.0  # kbalance echoes once the posture transition is done
+    echo_timeout_s: float = 1.0  # Petoi's own tool waits about 1 s for the echo of an L frame
+    silence_limit_s: float = 1.5  # no echo for this long while streaming: the board is not listening, stop
+    rest_timeout_s: float = 1.0  # wait for the echo of the final "d" before closing the port
+    poll_s: float = 0.002  # read timeout of one poll; well under a 20 ms tick
+    write_timeout_s: float = 1.0  # a write blocked this long (e.g. a stalled Bluetooth link) is a fault
+
+
+DEFAULT_TIMING = LinkTiming()
+
+
+@dataclass(frozen=True)
+class BoardInfo:
+    model: str  # e.g. "Bittle", "Bittle X"
+    firmware: str  # e.g. "N_250224"
+    board: str  # protocol.NYBOARD or protocol.BIBOARD
+
+
+def port_names() -> list[str]:
+    """Serial ports pyserial can see, sorted."""
+    return sorted(p.device for p in list_ports.comports())
+
+
+def port_hint(platform: str = sys.platform) -> str:
+    """Where a Bittle's USB adapter or Bluetooth link shows up on this OS."""
+    if platform.startswith("linux"):
+        return (
+            "Linux: USB adapter /dev/ttyUSB* (CH340/CP2102) or /dev/ttyACM*; Bluetooth: pair, then "
+            "`sudo rfcomm bind 0 <MAC>` gives /dev/rfcomm0; Raspberry Pi header /dev/ttyS0 or /dev/ttyAMA0; "
+            "permission denied: add yourself to the dialout group"
+        )
+    if platform == "darwin":
+        return (
+            "macOS: USB adapter /dev/cu.usbserial-*, /dev/cu.wchusbserial* or /dev/cu.usbmodem*; "
+            "Bluetooth: pair in System Settings, then /dev/cu.<robot name> (BiBoard: the one ending in _SSP)"
+        )
+    if platform.startswith("win"):
+        return (
+            "Windows: COMx (Device Manager > Ports); Bluetooth: pairing adds two COM ports, use the outgoing one "
+            "(BiBoard: the _SSP device)"
+        )
+    return "look for the USB serial adapter or the paired Bluetooth serial port"
+
+
+def list_ports_text(platform: str = sys.platform) -> str:
+    """The ports found with their descriptions, then the OS hint."""
+    ports = sorted(list_ports.comports(), key=lambda p: p.device)
+    lines = [f"{p.device}  {p.description}" for p in ports] or ["no serial ports found"]
+    return "\n".join([*lines, f"hint: {port_hint(platform)}"])
+
+
+def open_port(name: str, timing: LinkTiming = DEFAULT_TIMING) -> serial.Serial:
+    """Open ``name`` at 115200 8N1; PortNotFound (listing the ports found) if there is no such port."""
+    try:
+        return serial.Serial(
+            port=name,
+            baudrate=P.BAUD,
+            bytesize=serial.EIGHTBITS,
+            parity=serial.PARITY_NONE,
+            stopbits=serial.STOPBITS_ONE,
+            timeout=timing.poll_s,
+            write_timeout=timing.write_timeout_s,
+        )
+    except serial.SerialException as exc:
+        code = getattr(exc, "errno", None)
+        found = port_names()
+        if code == errno.ENOENT or (code is None and name not in found):
+            raise PortNotFound(
+                f"serial port {name} not found; ports found: {', '.join(found) or 'none'} "
+                "(python -m bittle replay --list-ports)"
+            ) from None
+        if code in (errno.EACCES, errno.EPERM):
+            raise LinkError(
+                f"permission denied on serial port {name}: on Linux add yourself to the dialout group "
+                "(sudo usermod -aG dialout $USER) and log in again"
+            ) from None
+        if code == errno.EBUSY:
+            raise LinkError(
+                f"serial port {name} is busy: close the other program using it (Petoi app, monitor)"
+            ) from None
+        raise LinkError(f"cannot open serial port {name}: {exc}") from None
+
+
+class BoardLink:
+    """One session with the board over an open serial port."""
+
+    def __init__(self, port, timing: LinkTiming = DEFAULT_TIMING) -> None:
+        self.port = port
+        self.name = getattr(port, "port", None) or "the serial port"
+        self.timing = timing
+        self.engaged = False  # a command that moves the robot has been sent: rest it on the way out
+        self.hold = False  # leave the robot in its last posture on a clean exit (pose balance)
+        self.rest_sent = False
+        self.rest_error: str | None = None
+        self.echoes: dict[str, int] = {}  # echo lines seen, by token
+        self.last_echo_s = time.monotonic()
+        self.board_reset = False
+        self.overflows = 0
+        self._lines = P.LineBuffer()
+        self._queue: list[str] = []
+
+    # ------------------------------------------------------------------------------------------ low level
+    def write(self, data: bytes) -> None:
+        self.port.write(data)
+
+    def poll(self) -> None:
+        """Read what is waiting (at most one short timeout), count echoes, queue lines for :meth:`wait_for`."""
+        waiting = self.port.in_waiting
+        data = self.port.read(waiting or 1)
+        if not data:
+            return
+        for line in self._lines.feed(data):
+            if line.startswith(P.READY_BANNER):
+                self.board_reset = True
+            if line == P.OVERFLOW:
+                self.overflows += 1
+            if len(line) == 1:
+                self.echoes[line] = self.echoes.get(line, 0) + 1
+                self.last_echo_s = time.monotonic()
+            self._queue.append(line)
+
+    def wait_for(self, accept: Callable[[str], bool], timeout_s: float) -> tuple[list[str], str | None]:
+        """(lines before it, the first line that ``accept`` takes), or (all lines read, None) after ``timeout_s``."""
+        seen: list[str] = []
+        deadline = time.monotonic() + timeout_s
+        while True:
+            while self._queue:
+                line = self._queue.pop(0)
+                if accept(line):
+                    return seen, line
+                seen.append(line)
+            if time.monotonic() >= deadline:
+                return seen, None
+            self.poll()
+
+    def command(self, data: bytes, timeout_s: float, what: str) -> list[str]:
+        """Send one command and wait for its echo; the lines printed before it. LinkError if none comes."""
+        token = P.echo_token(data)
+        self.write(data)
+        seen, echo = self.wait_for(lambda line: line == token, timeout_s)
+        if echo is None:
+            got = ", ".join(repr(s) for s in seen[-3:]) or "nothing"
+            raise LinkError(f"no echo {token!r} to {what} from {self.name} within {timeout_s:g} s (got {got})")
+        return seen
+
+    # ------------------------------------------------------------------------------------------ the safe sequence
+    def boot(self) -> bool:
+        """Wait for a board that resets on open ("Ready!") up to boot_timeout_s, then flush; True if it said so."""
+        _, ready = self.wait_for(lambda line: line.startswith(P.READY_BANNER), self.timing.boot_timeout_s)
+        self.port.reset_input_buffer()
+        self._queue.clear()
+        self._lines = P.LineBuffer()
+        self.board_reset = False
+        return ready is not None
+
+    def handshake(self) -> BoardInfo:
+        """Ask ``?`` for model and firmware; HandshakeError (robot untouched) without a Bittle's reply."""
+        lines: list[str] = []
+        reply = None
+        for _ in range(self.timing.query_attempts):
+            self.write(P.QUERY)
+            seen, echo = self.wait_for(lambda line: line == P.QUERY_TOKEN, self.timing.query_timeout_s)
+            lines += seen
+            reply = P.parse_query_reply(seen)
+            if reply is not None:
+                break
+        if reply is None:
+            got = f"got only {', '.join(repr(s) for s in lines[-3:])}" if lines else "got nothing"
+            raise HandshakeError(
+                f"no reply to '?' from {self.name} after {self.timing.query_attempts} tries of "
+                f"{self.timing.query_timeout_s:g} s ({got}): is it a Bittle running OpenCat at {P.BAUD} baud, "
+                "with the battery switched on?"
+            )
+        model, version = reply
+        if "bittle" not in model.lower():
+            raise HandshakeError(
+                f"the board on {self.name} reports model {model!r} ({version}), expected a Bittle: the joint map in "
+                "conf/robot/bittle.yaml is a Bittle's"
+            )
+        return BoardInfo(model=model, firmware=version, board=P.board_of(version))
+
+    def stand(self) -> None:
+        """``kbalance``: the firmware's own stand, the CPG's starting posture."""
+        self.engaged = True
+        self.command(P.BALANCE, self.timing.skill_timeout_s, "kbalance")
+
+    def gyro_off(self, board: str) -> str:
+        """Turn the firmware's gyro balance off and confirm it from the echo; the echoes seen, for the log."""
+        self.engaged = True
+        if board == P.BIBOARD:
+            self.command(P.GYRO_OFF_BIBOARD, self.timing.echo_timeout_s, "gb (gyro balance off)")
+            return P.GYRO_OFF_ECHO
+        states = []
+        for _ in range(2):  # a toggle: at most one extra send if it was off and the first one turned it on
+            self.write(P.GYRO_TOGGLE_NYBOARD)
+            _, echo = self.wait_for(lambda line: line in (P.GYRO_ON_ECHO, P.GYRO_OFF_ECHO), self.timing.echo_timeout_s)
+            if echo is None:
+                raise LinkError(f"no echo 'G' or 'g' to G (gyro balance toggle) from {self.name}")
+            states.append(echo)
+            if echo == P.GYRO_OFF_ECHO:
+                return " ".join(states)
+        raise LinkError(f"gyro balance still on after two toggles (echoes {states}); expected 'g'")
+
+    def send_frame(self, frame: bytes) -> None:
+        self.engaged = True
+        self.write(frame)
+
+    def frame_echoes(self) -> int:
+        return self.echoes.get(P.FRAME_TOKEN, 0)
+
+    def wait_frame_echoes(self, count: int, timeout_s: float) -> bool:
+        """Poll until ``count`` L echoes have been seen or ``timeout_s`` passed; True if they all came."""
+        deadline = time.monotonic() + timeout_s
+        while self.frame_echoes() < count:
+            if time.monotonic() >= deadline:
+                return False
+            self.poll()
+        return True
+
+    def forget_lines(self) -> None:
+        """Drop the lines read so far (echoes and overflows stay counted): a stream reads counts, not lines."""
+        self._queue.clear()
+
+    def rest(self) -> None:
+        """``d``: servos off, robot folded; wait briefly for the echo so the byte is out before the port closes."""
+        self.write(P.REST)
+        self.port.flush()
+        self.rest_sent = True
+        self.wait_for(lambda line: line == P.REST_TOKEN, self.timing.rest_timeout_s)
+
+    def close(self, rest: bool) -> None:
+        """Send ``d`` if asked and the robot was moved (errors kept in ``rest_error``), then close the port."""
+        if rest and self.engaged:
+            try:
+                self.rest()
+            except (serial.SerialException, OSError) as exc:
+                self.rest_error = str(exc) or type(exc).__name__
+        with contextlib.suppress(serial.SerialException, OSError):  # a port that is gone is closed
+            self.port.close()
+
+    def __enter__(self) -> BoardLink:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self.close(rest=exc_type is not None or not self.hold)

@@ -1,0 +1,70 @@
+"""OpenCat framing: L frames are 18 bytes of two's-complement int8, never a byte outside +-125; echo parsing."""
+
+import pytest
+
+from bittle import protocol as P
+
+
+def test_l_frame_is_token_16_int8_and_terminator():
+    angles = [0, 1, -1, 0, 0, 0, 0, 0, 30, 30, 30, 30, -45, 85, 125, -125]
+    frame = P.joint_frame(angles)
+    assert len(frame) == 18
+    assert frame[0] == ord("L") and frame[-1] == ord("~") == 126
+    assert frame[1:4] == bytes([0, 1, 0xFF])  # -1 is 0xFF
+    assert frame[13] == 256 - 45  # 0xD3
+    assert frame[15:17] == bytes([125, 256 - 125])
+    assert P.frame_angles(frame) == tuple(angles)
+
+
+@pytest.mark.parametrize("bad", [126, -126, 127, 200])
+def test_no_byte_outside_125_is_ever_encoded(bad):
+    angles = [0] * 16
+    angles[9] = bad
+    with pytest.raises(ValueError, match=r"argument 9 must be within \+-125 .*got " + str(bad)):
+        P.joint_frame(angles)
+
+
+def test_frame_rejects_wrong_length_and_fractions():
+    with pytest.raises(ValueError, match="16 joint angles .* got 8"):
+        P.joint_frame([30] * 8)
+    with pytest.raises(ValueError, match="whole number of degrees, got 30.5"):
+        P.joint_frame([0] * 15 + [30.5])
+
+
+def test_commands_bytes():
+    assert P.QUERY == b"?\n"
+    assert P.BALANCE == b"kbalance\n"
+    assert P.REST == b"d\n"
+    assert P.GYRO_TOGGLE_NYBOARD == b"G~"
+    assert P.GYRO_OFF_BIBOARD == b"gb\n"
+    assert [P.echo_token(c) for c in (P.QUERY, P.BALANCE, P.REST, P.GYRO_TOGGLE_NYBOARD)] == ["?", "k", "d", "G"]
+
+
+def test_ascii_commands_never_carry_a_carriage_return():
+    with pytest.raises(ValueError, match="without line breaks"):
+        P.ascii_command("k", "sit\r")
+    with pytest.raises(ValueError, match="lower-case or symbol token"):
+        P.ascii_command("L")
+
+
+def test_line_buffer_keeps_partial_lines_and_drops_cr():
+    buf = P.LineBuffer()
+    assert buf.feed(b"Bitt") == []
+    assert buf.feed(b"le\r\nN_250") == ["Bittle"]
+    assert buf.feed(b"224\r\n?\r\n\r\n") == ["N_250224", "?"]
+
+
+def test_query_reply_found_among_banner_lines():
+    lines = ["Flush the serial buffer...", "Ready!", "Bittle", "N_250224", "?"]
+    assert P.parse_query_reply(lines) == ("Bittle", "N_250224")
+    assert P.parse_query_reply(["Bittle X", "B10_241013", "?"]) == ("Bittle X", "B10_241013")
+    assert P.parse_query_reply(["?"]) is None
+    assert P.parse_query_reply(["N_250224"]) is None  # a version with no model before it
+
+
+def test_board_from_version():
+    assert P.board_of("N_250224") == P.NYBOARD
+    assert P.board_of("B10_241013") == P.BIBOARD
+    assert P.board_of("B02_230101") == P.BIBOARD
+    assert P.board_of("Bittle") is None
+    assert P.board_of("X_250224") is None
