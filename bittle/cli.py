@@ -7,7 +7,9 @@ Exit status: 0 done, 1 a fault of the link or the board (one-line message, robot
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 import traceback
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -54,6 +56,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("name", choices=POSES)
     p.add_argument("--port", required=True, help="serial port of the robot")
     return parser
+
+
+def _terminate_as_interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
 
 
 def _one_line(text: object) -> str:
@@ -142,6 +148,9 @@ def main(
 ) -> int:
     """Parse ``argv`` and run; the exit status. ``timing`` and ``on_tick`` are for tests."""
     args = build_parser().parse_args(argv)
+    if threading.current_thread() is threading.main_thread():
+        # `kill` (SIGTERM) ends a run like Ctrl-C does: through the session's exit, which rests the robot
+        signal.signal(signal.SIGTERM, _terminate_as_interrupt)
     if args.command == "replay":
         return replay(args, timing, on_tick)
     return pose(args, timing)

@@ -101,7 +101,10 @@ class MotorConfig:
     """Position-controlled joints: PyBullet's motor, optionally with a hobby-servo model on top."""
 
     force_nm: float = MISSING  # N*m, maximum motor torque
-    position_gain: float = 0.1  # PyBullet POSITION_CONTROL kp
+    # s: how fast a joint closes on its target. PyBullet's POSITION_CONTROL gain is a fraction of the error
+    # corrected per physics step (desired velocity = kp * error / dt), so a fixed kp is a different actuator at
+    # another dt; the harness sets kp = sim.dt / time_constant_s and the actuator stays the same when dt changes.
+    time_constant_s: float = MISSING
     velocity_gain: float = 1.0  # PyBullet POSITION_CONTROL kd
     max_speed_rad_s: float | None = None  # servo speed limit; null = only the torque limits speed
     latency_s: float = 0.0  # s between a command and its reaching the motor
@@ -415,6 +418,11 @@ def trial_spec(cfg: DictConfig | dict) -> TrialSpec:
         _fail("trial.spawn_rpy", "three finite angles [roll, pitch, yaw] in rad", list(trial.spawn_rpy))
     if trial.fault not in FAULTS:
         _fail("trial.fault", f"one of {', '.join(FAULTS)}", trial.fault)
+    if robot.motor.time_constant_s < sim.dt:
+        raise ConfigError(
+            f"robot.motor.time_constant_s must be >= sim.dt ({sim.dt!r} s; PyBullet's gain dt/tau must be <= 1), "
+            f"got {robot.motor.time_constant_s!r}"
+        )
     control_dt = sim.dt * sim.control_every
     n_cpg = steps_per("control period (sim.dt * sim.control_every)", control_dt, "cpg.dt", c.dt)
     if robot.motor.latency_s > 0:
@@ -447,7 +455,7 @@ def _check_robot(robot: RobotConfig) -> None:
     _positive("robot.nominal_height_m", robot.nominal_height_m)
     m = robot.motor
     _positive("robot.motor.force_nm", m.force_nm)
-    _positive("robot.motor.position_gain", m.position_gain)
+    _positive("robot.motor.time_constant_s", m.time_constant_s)
     _positive("robot.motor.velocity_gain", m.velocity_gain, allow_zero=True)
     if m.max_speed_rad_s is not None:
         _positive("robot.motor.max_speed_rad_s", m.max_speed_rad_s)

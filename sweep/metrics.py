@@ -33,6 +33,8 @@ METRIC_COLUMNS = (
     *(f"duty_{leg}" for leg in LEGS),
     "stride_hz",
     *(f"contact_lag_{leg}" for leg in LEGS[1:]),
+    "contact_in_stance_half",
+    "contact_in_swing_half",
     "cost_of_transport",
     "energy_j",
     "tracking_rms_rad",
@@ -48,6 +50,7 @@ class Episode:
     pos: np.ndarray  # (n, 3) base position, m
     rpy: np.ndarray  # (n, 3) roll, pitch, yaw, rad
     feet: np.ndarray  # (n, 4) bool, foot on the ground
+    cpg_y: np.ndarray  # (n, 4) oscillator y: y > 0 is the half run at omega_stance, where the knee lifts
     start_pos: np.ndarray  # (3,) base position when the CPG started, m
     start_yaw: float  # rad, heading when the CPG started
     energy_j: float  # mechanical work of the joints, sum |tau * omega| dt, J
@@ -102,9 +105,17 @@ def episode_metrics(
     )
     for i, leg in enumerate(LEGS):
         out[f"duty_{leg}"] = float(np.mean(ep.feet[:, i]))
+    # Which half of the oscillation the feet are really on the ground in (all legs pooled). Under equation (3)
+    # the "stance" frequency runs while y > 0, which is also when equation (5) lifts the knee.
+    keep = ep.t >= GAIT_SKIP_S
+    named_stance = ep.cpg_y[keep] > 0
+    feet = ep.feet[keep]
+    if named_stance.any():
+        out["contact_in_stance_half"] = float(feet[named_stance].mean())
+    if (~named_stance).any():
+        out["contact_in_swing_half"] = float(feet[~named_stance].mean())
     if distance >= MIN_COT_DISTANCE_M:
         out["cost_of_transport"] = float(ep.energy_j / (mass_kg * gravity * distance))
-    keep = ep.t >= GAIT_SKIP_S
     events = [touchdowns(ep.feet[keep, i], ep.t[keep]) for i in range(len(LEGS))]
     if events[0].size >= 3:
         period = float(np.median(np.diff(events[0])))

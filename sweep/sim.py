@@ -114,7 +114,7 @@ class World:
         self.driven = self.hip_joints + self.knee_joints + self.fixed_joints
         n = len(self.driven)
         self._forces = [robot.motor.force_nm] * n
-        self._kp = [robot.motor.position_gain] * n
+        self._kp = [sim.dt / robot.motor.time_constant_s] * n  # PyBullet's per-step gain for this time constant
         self._kd = [robot.motor.velocity_gain] * n
         self.conversion = JointConversion.of(robot)
 

@@ -131,9 +131,10 @@ def _episode(
     pos_arr = np.empty((n_run, 3))
     rpy_arr = np.empty((n_run, 3))
     feet_arr = np.zeros((n_run, 4), dtype=bool)
+    cy_arr = np.empty((n_run, 4))  # oscillator y at each sample: which half of the cycle each leg is in
     if record:
         tgt_arr, ang_arr = np.empty((n_run, 8)), np.empty((n_run, 8))
-        cx_arr, cy_arr = np.empty((n_run, 4)), np.empty((n_run, 4))
+        cx_arr = np.empty((n_run, 4))
 
     world.reset(tuple(trial.spawn_rpy))
     q_applied = targets_at(x, y, 0.0)  # the targets the motors hold now
@@ -177,10 +178,11 @@ def _episode(
             pos_arr[n] = base.pos
             rpy_arr[n] = base.rpy
             feet_arr[n] = feet
+            cy_arr[n] = y
             if record:
                 tgt_arr[n] = q[:8]
                 ang_arr[n] = angles[:8]
-                cx_arr[n], cy_arr[n] = x, y
+                cx_arr[n] = x
             n += 1
             if observer is not None:
                 observer(world, t + control_dt)
@@ -199,6 +201,7 @@ def _episode(
         pos=pos_arr[:n],
         rpy=rpy_arr[:n],
         feet=feet_arr[:n],
+        cpg_y=cy_arr[:n],
         start_pos=start_pos,
         start_yaw=start_yaw,
         energy_j=energy,

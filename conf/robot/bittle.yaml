@@ -33,7 +33,7 @@ body_links: [body]
 
 motor:
   force_nm: 0.2              # N*m servo torque limit. NOT an official figure: published models assume 0.18-0.29
-  position_gain: 0.3
+  time_constant_s: 0.0033333333333333335   # s (kp 0.3 at 1 ms): stiff, the speed limit below dominates big moves
   velocity_gain: 1.0
   max_speed_rad_s: 14.96     # P1S/P1L no-load speed about 0.07 s per 60 deg = 857 deg/s
   latency_s: 0.02            # command to motion: one 50 Hz serial tick
