@@ -77,12 +77,21 @@ def run_trial(cfg, seed: int) -> dict[str, object]:
 
 
 def simulate(
-    spec: TrialSpec, seed: int, observer: Observer | None = None, record: bool | None = None
+    spec: TrialSpec,
+    seed: int,
+    observer: Observer | None = None,
+    record: bool | None = None,
+    world: World | None = None,
 ) -> tuple[dict[str, object], Recording | None]:
-    """Run the trial of ``spec``; return (row, recording). ``record`` defaults to ``spec.trial.record``."""
+    """Run the trial of ``spec``; return (row, recording). ``record`` defaults to ``spec.trial.record``.
+
+    ``world`` defaults to this process's cached headless world for the robot and physics (``sweep.show``
+    passes a GUI world).
+    """
     wall0 = time.perf_counter()
     record = spec.trial.record if record is None else record
-    world = get_world(spec.robot, spec.sim)  # ConfigError (joint names, URDF) before any step
+    if world is None:
+        world = get_world(spec.robot, spec.sim)  # ConfigError (joint names, URDF) before any step
     row = empty_row()
     row.update(body_length_m=world.body_length_m, mass_kg=world.mass_kg)
     try:

@@ -175,3 +175,14 @@ def test_an_exception_inside_a_trial_is_an_error_row():
 def test_bad_config_fails_before_stepping_naming_key_and_value(override, message):
     with pytest.raises(ConfigError, match=message):
         trial(override)
+
+
+def test_show_without_a_display_says_it_needs_one(monkeypatch, capsys):
+    from sweep import show
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(show.sys, "platform", "linux")
+    assert show.main(["cpg.omega_stance=4"]) == 2
+    err = capsys.readouterr().err
+    assert "needs a display" in err and "make video" in err
