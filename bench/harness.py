@@ -72,7 +72,7 @@ def bare_steps_per_s(world: World, steps: int) -> float:
 
 def physics_share(cfg: dict, seed: int) -> float:
     """Share of a trial's wall time spent inside stepSimulation (the rest is the harness)."""
-    import pybullet as pb
+    from sweep.engine import pb
 
     inside = [0.0]
     original = World.step

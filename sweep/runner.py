@@ -17,7 +17,6 @@ import traceback
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-import pybullet
 from joblib import Parallel, delayed, parallel_config
 
 from .config import BACKENDS, ConfigError
@@ -31,7 +30,7 @@ except ImportError:  # pragma: no cover - joblib without loky
 from concurrent.futures import BrokenExecutor
 from concurrent.futures import CancelledError as FutureCancelled
 
-_PYBULLET_VERSION = str(getattr(pybullet, "__version__", "") or "3.2.x")
+from .engine import VERSION as _PYBULLET_VERSION
 
 
 def _worker_lost_errors() -> tuple[type[BaseException], ...]:

@@ -14,12 +14,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pybullet as pb
 import pybullet_data
 
 from cpg import LEGS
 
 from .config import ConfigError, RobotConfig, SimConfig, config_hash
+from .engine import connect, pb
 from .robot import JointConversion
 
 PROJECT_ROBOTS = Path(__file__).resolve().parent / "robots"
@@ -53,7 +53,7 @@ class World:
         urdf = resolve_urdf(robot)
         self.robot_cfg = robot
         self.sim_cfg = sim
-        self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
+        self.client = connect(gui)
         if self.client < 0:
             raise RuntimeError("PyBullet could not connect (a GUI needs a display)")
         try:
