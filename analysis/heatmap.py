@@ -11,13 +11,12 @@ from __future__ import annotations
 import argparse
 import itertools
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from .run import DEFAULT_RUN, Run, RunError, load_run
+from .run import DEFAULT_RUN, Run, RunError, load_run, write_and_report
 from .style import figure_module
 
 X_AXIS = "cpg.omega_swing"
@@ -159,14 +158,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("run", nargs="?", default=str(DEFAULT_RUN), help="run directory (default outputs/latest)")
     ap.add_argument("--metric", default="distance_m", help="results column to colour by (default distance_m)")
     args = ap.parse_args(argv)
-    try:
-        paths = write_heatmaps(load_run(args.run), args.metric)
-    except RunError as exc:
-        sys.stderr.write(f"error: {exc}\n")
-        return 2
-    for p in paths:
-        print(f"wrote {p}")
-    return 0
+    return write_and_report(lambda: write_heatmaps(load_run(args.run), args.metric), error_status=2)
 
 
 if __name__ == "__main__":

@@ -7,7 +7,6 @@ time series recorded and writes four PNG files into the run directory. Draw func
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +15,7 @@ from cpg import LEGS
 from sweep.trial import Recording
 
 from .rerun import best_spec, record_trial
-from .run import DEFAULT_RUN, RunError
+from .run import DEFAULT_RUN, write_and_report
 from .style import figure_module
 
 LEG_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
@@ -131,14 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("run", nargs="?", default=str(DEFAULT_RUN), help="run directory (default outputs/latest)")
     ap.add_argument("--seconds", type=float, default=3.0, help="last seconds shown in time plots (default 3)")
     args = ap.parse_args(argv)
-    try:
-        paths = write_plots(args.run, args.seconds)
-    except RunError as exc:
-        sys.stderr.write(f"error: {exc}\n")
-        return 1
-    for p in paths:
-        print(f"wrote {p}")
-    return 0
+    return write_and_report(lambda: write_plots(args.run, args.seconds))
 
 
 if __name__ == "__main__":

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -49,3 +51,15 @@ def load_run(path: Path | str = DEFAULT_RUN) -> Run:
     except FileNotFoundError as exc:
         raise RunError(str(exc)) from None
     return Run(path=path, config=cfg, results=df, axes=parse_axes(cfg.grid.axes))
+
+
+def write_and_report(make: Callable[[], list[Path]], error_status: int = 1) -> int:
+    """Run a command's ``make`` (which writes files and returns their paths); print them, or the error in one line."""
+    try:
+        paths = make()
+    except RunError as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        return error_status
+    for p in paths:
+        print(f"wrote {p}")
+    return 0

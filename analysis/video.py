@@ -9,7 +9,6 @@ brings its own ffmpeg binary).
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +16,7 @@ import numpy as np
 from sweep.sim import World
 
 from .rerun import best_spec, record_trial
-from .run import DEFAULT_RUN, RunError
+from .run import DEFAULT_RUN, RunError, write_and_report
 
 CAMERA_YAW_DEG = 50.0  # from the front left, looking at the robot's side and front
 CAMERA_PITCH_DEG = -20.0
@@ -103,14 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.width % 2 or args.height % 2:
         ap.error(f"--width and --height must be even (H.264), got {args.width}x{args.height}")
-    try:
-        paths = render_best(args.run, args.duration, args.width, args.height, args.fps)
-    except RunError as exc:
-        sys.stderr.write(f"error: {exc}\n")
-        return 1
-    for p in paths:
-        print(f"wrote {p}")
-    return 0
+    return write_and_report(lambda: list(render_best(args.run, args.duration, args.width, args.height, args.fps)))
 
 
 if __name__ == "__main__":

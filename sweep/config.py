@@ -371,18 +371,7 @@ def trial_spec(cfg: DictConfig | dict) -> TrialSpec:
         raise ConfigError(str(exc)) from None
     c = _typed(cfg["cpg"], CpgConfig, "cpg")
     try:
-        hopf = cpg.HopfParams(
-            alpha=c.alpha,
-            beta=c.beta,
-            b=c.b,
-            gamma=c.gamma,
-            mu=c.mu,
-            omega_stance=c.omega_stance,
-            omega_swing=c.omega_swing,
-            omega_scale=c.omega_scale,
-            ramp_s=c.ramp_s,
-            normalize=c.normalize,
-        )
+        hopf = cpg.HopfParams(**{f.name: getattr(c, f.name) for f in dataclasses.fields(cpg.HopfParams)})
     except ValueError as exc:
         raise ConfigError(f"cpg.{exc}") from None
     if c.integrator not in cpg.INTEGRATORS:
