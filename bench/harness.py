@@ -16,6 +16,7 @@ from __future__ import annotations
 import datetime as dt
 import os
 import platform
+import shutil
 import statistics
 import tempfile
 import time
@@ -165,7 +166,8 @@ def run(repeats: int = 3, quick: bool = False) -> tuple[list[Figure], dict]:
         figs["cpg_share"].values.append(cpg_per_step * bare)
     scaling = {}
     if not quick:
-        root = Path(tempfile.mkdtemp(prefix="bench-", dir=Path("outputs/bench").resolve()))
+        # outside outputs/: a benchmark's sweeps must not move outputs/latest away from the user's last run
+        root = Path(tempfile.mkdtemp(prefix="cpg-bench-"))
         one, all_, heavy = (
             Figure("4. grid=omega seeds=1, n_jobs=1", unit="s"),
             Figure(f"4. grid=omega seeds=1, n_jobs={cores}", unit="s"),
@@ -188,6 +190,7 @@ def run(repeats: int = 3, quick: bool = False) -> tuple[list[Figure], dict]:
             saved.values.append(1 - sn["simulated_s"] / (full_steps * spec.sim.dt))
             saved_heavy.values.append(1 - sh["simulated_s"] / (full_steps * spec.sim.dt))
             scaling = {"falls": sn["falls"], "falls_heavy": sh["falls"]}
+        shutil.rmtree(root, ignore_errors=True)
         figs.update(one=one, all=all_, speedup=speedup, heavy=heavy, saved=saved, saved_heavy=saved_heavy)
     return list(figs.values()), scaling
 
