@@ -55,7 +55,7 @@ cpg-plots: $(STAMP)
 	$(PY) -m analysis.cpg_plots --gait $(GAIT) $(ARGS)
 
 replay: $(STAMP)
-	@test -n "$(PORT)" || { echo "make replay needs PORT=<serial port>, e.g. PORT=/dev/ttyUSB0 (python -m bittle replay --list-ports lists them)"; exit 2; }
+	@test -n "$(PORT)" || { echo "make replay needs PORT=<serial port>, e.g. PORT=/dev/ttyUSB0 ($(PY) -m bittle replay --list-ports lists them)"; exit 2; }
 	$(PY) -m bittle replay $(RUN)/best.yaml --port $(PORT) $(ARGS)
 
 bench: $(STAMP)

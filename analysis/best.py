@@ -20,6 +20,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from sweep.config import HYDRA_RUN, StabilityConfig, config_hash, trial_config
 from sweep.grid import set_key
+from sweep.shell import python_command
 
 from .run import BEST_NAME, DEFAULT_RUN, PAPER_PHYSICAL_BLS, PAPER_SIM_BLS, Run, RunError, load_run
 
@@ -34,6 +35,8 @@ class Choice:
     seeds: int
     stable_cells: int
     cells: int
+    excluded: dict  # reason -> number of cells (a cell may fail several limits)
+    on_edge: list  # axis keys at whose first or last value the chosen cell sits
 
 
 def cell_summary(df: pd.DataFrame, axis_keys: list[str]) -> pd.DataFrame:
@@ -55,26 +58,35 @@ def cell_summary(df: pd.DataFrame, axis_keys: list[str]) -> pd.DataFrame:
     return out.reset_index()
 
 
+def limit_checks(summary: pd.DataFrame, limits: StabilityConfig) -> dict[str, pd.Series]:
+    """Per reason, which cells fail it: a seed fell or failed, or a mean outside a stability limit."""
+    return {
+        "a seed fell or failed": ~summary["all_ok"],
+        f"lateral drift > {limits.lateral_max_frac:g} x distance": summary["lateral_m"]
+        > limits.lateral_max_frac * summary["distance_m"],
+        f"|yaw| > {limits.yaw_max_rad:g} rad": summary["yaw_rad"] > limits.yaw_max_rad,
+        f"roll RMS > {limits.roll_rms_max_rad:g} rad": summary["roll_rms_rad"] > limits.roll_rms_max_rad,
+        f"pitch RMS > {limits.pitch_rms_max_rad:g} rad": summary["pitch_rms_rad"] > limits.pitch_rms_max_rad,
+    }
+
+
 def stable_cells(summary: pd.DataFrame, limits: StabilityConfig) -> pd.DataFrame:
     """Cells where no seed fell or failed and the mean drift (relative to the distance walked), |yaw| and
     roll/pitch RMS keep within ``limits``."""
-    return summary[
-        summary["all_ok"]
-        & (summary["lateral_m"] <= limits.lateral_max_frac * summary["distance_m"])
-        & (summary["yaw_rad"] <= limits.yaw_max_rad)
-        & (summary["roll_rms_rad"] <= limits.roll_rms_max_rad)
-        & (summary["pitch_rms_rad"] <= limits.pitch_rms_max_rad)
-    ]
+    failing = pd.concat(limit_checks(summary, limits), axis=1).any(axis=1)
+    return summary[~failing]
 
 
 def select_best(df: pd.DataFrame, axis_keys: list[str], limits: StabilityConfig) -> Choice:
     """The stable cell with the highest mean speed_bls; ties go to the smaller axis values, then the cell key."""
     summary = cell_summary(df, axis_keys)
     stable = stable_cells(summary, limits)
+    excluded = {reason: int(fails.sum()) for reason, fails in limit_checks(summary, limits).items() if fails.any()}
     if stable.empty:
+        why = "; ".join(f"{n} cells: {reason}" for reason, n in excluded.items())
         raise RunError(
-            f"no stable cell: of {len(summary)} cells, {int(summary['all_ok'].sum())} kept every seed up and none "
-            f"of those kept within the stability limits ({limits}); loosen them (see --help) or sweep elsewhere"
+            f"no stable cell among {len(summary)} ({why}); loosen the limits (python -m analysis.best --help) "
+            "or sweep elsewhere"
         )
     ranked = stable.sort_values(
         ["speed_bls", *axis_keys, "cell_key"], ascending=[False, *([True] * len(axis_keys)), True], kind="stable"
@@ -89,6 +101,8 @@ def select_best(df: pd.DataFrame, axis_keys: list[str], limits: StabilityConfig)
         seeds=int(top["seeds"]),
         stable_cells=len(stable),
         cells=len(summary),
+        excluded=excluded,
+        on_edge=[k for k in axis_keys if summary[k].nunique() > 1 and top[k] in (summary[k].min(), summary[k].max())],
     )
 
 
@@ -101,7 +115,7 @@ def best_config(run_cfg: DictConfig, values: dict) -> DictConfig:
     cfg.grid = {"name": "none", "axes": {}}
     cfg.resume = None
     cfg.pop("hydra", None)
-    out = OmegaConf.create({"defaults": ["base_config", "_self_"]})
+    out = OmegaConf.create({"defaults": ["base_config", {"override hydra/job_logging": "stdout"}, "_self_"]})
     return OmegaConf.merge(out, cfg, {"hydra": HYDRA_RUN})
 
 
@@ -116,7 +130,7 @@ def write_best(run: Run, limits: StabilityConfig) -> tuple[Path, Choice]:
     tmp = path.with_name(f".{BEST_NAME}.tmp")
     tmp.write_text(
         "# The best cell of this run (python -m analysis.best). Rerun it with\n"
-        f"#   python -m sweep --config-dir {run.path} --config-name best\n" + OmegaConf.to_yaml(cfg)
+        f"#   {python_command()} -m sweep --config-dir {run.path} --config-name best\n" + OmegaConf.to_yaml(cfg)
     )
     os.replace(tmp, path)
     return path, choice
@@ -127,18 +141,26 @@ def report(choice: Choice, run: Run, path: Path) -> str:
     first = df.iloc[0]
     where = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in choice.values.items())
     bl = f"{first['robot.body_length.definition']} = {first['body_length_m']:.3f} m"
-    return "\n".join(
-        [
-            f"best cell  {where or 'the single cell'} ({choice.stable_cells} of {choice.cells} cells stable)",
-            f"speed      {choice.speed_bls:.3f} BL/s = {choice.speed_mps:.3f} m/s, {choice.distance_m:.2f} m "
-            f"(mean of {choice.seeds} seed(s), none fell) on {first['robot']}",
-            f"BL         {bl}",
-            f"paper      {PAPER_SIM_BLS} BL/s in simulation (Laikago), {PAPER_PHYSICAL_BLS} BL/s on the real Bittle: "
-            f"this is {choice.speed_bls / PAPER_SIM_BLS:.2f}x and {choice.speed_bls / PAPER_PHYSICAL_BLS:.2f}x",
-            f"wrote      {path}",
-            f"rerun      python -m sweep --config-dir {run.path} --config-name best",
-        ]
-    )
+    lines = [
+        f"best cell  {where or 'the single cell'} ({choice.stable_cells} of {choice.cells} cells stable)",
+        f"speed      {choice.speed_bls:.3f} BL/s = {choice.speed_mps:.3f} m/s, {choice.distance_m:.2f} m "
+        f"(mean of {choice.seeds} seed(s), none fell), simulated {first['robot']}",
+        f"BL         {bl}",
+        f"paper      {PAPER_SIM_BLS} BL/s on a simulated Laikago (the paper does not say which length BL is), "
+        f"{PAPER_PHYSICAL_BLS} BL/s on the real Bittle",
+    ]
+    if choice.excluded:
+        lines.append("excluded   " + "; ".join(f"{n} cells: {r}" for r, n in choice.excluded.items()))
+    if choice.on_edge:
+        lines.append(
+            f"note       the best cell is at the edge of the grid in {', '.join(choice.on_edge)}: "
+            "the optimum may lie beyond it"
+        )
+    lines += [
+        f"wrote      {path}",
+        f"rerun      {python_command()} -m sweep --config-dir {run.path} --config-name best",
+    ]
+    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from matplotlib import patheffects
 
 from .run import DEFAULT_RUN, Run, RunError, load_run, write_and_report
 from .style import figure_module
@@ -103,12 +104,33 @@ def draw_heatmap(table: pd.DataFrame, gait: str, axis_keys: list[str], title: st
             mid = (vmin + vmax) / 2
             color = "white" if np.isfinite(row["mean"]) and row["mean"] > mid else "black"
             text = "err" if row["errors"] == row["seeds"] else f"{row['mean']:.2f}"
-            ax.text(j, i - (0.18 if row["seeds"] > 1 else 0), text, ha="center", va="center", fontsize=7, color=color)
-            if row["fell"] > 0:
-                ax.plot(j, i, marker="x", color="red", markersize=16, markeredgewidth=2, alpha=0.8)
+            if row["fell"] > 0:  # under the numbers, so they stay readable
+                ax.plot(j, i, marker="x", color="red", markersize=22, markeredgewidth=1.5, alpha=0.55, zorder=2)
+            outline = [patheffects.withStroke(linewidth=2, foreground="white" if color == "black" else "black")]
+            ax.text(
+                j,
+                i - (0.15 if row["seeds"] > 1 else 0),
+                text,
+                ha="center",
+                va="center",
+                fontsize=8,
+                color=color,
+                zorder=3,
+                path_effects=outline,
+            )
             if row["seeds"] > 1:
-                ax.text(j, i + 0.25, row["survival"], ha="center", va="center", fontsize=6, color=color)
-        image = ax.imshow(grid, origin="lower", cmap=cmap, vmin=vmin, vmax=vmax, aspect="auto")
+                ax.text(
+                    j,
+                    i + 0.27,
+                    f"up {row['survival']}",
+                    ha="center",
+                    va="center",
+                    fontsize=7,
+                    color=color,
+                    zorder=3,
+                    path_effects=outline,
+                )
+        image = ax.imshow(grid, origin="lower", cmap=cmap, vmin=vmin, vmax=vmax, aspect="auto", zorder=1)
         ax.set_xticks(range(len(xs)), [f"{v:g}" if v is not None else "" for v in xs])
         ax.set_yticks(range(len(ys)), [f"{v:g}" if v is not None else "" for v in ys])
         ax.set_xlabel(x.split(".")[-1] if x else "")
@@ -128,12 +150,12 @@ def title_for(run: Run, gait: str, metric: str) -> str:
     df = run.results
     first = df.iloc[0]
     fixed = ", ".join(
-        f"{k.split('.')[-1]}={first[k]:g}" for k in FIXED_IN_TITLE if k in df.columns and k not in run.axis_keys
+        f"{k.split('.')[-1]}={first[k]:.3g}" for k in FIXED_IN_TITLE if k in df.columns and k not in run.axis_keys
     )
     seeds = int(df.groupby("cell_key")["trial_key"].count().max())
     return (
         f"{gait} on {first['robot']}: mean {metric} over {seeds} seed(s), "
-        f"{first['trial.duration_s']:g} s trials; red x = a seed fell (survival shown)\n"
+        f"{first['trial.duration_s']:g} s trials; red x = a seed fell, 'up k/n' = seeds that stayed up\n"
         f"BL = {first['robot.body_length.definition']} = {first['body_length_m']:.3f} m\n{fixed}"
     )
 

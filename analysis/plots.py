@@ -82,7 +82,7 @@ def plot_joints(t: np.ndarray, targets: np.ndarray, angles: np.ndarray, title: s
 def plot_limit_cycle(x: np.ndarray, y: np.ndarray, title: str):
     """The oscillators' states in the (x, y) plane during the trial."""
     plt = figure_module()
-    fig, ax = plt.subplots(figsize=(5, 5))
+    fig, ax = plt.subplots(figsize=(6, 6))
     for i, leg in enumerate(LEGS):
         ax.plot(x[:, i], y[:, i], color=LEG_COLORS[i], lw=0.8, label=leg)
     ax.set_aspect("equal")
@@ -103,7 +103,8 @@ def write_plots(run_dir: Path | str, seconds: float = 3.0) -> list[Path]:
     row, rec = record_trial(spec, seed)
     title = (
         f"{spec.gait} on {spec.robot.name}, omega_stance={spec.hopf.omega_stance:g}, "
-        f"omega_swing={spec.hopf.omega_swing:g}: {row['speed_bls']:.2f} BL/s, status {row['status']}"
+        f"omega_swing={spec.hopf.omega_swing:g}\nseed index 0 (seed {seed}): {row['speed_bls']:.2f} BL/s, "
+        f"{row['status']}"
     )
     return _draw_all(run_dir, rec, title, seconds)
 

@@ -10,9 +10,8 @@ from pathlib import Path
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from sweep.app import CONFIG_NAME
 from sweep.grid import Axis, parse_axes
-from sweep.store import load_results
+from sweep.store import CONFIG_NAME, load_results
 
 DEFAULT_RUN = Path("outputs/latest")
 BEST_NAME = "best.yaml"

@@ -17,6 +17,7 @@ from pathlib import Path
 import serial
 
 from sweep.config import ConfigError
+from sweep.shell import python_command
 
 from .convert import FirmwareMap
 from .link import DEFAULT_TIMING, LinkError, LinkTiming, list_ports_text
@@ -107,7 +108,10 @@ def replay(args: argparse.Namespace, timing: LinkTiming, on_tick: TickHook | Non
         _err("error: replay needs a config file, e.g. outputs/latest/best.yaml (or --list-ports)")
         return EXIT_USAGE
     if args.dry_run is None and not args.port:
-        _err("error: replay needs --port <serial port> (python -m bittle replay --list-ports), or --dry-run FILE")
+        _err(
+            f"error: replay needs --port <serial port> ({python_command()} -m bittle replay --list-ports), "
+            "or --dry-run FILE"
+        )
         return EXIT_USAGE
     try:
         plan = make_plan(load_config(args.config), args.rate, args.duration, args.ramp, args.seed)

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 import serial
 from serial.tools import list_ports
 
+from sweep.shell import python_command
+
 from . import protocol as P
 
 
@@ -110,7 +112,7 @@ def open_port(name: str, timing: LinkTiming = DEFAULT_TIMING) -> serial.Serial:
         if code == errno.ENOENT or (code is None and name not in found):
             raise PortNotFound(
                 f"serial port {name} not found; ports found: {', '.join(found) or 'none'} "
-                "(python -m bittle replay --list-ports)"
+                f"({python_command()} -m bittle replay --list-ports)"
             ) from None
         if code in (errno.EACCES, errno.EPERM):
             raise LinkError(

@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sweep.shell import python_command
+
 from . import protocol as P
 from .link import DEFAULT_TIMING, BoardInfo, BoardLink, LinkError, LinkTiming, open_port
 from .plan import BALANCE_RAD, Frame, PlanCheck, ReplayPlan, balance_degrees, frames
@@ -208,7 +210,7 @@ class PoseSession(Session):
                 f"{self.fw_balance[8:].tolist()} (echo after {1e3 * (time.monotonic() - start):.0f} ms): the robot "
                 "should not have moved; a jump means the description's signs or offsets are wrong"
             )
-            out("left standing; `python -m bittle pose rest --port ...` rests it")
+            out(f"left standing; `{python_command()} -m bittle pose rest --port ...` rests it")
 
 
 POSES = ("balance", "rest")
@@ -225,7 +227,7 @@ def describe_plan(plan: ReplayPlan, check: PlanCheck) -> list[str]:
     lines = [
         f"gait {s.gait}, robot {s.robot.name}, seed {plan.seed}, config {plan.config_key}",
         f"{check.n_frames} frames at {plan.rate_hz:g} Hz over {plan.duration_s:g} s, {ramp}",
-        "joint ranges (deg, after clamping): "
+        "joint ranges (deg, as sent): "
         + ", ".join(f"{j} {names[j]} {check.lowest_deg[j]}..{check.highest_deg[j]}" for j in sorted(names)),
         f"first frame is {check.first_frame_from_balance_deg} deg from balance "
         f"(+{round(np.degrees(BALANCE_RAD))} on 8-15) at its farthest joint",

@@ -9,6 +9,7 @@ defaults:
   - sim: laikago
   - robot: laikago      # after cpg, mapping, sim: a robot file may pick its own (robot/bittle.yaml does)
   - trial: default
+  - override hydra/job_logging: stdout   # log to the terminal only: no empty <app>.log in every run
   - _self_
 
 seeds: 3          # trials per grid cell, each with its own seed (seeds=1: the paper's single run per cell)

@@ -2,8 +2,9 @@
 
 import sys
 
-from sweep.cli import main, resume_argv
+from sweep.cli import main, precheck, resume_argv
 
 if __name__ == "__main__":
+    precheck(sys.argv[1:])
     sys.argv = [sys.argv[0], *resume_argv(sys.argv[1:])]
     main()

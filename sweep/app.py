@@ -17,13 +17,12 @@ from omegaconf import DictConfig, OmegaConf
 
 from .config import BACKENDS, ConfigError, trial_spec
 from .grid import Axis, Cell, Task, parse_axes, tasks
+from .overrides import axis_conflicts
 from .runner import TrialRunner, backend
 from .sim import World, world_key
-from .store import ResultStore, config_columns, load_results, run_schema
+from .store import CONFIG_NAME, ResultStore, config_columns, load_results, run_schema
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
-CONFIG_NAME = "config.yaml"
-"""The resolved config of a run, saved beside its data."""
 
 
 @dataclass
@@ -97,10 +96,14 @@ def check_same_experiment(cfg: DictConfig, plan: Plan, run_dir: Path) -> None:
         )
 
 
-def run_sweep(cfg: DictConfig, run_dir: Path | str) -> dict:
-    """Run the sweep of ``cfg`` into ``run_dir`` (completing what is missing there); return its summary."""
+def run_sweep(cfg: DictConfig, run_dir: Path | str, overrides: list[str] = ()) -> dict:
+    """Run the sweep of ``cfg`` into ``run_dir`` (completing what is missing there); return its summary.
+
+    ``overrides`` are the command line's: a fixed value for a key that an axis sweeps is refused.
+    """
     run_dir = Path(run_dir)
     plan = check(cfg)
+    axis_conflicts(list(overrides), [a.key for a in plan.axes])
     check_same_experiment(cfg, plan, run_dir)
     first = plan.cells[0]
     values, types = plan.columns[first.key]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import sys
 from pathlib import Path
 
@@ -13,6 +14,7 @@ from cpg.gaits import CONF_DIR
 
 from .app import format_summary, run_sweep
 from .config import HYDRA_VERSION_BASE, ConfigError
+from .overrides import check_overrides
 from .store import load_results
 
 SHOWN_METRICS = (
@@ -54,6 +56,12 @@ def resume_argv(argv: list[str]) -> list[str]:
     return [*(a for a in argv if not a.startswith("hydra.run.dir=")), f"hydra.run.dir={run}"]
 
 
+def _drop_empty_run_dir(run_dir: Path) -> None:
+    """A run refused before its first trial leaves no folder behind (only Hydra's own files were in it)."""
+    if run_dir.is_dir() and not (run_dir / "results").exists():
+        shutil.rmtree(run_dir, ignore_errors=True)
+
+
 def report_single_cell(run_dir: Path) -> str:
     df = load_results(run_dir)
     if df["cell_key"].nunique() != 1:
@@ -63,13 +71,24 @@ def report_single_cell(run_dir: Path) -> str:
     return table.to_string(float_format=lambda v: f"{v:.4g}")
 
 
-@hydra.main(version_base=HYDRA_VERSION_BASE, config_path=str(CONF_DIR), config_name="config")
-def main(cfg: DictConfig) -> None:
-    run_dir = Path(HydraConfig.get().runtime.output_dir)
+def precheck(argv: list[str]) -> None:
+    """Check the override keys before Hydra runs (and before it makes a run directory); exit 2 with the reason."""
     try:
-        summary = run_sweep(cfg, run_dir)
+        check_overrides(argv)
     except ConfigError as exc:
         sys.stderr.write(f"error: {exc}\n")
+        raise SystemExit(2) from None
+
+
+@hydra.main(version_base=HYDRA_VERSION_BASE, config_path=str(CONF_DIR), config_name="config")
+def main(cfg: DictConfig) -> None:
+    hc = HydraConfig.get()
+    run_dir = Path(hc.runtime.output_dir)
+    try:
+        summary = run_sweep(cfg, run_dir, overrides=list(hc.overrides.task))
+    except ConfigError as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        _drop_empty_run_dir(run_dir)
         raise SystemExit(2) from None
     single = report_single_cell(run_dir)
     if single:

@@ -79,7 +79,12 @@ def parse_axes(axes: DictConfig | dict) -> list[Axis]:
                 return
             for k, v in node.items():
                 walk(f"{prefix}.{k}" if prefix else str(k), v)
-        elif isinstance(node, str) and node.count(":") == 2:
+        elif isinstance(node, str) and ":" in node:
+            if node.count(":") != 2:
+                raise ConfigError(
+                    f"grid.axes.{prefix} must be a list, a range start:stop:step (three numbers) or "
+                    f"{{start: .., stop: .., step: ..}}, got {node!r}"
+                )
             parts = node.split(":")
             try:
                 start, stop, step = (float(p) for p in parts)

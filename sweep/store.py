@@ -23,6 +23,8 @@ from omegaconf.nodes import BooleanNode, FloatNode, IntegerNode, StringNode
 from .config import TRIAL_GROUPS
 from .metrics import METRIC_COLUMNS
 
+CONFIG_NAME = "config.yaml"
+"""The resolved config of a run, saved beside its data."""
 RESULTS_DIR = "results"
 COMPACT_NAME = "results.parquet"
 

@@ -124,6 +124,7 @@ def run_dir(tmp_path_factory):
     return run
 
 
+@pytest.mark.slow
 def test_heatmap_command_writes_png_and_csv(run_dir, capsys):
     assert heatmap.main([str(run_dir), "--metric", "speed_bls"]) == 0
     out = capsys.readouterr().out
@@ -134,10 +135,11 @@ def test_heatmap_command_writes_png_and_csv(run_dir, capsys):
     assert len(pd.read_csv(csv)) == 2
 
 
+@pytest.mark.slow
 def test_best_yaml_round_trips_to_the_same_trials_and_metrics(run_dir, tmp_path, capsys):
     assert best.main([str(run_dir), "--lateral-max-frac", "10", "--yaw-max", "3"]) == 0
     out = capsys.readouterr().out
-    assert "1.94 BL/s" in out and "0.68 BL/s" in out and "BL/s =" in out
+    assert "1.94 BL/s" in out and "0.68 BL/s" in out and "BL/s =" in out and "BL         " in out
     best_yaml = run_dir / "best.yaml"
     cfg = OmegaConf.load(best_yaml)
     assert cfg.grid.name == "none"
@@ -169,6 +171,7 @@ def test_best_yaml_round_trips_to_the_same_trials_and_metrics(run_dir, tmp_path,
     )
 
 
+@pytest.mark.slow
 def test_no_stable_cell_is_a_clear_error_and_writes_nothing(run_dir, capsys):
     (run_dir / "best.yaml").unlink(missing_ok=True)
     assert best.main([str(run_dir), "--lateral-max-frac", "0.000001"]) == 1
@@ -176,6 +179,7 @@ def test_no_stable_cell_is_a_clear_error_and_writes_nothing(run_dir, capsys):
     assert not (run_dir / "best.yaml").exists()
 
 
+@pytest.mark.slow
 def test_plots_and_video_are_files_of_the_right_size_and_not_blank(run_dir):
     best.write_best(load_run(run_dir), LOOSE)
     for path in plots.write_plots(run_dir, seconds=1.0):

@@ -114,7 +114,8 @@ def test_typos_wrong_types_and_unknown_gaits_are_hydra_errors_naming_the_key(ove
 @pytest.mark.parametrize(
     ("args", "fragments"),
     [
-        (["cpg.omega_swingg=3"], ["cpg.omega_swingg", "not in"]),
+        (["cpg.omega_swingg=3"], ["cpg.omega_swingg is not a config key (did you mean cpg.omega_swing"]),
+        (["cpg.omega_swing=3"], ["would be replaced by the grid's axis over cpg.omega_swing", "grid=none"]),
         (["cpg.omega_swing=fast"], ["cpg.omega_swing", "fast"]),
         (["gait=gallop"], ["gait", "gallop", "trot"]),
         (["seeds=0"], ["seeds must be an integer >= 1, got 0"]),
@@ -123,6 +124,7 @@ def test_typos_wrong_types_and_unknown_gaits_are_hydra_errors_naming_the_key(ove
         (["backend=spark"], ["backend must be one of loky, dask, got 'spark'"]),
     ],
 )
+@pytest.mark.slow
 def test_the_command_line_names_the_key_and_exits_non_zero(tmp_path, args, fragments):
     proc = subprocess.run(
         [sys.executable, "-m", "sweep", *args, f"hydra.run.dir={tmp_path}/run"],
@@ -145,3 +147,54 @@ def test_generated_configs_use_the_same_run_directory_pattern_as_config_yaml():
 
     hydra = OmegaConf.to_container(OmegaConf.load(CONF_DIR / "config.yaml"), resolve=False)["hydra"]
     assert hydra == HYDRA_RUN
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["cpg.omega_swingg=3"], r"cpg\.omega_swingg is not a config key \(did you mean cpg\.omega_swing"),
+        (
+            ["robot.motor.forse_nm=3"],
+            r"robot\.motor\.forse_nm is not a config key \(did you mean robot\.motor\.force_nm",
+        ),
+        (["robot=bittlee"], r"robot must be one of bittle, laikago \(files in conf/robot/\), got 'bittlee'"),
+        (
+            ["grid.axes.mapping.hip_range=[0.2]"],
+            r"not an axis of grid 'omega' .* write \+grid\.axes\.mapping\.hip_range",
+        ),
+        (["grid=gains", "grid.axes.mapping.hip_rang=[0.2]"], r"not an axis of grid 'gains'"),
+    ],
+)
+def test_override_keys_are_checked_before_hydra_with_suggestions(argv, message):
+    from sweep.overrides import check_overrides
+
+    with pytest.raises(ConfigError, match=message):
+        check_overrides(argv)
+
+
+def test_valid_overrides_pass_the_precheck():
+    from sweep.overrides import check_overrides
+
+    check_overrides(
+        [
+            "robot=bittle",
+            "robot.legs.LF.hip=x",
+            "grid=gains",
+            "grid.axes.mapping.hip_range=[0.2]",
+            "+grid.axes.a.b=[1]",
+            "seeds=2",
+            "dask.address=tcp://127.0.0.1:1",
+            "hydra.run.dir=/tmp/x",
+            "--config-dir",
+            "/tmp",
+            "stability.yaw_max_rad=1",
+        ]
+    )
+
+
+def test_a_fixed_value_for_a_swept_key_is_refused():
+    from sweep.overrides import axis_conflicts
+
+    with pytest.raises(ConfigError, match=r"cpg\.omega_swing=3 would be replaced by the grid's axis"):
+        axis_conflicts(["cpg.omega_swing=3"], ["cpg.omega_stance", "cpg.omega_swing"])
+    axis_conflicts(["cpg.omega_swing=3"], ["cpg.omega_stance"])

@@ -23,6 +23,8 @@ TINY = [
     "trial.duration_s=0.5",
     "progress=false",
 ]
+pytestmark = pytest.mark.slow  # each test runs sweeps through the command line
+
 VOLATILE = {"wall_s", "started_at", "host", "git_commit", "project_version"}
 
 

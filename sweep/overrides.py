@@ -1,0 +1,124 @@
+"""Command-line overrides checked against the schema before Hydra composes them, with suggestions.
+
+Hydra rejects a misspelt key too, but its message proposes ``+key=value`` (which would add the typo) and it
+exits before a run can say anything about grids. Here each ``key=value`` is looked up in the dataclass schema
+(`sweep.config.Config`), in the config groups' files and in the selected grid's axes; an unknown one fails with
+the key, what exists nearby, and how to add a grid axis.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import types
+import typing
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from cpg.gaits import CONF_DIR
+
+from .config import Config, ConfigError, _hints
+from .grid import parse_axes
+
+GROUPS = ("gait", "grid", "cpg", "mapping", "sim", "robot", "trial")
+
+
+def _options(group: str, conf_dir: Path) -> list[str]:
+    return sorted(p.stem for p in (conf_dir / group).glob("*.yaml"))
+
+
+def schema_keys(schema: type = Config, prefix: str = "") -> list[str]:
+    """Every dotted key of the schema down to scalars (mappings with free keys end in ``.<name>``)."""
+    out = []
+    for f in dataclasses.fields(schema):
+        key = f"{prefix}{f.name}"
+        hint = _unwrap(_hints(schema)[f.name])
+        if dataclasses.is_dataclass(hint):
+            out += schema_keys(hint, key + ".")
+        else:
+            out.append(key)
+    return out
+
+
+def _unwrap(hint: Any) -> Any:
+    """X for Optional[X]; the hint itself otherwise."""
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        return args[0] if len(args) == 1 else hint
+    return hint
+
+
+def _known(key: str) -> bool:
+    node: Any = Config
+    parts = key.split(".")
+    for part in parts:
+        node = _unwrap(node)
+        if dataclasses.is_dataclass(node):
+            hints = _hints(node)
+            if part not in hints:
+                return False
+            node = hints[part]
+        elif typing.get_origin(node) is dict:
+            node = typing.get_args(node)[1]  # any name is a key of a free mapping (robot.legs.LF, ...)
+        else:
+            return False  # a scalar has no sub-keys
+        if node is Any:
+            return True
+    return True
+
+
+def _selected(group: str, argv: list[str], conf_dir: Path) -> str:
+    for arg in reversed(argv):
+        if arg.startswith(f"{group}="):
+            return arg.split("=", 1)[1]
+    defaults = yaml.safe_load((conf_dir / "config.yaml").read_text())["defaults"]
+    for item in defaults:
+        if isinstance(item, dict) and group in item:
+            return item[group]
+    return ""
+
+
+def check_overrides(argv: list[str], conf_dir: Path = CONF_DIR) -> None:
+    """Raise ConfigError for the first override naming a key, group option or grid axis that does not exist."""
+    for arg in argv:
+        if arg.startswith("-") or "=" not in arg:
+            continue
+        key, value = arg.split("=", 1)
+        if key.startswith(("+", "~", "hydra.", "hydra/")) or "@" in key:
+            continue
+        if key in GROUPS:
+            options = _options(key, conf_dir)
+            if value not in options:
+                raise ConfigError(f"{key} must be one of {', '.join(options)} (files in conf/{key}/), got {value!r}")
+            continue
+        if key.startswith("grid.axes."):
+            grid = _selected("grid", argv, conf_dir)
+            path = conf_dir / "grid" / f"{grid}.yaml"
+            axes = [a.key for a in parse_axes(yaml.safe_load(path.read_text()).get("axes") or {})]
+            axis = key[len("grid.axes.") :]
+            if axis not in axes and not any(a.startswith(axis + ".") for a in axes):
+                raise ConfigError(
+                    f"{key} is not an axis of grid {grid!r} (its axes: {', '.join(axes) or 'none'}); "
+                    f"to add one, write +{key}={value}"
+                )
+            continue
+        if not _known(key):
+            near = difflib.get_close_matches(key, schema_keys(), n=3, cutoff=0.6)
+            hint = f" (did you mean {' or '.join(near)}?)" if near else " (see conf/config.yaml and conf/<group>/)"
+            raise ConfigError(f"{key} is not a config key{hint}; got {arg!r}")
+
+
+def axis_conflicts(argv: list[str], axis_keys: list[str]) -> None:
+    """A fixed value given for a key that a grid axis sweeps would be silently replaced: refuse it."""
+    for arg in argv:
+        if "=" not in arg or arg.startswith("-"):
+            continue
+        key, value = arg.split("=", 1)
+        key = key.lstrip("+")
+        if key in axis_keys:
+            raise ConfigError(
+                f"{key}={value} would be replaced by the grid's axis over {key}: to run that value, use "
+                f"grid=none {key}={value}, or grid.axes.{key}=[{value}]"
+            )
