@@ -63,11 +63,9 @@ def bare_steps_per_s(world: World, steps: int) -> float:
     world.command(
         world.urdf_targets_from_urdf_pose(world.robot_cfg.standing_pose.hip, world.robot_cfg.standing_pose.knee)
     )
-    for _ in range(240):  # settle, as a trial does, so both measure a standing robot
-        world.step()
+    world.step_n(240)  # settle, as a trial does, so both measure a standing robot
     t0 = time.perf_counter()
-    for _ in range(steps):
-        world.step()
+    world.step_n(steps)
     return steps / (time.perf_counter() - t0)
 
 
@@ -76,18 +74,19 @@ def physics_share(cfg: dict, seed: int) -> float:
     from sweep.engine import pb
 
     inside = [0.0]
-    original = World.step
+    original = World.step_n
 
-    def step(self: World) -> None:
+    def step_n(self: World, n: int) -> None:
         t0 = time.perf_counter()
-        pb.stepSimulation(physicsClientId=self.client)
+        for _ in range(n):
+            pb.stepSimulation(physicsClientId=self.client)
         inside[0] += time.perf_counter() - t0
 
-    World.step = step
+    World.step_n = step_n
     try:
         wall, _ = _timed(lambda: run_trial(cfg, seed))
     finally:
-        World.step = original
+        World.step_n = original
     return inside[0] / wall
 
 

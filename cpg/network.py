@@ -41,10 +41,10 @@ def hopf_derivative(x, y, alpha, beta, b, mu, w_stance, w_swing, gK):
     return dx, dy
 
 
-_derivative = numba.njit(cache=True)(hopf_derivative)
+_derivative = numba.njit(cache=True, error_model="numpy")(hopf_derivative)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _step(x, y, dt, rk4, alpha, beta, b, mu, w_stance, w_swing, gK):
     if not rk4:
         dx, dy = _derivative(x, y, alpha, beta, b, mu, w_stance, w_swing, gK)
@@ -58,14 +58,14 @@ def _step(x, y, dt, rk4, alpha, beta, b, mu, w_stance, w_swing, gK):
     return (x + s * (k1x + 2.0 * k2x + 2.0 * k3x + k4x), y + s * (k1y + 2.0 * k2y + 2.0 * k3y + k4y))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _advance(x, y, dt, steps, rk4, alpha, beta, b, mu, w_stance, w_swing, gK):
     for _ in range(steps):
         x, y = _step(x, y, dt, rk4, alpha, beta, b, mu, w_stance, w_swing, gK)
     return x, y
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _rollout(x, y, dt, steps, rk4, alpha, beta, b, mu, w_stance, w_swing, gK):
     xs = np.empty((steps + 1, x.shape[0]))
     ys = np.empty((steps + 1, x.shape[0]))

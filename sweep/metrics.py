@@ -58,17 +58,14 @@ class Episode:
 
 def touchdowns(contact: np.ndarray, t: np.ndarray, min_air: int = MIN_AIR_SAMPLES) -> np.ndarray:
     """Times (s) at which a foot lands after at least ``min_air`` samples in the air."""
-    c = np.asarray(contact, dtype=bool)
-    out = []
-    air = 0
-    for i, on in enumerate(c):
-        if on:
-            if air >= min_air and i > 0:
-                out.append(t[i])
-            air = 0
-        else:
-            air += 1
-    return np.asarray(out, dtype=float)
+    on = np.flatnonzero(np.asarray(contact, dtype=bool))
+    if on.size == 0:
+        return np.zeros(0)
+    air_before = np.diff(on) - 1  # samples in the air between two samples on the ground
+    landings = on[1:][air_before >= min_air]
+    if on[0] >= min_air:  # the first contact, after a start in the air
+        landings = np.concatenate(([on[0]], landings))
+    return np.asarray(t, dtype=float)[landings]
 
 
 def episode_metrics(

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -36,14 +35,6 @@ def resolve_urdf(robot: RobotConfig) -> Path:
     if not path.is_file():
         raise ConfigError(f"robot.urdf must name an existing URDF file, got {robot.urdf!r} (looked for {path})")
     return path
-
-
-@dataclass(frozen=True)
-class BaseState:
-    """Base pose: position (m) and roll, pitch, yaw (rad, world frame)."""
-
-    pos: tuple[float, float, float]
-    rpy: tuple[float, float, float]
 
 
 class World:
@@ -109,7 +100,6 @@ class World:
         ]
         self.body_link_ids = {link("robot.body_links", name) for name in robot.body_links}
         length_link = link("robot.body_length.link", robot.body_length.link)
-        self._foot_of_link = {lk: i for i, group in enumerate(self.foot_links) for lk in group}
 
         self.driven = self.hip_joints + self.knee_joints + self.fixed_joints
         n = len(self.driven)
@@ -198,22 +188,21 @@ class World:
     def step(self) -> None:
         pb.stepSimulation(physicsClientId=self.client)
 
-    def base_state(self) -> BaseState:
-        pos, quat = pb.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
-        return BaseState(pos, pb.getEulerFromQuaternion(quat))
+    def step_n(self, n: int) -> None:
+        """``n`` physics steps."""
+        step, c = pb.stepSimulation, self.client
+        for _ in range(n):
+            step(physicsClientId=c)
 
-    def contacts(self) -> tuple[np.ndarray, bool]:
-        """Which feet touch the ground (bool array (4,), leg order) and whether a body link does."""
-        feet = np.zeros(len(LEGS), dtype=bool)
-        body = False
-        for cp in pb.getContactPoints(bodyA=self.body, bodyB=self.plane, physicsClientId=self.client):
-            lk = cp[3]
-            leg = self._foot_of_link.get(lk)
-            if leg is not None:
-                feet[leg] = True
-            if lk in self.body_link_ids:
-                body = True
-        return feet, body
+    def pose(self) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        """Base position (m) and roll, pitch, yaw (rad, world frame), as plain tuples (the control loop's read)."""
+        pos, quat = pb.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
+        return pos, pb.getEulerFromQuaternion(quat)
+
+    def contacts(self) -> tuple[list[bool], bool]:
+        """Which feet touch the ground (four bools, leg order) and whether a body link does."""
+        links = {cp[3] for cp in pb.getContactPoints(bodyA=self.body, bodyB=self.plane, physicsClientId=self.client)}
+        return [not links.isdisjoint(group) for group in self.foot_links], not links.isdisjoint(self.body_link_ids)
 
     def joint_state(self) -> tuple[list[float], float]:
         """Measured angles of the driven joints (rad, URDF space) and their mechanical power sum |tau*omega| (W)."""

@@ -59,6 +59,11 @@ class Recording:
     cpg_y: np.ndarray  # (n, 4)
 
 
+def _check_finite(pos: tuple, rpy: tuple, steps: int) -> None:
+    if not math.isfinite(sum(pos) + sum(rpy)):
+        raise FloatingPointError(f"non-finite base state at step {steps}: pos={pos}, rpy={rpy}")
+
+
 def empty_row() -> dict[str, object]:
     row: dict[str, object] = dict.fromkeys(ROW_COLUMNS, math.nan)
     row.update(status="error", error="", fell=False, fall_cause="", sim_steps=0, wall_s=0.0)
@@ -136,87 +141,89 @@ def _episode(
         hip, knee = cpg.joint_angles(*net.outputs(x, y, t), mapping)
         return quantize(world.urdf_targets(hip, knee), resolution)
 
-    t_arr = np.empty(n_run)
-    pos_arr = np.empty((n_run, 3))
-    rpy_arr = np.empty((n_run, 3))
-    feet_arr = np.zeros((n_run, 4), dtype=bool)
-    cy_arr = np.empty((n_run, 4))  # oscillator y at each sample: which half of the cycle each leg is in
-    if record:
-        tgt_arr, ang_arr = np.empty((n_run, 8)), np.empty((n_run, 8))
-        cx_arr = np.empty((n_run, 4))
-
     world.reset(tuple(trial.spawn_rpy))
     q_applied = targets_at(x, y, 0.0)  # the targets the motors hold now
-    world.command(q_applied)  # settle: the CPG held at rest at its initial state
-    pending: list[tuple[int, np.ndarray]] = []  # commands in flight (latency), (physics step due, targets)
+    world.command(q_applied)
+
+    # Settle: the CPG held at rest at its initial state; a robot that falls here fell at t = 0.
     steps = 0
-    energy = 0.0
-    tracking_sq = 0.0  # sum over samples of the squared joint errors (measured - commanded), rad^2
-    n = 0  # samples of the CPG phase
-    start_pos, start_yaw = np.zeros(3), 0.0
-    cause, fall_t = None, math.nan
-    for k in range(n_settle + n_run):
-        running = k >= n_settle
-        if running:
-            t = (k - n_settle) * control_dt
-            if k == n_settle:
-                base = world.base_state()
-                start_pos, start_yaw = np.array(base.pos), base.rpy[2]
-            q = targets_at(x, y, t)
-            if latency:
-                pending.append((steps + latency, q))
-            else:
-                q_applied = q
-                world.command(q)
-        for _ in range(every):
-            if pending and pending[0][0] <= steps:
-                q_applied = pending.pop(0)[1]
-                world.command(q_applied)
-            world.step()
-            steps += 1
-        base = world.base_state()
+    cause = None
+    for _ in range(n_settle):
+        world.step_n(every)
+        steps += every
+        pos, rpy = world.pose()
         feet, body_touching = world.contacts()
-        if not math.isfinite(sum(base.pos) + sum(base.rpy)):
-            raise FloatingPointError(f"non-finite base state at step {steps}: pos={base.pos}, rpy={base.rpy}")
-        if running:
-            angles, power = world.joint_state()
-            energy += power * control_dt
-            err = np.subtract(angles[:8], q_applied[:8])
-            tracking_sq += float(err @ err)
-            t_arr[n] = t + control_dt
-            pos_arr[n] = base.pos
-            rpy_arr[n] = base.rpy
-            feet_arr[n] = feet
-            cy_arr[n] = y
-            if record:
-                tgt_arr[n] = q[:8]
-                ang_arr[n] = angles[:8]
-                cx_arr[n] = x
-            n += 1
-            if observer is not None:
-                observer(world, t + control_dt)
-            x, y = net.advance(x, y, cpg_dt, n_cpg)
-            if trial.fault == "nan" and k == n_settle + n_run // 2:
-                x = np.full(4, np.nan)
-            if not math.isfinite(x.sum() + y.sum()):
-                raise FloatingPointError(f"non-finite CPG state at t={t + control_dt:.3f} s")
-        cause = fall_cause(base.pos[2], base.rpy[0], base.rpy[1], body_touching, limits)
+        _check_finite(pos, rpy, steps)
+        cause = fall_cause(pos[2], rpy[0], rpy[1], body_touching, limits)
         if cause is not None:
-            fall_t = max(0.0, (k + 1 - n_settle) * control_dt)
+            break
+    fall_t = 0.0 if cause is not None else math.nan
+
+    # Run: each control step commands the CPG's targets, steps the physics, then samples once.
+    samples: list[tuple] = []  # (pos, rpy, feet, y, measured angles, applied targets)
+    commanded: list[np.ndarray] = []
+    cxs: list[np.ndarray] = []
+    pending: list[tuple[int, np.ndarray]] = []  # commands in flight (latency): (physics step due, targets)
+    energy = 0.0
+    start_pos = world.pose()  # (position, rpy) when the CPG starts
+    for k in range(n_run if cause is None else 0):
+        t = k * control_dt
+        q = targets_at(x, y, t)
+        if latency:
+            pending.append((steps + latency, q))
+            for _ in range(every):
+                if pending[0][0] <= steps:
+                    q_applied = pending.pop(0)[1]
+                    world.command(q_applied)
+                world.step_n(1)
+                steps += 1
+        else:
+            q_applied = q
+            world.command(q)
+            world.step_n(every)
+            steps += every
+        pos, rpy = world.pose()
+        feet, body_touching = world.contacts()
+        _check_finite(pos, rpy, steps)
+        angles, power = world.joint_state()
+        energy += power * control_dt
+        samples.append((pos, rpy, feet, y, angles, q_applied))
+        if record:
+            commanded.append(q)
+            cxs.append(x)
+        if observer is not None:
+            observer(world, t + control_dt)
+        x, y = net.advance(x, y, cpg_dt, n_cpg)
+        if trial.fault == "nan" and k == n_run // 2:
+            x = np.full(4, np.nan)
+        if not math.isfinite(float(x @ y)):  # NaN or inf anywhere in the state reaches the product
+            raise FloatingPointError(f"non-finite CPG state at t={t + control_dt:.3f} s")
+        cause = fall_cause(pos[2], rpy[0], rpy[1], body_touching, limits)
+        if cause is not None:
+            fall_t = t + control_dt
             break
 
+    n = len(samples)
+    cols = list(zip(*samples, strict=True)) if n else [()] * 6
+    t_arr = (np.arange(n) + 1) * control_dt
+    pos_arr = np.array(cols[0], dtype=float).reshape(n, 3)
+    rpy_arr = np.array(cols[1], dtype=float).reshape(n, 3)
+    feet_arr = np.array(cols[2], dtype=bool).reshape(n, 4)
+    cy_arr = np.array(cols[3], dtype=float).reshape(n, 4)
+    ang_arr = np.array(cols[4], dtype=float).reshape(n, -1)[:, :8] if n else np.empty((0, 8))
+    applied = np.array(cols[5], dtype=float).reshape(n, -1)[:, :8] if n else np.empty((0, 8))
     ep = Episode(
-        t=t_arr[:n],
-        pos=pos_arr[:n],
-        rpy=rpy_arr[:n],
-        feet=feet_arr[:n],
-        cpg_y=cy_arr[:n],
-        start_pos=start_pos,
-        start_yaw=start_yaw,
+        t=t_arr,
+        pos=pos_arr,
+        rpy=rpy_arr,
+        feet=feet_arr,
+        cpg_y=cy_arr,
+        start_pos=np.array(start_pos[0]),
+        start_yaw=start_pos[1][2],
         energy_j=energy,
     )
     row.update(episode_metrics(ep, robot.nominal_height_m, world.body_length_m, world.mass_kg, sim.gravity))
-    row["tracking_rms_rad"] = math.sqrt(tracking_sq / (8 * n)) if n else math.nan
+    row["tracking_rms_rad"] = float(np.sqrt(np.mean((ang_arr - applied) ** 2))) if n else math.nan
     fell = cause is not None
     row.update(
         status="fell" if fell else "ok",
@@ -229,14 +236,14 @@ def _episode(
     if not record:
         return None
     return Recording(
-        t=t_arr[:n],
-        pos=pos_arr[:n],
-        rpy=rpy_arr[:n],
-        feet=feet_arr[:n],
-        targets=tgt_arr[:n],
-        angles=ang_arr[:n],
-        cpg_x=cx_arr[:n],
-        cpg_y=cy_arr[:n],
+        t=t_arr,
+        pos=pos_arr,
+        rpy=rpy_arr,
+        feet=feet_arr,
+        targets=np.array(commanded, dtype=float).reshape(n, -1)[:, :8],
+        angles=ang_arr,
+        cpg_x=np.array(cxs, dtype=float).reshape(n, 4),
+        cpg_y=cy_arr,
     )
 
 

@@ -186,3 +186,14 @@ def test_show_without_a_display_says_it_needs_one(monkeypatch, capsys):
     assert show.main(["cpg.omega_stance=4"]) == 2
     err = capsys.readouterr().err
     assert "needs a display" in err and "make video" in err
+
+
+def test_touchdowns_need_a_real_lift_off_before_they_count():
+    from sweep.metrics import touchdowns
+
+    t = np.arange(12) * 0.1
+    contact = np.array([0, 0, 1, 1, 0, 1, 1, 0, 0, 0, 1, 1], dtype=bool)  # a one-sample chatter at index 4
+    np.testing.assert_allclose(touchdowns(contact, t, min_air=2), [0.2, 1.0])
+    np.testing.assert_allclose(touchdowns(contact, t, min_air=1), [0.2, 0.5, 1.0])
+    assert touchdowns(np.zeros(5, dtype=bool), t[:5]).size == 0
+    assert touchdowns(np.ones(5, dtype=bool), t[:5]).size == 0  # on the ground throughout: no landing
