@@ -15,7 +15,7 @@ from pathlib import Path
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from .config import BACKENDS, ConfigError, trial_spec
+from .config import BACKENDS, ConfigError, trial_config
 from .grid import Axis, Cell, Task, parse_axes, tasks
 from .overrides import axis_conflicts
 from .runner import TrialRunner, backend
@@ -44,10 +44,9 @@ def check(cfg: DictConfig) -> Plan:
     axes, cells, task_list = tasks(cfg)
     seen = set()
     for cell in cells:
-        spec = trial_spec(cell.config)
-        key = world_key(spec.robot, spec.sim)
+        key = world_key(cell.spec.robot, cell.spec.sim)
         if key not in seen:  # joint and link names, URDF path: checked by building the world once
-            World(spec.robot, spec.sim).close()
+            World(cell.spec.robot, cell.spec.sim).close()
             seen.add(key)
     plan = Plan(axes, cells, task_list)
     for cell in cells:
@@ -85,8 +84,8 @@ def check_same_experiment(cfg: DictConfig, plan: Plan, run_dir: Path) -> None:
         return
     old_cfg = OmegaConf.load(saved)
     axes = {a.key for a in plan.axes} | {a.key for a in parse_axes(old_cfg.grid.axes)}
-    new, _ = config_columns(cfg)
-    old, _ = config_columns(old_cfg)
+    new, _ = config_columns(trial_config(cfg))
+    old, _ = config_columns(trial_config(old_cfg))
     differ = sorted(k for k in set(new) | set(old) if k not in axes and new.get(k) != old.get(k))
     if differ:
         shown = ", ".join(f"{k}: {old.get(k)!r} there, {new.get(k)!r} now" for k in differ[:3])
@@ -132,8 +131,8 @@ def run_sweep(cfg: DictConfig, run_dir: Path | str, overrides: list[str] = ()) -
                     **row,
                     **prov,
                     "cell_key": task.cell_key,
-                    "gait": cell.config.gait.name,
-                    "robot": cell.config.robot.name,
+                    "gait": cell.spec.gait,
+                    "robot": cell.spec.robot.name,
                     "seed": task.seed,
                     "seed_index": task.seed_index,
                 }

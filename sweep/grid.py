@@ -18,7 +18,16 @@ from typing import Any
 from omegaconf import DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from .config import TRIAL_GROUPS, ConfigError, config_hash, derive_seed, trial_config, trial_key, trial_spec
+from .config import (
+    TRIAL_GROUPS,
+    ConfigError,
+    TrialSpec,
+    config_hash,
+    derive_seed,
+    trial_config,
+    trial_key,
+    trial_spec,
+)
 
 RANGE_KEYS = frozenset({"start", "stop", "step"})
 MAX_TRIALS = 1_000_000
@@ -34,8 +43,9 @@ class Axis:
 class Cell:
     index: int
     values: dict[str, Any]  # axis key -> value of this cell
-    config: DictConfig  # the full config with this cell's values
+    config: dict[str, Any]  # the cell's trial config (the groups in TRIAL_GROUPS), plain data
     key: str  # stable hash of the cell's trial config
+    spec: TrialSpec  # the same, typed and checked
 
 
 @dataclass(frozen=True)
@@ -123,25 +133,45 @@ def set_key(cfg: DictConfig, key: str, value: Any) -> None:
         raise ConfigError(f"grid.axes.{key}: value {value!r}: {str(exc).splitlines()[0]}") from None
 
 
+def set_value(trial_cfg: dict[str, Any], key: str, value: Any) -> None:
+    """Set the dotted key ``key`` of a plain trial config to ``value``; ConfigError unless it names a scalar key.
+
+    The value's type and range are checked afterwards, with the whole cell, by :func:`sweep.config.trial_spec`.
+    """
+    group, _, rest = key.partition(".")
+    if group not in TRIAL_GROUPS or not rest:
+        raise ConfigError(f"grid.axes.{key} must be a key inside one of {', '.join(TRIAL_GROUPS)}, got {key!r}")
+    node = trial_cfg[group]
+    *path, leaf = rest.split(".")
+    for part in path:
+        node = node.get(part) if isinstance(node, dict) else None
+    if not isinstance(node, dict) or leaf not in node:
+        raise ConfigError(f"grid.axes.{key} must name an existing config key, got {key!r} (no such key)")
+    if isinstance(node[leaf], (dict, list)):
+        raise ConfigError(f"grid.axes.{key} must name a scalar config key, got a {type(node[leaf]).__name__}")
+    node[leaf] = value
+
+
 def cells(cfg: DictConfig) -> tuple[list[Axis], list[Cell]]:
     """The grid's axes and its cells, each with a checked config (ConfigError naming the key otherwise)."""
     axes = parse_axes(cfg.grid.axes)
-    trial_spec(cfg)  # every fixed value is checked too, even one that an axis then replaces
+    base = trial_config(cfg)
+    trial_spec(base)  # every fixed value is checked too, even one that an axis then replaces
     keys = [a.key for a in axes]
     if len(set(keys)) != len(keys):
         raise ConfigError(f"grid.axes must name each key once, got {keys}")
     out = []
     for i, combo in enumerate(itertools.product(*(a.values for a in axes))):
-        cell_cfg = copy.deepcopy(cfg)
+        cell_cfg = copy.deepcopy(base)
         values = dict(zip(keys, combo, strict=True))
-        for key, value in values.items():
-            set_key(cell_cfg, key, value)
+        where = ", ".join(f"{k}={v!r}" for k, v in values.items())
         try:
-            trial_spec(cell_cfg)
+            for key, value in values.items():
+                set_value(cell_cfg, key, value)
+            spec = trial_spec(cell_cfg)
         except ConfigError as exc:
-            where = ", ".join(f"{k}={v!r}" for k, v in values.items())
             raise ConfigError(f"{exc} (in grid cell {where})" if where else str(exc)) from None
-        out.append(Cell(i, values, cell_cfg, config_hash(trial_config(cell_cfg))))
+        out.append(Cell(i, values, cell_cfg, config_hash(cell_cfg), spec))
     return axes, out
 
 
@@ -155,8 +185,7 @@ def tasks(cfg: DictConfig) -> tuple[list[Axis], list[Cell], list[Task]]:
         raise ConfigError(f"grid must have at most {MAX_TRIALS} trials, got {len(cell_list) * seeds}")
     out = []
     for cell in cell_list:
-        tc = trial_config(cell.config)
         for s in range(seeds):
             seed = derive_seed(cell.key, s)
-            out.append(Task(trial_key(tc, seed), cell.key, cell.index, s, seed, tc))
+            out.append(Task(trial_key(cell.config, seed), cell.key, cell.index, s, seed, cell.config))
     return axes, cell_list, out

@@ -8,8 +8,11 @@ between compaction and clean-up loses nothing and doubles nothing.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
+import types
+import typing
 import uuid
 from pathlib import Path
 from typing import Any
@@ -17,10 +20,8 @@ from typing import Any
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
-from omegaconf import DictConfig, ListConfig, OmegaConf
-from omegaconf.nodes import BooleanNode, FloatNode, IntegerNode, StringNode
 
-from .config import TRIAL_GROUPS
+from .config import TRIAL_GROUPS, Config
 from .metrics import METRIC_COLUMNS
 
 CONFIG_NAME = "config.yaml"
@@ -57,48 +58,63 @@ PROVENANCE_COLUMNS: dict[str, pa.DataType] = {
 }
 
 
-def _leaf_type(node: Any, value: Any) -> pa.DataType:
-    if isinstance(node, BooleanNode) or isinstance(value, bool):
+def _arrow_type(hint: Any, value: Any) -> pa.DataType:
+    if hint is bool:
         return pa.bool_()
-    if isinstance(node, IntegerNode) or (isinstance(value, int) and not isinstance(node, FloatNode)):
+    if hint is int:
         return pa.int64()
-    if isinstance(node, FloatNode) or isinstance(value, float):
+    if hint is float:
         return pa.float64()
-    if isinstance(node, StringNode) or isinstance(value, str):
+    if hint is str:
         return pa.string()
+    if isinstance(value, bool):  # a free (Any) value: by what it holds
+        return pa.bool_()
+    if isinstance(value, int):
+        return pa.int64()
+    if isinstance(value, float):
+        return pa.float64()
     return pa.string()
 
 
-def config_columns(cfg: DictConfig) -> tuple[dict[str, Any], dict[str, pa.DataType]]:
-    """Every parameter of the trial groups as a column named by its dotted key, with its Arrow type.
+def _optional_inner(hint: Any) -> Any:
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        if len(args) == 1:
+            return args[0]
+    return hint
 
-    Lists (the coupling matrix, spawn angles, link names) are stored as JSON text.
+
+def config_columns(trial_cfg: dict[str, Any]) -> tuple[dict[str, Any], dict[str, pa.DataType]]:
+    """Every parameter of a plain trial config as a column named by its dotted key, with its Arrow type.
+
+    Types come from the schema (so a null has the type it would have); lists (the coupling matrix, spawn angles,
+    link names) are stored as JSON text.
     """
     values: dict[str, Any] = {}
-    types: dict[str, pa.DataType] = {}
+    types_: dict[str, pa.DataType] = {}
 
-    def walk(prefix: str, node: DictConfig) -> None:
-        for k in node:
-            child = node._get_node(k)
-            key = f"{prefix}.{k}"
-            if isinstance(child, DictConfig):
-                if child._is_none():
-                    values[key], types[key] = None, pa.string()
-                else:
-                    walk(key, child)
-            elif isinstance(child, ListConfig):
-                values[key] = json.dumps(OmegaConf.to_container(child, resolve=True))
-                types[key] = pa.string()
-            else:
-                value = child._value()
-                types[key] = _leaf_type(child, value)
-                values[key] = None if value is None else value
-                if types[key] == pa.float64() and value is not None:
-                    values[key] = float(value)
+    def walk(key: str, value: Any, hint: Any) -> None:
+        hint = _optional_inner(hint)
+        if dataclasses.is_dataclass(hint) and isinstance(value, dict):
+            field_hints = typing.get_type_hints(hint)
+            for name, v in value.items():
+                walk(f"{key}.{name}", v, field_hints.get(name, Any))
+        elif typing.get_origin(hint) is dict and isinstance(value, dict):
+            inner = typing.get_args(hint)[1]
+            for name, v in value.items():
+                walk(f"{key}.{name}", v, inner)
+        elif isinstance(value, (list, tuple)) or typing.get_origin(hint) is list:
+            values[key], types_[key] = (None if value is None else json.dumps(value)), pa.string()
+        elif dataclasses.is_dataclass(hint):  # a null section (robot.firmware on the Laikago)
+            values[key], types_[key] = None, pa.string()
+        else:
+            types_[key] = _arrow_type(hint, value)
+            values[key] = float(value) if types_[key] == pa.float64() and value is not None else value
 
+    schema_hints = typing.get_type_hints(Config)
     for group in TRIAL_GROUPS:
-        walk(group, cfg[group])
-    return values, types
+        walk(group, trial_cfg[group], schema_hints[group])
+    return values, types_
 
 
 def run_schema(config_types: dict[str, pa.DataType]) -> pa.Schema:

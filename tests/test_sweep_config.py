@@ -24,9 +24,9 @@ def test_omega_grid_is_the_papers_36_cells_at_table1():
         (a, b) for a in OMEGAS for b in OMEGAS
     }
     c = cell_list[7]
-    assert c.config.cpg.omega_stance == c.values["cpg.omega_stance"]
-    assert (c.config.cpg.alpha, c.config.cpg.beta, c.config.cpg.b, c.config.cpg.gamma) == (20, 20, 100, 5)
-    assert c.config.cpg.omega_scale == 6 and c.config.mapping.hip_base == 0.3
+    assert c.config["cpg"]["omega_stance"] == c.values["cpg.omega_stance"] == c.spec.hopf.omega_stance
+    assert (c.spec.hopf.alpha, c.spec.hopf.beta, c.spec.hopf.b, c.spec.hopf.gamma) == (20, 20, 100, 5)
+    assert c.spec.hopf.omega_scale == 6 and c.spec.mapping.hip_base == 0.3
     assert len({c.key for c in cell_list}) == 36
 
 
@@ -39,7 +39,7 @@ def test_gains_grid_adds_the_mapping_gains():
 def test_none_grid_is_one_point_and_takes_overrides():
     axes, cell_list = cells(compose_config(["grid=none", "cpg.omega_stance=4", "cpg.omega_swing=2.5"]))
     assert axes == [] and len(cell_list) == 1
-    assert cell_list[0].config.cpg.omega_swing == 2.5
+    assert cell_list[0].spec.hopf.omega_swing == 2.5
 
 
 def test_axes_can_be_overridden_from_the_command_line():
@@ -49,7 +49,7 @@ def test_axes_can_be_overridden_from_the_command_line():
     assert len(c) == 3 * 6
     axes, c = cells(compose_config(["+grid.axes.mapping.hip_range=[0.2,0.3]"]))
     assert axes[-1].key == "mapping.hip_range" and len(c) == 72
-    assert {x.config.mapping.hip_range for x in c} == {0.2, 0.3}
+    assert {x.spec.mapping.hip_range for x in c} == {0.2, 0.3}
 
 
 def test_seeds_per_cell_are_derived_from_cell_and_index_and_repeat():
@@ -89,7 +89,7 @@ def test_range_includes_stop_without_float_drift():
             r"grid\.axes\.cpg\.omega_stance\.step must be > 0, got 0",
         ),
         (["grid.axes.cpg.omega_stance=[]"], r"grid\.axes\.cpg\.omega_stance must list at least one value"),
-        (["+grid.axes.mapping.hip_range=[a,b]"], r"grid\.axes\.mapping\.hip_range: value 'a'"),
+        (["+grid.axes.mapping.hip_range=[a,b]"], r"mapping\.hip_range must be a number, got 'a' \(in grid cell"),
     ],
 )
 def test_bad_values_are_rejected_before_any_trial(overrides, message):
