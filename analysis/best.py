@@ -18,7 +18,7 @@ from pathlib import Path
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from sweep.config import HYDRA_RUN, StabilityConfig, config_hash, trial_config
+from sweep.config import HYDRA_RUN, StabilityConfig, cell_key, trial_config
 from sweep.grid import set_key
 from sweep.shell import python_command
 
@@ -124,7 +124,7 @@ def write_best(run: Run, limits: StabilityConfig) -> tuple[Path, Choice]:
     choice = select_best(run.results, run.axis_keys, limits)
     cfg = best_config(run.config, choice.values)
     expected = choice.cell_key
-    if config_hash(trial_config(cfg)) != expected:  # best.yaml must rerun exactly the chosen cell
+    if cell_key(trial_config(cfg)) != expected:  # best.yaml must rerun exactly the chosen cell
         raise RunError(f"internal: best.yaml would not reproduce cell {expected}")
     path = run.path / BEST_NAME
     tmp = path.with_name(f".{BEST_NAME}.tmp")

@@ -74,19 +74,18 @@ def physics_share(cfg: dict, seed: int) -> float:
     from sweep.engine import pb
 
     inside = [0.0]
-    original = World.step_n
+    original = pb.stepSimulation
 
-    def step_n(self: World, n: int) -> None:
+    def timed_step(**kwargs) -> None:
         t0 = time.perf_counter()
-        for _ in range(n):
-            pb.stepSimulation(physicsClientId=self.client)
+        original(**kwargs)
         inside[0] += time.perf_counter() - t0
 
-    World.step_n = step_n
+    pb.stepSimulation = timed_step
     try:
         wall, _ = _timed(lambda: run_trial(cfg, seed))
     finally:
-        World.step_n = original
+        pb.stepSimulation = original
     return inside[0] / wall
 
 

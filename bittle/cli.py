@@ -41,7 +41,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--duration", type=float, default=10.0, metavar="S", help="seconds of gait (default 10)")
     r.add_argument("--rate", type=float, default=50.0, metavar="HZ", help="frames per second (default 50)")
     r.add_argument(
-        "--ramp", type=float, default=2.0, metavar="S", help="amplitude ramp-in from the stand, s (default 2)"
+        "--ramp",
+        type=float,
+        default=None,
+        metavar="S",
+        help="amplitude ramp-in from the stand, s (default: the config's cpg.ramp_s if set, else 2)",
     )
     r.add_argument(
         "--ack",
@@ -51,7 +55,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--dry-run", type=Path, metavar="FILE", help="no robot: write every frame with its time to FILE")
     r.add_argument("--list-ports", action="store_true", help="list serial ports, with a hint for this OS")
-    r.add_argument("--seed", type=int, default=0, metavar="N", help="initial CPG state (default 0)")
+    r.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        metavar="N",
+        help="initial CPG state (default: the seed of the sweep's first trial of this cell, so the frames are its)",
+    )
     r.add_argument("--allow-clamp", action="store_true", help="send angles clamped by more than 3 deg to the limits")
     p = sub.add_parser("pose", help="send one posture after the handshake (checks the link)")
     p.add_argument("name", choices=POSES)
@@ -153,8 +163,11 @@ def main(
     """Parse ``argv`` and run; the exit status. ``timing`` and ``on_tick`` are for tests."""
     args = build_parser().parse_args(argv)
     if threading.current_thread() is threading.main_thread():
-        # `kill` (SIGTERM) ends a run like Ctrl-C does: through the session's exit, which rests the robot
-        signal.signal(signal.SIGTERM, _terminate_as_interrupt)
+        # `kill` (SIGTERM) and a closed terminal (SIGHUP) end a run like Ctrl-C does: through the session's
+        # exit, which rests the robot
+        for name in ("SIGTERM", "SIGHUP"):
+            if hasattr(signal, name):
+                signal.signal(getattr(signal, name), _terminate_as_interrupt)
     if args.command == "replay":
         return replay(args, timing, on_tick)
     return pose(args, timing)

@@ -22,7 +22,16 @@ from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 import cpg
-from sweep.config import TRIAL_GROUPS, ConfigError, RobotConfig, TrialSpec, compose_config, config_hash, trial_spec
+from sweep.config import (
+    TRIAL_GROUPS,
+    ConfigError,
+    RobotConfig,
+    TrialSpec,
+    cell_key,
+    compose_config,
+    derive_seed,
+    trial_spec,
+)
 from sweep.robot import JointConversion
 
 from .convert import ClampTracker, FirmwareMap, JointClamp
@@ -117,10 +126,27 @@ def load_config(path: Path | str) -> dict:
         raise ConfigError(f"{path}: {exc}") from None
 
 
+DEFAULT_RAMP_S = 2.0
+"""s of amplitude ramp-in when neither the command line nor the config sets one: start from a stand."""
+
+
 def make_plan(
-    config: dict, rate_hz: float = 50.0, duration_s: float = 10.0, ramp_s: float = 2.0, seed: int = 0
+    config: dict,
+    rate_hz: float = 50.0,
+    duration_s: float = 10.0,
+    ramp_s: float | None = None,
+    seed: int | None = None,
 ) -> ReplayPlan:
-    """Check a config and the replay's settings; ConfigError naming what is wrong."""
+    """Check a config and the replay's settings; ConfigError naming what is wrong.
+
+    ``ramp_s`` defaults to the config's ``cpg.ramp_s`` (when > 0, as the Bittle's is) else DEFAULT_RAMP_S;
+    ``seed`` to the seed of the sweep's first trial of this cell: then frame k is that trial's control step k.
+    """
+    if seed is None:
+        seed = derive_seed(cell_key(config), 0)
+    if ramp_s is None:
+        configured = float(config.get("cpg", {}).get("ramp_s") or 0.0)
+        ramp_s = configured if configured > 0 else DEFAULT_RAMP_S
     if not (math.isfinite(rate_hz) and 0 < rate_hz <= MAX_RATE_HZ):
         raise ConfigError(f"--rate must be in (0, {MAX_RATE_HZ:g}] Hz, got {rate_hz!r}")
     if not (math.isfinite(duration_s) and duration_s > 0):
@@ -145,7 +171,7 @@ def make_plan(
         seed=seed,
         config_ramp_s=spec.hopf.ramp_s,
         tuned_on=tuned_on,
-        config_key=config_hash(config),
+        config_key=cell_key(config),
     )
 
 

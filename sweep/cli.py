@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import shutil
 import sys
 from pathlib import Path
 
@@ -56,10 +55,23 @@ def resume_argv(argv: list[str]) -> list[str]:
     return [*(a for a in argv if not a.startswith("hydra.run.dir=")), f"hydra.run.dir={run}"]
 
 
+HYDRA_FILES = {"config.yaml", "hydra.yaml", "overrides.yaml"}
+
+
 def _drop_empty_run_dir(run_dir: Path) -> None:
-    """A run refused before its first trial leaves no folder behind (only Hydra's own files were in it)."""
-    if run_dir.is_dir() and not (run_dir / "results").exists():
-        shutil.rmtree(run_dir, ignore_errors=True)
+    """A run refused before its first trial leaves no folder behind, if Hydra's own files are all it holds.
+
+    Anything else in it (a user's folder passed as hydra.run.dir, an earlier run) is left untouched.
+    """
+    if not run_dir.is_dir() or {p.name for p in run_dir.iterdir()} != {".hydra"}:
+        return
+    hydra_dir = run_dir / ".hydra"
+    if not hydra_dir.is_dir() or not {p.name for p in hydra_dir.iterdir()} <= HYDRA_FILES:
+        return
+    for p in hydra_dir.iterdir():
+        p.unlink()
+    hydra_dir.rmdir()
+    run_dir.rmdir()
 
 
 def report_single_cell(run_dir: Path) -> str:

@@ -345,6 +345,8 @@ def _convert(value: Any, hint: Any, key: str) -> Any:
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             _fail(key, "a number", value)
+        if not math.isfinite(value):
+            _fail(key, "a finite number", value)
         return float(value)
     if hint is int:
         if isinstance(value, bool) or not isinstance(value, int):
@@ -369,6 +371,7 @@ def trial_spec(cfg: DictConfig | dict) -> TrialSpec:
         K = cpg.validate_coupling(gait.coupling, source=f"gait.coupling (gait {gait.name!r})")
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
+    _check_gait_name(gait.name, K)
     c = _typed(cfg["cpg"], CpgConfig, "cpg")
     try:
         hopf = cpg.HopfParams(**{f.name: getattr(c, f.name) for f in dataclasses.fields(cpg.HopfParams)})
@@ -414,6 +417,9 @@ def trial_spec(cfg: DictConfig | dict) -> TrialSpec:
         )
     control_dt = sim.dt * sim.control_every
     n_cpg = steps_per("control period (sim.dt * sim.control_every)", control_dt, "cpg.dt", c.dt)
+    if trial.settle_s > 0:
+        steps_per("trial.settle_s", trial.settle_s, "control period (sim.dt * sim.control_every)", control_dt)
+    steps_per("trial.duration_s", trial.duration_s, "control period (sim.dt * sim.control_every)", control_dt)
     if robot.motor.latency_s > 0:
         steps_per("robot.motor.latency_s", robot.motor.latency_s, "sim.dt", sim.dt)
     return TrialSpec(
@@ -430,6 +436,15 @@ def trial_spec(cfg: DictConfig | dict) -> TrialSpec:
         cpg_steps_per_control=n_cpg,
         control_dt=control_dt,
     )
+
+
+def _check_gait_name(name: str, K: np.ndarray) -> None:
+    """A gait named after a file in conf/gait must have that file's matrix: the name labels results."""
+    if name in cpg.available_gaits() and not np.array_equal(cpg.coupling_matrix(name), K):
+        raise ConfigError(
+            f"gait.name must match gait.coupling: {name!r} names conf/gait/{name}.yaml, whose matrix differs "
+            "(choose the gait with gait=<name>, or give a new gait its own name)"
+        )
 
 
 def _check_robot(robot: RobotConfig) -> None:
@@ -488,9 +503,36 @@ def config_hash(data: Any, length: int = 16) -> str:
     return hashlib.sha256(_canonical(data).encode()).hexdigest()[:length]
 
 
-def trial_key(trial_cfg: dict[str, Any], seed: int) -> str:
-    """Stable key of one trial: the hash of its trial config and its seed."""
-    return config_hash({"config": trial_cfg, "seed": int(seed)})
+NOT_IN_KEYS = ("trial.record", "robot.firmware", "robot.body_length.definition")
+"""Trial parameters that do not change what is simulated (what is kept, the replay's firmware map, a label)."""
+
+
+def physical_config(trial_cfg: dict[str, Any]) -> dict[str, Any]:
+    """The trial config without NOT_IN_KEYS: what decides the simulation."""
+    out = {g: dict(v) if isinstance(v, dict) else v for g, v in trial_cfg.items()}
+    for dotted in NOT_IN_KEYS:
+        group, _, rest = dotted.partition(".")
+        node = out.get(group)
+        *path, leaf = rest.split(".")
+        for part in path:  # copy along the path so that the caller's dicts stay as they are
+            if not isinstance(node, dict) or not isinstance(node.get(part), dict):
+                node = None
+                break
+            node[part] = dict(node[part])
+            node = node[part]
+        if isinstance(node, dict):
+            node.pop(leaf, None)
+    return out
+
+
+def cell_key(trial_cfg: dict[str, Any]) -> str:
+    """Stable key of a grid cell: the hash of its physical config (seeds derive from it)."""
+    return config_hash(physical_config(trial_cfg))
+
+
+def trial_key(trial_cfg: dict[str, Any], seed: int, model: str = "") -> str:
+    """Stable key of one trial: its physical config, its seed and the model's fingerprint (URDF, engine)."""
+    return config_hash({"config": physical_config(trial_cfg), "seed": int(seed), "model": model})
 
 
 def derive_seed(cell_key: str, seed_index: int) -> int:

@@ -22,12 +22,13 @@ from .config import (
     TRIAL_GROUPS,
     ConfigError,
     TrialSpec,
-    config_hash,
+    cell_key,
     derive_seed,
     trial_config,
     trial_key,
     trial_spec,
 )
+from .robot import model_fingerprint
 
 RANGE_KEYS = frozenset({"start", "stop", "step"})
 MAX_TRIALS = 1_000_000
@@ -171,7 +172,7 @@ def cells(cfg: DictConfig) -> tuple[list[Axis], list[Cell]]:
             spec = trial_spec(cell_cfg)
         except ConfigError as exc:
             raise ConfigError(f"{exc} (in grid cell {where})" if where else str(exc)) from None
-        out.append(Cell(i, values, cell_cfg, config_hash(cell_cfg), spec))
+        out.append(Cell(i, values, cell_cfg, cell_key(cell_cfg), spec))
     return axes, out
 
 
@@ -185,7 +186,8 @@ def tasks(cfg: DictConfig) -> tuple[list[Axis], list[Cell], list[Task]]:
         raise ConfigError(f"grid must have at most {MAX_TRIALS} trials, got {len(cell_list) * seeds}")
     out = []
     for cell in cell_list:
+        model = model_fingerprint(cell.spec.robot)  # ConfigError if the URDF is missing
         for s in range(seeds):
             seed = derive_seed(cell.key, s)
-            out.append(Task(trial_key(cell.config, seed), cell.key, cell.index, s, seed, cell.config))
+            out.append(Task(trial_key(cell.config, seed, model), cell.key, cell.index, s, seed, cell.config))
     return axes, cell_list, out

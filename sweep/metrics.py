@@ -16,7 +16,7 @@ MIN_AIR_SAMPLES = 2
 MIN_COT_DISTANCE_M = 0.05
 """Cost of transport is reported only past this forward distance (it diverges as the distance goes to 0)."""
 GAIT_SKIP_S = 1.0
-"""Seconds after the CPG starts that stride and phase measurements skip (oscillator transient)."""
+"""Seconds after the CPG starts that gait statistics skip at least (oscillator transient)."""
 
 METRIC_COLUMNS = (
     "distance_m",
@@ -69,9 +69,17 @@ def touchdowns(contact: np.ndarray, t: np.ndarray, min_air: int = MIN_AIR_SAMPLE
 
 
 def episode_metrics(
-    ep: Episode, nominal_height_m: float, body_length_m: float, mass_kg: float, gravity: float
+    ep: Episode,
+    nominal_height_m: float,
+    body_length_m: float,
+    mass_kg: float,
+    gravity: float,
+    skip_s: float = GAIT_SKIP_S,
 ) -> dict[str, float]:
-    """The trial's gait metrics (see METRIC_COLUMNS); NaN where a metric is undefined (e.g. no strides)."""
+    """The trial's gait metrics (see METRIC_COLUMNS); NaN where a metric is undefined (e.g. no strides).
+
+    Duty factors, contact shares, stride and phase lags use samples from ``skip_s`` on (s since the CPG started).
+    """
     n = len(ep.t)
     out = dict.fromkeys(METRIC_COLUMNS, math.nan)
     if n == 0:
@@ -81,7 +89,8 @@ def episode_metrics(
     normal = np.array([-heading[1], heading[0]])
     d = ep.pos[:, :2] - ep.start_pos[:2]
     forward, lateral = d @ heading, d @ normal
-    yaw = np.arctan2(np.sin(ep.rpy[:, 2] - ep.start_yaw), np.cos(ep.rpy[:, 2] - ep.start_yaw))
+    # heading change since the start, unwrapped: a robot that turns a full circle has turned 2 pi, not 0
+    yaw = np.unwrap(np.concatenate(([ep.start_yaw], ep.rpy[:, 2])))[1:] - ep.start_yaw
     walked = float(ep.t[-1])
     distance = float(forward[-1])
     speed = distance / walked if walked > 0 else 0.0
@@ -100,11 +109,14 @@ def episode_metrics(
         energy_j=float(ep.energy_j),
         walked_s=walked,
     )
+    # Gait statistics skip the first skip_s (the oscillators' transient, and the amplitude ramp if any).
+    keep = ep.t >= skip_s
+    if not keep.any():
+        keep = np.ones(n, dtype=bool)
     for i, leg in enumerate(LEGS):
-        out[f"duty_{leg}"] = float(np.mean(ep.feet[:, i]))
+        out[f"duty_{leg}"] = float(np.mean(ep.feet[keep, i]))
     # Which half of the oscillation the feet are really on the ground in (all legs pooled). Under equation (3)
     # the "stance" frequency runs while y > 0, which is also when equation (5) lifts the knee.
-    keep = ep.t >= GAIT_SKIP_S
     named_stance = ep.cpg_y[keep] > 0
     feet = ep.feet[keep]
     if named_stance.any():

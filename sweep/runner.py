@@ -134,13 +134,16 @@ class TrialRunner:
                 dispatched.add(task.key)
                 yield delayed(trial_entry)(task)
 
-        n_jobs = n_jobs or self.n_jobs
-        timeout = None if n_jobs == 1 else self.timeout_s  # n_jobs=1 runs in this process: no timeout there
-        par = Parallel(n_jobs=n_jobs, return_as="generator_unordered", timeout=timeout, batch_size=1)
+        par = Parallel(
+            n_jobs=n_jobs or self.n_jobs, return_as="generator_unordered", timeout=self.timeout_s, batch_size=1
+        )
         return par(feed())
 
     def run(self, tasks: list[Task]) -> Iterator[dict]:
         lost = _worker_lost_errors()
+        if self.n_jobs == 1 and self.client is None:
+            yield from self._one_worker(tasks, lost)
+            return
         remaining = list(tasks)
         while remaining:
             dispatched: set[str] = set()
@@ -158,6 +161,22 @@ class TrialRunner:
             for task in suspects:
                 yield self._alone(task, reason, lost)
 
+    def _one_worker(self, tasks: list[Task], lost: tuple[type[BaseException], ...]) -> Iterator[dict]:
+        """n_jobs=1: one trial at a time in one worker process (joblib's loky executor), not in this process.
+
+        joblib runs n_jobs=1 in the calling process, where a trial that kills its process would end the sweep,
+        and every resume after it. Here such a trial is an error row and a fresh worker takes the next one.
+        """
+        from joblib.externals.loky import get_reusable_executor
+
+        for task in tasks:
+            try:
+                future = get_reusable_executor(max_workers=1).submit(trial_entry, task)
+                yield future.result(timeout=self.timeout_s)
+            except lost as exc:
+                self.lost_workers += 1
+                yield lost_row(task, f"{type(exc).__name__} (one trial at a time, n_jobs=1)")
+
     def _alone(self, task: Task, reason: str, lost: tuple[type[BaseException], ...]) -> dict:
         """Rerun one suspect by itself in a worker: its own row, or an error row if it breaks its worker again.
 
@@ -170,4 +189,4 @@ class TrialRunner:
             return list(self._parallel([task], set(), n_jobs=2))[0]
         except lost as exc:
             self.lost_workers += 1
-            return lost_row(task, f"{type(exc).__name__} (first seen as {reason})")
+            return lost_row(task, f"{type(exc).__name__} ({reason})")

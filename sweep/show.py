@@ -9,7 +9,7 @@ import os
 import sys
 import time
 
-from .config import ConfigError, compose_config, config_hash, derive_seed, trial_config, trial_spec
+from .config import ConfigError, cell_key, compose_config, derive_seed, trial_config, trial_spec
 
 
 def has_display() -> bool:
@@ -34,7 +34,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write(f"error: {exc}\n")
         return 2
     seeds = [int(a.split("=", 1)[1]) for a in argv if a.startswith("seed=")]
-    seed = seeds[-1] if seeds else derive_seed(config_hash(trial_config(cfg)), 0)
+    seed = seeds[-1] if seeds else derive_seed(cell_key(trial_config(cfg)), 0)
     from .sim import World
     from .trial import simulate
 

@@ -9,7 +9,6 @@ steps bit-identically to a freshly built one whatever ran before (``tests/test_t
 from __future__ import annotations
 
 import contextlib
-import math
 from pathlib import Path
 
 import numpy as np
@@ -19,22 +18,9 @@ from cpg import LEGS
 
 from .config import ConfigError, RobotConfig, SimConfig, config_hash
 from .engine import connect, pb
-from .robot import JointConversion
-
-PROJECT_ROBOTS = Path(__file__).resolve().parent / "robots"
-"""URDF models shipped with the project (``urdf_root: project``)."""
+from .robot import JointConversion, resolve_urdf
 
 _AXES = {"x": 0, "y": 1, "z": 2}
-
-
-def resolve_urdf(robot: RobotConfig) -> Path:
-    """Absolute path of the robot's URDF; ConfigError naming ``robot.urdf`` if it does not exist."""
-    roots = {"pybullet_data": Path(pybullet_data.getDataPath()), "project": PROJECT_ROBOTS}
-    root = roots.get(robot.urdf_root, Path(robot.urdf_root))
-    path = (root / robot.urdf).resolve()
-    if not path.is_file():
-        raise ConfigError(f"robot.urdf must name an existing URDF file, got {robot.urdf!r} (looked for {path})")
-    return path
 
 
 class World:
@@ -194,6 +180,22 @@ class World:
         for _ in range(n):
             step(physicsClientId=c)
 
+    def step_n_work(self, n: int) -> tuple[float, list[float]]:
+        """``n`` physics steps: the joints' mechanical work over them (sum of |tau * omega| * dt, J) and the
+        driven joints' angles after the last step (rad).
+
+        Power is read after every step: a servo that moves early in a control period and then holds would be
+        missed by one reading per control step (6x on the Bittle).
+        """
+        step, states, c, body, driven = pb.stepSimulation, pb.getJointStates, self.client, self.body, self.driven
+        power = 0.0
+        st: list = []
+        for _ in range(n):
+            step(physicsClientId=c)
+            st = states(body, driven, physicsClientId=c)
+            power += sum([abs(s[1] * s[3]) for s in st])
+        return power * self.sim_cfg.dt, [s[0] for s in st]
+
     def pose(self) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         """Base position (m) and roll, pitch, yaw (rad, world frame), as plain tuples (the control loop's read)."""
         pos, quat = pb.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
@@ -203,11 +205,6 @@ class World:
         """Which feet touch the ground (four bools, leg order) and whether a body link does."""
         links = {cp[3] for cp in pb.getContactPoints(bodyA=self.body, bodyB=self.plane, physicsClientId=self.client)}
         return [not links.isdisjoint(group) for group in self.foot_links], not links.isdisjoint(self.body_link_ids)
-
-    def joint_state(self) -> tuple[list[float], float]:
-        """Measured angles of the driven joints (rad, URDF space) and their mechanical power sum |tau*omega| (W)."""
-        states = pb.getJointStates(self.body, self.driven, physicsClientId=self.client)
-        return [s[0] for s in states], sum(abs(s[1] * s[3]) for s in states)
 
     def render(
         self,
@@ -261,8 +258,3 @@ def close_worlds() -> None:
     for world in _WORLDS.values():
         world.close()
     _WORLDS.clear()
-
-
-def wrap_angle(a: float) -> float:
-    """Angle wrapped to (-pi, pi], rad."""
-    return math.atan2(math.sin(a), math.cos(a))

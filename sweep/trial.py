@@ -22,7 +22,7 @@ import cpg
 
 from .config import ConfigError, TrialSpec, steps_per, trial_spec
 from .falls import FallLimits, fall_cause
-from .metrics import METRIC_COLUMNS, Episode, episode_metrics
+from .metrics import GAIT_SKIP_S, METRIC_COLUMNS, Episode, episode_metrics
 from .robot import quantize
 from .sim import World, close_worlds, get_world
 
@@ -159,35 +159,37 @@ def _episode(
             break
     fall_t = 0.0 if cause is not None else math.nan
 
-    # Run: each control step commands the CPG's targets, steps the physics, then samples once.
-    samples: list[tuple] = []  # (pos, rpy, feet, y, measured angles, applied targets)
+    # Run: each control step commands the CPG's targets, steps the physics (summing the joints' work), then
+    # samples once. A sample pairs the feet with the oscillator state of the command the motors were tracking.
+    samples: list[tuple] = []  # (pos, rpy, feet, y of the applied command, measured angles, applied targets)
     commanded: list[np.ndarray] = []
     cxs: list[np.ndarray] = []
-    pending: list[tuple[int, np.ndarray]] = []  # commands in flight (latency): (physics step due, targets)
+    pending: list[tuple[int, np.ndarray, np.ndarray]] = []  # commands in flight (latency): (due step, q, y)
+    y_applied = y
     energy = 0.0
     start_pos = world.pose()  # (position, rpy) when the CPG starts
     for k in range(n_run if cause is None else 0):
         t = k * control_dt
         q = targets_at(x, y, t)
         if latency:
-            pending.append((steps + latency, q))
+            pending.append((steps + latency, q, y))
             for _ in range(every):
                 if pending[0][0] <= steps:
-                    q_applied = pending.pop(0)[1]
+                    _, q_applied, y_applied = pending.pop(0)
                     world.command(q_applied)
-                world.step_n(1)
+                work, angles = world.step_n_work(1)
+                energy += work
                 steps += 1
         else:
-            q_applied = q
+            q_applied, y_applied = q, y
             world.command(q)
-            world.step_n(every)
+            work, angles = world.step_n_work(every)
+            energy += work
             steps += every
         pos, rpy = world.pose()
         feet, body_touching = world.contacts()
         _check_finite(pos, rpy, steps)
-        angles, power = world.joint_state()
-        energy += power * control_dt
-        samples.append((pos, rpy, feet, y, angles, q_applied))
+        samples.append((pos, rpy, feet, y_applied, angles, q_applied))
         if record:
             commanded.append(q)
             cxs.append(x)
@@ -222,7 +224,10 @@ def _episode(
         start_yaw=start_pos[1][2],
         energy_j=energy,
     )
-    row.update(episode_metrics(ep, robot.nominal_height_m, world.body_length_m, world.mass_kg, sim.gravity))
+    skip = max(GAIT_SKIP_S, spec.hopf.ramp_s)  # gait statistics once the oscillators (and any ramp) settled
+    row.update(
+        episode_metrics(ep, robot.nominal_height_m, world.body_length_m, world.mass_kg, sim.gravity, skip_s=skip)
+    )
     row["tracking_rms_rad"] = float(np.sqrt(np.mean((ang_arr - applied) ** 2))) if n else math.nan
     fell = cause is not None
     row.update(

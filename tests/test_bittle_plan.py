@@ -17,7 +17,7 @@ from bittle import cli
 from bittle.plan import CLAMP_TOLERANCE_DEG, ClampRefused, check_plan, frames, load_config, make_plan, refuse_clamping
 from bittle.replay import read_dry_run
 from sweep import compose_config, simulate, trial_spec
-from sweep.config import config_hash, trial_config
+from sweep.config import cell_key, trial_config
 from sweep.robot import JointConversion
 
 BITTLE = ["robot=bittle", "grid=none"]
@@ -162,7 +162,7 @@ def test_a_laikago_config_warns_of_another_body(tmp_path, capsys):
 
 def test_the_config_key_is_the_sweeps_cell_key(tmp_path):
     plan = make_plan(load_config(write_config(tmp_path, BITTLE)))
-    assert plan.config_key == config_hash(trial_config(compose_config(BITTLE)))
+    assert plan.config_key == cell_key(trial_config(compose_config(BITTLE)))
 
 
 def test_a_bittle_config_gives_no_warning(tmp_path, capsys):

@@ -8,8 +8,9 @@ from hydra.errors import ConfigCompositionException, HydraException
 from omegaconf.errors import OmegaConfBaseException
 
 from sweep import ConfigError, compose_config
-from sweep.config import derive_seed, trial_config, trial_key
+from sweep.config import cell_key, derive_seed, trial_config, trial_key, trial_spec
 from sweep.grid import cells, expand_range, tasks
+from sweep.robot import model_fingerprint
 
 OMEGAS = (2.0, 2.5, 3.0, 3.5, 4.0, 4.5)
 
@@ -59,12 +60,44 @@ def test_seeds_per_cell_are_derived_from_cell_and_index_and_repeat():
     assert [t.seed for t in t1] == [t.seed for t in t2]
     assert len({t.seed for t in t1}) == 3
     assert t1[0].seed == derive_seed(t1[0].cell_key, 0)
-    assert t1[0].key == trial_key(t1[0].config, t1[0].seed)
+    model = model_fingerprint(trial_spec(t1[0].config).robot)
+    assert t1[0].key == trial_key(t1[0].config, t1[0].seed, model)
     # the key ignores int/float spelling and key order, and changes with any trial parameter
     tc = trial_config(cfg)
     assert trial_key(tc, 1) == trial_key({k: tc[k] for k in reversed(list(tc))}, 1)
     other = trial_config(compose_config(["grid=none", "mapping.knee_range=0.9"]))
     assert trial_key(tc, 1) != trial_key(other, 1)
+    assert trial_key(tc, 1, "urdf-a") != trial_key(tc, 1, "urdf-b")  # another model file or engine
+
+
+@pytest.mark.parametrize(
+    "override",
+    ["trial.record=true", "robot.body_length.definition=another label"],
+)
+def test_keys_ignore_what_does_not_change_the_simulation(override):
+    base = trial_config(compose_config(["grid=none"]))
+    changed = trial_config(compose_config(["grid=none", override]))
+    assert changed != base
+    assert trial_key(base, 1) == trial_key(changed, 1) and cell_key(base) == cell_key(changed)
+
+
+def test_bittle_firmware_notes_do_not_change_the_keys():
+    base = trial_config(compose_config(["robot=bittle", "grid=none"]))
+    changed = trial_config(compose_config(["robot=bittle", "grid=none", "robot.firmware.source=edited"]))
+    assert cell_key(base) == cell_key(changed)
+
+
+def test_the_model_file_is_part_of_the_trial_key(tmp_path):
+    import shutil
+
+    from sweep.robot import PROJECT_ROBOTS
+
+    copy = tmp_path / "bittle.urdf"
+    shutil.copy(PROJECT_ROBOTS / "bittle" / "bittle.urdf", copy)
+    robot = trial_spec(compose_config(["robot=bittle", f"robot.urdf_root={tmp_path}", "robot.urdf=bittle.urdf"])).robot
+    before = model_fingerprint(robot)
+    copy.write_text(copy.read_text().replace('value="0.1867"', 'value="0.2000"'))
+    assert model_fingerprint(robot) != before
 
 
 def test_range_includes_stop_without_float_drift():

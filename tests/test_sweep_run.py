@@ -210,3 +210,34 @@ def test_resuming_a_run_with_other_fixed_values_is_refused(tmp_path):
     assert len(load_results(run)) == 4
     grown = sweep(run, *TINY[1:], "grid.axes.cpg.omega_stance=[3.5,4.5,4.0]")  # a grid may grow
     assert "2 run now, 4 already done" in grown.stdout
+
+
+def test_n_jobs_1_survives_a_trial_that_kills_its_process(tmp_path):
+    run = tmp_path / "run"
+    proc = sweep(run, *TINY, "+grid.axes.trial.fault=[none,exit]", "n_jobs=1")
+    df = load_results(run)
+    assert len(df) == 8
+    assert (df[df["trial.fault"] == "exit"]["status"] == "error").all()
+    assert (df[df["trial.fault"] == "none"]["status"] != "error").all()
+    assert "workers lost 4" in proc.stdout
+
+
+def test_a_refused_run_never_deletes_a_folder_it_did_not_make(tmp_path):
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep me")
+    proc = subprocess.run(
+        [sys.executable, "-m", "sweep", "grid=none", "mapping.hip_range=-1", f"hydra.run.dir={mine}"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2 and (mine / "notes.txt").read_text() == "keep me"
+    fresh = tmp_path / "fresh"
+    proc = subprocess.run(
+        [sys.executable, "-m", "sweep", "grid=none", "trial.duration_s=-1", f"hydra.run.dir={fresh}"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2 and not fresh.exists()  # a folder made by the refused run itself is removed

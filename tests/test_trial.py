@@ -197,3 +197,80 @@ def test_touchdowns_need_a_real_lift_off_before_they_count():
     np.testing.assert_allclose(touchdowns(contact, t, min_air=1), [0.2, 0.5, 1.0])
     assert touchdowns(np.zeros(5, dtype=bool), t[:5]).size == 0
     assert touchdowns(np.ones(5, dtype=bool), t[:5]).size == 0  # on the ground throughout: no landing
+
+
+def test_joint_work_is_summed_over_every_physics_step():
+    """Energy is sum |tau * omega| dt after each step, not one reading per control step."""
+    from sweep.engine import pb
+    from sweep.sim import World
+
+    spec = trial_spec(compose_config(["robot=bittle"]))
+    world = World(spec.robot, spec.sim)
+    try:
+        world.reset()
+        world.command(world.urdf_targets_from_urdf_pose(0.9, -0.3))  # a big move: the servos work
+        work, angles = world.step_n_work(20)
+        world.reset()
+        world.command(world.urdf_targets_from_urdf_pose(0.9, -0.3))
+        by_hand = 0.0
+        for _ in range(20):
+            world.step()
+            st = pb.getJointStates(world.body, world.driven, physicsClientId=world.client)
+            by_hand += sum(abs(s[1] * s[3]) for s in st) * spec.sim.dt
+        assert work == pytest.approx(by_hand, rel=1e-12) and work > 0
+        assert angles == pytest.approx([s[0] for s in st])
+        last_only = sum(abs(s[1] * s[3]) for s in st) * spec.sim.dt * 20  # what one reading would give
+        assert abs(last_only - work) > 0.1 * work  # sampling once per command is visibly wrong here
+    finally:
+        world.close()
+
+
+def test_heading_change_is_unwrapped_past_half_a_turn():
+    from sweep.metrics import Episode, episode_metrics
+
+    n = 200
+    t = np.arange(1, n + 1) * 0.05
+    true_yaw = np.linspace(0, 6.4, n)  # more than a full turn
+    wrapped = np.arctan2(np.sin(true_yaw), np.cos(true_yaw))
+    ep = Episode(
+        t=t,
+        pos=np.zeros((n, 3)),
+        rpy=np.column_stack([np.zeros(n), np.zeros(n), wrapped]),
+        feet=np.ones((n, 4), dtype=bool),
+        cpg_y=np.zeros((n, 4)),
+        start_pos=np.zeros(3),
+        start_yaw=0.0,
+        energy_j=0.0,
+    )
+    m = episode_metrics(ep, 0.4, 0.5, 10.0, 9.81)
+    assert m["yaw_rad"] == pytest.approx(6.4)
+    assert m["yaw_max_rad"] == pytest.approx(6.4)
+
+
+def test_command_latency_delays_the_joints_by_that_much():
+    def lag_samples(latency):
+        cfg = compose_config(
+            ["robot=bittle", f"robot.motor.latency_s={latency}", "trial.duration_s=4", "trial.record=true"]
+        )
+        _, rec = simulate(trial_spec(cfg), 0)
+        cmd = rec.targets[50:, 0] - rec.targets[50:, 0].mean()
+        got = rec.angles[50:, 0] - rec.angles[50:, 0].mean()
+        corr = [float(np.dot(cmd[: len(cmd) - k], got[k:])) for k in range(10)]
+        return int(np.argmax(corr))
+
+    assert lag_samples(0.06) - lag_samples(0.0) == 3  # 60 ms = three 50 Hz control steps
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("gait.name=walk", r"gait\.name must match gait\.coupling: 'walk' names conf/gait/walk\.yaml"),
+        ("trial.duration_s=0.001", r"trial\.duration_s = 0\.001 s is not a whole number of control period"),
+        ("trial.settle_s=0.255", r"trial\.settle_s = 0\.255 s is not a whole number of control period"),
+        ("robot.legs.LF.hip_offset=nan", r"robot\.legs\.LF\.hip_offset must be a finite number, got nan"),
+        ("robot.standing_pose.knee=inf", r"robot\.standing_pose\.knee must be a finite number, got inf"),
+    ],
+)
+def test_more_bad_values_fail_before_stepping(override, message):
+    with pytest.raises(ConfigError, match=message):
+        trial("grid=none", override)
