@@ -8,7 +8,7 @@ from bench.harness import machine, markdown, run
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(prog="python -m bench", description=__doc__)
-    ap.add_argument("--repeats", type=int, default=3, help="repeats of each figure (default 3)")
+    ap.add_argument("--repeats", type=int, default=5, help="repeats of each figure (default 5)")
     ap.add_argument("--quick", action="store_true", help="tiny sizes, no grid sweeps: checks the benchmark runs")
     args = ap.parse_args()
     out = Path("outputs/bench")

@@ -9,6 +9,7 @@ Measures (each repeated, median and spread reported):
 4. parallel efficiency of the paper's grid (``grid=omega seeds=1``) at n_jobs=1 and n_jobs=all cores;
 5. that grid's wall time and the simulated time saved by stopping at falls (also on a fall-heavy variant);
 6. the CPG alone: compiled oscillator steps per second, and the plain-numpy step for comparison.
+Single-process figures are timed in process CPU time; the grids (4, 5) in wall time, as the user waits for them.
 """
 
 from __future__ import annotations
@@ -52,10 +53,16 @@ class Figure:
         return f"{min(self.values):.4g} – {max(self.values):.4g}" if len(self.values) > 1 else ""
 
 
+def _clock() -> float:
+    """This process's CPU time, s: single-process figures do not count time the scheduler gave other processes.
+    On a shared VM it still varies with the host's load (frequency, caches, stolen time): hence the spreads."""
+    return time.process_time()
+
+
 def _timed(fn: Callable[[], object]) -> tuple[float, object]:
-    t0 = time.perf_counter()
+    t0 = _clock()
     out = fn()
-    return time.perf_counter() - t0, out
+    return _clock() - t0, out
 
 
 def bare_steps_per_s(world: World, steps: int) -> float:
@@ -64,9 +71,9 @@ def bare_steps_per_s(world: World, steps: int) -> float:
         world.urdf_targets_from_urdf_pose(world.robot_cfg.standing_pose.hip, world.robot_cfg.standing_pose.knee)
     )
     world.step_n(240)  # settle, as a trial does, so both measure a standing robot
-    t0 = time.perf_counter()
+    t0 = _clock()
     world.step_n(steps)
-    return steps / (time.perf_counter() - t0)
+    return steps / (_clock() - t0)
 
 
 def physics_share(cfg: dict, seed: int) -> float:
@@ -77,9 +84,9 @@ def physics_share(cfg: dict, seed: int) -> float:
     original = pb.stepSimulation
 
     def timed_step(**kwargs) -> None:
-        t0 = time.perf_counter()
+        t0 = _clock()
         original(**kwargs)
-        inside[0] += time.perf_counter() - t0
+        inside[0] += _clock() - t0
 
     pb.stepSimulation = timed_step
     try:
@@ -147,8 +154,10 @@ def run(repeats: int = 3, quick: bool = False) -> tuple[list[Figure], dict]:
         close_worlds()
         load, world = _timed(lambda: get_world(spec.robot, spec.sim))
         figs["load"].values.append(load)
-        bare = bare_steps_per_s(world, steps)
+        before = bare_steps_per_s(world, steps)
         wall, row = _timed(lambda: run_trial(standing, 1))
+        after = bare_steps_per_s(get_world(spec.robot, spec.sim), steps)
+        bare = (before + after) / 2  # bracket the trial: the machine's speed drifts
         figs["bare"].values.append(bare)
         figs["trial"].values.append(row["sim_steps"] / wall)
         figs["ratio"].values.append(row["sim_steps"] / wall / bare)

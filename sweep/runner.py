@@ -167,15 +167,16 @@ class TrialRunner:
         joblib runs n_jobs=1 in the calling process, where a trial that kills its process would end the sweep,
         and every resume after it. Here such a trial is an error row and a fresh worker takes the next one.
         """
-        from joblib.externals.loky import get_reusable_executor
+        from joblib.executor import get_memmapping_executor  # joblib's own reusable executor, not a rival one
 
+        executor = get_memmapping_executor(1)
         for task in tasks:
             try:
-                future = get_reusable_executor(max_workers=1).submit(trial_entry, task)
-                yield future.result(timeout=self.timeout_s)
+                yield executor.submit(trial_entry, task).result(timeout=self.timeout_s)
             except lost as exc:
                 self.lost_workers += 1
                 yield lost_row(task, f"{type(exc).__name__} (one trial at a time, n_jobs=1)")
+                executor = get_memmapping_executor(1)  # the broken one is replaced by a fresh worker
 
     def _alone(self, task: Task, reason: str, lost: tuple[type[BaseException], ...]) -> dict:
         """Rerun one suspect by itself in a worker: its own row, or an error row if it breaks its worker again.
