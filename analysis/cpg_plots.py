@@ -28,8 +28,9 @@ def gait_table(
 ) -> pd.DataFrame:
     """One row per gait: measured period, its ratio to the uncoupled formula, mean radius and lags against LF.
 
-    Lags are the circular mean over ``seeds``; ``starts_agreeing`` counts the seeds whose lags agree with
-    that mean within 0.02 cycles (a gait with several attractors shows fewer).
+    Lags are the most common pattern over ``seeds`` (rounded to 0.01 cycle); ``starts_agreeing`` counts the seeds
+    whose lags agree with it within 0.02 cycles (a gait with several attractors shows fewer). Period and radius
+    are means over those seeds.
     """
     rows = []
     for gait in gaits or cpg.available_gaits():
