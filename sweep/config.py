@@ -298,15 +298,25 @@ def _typed(node: DictConfig | dict, schema: type, key: str):
 
 
 @functools.cache
-def _hints(schema: type) -> dict[str, Any]:
+def schema_hints(schema: type) -> dict[str, Any]:
+    """Field name -> type of a schema dataclass (evaluated once per class)."""
     return typing.get_type_hints(schema)
+
+
+def optional_inner(hint: Any) -> Any:
+    """X for Optional[X] (``X | None``); the hint itself otherwise."""
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        if len(args) == 1:
+            return args[0]
+    return hint
 
 
 def _convert(value: Any, hint: Any, key: str) -> Any:
     if dataclasses.is_dataclass(hint):
         if not isinstance(value, dict):
             _fail(key, f"a mapping of {', '.join(f.name for f in dataclasses.fields(hint))}", value)
-        hints = _hints(hint)
+        hints = schema_hints(hint)
         names = {f.name for f in dataclasses.fields(hint)}
         unknown = sorted(set(value) - names)
         if unknown:

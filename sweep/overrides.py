@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
-import types
 import typing
 from pathlib import Path
 from typing import Any
@@ -19,7 +18,7 @@ import yaml
 
 from cpg.gaits import CONF_DIR
 
-from .config import Config, ConfigError, _hints
+from .config import Config, ConfigError, optional_inner, schema_hints
 from .grid import parse_axes
 
 GROUPS = ("gait", "grid", "cpg", "mapping", "sim", "robot", "trial")
@@ -34,7 +33,7 @@ def schema_keys(schema: type = Config, prefix: str = "") -> list[str]:
     out = []
     for f in dataclasses.fields(schema):
         key = f"{prefix}{f.name}"
-        hint = _unwrap(_hints(schema)[f.name])
+        hint = optional_inner(schema_hints(schema)[f.name])
         if dataclasses.is_dataclass(hint):
             out += schema_keys(hint, key + ".")
         else:
@@ -42,21 +41,13 @@ def schema_keys(schema: type = Config, prefix: str = "") -> list[str]:
     return out
 
 
-def _unwrap(hint: Any) -> Any:
-    """X for Optional[X]; the hint itself otherwise."""
-    if typing.get_origin(hint) in (typing.Union, types.UnionType):
-        args = [a for a in typing.get_args(hint) if a is not type(None)]
-        return args[0] if len(args) == 1 else hint
-    return hint
-
-
 def _known(key: str) -> bool:
     node: Any = Config
     parts = key.split(".")
     for part in parts:
-        node = _unwrap(node)
+        node = optional_inner(node)
         if dataclasses.is_dataclass(node):
-            hints = _hints(node)
+            hints = schema_hints(node)
             if part not in hints:
                 return False
             node = hints[part]

@@ -11,7 +11,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import types
 import typing
 import uuid
 from pathlib import Path
@@ -21,7 +20,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from .config import TRIAL_GROUPS, Config
+from .config import TRIAL_GROUPS, Config, optional_inner, schema_hints
 from .metrics import METRIC_COLUMNS
 
 CONFIG_NAME = "config.yaml"
@@ -76,14 +75,6 @@ def _arrow_type(hint: Any, value: Any) -> pa.DataType:
     return pa.string()
 
 
-def _optional_inner(hint: Any) -> Any:
-    if typing.get_origin(hint) in (typing.Union, types.UnionType):
-        args = [a for a in typing.get_args(hint) if a is not type(None)]
-        if len(args) == 1:
-            return args[0]
-    return hint
-
-
 def config_columns(trial_cfg: dict[str, Any]) -> tuple[dict[str, Any], dict[str, pa.DataType]]:
     """Every parameter of a plain trial config as a column named by its dotted key, with its Arrow type.
 
@@ -94,9 +85,9 @@ def config_columns(trial_cfg: dict[str, Any]) -> tuple[dict[str, Any], dict[str,
     types_: dict[str, pa.DataType] = {}
 
     def walk(key: str, value: Any, hint: Any) -> None:
-        hint = _optional_inner(hint)
+        hint = optional_inner(hint)
         if dataclasses.is_dataclass(hint) and isinstance(value, dict):
-            field_hints = typing.get_type_hints(hint)
+            field_hints = schema_hints(hint)
             for name, v in value.items():
                 walk(f"{key}.{name}", v, field_hints.get(name, Any))
         elif typing.get_origin(hint) is dict and isinstance(value, dict):
@@ -111,9 +102,9 @@ def config_columns(trial_cfg: dict[str, Any]) -> tuple[dict[str, Any], dict[str,
             types_[key] = _arrow_type(hint, value)
             values[key] = float(value) if types_[key] == pa.float64() and value is not None else value
 
-    schema_hints = typing.get_type_hints(Config)
+    group_hints = schema_hints(Config)
     for group in TRIAL_GROUPS:
-        walk(group, trial_cfg[group], schema_hints[group])
+        walk(group, trial_cfg[group], group_hints[group])
     return values, types_
 
 

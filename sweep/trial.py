@@ -26,7 +26,6 @@ from .metrics import GAIT_SKIP_S, METRIC_COLUMNS, Episode, episode_metrics
 from .robot import quantize
 from .sim import World, close_worlds, get_world
 
-STATUSES = ("ok", "fell", "error")
 ROW_COLUMNS = (
     "status",
     "error",
@@ -252,4 +251,4 @@ def _episode(
     )
 
 
-__all__ = ["ROW_COLUMNS", "STATUSES", "ConfigError", "Recording", "empty_row", "run_trial", "simulate"]
+__all__ = ["ROW_COLUMNS", "ConfigError", "Recording", "empty_row", "run_trial", "simulate"]
