@@ -2,5 +2,7 @@
 
 ``protocol`` (pure: command bytes, L frames, echoes), ``convert`` (pure: model angles to firmware degrees, clamping),
 ``plan`` (the config's CPG as frames, checked before the port opens), ``link`` (pyserial: the safe sequence),
-``replay`` (the real-time stream, the dry run), ``cli`` (``python -m bittle``).
+``stream`` (the real-time stream, one frame in flight), ``pace`` (the rate each board sustains, from
+``sweep.firmware``), ``replay`` (the sessions), ``dry_run`` (describe and write the frames), ``cli``
+(``python -m bittle``).
 """

@@ -16,13 +16,25 @@ from pathlib import Path
 
 import serial
 
-from sweep.config import ConfigError
-from sweep.shell import python_command
+from sweep.commands import python_command
+from sweep.errors import ConfigError
 
+from .config_file import load_config, project_bittle
 from .convert import FirmwareMap
-from .link import DEFAULT_TIMING, LinkError, LinkTiming, list_ports_text
-from .plan import ClampRefused, balance_degrees, bittle_robot, check_plan, load_config, make_plan, refuse_clamping
-from .replay import POSES, PoseSession, ReplaySession, Session, TickHook, describe_plan, write_dry_run
+from .dry_run import describe_plan, write_dry_run
+from .link import (
+    ACCEPTED_MODELS,
+    DEFAULT_TIMING,
+    LinkError,
+    LinkTiming,
+    bluetooth_warning,
+    is_bluetooth_port,
+    list_ports_text,
+)
+from .pace import forecasts, pace_lines
+from .plan import ClampRefused, balance_degrees, check_plan, make_plan, refuse_clamping
+from .replay import POSES, PoseSession, ReplaySession, Session
+from .stream import TickHook
 
 EXIT_OK = 0
 EXIT_FAULT = 1
@@ -30,6 +42,13 @@ EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, the shell's convention
 
 PROG = "bittle"
+ALLOW_MODEL = dict(
+    action="append",
+    default=[],
+    metavar="MODEL",
+    help=f"also accept this model as the board reports it (only {' and '.join(ACCEPTED_MODELS)} by default), "
+    "e.g. 'Bittle X+Arm'; its joints and balance may differ from conf/robot/bittle.yaml",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -47,12 +66,6 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="S",
         help="amplitude ramp-in from the stand, s (default: the config's cpg.ramp_s if set, else 2)",
     )
-    r.add_argument(
-        "--ack",
-        action=argparse.BooleanOptionalAction,
-        default=True,
-        help="wait for each frame's echo (default), or stream at the rate and count the echoes",
-    )
     r.add_argument("--dry-run", type=Path, metavar="FILE", help="no robot: write every frame with its time to FILE")
     r.add_argument("--list-ports", action="store_true", help="list serial ports, with a hint for this OS")
     r.add_argument(
@@ -63,9 +76,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="initial CPG state (default: the seed of the sweep's first trial of this cell, so the frames are its)",
     )
     r.add_argument("--allow-clamp", action="store_true", help="send angles clamped by more than 3 deg to the limits")
+    r.add_argument("--allow-model", **ALLOW_MODEL)
     p = sub.add_parser("pose", help="send one posture after the handshake (checks the link)")
     p.add_argument("name", choices=POSES)
     p.add_argument("--port", required=True, help="serial port of the robot")
+    p.add_argument("--allow-model", **ALLOW_MODEL)
     return parser
 
 
@@ -132,7 +147,8 @@ def replay(args: argparse.Namespace, timing: LinkTiming, on_tick: TickHook | Non
     if warning:
         _err(warning)
     check = check_plan(plan)  # the whole sequence, before any port is opened
-    for line in describe_plan(plan, check):
+    predicted = forecasts(plan)
+    for line in [*describe_plan(plan, check), *pace_lines(predicted)]:
         print(line)
     try:
         refuse_clamping(check, args.allow_clamp)
@@ -147,14 +163,20 @@ def replay(args: argparse.Namespace, timing: LinkTiming, on_tick: TickHook | Non
             return EXIT_FAULT
         print(f"dry run: wrote {n} frames to {args.dry_run}; no robot")
         return EXIT_OK
-    session = ReplaySession(plan, args.port, ack=args.ack, timing=timing, on_tick=on_tick)
+    if is_bluetooth_port(args.port):
+        _err(bluetooth_warning(args.port))
+    session = ReplaySession(
+        plan, args.port, timing=timing, on_tick=on_tick, allow_models=args.allow_model, forecasts=predicted
+    )
     return _run(session, lambda: session.report.frames_sent)
 
 
 def pose(args: argparse.Namespace, timing: LinkTiming) -> int:
-    fw = FirmwareMap.of(bittle_robot().firmware)
+    fw = FirmwareMap.of(project_bittle().firmware)
     balance, _ = fw.clamp(balance_degrees(fw))
-    return _run(PoseSession(args.name, args.port, balance, timing=timing))
+    if is_bluetooth_port(args.port):
+        _err(bluetooth_warning(args.port))
+    return _run(PoseSession(args.name, args.port, balance, timing=timing, allow_models=args.allow_model))
 
 
 def main(

@@ -5,21 +5,26 @@ The serial object is passed in (a real port from :func:`open_port`, or anything 
 pulled) raise :class:`LinkError` with a one-line message; pyserial's own errors are ``serial.SerialException``
 (an ``OSError`` from the port) and are caught one level up. Used as a context manager, the link sends ``d`` (rest)
 on the way out whenever it has moved the robot, whatever ended the block, and closes the port.
+
+A boot banner (``Ready!``) before the robot moved is a late boot; after the stand and before the first frame it
+is a reboot (gyro balance back on: the session stops); after the first frame it is a reset. Each ``L`` frame is
+written in one call: the firmware closes a message after a 5 ms (NyBoard) / 10 ms (BiBoard) gap between bytes.
 """
 
 from __future__ import annotations
 
 import contextlib
 import errno
+import shlex
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import serial
 from serial.tools import list_ports
 
-from sweep.shell import python_command
+from sweep.commands import python_command
 
 from . import protocol as P
 
@@ -54,11 +59,54 @@ class LinkTiming:
 DEFAULT_TIMING = LinkTiming()
 
 
+class GyroError(LinkError):
+    """Gyro balance could not be confirmed off; raised before the first frame."""
+
+
 @dataclass(frozen=True)
 class BoardInfo:
     model: str  # e.g. "Bittle", "Bittle X"
-    firmware: str  # e.g. "N_250224"
-    board: str  # protocol.NYBOARD or protocol.BIBOARD
+    version: P.FirmwareVersion  # e.g. N_250224: board and date
+
+    @property
+    def firmware(self) -> str:
+        return self.version.text
+
+    @property
+    def board(self) -> str:
+        """protocol.NYBOARD or protocol.BIBOARD."""
+        return self.version.board
+
+
+ACCEPTED_MODELS = ("Bittle", "Bittle X")
+"""Models whose joints and balance the robot description (conf/robot/bittle.yaml) describes. Others that report a
+name with "Bittle" in it differ: ``Bittle X+Arm`` (an arm on joints 1-2, another balance), ``Bittle X+VT``,
+``Bittle RN`` (OpenCatEsp32 src/OpenCat.h ``MODEL``)."""
+BLUETOOTH_MARKERS = ("_ssp", "rfcomm", "bluetooth")
+"""Parts of a port name that mean Bluetooth serial: BiBoard ``..._SSP``, Linux ``/dev/rfcomm0``, macOS
+``/dev/cu.Bluetooth-...``, Windows device names (case ignored)."""
+
+
+def is_bluetooth_port(name: str, description: str = "") -> bool:
+    """True if the port's name (or pyserial's description of it) says Bluetooth."""
+    text = f"{name} {description}".lower()
+    return any(marker in text for marker in BLUETOOTH_MARKERS)
+
+
+def bluetooth_warning(name: str) -> str:
+    return (
+        f"warning: {name} looks like a Bluetooth serial port: a pause inside a frame (the radio, a busy host) makes "
+        "the board run it cut short and read the rest as commands; each frame is written in one call, but "
+        "Bluetooth can still split it. USB is safer"
+    )
+
+
+def gyro_unsupported(info: BoardInfo) -> str:
+    """Why gyro balance cannot be turned off and confirmed on this firmware (protocol.gyro_method gave None)."""
+    return (
+        f"{info.board} firmware {info.firmware} predates the G gyro-balance toggle (NyBoard {P.NYBOARD_G_SINCE}): "
+        "gyro balance cannot be turned off and confirmed; update the firmware (Petoi Desktop App)"
+    )
 
 
 def port_names() -> list[str]:
@@ -139,7 +187,10 @@ class BoardLink:
         self.rest_error: str | None = None
         self.echoes: dict[str, int] = {}  # echo lines seen, by token
         self.last_echo_s = time.monotonic()
-        self.board_reset = False
+        self.frames_sent = 0
+        self.late_boots = 0  # boot banners before anything moved the robot: a board still booting, not a reset
+        self.reboots_before_stream = 0  # banners after the stand, before the first frame: gyro state lost
+        self.board_reset = False  # a banner after the first frame: the board reset mid-stream
         self.overflows = 0
         self._lines = P.LineBuffer()
         self._queue: list[str] = []
@@ -156,13 +207,22 @@ class BoardLink:
             return
         for line in self._lines.feed(data):
             if line.startswith(P.READY_BANNER):
-                self.board_reset = True
-            if line == P.OVERFLOW:
+                self._banner()
+            if P.OVERFLOW in line:  # NyBoard "OVF"; BiBoard "Cmd Length: <n>OVF<token>"
                 self.overflows += 1
             if len(line) == 1:
                 self.echoes[line] = self.echoes.get(line, 0) + 1
                 self.last_echo_s = time.monotonic()
             self._queue.append(line)
+
+    def _banner(self) -> None:
+        """Classify a boot banner by when it came: late boot, reboot before the stream, or reset mid-stream."""
+        if self.frames_sent:
+            self.board_reset = True
+        elif self.engaged:
+            self.reboots_before_stream += 1
+        else:
+            self.late_boots += 1
 
     def wait_for(self, accept: Callable[[str], bool], timeout_s: float) -> tuple[list[str], str | None]:
         """(lines before it, the first line that ``accept`` takes), or (all lines read, None) after ``timeout_s``."""
@@ -195,11 +255,14 @@ class BoardLink:
         self.port.reset_input_buffer()
         self._queue.clear()
         self._lines = P.LineBuffer()
-        self.board_reset = False
+        self.late_boots = 0
         return ready is not None
 
-    def handshake(self) -> BoardInfo:
-        """Ask ``?`` for model and firmware; HandshakeError (robot untouched) without a Bittle's reply."""
+    def handshake(self, allow_models: Sequence[str] = ()) -> BoardInfo:
+        """Ask ``?`` for model and firmware; HandshakeError (robot untouched) without a Bittle's reply.
+
+        Only ACCEPTED_MODELS pass, and any model named in ``allow_models`` exactly as the board reports it.
+        """
         lines: list[str] = []
         reply = None
         for _ in range(self.timing.query_attempts):
@@ -217,47 +280,73 @@ class BoardLink:
                 "with the battery switched on?"
             )
         model, version = reply
-        if "bittle" not in model.lower():
+        if model not in ACCEPTED_MODELS and model not in allow_models:
             raise HandshakeError(
-                f"the board on {self.name} reports model {model!r} ({version}), expected a Bittle: the joint map in "
-                "conf/robot/bittle.yaml is a Bittle's"
+                f"the board on {self.name} reports model {model!r} ({version}), expected "
+                f"{' or '.join(repr(m) for m in ACCEPTED_MODELS)}: conf/robot/bittle.yaml describes a plain Bittle's "
+                f"joints and balance (--allow-model {shlex.quote(model)} sends to it anyway)"
             )
-        return BoardInfo(model=model, firmware=version, board=P.board_of(version))
+        parsed = P.parse_version(version)
+        assert parsed is not None  # parse_query_reply found it as a version
+        return BoardInfo(model=model, version=parsed)
 
     def stand(self) -> None:
         """``kbalance``: the firmware's own stand, the CPG's starting posture."""
         self.engaged = True
         self.command(P.BALANCE, self.timing.skill_timeout_s, "kbalance")
 
-    def gyro_off(self, board: str) -> str:
-        """Turn the firmware's gyro balance off and confirm it from the echo; the echoes seen, for the log."""
+    def gyro_off(self, info: BoardInfo) -> str:
+        """Turn the firmware's gyro balance off, confirmed from what it prints; what confirmed it, for the log.
+
+        The method depends on the board and firmware date (:func:`protocol.gyro_method`). GyroError, with the robot
+        standing, if the state cannot be confirmed off: the caller stops before the first frame.
+        """
+        method = P.gyro_method(info.version)
+        if method is None:
+            raise GyroError(gyro_unsupported(info))
         self.engaged = True
-        if board == P.BIBOARD:
-            self.command(P.GYRO_OFF_BIBOARD, self.timing.echo_timeout_s, "gb (gyro balance off)")
-            return P.GYRO_OFF_ECHO
+        if method == P.GYRO_SET_METHOD:
+            seen = self.command(P.GYRO_OFF_QUERY_BIBOARD, self.timing.echo_timeout_s, "gb? (gyro balance off)")
+            states = [s for s in map(P.gyro_balance_state, seen) if s is not None]
+            if not states:
+                got = ", ".join(repr(s) for s in seen[-3:]) or "only the echo"
+                raise GyroError(
+                    f"gyro balance not confirmed off on {info.firmware}: no '{P.GYRO_STATE_PREFIX} Balance-0' line "
+                    f"after gb? (got {got})"
+                )
+            if states[-1]:
+                raise GyroError(f"gyro balance still on after gb? on {info.firmware} (its state line says Balance-1)")
+            return "gb?: Gyro state Balance-0"
         states = []
         for _ in range(2):  # a toggle: at most one extra send if it was off and the first one turned it on
-            self.write(P.GYRO_TOGGLE_NYBOARD)
+            self.write(P.GYRO_TOGGLE)
             _, echo = self.wait_for(lambda line: line in (P.GYRO_ON_ECHO, P.GYRO_OFF_ECHO), self.timing.echo_timeout_s)
             if echo is None:
-                raise LinkError(f"no echo 'G' or 'g' to G (gyro balance toggle) from {self.name}")
+                raise GyroError(f"gyro balance not confirmed off: no echo 'G' or 'g' to G from {self.name}")
             states.append(echo)
             if echo == P.GYRO_OFF_ECHO:
-                return " ".join(states)
-        raise LinkError(f"gyro balance still on after two toggles (echoes {states}); expected 'g'")
+                return "G: echo " + " ".join(states)
+        raise GyroError(
+            f"gyro balance still on after two G toggles on {info.firmware} (echoes {' '.join(states)}, expected a 'g')"
+        )
 
     def send_frame(self, frame: bytes) -> None:
+        """Write one ``L`` frame in one call: a frame split by a pause runs cut short (its tail is read as commands)."""
         self.engaged = True
-        self.write(frame)
+        written = self.port.write(frame)
+        if written is not None and written != len(frame):
+            raise LinkError(f"wrote {written} of the {len(frame)} bytes of an L frame to {self.name}")
+        self.frames_sent += 1
 
     def frame_echoes(self) -> int:
         return self.echoes.get(P.FRAME_TOKEN, 0)
 
-    def wait_frame_echoes(self, count: int, timeout_s: float) -> bool:
-        """Poll until ``count`` L echoes have been seen or ``timeout_s`` passed; True if they all came."""
-        deadline = time.monotonic() + timeout_s
-        while self.frame_echoes() < count:
-            if time.monotonic() >= deadline:
+    def wait_new_frame_echo(self, before: int, timeout_s: float) -> bool:
+        """Poll until an ``L`` echo beyond the ``before`` already counted comes (True), or ``timeout_s`` passes or
+        the board has been silent for silence_limit_s (False); a reset banner also ends the wait."""
+        deadline = min(time.monotonic() + timeout_s, self.last_echo_s + self.timing.silence_limit_s)
+        while self.frame_echoes() <= before:
+            if time.monotonic() >= deadline or self.board_reset:
                 return False
             self.poll()
         return True

@@ -1,15 +1,20 @@
 """The OpenCat serial protocol as pure functions: command bytes, the ``L`` joint frame, echo and reply parsing.
 
-Facts (OpenCat firmware, NyBoard and BiBoard):
+Facts (OpenCat firmware: PetoiCamp/OpenCat for the NyBoard, PetoiCamp/OpenCatEsp32 for the BiBoard):
 - The first byte of a message is its token. Lower-case (and symbol) tokens take ASCII arguments and end with
   ``\\n``; the NyBoard strips ``\\n`` but not ``\\r``, so ``\\r`` must never be sent. Upper-case tokens take binary
   int8 arguments (two's complement) and end with ``~`` (byte 126); without a terminator the firmware closes a
-  message after a gap of about 5 ms (NyBoard) or 10 ms (BiBoard) between bytes.
+  message after a gap of 5 ms (NyBoard) or 10 ms (BiBoard) between bytes (``SERIAL_TIMEOUT``, src/OpenCat.h).
 - After each command the firmware prints the token and ``\\r\\n`` (the echo). ``?`` prints the model (``Bittle``,
-  ``Bittle X``) and the firmware version (``N_250224`` on a NyBoard, ``B10_241013`` on a BiBoard) before its echo.
-- ``L`` + 16 int8 angles (joints 0-15, whole degrees) + ``~`` sets every joint at once: 18 bytes, silent.
-- Gyro balance: NyBoard ``G`` toggles it and echoes ``G`` (now on) or ``g`` (now off); BiBoard ``gb`` turns it off.
-  ``d`` (rest) turns it off and the command after ``d`` turns it back on (the firmware then prints ``G``).
+  ``Bittle X``) and the firmware version (``N_250224`` or ``N230305`` on a NyBoard, ``B10_241013`` on a BiBoard)
+  before its echo.
+- ``L`` + 16 int8 angles (joints 0-15, whole degrees) + ``~``: 18 bytes, no beep. It is not applied at once: the
+  board runs a blocking, cosine-eased move from its current angles (``transform()``, src/motion.h; timing in
+  :mod:`sweep.firmware`) and echoes ``L`` when the move is done.
+- Gyro balance depends on the board and the firmware date (see :func:`gyro_method`): ``G`` toggles it and echoes
+  ``G`` (now on) or ``g`` (now off) on a NyBoard since 2023-03 and on a BiBoard before 241101; a BiBoard from 241101
+  takes ``gb`` (off) and prints its ``Gyro state`` line when ``?`` follows (``gb?``). ``d`` (rest) turns balance
+  off and the command after ``d`` turns it back on (the firmware then prints ``G``).
 No I/O here: :mod:`bittle.link` owns the port.
 """
 
@@ -17,6 +22,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 BAUD = 115200
 """NyBoard V1 and BiBoard (8N1); the old NyBoard V0 used 57600 and is not supported."""
@@ -33,8 +39,8 @@ FRAME_TOKEN = "L"
 QUERY_TOKEN = "?"
 SKILL_TOKEN = "k"
 REST_TOKEN = "d"
-GYRO_TOGGLE_TOKEN = "G"  # NyBoard (firmware since 2023-03)
-GYRO_BIBOARD_TOKEN = "g"  # BiBoard: ``gb`` off, ``gB`` on
+GYRO_TOGGLE_TOKEN = "G"  # NyBoard since 2023-03, BiBoard before 241101: toggles balance
+GYRO_BIBOARD_TOKEN = "g"  # BiBoard from 241101: ``gb`` off, ``gB`` on, ``?`` prints the state
 GYRO_ON_ECHO = "G"
 GYRO_OFF_ECHO = "g"
 READY_BANNER = "Ready!"
@@ -44,8 +50,18 @@ OVERFLOW = "OVF"
 
 NYBOARD = "NyBoard"
 BIBOARD = "BiBoard"
-_VERSION = re.compile(r"^(?P<board>[A-Z])[A-Z0-9]*_\d{6}$")
-"""Firmware version line: a board letter (N NyBoard, B BiBoard), an optional revision, ``_`` and a YYMMDD date."""
+_VERSION = re.compile(r"^(?P<letter>[NB])(?P<revision>[A-Z0-9]*?)_?(?P<date>\d{6})$")
+"""Firmware version: a board letter (N NyBoard, B BiBoard), an optional revision (``10``), an optional ``_`` and a
+YYMMDD date: ``N_250224``, ``N230305`` (NyBoard strings before 2023-03 have no ``_``), ``B10_241013``."""
+NYBOARD_G_SINCE = 230305
+"""YYMMDD: the NyBoard's ``G`` balance toggle came with firmware ``N230305`` (OpenCat commit of 2023-03-08, whose
+version string kept that date); older NyBoard firmware has only ``g``, a gyro toggle with other echoes."""
+BIBOARD_GB_SINCE = 241101
+"""YYMMDD: from BiBoard firmware ``B*_241101`` (OpenCatEsp32 src/reaction.h) ``g`` takes sub-commands (``gb`` balance
+off); before it ``G`` toggles balance and ``g`` toggles gyro *fineness* (also echoing ``g``)."""
+GYRO_STATE_PREFIX = "Gyro state:"
+_GYRO_STATE = re.compile(r"Balance-\s*(?P<on>[01])")
+"""``Gyro state: Balance-0 Print-0 Frequency-1`` (OpenCatEsp32 src/reaction.h, ``case T_GYRO``)."""
 
 
 def ascii_command(token: str, args: str = "") -> bytes:
@@ -91,8 +107,10 @@ def frame_angles(frame: bytes) -> tuple[int, ...]:
 QUERY = ascii_command(QUERY_TOKEN)
 BALANCE = ascii_command(SKILL_TOKEN, "balance")
 REST = ascii_command(REST_TOKEN)
-GYRO_TOGGLE_NYBOARD = binary_command(GYRO_TOGGLE_TOKEN)
-GYRO_OFF_BIBOARD = ascii_command(GYRO_BIBOARD_TOKEN, "b")
+GYRO_TOGGLE = binary_command(GYRO_TOGGLE_TOKEN)
+GYRO_OFF_QUERY_BIBOARD = ascii_command(GYRO_BIBOARD_TOKEN, "b?")
+"""``gb?``: balance off, then print the state. From 241105 the state line needs the ``?``; 241101-241104 print it
+after every ``g`` sub-command and ignore the ``?`` (OpenCatEsp32 src/reaction.h history)."""
 
 
 def echo_token(command: bytes) -> str:
@@ -112,12 +130,49 @@ class LineBuffer:
         return [t for t in (line.rstrip(b"\r").decode("ascii", "replace").strip() for line in lines) if t]
 
 
-def board_of(version: str) -> str | None:
-    """NYBOARD or BIBOARD from a firmware version line (``N_250224``, ``B10_241013``); None if not a version."""
-    m = _VERSION.match(version.strip())
+@dataclass(frozen=True)
+class FirmwareVersion:
+    text: str  # as printed, e.g. "B10_241013"
+    board: str  # NYBOARD or BIBOARD
+    date: int  # YYMMDD, e.g. 241013
+
+
+def parse_version(version: str) -> FirmwareVersion | None:
+    """The board and date of a firmware version line (``N_250224``, ``N230305``, ``B10_241013``); None if not one."""
+    text = version.strip()
+    m = _VERSION.match(text)
     if m is None:
         return None
-    return {"N": NYBOARD, "B": BIBOARD}.get(m["board"])
+    return FirmwareVersion(text=text, board={"N": NYBOARD, "B": BIBOARD}[m["letter"]], date=int(m["date"]))
+
+
+def board_of(version: str) -> str | None:
+    """NYBOARD or BIBOARD from a firmware version line; None if it is not a version."""
+    parsed = parse_version(version)
+    return None if parsed is None else parsed.board
+
+
+GYRO_TOGGLE_METHOD = "toggle G"
+GYRO_SET_METHOD = "gb?"
+
+
+def gyro_method(version: FirmwareVersion) -> str | None:
+    """How to turn gyro balance off on this firmware: GYRO_TOGGLE_METHOD, GYRO_SET_METHOD, or None (no safe way).
+
+    NyBoard from NYBOARD_G_SINCE and BiBoard before BIBOARD_GB_SINCE: ``G`` toggles; BiBoard from BIBOARD_GB_SINCE:
+    ``gb?``. A NyBoard before NYBOARD_G_SINCE has no balance toggle whose echo can be trusted.
+    """
+    if version.board == BIBOARD:
+        return GYRO_SET_METHOD if version.date >= BIBOARD_GB_SINCE else GYRO_TOGGLE_METHOD
+    return GYRO_TOGGLE_METHOD if version.date >= NYBOARD_G_SINCE else None
+
+
+def gyro_balance_state(line: str) -> bool | None:
+    """True (on) or False (off) from a ``Gyro state: Balance-<0|1> ...`` line; None for any other line."""
+    if not line.startswith(GYRO_STATE_PREFIX):
+        return None
+    m = _GYRO_STATE.search(line)
+    return None if m is None else m["on"] == "1"
 
 
 def parse_query_reply(lines: Sequence[str]) -> tuple[str, str] | None:

@@ -1,34 +1,28 @@
 """The replay against a fake Bittle board on a pseudo-terminal: safe sequence, frames, rate, rest on every exit.
 
-The fake board is written from the OpenCat protocol, independently of ``bittle.protocol``:
-- the first byte of a message is its token; an upper-case token takes binary int8 arguments up to ``~``; any other
-  token takes ASCII arguments up to ``\\n``; a message with no terminator closes after a 5 ms gap between bytes;
-- ``?`` prints the model and the firmware version; every command then prints its token and ``\\r\\n`` (the echo);
-- ``G`` toggles gyro balance and echoes ``G`` (now on) or ``g`` (now off); ``gb`` turns it off (BiBoard);
-- ``d`` rests: balance off (prints ``g``); the next command turns balance back on (prints ``G``).
-It records every message with its arrival time and the gyro state at that moment.
+The fake board (tests/fake_board.py) is written from the OpenCat protocol notes and firmware facts, independently of
+``bittle/``; tests/test_bittle_stream.py checks the firmware's own behaviour (pace, merging, gyro by version).
 """
 
-import os
-import select
 import signal
 import threading
 import time
-import tty
 from dataclasses import dataclass
 
 import numpy as np
 import pytest
 import yaml
+from fake_board import FakeBoard, angles_of
 from omegaconf import OmegaConf
 
 from bittle import cli
-from bittle.link import BoardLink, HandshakeError, LinkError, LinkTiming, open_port
-from bittle.plan import load_config, make_plan
-from bittle.replay import ReplaySession, read_dry_run
+from bittle.config_file import load_config
+from bittle.dry_run import read_dry_run
+from bittle.link import BoardLink, HandshakeError, LinkTiming, open_port
+from bittle.plan import make_plan
+from bittle.replay import ReplaySession
 from sweep import compose_config, trial_spec
 
-GAP_S = 0.005  # NyBoard: a message with no terminator ends after this silence
 FAST = LinkTiming(
     boot_timeout_s=0.2,
     query_timeout_s=0.3,
@@ -41,152 +35,6 @@ FAST = LinkTiming(
 BITTLE = ["robot=bittle", "grid=none"]
 MAX_SKIPPED = 0.03
 """Share of ticks a loaded test machine may stall past a whole period; the replay drops those frames, by design."""
-
-
-@dataclass
-class Message:
-    t: float  # monotonic time of arrival, s
-    token: str
-    args: bytes
-    gyro_on: bool  # gyro balance state when the message arrived
-
-
-class FakeBoard:
-    def __init__(
-        self,
-        model: str = "Bittle",
-        version: str = "N_250224",
-        answer_query: bool = True,
-        gyro_on: bool = True,
-        echo_frames: bool = True,
-        banner_after_s: float | None = None,
-        close_after_frames: int | None = None,
-        on_frame=None,
-    ) -> None:
-        self.model, self.version, self.answer_query = model, version, answer_query
-        self.gyro_on, self.echo_frames = gyro_on, echo_frames
-        self.banner_after_s, self.close_after_frames, self.on_frame = banner_after_s, close_after_frames, on_frame
-        self.master, self.slave = os.openpty()
-        tty.setraw(self.slave)  # no echo or line editing before the driver configures the port
-        self.port = os.ttyname(self.slave)
-        self.messages: list[Message] = []
-        self.banner_t: float | None = None  # when the boot banner was printed
-        self.after_rest = False
-        self._stop = threading.Event()
-        self._closed = False
-        self._thread = threading.Thread(target=self._serve, daemon=True)
-
-    # ------------------------------------------------------------------ what it received
-    def tokens(self) -> list[str]:
-        return [m.token for m in self.messages]
-
-    def frames(self) -> list[Message]:
-        return [m for m in self.messages if m.token == "L"]
-
-    def summary(self) -> list[str]:
-        """Tokens with runs of L frames collapsed: ['?', 'k', 'G', 'L*100', 'd']."""
-        out: list[str] = []
-        for tok in self.tokens():
-            if tok == "L" and out and out[-1].startswith("L"):
-                n = int(out[-1][2:]) + 1 if "*" in out[-1] else 2
-                out[-1] = f"L*{n}"
-            else:
-                out.append(tok)
-        return [("L*1" if t == "L" else t) for t in out]
-
-    # ------------------------------------------------------------------ the board
-    def __enter__(self):
-        self._thread.start()
-        return self
-
-    def __exit__(self, *exc):
-        self._stop.set()
-        self._thread.join(timeout=2)
-        self._close_master()
-        os.close(self.slave)
-
-    def _close_master(self):
-        if not self._closed:
-            self._closed = True
-            os.close(self.master)
-
-    def _say(self, text: str) -> None:
-        os.write(self.master, text.encode() + b"\r\n")
-
-    def _serve(self) -> None:
-        start = time.monotonic()
-        banner_due = None if self.banner_after_s is None else start + self.banner_after_s
-        msg = bytearray()
-        last_byte = 0.0
-        while not self._stop.is_set() and not self._closed:
-            if banner_due is not None and time.monotonic() >= banner_due:
-                for line in ("Flush the serial buffer...", "* Start *", "Bittle", "Ready!"):
-                    self._say(line)
-                banner_due, self.banner_t = None, time.monotonic()
-            ready, _, _ = select.select([self.master], [], [], 0.001)
-            if not ready:
-                if msg and time.monotonic() - last_byte > GAP_S:
-                    self._handle(bytes(msg))
-                    msg.clear()
-                continue
-            try:
-                data = os.read(self.master, 4096)
-            except OSError:
-                return
-            last_byte = time.monotonic()
-            for b in data:
-                msg.append(b)
-                token = chr(msg[0])
-                binary = token.isupper()
-                if (binary and b == ord("~") and len(msg) > 1) or (not binary and b == ord("\n")):
-                    self._handle(bytes(msg))
-                    msg.clear()
-                    if self._closed:
-                        return
-
-    def _handle(self, raw: bytes) -> None:
-        token = chr(raw[0])
-        binary = token.isupper()
-        args = raw[1:]
-        if binary and args.endswith(b"~"):
-            args = args[:-1]
-        elif not binary:
-            args = args.rstrip(b"\n")
-        self.messages.append(Message(time.monotonic(), token, args, self.gyro_on))
-        if self.after_rest:  # the command after a rest turns balance back on
-            self.after_rest = False
-            self.gyro_on = True
-            self._say("G")
-        if token == "?":
-            if not self.answer_query:
-                return
-            self._say(self.model)
-            self._say(self.version)
-        elif token == "G":
-            self.gyro_on = not self.gyro_on
-            self._say("G" if self.gyro_on else "g")
-            return
-        elif token == "g" and args in (b"b", b"B"):
-            self.gyro_on = args == b"B"
-            token = "g"
-        elif token == "d":
-            self.gyro_on = False
-            self.after_rest = True
-            self._say("g")
-        elif token == "L":
-            assert len(args) == 16, f"L frame with {len(args)} angles"
-            if self.on_frame is not None:
-                self.on_frame(len(self.frames()))
-            if self.close_after_frames is not None and len(self.frames()) >= self.close_after_frames:
-                self._close_master()  # the cable is pulled
-                return
-            if not self.echo_frames:
-                return
-        self._say(token)
-
-
-def angles_of(m: Message) -> list[int]:
-    return [b - 256 if b > 127 else b for b in m.args]
 
 
 @pytest.fixture(scope="module")
@@ -249,34 +97,23 @@ def test_full_run_safe_sequence_frames_rate_and_rest(config_file, limits, tmp_pa
     assert cli.main(["replay", str(config_file), "--dry-run", str(dry), "--duration", str(duration)]) == 0
     _, expected = read_dry_run(dry)
     np.testing.assert_array_equal(np.array([angles_of(m) for m in frames]), expected[sent])
-    assert "board: Bittle, firmware N_250224 (NyBoard)" in out and "gyro balance off (echo g)" in out
-    assert "missing 0" in out and "robot sent to rest (d)" in out
+    assert "board: Bittle, firmware N_250224 (NyBoard)" in out and "gyro balance off (G: echo g)" in out
+    assert "missed 0" in out and "robot sent to rest (d)" in out
+    assert all(m.frames == 1 for m in frames) and board.lost_bytes == 0  # one frame in flight
 
 
-def test_no_ack_streams_at_the_rate_and_counts_echoes(config_file):
-    plan = make_plan(load_config(config_file), rate_hz=50.0, duration_s=2.0)
-    with FakeBoard() as board:
-        session = ReplaySession(plan, board.port, ack=False, timing=FAST, out=lambda _s: None)
-        report = session.run()
-    assert report.frames_sent + report.skipped == 100 and report.skipped <= MAX_SKIPPED * 100
-    assert report.echoes == report.frames_sent == len(board.frames()) and report.missing_echoes == 0
-    assert abs(report.achieved_hz - 50.0) < 5.0, report.summary()
-    assert board.tokens()[-1] == "d"
-    print(f"\nno-ack: {report.summary()}")
+def test_no_ack_is_gone(config_file, capsys):
+    # fire-and-forget streamed stale frames (the board merges queued frames and runs the oldest): refused
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["replay", str(config_file), "--port", "/dev/null", "--no-ack"])
+    assert exc.value.code == cli.EXIT_USAGE
+    assert "unrecognized arguments: --no-ack" in capsys.readouterr().err
 
 
 def test_gyro_found_off_is_toggled_twice_to_end_off(config_file):
     with FakeBoard(gyro_on=False) as board:
         assert replay(config_file, board.port, "--duration", "0.2") == 0
     assert board.summary()[:4] == ["?", "k", "G", "G"]
-    assert not any(m.gyro_on for m in board.frames())
-
-
-def test_biboard_gets_gb(config_file):
-    with FakeBoard(model="Bittle X", version="B10_241013") as board:
-        assert replay(config_file, board.port, "--duration", "0.2") == 0
-    assert board.summary() == ["?", "k", "g", f"L*{len(board.frames())}", "d"]
-    assert board.messages[2].args == b"b"
     assert not any(m.gyro_on for m in board.frames())
 
 
@@ -337,14 +174,17 @@ def test_port_closing_mid_stream_ends_with_one_line(config_file, capsys):
     assert "rest (d) could not be sent" in line
 
 
-def test_a_board_that_stops_echoing_is_rested(config_file, capsys):
+def test_a_board_that_stops_echoing_is_rested_after_the_silence_limit(config_file, capsys):
+    sent_at: list[float] = []
     with FakeBoard(echo_frames=False) as board:
-        code = cli.main(["replay", str(config_file), "--port", board.port, "--duration", "5", "--no-ack"], timing=FAST)
+        code = replay(config_file, board.port, "--duration", "5", on_tick=lambda _i: sent_at.append(time.monotonic()))
+        stopped = time.monotonic()
     assert code == cli.EXIT_FAULT
     line = one_line(capsys.readouterr().err)
-    assert "not listening" in line and "robot sent to rest (d)" in line
-    n = len(board.frames())
-    assert 0.8 * 50 * 0.8 <= n <= 1.2 * 50 * 1.2  # about silence_limit_s of frames
+    assert "not listening" in line and "silence limit 0.8 s" in line and "robot sent to rest (d)" in line
+    # one echo timeout (0.3 s) per frame, stopped at the silence limit: frames at 0, 0.3, 0.6 s
+    assert len(board.frames()) == len(sent_at) == 3
+    assert FAST.silence_limit_s - 0.05 < stopped - sent_at[0] < FAST.silence_limit_s + 0.4
     assert board.tokens()[-1] == "d"
 
 
@@ -410,23 +250,13 @@ def test_pose_balance_sends_the_descriptions_balance_and_leaves_it_standing(caps
         assert cli.main(["pose", "balance", "--port", board.port], timing=FAST) == 0
     assert board.tokens() == ["?", "k", "L"]
     assert angles_of(board.frames()[0]) == [0] * 8 + [30] * 8
-    assert "should not have moved" in capsys.readouterr().out
+    assert "at most the firmware's random posture shift of 5 deg" in capsys.readouterr().out
 
 
 def test_pose_rest_sends_d_once():
     with FakeBoard() as board:
         assert cli.main(["pose", "rest", "--port", board.port], timing=FAST) == 0
     assert board.tokens() == ["?", "d"]
-
-
-def test_stream_raises_link_error_on_a_silent_board_in_ack_mode(config_file):
-    plan = make_plan(load_config(config_file), duration_s=3.0)
-    with FakeBoard(echo_frames=False) as board:
-        session = ReplaySession(plan, board.port, ack=True, timing=FAST, out=lambda _s: None)
-        with pytest.raises(LinkError, match="not listening"):
-            session.run()
-    assert session.report.frames_sent >= 2 and board.tokens()[-1] == "d"
-    assert session.report.missing_echoes == session.report.frames_sent
 
 
 def test_a_stalled_tick_drops_stale_frames_and_sends_each_for_its_own_time(config_file, tmp_path):

@@ -35,9 +35,9 @@ def test_commands_bytes():
     assert P.QUERY == b"?\n"
     assert P.BALANCE == b"kbalance\n"
     assert P.REST == b"d\n"
-    assert P.GYRO_TOGGLE_NYBOARD == b"G~"
-    assert P.GYRO_OFF_BIBOARD == b"gb\n"
-    assert [P.echo_token(c) for c in (P.QUERY, P.BALANCE, P.REST, P.GYRO_TOGGLE_NYBOARD)] == ["?", "k", "d", "G"]
+    assert P.GYRO_TOGGLE == b"G~"
+    assert P.GYRO_OFF_QUERY_BIBOARD == b"gb?\n"
+    assert [P.echo_token(c) for c in (P.QUERY, P.BALANCE, P.REST, P.GYRO_TOGGLE)] == ["?", "k", "d", "G"]
 
 
 def test_ascii_commands_never_carry_a_carriage_return():
@@ -68,3 +68,50 @@ def test_board_from_version():
     assert P.board_of("B02_230101") == P.BIBOARD
     assert P.board_of("Bittle") is None
     assert P.board_of("X_250224") is None
+    assert P.board_of("N230305") == P.NYBOARD  # NyBoard strings before 2023-03 have no underscore
+
+
+@pytest.mark.parametrize(
+    ("text", "board", "date"),
+    [
+        ("N_250224", P.NYBOARD, 250224),
+        ("N230305", P.NYBOARD, 230305),
+        ("B10_241013", P.BIBOARD, 241013),
+        ("B_250712", P.BIBOARD, 250712),
+        (" B02_230101 ", P.BIBOARD, 230101),
+    ],
+)
+def test_version_parsing_with_or_without_underscore(text, board, date):
+    v = P.parse_version(text)
+    assert v is not None and (v.board, v.date, v.text) == (board, date, text.strip())
+
+
+@pytest.mark.parametrize("text", ["Bittle", "Bittle X", "N_25022", "X_250224", "N_2502245", "?"])
+def test_not_a_version(text):
+    assert P.parse_version(text) is None
+
+
+def test_query_reply_without_underscore_is_a_reply():
+    assert P.parse_query_reply(["Bittle", "N230305", "?"]) == ("Bittle", "N230305")
+
+
+@pytest.mark.parametrize(
+    ("version", "method"),
+    [
+        ("N_250224", P.GYRO_TOGGLE_METHOD),
+        ("N230305", P.GYRO_TOGGLE_METHOD),
+        ("N230224", None),
+        ("B10_241013", P.GYRO_TOGGLE_METHOD),
+        ("B10_241031", P.GYRO_TOGGLE_METHOD),
+        ("B10_241101", P.GYRO_SET_METHOD),
+        ("B10_250712", P.GYRO_SET_METHOD),
+    ],
+)
+def test_gyro_method_by_board_and_date(version, method):
+    assert P.gyro_method(P.parse_version(version)) == method
+
+
+def test_gyro_state_line():
+    assert P.gyro_balance_state("Gyro state: Balance-0 Print-0 Frequency-1") is False
+    assert P.gyro_balance_state("Gyro state: Balance-1\t Print-0\t Frequency-1") is True
+    assert P.gyro_balance_state("Balance-0") is None and P.gyro_balance_state("g") is None

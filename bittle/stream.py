@@ -1,0 +1,135 @@
+"""The real-time stream of ``L`` frames: one frame in flight, each frame sent at (or after) the time it was planned for.
+
+The board runs an ``L`` frame as a blocking eased move and echoes ``L`` when it is done (:mod:`sweep.firmware`);
+frames sent meanwhile queue in its UART buffer and are merged, the oldest runs, and a NyBoard loses bytes past 64.
+So the stream keeps one frame in flight: it sends a frame, waits for one new echo, then sends the frame due *now*
+(frame ``k`` is due ``k / rate`` s after the first), skipping the frames that fell due while the board was moving.
+Frame ``k`` therefore always moves the robot to the gait's pose at simulated time ``k / rate``; a board slower than
+the rate runs fewer frames, which the report counts and says. A lost echo costs one echo timeout, not the stream.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import protocol as P
+from .link import BoardLink, LinkError
+from .plan import Frame
+
+TickHook = Callable[[int], None]
+"""Called with each frame's index just before it is sent (tests use it to interrupt a stream)."""
+BEHIND_FRACTION = 0.95
+"""The summary says the board could not hold the rate when it ran below this share of it."""
+
+
+@dataclass
+class StreamReport:
+    """How a stream went; filled in as it runs, so it is complete up to the point where a fault stopped it."""
+
+    rate_hz: float  # planned
+    frames_due: int
+    predicted_hz: float | None = None  # from sweep.firmware for this board, if known
+    frames_sent: int = 0
+    skipped: int = 0  # frames not sent: a newer frame was due when the board was ready
+    max_lag_s: float = 0.0  # worst delay of a sent frame after its planned time
+    first_send_s: float = 0.0  # monotonic clock
+    last_send_s: float = 0.0
+    last_t_s: float = 0.0  # CPG time of the last frame sent
+    echoes: int = 0  # frames whose echo came
+    echo_misses: int = 0  # frames whose echo did not come within the echo timeout
+    overflows: int = 0  # "OVF" lines: the board's input buffer overflowed
+    round_trip_s: list[float] = field(default_factory=list)  # send to echo, per echoed frame
+
+    @property
+    def achieved_hz(self) -> float:
+        """Frames per second between the first and the last frame sent; NaN with fewer than two."""
+        span = self.last_send_s - self.first_send_s
+        return (self.frames_sent - 1) / span if self.frames_sent > 1 and span > 0 else float("nan")
+
+    @property
+    def behind(self) -> bool:
+        """True when the board ran clearly slower than planned (it could not hold the rate)."""
+        return self.frames_sent > 1 and self.achieved_hz < BEHIND_FRACTION * self.rate_hz
+
+    def summary(self) -> str:
+        predicted = f", predicted {self.predicted_hz:.1f} Hz for this board" if self.predicted_hz else ""
+        rtt = (
+            f"; echo after {1e3 * float(np.median(self.round_trip_s)):.0f} ms median "
+            f"({1e3 * max(self.round_trip_s):.0f} ms worst)"
+            if self.round_trip_s
+            else ""
+        )
+        text = (
+            f"sent {self.frames_sent} of {self.frames_due} frames at {self.achieved_hz:.1f} Hz (planned "
+            f"{self.rate_hz:g} Hz{predicted}); skipped {self.skipped} to keep each frame at its planned time, worst "
+            f"lag {1e3 * self.max_lag_s:.0f} ms; echoes {self.echoes}, missed {self.echo_misses}{rtt}"
+        )
+        if self.overflows:
+            text += f"; input buffer overflows {self.overflows}"
+        if self.behind:
+            text += (
+                f". The board could not hold {self.rate_hz:g} Hz: each frame it ran was the one due when it was "
+                f"ready, so the gait kept its timing at {self.achieved_hz:.1f} frames per second"
+            )
+        return text
+
+
+def stream(
+    link: BoardLink,
+    frame_iter: Iterable[Frame],
+    report: StreamReport,
+    on_tick: TickHook | None = None,
+) -> StreamReport:
+    """Send the frames in time, one in flight (see the module docstring); ``report`` is filled in as it goes.
+
+    LinkError if the board is silent for ``silence_limit_s`` (no echo of any kind) or prints its boot banner (a
+    reset) during the stream.
+    """
+    timing = link.timing
+    pending = iter(frame_iter)
+    f = next(pending, None)  # set-up costs (the CPG's integrator) before the clock starts
+    if f is None:
+        return report
+    start = time.monotonic()
+    link.last_echo_s = start
+    while f is not None:
+        due = start + f.t_s
+        now = time.monotonic()
+        if now < due:
+            time.sleep(due - now)
+            now = time.monotonic()
+        nxt = next(pending, None)
+        while nxt is not None and start + nxt.t_s <= now:  # the board was busy: send the frame due now
+            report.skipped += 1
+            f, nxt = nxt, next(pending, None)
+        if on_tick is not None:
+            on_tick(f.index)
+        before = link.frame_echoes()
+        link.send_frame(P.joint_frame(f.angles.tolist()))
+        sent = time.monotonic()
+        if report.frames_sent == 0:
+            report.first_send_s = sent
+        report.frames_sent += 1
+        report.last_send_s, report.last_t_s = sent, f.t_s
+        report.max_lag_s = max(report.max_lag_s, sent - (start + f.t_s))
+        if link.wait_new_frame_echo(before, timing.echo_timeout_s):
+            report.echoes += 1
+            report.round_trip_s.append(time.monotonic() - sent)
+        else:
+            report.echo_misses += 1
+        report.overflows = link.overflows
+        link.forget_lines()
+        if link.board_reset:
+            raise LinkError("the board reset during the stream (its boot banner came): a brown-out? check the battery")
+        silent = time.monotonic() - link.last_echo_s
+        if silent >= timing.silence_limit_s:
+            raise LinkError(
+                f"no echo from {link.name} for {silent:.1f} s (silence limit {timing.silence_limit_s:g} s, "
+                f"{report.echo_misses} frames without echo): the board is not listening"
+            )
+        f = nxt
+    return report
