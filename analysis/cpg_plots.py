@@ -1,7 +1,9 @@
 """The oscillator network on its own: Figure 4 (x_i, y_i over time), Figure 5 (limit cycle) and the phase table.
 
-``python -m analysis.cpg_plots --gait trot [--omega-stance 4 --omega-swing 2 --seed 0 --out outputs/cpg]``
-writes two PNG files and prints the measured rhythm of every gait as a Markdown table (the README's table).
+``python -m analysis.cpg_plots --gait trot [--omega-stance 4 --omega-swing 2 --seed 0 --out outputs/cpg] [key=value]``
+writes two PNG files and prints the measured rhythm of every gait as a Markdown table (the README's table). The
+network, its clock (``cpg.omega_scale``) and its step (``cpg.dt``) come from the config, as in a sweep: Table I by
+default, the Bittle's with ``robot=bittle``, any key with ``key=value``.
 """
 
 from __future__ import annotations
@@ -15,16 +17,18 @@ import pandas as pd
 
 import cpg
 from cpg.signals import circular_distance, rhythm
+from sweep import ConfigError, compose_config, trial_spec
+from sweep.compose import gait_coupling, options
 
-from .style import figure_module, markdown_table
+from .figures import headless_pyplot
+from .tables import markdown_table
 
-DEFAULT_DT = 1 / 300  # s, the default cpg.dt
 SETTLE_S = 10.0  # s, transient skipped before measuring the rhythm
 MEASURE_S = 10.0  # s, window over which period and lags are measured
 
 
 def gait_table(
-    params: cpg.HopfParams, gaits: list[str] | None = None, seeds: range = range(10), dt: float = DEFAULT_DT
+    params: cpg.HopfParams, dt: float, gaits: list[str] | None = None, seeds: range = range(10)
 ) -> pd.DataFrame:
     """One row per gait: measured period, its ratio to the uncoupled formula, mean radius and lags against LF.
 
@@ -33,8 +37,8 @@ def gait_table(
     are means over those seeds.
     """
     rows = []
-    for gait in gaits or cpg.available_gaits():
-        net = cpg.HopfNetwork(params, cpg.coupling_matrix(gait))
+    for gait in gaits or options("gait"):
+        net = cpg.HopfNetwork(params, gait_coupling(gait))
         measured = []
         for seed in seeds:
             xs, ys = net.rollout(*cpg.initial_state(seed), dt, int((SETTLE_S + MEASURE_S) / dt))
@@ -62,7 +66,7 @@ def gait_table(
 
 def plot_time_series(t: np.ndarray, xs: np.ndarray, ys: np.ndarray, title: str):
     """Figure 4: x_i and y_i of each leg over time."""
-    plt = figure_module()
+    plt = headless_pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
     for i, leg in enumerate(cpg.LEGS):
         axes[0].plot(t, xs[:, i], label=leg, lw=1.2)
@@ -78,14 +82,17 @@ def plot_time_series(t: np.ndarray, xs: np.ndarray, ys: np.ndarray, title: str):
     return fig
 
 
-def plot_limit_cycle(xs: np.ndarray, ys: np.ndarray, mu: float, title: str):
-    """Figure 5: trajectories in the (x, y) plane with the uncoupled limit cycle r = sqrt(mu)."""
-    plt = figure_module()
+def plot_limit_cycle(xs: np.ndarray, ys: np.ndarray, title: str, mu: float | None = None):
+    """Figure 5: the oscillators' states in the (x, y) plane (y > 0: the knee lifts), with the uncoupled limit
+    cycle r = sqrt(mu) when ``mu`` is given. Used for the network alone and for a trial's recording."""
+    plt = headless_pyplot()
     fig, ax = plt.subplots(figsize=(5.5, 5.5))
     for i, leg in enumerate(cpg.LEGS):
         ax.plot(xs[:, i], ys[:, i], lw=0.8, label=leg)
-    phi = np.linspace(0, 2 * np.pi, 200)
-    ax.plot(np.sqrt(mu) * np.cos(phi), np.sqrt(mu) * np.sin(phi), "k--", lw=1, label="r = sqrt(mu)")
+    if mu is not None:
+        phi = np.linspace(0, 2 * np.pi, 200)
+        ax.plot(np.sqrt(mu) * np.cos(phi), np.sqrt(mu) * np.sin(phi), "k--", lw=1, label="r = sqrt(mu)")
+    ax.axhline(0, color="k", lw=0.5)
     ax.set_aspect("equal")
     ax.set_xlabel("x")
     ax.set_ylabel("y")
@@ -99,35 +106,52 @@ def plot_limit_cycle(xs: np.ndarray, ys: np.ndarray, mu: float, title: str):
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m analysis.cpg_plots", description=__doc__.splitlines()[0])
     ap.add_argument("--gait", default="trot", help="gait file in conf/gait (default trot)")
-    ap.add_argument("--omega-stance", type=float, default=4.0, help="grid value, x6 rad/s (default 4)")
-    ap.add_argument("--omega-swing", type=float, default=2.0, help="grid value, x6 rad/s (default 2)")
+    ap.add_argument("--omega-stance", type=float, default=4.0, help="grid value, x cpg.omega_scale rad/s (default 4)")
+    ap.add_argument("--omega-swing", type=float, default=2.0, help="grid value, x cpg.omega_scale rad/s (default 2)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the initial state (default 0)")
     ap.add_argument("--duration", type=float, default=3.0, help="seconds plotted (default 3)")
     ap.add_argument("--out", type=Path, default=Path("outputs/cpg"), help="folder for the PNG files")
+    ap.add_argument("overrides", nargs="*", help="config overrides, e.g. robot=bittle or cpg.gamma=2")
     args = ap.parse_args(argv)
+    if args.gait not in options("gait"):
+        ap.exit(2, f"error: gait {args.gait!r} not found (known gaits: {', '.join(options('gait'))})\n")
     try:
-        params = cpg.HopfParams(omega_stance=args.omega_stance, omega_swing=args.omega_swing)
-        K = cpg.coupling_matrix(args.gait)
-    except ValueError as exc:
+        cfg = compose_config(
+            [
+                "grid=none",
+                f"gait={args.gait}",
+                f"cpg.omega_stance={args.omega_stance}",
+                f"cpg.omega_swing={args.omega_swing}",
+                *args.overrides,
+            ]
+        )
+        net_spec = trial_spec(cfg).controller.spec
+    except (ConfigError, ValueError) as exc:
         ap.exit(2, f"error: {exc}\n")
-    net = cpg.HopfNetwork(params, K)
-    steps = int(round(args.duration / DEFAULT_DT))
-    xs, ys = net.rollout(*cpg.initial_state(args.seed), DEFAULT_DT, steps)
-    t = np.arange(steps + 1) * DEFAULT_DT
+    except Exception as exc:  # Hydra's composition errors (unknown key or option)
+        ap.exit(2, f"error: {str(exc).splitlines()[0]}\n")
+    params, dt = net_spec.hopf, net_spec.cpg_dt
+    net = cpg.HopfNetwork(params, net_spec.coupling, net_spec.integrator)
+    steps = int(round(args.duration / dt))
+    xs, ys = net.rollout(*cpg.initial_state(args.seed, net_spec.init_scale), dt, steps)
+    t = np.arange(steps + 1) * dt
     label = (
-        f"{args.gait}: omega_stance={args.omega_stance:g}, omega_swing={args.omega_swing:g} (x6 rad/s), "
-        f"seed {args.seed}"
+        f"{args.gait}: omega_stance={params.omega_stance:g}, omega_swing={params.omega_swing:g} "
+        f"(x{params.omega_scale:g} rad/s), seed {args.seed}"
     )
     args.out.mkdir(parents=True, exist_ok=True)
     paths = [args.out / f"{args.gait}_time_series.png", args.out / f"{args.gait}_limit_cycle.png"]
     for fig, path in zip(
-        (plot_time_series(t, xs, ys, label), plot_limit_cycle(xs, ys, params.mu, label)), paths, strict=True
+        (plot_time_series(t, xs, ys, label), plot_limit_cycle(xs, ys, label, mu=params.mu)), paths, strict=True
     ):
         fig.savefig(path, dpi=120)
-        figure_module().close(fig)
+        headless_pyplot().close(fig)
         print(f"wrote {path}")
-    table = gait_table(params)
-    print(f"\nMeasured rhythm, omega_stance={params.omega_stance:g}, omega_swing={params.omega_swing:g}, Table I:\n")
+    table = gait_table(params, dt)
+    print(
+        f"\nMeasured rhythm, omega_stance={params.omega_stance:g}, omega_swing={params.omega_swing:g}, "
+        f"omega_scale={params.omega_scale:g}, dt={dt:.6g} s:\n"
+    )
     print(markdown_table(table))
     return 0
 

@@ -17,8 +17,8 @@ import numpy as np
 import pandas as pd
 from matplotlib import patheffects
 
+from .figures import headless_pyplot
 from .run import DEFAULT_RUN, Run, RunError, load_run, write_and_report
-from .style import figure_module
 
 X_AXIS = "cpg.omega_swing"
 Y_AXIS = "cpg.omega_stance"
@@ -75,7 +75,7 @@ def heatmap_table(df: pd.DataFrame, metric: str, axis_keys: list[str]) -> pd.Dat
 
 def draw_heatmap(table: pd.DataFrame, gait: str, axis_keys: list[str], title: str):
     """Figure 6 for one gait: colour = mean metric, value in each cell, red cross where a seed fell."""
-    plt = figure_module()
+    plt = headless_pyplot()
     t = table[table["gait"] == gait]
     y, x, facets = plane_axes(axis_keys)
     combos = list(itertools.product(*(sorted(t[f].unique()) for f in facets))) if facets else [()]
@@ -163,7 +163,7 @@ def title_for(run: Run, gait: str, metric: str) -> str:
 def write_heatmaps(run: Run, metric: str = "distance_m") -> list[Path]:
     """Compute and draw the heatmap of every gait in the run; write PNG and CSV; return their paths."""
     table = heatmap_table(run.results, metric, run.axis_keys)
-    plt = figure_module()
+    plt = headless_pyplot()
     paths = []
     for gait in sorted(table["gait"].unique()):
         stem = run.path / f"heatmap_{gait}_{metric}"

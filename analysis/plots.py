@@ -1,7 +1,8 @@
 """Gait plots of a run's best trial: footfalls, base path from above, joint angles, the CPG's limit cycle.
 
 ``python -m analysis.plots [RUN] [--seconds 3]`` (``make plots``) reruns the best cell's first seed with its
-time series recorded and writes four PNG files into the run directory. Draw functions take plain arrays.
+time series recorded and writes its PNG files into the run directory (the limit cycle for a CPG controller).
+Draw functions take plain arrays.
 """
 
 from __future__ import annotations
@@ -12,11 +13,14 @@ from pathlib import Path
 import numpy as np
 
 from cpg import LEGS
+from sweep.controllers import CpgSpec
+from sweep.spec import TrialSpec
 from sweep.trial import Recording
 
+from .cpg_plots import plot_limit_cycle
+from .figures import headless_pyplot
 from .rerun import best_spec, record_trial
 from .run import DEFAULT_RUN, write_and_report
-from .style import figure_module
 
 LEG_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
 
@@ -27,7 +31,7 @@ def _window(t: np.ndarray, seconds: float) -> np.ndarray:
 
 def plot_footfalls(t: np.ndarray, feet: np.ndarray, title: str):
     """Which foot is on the ground over time: one bar row per leg (the classic gait diagram)."""
-    plt = figure_module()
+    plt = headless_pyplot()
     fig, ax = plt.subplots(figsize=(9, 2.6))
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.01
     for i in range(len(LEGS)):
@@ -37,7 +41,7 @@ def plot_footfalls(t: np.ndarray, feet: np.ndarray, title: str):
         spans = [(t[s] - dt, t[e] - t[s] + dt) for s, e in zip(starts, ends, strict=True)]
         ax.broken_barh(spans, (len(LEGS) - 1 - i - 0.4, 0.8), color=LEG_COLORS[i])
     ax.set_yticks(range(len(LEGS)), list(reversed(LEGS)))
-    ax.set_xlabel("time since the CPG started (s)")
+    ax.set_xlabel("time since the controller started (s)")
     ax.set_title(title + "\nfoot contacts (bars: on the ground)", fontsize=9)
     ax.grid(axis="x", alpha=0.3)
     fig.tight_layout()
@@ -46,10 +50,10 @@ def plot_footfalls(t: np.ndarray, feet: np.ndarray, title: str):
 
 def plot_trajectory(pos: np.ndarray, title: str):
     """The base's path seen from above (x forward at the start, y to the left), m."""
-    plt = figure_module()
+    plt = headless_pyplot()
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(pos[:, 0], pos[:, 1], color="tab:blue", lw=1.5)
-    ax.plot(pos[0, 0], pos[0, 1], "go", label="CPG start")
+    ax.plot(pos[0, 0], pos[0, 1], "go", label="start")
     ax.plot(pos[-1, 0], pos[-1, 1], "rs", label="end")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m)")
@@ -63,7 +67,7 @@ def plot_trajectory(pos: np.ndarray, title: str):
 
 def plot_joints(t: np.ndarray, targets: np.ndarray, angles: np.ndarray, title: str):
     """Hip and knee angles over time, commanded (dashed) and measured (solid), degrees."""
-    plt = figure_module()
+    plt = headless_pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
     for row, (ax, name) in enumerate(zip(axes, ("hip", "knee"), strict=True)):
         for i, leg in enumerate(LEGS):
@@ -73,51 +77,42 @@ def plot_joints(t: np.ndarray, targets: np.ndarray, angles: np.ndarray, title: s
         ax.set_ylabel(f"{name} (deg)")
         ax.grid(alpha=0.3)
     axes[0].legend(ncol=4, fontsize=8, loc="upper right")
-    axes[1].set_xlabel("time since the CPG started (s)")
+    axes[1].set_xlabel("time since the controller started (s)")
     axes[0].set_title(title + "\njoint angles: measured (solid), commanded (dashed)", fontsize=9)
     fig.tight_layout()
     return fig
 
 
-def plot_limit_cycle(x: np.ndarray, y: np.ndarray, title: str):
-    """The oscillators' states in the (x, y) plane during the trial."""
-    plt = figure_module()
-    fig, ax = plt.subplots(figsize=(6, 6))
-    for i, leg in enumerate(LEGS):
-        ax.plot(x[:, i], y[:, i], color=LEG_COLORS[i], lw=0.8, label=leg)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
-    ax.axhline(0, color="k", lw=0.5)
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    ax.set_title(title + "\nCPG limit cycle (y > 0: knee lifts)", fontsize=9)
-    fig.tight_layout()
-    return fig
+def describe(spec: TrialSpec) -> str:
+    """A title line: the controller (and the CPG's cell), on which robot."""
+    c = spec.controller.spec
+    if isinstance(c, CpgSpec):
+        return (
+            f"{c.gait} ({spec.controller.name}) on {spec.robot.name}, omega_stance={c.hopf.omega_stance:g}, "
+            f"omega_swing={c.hopf.omega_swing:g}"
+        )
+    return f"controller {spec.controller.name} on {spec.robot.name}"
 
 
 def write_plots(run_dir: Path | str, seconds: float = 3.0) -> list[Path]:
-    """Rerun the best trial, draw the four figures into the run directory, return their paths."""
+    """Rerun the best trial, draw its figures into the run directory, return their paths."""
     run_dir = Path(run_dir)
     _, spec, seed = best_spec(run_dir)
     row, rec = record_trial(spec, seed)
-    title = (
-        f"{spec.gait} on {spec.robot.name}, omega_stance={spec.hopf.omega_stance:g}, "
-        f"omega_swing={spec.hopf.omega_swing:g}\nseed index 0 (seed {seed}): {row['speed_bls']:.2f} BL/s, "
-        f"{row['status']}"
-    )
+    title = f"{describe(spec)}\nseed index 0 (seed {seed}): {row['speed_bls']:.2f} BL/s, {row['status']}"
     return _draw_all(run_dir, rec, title, seconds)
 
 
 def _draw_all(run_dir: Path, rec: Recording, title: str, seconds: float) -> list[Path]:
-    plt = figure_module()
+    plt = headless_pyplot()
     w = _window(rec.t, seconds)
     figures = {
         "best_footfall.png": plot_footfalls(rec.t[w], rec.feet[w], title),
         "best_trajectory.png": plot_trajectory(rec.pos, title),
         "best_joints.png": plot_joints(rec.t[w], rec.targets[w], rec.angles[w], title),
-        "best_limit_cycle.png": plot_limit_cycle(rec.cpg_x, rec.cpg_y, title),
     }
+    if "cpg_x" in rec.state and "cpg_y" in rec.state:
+        figures["best_limit_cycle.png"] = plot_limit_cycle(rec.state["cpg_x"], rec.state["cpg_y"], title)
     paths = []
     for name, fig in figures.items():
         fig.savefig(run_dir / name, dpi=120)

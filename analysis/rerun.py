@@ -8,7 +8,9 @@ from pathlib import Path
 from omegaconf import OmegaConf
 
 from sweep import simulate, trial_spec
-from sweep.config import StabilityConfig, TrialSpec, cell_key, derive_seed, trial_config
+from sweep.identity import trial_seed
+from sweep.schema import StabilityConfig
+from sweep.spec import TrialSpec, trial_config
 from sweep.trial import Observer, Recording
 
 from .best import write_best
@@ -24,7 +26,7 @@ def best_spec(run_dir: Path | str, seed_index: int = 0) -> tuple[Path, TrialSpec
         limits = StabilityConfig(**{k: float(v) for k, v in run.config.stability.items()})
         path, _ = write_best(run, limits)
     cfg = OmegaConf.load(path)
-    seed = derive_seed(cell_key(trial_config(cfg)), seed_index)
+    seed = trial_seed(trial_config(cfg), seed_index)
     return path, trial_spec(cfg), seed
 
 

@@ -37,7 +37,7 @@ class FrameGrabber:
         self._calls += 1
         if (self._calls - 1) % self.every:
             return
-        pos = np.array(world.pose()[0])
+        pos = np.array(world.sense()[0])
         # follow smoothly in the plane, at a fixed height: the picture does not bob with every step
         target = np.array([pos[0], pos[1], world.robot_cfg.nominal_height_m])
         self._target = target if self._target is None else 0.7 * self._target + 0.3 * target

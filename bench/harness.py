@@ -30,8 +30,8 @@ import numpy as np
 import cpg
 from sweep import compose_config, run_trial, trial_spec
 from sweep.app import run_sweep
-from sweep.config import trial_config
-from sweep.sim import World, close_worlds, get_world
+from sweep.sim import ENGINE_VERSION, World, close_worlds, get_world
+from sweep.spec import trial_config
 
 WALKING = ["cpg.omega_stance=3.5", "cpg.omega_swing=3.0"]
 STANDING = ["mapping.hip_range=0", "mapping.knee_range=0"]
@@ -67,18 +67,16 @@ def _timed(fn: Callable[[], object]) -> tuple[float, object]:
 
 def bare_steps_per_s(world: World, steps: int) -> float:
     world.reset()
-    world.command(
-        world.urdf_targets_from_urdf_pose(world.robot_cfg.standing_pose.hip, world.robot_cfg.standing_pose.knee)
-    )
-    world.step_n(240)  # settle, as a trial does, so both measure a standing robot
+    world.hold(world.standing_targets())
+    world.advance(240)  # settle, as a trial does, so both measure a standing robot
     t0 = _clock()
-    world.step_n(steps)
+    world.step_only(steps)
     return steps / (_clock() - t0)
 
 
 def physics_share(cfg: dict, seed: int) -> float:
     """Share of a trial's wall time spent inside stepSimulation (the rest is the harness)."""
-    from sweep.engine import pb
+    from sweep.sim import pb
 
     inside = [0.0]
     original = pb.stepSimulation
@@ -96,9 +94,9 @@ def physics_share(cfg: dict, seed: int) -> float:
     return inside[0] / wall
 
 
-def cpg_steps_per_s(steps: int = 3000) -> tuple[float, float]:
-    """(compiled RK4 steps/s, plain-numpy RK4 steps/s) for the trot network."""
-    net = cpg.HopfNetwork(cpg.HopfParams(), cpg.coupling_matrix("trot"))
+def cpg_steps_per_s(network, steps: int = 3000) -> tuple[float, float]:
+    """(compiled RK4 steps/s, plain-numpy RK4 steps/s) for a network spec (:class:`sweep.controllers.CpgSpec`)."""
+    net = cpg.HopfNetwork(network.hopf, network.coupling)
     x, y = cpg.initial_state(0)
     net.advance(x, y, 1 / 300, 1)
     wall, _ = _timed(lambda: [net.advance(x, y, 1 / 300, 5) for _ in range(steps // 5)])
@@ -166,10 +164,10 @@ def run(repeats: int = 3, quick: bool = False) -> tuple[list[Figure], dict]:
         figs["fixed"].values.append(fixed)
         full, _ = _timed(lambda: run_trial(walking, 1))
         figs["fixed_share"].values.append(fixed / full)
-        compiled, plain = cpg_steps_per_s(steps)
+        compiled, plain = cpg_steps_per_s(spec.controller.spec, steps)
         figs["cpg"].values.append(compiled)
         figs["cpg_numpy"].values.append(plain)
-        cpg_per_step = (1 / compiled) * (spec.sim.dt / spec.cpg_dt)  # CPG steps per physics step
+        cpg_per_step = (1 / compiled) * (spec.sim.dt / spec.controller.spec.cpg_dt)  # CPG steps per physics step
         figs["cpg_share"].values.append(cpg_per_step * bare)
     scaling = {}
     if not quick:
@@ -213,8 +211,9 @@ def machine() -> dict[str, str]:
         pass
     from importlib.metadata import version
 
-    versions = {p: version(p) for p in ("numpy", "numba", "pybullet", "joblib", "pandas", "hydra-core")}
+    versions = {p: version(p) for p in ("numpy", "numba", "joblib", "pandas", "hydra-core")}
     return {
+        "engine": ENGINE_VERSION,
         "cpu": cpu,
         "cores": str(os.cpu_count()),
         "python": platform.python_version(),

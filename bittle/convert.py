@@ -16,7 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from cpg import LEGS
-from sweep.config import ConfigError, FirmwareConfig
+from sweep.errors import ConfigError
+from sweep.schema import FirmwareConfig
 
 from .protocol import MAX_BINARY_ANGLE, N_JOINTS
 
@@ -44,6 +45,7 @@ class FirmwareMap:
     knee_offset_deg: float
     lower_deg: np.ndarray  # (16,) int, safe lower limit of every firmware joint
     upper_deg: np.ndarray  # (16,) int
+    balance_deg: np.ndarray  # (16,) int, the firmware's ``balance`` posture (leg joints at firmware.balance_deg)
 
     @classmethod
     def of(cls, firmware: FirmwareConfig, key: str = "robot.firmware") -> FirmwareMap:
@@ -84,9 +86,11 @@ class FirmwareMap:
                         f"frame bytes +-{MAX_BINARY_ANGLE}), got {list(limits)}"
                     )
             lower[indices], upper[indices] = lo, hi
-        for name in ("hip_offset_deg", "knee_offset_deg"):
+        for name in ("hip_offset_deg", "knee_offset_deg", "balance_deg"):
             if not math.isfinite(getattr(firmware, name)):
                 raise ConfigError(f"{key}.{name} must be finite (deg), got {getattr(firmware, name)!r}")
+        balance = np.full(N_JOINTS, IDLE_DEG, dtype=int)
+        balance[np.concatenate((hips, knees))] = round(firmware.balance_deg)
         return cls(
             hip_index=hips,
             knee_index=knees,
@@ -96,6 +100,7 @@ class FirmwareMap:
             knee_offset_deg=float(firmware.knee_offset_deg),
             lower_deg=lower,
             upper_deg=upper,
+            balance_deg=balance,
         )
 
     def joint_names(self) -> dict[int, str]:

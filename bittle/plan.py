@@ -1,11 +1,10 @@
-"""What a replay sends: the config's CPG, run through the simulation's own mapping and conversion, as firmware frames.
+"""What a replay sends: the config's controller, the very one a sweep's trial runs, as firmware frames.
 
-The angles of a frame are computed exactly as ``sweep.trial`` computes its targets:
-``network.outputs -> cpg.joint_angles -> JointConversion.model_angles``, then converted to firmware degrees by
-the robot description (:mod:`bittle.convert`). Frame ``i`` is due at ``t_i = i / rate`` (s since the CPG started);
-the CPG state is advanced by whole ``cpg.dt`` steps to that time, so at 50 Hz with ``cpg.dt = 1/300 s`` a frame is
-the simulation's control step ``i`` of a Bittle trial. The whole sequence is cheap (about 50 us per frame), so it is
-computed once before the port opens to check clamping, and again, tick by tick, while streaming.
+Frame ``i`` is due at ``t_i = i / rate`` (s since the controller started); the controller is asked for its
+targets at that time (:class:`sweep.controllers.Sensed` with the clock only), and the model angles are converted to
+firmware degrees by the robot description (:mod:`bittle.convert`). At 50 Hz with ``cpg.dt = 1/300 s`` frame ``i``
+is the simulation's control step ``i`` of a Bittle trial with the same seed. The whole sequence is cheap (about
+50 us per frame), so it is computed once before the port opens to check clamping, and again while streaming.
 """
 
 from __future__ import annotations
@@ -14,36 +13,23 @@ import dataclasses
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
-import yaml
-from omegaconf import OmegaConf
-from omegaconf.errors import OmegaConfBaseException
 
-import cpg
-from sweep.config import (
-    TRIAL_GROUPS,
-    ConfigError,
-    RobotConfig,
-    TrialSpec,
-    cell_key,
-    compose_config,
-    derive_seed,
-    trial_spec,
-)
-from sweep.robot import JointConversion
+from sweep.controllers import CpgSpec, Sensed, build_controller
+from sweep.errors import ConfigError
+from sweep.identity import cell_key, trial_seed
+from sweep.schema import RobotConfig
+from sweep.spec import TrialSpec, trial_spec
 
+from .config_file import project_bittle
 from .convert import ClampTracker, FirmwareMap, JointClamp
 
-BITTLE_OVERRIDES = ("robot=bittle", "grid=none")
-"""The project's Bittle description, for configs from a robot without a ``firmware`` section."""
-BALANCE_RAD = math.radians(30.0)
-"""The firmware's ``balance`` posture: +30 deg on every shoulder and knee (model angles, rad)."""
 CLAMP_TOLERANCE_DEG = 3
 """deg of clamping accepted without ``--allow-clamp``: within the firmware's own +-3-5 deg posture jitter."""
 MAX_RATE_HZ = 100.0
-"""Hz; each L frame blocks the BiBoard for 16-24 ms while it ramps the servos, so faster frames only queue up."""
+"""Hz, the highest planned frame rate accepted. The board's real pace is slower for most gaits: each L frame is a
+blocking eased move of (round(largest change / 2) + 1) passes (8 ms each on a BiBoard), see :mod:`sweep.firmware`."""
 
 
 @dataclass(frozen=True)
@@ -51,14 +37,26 @@ class ReplayPlan:
     """A checked config with the replay's own settings: what to run, how to convert it, how fast and how long."""
 
     spec: TrialSpec  # the config's trial, with the replay's amplitude ramp
+    robot: RobotConfig  # the description the angles are converted with (the Bittle's)
     firmware: FirmwareMap
-    conversion: JointConversion
     rate_hz: float
     duration_s: float
     seed: int
     config_ramp_s: float  # the config's own cpg.ramp_s (the simulation's)
     tuned_on: str | None  # name of the robot the config was tuned on, if not one with a firmware section
     config_key: str  # hash of the trial part of the config: the sweep's cell key of this config
+
+    @property
+    def gait(self) -> str:
+        """The controller, and for a CPG its gait: what the replay plays."""
+        c = self.spec.controller
+        return c.spec.gait if isinstance(c.spec, CpgSpec) else c.name
+
+    @property
+    def ramp_s(self) -> float:
+        """s of amplitude ramp-in of the replay (0 for a controller without one)."""
+        c = self.spec.controller.spec
+        return c.hopf.ramp_s if isinstance(c, CpgSpec) else 0.0
 
     @property
     def n_frames(self) -> int:
@@ -101,31 +99,6 @@ class PlanCheck:
         return max((abs(c.excess_deg) for c in self.clamps), default=0)
 
 
-def bittle_robot() -> RobotConfig:
-    """The project's Bittle description (``conf/robot/bittle.yaml``), typed and checked."""
-    return trial_spec(compose_config(list(BITTLE_OVERRIDES))).robot
-
-
-def load_config(path: Path | str) -> dict:
-    """The trial groups (gait, cpg, mapping, robot, sim, trial) of a resolved config file; other keys ignored."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"config file {path} not found: expected a resolved config such as <run>/best.yaml")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path} is not valid YAML: {exc}") from None
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path} must hold a mapping of config groups, got {type(data).__name__}")
-    missing = [g for g in TRIAL_GROUPS if g not in data]
-    if missing:
-        raise ConfigError(f"{path} lacks the config groups {', '.join(missing)} (expected {', '.join(TRIAL_GROUPS)})")
-    try:  # resolves interpolations between trial groups, if a file kept any
-        return OmegaConf.to_container(OmegaConf.create({g: data[g] for g in TRIAL_GROUPS}), resolve=True)
-    except OmegaConfBaseException as exc:
-        raise ConfigError(f"{path}: {exc}") from None
-
-
 DEFAULT_RAMP_S = 2.0
 """s of amplitude ramp-in when neither the command line nor the config sets one: start from a stand."""
 
@@ -142,10 +115,11 @@ def make_plan(
     ``ramp_s`` defaults to the config's ``cpg.ramp_s`` (when > 0, as the Bittle's is) else DEFAULT_RAMP_S;
     ``seed`` to the seed of the sweep's first trial of this cell: then frame k is that trial's control step k.
     """
+    spec = trial_spec(config)  # every key from the file, checked: nothing sent to a robot is filled in
     if seed is None:
-        seed = derive_seed(cell_key(config), 0)
+        seed = trial_seed(config, 0)
+    configured = spec.controller.spec.hopf.ramp_s if isinstance(spec.controller.spec, CpgSpec) else 0.0
     if ramp_s is None:
-        configured = float(config.get("cpg", {}).get("ramp_s") or 0.0)
         ramp_s = configured if configured > 0 else DEFAULT_RAMP_S
     if not (math.isfinite(rate_hz) and 0 < rate_hz <= MAX_RATE_HZ):
         raise ConfigError(f"--rate must be in (0, {MAX_RATE_HZ:g}] Hz, got {rate_hz!r}")
@@ -157,45 +131,42 @@ def make_plan(
         raise ConfigError(f"--ramp must be >= 0 s, got {ramp_s!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"--seed must be an integer >= 0, got {seed!r}")
-    spec = trial_spec(config)
     robot, tuned_on = spec.robot, None
     if robot.firmware is None:
-        tuned_on, robot = robot.name, bittle_robot()
+        tuned_on, robot = robot.name, project_bittle()
     firmware = FirmwareMap.of(robot.firmware)
+    c = spec.controller
+    if isinstance(c.spec, CpgSpec):
+        hopf = dataclasses.replace(c.spec.hopf, ramp_s=float(ramp_s))
+        spec = dataclasses.replace(spec, controller=dataclasses.replace(c, spec=dataclasses.replace(c.spec, hopf=hopf)))
     return ReplayPlan(
-        spec=dataclasses.replace(spec, hopf=dataclasses.replace(spec.hopf, ramp_s=float(ramp_s))),
+        spec=spec,
+        robot=robot,
         firmware=firmware,
-        conversion=JointConversion.of(robot),
         rate_hz=float(rate_hz),
         duration_s=float(duration_s),
         seed=seed,
-        config_ramp_s=spec.hopf.ramp_s,
+        config_ramp_s=configured,
         tuned_on=tuned_on,
         config_key=cell_key(config),
     )
 
 
 def frames(plan: ReplayPlan) -> Iterator[Frame]:
-    """The frames of a replay, in order, computed one at a time (the CPG runs as they are drawn)."""
-    spec = plan.spec
-    net = cpg.HopfNetwork(spec.hopf, spec.coupling, spec.integrator)
-    x, y = cpg.initial_state(plan.seed, spec.init_scale)
-    x, y = net.advance(x, y, spec.cpg_dt, 0)  # numba compiles (or loads) the integrator here, not at a tick
-    done = 0  # CPG steps taken
+    """The frames of a replay, in order, computed one at a time: the sweep's own controller, asked at the frame
+    times (it senses only the clock here), converted to firmware degrees and clamped."""
+    controller = build_controller(plan.spec.controller, plan.robot)
+    controller.reset(plan.seed)
     for i in range(plan.n_frames):
         t = i / plan.rate_hz
-        target = round(t / spec.cpg_dt)
-        if target > done:
-            x, y = net.advance(x, y, spec.cpg_dt, target - done)
-            done = target
-        hip, knee = cpg.joint_angles(*net.outputs(x, y, t), spec.mapping)
-        angles, excess = plan.firmware.clamp(plan.firmware.degrees(*plan.conversion.model_angles(hip, knee)))
+        q = controller.targets(Sensed.blind(t))
+        angles, excess = plan.firmware.clamp(plan.firmware.degrees(q[:4], q[4:8]))
         yield Frame(index=i, t_s=t, angles=angles, excess=excess)
 
 
 def balance_degrees(fw: FirmwareMap) -> np.ndarray:
-    """The firmware array of the ``balance`` posture (model angles +30 deg on all eight joints), not clamped."""
-    return fw.degrees(np.full(4, BALANCE_RAD), np.full(4, BALANCE_RAD))
+    """The firmware array of the ``balance`` posture (the description's ``firmware.balance_deg``), not clamped."""
+    return fw.balance_deg.copy()
 
 
 def check_plan(plan: ReplayPlan) -> PlanCheck:

@@ -1,7 +1,8 @@
-# The experiment: one gait on one robot, swept over a grid. Every key is typed by sweep/config.py's schema;
+# The experiment: one gait on one robot, swept over a grid. Every key is typed by sweep/schema.py;
 # an unknown key, a wrong type or an out-of-range value stops the run before the first trial.
 defaults:
   - base_config
+  - controller: cpg
   - gait: trot
   - grid: omega
   - cpg: table1
@@ -9,15 +10,16 @@ defaults:
   - sim: laikago
   - robot: laikago      # after cpg, mapping, sim: a robot file may pick its own (robot/bittle.yaml does)
   - trial: default
+  - perturb: none
   - override hydra/job_logging: stdout   # log to the terminal only: no empty <app>.log in every run
   - _self_
 
 seeds: 3          # trials per grid cell, each with its own seed (seeds=1: the paper's single run per cell)
 n_jobs: -1        # worker processes; -1 = all cores
 backend: loky     # loky (local processes) | dask (an existing cluster at dask.address)
+trial_timeout_s: 600   # s; a trial not back after this long becomes an error row (loky and dask)
 dask:
   address: null   # e.g. tcp://127.0.0.1:8786
-  timeout_s: 600  # a trial not back after this long becomes an error row
 resume: null      # a run directory to complete (trials already in it are skipped)
 progress: true
 

@@ -1,4 +1,5 @@
-"""Parameters of the Hopf oscillator network and of the joint mapping, with the paper's Table I defaults.
+"""Parameters of the Hopf oscillator network and of the joint mapping (the paper's Table I is ``conf/cpg/table1.yaml``
+and ``conf/mapping/table1.yaml``: values are said there, not here).
 
 Every check raises ``ValueError`` naming the parameter, what was expected and what was found, e.g.
 ``omega_swing must be > 0, got -2.0``. The config layer prefixes the group (``cpg.omega_swing ...``).
@@ -35,16 +36,16 @@ class HopfParams:
     Under equation (3) the oscillator runs at omega_stance while y > 0 and at omega_swing while y < 0.
     """
 
-    alpha: float = 20.0  # 1/s, convergence rate of x towards the limit cycle
-    beta: float = 20.0  # 1/s, convergence rate of y
-    b: float = 100.0  # sharpness of the stance/swing sigmoid, per unit of y
-    gamma: float = 5.0  # 1/s, coupling gain
-    mu: float = 1.0  # squared radius of the limit cycle (the paper's u)
-    omega_stance: float = 4.0  # grid units; rad/s after scaling
-    omega_swing: float = 2.0  # grid units; rad/s after scaling
-    omega_scale: float = 6.0  # rad/s per grid unit (Table I eff_req)
-    ramp_s: float = 0.0  # s, amplitude ramp-in from zero; 0 = off (the paper)
-    normalize: bool = False  # divide x, y by sqrt(mu) before the mapping; False = the paper
+    alpha: float  # 1/s, convergence rate of x towards the limit cycle
+    beta: float  # 1/s, convergence rate of y
+    b: float  # sharpness of the stance/swing sigmoid, per unit of y
+    gamma: float  # 1/s, coupling gain
+    mu: float  # squared radius of the limit cycle (the paper's u)
+    omega_stance: float  # grid units; rad/s after scaling
+    omega_swing: float  # grid units; rad/s after scaling
+    omega_scale: float  # rad/s per grid unit (Table I eff_req)
+    ramp_s: float  # s, amplitude ramp-in from zero; 0 = off (the paper)
+    normalize: bool  # divide x, y by sqrt(mu) before the mapping; False = the paper
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -86,10 +87,10 @@ class MappingParams:
     Angles in rad, in the mapping's own joint space; a robot description converts them to its joints.
     """
 
-    hip_base: float = 0.3
-    hip_range: float = 0.25
-    knee_base: float = -0.8
-    knee_range: float = 1.0
+    hip_base: float  # rad
+    hip_range: float  # rad
+    knee_base: float  # rad
+    knee_range: float  # rad
 
     def __post_init__(self) -> None:
         for f in fields(self):

@@ -1,11 +1,13 @@
-"""Sweeps of CPG gaits in PyBullet: robots, simulation, trials, grids, parallel runner, Parquet store.
+"""Sweeps of gait controllers in a physics engine: robots, simulation, trials, grids, parallel runner, Parquet store.
 
 ``python -m sweep gait=trot grid=omega`` runs a grid; :func:`run_trial` runs one trial of a resolved config.
-The simulator is imported on first use of :func:`run_trial` or :func:`simulate`, so that config-only users
-(the Bittle replay) do not load PyBullet.
+The physics engine is imported on first use of :func:`run_trial` or :func:`simulate`, so that config-only users
+(the Bittle replay) do not load it. ``docs/architecture.md`` shows how the modules fit together.
 """
 
-from .config import ConfigError, compose_config, trial_spec
+from .compose import compose_config
+from .errors import ConfigError
+from .spec import trial_spec
 
 __all__ = ["ROW_COLUMNS", "ConfigError", "compose_config", "run_trial", "simulate", "trial_spec"]
 

@@ -15,46 +15,66 @@ from pathlib import Path
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from .config import BACKENDS, ConfigError, trial_config
+from .errors import ConfigError, StoreError
 from .grid import Axis, Cell, Task, parse_axes, tasks
+from .identity import HARNESS_VERSION
 from .overrides import axis_conflicts
 from .runner import TrialRunner, backend
-from .sim import World, world_key
+from .schema import BACKENDS, StabilityConfig
+from .selection import NoStableCell, select_best
+from .spec import trial_config
 from .store import CONFIG_NAME, ResultStore, config_columns, load_results, run_schema
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 
 
 @dataclass
-class Plan:
+class SweepPlan:
+    """A checked sweep: its axes, cells and trials, and each cell's config columns."""
+
     axes: list[Axis]
     cells: list[Cell]
     tasks: list[Task]
     columns: dict[str, dict] = field(default_factory=dict)  # cell key -> config columns
 
 
-def check(cfg: DictConfig) -> Plan:
+def plan_sweep(cfg: DictConfig) -> SweepPlan:
     """Validate every key and every cell before the first trial; load each robot once to check its joints."""
+    from .sim import World, model_fingerprint, world_key
+
     if cfg.backend not in BACKENDS:
         raise ConfigError(f"backend must be one of {', '.join(BACKENDS)}, got {cfg.backend!r}")
     if cfg.n_jobs == 0 or cfg.n_jobs < -1:
         raise ConfigError(f"n_jobs must be >= 1 or -1 (all cores), got {cfg.n_jobs!r}")
-    if cfg.dask.timeout_s is not None and not cfg.dask.timeout_s > 0:
-        raise ConfigError(f"dask.timeout_s must be > 0, got {cfg.dask.timeout_s!r}")
-    axes, cells, task_list = tasks(cfg)
+    if not (
+        isinstance(cfg.trial_timeout_s, (int, float)) and math.isfinite(cfg.trial_timeout_s) and cfg.trial_timeout_s > 0
+    ):
+        raise ConfigError(f"trial_timeout_s must be > 0 (s), got {cfg.trial_timeout_s!r}")
+    stability_limits(cfg)
+    axes, cells, task_list = tasks(cfg, model_fingerprint)
     seen = set()
     for cell in cells:
         key = world_key(cell.spec.robot, cell.spec.sim)
         if key not in seen:  # joint and link names, URDF path: checked by building the world once
             World(cell.spec.robot, cell.spec.sim).close()
             seen.add(key)
-    plan = Plan(axes, cells, task_list)
+    plan = SweepPlan(axes, cells, task_list)
     for cell in cells:
         plan.columns[cell.key] = config_columns(cell.config)
     return plan
 
 
-def provenance() -> dict[str, str]:
+def stability_limits(cfg: DictConfig) -> StabilityConfig:
+    """The run's stability limits (``stability`` group), checked; ConfigError naming the key."""
+    from .typed import positive, typed
+
+    limits = typed(cfg.stability, StabilityConfig, "stability")
+    for name, value in vars(limits).items():
+        positive(f"stability.{name}", value)
+    return limits
+
+
+def provenance() -> dict[str, object]:
     try:
         project_version = version("cpg-gait-harness")
     except PackageNotFoundError:
@@ -65,7 +85,7 @@ def provenance() -> dict[str, str]:
         ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         commit = ""
-    return {"project_version": project_version, "git_commit": commit}
+    return {"harness_version": HARNESS_VERSION, "project_version": project_version, "git_commit": commit}
 
 
 def _progress(total: int, enabled: bool):
@@ -74,7 +94,7 @@ def _progress(total: int, enabled: bool):
     return tqdm(total=total, unit="trial", disable=not enabled, dynamic_ncols=True, file=sys.stderr)
 
 
-def check_same_experiment(cfg: DictConfig, plan: Plan, run_dir: Path) -> None:
+def check_same_experiment(cfg: DictConfig, plan: SweepPlan, run_dir: Path) -> None:
     """A run directory holds one experiment: resuming it with other fixed values would mix two datasets.
 
     Grid axes may differ (a resumed grid can grow); every other trial parameter must be the same.
@@ -101,12 +121,18 @@ def run_sweep(cfg: DictConfig, run_dir: Path | str, overrides: list[str] = ()) -
     ``overrides`` are the command line's: a fixed value for a key that an axis sweeps is refused.
     """
     run_dir = Path(run_dir)
-    plan = check(cfg)
+    plan = plan_sweep(cfg)
     axis_conflicts(list(overrides), [a.key for a in plan.axes])
     check_same_experiment(cfg, plan, run_dir)
     first = plan.cells[0]
     values, types = plan.columns[first.key]
     store = ResultStore(run_dir, run_schema(types))
+    other = sorted(store.harness_versions() - {HARNESS_VERSION})
+    if other:
+        raise StoreError(
+            f"{run_dir} holds results of harness version {other[0]}, this is version {HARNESS_VERSION}: their "
+            "results mean different things (sweep/identity.py says what changed); start a new run"
+        )
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / CONFIG_NAME).write_text(OmegaConf.to_yaml(cfg, resolve=True))
     done = store.done_keys()
@@ -121,7 +147,7 @@ def run_sweep(cfg: DictConfig, run_dir: Path | str, overrides: list[str] = ()) -
     runner = None
     try:
         with backend(cfg.backend, cfg.dask.address, int(cfg.n_jobs)) as client:
-            runner = TrialRunner(n_jobs=int(cfg.n_jobs), timeout_s=float(cfg.dask.timeout_s), client=client)
+            runner = TrialRunner(n_jobs=int(cfg.n_jobs), timeout_s=float(cfg.trial_timeout_s), client=client)
             for row in runner.run(todo):
                 task = by_key[row["trial_key"]]
                 cell = cell_of[task.cell_key]
@@ -131,8 +157,9 @@ def run_sweep(cfg: DictConfig, run_dir: Path | str, overrides: list[str] = ()) -
                     **row,
                     **prov,
                     "cell_key": task.cell_key,
-                    "gait": cell.spec.gait,
+                    "gait": cell.config["gait"]["name"],
                     "robot": cell.spec.robot.name,
+                    "controller": cell.spec.controller.name,
                     "seed": task.seed,
                     "seed_index": task.seed_index,
                 }
@@ -149,33 +176,33 @@ def run_sweep(cfg: DictConfig, run_dir: Path | str, overrides: list[str] = ()) -
     results = store.compact()
     update_latest(run_dir)
     df = load_results(run_dir)
-    summary = summarize(df, plan, run_dir, wall, stats, dt_s)
+    summary = summarize(df, plan, run_dir, wall, stats, dt_s, stability_limits(cfg))
     summary["results"] = str(results)
     summary["skipped"] = len(plan.tasks) - len(todo)
     summary["lost_workers"] = runner.lost_workers if runner else 0
     return summary
 
 
-def summarize(df: pd.DataFrame, plan: Plan, run_dir: Path, wall: float, stats: dict, dt_s: float) -> dict:
-    """Counts, the best cell by mean speed among cells where no seed fell or failed, and the throughput."""
+def summarize(
+    df: pd.DataFrame, plan: SweepPlan, run_dir: Path, wall: float, stats: dict, dt_s: float, limits: StabilityConfig
+) -> dict:
+    """Counts, the best cell (:func:`sweep.selection.select_best`, as ``make best`` picks it) and the throughput."""
     axis_keys = [a.key for a in plan.axes]
     mine = df[df["cell_key"].isin({c.key for c in plan.cells})]
-    best = None
+    best, why_none = None, "no trial ran"
     if len(mine):
-        g = mine.groupby("cell_key")
-        stable = g.filter(lambda s: (s["status"] == "ok").all())
-        if len(stable):
-            means = stable.groupby("cell_key")["speed_bls"].mean().sort_values(ascending=False, kind="stable")
-            key = means.index[0]
-            cell = next(c for c in plan.cells if c.key == key)
-            rows = stable[stable["cell_key"] == key]
+        try:
+            choice = select_best(mine, axis_keys, limits)
             best = {
-                "cell": cell.values,
-                "speed_bls": float(means.iloc[0]),
-                "speed_mps": float(rows["speed_mps"].mean()),
-                "distance_m": float(rows["distance_m"].mean()),
-                "seeds": len(rows),
+                "cell": choice.values,
+                "speed_bls": choice.speed_bls,
+                "speed_mps": choice.speed_mps,
+                "distance_m": choice.distance_m,
+                "seeds": choice.seeds,
+                "stable_cells": choice.stable_cells,
             }
+        except NoStableCell as exc:
+            why_none = str(exc)
     simulated = stats["sim_steps"] * dt_s
     return {
         "run_dir": str(run_dir),
@@ -186,6 +213,7 @@ def summarize(df: pd.DataFrame, plan: Plan, run_dir: Path, wall: float, stats: d
         "cells": len(plan.cells),
         "axes": axis_keys,
         "best": best,
+        "why_no_best": why_none,
         "wall_s": wall,
         "simulated_s": simulated,
         "throughput": simulated / wall if wall > 0 else math.nan,
@@ -205,11 +233,12 @@ def format_summary(s: dict) -> str:
         where = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in b["cell"].items())
         lines.append(
             f"best       {where or 'the single cell'}: {b['speed_bls']:.3f} BL/s ({b['speed_mps']:.3f} m/s, "
-            f"{b['distance_m']:.2f} m) mean of {b['seeds']} seed(s), no fall"
+            f"{b['distance_m']:.2f} m) mean of {b['seeds']} seed(s), none fell, within the stability limits "
+            f"({b['stable_cells']} of {s['cells']} cells stable)"
         )
         lines.append(f"           BL = {s['body_length']}")
     else:
-        lines.append("best       no cell where every seed stayed up")
+        lines.append(f"best       none: {s['why_no_best']}")
     lines.append(f"dataset    {s['results']}")
     if s["trials_run"]:
         lines.append(

@@ -9,14 +9,15 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from cpg.gaits import CONF_DIR
-
 from .app import format_summary, run_sweep
-from .config import HYDRA_VERSION_BASE, ConfigError
+from .compose import CONF_DIR, HYDRA_VERSION_BASE
+from .errors import ConfigError, StoreError
 from .overrides import check_overrides
+from .schema import register_schemas
 from .store import load_results
 
 SHOWN_METRICS = (
+    "controller",
     "status",
     "fall_cause",
     "fall_time_s",
@@ -92,13 +93,16 @@ def precheck(argv: list[str]) -> None:
         raise SystemExit(2) from None
 
 
+register_schemas()
+
+
 @hydra.main(version_base=HYDRA_VERSION_BASE, config_path=str(CONF_DIR), config_name="config")
 def main(cfg: DictConfig) -> None:
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)
     try:
         summary = run_sweep(cfg, run_dir, overrides=list(hc.overrides.task))
-    except ConfigError as exc:
+    except (ConfigError, StoreError) as exc:
         sys.stderr.write(f"error: {exc}\n")
         _drop_empty_run_dir(run_dir)
         raise SystemExit(2) from None

@@ -4,7 +4,8 @@ An axis is a leaf of ``grid.axes`` given as a list of values, or as a range (sto
 ``"start:stop:step"`` or ``{start: .., stop: .., step: ..}``. The shipped grids use the string form, which a
 command-line override can replace by a list or another range (Hydra cannot merge a list into a mapping).
 Nested keys spell the dotted config key: ``axes: {cpg: {omega_swing: [2, 3]}}`` sweeps ``cpg.omega_swing``.
-Every cell's config is checked (types by the schema, ranges by :func:`sweep.config.trial_spec`) before any trial.
+Every cell's config is checked once (types by the schema, ranges by :func:`sweep.spec.trial_spec`) before any
+trial; the workers receive the checked spec. The number of cells is counted from the axes before any is built.
 """
 
 from __future__ import annotations
@@ -12,23 +13,17 @@ from __future__ import annotations
 import copy
 import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 from omegaconf import DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from .config import (
-    TRIAL_GROUPS,
-    ConfigError,
-    TrialSpec,
-    cell_key,
-    derive_seed,
-    trial_config,
-    trial_key,
-    trial_spec,
-)
-from .robot import model_fingerprint
+from .errors import ConfigError
+from .identity import cell_key, trial_key, trial_seed
+from .schema import TRIAL_GROUPS, RobotConfig
+from .spec import TrialSpec, trial_config, trial_spec
 
 RANGE_KEYS = frozenset({"start", "stop", "step"})
 MAX_TRIALS = 1_000_000
@@ -58,7 +53,7 @@ class Task:
     cell_index: int
     seed_index: int
     seed: int
-    config: dict[str, Any]  # trial config (the groups in TRIAL_GROUPS), plain data
+    spec: TrialSpec  # the cell's checked spec: a worker runs it without checking again
 
 
 def expand_range(key: str, spec: dict) -> tuple[float, ...]:
@@ -137,7 +132,7 @@ def set_key(cfg: DictConfig, key: str, value: Any) -> None:
 def set_value(trial_cfg: dict[str, Any], key: str, value: Any) -> None:
     """Set the dotted key ``key`` of a plain trial config to ``value``; ConfigError unless it names a scalar key.
 
-    The value's type and range are checked afterwards, with the whole cell, by :func:`sweep.config.trial_spec`.
+    The value's type and range are checked afterwards, with the whole cell, by :func:`sweep.spec.trial_spec`.
     """
     group, _, rest = key.partition(".")
     if group not in TRIAL_GROUPS or not rest:
@@ -153,9 +148,23 @@ def set_value(trial_cfg: dict[str, Any], key: str, value: Any) -> None:
     node[leaf] = value
 
 
-def cells(cfg: DictConfig) -> tuple[list[Axis], list[Cell]]:
-    """The grid's axes and its cells, each with a checked config (ConfigError naming the key otherwise)."""
+def count_cells(axes: list[Axis]) -> int:
+    """Cells of a grid with these axes (the product of their lengths), counted without building any."""
+    return math.prod(len(a.values) for a in axes)
+
+
+def cells(cfg: DictConfig, seeds: int = 1) -> tuple[list[Axis], list[Cell]]:
+    """The grid's axes and its cells, each with a checked config (ConfigError naming the key otherwise).
+
+    A grid of more than MAX_TRIALS trials (``seeds`` per cell) is refused before any cell is built.
+    """
     axes = parse_axes(cfg.grid.axes)
+    n_cells = count_cells(axes)
+    if n_cells * seeds > MAX_TRIALS:
+        sizes = " x ".join(str(len(a.values)) for a in axes)
+        raise ConfigError(
+            f"grid must have at most {MAX_TRIALS} trials, got {n_cells * seeds} ({sizes} cells x {seeds} seeds)"
+        )
     base = trial_config(cfg)
     trial_spec(base)  # every fixed value is checked too, even one that an axis then replaces
     keys = [a.key for a in axes]
@@ -176,18 +185,19 @@ def cells(cfg: DictConfig) -> tuple[list[Axis], list[Cell]]:
     return axes, out
 
 
-def tasks(cfg: DictConfig) -> tuple[list[Axis], list[Cell], list[Task]]:
-    """Axes, cells and the trials of the sweep: ``seeds`` per cell, each seed derived from cell and index."""
+def tasks(cfg: DictConfig, fingerprint: Callable[[RobotConfig], str]) -> tuple[list[Axis], list[Cell], list[Task]]:
+    """Axes, cells and the trials of the sweep: ``seeds`` per cell, each seed derived from the cell and its index.
+
+    ``fingerprint`` gives the model's part of a trial key (:func:`sweep.sim.model_fingerprint`).
+    """
     seeds = cfg.seeds
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
         raise ConfigError(f"seeds must be an integer >= 1, got {seeds!r}")
-    axes, cell_list = cells(cfg)
-    if len(cell_list) * seeds > MAX_TRIALS:
-        raise ConfigError(f"grid must have at most {MAX_TRIALS} trials, got {len(cell_list) * seeds}")
+    axes, cell_list = cells(cfg, seeds)
     out = []
     for cell in cell_list:
-        model = model_fingerprint(cell.spec.robot)  # ConfigError if the URDF is missing
+        model = fingerprint(cell.spec.robot)  # ConfigError if the URDF is missing
         for s in range(seeds):
-            seed = derive_seed(cell.key, s)
-            out.append(Task(trial_key(cell.config, seed, model), cell.key, cell.index, s, seed, cell.config))
+            seed = trial_seed(cell.config, s)
+            out.append(Task(trial_key(cell.config, seed, model), cell.key, cell.index, s, seed, cell.spec))
     return axes, cell_list, out

@@ -15,8 +15,6 @@ MIN_AIR_SAMPLES = 2
 (contacts chatter for a sample or two at impact)."""
 MIN_COT_DISTANCE_M = 0.05
 """Cost of transport is reported only past this forward distance (it diverges as the distance goes to 0)."""
-GAIT_SKIP_S = 1.0
-"""Seconds after the CPG starts that gait statistics skip at least (oscillator transient)."""
 
 METRIC_COLUMNS = (
     "distance_m",
@@ -44,15 +42,16 @@ METRIC_COLUMNS = (
 
 @dataclass
 class Episode:
-    """Samples of the CPG phase of a trial, one row per control step (after the physics of that step)."""
+    """Samples of the run phase of a trial, one row per control step (after the physics of that step)."""
 
-    t: np.ndarray  # (n,) s since the CPG started
+    t: np.ndarray  # (n,) s since the controller started
     pos: np.ndarray  # (n, 3) base position, m
     rpy: np.ndarray  # (n, 3) roll, pitch, yaw, rad
     feet: np.ndarray  # (n, 4) bool, foot on the ground
-    cpg_y: np.ndarray  # (n, 4) oscillator y: y > 0 is the half run at omega_stance, where the knee lifts
-    start_pos: np.ndarray  # (3,) base position when the CPG started, m
-    start_yaw: float  # rad, heading when the CPG started
+    stance_signal: np.ndarray  # (n, 4) the controller's half-cycle signal (CPG: y > 0 is the half run at
+    # omega_stance, where the knee lifts); NaN for a controller without one
+    start_pos: np.ndarray  # (3,) base position when the controller started, m
+    start_yaw: float  # rad, heading when the controller started
     energy_j: float  # mechanical work of the joints, sum |tau * omega| dt, J
 
 
@@ -74,11 +73,11 @@ def episode_metrics(
     body_length_m: float,
     mass_kg: float,
     gravity: float,
-    skip_s: float = GAIT_SKIP_S,
+    skip_s: float,
 ) -> dict[str, float]:
     """The trial's gait metrics (see METRIC_COLUMNS); NaN where a metric is undefined (e.g. no strides).
 
-    Duty factors, contact shares, stride and phase lags use samples from ``skip_s`` on (s since the CPG started).
+    Duty factors, contact shares, stride and phase lags use samples from ``skip_s`` on (s since the start).
     """
     n = len(ep.t)
     out = dict.fromkeys(METRIC_COLUMNS, math.nan)
@@ -117,12 +116,13 @@ def episode_metrics(
         out[f"duty_{leg}"] = float(np.mean(ep.feet[keep, i]))
     # Which half of the oscillation the feet are really on the ground in (all legs pooled). Under equation (3)
     # the "stance" frequency runs while y > 0, which is also when equation (5) lifts the knee.
-    named_stance = ep.cpg_y[keep] > 0
+    signal = ep.stance_signal[keep]
+    named_stance, named_swing = signal > 0, signal <= 0  # NaN (no signal) is neither
     feet = ep.feet[keep]
     if named_stance.any():
         out["contact_in_stance_half"] = float(feet[named_stance].mean())
-    if (~named_stance).any():
-        out["contact_in_swing_half"] = float(feet[~named_stance].mean())
+    if named_swing.any():
+        out["contact_in_swing_half"] = float(feet[named_swing].mean())
     if distance >= MIN_COT_DISTANCE_M:
         out["cost_of_transport"] = float(ep.energy_j / (mass_kg * gravity * distance))
     events = [touchdowns(ep.feet[keep, i], ep.t[keep]) for i in range(len(LEGS))]

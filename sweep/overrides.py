@@ -16,21 +16,19 @@ from typing import Any
 
 import yaml
 
-from cpg.gaits import CONF_DIR
-
-from .config import Config, ConfigError, optional_inner, schema_hints
+from .compose import CONF_DIR, GROUPS, default_option, options
+from .controllers import CONTROLLERS
+from .errors import ConfigError
 from .grid import parse_axes
-
-GROUPS = ("gait", "grid", "cpg", "mapping", "sim", "robot", "trial")
-
-
-def _options(group: str, conf_dir: Path) -> list[str]:
-    return sorted(p.stem for p in (conf_dir / group).glob("*.yaml"))
+from .schema import Config
+from .typed import optional_inner, schema_hints
 
 
 def schema_keys(schema: type = Config, prefix: str = "") -> list[str]:
     """Every dotted key of the schema down to scalars (mappings with free keys end in ``.<name>``)."""
-    out = []
+    out = (
+        [] if schema is not Config else [f"controller.{k}" for c in CONTROLLERS.values() for k in schema_keys(c.schema)]
+    )
     for f in dataclasses.fields(schema):
         key = f"{prefix}{f.name}"
         hint = optional_inner(schema_hints(schema)[f.name])
@@ -41,9 +39,11 @@ def schema_keys(schema: type = Config, prefix: str = "") -> list[str]:
     return out
 
 
-def _known(key: str) -> bool:
+def _known(key: str, controller: str) -> bool:
     node: Any = Config
     parts = key.split(".")
+    if parts[0] == "controller" and len(parts) > 1:  # the keys of the controller the command line selects
+        node, parts = CONTROLLERS[controller].schema if controller in CONTROLLERS else Any, parts[1:]
     for part in parts:
         node = optional_inner(node)
         if dataclasses.is_dataclass(node):
@@ -64,11 +64,7 @@ def _selected(group: str, argv: list[str], conf_dir: Path) -> str:
     for arg in reversed(argv):
         if arg.startswith(f"{group}="):
             return arg.split("=", 1)[1]
-    defaults = yaml.safe_load((conf_dir / "config.yaml").read_text())["defaults"]
-    for item in defaults:
-        if isinstance(item, dict) and group in item:
-            return item[group]
-    return ""
+    return default_option(group, conf_dir)
 
 
 def check_overrides(argv: list[str], conf_dir: Path = CONF_DIR) -> None:
@@ -80,9 +76,9 @@ def check_overrides(argv: list[str], conf_dir: Path = CONF_DIR) -> None:
         if key.startswith(("+", "~", "hydra.", "hydra/")) or "@" in key:
             continue
         if key in GROUPS:
-            options = _options(key, conf_dir)
-            if value not in options:
-                raise ConfigError(f"{key} must be one of {', '.join(options)} (files in conf/{key}/), got {value!r}")
+            known = options(key, conf_dir)
+            if value not in known:
+                raise ConfigError(f"{key} must be one of {', '.join(known)} (files in conf/{key}/), got {value!r}")
             continue
         if key.startswith("grid.axes."):
             grid = _selected("grid", argv, conf_dir)
@@ -95,7 +91,7 @@ def check_overrides(argv: list[str], conf_dir: Path = CONF_DIR) -> None:
                     f"to add one, write +{key}={value}"
                 )
             continue
-        if not _known(key):
+        if not _known(key, _selected("controller", argv, conf_dir)):
             near = difflib.get_close_matches(key, schema_keys(), n=3, cutoff=0.6)
             hint = f" (did you mean {' or '.join(near)}?)" if near else " (see conf/config.yaml and conf/<group>/)"
             raise ConfigError(f"{key} is not a config key{hint}; got {arg!r}")

@@ -2,7 +2,7 @@
 
 Rows stream back as trials finish. Whatever a trial does to its worker, the sweep goes on and never hangs:
 - an exception inside a trial becomes an ``error`` row in the worker (:func:`trial_entry`);
-- a trial that kills its worker process (or runs past ``timeout_s``) breaks joblib's call. The runner then
+- a trial that kills its worker process (or runs past ``trial_timeout_s``) breaks joblib's call. The runner then
   reruns, one at a time in a fresh worker, only the trials that were dispatched but had not come back (at most
   a few), and the rest in parallel again. A trial that breaks its worker when alone becomes an ``error`` row.
 joblib's timeout also covers the case of a Dask cluster that stops answering.
@@ -19,9 +19,10 @@ from contextlib import contextmanager
 
 from joblib import Parallel, delayed, parallel_config
 
-from .config import BACKENDS, ConfigError
+from .errors import ConfigError
 from .grid import Task
-from .trial import empty_row, run_trial
+from .row import empty_row
+from .schema import BACKENDS
 
 try:  # the exception loky raises when a worker process dies
     from joblib.externals.loky.process_executor import TerminatedWorkerError
@@ -29,8 +30,6 @@ except ImportError:  # pragma: no cover - joblib without loky
     TerminatedWorkerError = RuntimeError  # type: ignore[misc,assignment]
 from concurrent.futures import BrokenExecutor
 from concurrent.futures import CancelledError as FutureCancelled
-
-from .engine import VERSION as _PYBULLET_VERSION
 
 
 def _worker_lost_errors() -> tuple[type[BaseException], ...]:
@@ -55,21 +54,27 @@ def _worker_lost_errors() -> tuple[type[BaseException], ...]:
 
 
 def trial_entry(task: Task) -> dict:
-    """Run in a worker: the row of one trial, with its key, start time and host; exceptions become error rows."""
+    """Run in a worker: the row of one trial, with its key, start time and host; exceptions become error rows.
+
+    The task carries the cell's checked spec: nothing is checked again here.
+    """
+    from .sim import ENGINE_VERSION  # the engine is imported in the worker, on its first trial
+    from .trial import simulate
+
     started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="milliseconds")
     try:
-        row = run_trial(task.config, task.seed)
+        row, _ = simulate(task.spec, task.seed)
     except Exception as exc:  # the sweep goes on; the row says what went wrong
         row = empty_row()
         row["error"] = f"{type(exc).__name__}: {exc}\n" + "".join(traceback.format_exception(exc)[-3:])
-    row.update(trial_key=task.key, started_at=started, host=socket.gethostname(), pybullet_version=_PYBULLET_VERSION)
+    row.update(trial_key=task.key, started_at=started, host=socket.gethostname(), engine_version=ENGINE_VERSION)
     return row
 
 
 def lost_row(task: Task, reason: str) -> dict:
     """The row of a trial whose worker process died (or hung) while running it alone."""
     row = empty_row()
-    row.update(trial_key=task.key, error=f"worker lost: {reason}", host="", pybullet_version="")
+    row.update(trial_key=task.key, error=f"worker lost: {reason}", host="", engine_version="")
     row["started_at"] = dt.datetime.now(dt.timezone.utc).isoformat(timespec="milliseconds")
     return row
 
@@ -100,8 +105,8 @@ def backend(name: str, address: str | None = None, n_jobs: int = -1):
         threaded = [w for w, info in workers.items() if info.get("nthreads", 1) != 1]
         if threaded:
             raise ConfigError(
-                f"dask workers must be single-threaded (dask worker --nthreads 1): pybullet holds the GIL and a "
-                f"client cannot be shared by threads; got {len(threaded)} worker(s) with more threads"
+                f"dask workers must be single-threaded (dask worker --nthreads 1): the physics engine holds the GIL "
+                f"and a client cannot be shared by threads; got {len(threaded)} worker(s) with more threads"
             )
         # A worker killed mid-task makes distributed log the lost task from its event loop (and joblib wait
         # for it); the runner handles that itself, so keep those messages out of the user's way.

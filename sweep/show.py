@@ -9,7 +9,10 @@ import os
 import sys
 import time
 
-from .config import ConfigError, cell_key, compose_config, derive_seed, trial_config, trial_spec
+from .compose import compose_config
+from .errors import ConfigError
+from .identity import trial_seed
+from .spec import trial_config, trial_spec
 
 
 def has_display() -> bool:
@@ -34,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write(f"error: {exc}\n")
         return 2
     seeds = [int(a.split("=", 1)[1]) for a in argv if a.startswith("seed=")]
-    seed = seeds[-1] if seeds else derive_seed(cell_key(trial_config(cfg)), 0)
+    seed = seeds[-1] if seeds else trial_seed(trial_config(cfg), 0)
     from .sim import World
     from .trial import simulate
 

@@ -1,26 +1,75 @@
-"""The PyBullet adapter: one client with a plane and one robot. Every PyBullet call of a trial goes through here.
+"""The physics adapter: one PyBullet client with a plane and one robot. The only module that imports PyBullet.
 
 The client is explicit (``physicsClientId``) in every call; nothing uses PyBullet's default connection.
 A :class:`World` is built once per process and robot/world config and reset between trials by restoring the
 state saved right after loading. With ``deterministicOverlappingPairs=1`` set before loading, a restored world
 steps bit-identically to a freshly built one whatever ran before (``tests/test_trial.py`` proves it).
+The trial talks to it in four verbs: :meth:`World.command` (joint targets, through the world's
+:class:`~sweep.actuator.Actuator`), :meth:`World.advance` (physics steps), :meth:`World.sense` and
+:meth:`World.push` (an impulse on the base, for :mod:`sweep.perturb`).
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
+import hashlib
+from dataclasses import asdict
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 import numpy as np
+import pybullet as pb
 import pybullet_data
 
 from cpg import LEGS
 
-from .config import ConfigError, RobotConfig, SimConfig, config_hash
-from .engine import connect, pb
-from .robot import JointConversion, resolve_urdf
+from .actuator import Actuator
+from .errors import ConfigError
+from .identity import config_hash
+from .schema import RobotConfig, SimConfig
+
+try:
+    ENGINE_VERSION = f"pybullet-{version('pybullet')}"
+except PackageNotFoundError:  # pragma: no cover - built from source
+    ENGINE_VERSION = "pybullet-unknown"
+"""The physics engine and its release, for provenance and trial keys."""
+PROJECT_ROBOTS = Path(__file__).resolve().parent / "robots"
+"""URDF models shipped with the project (``urdf_root: project``)."""
+ENGINE_DATA = "pybullet_data"
+"""``urdf_root`` naming the models that ship with the engine (the Laikago)."""
 
 _AXES = {"x": 0, "y": 1, "z": 2}
+
+
+def connect(gui: bool = False) -> int:
+    """A new client (DIRECT, or GUI), its id; -1 if it could not connect."""
+    return pb.connect(pb.GUI if gui else pb.DIRECT)
+
+
+def resolve_urdf(robot: RobotConfig) -> Path:
+    """Absolute path of the robot's URDF; ConfigError naming ``robot.urdf`` if it does not exist."""
+    roots = {ENGINE_DATA: Path(pybullet_data.getDataPath()), "project": PROJECT_ROBOTS}
+    root = roots.get(robot.urdf_root, Path(robot.urdf_root))
+    path = (root / robot.urdf).resolve()
+    if not path.is_file():
+        raise ConfigError(f"robot.urdf must name an existing URDF file, got {robot.urdf!r} (looked for {path})")
+    return path
+
+
+@functools.cache
+def _file_digest(path: Path, size: int, mtime_ns: int) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()[:12]
+
+
+def model_fingerprint(robot: RobotConfig) -> str:
+    """What a trial's result depends on beyond its config: the URDF's bytes and the engine's release.
+
+    Part of every trial key, so that a resumed run never mixes results of two models or two engines.
+    """
+    path = resolve_urdf(robot)
+    stat = path.stat()
+    return f"{_file_digest(path, stat.st_size, stat.st_mtime_ns)}/{ENGINE_VERSION}"
 
 
 class World:
@@ -88,11 +137,7 @@ class World:
         length_link = link("robot.body_length.link", robot.body_length.link)
 
         self.driven = self.hip_joints + self.knee_joints + self.fixed_joints
-        n = len(self.driven)
-        self._forces = [robot.motor.force_nm] * n
-        self._kp = [sim.dt / robot.motor.time_constant_s] * n  # PyBullet's per-step gain for this time constant
-        self._kd = [robot.motor.velocity_gain] * n
-        self.conversion = JointConversion.of(robot)
+        self.actuator = Actuator(robot.motor, sim.dt, len(self.driven))
 
         contact = {}
         if robot.foot_friction is not None:
@@ -111,16 +156,20 @@ class World:
             if j not in self.driven and joints[name][1] == pb.JOINT_REVOLUTE:
                 pb.setJointMotorControl2(self.body, j, pb.VELOCITY_CONTROL, force=0, physicsClientId=c)
 
-        pose = self.urdf_targets_from_urdf_pose(robot.standing_pose.hip, robot.standing_pose.knee)
+        pose = np.concatenate((self.standing_targets(), self.fixed_angles))
         for j, q in zip(self.driven, pose, strict=True):
             pb.resetJointState(self.body, j, q, physicsClientId=c)
         lo, hi = pb.getAABB(self.body, length_link, physicsClientId=c)
         axis = _AXES[robot.body_length.axis]
         self.body_length_m = float(hi[axis] - lo[axis])
-        self.mass_kg = float(
-            sum(pb.getDynamicsInfo(self.body, j, physicsClientId=c)[0] for j in [-1, *self.joint_index.values()])
+        self._link_ids = sorted(self.joint_index.values())
+        self._link_masses = np.array(
+            [pb.getDynamicsInfo(self.body, j, physicsClientId=c)[0] for j in [-1, *self._link_ids]]
         )
+        self.mass_kg = float(self._link_masses.sum())
         self._saved = pb.saveState(physicsClientId=c)
+        self.steps = 0
+        self._push: list[float] | None = None
 
     # ------------------------------------------------------------------------------------------ trial API
     def reset(self, spawn_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
@@ -131,34 +180,96 @@ class World:
         pb.resetBasePositionAndOrientation(
             self.body, [0.0, 0.0, self.robot_cfg.spawn_height_m], quat, physicsClientId=c
         )
+        self.steps = 0  # physics steps since the reset
+        self._push = None
 
-    def urdf_targets(self, hip: np.ndarray, knee: np.ndarray) -> np.ndarray:
-        """Targets for ``self.driven`` from mapping-space angles (4,) each: urdf = sign*angle + offset, rad."""
-        model_hip, model_knee = self.conversion.model_angles(hip, knee)
-        return np.concatenate((model_hip, model_knee, self.fixed_angles))
+    def standing_targets(self) -> np.ndarray:
+        """The eight leg targets of the robot's standing pose (URDF angles, rad): hips, then knees."""
+        pose = self.robot_cfg.standing_pose
+        return np.concatenate((np.full(4, pose.hip), np.full(4, pose.knee)))
 
-    def urdf_targets_from_urdf_pose(self, hip: float, knee: float) -> np.ndarray:
-        """Targets for ``self.driven`` with every hip at ``hip`` and every knee at ``knee`` (URDF space, rad)."""
-        return np.concatenate((np.full(4, hip), np.full(4, knee), self.fixed_angles))
+    def hold(self, legs: np.ndarray, tag: object = None) -> None:
+        """Hold leg targets (8,) from now on, at once (no latency): the start of a trial."""
+        self.actuator.reset(np.concatenate((legs, self.fixed_angles)), tag)
 
-    def command(self, targets: np.ndarray) -> None:
-        """Position targets (rad) for every driven joint, in one call (one per joint with a servo speed limit)."""
-        c, body = self.client, self.body
-        vmax = self.robot_cfg.motor.max_speed_rad_s
-        if vmax is None:
+    def command(self, legs: np.ndarray, tag: object = None) -> None:
+        """Leg targets (8,) rad, hips LF, RF, LH, RH then knees, through the actuator (resolution, latency).
+
+        ``tag`` travels with the command: :attr:`applied_tag` is the tag of the command the motors track.
+        """
+        self.actuator.command(np.concatenate((legs, self.fixed_angles)), self.steps, tag)
+
+    @property
+    def applied_tag(self) -> object:
+        return self.actuator.applied_tag
+
+    @property
+    def applied_targets(self) -> np.ndarray:
+        """The targets the motors track now (after resolution and latency), driven joints, rad."""
+        return self.actuator.applied
+
+    def push(self, impulse_n_s: np.ndarray) -> None:
+        """An impulse (N*s, world frame) on the base's centre of mass, delivered over the next physics step."""
+        self._push = [float(v) / self.sim_cfg.dt for v in impulse_n_s]
+
+    def advance(self, n: int) -> tuple[float, list[float]]:
+        """``n`` physics steps; the joints' mechanical work over them (sum |tau * omega| * dt, J) and the driven
+        joints' angles after the last step (rad).
+
+        Before each step the actuator says whether a new motor target takes effect. Power is read after every
+        step: a servo that moves early in a control period and then holds would be missed by one reading per
+        control step (6x on the Bittle).
+        """
+        step, states, c, body, driven = pb.stepSimulation, pb.getJointStates, self.client, self.body, self.driven
+        due = self.actuator.due
+        power = 0.0
+        st: list = []
+        for _ in range(n):
+            q = due(self.steps)
+            if q is not None:
+                self._drive(q)
+            if self._push is not None:
+                pos, _ = pb.getBasePositionAndOrientation(body, physicsClientId=c)
+                pb.applyExternalForce(body, -1, self._push, pos, pb.WORLD_FRAME, physicsClientId=c)
+                self._push = None
+            step(physicsClientId=c)
+            self.steps += 1
+            st = states(body, driven, physicsClientId=c)
+            power += sum([abs(s[1] * s[3]) for s in st])
+        return power * self.sim_cfg.dt, [s[0] for s in st]
+
+    def com_velocity(self) -> np.ndarray:
+        """Velocity of the robot's centre of mass (m/s, world frame): its total momentum over its mass."""
+        c = self.client
+        base, _ = pb.getBaseVelocity(self.body, physicsClientId=c)
+        links = pb.getLinkStates(self.body, self._link_ids, computeLinkVelocity=1, physicsClientId=c)
+        v = np.array([base, *(ls[6] for ls in links)])
+        return self._link_masses @ v / self.mass_kg
+
+    def step_only(self, n: int) -> None:
+        """``n`` bare physics steps: no actuator, no readings (the benchmark's baseline of engine stepping)."""
+        step, c = pb.stepSimulation, self.client
+        for _ in range(n):
+            step(physicsClientId=c)
+        self.steps += n
+
+    def _drive(self, targets: np.ndarray) -> None:
+        """Hand position targets (rad) for every driven joint to the engine's servo, as the actuator sets it."""
+        c, body, a = self.client, self.body, self.actuator
+        if a.max_speed_rad_s is None:
             pb.setJointMotorControlArray(
                 body,
                 self.driven,
                 pb.POSITION_CONTROL,
                 targetPositions=targets,
-                forces=self._forces,
-                positionGains=self._kp,
-                velocityGains=self._kd,
+                forces=a.forces,
+                positionGains=a.position_gains,
+                velocityGains=a.velocity_gains,
                 physicsClientId=c,
             )
             return
         # setJointMotorControlArray has no speed limit; the per-joint call does (maxVelocity, rad/s).
-        for j, q, f, kp, kd in zip(self.driven, targets, self._forces, self._kp, self._kd, strict=True):
+        for j, q, f, kp, kd in zip(self.driven, targets, a.forces, a.position_gains, a.velocity_gains, strict=True):
             pb.setJointMotorControl2(
                 body,
                 j,
@@ -167,44 +278,22 @@ class World:
                 force=f,
                 positionGain=kp,
                 velocityGain=kd,
-                maxVelocity=vmax,
+                maxVelocity=a.max_speed_rad_s,
                 physicsClientId=c,
             )
 
-    def step(self) -> None:
-        pb.stepSimulation(physicsClientId=self.client)
-
-    def step_n(self, n: int) -> None:
-        """``n`` physics steps."""
-        step, c = pb.stepSimulation, self.client
-        for _ in range(n):
-            step(physicsClientId=c)
-
-    def step_n_work(self, n: int) -> tuple[float, list[float]]:
-        """``n`` physics steps: the joints' mechanical work over them (sum of |tau * omega| * dt, J) and the
-        driven joints' angles after the last step (rad).
-
-        Power is read after every step: a servo that moves early in a control period and then holds would be
-        missed by one reading per control step (6x on the Bittle).
-        """
-        step, states, c, body, driven = pb.stepSimulation, pb.getJointStates, self.client, self.body, self.driven
-        power = 0.0
-        st: list = []
-        for _ in range(n):
-            step(physicsClientId=c)
-            st = states(body, driven, physicsClientId=c)
-            power += sum([abs(s[1] * s[3]) for s in st])
-        return power * self.sim_cfg.dt, [s[0] for s in st]
-
-    def pose(self) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-        """Base position (m) and roll, pitch, yaw (rad, world frame), as plain tuples (the control loop's read)."""
+    def sense(self) -> tuple[tuple[float, float, float], tuple[float, float, float], list[bool], bool]:
+        """Base position (m), roll/pitch/yaw (rad, world frame), which feet touch the ground (four bools, leg
+        order) and whether a body link does: the control loop's one read per control step."""
         pos, quat = pb.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
-        return pos, pb.getEulerFromQuaternion(quat)
-
-    def contacts(self) -> tuple[list[bool], bool]:
-        """Which feet touch the ground (four bools, leg order) and whether a body link does."""
         links = {cp[3] for cp in pb.getContactPoints(bodyA=self.body, bodyB=self.plane, physicsClientId=self.client)}
-        return [not links.isdisjoint(group) for group in self.foot_links], not links.isdisjoint(self.body_link_ids)
+        feet = [not links.isdisjoint(group) for group in self.foot_links]
+        return pos, pb.getEulerFromQuaternion(quat), feet, not links.isdisjoint(self.body_link_ids)
+
+    def base_velocity(self) -> tuple[np.ndarray, np.ndarray]:
+        """Linear (m/s) and angular (rad/s) velocity of the base, world frame."""
+        lin, ang = pb.getBaseVelocity(self.body, physicsClientId=self.client)
+        return np.array(lin), np.array(ang)
 
     def render(
         self,
@@ -235,8 +324,6 @@ _WORLDS: dict[str, World] = {}
 
 def world_key(robot: RobotConfig, sim: SimConfig) -> str:
     """Worlds are shared only between trials with the same robot and the same physics settings."""
-    from dataclasses import asdict
-
     physics = {k: v for k, v in asdict(sim).items() if k not in ("control_every", "fall")}
     return config_hash({"robot": asdict(robot), "physics": physics})
 

@@ -20,52 +20,21 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from .config import TRIAL_GROUPS, Config, optional_inner, schema_hints
-from .metrics import METRIC_COLUMNS
+from .errors import StoreError
+from .row import KEY_COLUMNS, OUTCOME_COLUMNS, PROVENANCE_COLUMNS
+from .schema import TRIAL_GROUPS, Config
+from .typed import optional_inner, schema_hints
 
 CONFIG_NAME = "config.yaml"
 """The resolved config of a run, saved beside its data."""
 RESULTS_DIR = "results"
 COMPACT_NAME = "results.parquet"
-
-KEY_COLUMNS: dict[str, pa.DataType] = {
-    "trial_key": pa.string(),
-    "cell_key": pa.string(),
-    "gait": pa.string(),
-    "robot": pa.string(),
-    "seed": pa.int64(),
-    "seed_index": pa.int64(),
-}
-OUTCOME_COLUMNS: dict[str, pa.DataType] = {
-    "status": pa.string(),
-    "error": pa.string(),
-    "fell": pa.bool_(),
-    "fall_time_s": pa.float64(),
-    "fall_cause": pa.string(),
-    **{name: pa.float64() for name in METRIC_COLUMNS},
-    "sim_steps": pa.int64(),
-    "wall_s": pa.float64(),
-    "body_length_m": pa.float64(),
-    "mass_kg": pa.float64(),
-}
-PROVENANCE_COLUMNS: dict[str, pa.DataType] = {
-    "project_version": pa.string(),
-    "git_commit": pa.string(),
-    "pybullet_version": pa.string(),
-    "started_at": pa.string(),  # ISO 8601 UTC, when the trial started
-    "host": pa.string(),
-}
+_ARROW = {bool: pa.bool_(), int: pa.int64(), float: pa.float64(), str: pa.string()}
 
 
 def _arrow_type(hint: Any, value: Any) -> pa.DataType:
-    if hint is bool:
-        return pa.bool_()
-    if hint is int:
-        return pa.int64()
-    if hint is float:
-        return pa.float64()
-    if hint is str:
-        return pa.string()
+    if hint in _ARROW:
+        return _ARROW[hint]
     if isinstance(value, bool):  # a free (Any) value: by what it holds
         return pa.bool_()
     if isinstance(value, int):
@@ -110,12 +79,15 @@ def config_columns(trial_cfg: dict[str, Any]) -> tuple[dict[str, Any], dict[str,
 
 def run_schema(config_types: dict[str, pa.DataType]) -> pa.Schema:
     """The fixed schema of a run: keys, config columns (sorted), outcomes and metrics, provenance."""
+    declared = [*KEY_COLUMNS.items(), *OUTCOME_COLUMNS.items(), *PROVENANCE_COLUMNS.items()]
     fields = [
-        *KEY_COLUMNS.items(),
+        *((name, _ARROW[kind]) for name, kind in KEY_COLUMNS.items()),
         *sorted(config_types.items()),
-        *OUTCOME_COLUMNS.items(),
-        *PROVENANCE_COLUMNS.items(),
+        *((name, _ARROW[kind]) for name, kind in [*OUTCOME_COLUMNS.items(), *PROVENANCE_COLUMNS.items()]),
     ]
+    clash = set(config_types) & {name for name, _ in declared}
+    if clash:  # pragma: no cover - a schema bug: a config key named like a result column
+        raise StoreError(f"config columns {sorted(clash)} clash with result columns of sweep/row.py")
     return pa.schema([pa.field(name, dtype) for name, dtype in fields])
 
 
@@ -129,10 +101,16 @@ class ResultStore:
         self.schema = schema
         existing = self._existing_schema()
         if existing is not None and not existing.equals(schema):
-            missing = sorted(set(schema.names) ^ set(existing.names))
-            raise ValueError(
-                f"{self.dir} holds results of a differently shaped config (columns differ: {missing[:6]}); "
-                "resume it with the config it was started with, or start a new run"
+            new, old = set(schema.names), set(existing.names)
+            only_new, only_old = sorted(new - old), sorted(old - new)
+            if only_new or only_old:
+                what = f"columns only now: {only_new[:4]}; only there: {only_old[:4]}"
+            else:
+                changed = [n for n in schema.names if schema.field(n).type != existing.field(n).type]
+                what = f"column types differ: {changed[:4]}"
+            raise StoreError(
+                f"{self.dir} holds results of a differently shaped config ({what}); "
+                "resume it with the config and harness it was started with, or start a new run"
             )
 
     def _existing_schema(self) -> pa.Schema | None:
@@ -147,8 +125,26 @@ class ResultStore:
             keys.update(pq.read_table(path, columns=["trial_key"]).column("trial_key").to_pylist())
         return keys
 
+    def harness_versions(self) -> set[int]:
+        """The harness versions of the rows stored so far (a run should hold one)."""
+        versions: set[int] = set()
+        for path in self.dir.glob("*.parquet"):
+            versions.update(pq.read_table(path, columns=["harness_version"]).column("harness_version").to_pylist())
+        return versions
+
     def append(self, rows: list[dict[str, Any]]) -> Path:
-        """Write ``rows`` as one new part file, atomically; return its path."""
+        """Write ``rows`` as one new part file, atomically; return its path.
+
+        StoreError naming the column if a row holds one the run's schema does not have (it would be lost).
+        """
+        names = set(self.schema.names)
+        for row in rows:
+            extra = sorted(set(row) - names)
+            if extra:
+                raise StoreError(
+                    f"result column {extra[0]!r} is not in the run's schema (declare it in sweep/row.py); "
+                    f"row of trial {row.get('trial_key')!r}"
+                )
         table = pa.Table.from_pylist([{name: row.get(name) for name in self.schema.names} for row in rows], self.schema)
         name = f"part-{uuid.uuid4().hex}.parquet"
         return _atomic_write(table, self.dir / name)

@@ -1,10 +1,12 @@
-"""One trial: the CPG walking a robot in PyBullet, headless, from spawn to fall or time-out, as a row of metrics.
+"""One trial: a controller walking a robot in the physics engine, headless, from spawn to fall or time-out, as a
+row of metrics.
 
-A trial is a function of its resolved config and seed. Phases: spawn in the standing pose, settle for
-``trial.settle_s`` with the CPG held at its initial state, then run the CPG for ``trial.duration_s``. Each control
-step (``sim.control_every`` physics steps) commands all driven joints at once, then steps the physics, then reads
-the base pose and foot contacts once (fall checks and metrics need no more), then advances the CPG by its own
-fixed steps. The seed sets the oscillators' initial state and nothing else.
+A trial is a function of its checked spec and seed. Phases: spawn in the standing pose, settle for
+``trial.settle_s`` holding the controller's first targets, then run for ``trial.duration_s``. Each control step
+(``sim.control_every`` physics steps): apply the perturbations that are due, ask the controller for targets from
+what the robot senses, command them (the world's actuator delays and rounds them), step the physics, sense once
+(fall checks and metrics need no more). The loop knows the controller, the actuator and the perturbations only by
+their interfaces (:mod:`sweep.controllers`, :mod:`sweep.actuator`, :mod:`sweep.perturb`).
 """
 
 from __future__ import annotations
@@ -18,55 +20,37 @@ from dataclasses import dataclass
 
 import numpy as np
 
-import cpg
-
-from .config import ConfigError, TrialSpec, steps_per, trial_spec
+from .controllers import STANCE_SIGNAL, Sensed, build_controller
 from .falls import FallLimits, fall_cause
-from .metrics import GAIT_SKIP_S, METRIC_COLUMNS, Episode, episode_metrics
-from .robot import quantize
+from .metrics import Episode, episode_metrics
+from .perturb import Perturbations
+from .row import OUTCOME_COLUMNS, empty_row
 from .sim import World, close_worlds, get_world
+from .spec import TrialSpec, trial_spec
 
-ROW_COLUMNS = (
-    "status",
-    "error",
-    "fell",
-    "fall_time_s",
-    "fall_cause",
-    *METRIC_COLUMNS,
-    "sim_steps",
-    "wall_s",
-    "body_length_m",
-    "mass_kg",
-)
+ROW_COLUMNS = tuple(OUTCOME_COLUMNS)
 """Columns of the row a trial returns (the sweep adds keys, config columns and provenance)."""
 
 Observer = Callable[[World, float], None]
-"""Called after every control step of the CPG phase with the world and the time since the CPG started (s)."""
+"""Called after every control step of the run phase with the world and the time since the controller started (s)."""
 
 
 @dataclass
 class Recording:
-    """Time series of the CPG phase, one row per control step (``trial.record: true``)."""
+    """Time series of the run phase, one row per control step (``trial.record: true``)."""
 
-    t: np.ndarray  # (n,) s since the CPG started
+    t: np.ndarray  # (n,) s since the controller started
     pos: np.ndarray  # (n, 3) m
     rpy: np.ndarray  # (n, 3) rad
     feet: np.ndarray  # (n, 4) bool
     targets: np.ndarray  # (n, 8) commanded hip (4) then knee (4) angles, URDF space, rad
     angles: np.ndarray  # (n, 8) measured hip then knee angles, rad
-    cpg_x: np.ndarray  # (n, 4) oscillator states
-    cpg_y: np.ndarray  # (n, 4)
+    state: dict[str, np.ndarray]  # the controller's named state per step, e.g. cpg_x, cpg_y (n, 4)
 
 
 def _check_finite(pos: tuple, rpy: tuple, steps: int) -> None:
     if not math.isfinite(sum(pos) + sum(rpy)):
         raise FloatingPointError(f"non-finite base state at step {steps}: pos={pos}, rpy={rpy}")
-
-
-def empty_row() -> dict[str, object]:
-    row: dict[str, object] = dict.fromkeys(ROW_COLUMNS, math.nan)
-    row.update(status="error", error="", fell=False, fall_cause="", sim_steps=0, wall_s=0.0)
-    return row
 
 
 def run_trial(cfg, seed: int) -> dict[str, object]:
@@ -75,8 +59,7 @@ def run_trial(cfg, seed: int) -> dict[str, object]:
     A bad config raises ConfigError before any step. Anything that goes wrong while stepping (including
     non-finite state) returns a row with ``status = "error"`` and the error text.
     """
-    spec = trial_spec(cfg)
-    row, _ = simulate(spec, seed)
+    row, _ = simulate(trial_spec(cfg), seed)
     return row
 
 
@@ -109,6 +92,10 @@ def simulate(
     return row, rec
 
 
+def _sensed(t: float, pos: tuple, rpy: tuple, feet: list[bool], angles: list[float]) -> Sensed:
+    return Sensed(t, pos, rpy, tuple(feet), tuple(angles))
+
+
 def _episode(
     spec: TrialSpec, seed: int, world: World, row: dict, observer: Observer | None, record: bool
 ) -> Recording | None:
@@ -117,18 +104,12 @@ def _episode(
         raise RuntimeError("fault injected by trial.fault=raise")
     if trial.fault == "exit":
         os._exit(70)  # simulates a trial that kills its worker process
-    net = cpg.HopfNetwork(spec.hopf, spec.coupling, spec.integrator)
-    x, y = cpg.initial_state(seed, spec.init_scale)
+    controller = build_controller(spec.controller, robot)
+    controller.reset(seed)
+    perturb = Perturbations(spec.perturb, seed)
     n_settle = round(trial.settle_s / spec.control_dt)
     n_run = round(trial.duration_s / spec.control_dt)
-    every = sim.control_every
-    control_dt = spec.control_dt
-    cpg_dt, n_cpg = spec.cpg_dt, spec.cpg_steps_per_control
-    mapping = spec.mapping
-    resolution = robot.motor.resolution_rad
-    latency = (
-        steps_per("robot.motor.latency_s", robot.motor.latency_s, "sim.dt", sim.dt) if robot.motor.latency_s else 0
-    )
+    every, control_dt = sim.control_every, spec.control_dt
     limits = FallLimits(
         h_min_m=sim.fall.h_min_frac * robot.nominal_height_m,
         roll_max_rad=sim.fall.roll_max_rad,
@@ -136,69 +117,54 @@ def _episode(
         body_contact=sim.fall.body_contact,
     )
 
-    def targets_at(x: np.ndarray, y: np.ndarray, t: float) -> np.ndarray:
-        hip, knee = cpg.joint_angles(*net.outputs(x, y, t), mapping)
-        return quantize(world.urdf_targets(hip, knee), resolution)
-
     world.reset(tuple(trial.spawn_rpy))
-    q_applied = targets_at(x, y, 0.0)  # the targets the motors hold now
-    world.command(q_applied)
+    perturb.setup(world)
+    pos, rpy, feet, _ = world.sense()
+    world.hold(controller.targets(_sensed(0.0, pos, rpy, feet, [])), controller.state())
 
-    # Settle: the CPG held at rest at its initial state; a robot that falls here fell at t = 0.
-    steps = 0
+    # Settle: the controller's first targets held; a robot that falls here fell at t = 0.
     cause = None
+    angles: list[float] = []
     for _ in range(n_settle):
-        world.step_n(every)
-        steps += every
-        pos, rpy = world.pose()
-        feet, body_touching = world.contacts()
-        _check_finite(pos, rpy, steps)
+        _, angles = world.advance(every)
+        pos, rpy, feet, body_touching = world.sense()
+        _check_finite(pos, rpy, world.steps)
         cause = fall_cause(pos[2], rpy[0], rpy[1], body_touching, limits)
         if cause is not None:
             break
     fall_t = 0.0 if cause is not None else math.nan
 
-    # Run: each control step commands the CPG's targets, steps the physics (summing the joints' work), then
-    # samples once. A sample pairs the feet with the oscillator state of the command the motors were tracking.
-    samples: list[tuple] = []  # (pos, rpy, feet, y of the applied command, measured angles, applied targets)
+    # Run: each control step commands the controller's targets, steps the physics (summing the joints' work),
+    # then senses once. A sample pairs the feet with the controller state of the command the motors track.
+    samples: list[tuple] = []  # (pos, rpy, feet, stance signal of the applied command, angles, applied targets)
     commanded: list[np.ndarray] = []
-    cxs: list[np.ndarray] = []
-    pending: list[tuple[int, np.ndarray, np.ndarray]] = []  # commands in flight (latency): (due step, q, y)
-    y_applied = y
+    states: list[dict[str, np.ndarray]] = []
     energy = 0.0
-    start_pos = world.pose()  # (position, rpy) when the CPG starts
+    start = (pos, rpy)  # base position and attitude when the controller starts
+    no_signal = np.full(4, math.nan)
     for k in range(n_run if cause is None else 0):
         t = k * control_dt
-        q = targets_at(x, y, t)
-        if latency:
-            pending.append((steps + latency, q, y))
-            for _ in range(every):
-                if pending[0][0] <= steps:
-                    _, q_applied, y_applied = pending.pop(0)
-                    world.command(q_applied)
-                work, angles = world.step_n_work(1)
-                energy += work
-                steps += 1
-        else:
-            q_applied, y_applied = q, y
-            world.command(q)
-            work, angles = world.step_n_work(every)
-            energy += work
-            steps += every
-        pos, rpy = world.pose()
-        feet, body_touching = world.contacts()
-        _check_finite(pos, rpy, steps)
-        samples.append((pos, rpy, feet, y_applied, angles, q_applied))
+        for event in perturb.due(t):
+            event(world)
+        q = controller.targets(_sensed(t, pos, rpy, feet, angles))
+        if trial.fault == "nan" and k == n_run // 2:
+            q = np.full_like(q, np.nan)
+        if not math.isfinite(float(q.sum())):
+            raise FloatingPointError(
+                f"non-finite joint targets from controller {spec.controller.name!r} at t={t:.3f} s"
+            )
+        state = controller.state()
+        world.command(q, state)
+        work, angles = world.advance(every)
+        energy += work
+        pos, rpy, feet, body_touching = world.sense()
+        _check_finite(pos, rpy, world.steps)
+        samples.append((pos, rpy, feet, world.applied_tag.get(STANCE_SIGNAL, no_signal), angles, world.applied_targets))
         if record:
             commanded.append(q)
-            cxs.append(x)
+            states.append(state)
         if observer is not None:
             observer(world, t + control_dt)
-        x, y = net.advance(x, y, cpg_dt, n_cpg)
-        if trial.fault == "nan" and k == n_run // 2:
-            x = np.full(4, np.nan)
-        if not math.isfinite(float(x @ y)):  # NaN or inf anywhere in the state reaches the product
-            raise FloatingPointError(f"non-finite CPG state at t={t + control_dt:.3f} s")
         cause = fall_cause(pos[2], rpy[0], rpy[1], body_touching, limits)
         if cause is not None:
             fall_t = t + control_dt
@@ -210,7 +176,7 @@ def _episode(
     pos_arr = np.array(cols[0], dtype=float).reshape(n, 3)
     rpy_arr = np.array(cols[1], dtype=float).reshape(n, 3)
     feet_arr = np.array(cols[2], dtype=bool).reshape(n, 4)
-    cy_arr = np.array(cols[3], dtype=float).reshape(n, 4)
+    signal = np.array(cols[3], dtype=float).reshape(n, 4)
     ang_arr = np.array(cols[4], dtype=float).reshape(n, -1)[:, :8] if n else np.empty((0, 8))
     applied = np.array(cols[5], dtype=float).reshape(n, -1)[:, :8] if n else np.empty((0, 8))
     ep = Episode(
@@ -218,14 +184,15 @@ def _episode(
         pos=pos_arr,
         rpy=rpy_arr,
         feet=feet_arr,
-        cpg_y=cy_arr,
-        start_pos=np.array(start_pos[0]),
-        start_yaw=start_pos[1][2],
+        stance_signal=signal,
+        start_pos=np.array(start[0]),
+        start_yaw=start[1][2],
         energy_j=energy,
     )
-    skip = max(GAIT_SKIP_S, spec.hopf.ramp_s)  # gait statistics once the oscillators (and any ramp) settled
     row.update(
-        episode_metrics(ep, robot.nominal_height_m, world.body_length_m, world.mass_kg, sim.gravity, skip_s=skip)
+        episode_metrics(
+            ep, robot.nominal_height_m, world.body_length_m, world.mass_kg, sim.gravity, skip_s=controller.transient_s
+        )
     )
     row["tracking_rms_rad"] = float(np.sqrt(np.mean((ang_arr - applied) ** 2))) if n else math.nan
     fell = cause is not None
@@ -235,10 +202,11 @@ def _episode(
         fell=fell,
         fall_time_s=fall_t,
         fall_cause=cause or "",
-        sim_steps=steps,
+        sim_steps=world.steps,
     )
     if not record:
         return None
+    names = states[0].keys() if states else ()
     return Recording(
         t=t_arr,
         pos=pos_arr,
@@ -246,9 +214,8 @@ def _episode(
         feet=feet_arr,
         targets=np.array(commanded, dtype=float).reshape(n, -1)[:, :8],
         angles=ang_arr,
-        cpg_x=np.array(cxs, dtype=float).reshape(n, 4),
-        cpg_y=cy_arr,
+        state={name: np.array([s[name] for s in states], dtype=float) for name in names},
     )
 
 
-__all__ = ["ROW_COLUMNS", "ConfigError", "Recording", "empty_row", "run_trial", "simulate"]
+__all__ = ["ROW_COLUMNS", "Observer", "Recording", "empty_row", "run_trial", "simulate"]

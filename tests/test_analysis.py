@@ -12,7 +12,8 @@ from omegaconf import OmegaConf
 
 from analysis import best, heatmap, plots, video
 from analysis.run import load_run
-from sweep.config import HYDRA_RUN, StabilityConfig
+from sweep.compose import hydra_run_settings
+from sweep.schema import StabilityConfig
 from sweep.store import load_results
 
 AXES = ["cpg.omega_stance", "cpg.omega_swing"]
@@ -143,7 +144,7 @@ def test_best_yaml_round_trips_to_the_same_trials_and_metrics(run_dir, tmp_path,
     best_yaml = run_dir / "best.yaml"
     cfg = OmegaConf.load(best_yaml)
     assert cfg.grid.name == "none"
-    assert OmegaConf.to_container(cfg, resolve=False)["hydra"]["run"]["dir"] == HYDRA_RUN["run"]["dir"]
+    assert OmegaConf.to_container(cfg, resolve=False)["hydra"]["run"]["dir"] == hydra_run_settings()["run"]["dir"]
     rerun = tmp_path / "rerun"
     subprocess.run(
         [

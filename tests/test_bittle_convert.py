@@ -5,9 +5,11 @@ import math
 import numpy as np
 import pytest
 
+from bittle.config_file import project_bittle
 from bittle.convert import ClampTracker, FirmwareMap
-from bittle.plan import balance_degrees, bittle_robot
-from sweep.config import ConfigError, FirmwareConfig, FirmwareLegConfig
+from bittle.plan import balance_degrees
+from sweep.errors import ConfigError
+from sweep.schema import FirmwareConfig, FirmwareLegConfig
 
 HIPS = (8, 9, 10, 11)
 KNEES = (12, 13, 14, 15)
@@ -16,7 +18,7 @@ REST_HIP_DEG, REST_KNEE_DEG = 75, -55  # the firmware's rest posture
 
 @pytest.fixture(scope="module")
 def bittle():
-    return bittle_robot().firmware
+    return project_bittle().firmware
 
 
 def firmware(**kw) -> FirmwareConfig:
@@ -26,7 +28,10 @@ def firmware(**kw) -> FirmwareConfig:
         "RH": FirmwareLegConfig(10, 14),
         "LH": FirmwareLegConfig(11, 15),
     }
-    return FirmwareConfig(**{"legs": legs, "hip_limits_deg": [-40, 70], "knee_limits_deg": [-45, 85], **kw})
+    described = dict(hip_sign=1.0, knee_sign=1.0, hip_offset_deg=0.0, knee_offset_deg=0.0, balance_deg=30.0, source="")
+    return FirmwareConfig(
+        **{"legs": legs, "hip_limits_deg": [-40, 70], "knee_limits_deg": [-45, 85], **described, **kw}
+    )
 
 
 def test_balance_is_plus_30_on_joints_8_to_15(bittle):

@@ -7,9 +7,8 @@ import pytest
 
 from cpg import LEGS
 from sweep import compose_config, simulate, trial_spec
-from sweep.engine import pb
 from sweep.robots.bittle import build
-from sweep.sim import World
+from sweep.sim import World, pb
 
 DEG = math.pi / 180
 
@@ -25,7 +24,8 @@ def world():
 def pose(world: World, hip_deg: float, knee_deg: float) -> dict[str, np.ndarray]:
     """Put every joint at the given firmware angles (no physics step); world positions of the joint frames."""
     world.reset()
-    for j, q in zip(world.driven, world.urdf_targets_from_urdf_pose(hip_deg * DEG, knee_deg * DEG), strict=True):
+    pose = np.concatenate((np.full(4, hip_deg * DEG), np.full(4, knee_deg * DEG)))
+    for j, q in zip(world.driven, pose, strict=True):
         pb.resetJointState(world.body, j, q, physicsClientId=world.client)
     out = {}
     for name, j in world.link_index.items():
@@ -77,7 +77,9 @@ def test_standing_in_balance_for_5_s_at_the_real_robots_height():
         ["robot=bittle", "mapping.hip_range=0", "mapping.knee_range=0", "trial.duration_s=5", "trial.record=true"]
     )
     spec = trial_spec(cfg)
-    assert spec.mapping.hip_base == pytest.approx(30 * DEG) and spec.mapping.knee_base == pytest.approx(30 * DEG)
+    assert spec.controller.spec.mapping.hip_base == pytest.approx(
+        30 * DEG
+    ) and spec.controller.spec.mapping.knee_base == pytest.approx(30 * DEG)
     row, rec = simulate(spec, 0)
     assert row["status"] == "ok"
     real = 0.090  # shoulder axis above the floor in balance (Petoi)

@@ -14,11 +14,13 @@ from omegaconf import OmegaConf
 
 import cpg
 from bittle import cli
-from bittle.plan import CLAMP_TOLERANCE_DEG, ClampRefused, check_plan, frames, load_config, make_plan, refuse_clamping
-from bittle.replay import read_dry_run
+from bittle.config_file import load_config
+from bittle.dry_run import read_dry_run
+from bittle.plan import CLAMP_TOLERANCE_DEG, ClampRefused, check_plan, frames, make_plan, refuse_clamping
 from sweep import compose_config, simulate, trial_spec
-from sweep.config import cell_key, trial_config
+from sweep.identity import cell_key
 from sweep.robot import JointConversion
+from sweep.spec import trial_config
 
 BITTLE = ["robot=bittle", "grid=none"]
 RATE_HZ = 50.0
@@ -38,11 +40,12 @@ def write_config(tmp_path, overrides, name="best.yaml"):
 
 def expected_frames(overrides, seed, rate_hz, duration_s, ramp_s):
     """(t, firmware angles (n, 16)) from cpg + JointConversion + the description's firmware section."""
-    spec = trial_spec(compose_config(overrides))
+    trial = trial_spec(compose_config(overrides))
+    spec = trial.controller.spec
     hopf = dataclasses.replace(spec.hopf, ramp_s=ramp_s)
     net = cpg.HopfNetwork(hopf, spec.coupling, spec.integrator)
-    conv = JointConversion.of(spec.robot)
-    fw = spec.robot.firmware
+    conv = JointConversion.of(trial.robot)
+    fw = trial.robot.firmware
     steps = round(1 / rate_hz / spec.cpg_dt)
     assert abs(steps * spec.cpg_dt - 1 / rate_hz) < 1e-12
     x, y = cpg.initial_state(seed, spec.init_scale)
@@ -193,7 +196,7 @@ def test_bad_config_files_are_named(tmp_path, capsys):
     partial = tmp_path / "partial.yaml"
     partial.write_text(yaml.safe_dump({"gait": {"name": "trot"}}))
     assert cli.main(["replay", str(partial), "--dry-run", str(tmp_path / "o.txt")]) == cli.EXIT_USAGE
-    assert "lacks the config groups cpg, mapping, robot, sim, trial" in capsys.readouterr().err
+    assert "lacks the config groups controller, cpg, mapping, robot, sim, trial, perturb" in capsys.readouterr().err
     typo = yaml.safe_load(write_config(tmp_path, BITTLE).read_text())
     typo["cpg"]["omega_stanse"] = 3.0
     partial.write_text(yaml.safe_dump(typo))

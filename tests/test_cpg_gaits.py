@@ -2,9 +2,11 @@
 
 import numpy as np
 import pytest
+from support import gait_coupling, table1
 
 import cpg
 from cpg.signals import circular_distance, rhythm
+from sweep.compose import options
 
 DT = 1 / 300
 # Expected lags against LF, leg order LF, RF, LH, RH (cycles).
@@ -16,8 +18,8 @@ EXPECTED = {
 
 
 def lags_after(gait, seed, w_stance=4.0, w_swing=2.0, duration=15.0, skip=8.0):
-    p = cpg.HopfParams(omega_stance=w_stance, omega_swing=w_swing)
-    net = cpg.HopfNetwork(p, cpg.coupling_matrix(gait))
+    p = table1(omega_stance=w_stance, omega_swing=w_swing)
+    net = cpg.HopfNetwork(p, gait_coupling(gait))
     xs, ys = net.rollout(*cpg.initial_state(seed), DT, int(duration / DT))
     return rhythm(xs, ys, DT, skip_s=skip)
 
@@ -45,8 +47,8 @@ def test_walk_matrix_is_stable_and_its_lags_are_what_the_readme_reports():
 
 @pytest.mark.parametrize("gait", ["trot", "pace", "bound", "walk"])
 def test_a_large_kick_returns_to_the_same_gait_within_a_few_cycles(gait):
-    p = cpg.HopfParams()
-    net = cpg.HopfNetwork(p, cpg.coupling_matrix(gait))
+    p = table1()
+    net = cpg.HopfNetwork(p, gait_coupling(gait))
     x, y = net.step(*cpg.initial_state(0), DT, int(10 / DT))
     before = rhythm(*net.rollout(x, y, DT, int(3 / DT)), DT)
     x, y = x.copy(), y.copy()
@@ -58,39 +60,41 @@ def test_a_large_kick_returns_to_the_same_gait_within_a_few_cycles(gait):
 
 
 def test_gait_files_are_all_loadable():
-    assert {"trot", "pace", "bound", "walk"} <= set(cpg.available_gaits())
-    for name in cpg.available_gaits():
-        K = cpg.coupling_matrix(name)
+    assert {"trot", "pace", "bound", "walk"} <= set(options("gait"))
+    for name in options("gait"):
+        K = gait_coupling(name)
         assert K.shape == (4, 4) and np.all(np.diag(K) == 0)
 
 
 def test_trot_matrix_is_figure_3a():
     np.testing.assert_array_equal(
-        cpg.coupling_matrix("trot"), [[0, -1, -1, 1], [-1, 0, 1, -1], [-1, 1, 0, -1], [1, -1, -1, 0]]
+        gait_coupling("trot"), [[0, -1, -1, 1], [-1, 0, 1, -1], [-1, 1, 0, -1], [1, -1, -1, 0]]
     )
 
 
 def test_a_bad_gait_file_is_rejected_naming_the_file(tmp_path):
-    (tmp_path / "three.yaml").write_text("coupling: [[0, 1, 1], [1, 0, 1], [1, 1, 0]]\n")
-    (tmp_path / "selfish.yaml").write_text(
+    (tmp_path / "gait").mkdir()
+    (tmp_path / "gait" / "three.yaml").write_text("coupling: [[0, 1, 1], [1, 0, 1], [1, 1, 0]]\n")
+    (tmp_path / "gait" / "selfish.yaml").write_text(
         "coupling:\n  - [1, -1, -1, 1]\n  - [-1, 0, 1, -1]\n  - [-1, 1, 0, -1]\n  - [1, -1, -1, 0]\n"
     )
-    (tmp_path / "nokey.yaml").write_text("matrix: []\n")
+    (tmp_path / "gait" / "nokey.yaml").write_text("matrix: []\n")
     with pytest.raises(ValueError, match=r"three\.yaml: coupling must be a 4x4 matrix .* got shape \(3, 3\)"):
-        cpg.coupling_matrix("three", tmp_path)
+        gait_coupling("three", tmp_path)
     with pytest.raises(ValueError, match=r"selfish\.yaml: coupling diagonal must be zero"):
-        cpg.coupling_matrix("selfish", tmp_path)
+        gait_coupling("selfish", tmp_path)
     with pytest.raises(ValueError, match=r"nokey\.yaml: expected a key 'coupling'"):
-        cpg.coupling_matrix("nokey", tmp_path)
+        gait_coupling("nokey", tmp_path)
     with pytest.raises(ValueError, match=r"gait 'gallop' not found: .*known gaits: nokey, selfish, three"):
-        cpg.coupling_matrix("gallop", tmp_path)
+        gait_coupling("gallop", tmp_path)
 
 
 def test_a_user_can_add_a_gait_by_adding_a_file(tmp_path):
-    (tmp_path / "pronk.yaml").write_text(
+    (tmp_path / "gait").mkdir()
+    (tmp_path / "gait" / "pronk.yaml").write_text(
         "coupling:\n  - [0, 1, 1, 1]\n  - [1, 0, 1, 1]\n  - [1, 1, 0, 1]\n  - [1, 1, 1, 0]\n"
     )
-    K = cpg.coupling_matrix("pronk", tmp_path)
-    net = cpg.HopfNetwork(cpg.HopfParams(), K)
+    K = gait_coupling("pronk", tmp_path)
+    net = cpg.HopfNetwork(table1(), K)
     xs, ys = net.rollout(*cpg.initial_state(0), DT, int(10 / DT))
     assert np.max(circular_distance(rhythm(xs, ys, DT, skip_s=5)["lags"], [0, 0, 0, 0])) < 0.02

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from support import gait_coupling, table1
 
 import cpg
 from cpg.signals import rhythm
@@ -12,7 +13,7 @@ DT = 1 / 300  # s, the default cpg.dt
 
 
 def run(params, gait="trot", seed=0, duration=12.0, integrator="rk4", dt=DT):
-    K = cpg.coupling_matrix(gait)
+    K = gait_coupling(gait)
     net = cpg.HopfNetwork(params, K, integrator=integrator)
     x0, y0 = cpg.initial_state(seed)
     return net.rollout(x0, y0, dt, int(round(duration / dt)))
@@ -21,14 +22,14 @@ def run(params, gait="trot", seed=0, duration=12.0, integrator="rk4", dt=DT):
 @pytest.mark.parametrize("seed", [0, 1, 2, 3, 4])
 def test_uncoupled_radius_converges_to_sqrt_mu(seed):
     for mu in (0.5, 1.0, 2.0):
-        xs, ys = run(cpg.HopfParams(gamma=0.0, mu=mu), seed=seed, duration=6.0)
+        xs, ys = run(table1(gamma=0.0, mu=mu), seed=seed, duration=6.0)
         r = np.hypot(xs, ys)[-int(2 / DT) :]
         assert np.all(np.abs(r / math.sqrt(mu) - 1) < 0.02), (mu, r.min(), r.max())
 
 
 @pytest.mark.parametrize(("w_stance", "w_swing"), [(4.0, 2.0), (2.0, 4.0), (3.0, 3.0), (4.5, 2.5), (2.5, 3.5)])
 def test_uncoupled_period_and_stance_share_match_high_b_limit(w_stance, w_swing):
-    p = cpg.HopfParams(gamma=0.0, omega_stance=w_stance, omega_swing=w_swing)
+    p = table1(gamma=0.0, omega_stance=w_stance, omega_swing=w_swing)
     xs, ys = run(p, duration=12.0)
     rh = rhythm(xs, ys, DT, skip_s=4.0)
     expected = math.pi / (6 * w_stance) + math.pi / (6 * w_swing)
@@ -39,7 +40,7 @@ def test_uncoupled_period_and_stance_share_match_high_b_limit(w_stance, w_swing)
 
 
 def test_coupled_trot_is_a_stable_limit_cycle_larger_and_slower_than_uncoupled():
-    p = cpg.HopfParams(omega_stance=4.0, omega_swing=2.0)  # gamma = 5 (Table I)
+    p = table1(omega_stance=4.0, omega_swing=2.0)  # gamma = 5 (Table I)
     xs, ys = run(p, duration=20.0)
     early = rhythm(xs[: int(12 / DT)], ys[: int(12 / DT)], DT, skip_s=5.0)
     late = rhythm(xs, ys, DT, skip_s=12.0)
@@ -53,7 +54,7 @@ def test_coupled_trot_is_a_stable_limit_cycle_larger_and_slower_than_uncoupled()
 
 def test_rk4_step_size_is_converged():
     """The default step reproduces a fine-step reference; coarse steps drift (numbers in cpg/network.py)."""
-    p = cpg.HopfParams(omega_stance=4.0, omega_swing=2.0)
+    p = table1(omega_stance=4.0, omega_swing=2.0)
     ref = rhythm(*run(p, dt=1 / 8000, duration=8.0), 1 / 8000, skip_s=4.0)["period_s"]
     default = rhythm(*run(p, duration=8.0), DT, skip_s=4.0)["period_s"]
     coarse = rhythm(*run(p, dt=1 / 60, duration=8.0), 1 / 60, skip_s=4.0)["period_s"]
@@ -62,8 +63,8 @@ def test_rk4_step_size_is_converged():
 
 
 def test_rollout_and_step_agree_and_repeat_bit_for_bit():
-    p = cpg.HopfParams()
-    net = cpg.HopfNetwork(p, cpg.coupling_matrix("trot"))
+    p = table1()
+    net = cpg.HopfNetwork(p, gait_coupling("trot"))
     x0, y0 = cpg.initial_state(7)
     xs, ys = net.rollout(x0, y0, DT, 600)
     x, y = x0, y0
@@ -87,8 +88,8 @@ def test_seed_sets_the_initial_state():
 
 def test_compiled_step_matches_numpy_derivative():
     """The compiled integrator and the plain-numpy right-hand side are the same equations."""
-    p = cpg.HopfParams(omega_stance=3.5, omega_swing=2.5)
-    net = cpg.HopfNetwork(p, cpg.coupling_matrix("pace"), integrator="euler")
+    p = table1(omega_stance=3.5, omega_swing=2.5)
+    net = cpg.HopfNetwork(p, gait_coupling("pace"), integrator="euler")
     x, y = cpg.initial_state(3, scale=0.8)
     dx, dy = net.derivative(x, y)
     x1, y1 = net.step(x, y, 1e-4)
@@ -97,7 +98,7 @@ def test_compiled_step_matches_numpy_derivative():
 
 
 def test_euler_is_less_accurate_than_rk4():
-    p = cpg.HopfParams()
+    p = table1()
     ref = rhythm(*run(p, dt=1 / 8000, duration=8.0), 1 / 8000, skip_s=4.0)["period_s"]
     rk4 = rhythm(*run(p, dt=1 / 240, duration=8.0), 1 / 240, skip_s=4.0)["period_s"]
     euler = rhythm(*run(p, dt=1 / 240, duration=8.0, integrator="euler"), 1 / 240, skip_s=4.0)["period_s"]
@@ -105,8 +106,8 @@ def test_euler_is_less_accurate_than_rk4():
 
 
 def test_amplitude_ramp_rises_smoothly_from_zero():
-    p = cpg.HopfParams(ramp_s=2.0)
-    net = cpg.HopfNetwork(p, cpg.coupling_matrix("trot"))
+    p = table1(ramp_s=2.0)
+    net = cpg.HopfNetwork(p, gait_coupling("trot"))
     x, y = np.ones(4), np.ones(4)
     assert np.all(net.outputs(x, y, 0.0)[0] == 0.0)
     np.testing.assert_allclose(net.outputs(x, y, 1.0)[0], 0.5)
@@ -120,7 +121,7 @@ def test_amplitude_ramp_rises_smoothly_from_zero():
 def test_normalize_makes_outputs_independent_of_mu():
     outs = []
     for mu in (0.5, 2.0):
-        p = cpg.HopfParams(gamma=0.0, mu=mu, normalize=True)
+        p = table1(gamma=0.0, mu=mu, normalize=True)
         xs, ys = run(p, duration=5.0)
         net = cpg.HopfNetwork(p, np.zeros((4, 4)))
         u, v = net.outputs(xs[-1000:], ys[-1000:], 5.0)
@@ -144,14 +145,14 @@ def test_normalize_makes_outputs_independent_of_mu():
 )
 def test_bad_parameter_names_itself(field, value, message):
     with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
-        cpg.HopfParams(**{field: value})
+        table1(**{field: value})
 
 
 def test_bad_state_and_step_are_rejected():
-    net = cpg.HopfNetwork(cpg.HopfParams(), cpg.coupling_matrix("trot"))
+    net = cpg.HopfNetwork(table1(), gait_coupling("trot"))
     with pytest.raises(ValueError, match=r"x0 must have shape \(4,\)"):
         net.rollout(np.zeros(3), np.zeros(4), DT, 10)
     with pytest.raises(ValueError, match="dt must be > 0"):
         net.rollout(np.zeros(4), np.zeros(4), 0.0, 10)
     with pytest.raises(ValueError, match="integrator must be one of rk4, euler, got 'rk5'"):
-        cpg.HopfNetwork(cpg.HopfParams(), np.zeros((4, 4)), integrator="rk5")
+        cpg.HopfNetwork(table1(), np.zeros((4, 4)), integrator="rk5")

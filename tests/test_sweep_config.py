@@ -8,9 +8,16 @@ from hydra.errors import ConfigCompositionException, HydraException
 from omegaconf.errors import OmegaConfBaseException
 
 from sweep import ConfigError, compose_config
-from sweep.config import cell_key, derive_seed, trial_config, trial_key, trial_spec
-from sweep.grid import cells, expand_range, tasks
-from sweep.robot import model_fingerprint
+from sweep.grid import cells, expand_range
+from sweep.grid import tasks as grid_tasks
+from sweep.identity import HARNESS_VERSION, cell_key, trial_key, trial_seed
+from sweep.sim import model_fingerprint
+from sweep.spec import trial_config, trial_spec
+
+
+def tasks(cfg):
+    return grid_tasks(cfg, model_fingerprint)
+
 
 OMEGAS = (2.0, 2.5, 3.0, 3.5, 4.0, 4.5)
 
@@ -25,9 +32,14 @@ def test_omega_grid_is_the_papers_36_cells_at_table1():
         (a, b) for a in OMEGAS for b in OMEGAS
     }
     c = cell_list[7]
-    assert c.config["cpg"]["omega_stance"] == c.values["cpg.omega_stance"] == c.spec.hopf.omega_stance
-    assert (c.spec.hopf.alpha, c.spec.hopf.beta, c.spec.hopf.b, c.spec.hopf.gamma) == (20, 20, 100, 5)
-    assert c.spec.hopf.omega_scale == 6 and c.spec.mapping.hip_base == 0.3
+    assert c.config["cpg"]["omega_stance"] == c.values["cpg.omega_stance"] == c.spec.controller.spec.hopf.omega_stance
+    assert (
+        c.spec.controller.spec.hopf.alpha,
+        c.spec.controller.spec.hopf.beta,
+        c.spec.controller.spec.hopf.b,
+        c.spec.controller.spec.hopf.gamma,
+    ) == (20, 20, 100, 5)
+    assert c.spec.controller.spec.hopf.omega_scale == 6 and c.spec.controller.spec.mapping.hip_base == 0.3
     assert len({c.key for c in cell_list}) == 36
 
 
@@ -40,7 +52,7 @@ def test_gains_grid_adds_the_mapping_gains():
 def test_none_grid_is_one_point_and_takes_overrides():
     axes, cell_list = cells(compose_config(["grid=none", "cpg.omega_stance=4", "cpg.omega_swing=2.5"]))
     assert axes == [] and len(cell_list) == 1
-    assert cell_list[0].spec.hopf.omega_swing == 2.5
+    assert cell_list[0].spec.controller.spec.hopf.omega_swing == 2.5
 
 
 def test_axes_can_be_overridden_from_the_command_line():
@@ -50,7 +62,7 @@ def test_axes_can_be_overridden_from_the_command_line():
     assert len(c) == 3 * 6
     axes, c = cells(compose_config(["+grid.axes.mapping.hip_range=[0.2,0.3]"]))
     assert axes[-1].key == "mapping.hip_range" and len(c) == 72
-    assert {x.spec.mapping.hip_range for x in c} == {0.2, 0.3}
+    assert {x.spec.controller.spec.mapping.hip_range for x in c} == {0.2, 0.3}
 
 
 def test_seeds_per_cell_are_derived_from_cell_and_index_and_repeat():
@@ -59,11 +71,11 @@ def test_seeds_per_cell_are_derived_from_cell_and_index_and_repeat():
     _, _, t2 = tasks(compose_config(["grid=none", "seeds=3"]))
     assert [t.seed for t in t1] == [t.seed for t in t2]
     assert len({t.seed for t in t1}) == 3
-    assert t1[0].seed == derive_seed(t1[0].cell_key, 0)
-    model = model_fingerprint(trial_spec(t1[0].config).robot)
-    assert t1[0].key == trial_key(t1[0].config, t1[0].seed, model)
-    # the key ignores int/float spelling and key order, and changes with any trial parameter
     tc = trial_config(cfg)
+    assert t1[0].seed == trial_seed(tc, 0)
+    model = model_fingerprint(t1[0].spec.robot)
+    assert t1[0].key == trial_key(tc, t1[0].seed, model)
+    # the key ignores int/float spelling and key order, and changes with any trial parameter
     assert trial_key(tc, 1) == trial_key({k: tc[k] for k in reversed(list(tc))}, 1)
     other = trial_config(compose_config(["grid=none", "mapping.knee_range=0.9"]))
     assert trial_key(tc, 1) != trial_key(other, 1)
@@ -90,7 +102,7 @@ def test_bittle_firmware_notes_do_not_change_the_keys():
 def test_the_model_file_is_part_of_the_trial_key(tmp_path):
     import shutil
 
-    from sweep.robot import PROJECT_ROBOTS
+    from sweep.sim import PROJECT_ROBOTS
 
     copy = tmp_path / "bittle.urdf"
     shutil.copy(PROJECT_ROBOTS / "bittle" / "bittle.urdf", copy)
@@ -116,7 +128,7 @@ def test_range_includes_stop_without_float_drift():
         (["trial.duration_s=-3"], r"trial\.duration_s must be > 0, got -3\.0"),
         (["seeds=0"], r"seeds must be an integer >= 1, got 0"),
         (["+grid.axes.cpg.omega_swingg=[1]"], r"grid\.axes\.cpg\.omega_swingg must name an existing config key"),
-        (["+grid.axes.seeds=[1,2]"], r"grid\.axes\.seeds must be a key inside one of gait, cpg"),
+        (["+grid.axes.seeds=[1,2]"], r"grid\.axes\.seeds must be a key inside one of controller, gait, cpg"),
         (
             ["grid.axes.cpg.omega_stance={start:2,stop:3,step:0}"],
             r"grid\.axes\.cpg\.omega_stance\.step must be > 0, got 0",
@@ -175,11 +187,10 @@ def test_the_command_line_names_the_key_and_exits_non_zero(tmp_path, args, fragm
 def test_generated_configs_use_the_same_run_directory_pattern_as_config_yaml():
     from omegaconf import OmegaConf
 
-    from cpg.gaits import CONF_DIR
-    from sweep.config import HYDRA_RUN
+    from sweep.compose import CONF_DIR, hydra_run_settings
 
     hydra = OmegaConf.to_container(OmegaConf.load(CONF_DIR / "config.yaml"), resolve=False)["hydra"]
-    assert hydra == HYDRA_RUN
+    assert hydra == hydra_run_settings() and hydra["run"]["dir"].startswith("outputs/")
 
 
 @pytest.mark.parametrize(
@@ -231,3 +242,55 @@ def test_a_fixed_value_for_a_swept_key_is_refused():
     with pytest.raises(ConfigError, match=r"cpg\.omega_swing=3 would be replaced by the grid's axis"):
         axis_conflicts(["cpg.omega_swing=3"], ["cpg.omega_stance", "cpg.omega_swing"])
     axis_conflicts(["cpg.omega_swing=3"], ["cpg.omega_stance"])
+
+
+def test_schemas_hold_types_only_so_every_value_is_said_once_in_the_yaml_files():
+    """A default in a schema dataclass and a value in a shipped YAML file drift apart (they did: roll_max_rad
+    0.6 vs 0.55). Schemas carry types; values live in conf/, and every shipped option composes and checks."""
+    import dataclasses
+
+    from omegaconf import MISSING
+
+    from sweep import schema
+    from sweep.compose import options
+    from sweep.controllers import CONTROLLERS
+
+    classes = [c for c in vars(schema).values() if dataclasses.is_dataclass(c)]
+    classes += [c.schema for c in CONTROLLERS.values()]
+    with_values = [
+        f"{c.__name__}.{f.name} = {f.default!r}"
+        for c in classes
+        for f in dataclasses.fields(c)
+        if f.default is not MISSING and f.default is not dataclasses.MISSING
+    ]
+    assert with_values == []
+    for group in ("robot", "gait", "cpg", "mapping", "sim", "trial", "perturb", "controller"):
+        for option in options(group):
+            extra = ["robot=bittle"] if group in ("cpg", "mapping", "sim") and option == "bittle" else []
+            trial_spec(compose_config(["grid=none", *extra, f"{group}={option}"]))
+
+
+def test_the_harness_version_is_part_of_the_trial_key(monkeypatch):
+    import sweep.identity
+
+    tc = trial_config(compose_config(["grid=none"]))
+    before = trial_key(tc, 1)
+    monkeypatch.setattr(sweep.identity, "HARNESS_VERSION", HARNESS_VERSION + 1)
+    assert trial_key(tc, 1) != before
+
+
+def test_seeds_do_not_depend_on_the_perturbation_so_a_push_is_compared_on_the_same_starts():
+    base = trial_config(compose_config(["grid=none"]))
+    pushed = trial_config(compose_config(["grid=none", "perturb.push_dv=[0,0.5,0]"]))
+    other_cell = trial_config(compose_config(["grid=none", "cpg.omega_swing=3"]))
+    assert cell_key(base) != cell_key(pushed)
+    assert trial_seed(base, 0) == trial_seed(pushed, 0) != trial_seed(other_cell, 0)
+
+
+def test_a_huge_grid_is_refused_from_its_axis_lengths_before_any_cell_is_built():
+    import time
+
+    t0 = time.perf_counter()
+    with pytest.raises(ConfigError, match=r"at most 1000000 trials, got 299\d+ \(999\d x 999\d cells x 3 seeds\)"):
+        cells(compose_config(["grid.axes.cpg.omega_stance=0.1:100:0.01", "grid.axes.cpg.omega_swing=0.1:100:0.01"]), 3)
+    assert time.perf_counter() - t0 < 1.0

@@ -63,7 +63,9 @@ def test_a_tiny_sweep_writes_one_row_per_trial_with_the_fixed_schema(tmp_path):
         "error",
         "project_version",
         "git_commit",
-        "pybullet_version",
+        "engine_version",
+        "harness_version",
+        "controller",
         "started_at",
         *METRIC_COLUMNS,
     ):
@@ -186,7 +188,7 @@ def test_a_trial_that_kills_its_dask_worker_becomes_an_error_row_without_hanging
         "+grid.axes.trial.fault=[none,exit]",
         "backend=dask",
         f"dask.address={dask_address}",
-        "dask.timeout_s=20",
+        "trial_timeout_s=20",
         timeout=900,
     )
     df = load_results(run)

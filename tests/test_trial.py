@@ -7,6 +7,7 @@ import sys
 
 import numpy as np
 import pytest
+from support import same_row as same
 
 from sweep import ConfigError, compose_config, run_trial, simulate, trial_spec
 from sweep.sim import close_worlds
@@ -17,17 +18,6 @@ METRICS = ("distance_m", "lateral_m", "yaw_rad", "roll_rms_rad", "duty_LF", "con
 
 def trial(*overrides, seed=0):
     return run_trial(compose_config(list(overrides)), seed)
-
-
-def same(a: dict, b: dict) -> bool:
-    keys = [k for k in a if k not in ("wall_s",)]
-    for k in keys:
-        x, y = a[k], b[k]
-        if isinstance(x, float) and math.isnan(x) and isinstance(y, float) and math.isnan(y):
-            continue
-        if x != y:
-            return False
-    return True
 
 
 def test_standing_with_zero_amplitude_stays_up_at_nominal_height():
@@ -129,7 +119,8 @@ def test_same_config_and_seed_repeat_in_a_fresh_process():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     there = json.loads(out.strip().splitlines()[-1])
-    assert same({k: here[k] for k in METRICS}, there)
+    assert here["status"] == "ok"
+    assert all(here[k] == there[k] or (math.isnan(here[k]) and math.isnan(there[k])) for k in METRICS)
 
 
 def test_the_seed_changes_the_initial_state_and_so_the_result_nothing_else():
@@ -201,20 +192,20 @@ def test_touchdowns_need_a_real_lift_off_before_they_count():
 
 def test_joint_work_is_summed_over_every_physics_step():
     """Energy is sum |tau * omega| dt after each step, not one reading per control step."""
-    from sweep.engine import pb
-    from sweep.sim import World
+    from sweep.sim import World, pb
 
     spec = trial_spec(compose_config(["robot=bittle"]))
     world = World(spec.robot, spec.sim)
+    big_move = np.concatenate((np.full(4, 0.9), np.full(4, -0.3)))  # the servos work
     try:
         world.reset()
-        world.command(world.urdf_targets_from_urdf_pose(0.9, -0.3))  # a big move: the servos work
-        work, angles = world.step_n_work(20)
+        world.hold(big_move)
+        work, angles = world.advance(20)
         world.reset()
-        world.command(world.urdf_targets_from_urdf_pose(0.9, -0.3))
-        by_hand = 0.0
-        for _ in range(20):
-            world.step()
+        world.hold(big_move)
+        by_hand, _ = world.advance(1)  # the first step hands the target to the servos
+        for _ in range(19):
+            pb.stepSimulation(physicsClientId=world.client)
             st = pb.getJointStates(world.body, world.driven, physicsClientId=world.client)
             by_hand += sum(abs(s[1] * s[3]) for s in st) * spec.sim.dt
         assert work == pytest.approx(by_hand, rel=1e-12) and work > 0
@@ -237,12 +228,12 @@ def test_heading_change_is_unwrapped_past_half_a_turn():
         pos=np.zeros((n, 3)),
         rpy=np.column_stack([np.zeros(n), np.zeros(n), wrapped]),
         feet=np.ones((n, 4), dtype=bool),
-        cpg_y=np.zeros((n, 4)),
+        stance_signal=np.zeros((n, 4)),
         start_pos=np.zeros(3),
         start_yaw=0.0,
         energy_j=0.0,
     )
-    m = episode_metrics(ep, 0.4, 0.5, 10.0, 9.81)
+    m = episode_metrics(ep, 0.4, 0.5, 10.0, 9.81, skip_s=1.0)
     assert m["yaw_rad"] == pytest.approx(6.4)
     assert m["yaw_max_rad"] == pytest.approx(6.4)
 

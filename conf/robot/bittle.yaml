@@ -14,10 +14,14 @@ urdf: bittle/bittle.urdf
 urdf_root: project
 
 legs:
-  LF: {hip: LF_shoulder, knee: LF_knee, foot_links: [LF_foot, LF_shank]}
-  RF: {hip: RF_shoulder, knee: RF_knee, foot_links: [RF_foot, RF_shank]}
-  LH: {hip: LH_shoulder, knee: LH_knee, foot_links: [LH_foot, LH_shank]}
-  RH: {hip: RH_shoulder, knee: RH_knee, foot_links: [RH_foot, RH_shank]}
+  LF: {hip: LF_shoulder, knee: LF_knee, foot_links: [LF_foot, LF_shank],
+      hip_sign: 1, hip_offset: 0.0, knee_sign: 1, knee_offset: 0.0}
+  RF: {hip: RF_shoulder, knee: RF_knee, foot_links: [RF_foot, RF_shank],
+      hip_sign: 1, hip_offset: 0.0, knee_sign: 1, knee_offset: 0.0}
+  LH: {hip: LH_shoulder, knee: LH_knee, foot_links: [LH_foot, LH_shank],
+      hip_sign: 1, hip_offset: 0.0, knee_sign: 1, knee_offset: 0.0}
+  RH: {hip: RH_shoulder, knee: RH_knee, foot_links: [RH_foot, RH_shank],
+      hip_sign: 1, hip_offset: 0.0, knee_sign: 1, knee_offset: 0.0}
 fixed_joints: {}
 
 standing_pose: {hip: 0.5235987755982988, knee: 0.5235987755982988}   # firmware `balance`: +30 deg, +30 deg
@@ -66,3 +70,4 @@ firmware:
   # at the shoulders and -52..54 at the knees; the front shoulders' firmware maximum is 80.
   hip_limits_deg: [-40.0, 70.0]
   knee_limits_deg: [-45.0, 85.0]
+  balance_deg: 30.0          # the `balance` posture: +30 deg on joints 8-15 (OpenCat InstinctBittle.h, "balance")

@@ -8,10 +8,14 @@ urdf_root: pybullet_data
 # backward and up and -knee flexes the leg on all four legs, so the paper's mapping applies unchanged
 # (sign +1, offset 0): hip = 0.3 + 0.25 x, knee = -0.8 - max(0, y) are URDF angles, as the paper writes them.
 legs:
-  LF: {hip: FL_upper_leg_2_hip_motor_joint, knee: FL_lower_leg_2_upper_leg_joint, foot_links: [toeFL, FL_lower_leg]}
-  RF: {hip: FR_upper_leg_2_hip_motor_joint, knee: FR_lower_leg_2_upper_leg_joint, foot_links: [toeFR, FR_lower_leg]}
-  LH: {hip: RL_upper_leg_2_hip_motor_joint, knee: RL_lower_leg_2_upper_leg_joint, foot_links: [toeRL, RL_lower_leg]}
-  RH: {hip: RR_upper_leg_2_hip_motor_joint, knee: RR_lower_leg_2_upper_leg_joint, foot_links: [toeRR, RR_lower_leg]}
+  LF: {hip: FL_upper_leg_2_hip_motor_joint, knee: FL_lower_leg_2_upper_leg_joint, foot_links: [toeFL, FL_lower_leg],
+      hip_sign: 1, hip_offset: 0.0, knee_sign: 1, knee_offset: 0.0}
+  RF: {hip: FR_upper_leg_2_hip_motor_joint, knee: FR_lower_leg_2_upper_leg_joint, foot_links: [toeFR, FR_lower_leg],
+      hip_sign: 1, hip_offset: 0.0, knee_sign: 1, knee_offset: 0.0}
+  LH: {hip: RL_upper_leg_2_hip_motor_joint, knee: RL_lower_leg_2_upper_leg_joint, foot_links: [toeRL, RL_lower_leg],
+      hip_sign: 1, hip_offset: 0.0, knee_sign: 1, knee_offset: 0.0}
+  RH: {hip: RR_upper_leg_2_hip_motor_joint, knee: RR_lower_leg_2_upper_leg_joint, foot_links: [toeRR, RR_lower_leg],
+      hip_sign: 1, hip_offset: 0.0, knee_sign: 1, knee_offset: 0.0}
 
 # The paper drives 8 joints; abduction is held at 0 under position control (never left free).
 fixed_joints:

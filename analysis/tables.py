@@ -1,18 +1,8 @@
-"""Shared presentation helpers: a headless matplotlib and Markdown tables."""
+"""Tables as text: GitHub Markdown tables of data frames, for the README and the terminal."""
 
 from __future__ import annotations
 
 import pandas as pd
-
-
-def figure_module():
-    """``matplotlib.pyplot`` on the Agg backend: plots are files, and this works with no display."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def markdown_table(df: pd.DataFrame, floatfmt: str = ".3f") -> str:

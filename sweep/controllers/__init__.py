@@ -1,0 +1,71 @@
+"""Controllers: what turns the time and the robot's senses into joint targets. ``controller=<name>`` selects one.
+
+Each entry of :data:`CONTROLLERS` names the schema of its ``controller`` group, the other groups it reads, how
+its spec is checked (before any trial) and how it is built in a worker. The trial loop sees only the
+:class:`~sweep.controllers.base.Controller` interface.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from ..errors import ConfigError
+from ..schema import RobotConfig
+from ..typed import typed
+from .base import STANCE_SIGNAL, Controller, Sensed
+from .open_loop_cpg import CpgSpec, OpenLoopCpg, OpenLoopCpgConfig, check_cpg
+
+
+@dataclass(frozen=True)
+class ControllerType:
+    schema: type  # dataclass of the keys of the controller group
+    check: Callable[[Any, dict[str, Any], float], Any]  # (typed group, plain trial config, control dt s) -> spec
+    build: Callable[[Any, RobotConfig], Controller]  # (spec, robot) -> a controller, in the worker
+
+
+CONTROLLERS: dict[str, ControllerType] = {
+    "cpg": ControllerType(OpenLoopCpgConfig, check_cpg, OpenLoopCpg),
+}
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """A checked controller: its name and the spec its builder takes."""
+
+    name: str
+    spec: Any
+
+
+def controller_type(group: Any, key: str = "controller") -> ControllerType:
+    """The entry named by a ``controller`` group; ConfigError listing the known ones."""
+    name = group.get("name") if isinstance(group, dict) else None
+    if name not in CONTROLLERS:
+        raise ConfigError(f"{key}.name must be one of {', '.join(CONTROLLERS)}, got {name!r}")
+    return CONTROLLERS[name]
+
+
+def check_controller(groups: dict[str, Any], control_dt: float) -> ControllerSpec:
+    """Check the ``controller`` group (and the groups it reads) of a plain trial config, for a control period (s)."""
+    kind = controller_type(groups["controller"])
+    own = typed(groups["controller"], kind.schema, "controller")
+    return ControllerSpec(own.name, kind.check(own, groups, control_dt))
+
+
+def build_controller(spec: ControllerSpec, robot: RobotConfig) -> Controller:
+    """The controller of a checked spec, for one robot."""
+    return CONTROLLERS[spec.name].build(spec.spec, robot)
+
+
+__all__ = [
+    "CONTROLLERS",
+    "STANCE_SIGNAL",
+    "Controller",
+    "ControllerSpec",
+    "CpgSpec",
+    "Sensed",
+    "build_controller",
+    "check_controller",
+    "controller_type",
+]

@@ -1,0 +1,105 @@
+"""The paper's controller: four coupled Hopf oscillators (``cpg`` group), a gait's coupling (``gait``), mapped to
+hip and knee angles (``mapping``, equations 4-5) and converted to the robot's joints. Open loop: it senses only
+the clock."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from omegaconf import MISSING
+
+import cpg
+
+from ..compose import gait_coupling, options
+from ..errors import ConfigError
+from ..robot import JointConversion
+from ..schema import CpgConfig, GaitConfig, MappingConfig, RobotConfig
+from ..typed import CONTROL_PERIOD, fail, positive, steps_per, typed
+from .base import STANCE_SIGNAL, Sensed
+
+GAIT_SKIP_S = 1.0
+"""s after the start that gait statistics skip at least: the oscillators' transient from their random start."""
+
+
+@dataclass
+class OpenLoopCpgConfig:
+    """``controller=cpg``: no keys of its own; the network is the ``cpg``, ``gait`` and ``mapping`` groups."""
+
+    name: str = MISSING
+
+
+@dataclass(frozen=True)
+class CpgSpec:
+    """The checked network, gait and mapping of a trial."""
+
+    gait: str
+    coupling: np.ndarray  # (4, 4)
+    hopf: cpg.HopfParams
+    cpg_dt: float  # s, integration step
+    integrator: str
+    init_scale: float
+    mapping: cpg.MappingParams
+
+
+def check_cpg(own: OpenLoopCpgConfig, groups: dict[str, Any], control_dt: float) -> CpgSpec:
+    """The ``gait``, ``cpg`` and ``mapping`` groups of a plain trial config, checked for a control period of
+    ``control_dt`` s (a whole number of CPG steps); ConfigError naming the key."""
+    gait = typed(groups["gait"], GaitConfig, "gait")
+    try:
+        K = cpg.validate_coupling(gait.coupling, source=f"gait.coupling (gait {gait.name!r})")
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    if gait.name in options("gait") and not np.array_equal(gait_coupling(gait.name), K):
+        raise ConfigError(
+            f"gait.name must match gait.coupling: {gait.name!r} names conf/gait/{gait.name}.yaml, whose matrix "
+            "differs (choose the gait with gait=<name>, or give a new gait its own name)"
+        )
+    c = typed(groups["cpg"], CpgConfig, "cpg")
+    try:
+        hopf = cpg.HopfParams(**{f.name: getattr(c, f.name) for f in dataclasses.fields(cpg.HopfParams)})
+    except ValueError as exc:
+        raise ConfigError(f"cpg.{exc}") from None
+    if c.integrator not in cpg.INTEGRATORS:
+        fail("cpg.integrator", f"one of {', '.join(cpg.INTEGRATORS)}", c.integrator)
+    positive("cpg.dt", c.dt)
+    positive("cpg.init_scale", c.init_scale)
+    steps_per(CONTROL_PERIOD, control_dt, "cpg.dt", c.dt)
+    m = typed(groups["mapping"], MappingConfig, "mapping")
+    try:
+        mapping = cpg.MappingParams(**dataclasses.asdict(m))
+    except ValueError as exc:
+        raise ConfigError(f"mapping.{exc}") from None
+    return CpgSpec(gait.name, K, hopf, c.dt, c.integrator, c.init_scale, mapping)
+
+
+class OpenLoopCpg:
+    """The CPG as a controller: its state advances by whole ``cpg.dt`` steps to the time it is asked for."""
+
+    def __init__(self, spec: CpgSpec, robot: RobotConfig) -> None:
+        self.spec = spec
+        self.net = cpg.HopfNetwork(spec.hopf, spec.coupling, spec.integrator)
+        self.conversion = JointConversion.of(robot)
+        self.transient_s = max(GAIT_SKIP_S, spec.hopf.ramp_s)  # and the amplitude ramp, if any
+        self.x = self.y = np.zeros(4)
+        self._steps = 0
+
+    def reset(self, seed: int) -> None:
+        """Start from the seed's initial state; the integrator is compiled (or loaded) here, not at a step."""
+        self.x, self.y = cpg.initial_state(seed, self.spec.init_scale)
+        self.x, self.y = self.net.advance(self.x, self.y, self.spec.cpg_dt, 0)
+        self._steps = 0
+
+    def targets(self, sensed: Sensed) -> np.ndarray:
+        t = sensed.t_s
+        due = round(t / self.spec.cpg_dt)
+        if due > self._steps:
+            self.x, self.y = self.net.advance(self.x, self.y, self.spec.cpg_dt, due - self._steps)
+            self._steps = due
+        hip, knee = cpg.joint_angles(*self.net.outputs(self.x, self.y, t), self.spec.mapping)
+        return np.concatenate(self.conversion.model_angles(hip, knee))
+
+    def state(self) -> dict[str, np.ndarray]:
+        return {"cpg_x": self.x, STANCE_SIGNAL: self.y}  # the integrator returns new arrays: no copy needed

@@ -1,0 +1,86 @@
+"""What identifies a result: stable hashes of configs, the key of a cell and of a trial, the seed of a trial.
+
+A trial key hashes the trial's physical config, its seed, the model's fingerprint (URDF bytes, engine release)
+and :data:`HARNESS_VERSION`, so a resumed run never mixes results that mean different things.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from typing import Any
+
+import numpy as np
+
+HARNESS_VERSION = 2
+"""Bumped whenever a trial's result changes meaning (the loop, a metric, a model default). History:
+1 the first sweeps (December); 2 one trial loop with actuator, controller and perturbation seams (issue 11)."""
+
+NOT_IN_KEYS = ("trial.record", "robot.firmware", "robot.body_length.definition")
+"""Trial parameters that do not change what is simulated (what is kept, the replay's firmware map, a label)."""
+
+
+def _canonical(data: Any) -> str:
+    def norm(v: Any) -> Any:
+        if isinstance(v, dict):
+            return {str(k): norm(v[k]) for k in sorted(v)}
+        if isinstance(v, (list, tuple)):
+            return [norm(x) for x in v]
+        if isinstance(v, bool) or v is None or isinstance(v, str):
+            return v
+        if isinstance(v, (int, float, np.integer, np.floating)):
+            return float(v)  # 2 and 2.0 are the same value in a config
+        return str(v)
+
+    return json.dumps(norm(data), sort_keys=True, separators=(",", ":"))
+
+
+def config_hash(data: Any, length: int = 16) -> str:
+    """A stable hex digest of plain config data (key order and int/float spelling do not matter)."""
+    return hashlib.sha256(_canonical(data).encode()).hexdigest()[:length]
+
+
+def physical_config(trial_cfg: dict[str, Any]) -> dict[str, Any]:
+    """The trial config without NOT_IN_KEYS: what decides the simulation."""
+    out = {g: dict(v) if isinstance(v, dict) else v for g, v in trial_cfg.items()}
+    for dotted in NOT_IN_KEYS:
+        group, _, rest = dotted.partition(".")
+        node = out.get(group)
+        *path, leaf = rest.split(".")
+        for part in path:  # copy along the path so that the caller's dicts stay as they are
+            if not isinstance(node, dict) or not isinstance(node.get(part), dict):
+                node = None
+                break
+            node[part] = dict(node[part])
+            node = node[part]
+        if isinstance(node, dict):
+            node.pop(leaf, None)
+    return out
+
+
+def cell_key(trial_cfg: dict[str, Any]) -> str:
+    """Stable key of a grid cell: the hash of its physical config (its seeds derive from it)."""
+    return config_hash(physical_config(trial_cfg))
+
+
+def trial_key(trial_cfg: dict[str, Any], seed: int, model: str = "") -> str:
+    """Stable key of one trial: physical config, seed, model fingerprint (URDF, engine) and harness version."""
+    return config_hash(
+        {"config": physical_config(trial_cfg), "seed": int(seed), "model": model, "harness": HARNESS_VERSION}
+    )
+
+
+SEED_FREE_GROUPS = ("controller", "perturb")
+"""Groups a trial's seed does not depend on: a gait under a push, or under another controller, starts from the
+same initial states as without (common random numbers: differences come from the change, not the draw)."""
+
+
+def trial_seed(trial_cfg: dict[str, Any], seed_index: int) -> int:
+    """The seed of trial ``seed_index`` of the cell whose trial config is ``trial_cfg`` (0 <= seed < 2**31).
+
+    The one definition used by the sweep, the reruns of analysis, the GUI viewer and the replay: the replay's
+    frame k is then the sweep's control step k of that trial.
+    """
+    basis = config_hash(physical_config({g: v for g, v in trial_cfg.items() if g not in SEED_FREE_GROUPS}))
+    digest = hashlib.sha256(f"{basis}/{int(seed_index)}".encode()).digest()
+    return int.from_bytes(digest[:4], "big") & 0x7FFFFFFF

@@ -1,0 +1,49 @@
+"""The result row of a trial, declared once: every column's name and type, in the order the store writes them.
+
+A trial fills :data:`OUTCOME_COLUMNS`; the runner adds the trial's identity and provenance; the sweep adds the
+cell's config columns (typed by the schema, :func:`sweep.store.config_columns`). The store refuses a row with a
+column that is not declared here, naming it, rather than dropping it.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .metrics import METRIC_COLUMNS
+
+KEY_COLUMNS: dict[str, type] = {
+    "trial_key": str,
+    "cell_key": str,
+    "gait": str,
+    "robot": str,
+    "controller": str,
+    "seed": int,
+    "seed_index": int,
+}
+OUTCOME_COLUMNS: dict[str, type] = {
+    "status": str,  # ok | fell | error
+    "error": str,
+    "fell": bool,
+    "fall_time_s": float,
+    "fall_cause": str,
+    **dict.fromkeys(METRIC_COLUMNS, float),
+    "sim_steps": int,
+    "wall_s": float,
+    "body_length_m": float,
+    "mass_kg": float,
+}
+PROVENANCE_COLUMNS: dict[str, type] = {
+    "harness_version": int,
+    "project_version": str,
+    "git_commit": str,
+    "engine_version": str,
+    "started_at": str,  # ISO 8601 UTC, when the trial started
+    "host": str,
+}
+
+
+def empty_row() -> dict[str, object]:
+    """The outcome columns of a trial that produced nothing yet: an error with no text, no steps."""
+    row: dict[str, object] = dict.fromkeys(OUTCOME_COLUMNS, math.nan)
+    row.update(status="error", error="", fell=False, fall_cause="", sim_steps=0, wall_s=0.0)
+    return row

@@ -1,0 +1,220 @@
+"""The schemas of the config groups: types only. Every value lives in the YAML files of ``conf/``.
+
+Hydra composes ``conf/config.yaml`` onto :class:`Config` (registered by :func:`register_schemas` as
+``base_config``) and rejects unknown keys and wrong types; :mod:`sweep.spec` checks ranges and relations. A field
+here has no default value: a default said here and again in a YAML file drifts (a test keeps it so), and a file
+that lacks a key is refused naming it rather than filled in silently.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING
+
+TRIAL_GROUPS = ("controller", "gait", "cpg", "mapping", "robot", "sim", "trial", "perturb")
+"""Top-level groups that define one trial: a trial's key hashes exactly these (and the seed)."""
+FAULTS = ("none", "raise", "exit", "nan")
+"""trial.fault: injected failures that test the harness itself."""
+BACKENDS = ("loky", "dask")
+
+
+@dataclass
+class GaitConfig:
+    name: str = MISSING
+    coupling: list[Any] = MISSING  # 4x4 numbers, rows/columns LF, RF, LH, RH (checked by cpg.validate_coupling)
+
+
+@dataclass
+class CpgConfig:
+    """The oscillator network (fields of :class:`cpg.HopfParams`) and how it is integrated."""
+
+    alpha: float = MISSING  # 1/s
+    beta: float = MISSING  # 1/s
+    b: float = MISSING
+    gamma: float = MISSING  # 1/s, coupling gain
+    mu: float = MISSING
+    omega_stance: float = MISSING  # grid units (x omega_scale = rad/s)
+    omega_swing: float = MISSING
+    omega_scale: float = MISSING  # rad/s per grid unit
+    ramp_s: float = MISSING  # s
+    normalize: bool = MISSING
+    dt: float = MISSING  # s, integration step
+    integrator: str = MISSING
+    init_scale: float = MISSING
+
+
+@dataclass
+class MappingConfig:
+    hip_base: float = MISSING  # rad
+    hip_range: float = MISSING  # rad
+    knee_base: float = MISSING  # rad
+    knee_range: float = MISSING  # rad
+
+
+@dataclass
+class LegConfig:
+    """Joints of one leg and the conversion from mapping angles to URDF angles: urdf = sign*angle + offset."""
+
+    hip: str = MISSING
+    knee: str = MISSING
+    foot_links: list[str] = MISSING  # links whose contact with the ground is this foot's contact
+    hip_sign: float = MISSING
+    hip_offset: float = MISSING  # rad
+    knee_sign: float = MISSING
+    knee_offset: float = MISSING  # rad
+
+
+@dataclass
+class PoseConfig:
+    hip: float = MISSING  # rad, URDF space, all legs
+    knee: float = MISSING
+
+
+@dataclass
+class MotorConfig:
+    """How a command reaches a joint (:mod:`sweep.actuator`): quantisation, latency, then a position servo."""
+
+    force_nm: float = MISSING  # N*m, maximum motor torque
+    time_constant_s: float = MISSING  # s, first-order lag of the position servo (independent of sim.dt)
+    velocity_gain: float = MISSING  # the physics engine's position-control kd
+    max_speed_rad_s: float | None = MISSING  # servo speed limit, rad/s; null = only the torque limits speed
+    latency_s: float = MISSING  # s between a command and its reaching the motor
+    resolution_rad: float = MISSING  # targets rounded to this step (a Bittle takes whole degrees); 0 = exact
+
+
+@dataclass
+class BodyLengthConfig:
+    link: str = MISSING  # link whose collision box defines the length
+    axis: str = MISSING  # axis of the model along which it is measured, at spawn
+    definition: str = MISSING  # said in titles and summaries next to every BL/s figure
+
+
+@dataclass
+class FirmwareLegConfig:
+    hip_index: int = MISSING
+    knee_index: int = MISSING
+
+
+@dataclass
+class FirmwareConfig:
+    """How model angles become the OpenCat firmware's joint angles (whole degrees): deg = sign*deg(angle) + offset."""
+
+    legs: dict[str, FirmwareLegConfig] = MISSING
+    hip_sign: float = MISSING
+    knee_sign: float = MISSING
+    hip_offset_deg: float = MISSING
+    knee_offset_deg: float = MISSING
+    hip_limits_deg: list[float] = MISSING  # safe limits of streamed angles, deg
+    knee_limits_deg: list[float] = MISSING
+    balance_deg: float = MISSING  # the firmware's `balance` posture, deg on every shoulder and knee
+    source: str = MISSING
+
+
+@dataclass
+class RobotConfig:
+    name: str = MISSING
+    urdf: str = MISSING  # path relative to urdf_root
+    urdf_root: str = MISSING  # the physics engine's data folder (see sweep.sim.ENGINE_DATA) | project | a folder
+    legs: dict[str, LegConfig] = MISSING  # LF, RF, LH, RH
+    fixed_joints: dict[str, float] = MISSING  # joint name -> angle held (rad)
+    standing_pose: PoseConfig = field(default_factory=PoseConfig)
+    spawn_height_m: float = MISSING
+    nominal_height_m: float = MISSING  # H: base height standing in the standing pose
+    body_length: BodyLengthConfig = field(default_factory=BodyLengthConfig)
+    body_links: list[str] = MISSING  # links whose ground contact is a fall
+    motor: MotorConfig = field(default_factory=MotorConfig)
+    self_collision: bool = MISSING
+    foot_friction: float | None = MISSING  # lateral friction of the foot links; null = the URDF's
+    foot_spinning_friction: float | None = MISSING  # m, torsional friction of the feet; null = the URDF's
+    foot_stiffness: float | None = MISSING  # N/m, contact stiffness of the feet; null = rigid
+    foot_damping: float | None = MISSING  # N*s/m, contact damping of the feet, with foot_stiffness
+    firmware: FirmwareConfig | None = MISSING  # null: a robot without a serial replay
+
+
+@dataclass
+class FallConfig:
+    """Fall rules (paper, section II): any one ends the trial."""
+
+    h_min_frac: float = MISSING  # base below h_min = h_min_frac * H
+    roll_max_rad: float = MISSING  # the paper's gamma_max
+    pitch_max_rad: float = MISSING
+    body_contact: bool = MISSING  # a body link touching the ground
+
+
+@dataclass
+class SimConfig:
+    dt: float = MISSING  # s, physics step
+    control_every: int = MISSING  # physics steps per control step
+    gravity: float = MISSING  # m/s^2, downwards
+    ground_friction: float = MISSING  # lateral friction of the plane
+    solver_iterations: int = MISSING
+    fall: FallConfig = field(default_factory=FallConfig)
+
+
+@dataclass
+class TrialConfig:
+    settle_s: float = MISSING  # s standing with the controller held at its start before it runs
+    duration_s: float = MISSING  # s of locomotion
+    spawn_rpy: list[float] = MISSING  # rad, initial roll, pitch, yaw
+    record: bool = MISSING  # keep the time series (for plots and video); sweeps leave it off
+    fault: str = MISSING  # fault injection for testing the harness: one of FAULTS
+
+
+@dataclass
+class PerturbConfig:
+    """Disturbances applied by :mod:`sweep.perturb` without touching the trial loop."""
+
+    push_dv: list[float] = MISSING  # m/s, [forward, left, up] in the body frame at the push; zeros = no push
+    push_at_s: float = MISSING  # s after the controller starts
+
+
+@dataclass
+class GridConfig:
+    """Axes as nested keys: ``axes.cpg.omega_stance: [2.0, 2.5]`` or ``{start: 2.0, stop: 4.5, step: 0.5}``."""
+
+    name: str = MISSING
+    axes: dict[str, Any] = MISSING
+
+
+@dataclass
+class DaskConfig:
+    address: str | None = MISSING  # tcp://host:port of a running scheduler
+
+
+@dataclass
+class StabilityConfig:
+    """Limits a cell must keep (mean over seeds) to count as stable when picking the best one."""
+
+    lateral_max_frac: float = MISSING  # mean |lateral drift| over mean forward distance
+    yaw_max_rad: float = MISSING  # mean |final heading change|
+    roll_rms_max_rad: float = MISSING
+    pitch_rms_max_rad: float = MISSING
+
+
+@dataclass
+class Config:
+    controller: dict[str, Any] = MISSING  # checked against the schema of the controller it names (sweep.controllers)
+    gait: GaitConfig = field(default_factory=GaitConfig)
+    cpg: CpgConfig = field(default_factory=CpgConfig)
+    mapping: MappingConfig = field(default_factory=MappingConfig)
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    sim: SimConfig = field(default_factory=SimConfig)
+    trial: TrialConfig = field(default_factory=TrialConfig)
+    perturb: PerturbConfig = field(default_factory=PerturbConfig)
+    grid: GridConfig = field(default_factory=GridConfig)
+    seeds: int = MISSING  # trials per grid cell
+    n_jobs: int = MISSING  # worker processes; -1 = all cores
+    backend: str = MISSING  # one of BACKENDS
+    trial_timeout_s: float = MISSING  # s; a trial not back after this long becomes an error row (any backend)
+    dask: DaskConfig = field(default_factory=DaskConfig)
+    resume: str | None = MISSING  # run directory to complete
+    progress: bool = MISSING
+    stability: StabilityConfig = field(default_factory=StabilityConfig)
+
+
+def register_schemas() -> None:
+    """Register :class:`Config` as ``base_config``, which ``conf/config.yaml`` extends. Idempotent."""
+    ConfigStore.instance().store(name="base_config", node=Config)

@@ -1,0 +1,120 @@
+"""The checked trial spec: a resolved config's trial groups, typed by the schemas and range-checked.
+
+:func:`trial_spec` is the one check of a trial: the sweep runs it once per cell before any trial and hands the
+resulting :class:`TrialSpec` to the workers. Every error names the dotted key, what was expected and what was found.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+import cpg
+
+from .controllers import ControllerSpec, check_controller
+from .errors import ConfigError
+from .perturb import check_perturb
+from .schema import FAULTS, TRIAL_GROUPS, PerturbConfig, RobotConfig, SimConfig, TrialConfig
+from .typed import CONTROL_PERIOD, fail, positive, steps_per, typed
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """Everything one trial needs, typed and checked."""
+
+    controller: ControllerSpec
+    robot: RobotConfig
+    sim: SimConfig
+    trial: TrialConfig
+    perturb: PerturbConfig
+    control_dt: float  # s, sim.dt * sim.control_every
+
+    @property
+    def controller_name(self) -> str:
+        return self.controller.name
+
+
+def trial_config(cfg: DictConfig | dict) -> dict[str, Any]:
+    """The part of a resolved config that defines a trial, as plain data (the groups in TRIAL_GROUPS)."""
+    if not isinstance(cfg, DictConfig):
+        cfg = OmegaConf.create(cfg)
+    missing = [g for g in TRIAL_GROUPS if g not in cfg]
+    if missing:
+        raise ConfigError(f"{missing[0]} must be a config group, got nothing (a trial needs {', '.join(TRIAL_GROUPS)})")
+    return {g: OmegaConf.to_container(cfg[g], resolve=True) for g in TRIAL_GROUPS}
+
+
+def trial_spec(cfg: DictConfig | dict) -> TrialSpec:
+    """Check the trial part of a resolved config and return its typed form. Raises ConfigError naming the key."""
+    groups = trial_config(cfg) if isinstance(cfg, DictConfig) else cfg
+    for group in TRIAL_GROUPS:
+        if groups.get(group) is None:
+            raise ConfigError(f"{group} must be a config group, got nothing")
+    robot = typed(groups["robot"], RobotConfig, "robot")
+    check_robot(robot)
+    sim = typed(groups["sim"], SimConfig, "sim")
+    positive("sim.dt", sim.dt)
+    if sim.control_every < 1:
+        fail("sim.control_every", "an integer >= 1", sim.control_every)
+    positive("sim.gravity", sim.gravity, allow_zero=True)
+    positive("sim.ground_friction", sim.ground_friction)
+    if sim.solver_iterations < 1:
+        fail("sim.solver_iterations", "an integer >= 1", sim.solver_iterations)
+    f = sim.fall
+    if not 0 < f.h_min_frac < 1:
+        fail("sim.fall.h_min_frac", "between 0 and 1 (a fraction of robot.nominal_height_m)", f.h_min_frac)
+    positive("sim.fall.roll_max_rad", f.roll_max_rad)
+    positive("sim.fall.pitch_max_rad", f.pitch_max_rad)
+    trial = typed(groups["trial"], TrialConfig, "trial")
+    positive("trial.settle_s", trial.settle_s, allow_zero=True)
+    positive("trial.duration_s", trial.duration_s)
+    if len(trial.spawn_rpy) != 3 or not all(math.isfinite(v) for v in trial.spawn_rpy):
+        fail("trial.spawn_rpy", "three finite angles [roll, pitch, yaw] in rad", list(trial.spawn_rpy))
+    if trial.fault not in FAULTS:
+        fail("trial.fault", f"one of {', '.join(FAULTS)}", trial.fault)
+    perturb = check_perturb(typed(groups["perturb"], PerturbConfig, "perturb"))
+    if robot.motor.time_constant_s < sim.dt:
+        raise ConfigError(
+            f"robot.motor.time_constant_s must be >= sim.dt ({sim.dt!r} s; the engine's gain dt/tau must be <= 1), "
+            f"got {robot.motor.time_constant_s!r}"
+        )
+    control_dt = sim.dt * sim.control_every
+    controller = check_controller(groups, control_dt)
+    if trial.settle_s > 0:
+        steps_per("trial.settle_s", trial.settle_s, CONTROL_PERIOD, control_dt)
+    steps_per("trial.duration_s", trial.duration_s, CONTROL_PERIOD, control_dt)
+    if robot.motor.latency_s > 0:
+        steps_per("robot.motor.latency_s", robot.motor.latency_s, "sim.dt", sim.dt)
+    return TrialSpec(controller, robot, sim, trial, perturb, control_dt)
+
+
+def check_robot(robot: RobotConfig) -> None:
+    """Range checks of a robot description (joint and link names are checked when the world is built)."""
+    if set(robot.legs) != set(cpg.LEGS):
+        fail("robot.legs", f"exactly the legs {', '.join(cpg.LEGS)}", sorted(robot.legs))
+    for leg, spec in robot.legs.items():
+        for joint in ("hip", "knee"):
+            sign = getattr(spec, f"{joint}_sign")
+            if sign not in (-1.0, 1.0):
+                fail(f"robot.legs.{leg}.{joint}_sign", "+1 or -1", sign)
+    positive("robot.spawn_height_m", robot.spawn_height_m)
+    positive("robot.nominal_height_m", robot.nominal_height_m)
+    m = robot.motor
+    positive("robot.motor.force_nm", m.force_nm)
+    positive("robot.motor.time_constant_s", m.time_constant_s)
+    positive("robot.motor.velocity_gain", m.velocity_gain, allow_zero=True)
+    if m.max_speed_rad_s is not None:
+        positive("robot.motor.max_speed_rad_s", m.max_speed_rad_s)
+    positive("robot.motor.latency_s", m.latency_s, allow_zero=True)
+    positive("robot.motor.resolution_rad", m.resolution_rad, allow_zero=True)
+    if robot.body_length.axis not in ("x", "y", "z"):
+        fail("robot.body_length.axis", "x, y or z", robot.body_length.axis)
+    for name in ("foot_friction", "foot_spinning_friction", "foot_stiffness", "foot_damping"):
+        value = getattr(robot, name)
+        if value is not None:
+            positive(f"robot.{name}", value, allow_zero=name == "foot_spinning_friction")
+    if (robot.foot_stiffness is None) != (robot.foot_damping is None):
+        fail("robot.foot_damping", "set together with robot.foot_stiffness (both or neither)", robot.foot_damping)
