@@ -23,7 +23,7 @@ from .runner import TrialRunner, backend
 from .schema import BACKENDS, StabilityConfig
 from .selection import NoStableCell, select_best
 from .spec import trial_config
-from .store import CONFIG_NAME, ResultStore, config_columns, load_results, run_schema
+from .store import CONFIG_NAME, ResultStore, config_columns, load_results, run_schema, stored_harness_versions
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 
@@ -126,13 +126,13 @@ def run_sweep(cfg: DictConfig, run_dir: Path | str, overrides: list[str] = ()) -
     check_same_experiment(cfg, plan, run_dir)
     first = plan.cells[0]
     values, types = plan.columns[first.key]
-    store = ResultStore(run_dir, run_schema(types))
-    other = sorted(store.harness_versions() - {HARNESS_VERSION})
+    other = sorted(stored_harness_versions(run_dir) - {HARNESS_VERSION})
     if other:
         raise StoreError(
             f"{run_dir} holds results of harness version {other[0]}, this is version {HARNESS_VERSION}: their "
             "results mean different things (sweep/identity.py says what changed); start a new run"
         )
+    store = ResultStore(run_dir, run_schema(types))
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / CONFIG_NAME).write_text(OmegaConf.to_yaml(cfg, resolve=True))
     done = store.done_keys()

@@ -2,17 +2,25 @@
 
 Each finished trial is written as its own part file: first to a hidden temporary file, then renamed, so a crash
 never leaves a broken file and readers (which skip hidden files) never see half a file. At the end of a sweep
-the parts are compacted into ``results/results.parquet``. Readers de-duplicate on ``trial_key``, so a crash
-between compaction and clean-up loses nothing and doubles nothing.
+the parts are compacted into ``results/results.parquet``. Readers de-duplicate on ``trial_key`` (a row that ran
+wins over an error row, then the newest), so a crash between compaction and clean-up loses nothing and doubles
+nothing, and a retried trial's new row replaces its error row. A reader that finds a part gone (merged by a
+compaction meanwhile) lists the files again. A file that cannot be read is named and skipped by readers, and
+set aside into ``results/damaged/`` (never deleted) by the sweep, which then runs its trials again. One sweep at
+a time writes a run: :func:`run_lock`.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import fcntl
 import json
 import os
+import sys
 import typing
 import uuid
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +29,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from .errors import StoreError
-from .row import KEY_COLUMNS, OUTCOME_COLUMNS, PROVENANCE_COLUMNS
+from .identity import HARNESS_VERSION
+from .row import KEY_COLUMNS, OUTCOME_COLUMNS, PROVENANCE_COLUMNS, RETRIED_KINDS
 from .schema import TRIAL_GROUPS, Config
 from .typed import optional_inner, schema_hints
 
@@ -29,6 +38,12 @@ CONFIG_NAME = "config.yaml"
 """The resolved config of a run, saved beside its data."""
 RESULTS_DIR = "results"
 COMPACT_NAME = "results.parquet"
+DAMAGED_DIR = "damaged"
+"""Under results/: files that could not be read, set aside by the sweep (kept for a post-mortem)."""
+LOCK_NAME = ".sweep.lock"
+"""In the run directory while a sweep writes it: the writer's pid, under an flock (released when it dies)."""
+READ_ATTEMPTS = 5
+"""Times a reader lists the files again when a compaction removed a part it was about to read."""
 _ARROW = {bool: pa.bool_(), int: pa.int64(), float: pa.float64(), str: pa.string()}
 
 
@@ -91,14 +106,91 @@ def run_schema(config_types: dict[str, pa.DataType]) -> pa.Schema:
     return pa.schema([pa.field(name, dtype) for name, dtype in fields])
 
 
+def _read(path: Path, columns: list[str] | None = None) -> pa.Table:
+    return pq.read_table(path, columns=columns)
+
+
+def _damage(path: Path) -> str | None:
+    """Why ``path`` cannot be read as a Parquet table (one line), or None if it can."""
+    try:
+        _read(path)
+    except FileNotFoundError:
+        raise
+    except (pa.ArrowException, OSError, ValueError) as exc:
+        return f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else 'unreadable'}"
+    return None
+
+
+def _set_aside(path: Path) -> Path:
+    """Move a damaged file into results/damaged/ under a name that overwrites nothing; return where it went."""
+    dest_dir = path.parent / DAMAGED_DIR
+    dest_dir.mkdir(exist_ok=True)
+    dest = dest_dir / path.name
+    if dest.exists():
+        dest = dest_dir / f"{path.stem}.{uuid.uuid4().hex[:8]}{path.suffix}"
+    os.replace(path, dest)
+    return dest
+
+
+@contextmanager
+def run_lock(run_dir: Path | str) -> Iterator[Path]:
+    """Hold the run directory for this process while it writes: StoreError naming the holder's pid otherwise.
+
+    An flock on ``<run>/.sweep.lock``, which the kernel releases when its holder dies (even by SIGKILL): a lock
+    left by a dead process is simply taken. The file holds the holder's pid, for the message.
+    """
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    path = run_dir / LOCK_NAME
+    while True:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "unknown"
+            os.close(fd)
+            raise StoreError(
+                f"{run_dir} is being written by another sweep (pid {holder}, lock {path}): wait for it to end, "
+                "or run into another directory"
+            ) from None
+        try:
+            if os.stat(path).st_ino == os.fstat(fd).st_ino:
+                break  # locked the file that is at the path (not one its last holder had just removed)
+        except FileNotFoundError:
+            pass
+        os.close(fd)
+    try:
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        yield path
+    finally:
+        path.unlink(missing_ok=True)
+        os.close(fd)
+
+
 class ResultStore:
-    """Appends rows of one run as atomic part files under ``<run>/results/`` with a fixed schema."""
+    """Appends rows of one run as atomic part files under ``<run>/results/`` with a fixed schema.
+
+    Opening it sets aside every file that cannot be read (:attr:`set_aside`: (file, where it went, why)) and
+    refuses a run of another harness version or another shape. Take :func:`run_lock` first.
+    """
 
     def __init__(self, run_dir: Path | str, schema: pa.Schema) -> None:
         self.run_dir = Path(run_dir)
         self.dir = self.run_dir / RESULTS_DIR
         self.dir.mkdir(parents=True, exist_ok=True)
         self.schema = schema
+        self.set_aside: list[tuple[Path, Path, str]] = []
+        for path in sorted(self.dir.glob("*.parquet")):
+            why = _damage(path)
+            if why is not None:
+                self.set_aside.append((path, _set_aside(path), why))
+        other = sorted(self.harness_versions() - {HARNESS_VERSION})
+        if other:
+            raise StoreError(
+                f"{self.run_dir} holds results of harness version {other[0]}, this is version {HARNESS_VERSION}: "
+                "their results mean different things (sweep/identity.py says what changed); start a new run"
+            )
         existing = self._existing_schema()
         if existing is not None and not existing.equals(schema):
             new, old = set(schema.names), set(existing.names)
@@ -118,12 +210,23 @@ class ResultStore:
             return pq.read_schema(path)
         return None
 
-    def done_keys(self) -> set[str]:
-        """trial_key of every trial already stored (compacted file and parts)."""
-        keys: set[str] = set()
-        for path in self.dir.glob("*.parquet"):
-            keys.update(pq.read_table(path, columns=["trial_key"]).column("trial_key").to_pylist())
-        return keys
+    def done_keys(self, retry_errors: bool = False) -> set[str]:
+        """trial_key of every trial stored and finished: not an ``infrastructure`` error (retried by a resume).
+
+        ``retry_errors``: no error row counts as finished, whatever its kind.
+        """
+        paths = sorted(self.dir.glob("*.parquet"))
+        if not paths:
+            return set()
+        table = _dedupe(
+            pa.concat_tables([_read(p, ["trial_key", "status", "error_kind", "started_at"]) for p in paths])
+        )
+        keys, status, kind = (table.column(c).to_pylist() for c in ("trial_key", "status", "error_kind"))
+        return {
+            k
+            for k, s, e in zip(keys, status, kind, strict=True)
+            if s != "error" or not (retry_errors or e in RETRIED_KINDS)
+        }
 
     def harness_versions(self) -> set[int]:
         """The harness versions of the rows stored so far (a run should hold one)."""
@@ -163,6 +266,17 @@ class ResultStore:
         return target
 
 
+def stored_harness_versions(run_dir: Path | str) -> set[int]:
+    """The harness versions of the rows a run directory holds so far (a run should hold one)."""
+    versions: set[int] = set()
+    for path in (Path(run_dir) / RESULTS_DIR).glob("*.parquet"):
+        if "harness_version" in pq.read_schema(path).names:
+            versions.update(pq.read_table(path, columns=["harness_version"]).column("harness_version").to_pylist())
+        else:
+            versions.add(1)  # rows written before the harness had versions
+    return versions
+
+
 def _atomic_write(table: pa.Table, path: Path) -> Path:
     tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
     pq.write_table(table, tmp)
@@ -173,19 +287,55 @@ def _atomic_write(table: pa.Table, path: Path) -> Path:
 
 
 def _dedupe(table: pa.Table) -> pa.Table:
+    """One row per trial_key: a row that ran (ok, fell) over an error row, then the later started_at."""
     keys = table.column("trial_key").to_pylist()
-    last = {k: i for i, k in enumerate(keys)}
-    if len(last) == len(keys):
+    if len(set(keys)) == len(keys):
         return table
-    return table.take(sorted(last.values()))
+    status = table.column("status").to_pylist()
+    started = table.column("started_at").to_pylist()
+    best: dict[str, int] = {}
+    for i, k in enumerate(keys):
+        j = best.get(k)
+        if j is None or (status[i] != "error", started[i] or "", i) > (status[j] != "error", started[j] or "", j):
+            best[k] = i
+    return table.take(sorted(best.values()))
 
 
-def load_results(run_dir: Path | str) -> pd.DataFrame:
-    """All trials of a run as a DataFrame (one row per trial_key), whether or not the run was compacted."""
+def _warn_damaged(path: Path, why: str) -> None:
+    sys.stderr.write(
+        f"warning: skipped {path}, which cannot be read ({why}); a resume of the run sets it aside and reruns "
+        "its trials\n"
+    )
+
+
+def load_results(run_dir: Path | str, on_damaged: Callable[[Path, str], None] | None = _warn_damaged) -> pd.DataFrame:
+    """All trials of a run as a DataFrame (one row per trial_key), whether or not the run was compacted.
+
+    A file that cannot be read is skipped and named to ``on_damaged`` (a warning on stderr by default); one
+    that a concurrent compaction removes meanwhile makes it list the files again.
+    """
     d = Path(run_dir) / RESULTS_DIR
-    paths = sorted(d.glob("*.parquet")) if d.is_dir() else []
-    if not paths:
-        raise FileNotFoundError(f"no results in {d} (is {run_dir} a run directory of `python -m sweep`?)")
-    schema = pq.read_schema(paths[0])
-    table = _dedupe(pa.concat_tables([pq.read_table(p, schema=schema) for p in paths]))
-    return table.to_pandas()
+    for _ in range(READ_ATTEMPTS):
+        paths = sorted(d.glob("*.parquet")) if d.is_dir() else []
+        tables, damaged = [], []
+        try:
+            for p in paths:
+                try:
+                    tables.append(_read(p))
+                except FileNotFoundError:
+                    raise
+                except (pa.ArrowException, OSError, ValueError) as exc:
+                    damaged.append((p, f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"))
+        except FileNotFoundError:
+            continue  # merged into results.parquet by a compaction since the listing: list again
+        break
+    else:
+        raise StoreError(f"{d}: its files kept changing while read ({READ_ATTEMPTS} times); try again")
+    for p, why in damaged:
+        if on_damaged is not None:
+            on_damaged(p, why)
+    if not tables:
+        what = f" (only unreadable files: {', '.join(p.name for p, _ in damaged)})" if damaged else ""
+        raise FileNotFoundError(f"no results in {d}{what} (is {run_dir} a run directory of `python -m sweep`?)")
+    schema = tables[0].schema
+    return _dedupe(pa.concat_tables([t.cast(schema) if not t.schema.equals(schema) else t for t in tables])).to_pandas()

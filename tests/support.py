@@ -7,11 +7,13 @@ import math
 from pathlib import Path
 
 import yaml
+from omegaconf import OmegaConf
 
 import cpg
+from sweep import compose_config
 from sweep.compose import CONF_DIR, gait_coupling
 
-__all__ = ["gait_coupling", "same_row", "table1", "table1_mapping", "write_config"]
+__all__ = ["gait_coupling", "resolved_config", "same_row", "table1", "table1_mapping"]
 
 
 def table1(**changes) -> cpg.HopfParams:
@@ -41,9 +43,12 @@ def same_row(a: dict, b: dict, ignore: tuple[str, ...] = ("wall_s",)) -> bool:
     return True
 
 
-def write_config(path: Path, cfg) -> Path:
-    """Write a resolved config (a DictConfig) as YAML to ``path``; return the path."""
-    from omegaconf import OmegaConf
-
-    path.write_text(OmegaConf.to_yaml(cfg, resolve=True))
+def resolved_config(path: Path, overrides, run_keys: bool = True) -> Path:
+    """Write the resolved config of ``overrides`` to ``path`` as a run's best.yaml is written: with the top-level
+    keys a run carries (``defaults``, an unresolvable ``hydra`` section, which a reader must ignore)."""
+    data = yaml.safe_load(OmegaConf.to_yaml(compose_config(list(overrides)), resolve=True))
+    if run_keys:
+        data["defaults"] = ["base_config", "_self_"]
+        data["hydra"] = {"run": {"dir": "outputs/${now:%Y-%m-%d}"}}
+    path.write_text(yaml.safe_dump(data))
     return path

@@ -10,7 +10,7 @@ import re
 import numpy as np
 import pytest
 import yaml
-from omegaconf import OmegaConf
+from support import resolved_config
 
 import cpg
 from bittle import cli
@@ -29,13 +29,7 @@ RAMP_S = 2.0
 
 
 def write_config(tmp_path, overrides, name="best.yaml"):
-    """A resolved config as the analysis writes it, with the extra top-level keys a run's config carries."""
-    data = yaml.safe_load(OmegaConf.to_yaml(compose_config(overrides), resolve=True))
-    data["defaults"] = ["base_config", "_self_"]
-    data["hydra"] = {"run": {"dir": "outputs/${now:%Y-%m-%d}"}}  # unresolvable here: must be ignored
-    path = tmp_path / name
-    path.write_text(yaml.safe_dump(data))
-    return path
+    return resolved_config(tmp_path / name, overrides)
 
 
 def expected_frames(overrides, seed, rate_hz, duration_s, ramp_s):

@@ -9,15 +9,11 @@ import numpy as np
 import pytest
 from support import same_row as same
 
-from sweep import ConfigError, compose_config, run_trial, simulate, trial_spec
+from sweep import ConfigError, compose_config, simulate, trial_spec
 from sweep.sim import close_worlds
 
 WALKING = ["cpg.omega_stance=3.5", "cpg.omega_swing=3.0"]  # a cell of the walking region (README heatmap)
 METRICS = ("distance_m", "lateral_m", "yaw_rad", "roll_rms_rad", "duty_LF", "contact_lag_RH", "energy_j")
-
-
-def trial(*overrides, seed=0):
-    return run_trial(compose_config(list(overrides)), seed)
 
 
 def test_standing_with_zero_amplitude_stays_up_at_nominal_height():
@@ -32,13 +28,13 @@ def test_standing_with_zero_amplitude_stays_up_at_nominal_height():
     assert row["walked_s"] == pytest.approx(5.0)
 
 
-def test_body_length_is_measured_from_the_model():
+def test_body_length_is_measured_from_the_model(trial):
     row = trial("trial.duration_s=0.1")
     assert row["body_length_m"] == pytest.approx(0.585, abs=0.01)  # chassis collision box along x
     assert row["mass_kg"] == pytest.approx(25.57, abs=0.05)
 
 
-def test_upside_down_spawn_is_a_roll_fall_and_stops_at_once():
+def test_upside_down_spawn_is_a_roll_fall_and_stops_at_once(trial):
     row = trial(f"trial.spawn_rpy=[{math.pi},0,0]")
     assert row["fell"] and row["status"] == "fell"
     assert row["fall_cause"] == "roll"
@@ -47,18 +43,18 @@ def test_upside_down_spawn_is_a_roll_fall_and_stops_at_once():
     assert row["sim_steps"] < full / 50
 
 
-def test_tipped_past_gamma_max_is_a_roll_fall():
+def test_tipped_past_gamma_max_is_a_roll_fall(trial):
     row = trial("trial.spawn_rpy=[0.7,0,0]", "sim.fall.roll_max_rad=0.6")
     assert row["fall_cause"] == "roll"
     assert row["sim_steps"] < 100
 
 
-def test_pitched_forward_past_its_limit_is_a_pitch_fall():
+def test_pitched_forward_past_its_limit_is_a_pitch_fall(trial):
     row = trial("trial.spawn_rpy=[0,0.8,0]")
     assert row["fall_cause"] == "pitch"
 
 
-def test_a_collapsed_robot_is_a_height_fall():
+def test_a_collapsed_robot_is_a_height_fall(trial):
     # knees folded far past the standing pose: the chassis sinks below 0.6 H before anything tips
     row = trial(
         "mapping.knee_base=-2.6",
@@ -73,7 +69,7 @@ def test_a_collapsed_robot_is_a_height_fall():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 1])
-def test_a_trot_from_the_walking_region_walks_forward_with_diagonal_pairs_in_phase(seed):
+def test_a_trot_from_the_walking_region_walks_forward_with_diagonal_pairs_in_phase(seed, trial):
     row = trial(*WALKING, seed=seed)
     assert row["status"] == "ok", row
     assert row["distance_m"] > 3.0
@@ -89,7 +85,7 @@ def test_a_trot_from_the_walking_region_walks_forward_with_diagonal_pairs_in_pha
     assert 0 < row["cost_of_transport"] < 5
 
 
-def test_same_config_and_seed_repeat_bit_for_bit_after_other_trials():
+def test_same_config_and_seed_repeat_bit_for_bit_after_other_trials(trial):
     args = ["trial.duration_s=3", *WALKING]
     first = trial(*args, seed=5)
     trial("trial.duration_s=2", "cpg.omega_stance=2", "cpg.omega_swing=4.5", seed=9)  # a different predecessor
@@ -98,7 +94,7 @@ def test_same_config_and_seed_repeat_bit_for_bit_after_other_trials():
     assert same(first, again)
 
 
-def test_a_reused_world_equals_a_fresh_world():
+def test_a_reused_world_equals_a_fresh_world(trial):
     args = ["trial.duration_s=3", *WALKING]
     close_worlds()
     fresh = trial(*args, seed=3)
@@ -109,7 +105,7 @@ def test_a_reused_world_equals_a_fresh_world():
     assert fresh["distance_m"] != 0
 
 
-def test_same_config_and_seed_repeat_in_a_fresh_process():
+def test_same_config_and_seed_repeat_in_a_fresh_process(trial):
     args = ["trial.duration_s=3", *WALKING]
     here = trial(*args, seed=11)
     code = (
@@ -123,7 +119,7 @@ def test_same_config_and_seed_repeat_in_a_fresh_process():
     assert all(here[k] == there[k] or (math.isnan(here[k]) and math.isnan(there[k])) for k in METRICS)
 
 
-def test_the_seed_changes_the_initial_state_and_so_the_result_nothing_else():
+def test_the_seed_changes_the_initial_state_and_so_the_result_nothing_else(trial):
     args = ["trial.duration_s=2", *WALKING]
     a, b = trial(*args, seed=1), trial(*args, seed=2)
     assert a["distance_m"] != b["distance_m"]
@@ -133,13 +129,13 @@ def test_the_seed_changes_the_initial_state_and_so_the_result_nothing_else():
     assert same(trial(*still, seed=1), trial(*still, seed=2))
 
 
-def test_non_finite_state_is_an_error_row_not_a_number():
+def test_non_finite_state_is_an_error_row_not_a_number(trial):
     row = trial("trial.duration_s=1", "trial.fault=nan")
     assert row["status"] == "error"
     assert "non-finite" in row["error"]
 
 
-def test_an_exception_inside_a_trial_is_an_error_row():
+def test_an_exception_inside_a_trial_is_an_error_row(trial):
     row = trial("trial.duration_s=1", "trial.fault=raise")
     assert row["status"] == "error" and "fault injected" in row["error"]
 
@@ -163,7 +159,7 @@ def test_an_exception_inside_a_trial_is_an_error_row():
         ("sim.fall.h_min_frac=1.5", r"sim\.fall\.h_min_frac must be between 0 and 1"),
     ],
 )
-def test_bad_config_fails_before_stepping_naming_key_and_value(override, message):
+def test_bad_config_fails_before_stepping_naming_key_and_value(override, message, trial):
     with pytest.raises(ConfigError, match=message):
         trial(override)
 
@@ -262,6 +258,6 @@ def test_command_latency_delays_the_joints_by_that_much():
         ("robot.standing_pose.knee=inf", r"robot\.standing_pose\.knee must be a finite number, got inf"),
     ],
 )
-def test_more_bad_values_fail_before_stepping(override, message):
+def test_more_bad_values_fail_before_stepping(override, message, trial):
     with pytest.raises(ConfigError, match=message):
         trial("grid=none", override)
