@@ -40,6 +40,9 @@ EXIT_OK = 0
 EXIT_FAULT = 1
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, the shell's convention
+MAX_DURATION_S = 3600.0
+"""s, the longest replay: about what a Bittle's battery lasts walking (its makers say 1 hour of play); a dry run
+of it at 50 Hz is 180 000 frames. Longer is a typo (1e9 s is 31 years of frames), refused before any work."""
 
 PROG = "bittle"
 ALLOW_MODEL = dict(
@@ -138,14 +141,22 @@ def replay(args: argparse.Namespace, timing: LinkTiming, on_tick: TickHook | Non
             "or --dry-run FILE"
         )
         return EXIT_USAGE
+    if args.duration > MAX_DURATION_S:
+        _err(
+            f"error: --duration must be at most {MAX_DURATION_S:g} s (about a Bittle's battery life walking), "
+            f"got {args.duration:g}"
+        )
+        return EXIT_USAGE
     try:
         plan = make_plan(load_config(args.config), args.rate, args.duration, args.ramp, args.seed)
     except ConfigError as exc:
         _err(f"error: {exc}")
         return EXIT_USAGE
-    warning = plan.other_body_warning()
-    if warning:
-        _err(warning)
+    if plan.tuned_on is not None:
+        _err(
+            f"warning: this config was tuned on robot {plan.tuned_on!r}, not on the Bittle: its mapping is converted "
+            "with the Bittle's description (conf/robot/bittle.yaml), so expect a different gait, or a fall"
+        )
     check = check_plan(plan)  # the whole sequence, before any port is opened
     predicted = forecasts(plan)
     for line in [*describe_plan(plan, check), *pace_lines(predicted)]:

@@ -26,7 +26,8 @@ from .config_file import project_bittle
 from .convert import ClampTracker, FirmwareMap, JointClamp
 
 CLAMP_TOLERANCE_DEG = 3
-"""deg of clamping accepted without ``--allow-clamp``: within the firmware's own +-3-5 deg posture jitter."""
+"""deg of clamping accepted without ``--allow-clamp``: within the firmware's own random posture shift (-5..+4 deg
+on a NyBoard, -3..+2 on a BiBoard)."""
 MAX_RATE_HZ = 100.0
 """Hz, the highest planned frame rate accepted. The board's real pace is slower for most gaits: each L frame is a
 blocking eased move of (round(largest change / 2) + 1) passes (8 ms each on a BiBoard), see :mod:`sweep.firmware`."""
@@ -65,15 +66,6 @@ class ReplayPlan:
     @property
     def period_s(self) -> float:
         return 1.0 / self.rate_hz
-
-    def other_body_warning(self) -> str | None:
-        """The warning to print when the config's mapping was tuned on another robot than the Bittle."""
-        if self.tuned_on is None:
-            return None
-        return (
-            f"warning: this config was tuned on robot {self.tuned_on!r}, not on the Bittle: its mapping is converted "
-            "with the Bittle's description (conf/robot/bittle.yaml), so expect a different gait, or a fall"
-        )
 
 
 @dataclass(frozen=True)

@@ -38,10 +38,8 @@ MAX_SKIPPED = 0.03
 
 
 @pytest.fixture(scope="module")
-def config_file(tmp_path_factory):
-    path = tmp_path_factory.mktemp("bittle") / "best.yaml"
-    path.write_text(OmegaConf.to_yaml(compose_config(BITTLE), resolve=True))
-    return path
+def config_file(bittle_config_file):
+    return bittle_config_file
 
 
 @pytest.fixture(scope="module")

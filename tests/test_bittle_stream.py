@@ -9,7 +9,6 @@ import time
 import numpy as np
 import pytest
 from fake_board import FakeBoard, angles_of
-from omegaconf import OmegaConf
 
 from bittle import cli
 from bittle import protocol as P
@@ -18,7 +17,6 @@ from bittle.dry_run import read_dry_run
 from bittle.link import BoardLink, LinkTiming, is_bluetooth_port, open_port
 from bittle.plan import balance_degrees, make_plan
 from bittle.replay import ReplaySession
-from sweep import compose_config
 from sweep import firmware as F
 
 FAST = LinkTiming(
@@ -34,10 +32,8 @@ QUIET = lambda _s: None  # noqa: E731
 
 
 @pytest.fixture(scope="module")
-def config_file(tmp_path_factory):
-    path = tmp_path_factory.mktemp("bittle") / "best.yaml"
-    path.write_text(OmegaConf.to_yaml(compose_config(["robot=bittle", "grid=none"]), resolve=True))
-    return path
+def config_file(bittle_config_file):
+    return bittle_config_file
 
 
 @pytest.fixture(scope="module")

@@ -38,10 +38,9 @@ body_links: [chassis]        # the chassis touching the ground is a fall
 
 motor:
   force_nm: 100.0            # the URDF's effort limit for every joint
-  # Actuator time constant, s (PyBullet's gain kp = sim.dt / time_constant_s). PyBullet's default kp 0.1 at
-  # 1/240 s (tau = 0.0417 s) tracks the CPG closely and 94 of 108 trials of grid=omega roll over (median at
-  # 2.3 s); at tau = 0.0833 s (kp 0.05) it trots with clean diagonal pairs and 89 of 108 stay up, following
-  # about half of the commanded knee swing (README, "The actuator changes the answer").
+  # Actuator time constant, s (the engine's gain kp = sim.dt / time_constant_s). PyBullet's default kp 0.1 at
+  # 1/240 s is tau = 0.0417 s: with it most trials of grid=omega roll over; this compliant servo walks. The
+  # measured comparison is in the README, "The actuator changes the answer".
   time_constant_s: 0.08333333333333333
   velocity_gain: 1.0         # PyBullet's default
   max_speed_rad_s: null
