@@ -13,7 +13,7 @@ import cpg
 from sweep import compose_config
 from sweep.compose import CONF_DIR, gait_coupling
 
-__all__ = ["gait_coupling", "resolved_config", "same_row", "table1", "table1_mapping"]
+__all__ = ["FAST_LINK", "gait_coupling", "resolved_config", "same_row", "table1", "table1_mapping"]
 
 
 def table1(**changes) -> cpg.HopfParams:
@@ -52,3 +52,21 @@ def resolved_config(path: Path, overrides, run_keys: bool = True) -> Path:
         data["hydra"] = {"run": {"dir": "outputs/${now:%Y-%m-%d}"}}
     path.write_text(yaml.safe_dump(data))
     return path
+
+
+def _fast_link():
+    from bittle.link import LinkTiming
+
+    return LinkTiming(
+        boot_timeout_s=0.2,
+        query_timeout_s=0.3,
+        query_attempts=2,
+        skill_timeout_s=1.0,
+        echo_timeout_s=0.3,
+        silence_limit_s=0.8,
+        rest_timeout_s=0.3,
+    )
+
+
+FAST_LINK = _fast_link()
+"""Link timeouts short enough for tests against a fake board on a pty (the real ones wait for a reboot)."""

@@ -14,6 +14,7 @@ import pytest
 import yaml
 from fake_board import FakeBoard, angles_of
 from omegaconf import OmegaConf
+from support import FAST_LINK as FAST
 
 from bittle import cli
 from bittle.config_file import load_config
@@ -23,15 +24,6 @@ from bittle.plan import make_plan
 from bittle.replay import ReplaySession
 from sweep import compose_config, trial_spec
 
-FAST = LinkTiming(
-    boot_timeout_s=0.2,
-    query_timeout_s=0.3,
-    query_attempts=2,
-    skill_timeout_s=1.0,
-    echo_timeout_s=0.3,
-    silence_limit_s=0.8,
-    rest_timeout_s=0.3,
-)
 BITTLE = ["robot=bittle", "grid=none"]
 MAX_SKIPPED = 0.03
 """Share of ticks a loaded test machine may stall past a whole period; the replay drops those frames, by design."""

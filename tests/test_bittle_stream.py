@@ -9,25 +9,17 @@ import time
 import numpy as np
 import pytest
 from fake_board import FakeBoard, angles_of
+from support import FAST_LINK as FAST
 
 from bittle import cli
 from bittle import protocol as P
 from bittle.config_file import load_config
 from bittle.dry_run import read_dry_run
-from bittle.link import BoardLink, LinkTiming, is_bluetooth_port, open_port
+from bittle.link import BoardLink, is_bluetooth_port, open_port
 from bittle.plan import balance_degrees, make_plan
 from bittle.replay import ReplaySession
 from sweep import firmware as F
 
-FAST = LinkTiming(
-    boot_timeout_s=0.2,
-    query_timeout_s=0.3,
-    query_attempts=2,
-    skill_timeout_s=1.0,
-    echo_timeout_s=0.3,
-    silence_limit_s=0.8,
-    rest_timeout_s=0.3,
-)
 QUIET = lambda _s: None  # noqa: E731
 
 
