@@ -56,6 +56,12 @@ def heatmap_table(df: pd.DataFrame, metric: str, axis_keys: list[str]) -> pd.Dat
     """
     if metric not in df.columns:
         raise RunError(f"--metric must be a column of the results, got {metric!r}")
+    if not pd.api.types.is_numeric_dtype(df[metric]):
+        numeric = ", ".join(c for c in UNITS)
+        raise RunError(
+            f"--metric must be a numeric column of the results (e.g. {numeric}), got {metric!r}, "
+            f"a column of {df[metric].dtype} values"
+        )
     keys = ["gait", *axis_keys]
     d = df.assign(_error=df["status"] == "error", _fell=df["status"] == "fell")
     g = d.groupby(keys, dropna=False, sort=True)
@@ -136,7 +142,11 @@ def draw_heatmap(table: pd.DataFrame, gait: str, axis_keys: list[str], title: st
         ax.set_xlabel(x.split(".")[-1] if x else "")
         ax.set_ylabel(y.split(".")[-1] if y else "")
         if facets:
-            ax.set_title(", ".join(f"{f.split('.')[-1]}={v:g}" for f, v in zip(facets, combo, strict=True)), fontsize=8)
+            where = (
+                f"{f.split('.')[-1]}={v:g}" if isinstance(v, float) else f"{f.split('.')[-1]}={v}"
+                for f, v in zip(facets, combo, strict=True)
+            )
+            ax.set_title(", ".join(where), fontsize=8)
     for ax in list(axes.flat)[len(combos) :]:
         ax.axis("off")
     if image is not None:

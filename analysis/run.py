@@ -10,7 +10,9 @@ from pathlib import Path
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
+from sweep.errors import StoreError
 from sweep.grid import Axis, parse_axes
+from sweep.schema import TRIAL_GROUPS
 from sweep.store import CONFIG_NAME, load_results
 
 DEFAULT_RUN = Path("outputs/latest")
@@ -46,10 +48,31 @@ def load_run(path: Path | str = DEFAULT_RUN) -> Run:
         raise RunError(f"{path} is not a run directory: no {CONFIG_NAME} in it")
     cfg = OmegaConf.load(cfg_path)
     try:
-        df = load_results(path)
-    except FileNotFoundError as exc:
+        df = load_results(path)  # names on stderr any file it skips as unreadable
+    except (FileNotFoundError, StoreError) as exc:
         raise RunError(str(exc)) from None
-    return Run(path=path, config=cfg, results=df, axes=parse_axes(cfg.grid.axes))
+    axes = parse_axes(cfg.grid.axes)
+    check_axes(df, [a.key for a in axes], path)
+    return Run(path=path, config=cfg, results=df, axes=axes)
+
+
+def check_axes(df: pd.DataFrame, axis_keys: list[str], path: Path) -> None:
+    """RunError if the rows of one grid point (gait and axis values) come from more than one cell.
+
+    Their config then differs in a key that the run's config.yaml does not sweep: every mean over "seeds" would
+    average over that key. (A run whose config.yaml was overwritten by a smaller grid, before issue 17.)
+    """
+    keys = ["gait", *(k for k in axis_keys if k in df.columns)]
+    cells = df.groupby(keys, dropna=False)["cell_key"].nunique()
+    if not (cells > 1).any():
+        return
+    others = [c for c in df.columns if c.split(".", 1)[0] in TRIAL_GROUPS and c not in axis_keys]
+    varying = [c for c in others if df[c].nunique(dropna=False) > 1]
+    raise RunError(
+        f"{path}: its rows differ in {', '.join(varying[:4]) or 'a config key'}, which {CONFIG_NAME} does not "
+        f"list as a grid axis (its axes: {', '.join(axis_keys) or 'none'}), so any mean over seeds would mix them; "
+        f"resume the run with those axes added (+grid.axes.<key>=[values]) so that its {CONFIG_NAME} says so"
+    )
 
 
 def write_and_report(make: Callable[[], list[Path]], error_status: int = 1) -> int:

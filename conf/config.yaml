@@ -18,6 +18,8 @@ seeds: 3          # trials per grid cell, each with its own seed (seeds=1: the p
 n_jobs: -1        # worker processes; -1 = all cores
 backend: loky     # loky (local processes) | dask (an existing cluster at dask.address)
 trial_timeout_s: 600   # s; a trial not back after this long becomes an error row (loky and dask)
+retry_errors: false    # a resume reruns rows of lost workers and timeouts; true: every error row, raised ones too
+wait_for_workers: false  # dask: with no worker left, end after trial_timeout_s; true: wait, saying so every 5 s
 dask:
   address: null   # e.g. tcp://127.0.0.1:8786
 resume: null      # a run directory to complete (trials already in it are skipped)

@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
@@ -23,9 +24,22 @@ from .runner import TrialRunner, backend
 from .schema import BACKENDS, StabilityConfig
 from .selection import NoStableCell, select_best
 from .spec import trial_config
-from .store import CONFIG_NAME, ResultStore, config_columns, load_results, run_schema, stored_harness_versions
+from .store import (
+    CONFIG_NAME,
+    ResultStore,
+    config_columns,
+    load_results,
+    run_lock,
+    run_schema,
+    set_aside_damaged,
+    stored_harness_versions,
+)
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
+SLOWEST_STEPS_PER_S = 500.0
+"""Physics steps a second that a trial is assumed to make at worst, to refuse trials that cannot finish within
+trial_timeout_s: a sixth of the slowest rate measured (3300 steps/s, the Laikago on one core of a 2-core
+laptop; the Bittle makes 10500), room for a loaded or slower machine."""
 
 
 @dataclass
@@ -52,6 +66,8 @@ def plan_sweep(cfg: DictConfig) -> SweepPlan:
         raise ConfigError(f"trial_timeout_s must be > 0 (s), got {cfg.trial_timeout_s!r}")
     stability_limits(cfg)
     axes, cells, task_list = tasks(cfg, model_fingerprint)
+    for cell in cells:
+        fits_in_timeout(cell, float(cfg.trial_timeout_s))
     seen = set()
     for cell in cells:
         key = world_key(cell.spec.robot, cell.spec.sim)
@@ -62,6 +78,24 @@ def plan_sweep(cfg: DictConfig) -> SweepPlan:
     for cell in cells:
         plan.columns[cell.key] = config_columns(cell.config)
     return plan
+
+
+def fits_in_timeout(cell: Cell, timeout_s: float) -> None:
+    """ConfigError unless the cell's trial can end within ``timeout_s`` at :data:`SLOWEST_STEPS_PER_S`.
+
+    A longer trial would only end as a timeout after ``timeout_s`` of work, as if its worker had been lost.
+    """
+    trial, dt_s = cell.spec.trial, cell.spec.sim.dt
+    steps = (trial.settle_s + trial.duration_s) / dt_s
+    longest = timeout_s * SLOWEST_STEPS_PER_S * dt_s - trial.settle_s
+    if steps / SLOWEST_STEPS_PER_S > timeout_s:
+        where = ", ".join(f"{k}={v!r}" for k, v in cell.values.items())
+        raise ConfigError(
+            f"trial.duration_s must be at most {longest:.6g} s with trial_timeout_s={timeout_s:g} "
+            f"(settle + duration = {steps:.3g} steps of sim.dt={dt_s:g} s, at {SLOWEST_STEPS_PER_S:g} steps/s, the "
+            f"slowest rate the harness assumes, take longer than the timeout), got {trial.duration_s:g}"
+            f"{f' (in grid cell {where})' if where else ''}; shorten it or raise trial_timeout_s"
+        )
 
 
 def stability_limits(cfg: DictConfig) -> StabilityConfig:
@@ -94,16 +128,27 @@ def _progress(total: int, enabled: bool):
     return tqdm(total=total, unit="trial", disable=not enabled, dynamic_ncols=True, file=sys.stderr)
 
 
-def check_same_experiment(cfg: DictConfig, plan: SweepPlan, run_dir: Path) -> None:
+def _tell(message: str) -> None:
+    """A line for the user on stderr, above the progress bar."""
+    from tqdm import tqdm
+
+    tqdm.write(message, file=sys.stderr)
+
+
+def check_same_experiment(cfg: DictConfig, plan: SweepPlan, run_dir: Path) -> dict:
     """A run directory holds one experiment: resuming it with other fixed values would mix two datasets.
 
-    Grid axes may differ (a resumed grid can grow); every other trial parameter must be the same.
+    Grid axes may differ (a resumed grid can grow, or be resumed by its original command); every other trial
+    parameter must be the same. Returns the config to save as the run's ``config.yaml`` (plain data): ``cfg``
+    with, as its grid, the union of the axes saved there and this sweep's, so that it describes every row.
     """
+    saved_cfg = OmegaConf.to_container(cfg, resolve=True)
     saved = run_dir / CONFIG_NAME
     if not saved.is_file():
-        return
+        return saved_cfg
     old_cfg = OmegaConf.load(saved)
-    axes = {a.key for a in plan.axes} | {a.key for a in parse_axes(old_cfg.grid.axes)}
+    old_axes = parse_axes(old_cfg.grid.axes)
+    axes = {a.key for a in plan.axes} | {a.key for a in old_axes}
     new, _ = config_columns(trial_config(cfg))
     old, _ = config_columns(trial_config(old_cfg))
     differ = sorted(k for k in set(new) | set(old) if k not in axes and new.get(k) != old.get(k))
@@ -113,41 +158,100 @@ def check_same_experiment(cfg: DictConfig, plan: SweepPlan, run_dir: Path) -> No
             f"{run_dir} holds a run of another config ({shown}{', ...' if len(differ) > 3 else ''}); "
             "resume it with the config it was started with, or run into a new directory"
         )
+    saved_cfg["grid"]["axes"] = nested_axes(union_axes(old_axes, plan.axes, old, new))
+    return saved_cfg
 
 
-def run_sweep(cfg: DictConfig, run_dir: Path | str, overrides: list[str] = ()) -> dict:
+def union_axes(old_axes: list[Axis], new_axes: list[Axis], old: dict, new: dict) -> list[Axis]:
+    """The axes of both grids, each with the values of both (in order: the old ones first).
+
+    A key that is an axis of one grid only takes, from the other, the fixed value its rows were run with.
+    """
+    old_by, new_by = {a.key: a.values for a in old_axes}, {a.key: a.values for a in new_axes}
+    out = []
+    for key in [*old_by, *(k for k in new_by if k not in old_by)]:
+        values: list = []
+        for v in [*old_by.get(key, (old.get(key),)), *new_by.get(key, (new.get(key),))]:
+            if v not in values:
+                values.append(v)
+        out.append(Axis(key, tuple(values)))
+    return out
+
+
+def nested_axes(axes: list[Axis]) -> dict:
+    """``grid.axes`` as written in a config: nested keys, lists of values."""
+    out: dict = {}
+    for axis in axes:
+        *path, leaf = axis.key.split(".")
+        node = out
+        for part in path:
+            node = node.setdefault(part, {})
+        node[leaf] = list(axis.values)
+    return out
+
+
+def run_sweep(
+    cfg: DictConfig, run_dir: Path | str, overrides: list[str] = (), say: Callable[[str], None] | None = None
+) -> dict:
     """Run the sweep of ``cfg`` into ``run_dir`` (completing what is missing there); return its summary.
 
-    ``overrides`` are the command line's: a fixed value for a key that an axis sweeps is refused.
+    ``overrides`` are the command line's: a fixed value for a key that an axis sweeps is refused. The backend
+    is reached before anything is written (a refused cluster leaves no folder); the run directory is locked
+    while the sweep writes it. ``say`` prints a line for the user (stderr, above the progress bar, by default).
     """
     run_dir = Path(run_dir)
     plan = plan_sweep(cfg)
     axis_conflicts(list(overrides), [a.key for a in plan.axes])
-    check_same_experiment(cfg, plan, run_dir)
+    to_save = check_same_experiment(cfg, plan, run_dir)
     first = plan.cells[0]
-    values, types = plan.columns[first.key]
-    other = sorted(stored_harness_versions(run_dir) - {HARNESS_VERSION})
-    if other:
-        raise StoreError(
-            f"{run_dir} holds results of harness version {other[0]}, this is version {HARNESS_VERSION}: their "
-            "results mean different things (sweep/identity.py says what changed); start a new run"
-        )
-    store = ResultStore(run_dir, run_schema(types))
-    run_dir.mkdir(parents=True, exist_ok=True)
-    (run_dir / CONFIG_NAME).write_text(OmegaConf.to_yaml(cfg, resolve=True))
-    done = store.done_keys()
-    todo = [t for t in plan.tasks if t.key not in done]
+    _, types = plan.columns[first.key]
     cell_of = {c.key: c for c in plan.cells}
     prov = provenance()
     dt_s = float(cfg.sim.dt)
     stats = {"run": 0, "fell": 0, "error": 0, "sim_steps": 0}
-    wall0 = time.perf_counter()
-    bar = _progress(len(todo), bool(cfg.progress))
-    by_key = {t.key: t for t in todo}
     runner = None
-    try:
-        with backend(cfg.backend, cfg.dask.address, int(cfg.n_jobs)) as client:
-            runner = TrialRunner(n_jobs=int(cfg.n_jobs), timeout_s=float(cfg.trial_timeout_s), client=client)
+    retried = 0
+    with (
+        backend(cfg.backend, cfg.dask.address, int(cfg.n_jobs), bool(cfg.wait_for_workers)) as client,
+        run_lock(run_dir),
+    ):
+        tell = say or _tell
+        set_aside = set_aside_damaged(run_dir)
+        for path, dest, why in set_aside:
+            tell(f"set aside {path} ({why}) as {dest}: its trials run again")
+        other = sorted(stored_harness_versions(run_dir) - {HARNESS_VERSION})
+        if other:
+            raise StoreError(
+                f"{run_dir} holds results of harness version {other[0]}, this is version {HARNESS_VERSION}: their "
+                "results mean different things (sweep/identity.py says what changed); start a new run"
+            )
+        store = ResultStore(run_dir, run_schema(types))
+        saved = run_dir / CONFIG_NAME
+        old_axes = parse_axes(OmegaConf.load(saved).grid.axes) if saved.is_file() else None
+        tmp = saved.with_name(f".{CONFIG_NAME}.tmp")
+        tmp.write_text(OmegaConf.to_yaml(OmegaConf.create(to_save)))
+        os.replace(tmp, saved)
+        grid_now = parse_axes(to_save["grid"]["axes"])
+        if old_axes is not None and grid_now != plan.axes:
+            tell(
+                f"{saved} keeps the union of this run's grids (so that it describes every row): "
+                + "; ".join(f"{a.key}: {len(a.values)} values" for a in grid_now)
+            )
+        stored = store.stored_keys()
+        done = store.done_keys(retry_errors=bool(cfg.retry_errors))
+        todo = [t for t in plan.tasks if t.key not in done]
+        retried = sum(t.key in stored for t in todo)
+        bar = _progress(len(todo), bool(cfg.progress))
+        by_key = {t.key: t for t in todo}
+        wall0 = time.perf_counter()
+        try:
+            runner = TrialRunner(
+                n_jobs=int(cfg.n_jobs),
+                timeout_s=float(cfg.trial_timeout_s),
+                client=client,
+                wait_for_workers=bool(cfg.wait_for_workers),
+                say=tell,
+            )
             for row in runner.run(todo):
                 task = by_key[row["trial_key"]]
                 cell = cell_of[task.cell_key]
@@ -170,16 +274,19 @@ def run_sweep(cfg: DictConfig, run_dir: Path | str, overrides: list[str] = ()) -
                 stats["sim_steps"] += int(row.get("sim_steps") or 0)
                 bar.set_postfix(falls=stats["fell"], errors=stats["error"], refresh=False)
                 bar.update()
-    finally:
-        bar.close()
-    wall = time.perf_counter() - wall0
-    results = store.compact()
+        finally:
+            bar.close()
+        wall = time.perf_counter() - wall0
+        results = store.compact()
     update_latest(run_dir)
     df = load_results(run_dir)
     summary = summarize(df, plan, run_dir, wall, stats, dt_s, stability_limits(cfg))
     summary["results"] = str(results)
     summary["skipped"] = len(plan.tasks) - len(todo)
+    summary["retried"] = retried
     summary["lost_workers"] = runner.lost_workers if runner else 0
+    summary["stranded"] = runner.stranded if runner else 0
+    summary["set_aside"] = [str(dest) for _, dest, _ in set_aside]
     return summary
 
 
@@ -224,7 +331,9 @@ def summarize(
 def format_summary(s: dict) -> str:
     lines = [
         f"run        {s['run_dir']}",
-        f"trials     {s['trials']} in {s['cells']} cells ({s['trials_run']} run now, {s['skipped']} already done)",
+        f"trials     {s['trials']} in {s['cells']} cells ({s['trials_run']} run now"
+        + (f", {s['retried']} of them retried" if s.get("retried") else "")
+        + f", {s['skipped']} already done)",
         f"falls      {s['falls']}    errors {s['errors']}"
         + (f"    workers lost {s['lost_workers']}" if s.get("lost_workers") else ""),
     ]

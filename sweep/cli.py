@@ -1,20 +1,45 @@
-"""Command-line entry of ``python -m sweep``: Hydra composes the config, :func:`main` hands it to run_sweep."""
+"""Command-line entry of ``python -m sweep``: Hydra composes the config, :func:`main` hands it to run_sweep.
+
+Exit status: 0 done; 1 the sweep ended with trials that no worker could run (resume the run), or the disk
+refused a write (one line: which file, why); 2 a bad command line or config (nothing run); 130 Ctrl-C;
+143 SIGTERM. Stopped either way, the finished trials are kept and a ``resume=`` completes the run.
+"""
 
 from __future__ import annotations
 
+import signal
 import sys
+import warnings
 from pathlib import Path
 
 import hydra
+import yaml
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from .app import format_summary, run_sweep
-from .compose import CONF_DIR, HYDRA_VERSION_BASE
+from .commands import python_command
+from .compose import CONF_DIR, GROUPS, HYDRA_VERSION_BASE, default_option, options
 from .errors import ConfigError, StoreError
+from .grid import parse_axes
 from .overrides import check_overrides
+from .runner import stop_workers
 from .schema import register_schemas
 from .store import load_results
+
+EXIT_NOT_FINISHED = 1
+EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130  # 128 + SIGINT
+EXIT_TERMINATED = 143  # 128 + SIGTERM
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread: the sweep stops as on Ctrl-C (workers stopped, finished trials kept)."""
+
+
+def _terminate(signum: int, frame: object) -> None:
+    raise Terminated(f"signal {signum}")
+
 
 SHOWN_METRICS = (
     "controller",
@@ -84,13 +109,68 @@ def report_single_cell(run_dir: Path) -> str:
     return table.to_string(float_format=lambda v: f"{v:.4g}")
 
 
+MULTIRUN = ("-m", "--multirun")
+
+
+def help_text(conf_dir: Path = CONF_DIR) -> str:
+    """``python -m sweep --help``: the config groups and their options, the grids and their axes, examples."""
+    py = python_command()
+    lines = [
+        f"usage: {py} -m sweep [group=option ...] [key=value ...] [resume=<run dir>]",
+        "",
+        "Runs every cell of a grid (seeds trials each) in parallel and stores one row per trial under",
+        "outputs/<date>/<time>/results/ (Parquet); trials already stored there are skipped.",
+        "",
+        "config groups (group=option; the default first):",
+    ]
+    for group in GROUPS:
+        default = default_option(group, conf_dir)
+        rest = [o for o in options(group, conf_dir) if o != default]
+        lines.append(f"  {group:<11} {', '.join([default, *rest])}")
+    lines += ["", "grids (grid=<name>; an axis is swept, every other key keeps its value):"]
+    for name in options("grid", conf_dir):
+        axes = parse_axes(yaml.safe_load((conf_dir / "grid" / f"{name}.yaml").read_text()).get("axes") or {})
+        shown = ", ".join(f"{a.key} ({len(a.values)} values)" for a in axes) or "a single cell"
+        lines.append(f"  {name:<11} {shown}")
+    lines += [
+        "",
+        "keys (see conf/config.yaml and conf/<group>/): seeds, n_jobs, backend=loky|dask, dask.address,",
+        "  trial_timeout_s, retry_errors, wait_for_workers, progress, trial.duration_s, cpg.*, mapping.*, ...",
+        "",
+        "examples:",
+        f"  {py} -m sweep                                        the paper's omega grid, trot, Laikago",
+        f"  {py} -m sweep grid.axes.cpg.omega_swing=[2.5,3.5]    replace an axis's values",
+        f"  {py} -m sweep +grid.axes.mapping.hip_range=[0.3,0.4] add an axis",
+        f"  {py} -m sweep grid=none robot=bittle seeds=1         one cell on the Bittle",
+        f"  {py} -m sweep resume=outputs/latest                  complete a stopped run (lost trials rerun)",
+        f"  {py} -m sweep backend=dask dask.address=tcp://127.0.0.1:8786",
+        "",
+        "Hydra's multirun (-m) is not used: sweep values with grid axes, one group option per run.",
+        "Hydra's own options: --hydra-help.",
+    ]
+    return "\n".join(lines)
+
+
 def precheck(argv: list[str]) -> None:
-    """Check the override keys before Hydra runs (and before it makes a run directory); exit 2 with the reason."""
+    """Check the command line before Hydra runs (and before it makes a run directory); exit 2 with the reason.
+
+    ``--help`` prints :func:`help_text` and exits 0.
+    """
+    if "--help" in argv or "-h" in argv:
+        print(help_text())
+        raise SystemExit(0)
+    if any(a in MULTIRUN or a.startswith("hydra.mode=") for a in argv):
+        sys.stderr.write(
+            "error: python -m sweep runs one grid per run, so Hydra's multirun (-m) is not supported: sweep a key "
+            "with a grid axis (grid.axes.cpg.omega_swing=[2,3], +grid.axes.mapping.hip_range=[0.3,0.4]) and "
+            "run each group option (gait=, robot=) as its own sweep\n"
+        )
+        raise SystemExit(EXIT_USAGE)
     try:
         check_overrides(argv)
     except ConfigError as exc:
         sys.stderr.write(f"error: {exc}\n")
-        raise SystemExit(2) from None
+        raise SystemExit(EXIT_USAGE) from None
 
 
 register_schemas()
@@ -100,13 +180,39 @@ register_schemas()
 def main(cfg: DictConfig) -> None:
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)
+    signal.signal(signal.SIGTERM, _terminate)
+    # joblib warns, on a stop, that the trials in flight were cancelled: the one line below says what happened
+    warnings.filterwarnings("ignore", message=r".*tasks which were still being processed", category=UserWarning)
+    resume = f"{python_command()} -m sweep resume={run_dir}"
     try:
         summary = run_sweep(cfg, run_dir, overrides=list(hc.overrides.task))
     except (ConfigError, StoreError) as exc:
         sys.stderr.write(f"error: {exc}\n")
         _drop_empty_run_dir(run_dir)
-        raise SystemExit(2) from None
+        raise SystemExit(EXIT_USAGE) from None
+    except KeyboardInterrupt as exc:
+        stop_workers()
+        what = "terminated (SIGTERM)" if isinstance(exc, Terminated) else "interrupted"
+        sys.stderr.write(f"{what}: the finished trials are kept in {run_dir}; complete the run with {resume}\n")
+        _drop_empty_run_dir(run_dir)
+        raise SystemExit(EXIT_TERMINATED if isinstance(exc, Terminated) else EXIT_INTERRUPTED) from None
+    except OSError as exc:
+        if exc.errno is None:  # not the disk's refusal (a timeout, a lost connection): a bug to report in full
+            raise
+        stop_workers()
+        where = f" {exc.filename}" if exc.filename else ""
+        sys.stderr.write(
+            f"error: cannot write{where}: {exc.strerror or exc}; the trials stored before are kept, "
+            f"complete the run with {resume} once the disk takes writes\n"
+        )
+        raise SystemExit(EXIT_NOT_FINISHED) from None
     single = report_single_cell(run_dir)
     if single:
         print(single)
     print(format_summary(summary))
+    if summary.get("stranded"):
+        sys.stderr.write(
+            f"error: {summary['stranded']} trials were not run: no Dask worker was left for trial_timeout_s; they "
+            f"are stored as infrastructure errors, which {resume} runs again once workers are back\n"
+        )
+        raise SystemExit(EXIT_NOT_FINISHED)

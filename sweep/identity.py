@@ -12,9 +12,10 @@ from typing import Any
 
 import numpy as np
 
-HARNESS_VERSION = 2
+HARNESS_VERSION = 3
 """Bumped whenever a trial's result changes meaning (the loop, a metric, a model default). History:
-1 the first sweeps (December); 2 one trial loop with actuator, controller and perturbation seams (issue 11)."""
+1 the first sweeps (December); 2 one trial loop with actuator, controller and perturbation seams (issue 11);
+3 rows say why a trial failed (column ``error_kind``, issue 17), so a resume reruns those the infrastructure lost."""
 
 NOT_IN_KEYS = ("trial.record", "robot.firmware", "robot.body_length.definition")
 """Trial parameters that do not change what is simulated (what is kept, the replay's firmware map, a label)."""

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import re
 import typing
 from pathlib import Path
 from typing import Any
@@ -39,7 +40,11 @@ def schema_keys(schema: type = Config, prefix: str = "") -> list[str]:
     return out
 
 
-def _known(key: str, controller: str) -> bool:
+_UNKNOWN = object()
+
+
+def _hint(key: str, controller: str) -> Any:
+    """The schema's type of a dotted key (Any below a free value), or _UNKNOWN if the schema has no such key."""
     node: Any = Config
     parts = key.split(".")
     if parts[0] == "controller" and len(parts) > 1:  # the keys of the controller the command line selects
@@ -49,15 +54,46 @@ def _known(key: str, controller: str) -> bool:
         if dataclasses.is_dataclass(node):
             hints = schema_hints(node)
             if part not in hints:
-                return False
+                return _UNKNOWN
             node = hints[part]
         elif typing.get_origin(node) is dict:
             node = typing.get_args(node)[1]  # any name is a key of a free mapping (robot.legs.LF, ...)
         else:
-            return False  # a scalar has no sub-keys
+            return _UNKNOWN  # a scalar has no sub-keys
         if node is Any:
-            return True
-    return True
+            return Any
+    return node
+
+
+def _known(key: str, controller: str) -> bool:
+    return _hint(key, controller) is not _UNKNOWN
+
+
+_INTEGER = re.compile(r"[+-]?\d[\d_]*")
+_WORDS = {int: "an integer", float: "a number", bool: "true or false"}
+
+
+def check_value(key: str, value: str, hint: Any) -> None:
+    """ConfigError if the command line's ``value`` cannot be of the schema's scalar type ``hint`` (int, float, bool).
+
+    Hydra would refuse it too, but with a traceback-like page and exit status 1; null, interpolations, quoted
+    strings and lists are left to Hydra.
+    """
+    hint = optional_inner(hint)
+    if hint not in _WORDS or value in ("null", "~", "") or value.startswith(("${", "'", '"', "[", "{")):
+        return
+    if hint is int:
+        ok = bool(_INTEGER.fullmatch(value))
+    elif hint is bool:
+        ok = value.lower() in ("true", "false")
+    else:
+        try:
+            float(value)
+            ok = value.lower() not in ("true", "false")
+        except ValueError:
+            ok = False
+    if not ok:
+        raise ConfigError(f"{key} must be {_WORDS[hint]}, got {value!r}")
 
 
 def _selected(group: str, argv: list[str], conf_dir: Path) -> str:
@@ -91,10 +127,12 @@ def check_overrides(argv: list[str], conf_dir: Path = CONF_DIR) -> None:
                     f"to add one, write +{key}={value}"
                 )
             continue
-        if not _known(key, _selected("controller", argv, conf_dir)):
+        hint = _hint(key, _selected("controller", argv, conf_dir))
+        if hint is _UNKNOWN:
             near = difflib.get_close_matches(key, schema_keys(), n=3, cutoff=0.6)
             hint = f" (did you mean {' or '.join(near)}?)" if near else " (see conf/config.yaml and conf/<group>/)"
             raise ConfigError(f"{key} is not a config key{hint}; got {arg!r}")
+        check_value(key, value, hint)
 
 
 def axis_conflicts(argv: list[str], axis_keys: list[str]) -> None:

@@ -23,6 +23,7 @@ KEY_COLUMNS: dict[str, type] = {
 OUTCOME_COLUMNS: dict[str, type] = {
     "status": str,  # ok | fell | error
     "error": str,
+    "error_kind": str,  # "" unless status is error: one of ERROR_KINDS
     "fell": bool,
     "fall_time_s": float,
     "fall_cause": str,
@@ -32,6 +33,12 @@ OUTCOME_COLUMNS: dict[str, type] = {
     "body_length_m": float,
     "mass_kg": float,
 }
+ERROR_KINDS = ("config", "trial", "infrastructure")
+"""Why a trial failed: ``config`` its own config was refused when it ran, ``trial`` it raised, ``infrastructure``
+its worker died, it ran past trial_timeout_s or no worker was left to run it. A resume reruns ``infrastructure``
+rows (the same trial may well succeed elsewhere); the others only with ``retry_errors=true``."""
+RETRIED_KINDS = ("infrastructure",)
+
 PROVENANCE_COLUMNS: dict[str, type] = {
     "harness_version": int,
     "project_version": str,
@@ -45,5 +52,5 @@ PROVENANCE_COLUMNS: dict[str, type] = {
 def empty_row() -> dict[str, object]:
     """The outcome columns of a trial that produced nothing yet: an error with no text, no steps."""
     row: dict[str, object] = dict.fromkeys(OUTCOME_COLUMNS, math.nan)
-    row.update(status="error", error="", fell=False, fall_cause="", sim_steps=0, wall_s=0.0)
+    row.update(status="error", error="", error_kind="", fell=False, fall_cause="", sim_steps=0, wall_s=0.0)
     return row

@@ -1,20 +1,32 @@
-"""Parallel execution of trials with joblib: local worker processes (loky) or an existing Dask cluster.
+"""Parallel execution of trials: local worker processes (joblib's loky) or the futures of an existing Dask cluster.
 
-Rows stream back as trials finish. Whatever a trial does to its worker, the sweep goes on and never hangs:
+Rows stream back as trials finish. Whatever a trial does to its worker, the sweep goes on and never waits
+without bound (every row of a failure says its kind, :data:`sweep.row.ERROR_KINDS`):
 - an exception inside a trial becomes an ``error`` row in the worker (:func:`trial_entry`);
-- a trial that kills its worker process (or runs past ``trial_timeout_s``) breaks joblib's call. The runner then
-  reruns, one at a time in a fresh worker, only the trials that were dispatched but had not come back (at most
-  a few), and the rest in parallel again. A trial that breaks its worker when alone becomes an ``error`` row.
-joblib's timeout also covers the case of a Dask cluster that stops answering.
+- on loky, a trial that kills its worker process (or runs past ``trial_timeout_s``) breaks joblib's call. The
+  runner then reruns, one at a time in a fresh worker, only the trials that were dispatched but had not come back
+  (at most a few), and the rest in parallel again. A trial that breaks its worker when alone becomes an
+  ``infrastructure`` error row. loky workers exit within a second of the sweep's process dying (even by SIGKILL).
+- on Dask, trials are the client's futures, at most one per worker thread in flight: the scheduler moves the
+  trials of a lost worker to another (a trial that kills three workers is ``KilledWorker``), a trial not back
+  after ``trial_timeout_s`` is cancelled, and with no worker left the runner says so every
+  :data:`SAY_EVERY_S` and, after ``trial_timeout_s`` without one, ends the unfinished trials as error rows
+  (or, with ``wait_for_workers``, waits for one). joblib's own Dask backend would wait for a worker forever.
 """
 
 from __future__ import annotations
 
 import datetime as dt
 import logging
+import math
+import os
 import socket
+import sys
+import threading
+import time
 import traceback
-from collections.abc import Iterator
+import uuid
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
 from joblib import Parallel, delayed, parallel_config
@@ -53,6 +65,38 @@ def _worker_lost_errors() -> tuple[type[BaseException], ...]:
     return tuple(errors)
 
 
+SAY_EVERY_S = 5.0
+"""s between two lines saying that no Dask worker is connected (the longest the sweep stays silent then)."""
+POLL_S = 1.0
+"""s between two looks at the Dask cluster (worker count, finished futures, deadlines)."""
+PARENT_CHECK_S = 1.0
+"""s between two checks, in a loky worker, that the sweep's process is still its parent."""
+
+
+def _exit_with_parent() -> None:
+    """loky worker initializer: exit as soon as the sweep's process dies, whatever killed it.
+
+    A loky worker otherwise outlives a SIGKILLed parent until its idle timeout (300 s), holding its memory.
+    """
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_CHECK_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
+def _error_kind(error: str) -> str:
+    name = error.split(":", 1)[0]
+    if name == "ConfigError":
+        return "config"
+    if name == "MemoryError":
+        return "infrastructure"
+    return "trial"
+
+
 def trial_entry(task: Task) -> dict:
     """Run in a worker: the row of one trial, with its key, start time and host; exceptions become error rows.
 
@@ -67,25 +111,30 @@ def trial_entry(task: Task) -> dict:
     except Exception as exc:  # the sweep goes on; the row says what went wrong
         row = empty_row()
         row["error"] = f"{type(exc).__name__}: {exc}\n" + "".join(traceback.format_exception(exc)[-3:])
+    if row["status"] == "error" and not row.get("error_kind"):
+        row["error_kind"] = _error_kind(str(row["error"]))
     row.update(trial_key=task.key, started_at=started, host=socket.gethostname(), engine_version=ENGINE_VERSION)
     return row
 
 
-def lost_row(task: Task, reason: str) -> dict:
-    """The row of a trial whose worker process died (or hung) while running it alone."""
+def lost_row(task: Task, reason: str, what: str = "worker lost") -> dict:
+    """The row of a trial that the infrastructure failed: its worker died or hung, or no worker was left."""
     row = empty_row()
-    row.update(trial_key=task.key, error=f"worker lost: {reason}", host="", engine_version="")
+    row.update(trial_key=task.key, error=f"{what}: {reason}", error_kind="infrastructure", host="", engine_version="")
     row["started_at"] = dt.datetime.now(dt.timezone.utc).isoformat(timespec="milliseconds")
     return row
 
 
 @contextmanager
-def backend(name: str, address: str | None = None, n_jobs: int = -1):
-    """joblib's backend for ``name``: loky, or Dask on the cluster at ``address`` (single-threaded workers)."""
+def backend(name: str, address: str | None = None, n_jobs: int = -1, wait_for_workers: bool = False):
+    """The backend for ``name``: loky (yields None), or a Dask client of the cluster at ``address``.
+
+    Dask workers must be single-threaded; a cluster without workers is refused unless ``wait_for_workers``.
+    """
     if name not in BACKENDS:
         raise ConfigError(f"backend must be one of {', '.join(BACKENDS)}, got {name!r}")
     if name == "loky":
-        with parallel_config(backend="loky", n_jobs=n_jobs):
+        with parallel_config(backend="loky", n_jobs=n_jobs, initializer=_exit_with_parent):
             yield None
         return
     if not address:
@@ -100,38 +149,58 @@ def backend(name: str, address: str | None = None, n_jobs: int = -1):
         raise ConfigError(f"dask.address: no Dask scheduler answers at {address!r} ({exc})") from None
     try:
         workers = client.scheduler_info().get("workers", {})
-        if not workers:
-            raise ConfigError(f"dask.address: the cluster at {address!r} has no workers")
+        if not workers and not wait_for_workers:
+            raise ConfigError(
+                f"dask.address: the cluster at {address!r} has no workers (wait_for_workers=true waits for one)"
+            )
         threaded = [w for w, info in workers.items() if info.get("nthreads", 1) != 1]
         if threaded:
             raise ConfigError(
                 f"dask workers must be single-threaded (dask worker --nthreads 1): the physics engine holds the GIL "
                 f"and a client cannot be shared by threads; got {len(threaded)} worker(s) with more threads"
             )
-        # A worker killed mid-task makes distributed log the lost task from its event loop (and joblib wait
-        # for it); the runner handles that itself, so keep those messages out of the user's way.
+        # A worker killed mid-task makes distributed log the lost task from its event loop; the runner reports
+        # it itself (as a row), so keep those messages out of the user's way.
         quiet = [logging.getLogger(n) for n in ("tornado.application", "distributed.client")]
         levels = [log.level for log in quiet]
         for log in quiet:
             log.setLevel(logging.CRITICAL)
         try:
-            with parallel_config(backend="dask"):
-                yield client
+            yield client
         finally:
             for log, level in zip(quiet, levels, strict=True):
                 log.setLevel(level)
     finally:
-        client.close()
+        client.close(timeout=5)
+
+
+def _say(message: str) -> None:
+    sys.stderr.write(message + "\n")
 
 
 class TrialRunner:
-    """Runs tasks through joblib on the current backend and yields their rows as they finish."""
+    """Runs tasks on the current backend and yields their rows as they finish.
 
-    def __init__(self, n_jobs: int = -1, timeout_s: float | None = None, client=None) -> None:
+    ``say`` prints a line to the user (the Dask runner says when it has no worker); ``wait_for_workers``: with
+    no Dask worker left, wait for one instead of ending after ``timeout_s``. :attr:`stranded` counts the trials
+    that ended as error rows because no worker was left.
+    """
+
+    def __init__(
+        self,
+        n_jobs: int = -1,
+        timeout_s: float | None = None,
+        client=None,
+        wait_for_workers: bool = False,
+        say: Callable[[str], None] = _say,
+    ) -> None:
         self.n_jobs = n_jobs
         self.timeout_s = timeout_s
         self.client = client  # a distributed.Client when the backend is Dask
+        self.wait_for_workers = wait_for_workers
+        self.say = say
         self.lost_workers = 0
+        self.stranded = 0
 
     def _parallel(self, tasks: list[Task], dispatched: set[str], n_jobs: int | None = None) -> Iterator[dict]:
         def feed():
@@ -146,7 +215,10 @@ class TrialRunner:
 
     def run(self, tasks: list[Task]) -> Iterator[dict]:
         lost = _worker_lost_errors()
-        if self.n_jobs == 1 and self.client is None:
+        if self.client is not None:
+            yield from self._dask(tasks, lost)
+            return
+        if self.n_jobs == 1:
             yield from self._one_worker(tasks, lost)
             return
         remaining = list(tasks)
@@ -174,25 +246,128 @@ class TrialRunner:
         """
         from joblib.executor import get_memmapping_executor  # joblib's own reusable executor, not a rival one
 
-        executor = get_memmapping_executor(1)
-        for task in tasks:
-            try:
-                yield executor.submit(trial_entry, task).result(timeout=self.timeout_s)
-            except lost as exc:
-                self.lost_workers += 1
-                yield lost_row(task, f"{type(exc).__name__} (one trial at a time, n_jobs=1)")
-                executor = get_memmapping_executor(1)  # the broken one is replaced by a fresh worker
+        def executor():
+            return get_memmapping_executor(1, initializer=_exit_with_parent)
+
+        ex = executor()
+        try:
+            for task in tasks:
+                try:
+                    yield ex.submit(trial_entry, task).result(timeout=self.timeout_s)
+                except lost as exc:
+                    self.lost_workers += 1
+                    yield lost_row(task, f"{type(exc).__name__} (one trial at a time, n_jobs=1)")
+                    ex = executor()  # the broken one is replaced by a fresh worker
+        except (KeyboardInterrupt, GeneratorExit):  # stopped: the worker must not go on with a trial
+            ex.shutdown(wait=False, kill_workers=True)
+            raise
 
     def _alone(self, task: Task, reason: str, lost: tuple[type[BaseException], ...]) -> dict:
-        """Rerun one suspect by itself in a worker: its own row, or an error row if it breaks its worker again.
-
-        On Dask the task is submitted through the client itself: its future raises KilledWorker as soon as the
-        scheduler gives up on it, where joblib's Dask backend would wait for the timeout.
-        """
+        """Rerun one suspect by itself in a worker: its own row, or an error row if it breaks its worker again."""
         try:
-            if self.client is not None:
-                return self.client.submit(trial_entry, task, pure=False).result(timeout=self.timeout_s)
             return list(self._parallel([task], set(), n_jobs=2))[0]
         except lost as exc:
             self.lost_workers += 1
             return lost_row(task, f"{type(exc).__name__} ({reason})")
+
+    def _threads(self) -> int:
+        """Worker threads of the Dask cluster now; 0 if it has none or its scheduler does not answer."""
+        try:
+            return int(sum(self.client.nthreads(callback_timeout=POLL_S * 5).values()))
+        except Exception:  # noqa: BLE001 - a scheduler that does not answer is a cluster without workers
+            return 0
+
+    def _dask(self, tasks: list[Task], lost: tuple[type[BaseException], ...]) -> Iterator[dict]:
+        """Tasks as futures of the client, at most one per worker thread in flight; see the module's docstring."""
+        from distributed import wait
+
+        pending = list(reversed(tasks))  # popped from the end: in order
+        running: dict = {}  # future -> (task, deadline on time.monotonic())
+        idle_since: float | None = None
+        said = -math.inf
+        last = time.monotonic()
+        try:
+            while pending or running:
+                threads = self._threads()
+                now = time.monotonic()
+                if threads == 0:
+                    idle_since = now if idle_since is None else idle_since
+                    waited = now - idle_since
+                    for fut, (task, deadline) in running.items():  # time without a worker is not a trial's time
+                        running[fut] = (task, deadline + (now - last))
+                    if waited >= self.timeout_s and not self.wait_for_workers:
+                        why = f"no Dask worker connected for {waited:.0f} s (trial_timeout_s={self.timeout_s:g})"
+                        self.client.cancel(list(running))
+                        for task, _ in running.values():
+                            yield lost_row(task, why, what="not run")
+                        for task in reversed(pending):
+                            yield lost_row(task, why, what="not run")
+                        self.stranded += len(running) + len(pending)
+                        running, pending = {}, []
+                        return
+                    if now - said >= SAY_EVERY_S:
+                        said = now
+                        if self.wait_for_workers:
+                            self.say(
+                                f"waiting for a Dask worker: none connected for {waited:.0f} s "
+                                "(wait_for_workers=true; Ctrl-C stops, keeping the finished trials)"
+                            )
+                        else:
+                            self.say(
+                                f"no Dask worker connected for {waited:.0f} s: the sweep ends in "
+                                f"{self.timeout_s - waited:.0f} s (trial_timeout_s) unless one joins"
+                            )
+                else:
+                    if idle_since is not None:
+                        self.say(f"{threads} Dask worker thread(s) connected again: the sweep goes on")
+                    idle_since, said = None, -math.inf
+                last = now
+                while pending and len(running) < threads:
+                    task = pending.pop()
+                    fut = self.client.submit(
+                        trial_entry, task, pure=False, key=f"trial-{task.key}-{uuid.uuid4().hex[:8]}"
+                    )
+                    running[fut] = (task, now + self.timeout_s)
+                if running:
+                    try:
+                        finished, _ = wait(list(running), timeout=POLL_S, return_when="FIRST_COMPLETED")
+                    except TimeoutError:  # none finished within POLL_S (distributed raises rather than returns)
+                        finished = set()
+                else:
+                    finished = set()
+                    time.sleep(POLL_S)
+                for fut in finished:
+                    task, _ = running.pop(fut)
+                    yield self._dask_row(fut, task, lost)
+                now = time.monotonic()
+                for fut, (task, deadline) in list(running.items()):
+                    if now > deadline:
+                        del running[fut]
+                        fut.cancel()
+                        self.lost_workers += 1
+                        yield lost_row(
+                            task, f"TimeoutError: not back after trial_timeout_s={self.timeout_s:g} s", what="timeout"
+                        )
+        finally:
+            if running:  # stopped (Ctrl-C, SIGTERM, an error): the cluster must not go on with our trials
+                self.client.cancel(list(running))
+
+    def _dask_row(self, fut, task: Task, lost: tuple[type[BaseException], ...]) -> dict:
+        try:
+            return fut.result(timeout=POLL_S * 5)
+        except lost as exc:
+            self.lost_workers += 1
+            first = str(exc).splitlines()[0] if str(exc) else ""
+            return lost_row(task, f"{type(exc).__name__}: {first}".strip())
+        except Exception as exc:  # noqa: BLE001 - the future failed outside the trial (pickling, the cluster)
+            self.lost_workers += 1
+            return lost_row(task, f"{type(exc).__name__}: {exc}", what="failed on the cluster")
+
+
+def stop_workers() -> None:
+    """Kill the local worker processes now (the sweep is stopping): none goes on with a trial nobody will read."""
+    from joblib.externals.loky import reusable_executor
+
+    executor = getattr(reusable_executor, "_executor", None)
+    if executor is not None:
+        executor.shutdown(wait=False, kill_workers=True)

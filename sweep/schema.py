@@ -209,6 +209,8 @@ class Config:
     n_jobs: int = MISSING  # worker processes; -1 = all cores
     backend: str = MISSING  # one of BACKENDS
     trial_timeout_s: float = MISSING  # s; a trial not back after this long becomes an error row (any backend)
+    retry_errors: bool = MISSING  # a resume reruns every error row, not only those the infrastructure lost
+    wait_for_workers: bool = MISSING  # dask: with no worker left, wait for one instead of ending the sweep
     dask: DaskConfig = field(default_factory=DaskConfig)
     resume: str | None = MISSING  # run directory to complete
     progress: bool = MISSING

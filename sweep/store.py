@@ -29,7 +29,6 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from .errors import StoreError
-from .identity import HARNESS_VERSION
 from .row import KEY_COLUMNS, OUTCOME_COLUMNS, PROVENANCE_COLUMNS, RETRIED_KINDS
 from .schema import TRIAL_GROUPS, Config
 from .typed import optional_inner, schema_hints
@@ -107,7 +106,10 @@ def run_schema(config_types: dict[str, pa.DataType]) -> pa.Schema:
 
 
 def _read(path: Path, columns: list[str] | None = None) -> pa.Table:
-    return pq.read_table(path, columns=columns)
+    """The table in ``path``, read through one open file: a compaction that replaces the file meanwhile cannot
+    mix the old file's footer with the new one's pages (pyarrow opens a path more than once)."""
+    with open(path, "rb") as fh:
+        return pq.ParquetFile(fh).read(columns=columns)
 
 
 def _damage(path: Path) -> str | None:
@@ -168,29 +170,27 @@ def run_lock(run_dir: Path | str) -> Iterator[Path]:
         os.close(fd)
 
 
-class ResultStore:
-    """Appends rows of one run as atomic part files under ``<run>/results/`` with a fixed schema.
+def set_aside_damaged(run_dir: Path | str) -> list[tuple[Path, Path, str]]:
+    """Move every results file of the run that cannot be read into results/damaged/; (file, where, why) each.
 
-    Opening it sets aside every file that cannot be read (:attr:`set_aside`: (file, where it went, why)) and
-    refuses a run of another harness version or another shape. Take :func:`run_lock` first.
+    Their trials are then missing, so a resume runs them again. Take :func:`run_lock` first.
     """
+    out = []
+    for path in sorted((Path(run_dir) / RESULTS_DIR).glob("*.parquet")):
+        why = _damage(path)
+        if why is not None:
+            out.append((path, _set_aside(path), why))
+    return out
+
+
+class ResultStore:
+    """Appends rows of one run as atomic part files under ``<run>/results/`` with a fixed schema."""
 
     def __init__(self, run_dir: Path | str, schema: pa.Schema) -> None:
         self.run_dir = Path(run_dir)
         self.dir = self.run_dir / RESULTS_DIR
         self.dir.mkdir(parents=True, exist_ok=True)
         self.schema = schema
-        self.set_aside: list[tuple[Path, Path, str]] = []
-        for path in sorted(self.dir.glob("*.parquet")):
-            why = _damage(path)
-            if why is not None:
-                self.set_aside.append((path, _set_aside(path), why))
-        other = sorted(self.harness_versions() - {HARNESS_VERSION})
-        if other:
-            raise StoreError(
-                f"{self.run_dir} holds results of harness version {other[0]}, this is version {HARNESS_VERSION}: "
-                "their results mean different things (sweep/identity.py says what changed); start a new run"
-            )
         existing = self._existing_schema()
         if existing is not None and not existing.equals(schema):
             new, old = set(schema.names), set(existing.names)
@@ -209,6 +209,10 @@ class ResultStore:
         for path in sorted(self.dir.glob("*.parquet")):
             return pq.read_schema(path)
         return None
+
+    def stored_keys(self) -> set[str]:
+        """trial_key of every trial with a row stored, finished or not."""
+        return {k for p in self.dir.glob("*.parquet") for k in _read(p, ["trial_key"]).column("trial_key").to_pylist()}
 
     def done_keys(self, retry_errors: bool = False) -> set[str]:
         """trial_key of every trial stored and finished: not an ``infrastructure`` error (retried by a resume).
@@ -232,7 +236,7 @@ class ResultStore:
         """The harness versions of the rows stored so far (a run should hold one)."""
         versions: set[int] = set()
         for path in self.dir.glob("*.parquet"):
-            versions.update(pq.read_table(path, columns=["harness_version"]).column("harness_version").to_pylist())
+            versions.update(_read(path, ["harness_version"]).column("harness_version").to_pylist())
         return versions
 
     def append(self, rows: list[dict[str, Any]]) -> Path:
@@ -258,7 +262,7 @@ class ResultStore:
         target = self.dir / COMPACT_NAME
         if not parts:
             return target
-        table = _dedupe(pa.concat_tables([pq.read_table(p, schema=self.schema) for p in parts]))
+        table = _dedupe(pa.concat_tables([_read(p).cast(self.schema) for p in parts]))
         _atomic_write(table, target)
         for p in parts:
             if p != target:
