@@ -115,6 +115,7 @@ def test_a_dask_sweep_whose_workers_are_all_killed_ends_within_the_timeout_and_r
     killed = time.time()
     out, err = proc.communicate(timeout=timeout_s + 30)
     ended_after = time.time() - killed
+    print(f"the sweep ended {ended_after:.1f} s after its last worker was killed (trial_timeout_s={timeout_s})")
     assert proc.returncode == 1, out + err
     assert ended_after < timeout_s + 8, f"ended {ended_after:.1f} s after the last worker died"
     assert "no Dask worker connected for" in err and "trials were not run" in err
