@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from cpg import LEGS
-from sweep.controllers import CpgSpec
+from sweep.controllers import network_spec
 from sweep.spec import TrialSpec
 from sweep.trial import Recording
 
@@ -85,8 +85,8 @@ def plot_joints(t: np.ndarray, targets: np.ndarray, angles: np.ndarray, title: s
 
 def describe(spec: TrialSpec) -> str:
     """A title line: the controller (and the CPG's cell), on which robot."""
-    c = spec.controller.spec
-    if isinstance(c, CpgSpec):
+    c = network_spec(spec.controller)
+    if c is not None:
         return (
             f"{c.gait} ({spec.controller.name}) on {spec.robot.name}, omega_stance={c.hopf.omega_stance:g}, "
             f"omega_swing={c.hopf.omega_swing:g}"

@@ -25,6 +25,8 @@ from sweep.spec import TrialSpec, trial_spec
 from .config_file import project_bittle
 from .convert import ClampTracker, FirmwareMap, JointClamp
 
+OPEN_LOOP = ("cpg",)
+"""Controllers the replay can stream: they sense only the clock."""
 CLAMP_TOLERANCE_DEG = 3
 """deg of clamping accepted without ``--allow-clamp``: within the firmware's own random posture shift (-5..+4 deg
 on a NyBoard, -3..+2 on a BiBoard)."""
@@ -108,6 +110,12 @@ def make_plan(
     ``seed`` to the seed of the sweep's first trial of this cell: then frame k is that trial's control step k.
     """
     spec = trial_spec(config)  # every key from the file, checked: nothing sent to a robot is filled in
+    if spec.controller.name not in OPEN_LOOP:
+        raise ConfigError(
+            f"controller {spec.controller.name!r} closes its loop through the robot's senses; the replay streams "
+            f"open loop ({', '.join(OPEN_LOOP)}): rerun its cell with controller=cpg to replay it (README, "
+            "'Closed-loop CPG', says what closing the loop on the robot needs)"
+        )
     if seed is None:
         seed = trial_seed(config, 0)
     configured = spec.controller.spec.hopf.ramp_s if isinstance(spec.controller.spec, CpgSpec) else 0.0

@@ -147,6 +147,16 @@ class HopfNetwork:
         """:meth:`step` without argument checks, for a control loop that passes float arrays of shape (4,)."""
         return _advance(x, y, dt, steps, *self._args)
 
+    def advance_modulated(
+        self, x: np.ndarray, y: np.ndarray, dt: float, steps: int, rate: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`advance` with each leg's frequency (both halves) scaled by ``rate`` (4,) >= 0: sensory feedback
+        that slows or holds an oscillator. ``rate`` of ones gives :meth:`advance` exactly (it is called then)."""
+        if np.all(rate == 1.0):
+            return _advance(x, y, dt, steps, *self._args)
+        rk4, alpha, beta, b, mu, ws, wsw, gK = self._args
+        return _advance(x, y, dt, steps, rk4, alpha, beta, b, mu, ws * rate, wsw * rate, gK)
+
     def rollout(self, x0: np.ndarray, y0: np.ndarray, dt: float, steps: int) -> tuple[np.ndarray, np.ndarray]:
         """Trajectory (x, y), each of shape (steps + 1, 4); row 0 is the initial state, row k time k*dt."""
         _check_step(dt, steps)

@@ -103,6 +103,13 @@ def _selected(group: str, argv: list[str], conf_dir: Path) -> str:
     return default_option(group, conf_dir)
 
 
+def _controller_name(option: str, conf_dir: Path) -> str:
+    """The controller an option file of ``conf/controller`` names (its ``name`` key)."""
+    path = conf_dir / "controller" / f"{option}.yaml"
+    data = yaml.safe_load(path.read_text()) if path.is_file() else None
+    return str(data.get("name", option)) if isinstance(data, dict) else option
+
+
 def check_overrides(argv: list[str], conf_dir: Path = CONF_DIR) -> None:
     """Raise ConfigError for the first override naming a key, group option or grid axis that does not exist."""
     for arg in argv:
@@ -127,7 +134,7 @@ def check_overrides(argv: list[str], conf_dir: Path = CONF_DIR) -> None:
                     f"to add one, write +{key}={value}"
                 )
             continue
-        hint = _hint(key, _selected("controller", argv, conf_dir))
+        hint = _hint(key, _controller_name(_selected("controller", argv, conf_dir), conf_dir))
         if hint is _UNKNOWN:
             near = difflib.get_close_matches(key, schema_keys(), n=3, cutoff=0.6)
             hint = f" (did you mean {' or '.join(near)}?)" if near else " (see conf/config.yaml and conf/<group>/)"

@@ -131,6 +131,7 @@ class RobotConfig:
     foot_spinning_friction: float | None = MISSING  # m, torsional friction of the feet; null = the URDF's
     foot_stiffness: float | None = MISSING  # N/m, contact stiffness of the feet; null = rigid
     foot_damping: float | None = MISSING  # N*s/m, contact damping of the feet, with foot_stiffness
+    foot_sensors: bool = MISSING  # the real robot senses foot contact (a controller may use contacts only then)
     firmware: FirmwareConfig | None = MISSING  # null: a robot without a serial replay
 
 

@@ -51,6 +51,7 @@ foot_friction: 1.0           # rubber feet (the paper's custom rubber shoes)
 foot_spinning_friction: 0.005
 foot_stiffness: null         # rigid contacts: the legs' springs are not modelled
 foot_damping: null
+foot_sensors: false          # the Bittle has no foot contact sensors (Petoi): only its IMU closes a loop
 firmware:
   source: >-
     OpenCat firmware (PetoiCamp/OpenCat, OpenCatEsp32): shoulders 8 LF, 9 RF, 10 RB, 11 LB; knees 12 LF,

@@ -52,4 +52,6 @@ foot_friction: null          # the URDF's (toes: lateral 1.0, spinning 0.1, stif
 foot_spinning_friction: null
 foot_stiffness: null
 foot_damping: null
+foot_sensors: true           # the paper's simulated robot: contacts read from the simulation (Unitree's legged
+                             # robots carry foot force sensors; a closed-loop study on hardware must check its own)
 firmware: null

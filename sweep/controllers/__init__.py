@@ -15,6 +15,7 @@ from ..errors import ConfigError
 from ..schema import RobotConfig
 from ..typed import typed
 from .base import STANCE_SIGNAL, Controller, Sensed
+from .feedback_cpg import FeedbackCpg, FeedbackCpgConfig, check_feedback_cpg
 from .open_loop_cpg import CpgSpec, OpenLoopCpg, OpenLoopCpgConfig, check_cpg
 
 
@@ -27,6 +28,7 @@ class ControllerType:
 
 CONTROLLERS: dict[str, ControllerType] = {
     "cpg": ControllerType(OpenLoopCpgConfig, check_cpg, OpenLoopCpg),
+    "cpg_feedback": ControllerType(FeedbackCpgConfig, check_feedback_cpg, FeedbackCpg),
 }
 
 
@@ -53,6 +55,13 @@ def check_controller(groups: dict[str, Any], control_dt: float) -> ControllerSpe
     return ControllerSpec(own.name, kind.check(own, groups, control_dt))
 
 
+def network_spec(spec: ControllerSpec) -> CpgSpec | None:
+    """The CPG network a controller runs (open loop or with feedback), or None for a controller without one."""
+    inner = spec.spec
+    inner = getattr(inner, "cpg", inner)
+    return inner if isinstance(inner, CpgSpec) else None
+
+
 def build_controller(spec: ControllerSpec, robot: RobotConfig) -> Controller:
     """The controller of a checked spec, for one robot."""
     return CONTROLLERS[spec.name].build(spec.spec, robot)
@@ -68,4 +77,5 @@ __all__ = [
     "build_controller",
     "check_controller",
     "controller_type",
+    "network_spec",
 ]

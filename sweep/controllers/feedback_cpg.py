@@ -1,0 +1,159 @@
+"""The paper's CPG closed through the senses the robot has: foot contacts into the oscillators, heading and attitude
+from the IMU into the mapping (``controller=cpg_feedback``; the paper names sensory feedback as its future work).
+
+Equations, per leg i, on top of the paper's (1)-(5) (README, "Closed-loop CPG"):
+
+- **Contact (phase) feedback**, after Righetti & Ijspeert, "Pattern generators with sensory feedback for the
+  control of quadruped locomotion", ICRA 2008: an oscillator waits at the end of a half-cycle for the event that
+  should end it. Each leg's frequency is scaled by ``rate_i = 1 - contact_gain * hold_i``, where ``hold_i = 1``
+  (a) at the end of the lifting half (y_i > 0, x_i < 0, y_i < contact_window * sqrt(mu)) while the foot has not
+  touched down, or (b) at the end of the support half (y_i <= 0, x_i > 0, |y_i| < contact_window * sqrt(mu))
+  while none of the legs it alternates with (k_ij < 0 in the gait's coupling) is on the ground; else 0.
+- **Heading correction** from the IMU yaw ψ (unwrapped, against the heading at the start): the hip amplitude of the
+  left legs is scaled by ``1 + a`` and of the right legs by ``1 - a``, with
+  ``a = clip(heading_gain * (ψ - ψ0), -heading_limit, heading_limit)``: a robot that turned left lengthens its
+  left strides and turns back.
+- **Attitude correction** from roll φ and pitch θ (PyBullet: θ > 0 nose down, φ > 0 right side down): each knee's
+  mapping angle moves by ``+attitude_gain * (θ * front_i - φ * left_i)`` (front_i, left_i = +1 or -1): the mapping's
+  knee extends the leg as it grows, so the legs on the low side straighten.
+
+The IMU is sampled at ``imu_rate_hz`` (held between samples) with Gaussian noise ``imu_noise_rad`` drawn from the
+trial's seed; contacts only where the robot description has foot sensors (``robot.foot_sensors``). With all three
+gains at 0 the controller is the open-loop CPG, bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from omegaconf import MISSING
+
+import cpg
+
+from ..errors import ConfigError
+from ..schema import RobotConfig
+from ..typed import positive
+from .base import STANCE_SIGNAL, Sensed
+from .open_loop_cpg import CpgSpec, OpenLoopCpg, OpenLoopCpgConfig, check_cpg
+
+LEFT = np.array([1.0, -1.0, 1.0, -1.0])
+"""+1 for the left legs (LF, LH), -1 for the right (RF, RH)."""
+FRONT = np.array([1.0, 1.0, -1.0, -1.0])
+"""+1 for the front legs, -1 for the hind legs."""
+SENSOR_STREAM = 0x5EED5
+"""Second word of the sensor-noise generator's seed: noise never aliases the oscillators' initial state."""
+
+
+@dataclass
+class FeedbackCpgConfig:
+    """``controller=cpg_feedback``: the gains (0 = off) and the sensors they read."""
+
+    name: str = MISSING
+    contact_gain: float = MISSING  # 0..1, share of an oscillator's speed removed while it waits at a transition
+    contact_window: float = MISSING  # share of sqrt(mu) in |y| at the end of a half-cycle where a leg may wait
+    heading_gain: float = MISSING  # 1/rad: relative left/right hip-amplitude change per rad of heading error
+    heading_limit: float = MISSING  # largest relative amplitude change (0..1)
+    attitude_gain: float = MISSING  # rad of knee offset per rad of roll or pitch
+    imu_rate_hz: float = MISSING  # Hz, IMU attitude samples (held in between)
+    imu_noise_rad: float = MISSING  # rad, standard deviation of the IMU's roll/pitch/yaw noise
+
+
+@dataclass(frozen=True)
+class FeedbackCpgSpec:
+    cpg: CpgSpec
+    gains: FeedbackCpgConfig
+    control_dt: float  # s
+
+
+def check_feedback_cpg(own: FeedbackCpgConfig, groups: dict[str, Any], control_dt: float) -> FeedbackCpgSpec:
+    """The network as for ``controller=cpg``, and the feedback keys; ConfigError naming the key."""
+    net = check_cpg(OpenLoopCpgConfig(name="cpg"), groups, control_dt)
+    for key in ("contact_gain", "heading_gain", "attitude_gain", "imu_noise_rad"):
+        positive(f"controller.{key}", getattr(own, key), allow_zero=True)
+    if own.contact_gain > 1:
+        raise ConfigError(f"controller.contact_gain must be between 0 and 1 (1 holds a leg), got {own.contact_gain!r}")
+    for key in ("contact_window", "heading_limit"):
+        value = getattr(own, key)
+        if not (math.isfinite(value) and 0 < value <= 1):
+            raise ConfigError(f"controller.{key} must be in (0, 1], got {value!r}")
+    positive("controller.imu_rate_hz", own.imu_rate_hz)
+    if own.imu_rate_hz > 1 / control_dt + 1e-9:
+        raise ConfigError(
+            f"controller.imu_rate_hz must be at most the control rate {1 / control_dt:g} Hz, got {own.imu_rate_hz!r}"
+        )
+    if own.contact_gain > 0 and not groups["robot"].get("foot_sensors", False):
+        raise ConfigError(
+            f"controller.contact_gain must be 0 on robot {groups['robot'].get('name')!r}: it has no foot contact "
+            f"sensors (robot.foot_sensors is false), got {own.contact_gain!r}"
+        )
+    return FeedbackCpgSpec(net, own, control_dt)
+
+
+class FeedbackCpg(OpenLoopCpg):
+    """The open-loop CPG with contact, heading and attitude feedback (see the module's equations)."""
+
+    def __init__(self, spec: FeedbackCpgSpec, robot: RobotConfig) -> None:
+        super().__init__(spec.cpg, robot)
+        self.gains = spec.gains
+        self.alternates = spec.cpg.coupling < 0  # (4, 4): leg j alternates with leg i
+        self.window = spec.gains.contact_window * math.sqrt(spec.cpg.hopf.mu)
+        self.imu_period_s = 1.0 / spec.gains.imu_rate_hz
+
+    def reset(self, seed: int) -> None:
+        super().reset(seed)
+        self.rng = np.random.default_rng([int(seed), SENSOR_STREAM])
+        self._imu_t = -math.inf
+        self._imu = np.zeros(3)  # roll, pitch, yaw as last sampled (yaw unwrapped)
+        self._yaw0: float | None = None
+        self.rate = np.ones(4)
+
+    def _sample_imu(self, sensed: Sensed) -> None:
+        """Roll, pitch and unwrapped yaw at the IMU's rate, with its noise; held between samples."""
+        if sensed.t_s + 1e-9 < self._imu_t + self.imu_period_s or not math.isfinite(sensed.rpy_rad[0]):
+            return
+        self._imu_t = sensed.t_s
+        noise = self.rng.normal(0.0, self.gains.imu_noise_rad, 3) if self.gains.imu_noise_rad > 0 else np.zeros(3)
+        roll, pitch, yaw = (np.asarray(sensed.rpy_rad, dtype=float) + noise).tolist()
+        if self._yaw0 is None:
+            self._yaw0, unwrapped = yaw, yaw
+        else:
+            unwrapped = self._imu[2] + math.remainder(yaw - self._imu[2], 2 * math.pi)
+        self._imu = np.array([roll, pitch, unwrapped])
+
+    def _hold(self, feet: tuple[bool, ...]) -> np.ndarray:
+        """Which oscillators wait at a transition for their event (contact feedback)."""
+        if not feet:
+            return np.zeros(4)
+        on = np.asarray(feet, dtype=bool)
+        x, y, w = self.x, self.y, self.window
+        end_of_lift = (y > 0) & (x < 0) & (y < w) & ~on
+        partner_down = (self.alternates & on[None, :]).any(axis=1)
+        end_of_support = (y <= 0) & (x > 0) & (-y < w) & ~partner_down
+        return (end_of_lift | end_of_support).astype(float)
+
+    def targets(self, sensed: Sensed) -> np.ndarray:
+        g = self.gains
+        t = sensed.t_s
+        due = round(t / self.spec.cpg_dt)
+        if due > self._steps:  # the rate was set from what was sensed at the previous control step
+            self.x, self.y = self.net.advance_modulated(self.x, self.y, self.spec.cpg_dt, due - self._steps, self.rate)
+            self._steps = due
+        if g.contact_gain > 0:
+            self.rate = 1.0 - g.contact_gain * self._hold(sensed.feet)
+        if g.heading_gain > 0 or g.attitude_gain > 0:
+            self._sample_imu(sensed)
+        ox, oy = self.net.outputs(self.x, self.y, t)
+        hip, knee = cpg.joint_angles(ox, oy, self.spec.mapping)
+        if g.heading_gain > 0 and self._yaw0 is not None:
+            a = float(np.clip(g.heading_gain * (self._imu[2] - self._yaw0), -g.heading_limit, g.heading_limit))
+            hip = self.spec.mapping.hip_base + (hip - self.spec.mapping.hip_base) * (1.0 + a * LEFT)
+        if g.attitude_gain > 0 and self._yaw0 is not None:
+            roll, pitch = self._imu[0], self._imu[1]
+            knee = knee + g.attitude_gain * (pitch * FRONT - roll * LEFT)
+        return np.concatenate(self.conversion.model_angles(hip, knee))
+
+    def state(self) -> dict[str, np.ndarray]:
+        return {"cpg_x": self.x, STANCE_SIGNAL: self.y, "cpg_rate": self.rate}
