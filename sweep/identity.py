@@ -17,8 +17,9 @@ HARNESS_VERSION = 3
 1 the first sweeps (December); 2 one trial loop with actuator, controller and perturbation seams (issue 11);
 3 rows say why a trial failed (column ``error_kind``, issue 17), so a resume reruns those the infrastructure lost."""
 
-NOT_IN_KEYS = ("trial.record", "robot.firmware", "robot.body_length.definition")
-"""Trial parameters that do not change what is simulated (what is kept, the replay's firmware map, a label)."""
+NOT_IN_KEYS = ("trial.record", "robot.firmware", "robot.body_length.definition", "robot.foot_sensors")
+"""Trial parameters that do not change what is simulated (what is kept, the replay's firmware map, a label, what a
+controller may sense: a controller that uses a sensor says so in its own keys)."""
 
 
 def _canonical(data: Any) -> str:
