@@ -3,7 +3,7 @@
 name: cpg_feedback
 contact_gain: 0.0        # no foot contact sensors on a Bittle
 contact_window: 0.3
-heading_gain: 1.0        # 1/rad
+heading_gain: 12.0       # 1/rad: |heading change| <= 0.04 rad in 10 s on the model (README); 6 leaves 0.15
 heading_limit: 0.5
 attitude_gain: 0.0       # rad/rad
 imu_rate_hz: 50.0        # Hz: the control rate; the stock firmware's 5 Hz stream is slower (README)
