@@ -165,6 +165,7 @@ def test_best_yaml_round_trips_to_the_same_trials_and_metrics(run_dir, tmp_path,
     original, again = load_results(run_dir), load_results(rerun)
     chosen = original[original["cpg.omega_stance"] == cfg.cpg.omega_stance]
     assert sorted(again["trial_key"]) == sorted(chosen["trial_key"])
+    assert again["status"].isin(["ok", "fell"]).all()
     cols = ["trial_key", "distance_m", "speed_bls", "lateral_m", "energy_j", "status"]
     pd.testing.assert_frame_equal(
         again[cols].sort_values("trial_key").reset_index(drop=True),

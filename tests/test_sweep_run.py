@@ -40,6 +40,8 @@ def sweep(run: Path, *args: str, timeout: float = 300) -> subprocess.CompletedPr
 
 
 def comparable(df: pd.DataFrame) -> pd.DataFrame:
+    """The rows without volatile columns, sorted; every trial must have run (two equal error rows prove nothing)."""
+    assert df["status"].isin(["ok", "fell"]).all(), df.loc[~df["status"].isin(["ok", "fell"]), "error"].tolist()
     cols = [c for c in df.columns if c not in VOLATILE]
     return df[cols].sort_values("trial_key").reset_index(drop=True)
 
@@ -115,8 +117,7 @@ def test_a_sweep_killed_with_sigkill_resumes_to_the_same_result(tmp_path):
     assert 2 <= len(partial) < 8, "the kill must land mid-run"
     resumed = sweep(tmp_path / "ignored", *args, f"resume={killed}")
     assert f"{8 - len(partial)} run now, {len(partial)} already done" in resumed.stdout
-    whole = sweep(tmp_path / "whole", *args)
-    assert whole.returncode == 0
+    sweep(tmp_path / "whole", *args)
     pd.testing.assert_frame_equal(comparable(load_results(killed)), comparable(load_results(tmp_path / "whole")))
 
 
@@ -171,9 +172,8 @@ def dask_address():
 
 def test_dask_cluster_gives_the_same_results_as_loky(tmp_path, dask_address):
     assert dask_address.startswith("tcp://127.0.0.1:")
-    loky = sweep(tmp_path / "loky", *TINY)
-    dask = sweep(tmp_path / "dask", *TINY, "backend=dask", f"dask.address={dask_address}")
-    assert loky.returncode == dask.returncode == 0
+    sweep(tmp_path / "loky", *TINY)
+    sweep(tmp_path / "dask", *TINY, "backend=dask", f"dask.address={dask_address}")
     pd.testing.assert_frame_equal(
         comparable(load_results(tmp_path / "loky")), comparable(load_results(tmp_path / "dask"))
     )
