@@ -99,6 +99,7 @@ def main(argv: list[str] | None = None) -> int:
         "pitch_rms_max_rad": "--pitch-rms-max",
     }
     for name, flag in flags.items():
+        "saturation_max": "--saturation-max",
         ap.add_argument(flag, dest=name, type=float, default=None, help=f"stability.{name} (default: the run's)")
     args = ap.parse_args(argv)
     try:

@@ -33,6 +33,9 @@ stability:
   roll_rms_max_rad: 0.15
   pitch_rms_max_rad: 0.15
 
+  # Rows with servo limits (the Bittle): the busiest servo's share of time at its speed or torque limit.
+  # bittlejuice: gaits slew-saturated more than ~15 % of the time did not transfer to the real Bittle.
+  saturation_max: 0.15
 hydra:
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S.%f}

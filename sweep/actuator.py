@@ -6,16 +6,24 @@ first-order lag with time constant tau, a torque limit and an optional speed lim
 a fraction of the error corrected per step, so a fixed gain is a different servo at another dt; here
 ``kp = dt / tau`` and the servo stays the same when dt changes. Pure logic: the world
 (:class:`sweep.sim.World`) asks :meth:`Actuator.due` before each physics step and hands the result to the engine.
+
+A robot with a board (``robot.board``, the OpenCat firmware) puts the board's motion path between the latency and
+the servo (:class:`BoardPlant`): each command is an ``L`` frame, eased pass by pass by :mod:`sweep.firmware`,
+one frame in flight; a frame that arrives while a move runs waits, and a newer one replaces it (the host sends the
+frame due when the board is ready, as the replay does).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from collections import deque
 from typing import Any
 
 import numpy as np
 
-from .schema import MotorConfig
+from . import firmware
+from .schema import BoardConfig, MotorConfig
 
 
 def quantize(angles: np.ndarray, resolution_rad: float) -> np.ndarray:
@@ -34,7 +42,7 @@ class Actuator:
     """Commands in, motor targets out, one physics step at a time; each command may carry a tag (the
     controller's state when it was made), so that what the robot does is paired with the command it executes."""
 
-    def __init__(self, motor: MotorConfig, dt: float, n_joints: int) -> None:
+    def __init__(self, motor: MotorConfig, dt: float, n_joints: int, board: BoardConfig | None = None) -> None:
         self.resolution_rad = motor.resolution_rad
         self.latency_steps = latency_steps(motor.latency_s, dt)
         self.forces = [motor.force_nm] * n_joints  # N*m
@@ -45,17 +53,22 @@ class Actuator:
         self._new: np.ndarray | None = None
         self.applied: np.ndarray = np.zeros(n_joints)  # the target the motors track now, rad
         self.applied_tag: Any = None
+        self.board = None if board is None else BoardPlant(board_of(board), dt, n_joints)
 
     def reset(self, targets: np.ndarray, tag: Any = None) -> None:
         """Start holding ``targets`` at once (no latency), with nothing in flight."""
         self._pending.clear()
         self._new = quantize(targets, self.resolution_rad)
         self.applied, self.applied_tag = self._new, tag
+        if self.board is not None:
+            self.board.reset(self._new, tag)
 
     def command(self, targets: np.ndarray, step: int, tag: Any = None) -> None:
         """A new command, given after ``step`` physics steps; it takes effect ``latency_steps`` later."""
         q = quantize(targets, self.resolution_rad)
-        if self.latency_steps:
+        if self.board is not None:
+            self.board.send(step + self.latency_steps, q, tag)
+        elif self.latency_steps:
             self._pending.append((step + self.latency_steps, q, tag))
         else:
             self._new = q
@@ -63,9 +76,100 @@ class Actuator:
 
     def due(self, step: int) -> np.ndarray | None:
         """The new motor target to apply before physics step ``step`` (0-based count of steps taken), or None."""
+        if self.board is not None:
+            if self._new is not None:  # the held start
+                q, self._new = self._new, None
+                return q
+            q = self.board.due(step)
+            self.applied, self.applied_tag = self.board.frame, self.board.frame_tag
+            return q
         if self._pending and self._pending[0][0] <= step:
             _, q, tag = self._pending.popleft()
             self.applied, self.applied_tag = q, tag
             return q
         q, self._new = self._new, None
         return q
+
+
+def board_of(board: BoardConfig) -> firmware.BoardModel:
+    """The firmware model of ``robot.board``: the named board, with its pass time replaced if one is given."""
+    model = firmware.board_model(board.name)
+    if board.pass_s is not None and not model.immediate:
+        model = dataclasses.replace(model, pass_s=board.pass_s)
+    return model
+
+
+class BoardPlant:
+    """An OpenCat board between the host and the servos, in physics steps of ``dt`` s.
+
+    A frame sent at step ``k`` (after the latency) is read once its bytes are on the wire and the board is free;
+    the move then writes the eased passes of :func:`sweep.firmware.eased_targets`, the first ``read_s`` after the
+    read, one every ``pass_s``; the board is free again when :func:`sweep.firmware.frame_time_s` has passed since
+    the send. While it moves, a newer frame replaces a waiting one (the older is skipped, counted in ``skipped``
+    unless the newer repeats it). An immediate board writes the frame once it is on the wire.
+    """
+
+    def __init__(self, model: firmware.BoardModel, dt: float, n_joints: int) -> None:
+        self.model, self.dt = model, dt
+        self._wire_steps = math.ceil(firmware.FRAME_BYTES * 10 / model.baud / dt - 1e-9)
+        self.reset(np.zeros(n_joints))
+
+    def reset(self, targets: np.ndarray, tag: Any = None) -> None:
+        """The board holds ``targets`` (rad), idle, with nothing waiting; counters cleared."""
+        self.written = np.asarray(targets, dtype=float)  # rad, what the servos were last given
+        self.frame, self.frame_tag = self.written, tag  # the frame the board moves to (or holds)
+        self._link: deque[tuple[int, np.ndarray, Any]] = deque()  # (arrival step, rad, tag), on the way
+        self._waiting: tuple[int, np.ndarray, Any] | None = None  # arrived, for when the board is free
+        self._passes: list[tuple[int, np.ndarray]] = []  # (step, rad) still to write, in order
+        self._free_at = 0  # step from which the board takes a new frame
+        self.started: list[int] = []  # steps at which moves to a new frame started (the board's pace)
+        self.skipped = 0
+
+    def send(self, step: int, q: np.ndarray, tag: Any) -> None:
+        """A frame that reaches the board's port at ``step``; there it replaces a frame still waiting (skipped)."""
+        self._link.append((step, q, tag))
+
+    def _start(self, step: int) -> None:
+        sent, q, tag = self._waiting
+        self._waiting = None
+        m, dt = self.model, self.dt
+        begin = max(sent, self._free_at)  # the host sends when the board is free (one frame in flight)
+        prev_deg, next_deg = np.rint(np.degrees(self.frame)), np.rint(np.degrees(q))
+        if m.immediate:
+            self._passes = [(begin + self._wire_steps, q)]
+        else:
+            first = begin + self._wire_steps + round(m.read_s / dt)
+            path = np.radians(firmware.eased_targets(prev_deg, next_deg, m.speed_ratio))
+            self._passes = [(first + round(i * m.pass_s / dt), row) for i, row in enumerate(path)]
+        self._free_at = begin + max(1, round(float(firmware.frame_time_s(prev_deg, next_deg, m)) / dt))
+        if not np.array_equal(q, self.frame):
+            self.started.append(begin)  # a new frame (a repeat of the last one takes the board's time, not counted)
+        self.frame, self.frame_tag = q, tag
+
+    def due(self, step: int) -> np.ndarray | None:
+        """The servo target to write before physics step ``step``, or None if the board writes nothing new."""
+        while self._link and self._link[0][0] <= step:
+            new = self._link.popleft()
+            if self._waiting is not None and not np.array_equal(self._waiting[1], new[1]):
+                self.skipped += 1  # a frame never run (a repeat replaced by itself is not one)
+            self._waiting = new
+        if self._waiting is not None and step >= self._free_at:
+            self._start(step)
+        out = None
+        while self._passes and self._passes[0][0] <= step:
+            out = self._passes.pop(0)[1]
+        if out is not None:
+            self.written = out
+        return out
+
+    @property
+    def busy(self) -> bool:
+        return bool(self._passes)
+
+
+if __name__ == "__main__":  # python -m sweep.actuator step ...: the step response (sweep/step_response.py)
+    import sys
+
+    from .step_response import main
+
+    sys.exit(main())

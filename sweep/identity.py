@@ -12,14 +12,21 @@ from typing import Any
 
 import numpy as np
 
-HARNESS_VERSION = 3
+HARNESS_VERSION = 4
 """Bumped whenever a trial's result changes meaning (the loop, a metric, a model default). History:
 1 the first sweeps (December); 2 one trial loop with actuator, controller and perturbation seams (issue 11);
-3 rows say why a trial failed (column ``error_kind``, issue 17), so a resume reruns those the infrastructure lost."""
+3 rows say why a trial failed (column ``error_kind``, issue 17), so a resume reruns those the infrastructure lost;
+4 the Bittle as measured (issue 12): servo lag, slew and dead time from bittlejuice, the BiBoard's eased motion
+path (robot.board), fabric floor, crawl-height fall rule; saturation and the board's pace in every row."""
 
 NOT_IN_KEYS = ("trial.record", "robot.firmware", "robot.body_length.definition", "robot.foot_sensors")
 """Trial parameters that do not change what is simulated (what is kept, the replay's firmware map, a label, what a
 controller may sense: a controller that uses a sensor says so in its own keys)."""
+
+
+ABSENT_IF_NULL = ("robot.board",)
+"""Keys added after results existed whose null means what their absence meant (no firmware board): hashed as
+absent when null, so the keys and seeds of older configs (the Laikago's) stay as they were."""
 
 
 def _canonical(data: Any) -> str:
@@ -57,6 +64,11 @@ def physical_config(trial_cfg: dict[str, Any]) -> dict[str, Any]:
             node = node[part]
         if isinstance(node, dict):
             node.pop(leaf, None)
+    for dotted in ABSENT_IF_NULL:
+        group, _, leaf = dotted.partition(".")
+        node = out.get(group)
+        if isinstance(node, dict) and leaf in node and node[leaf] is None:
+            out[group] = {k: v for k, v in node.items() if k != leaf}
     return out
 
 

@@ -37,6 +37,10 @@ METRIC_COLUMNS = (
     "energy_j",
     "tracking_rms_rad",
     "walked_s",
+    "slew_saturation",
+    "torque_saturation",
+    "frame_rate_hz",
+    "frames_skipped",
 )
 
 
@@ -132,4 +136,30 @@ def episode_metrics(
         lags = phase_lags(events, period)
         for i, leg in enumerate(LEGS[1:], start=1):
             out[f"contact_lag_{leg}"] = float(lags[i])
+    return out
+
+
+def actuator_metrics(
+    slew_steps: list[int],
+    torque_steps: list[int],
+    steps: int,
+    frame_steps: list[int] | None,
+    skipped: int | None,
+    dt: float,
+) -> dict[str, float]:
+    """Transferability of the run phase: how much of it the servos spent at their limits, and the firmware's pace.
+
+    ``slew_steps`` / ``torque_steps``: per joint, the physics steps at the speed / torque limit, of ``steps``.
+    ``slew_saturation`` and ``torque_saturation`` are the busiest joint's share of the time (0..1; bittlejuice:
+    gaits slew-saturated more than ~15 % of the time did not transfer). ``frame_rate_hz``: frames the board took
+    per second (moves started, first to last); NaN without a board or with fewer than two. ``frames_skipped``:
+    frames replaced by a newer one while the board was busy (never run).
+    """
+    out = {"slew_saturation": math.nan, "torque_saturation": math.nan, "frame_rate_hz": math.nan}
+    out["frames_skipped"] = math.nan if skipped is None else float(skipped)
+    if steps > 0:
+        out["slew_saturation"] = max(slew_steps, default=0) / steps
+        out["torque_saturation"] = max(torque_steps, default=0) / steps
+    if frame_steps is not None and len(frame_steps) > 1 and frame_steps[-1] > frame_steps[0]:
+        out["frame_rate_hz"] = (len(frame_steps) - 1) / ((frame_steps[-1] - frame_steps[0]) * dt)
     return out

@@ -89,6 +89,14 @@ class MotorConfig:
 class BodyLengthConfig:
     link: str = MISSING  # link whose collision box defines the length
     axis: str = MISSING  # axis of the model along which it is measured, at spawn
+@dataclass
+class BoardConfig:
+    """The firmware board between the host and the servos (:class:`sweep.actuator.BoardPlant`)."""
+
+    name: str = MISSING  # one of sweep.firmware.BOARDS: nyboard | biboard | immediate
+    pass_s: float | None = MISSING  # s per eased pass; null = the board's figure (sweep.firmware)
+
+
     definition: str = MISSING  # said in titles and summaries next to every BL/s figure
 
 
@@ -130,6 +138,7 @@ class RobotConfig:
     foot_friction: float | None = MISSING  # lateral friction of the foot links; null = the URDF's
     foot_spinning_friction: float | None = MISSING  # m, torsional friction of the feet; null = the URDF's
     foot_stiffness: float | None = MISSING  # N/m, contact stiffness of the feet; null = rigid
+    board: BoardConfig | None = MISSING  # null: targets reach the servos directly (no firmware)
     foot_damping: float | None = MISSING  # N*s/m, contact damping of the feet, with foot_stiffness
     foot_sensors: bool = MISSING  # the real robot senses foot contact (a controller may use contacts only then)
     firmware: FirmwareConfig | None = MISSING  # null: a robot without a serial replay
@@ -210,6 +219,7 @@ class Config:
     n_jobs: int = MISSING  # worker processes; -1 = all cores
     backend: str = MISSING  # one of BACKENDS
     trial_timeout_s: float = MISSING  # s; a trial not back after this long becomes an error row (any backend)
+    saturation_max: float = MISSING  # mean share of time the busiest servo is at its speed or torque limit
     retry_errors: bool = MISSING  # a resume reruns every error row, not only those the infrastructure lost
     wait_for_workers: bool = MISSING  # dask: with no worker left, wait for one instead of ending the sweep
     dask: DaskConfig = field(default_factory=DaskConfig)

@@ -44,14 +44,18 @@ def cell_summary(df: pd.DataFrame, axis_keys: list[str]) -> pd.DataFrame:
         seeds=("trial_key", "count"),
         all_ok=("status", lambda s: bool((s == "ok").all())),
     )
+    if {"slew_saturation", "torque_saturation"} <= set(df.columns):  # rows of a harness that counts them
+        busiest = df[["slew_saturation", "torque_saturation"]].max(axis=1, skipna=True)
+        out["saturation"] = busiest.groupby(df["cell_key"], sort=True).mean()
     for key in axis_keys:
         out[key] = g[key].first()
     return out.reset_index()
 
 
 def limit_checks(summary: pd.DataFrame, limits: StabilityConfig) -> dict[str, pd.Series]:
-    """Per reason, which cells fail it: a seed fell or failed, or a mean outside a stability limit."""
-    return {
+    """Per reason, which cells fail it: a seed fell or failed, or a mean outside a stability limit. Saturation
+    counts only where rows report it (NaN: a robot without servo limits passes)."""
+    checks = {
         "a seed fell or failed": ~summary["all_ok"],
         f"lateral drift > {limits.lateral_max_frac:g} x distance": summary["lateral_m"]
         > limits.lateral_max_frac * summary["distance_m"],
@@ -59,6 +63,10 @@ def limit_checks(summary: pd.DataFrame, limits: StabilityConfig) -> dict[str, pd
         f"roll RMS > {limits.roll_rms_max_rad:g} rad": summary["roll_rms_rad"] > limits.roll_rms_max_rad,
         f"pitch RMS > {limits.pitch_rms_max_rad:g} rad": summary["pitch_rms_rad"] > limits.pitch_rms_max_rad,
     }
+    limit = limits.saturation_max
+    if "saturation" in summary and isinstance(limit, (int, float)):  # a limits object from before it: no limit
+        checks[f"servo saturation > {limit:.0%}"] = summary["saturation"] > limit
+    return checks
 
 
 def stable_cells(summary: pd.DataFrame, limits: StabilityConfig) -> pd.DataFrame:

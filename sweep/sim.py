@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import hashlib
+import math
 from dataclasses import asdict
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
@@ -27,6 +28,7 @@ from cpg import LEGS
 from .actuator import Actuator
 from .errors import ConfigError
 from .identity import config_hash
+from .metrics import actuator_metrics
 from .schema import RobotConfig, SimConfig
 
 try:
@@ -40,6 +42,9 @@ ENGINE_DATA = "pybullet_data"
 """``urdf_root`` naming the models that ship with the engine (the Laikago)."""
 
 _AXES = {"x": 0, "y": 1, "z": 2}
+SATURATED = 0.98
+"""A joint counts as at its speed (torque) limit at this share of robot.motor.max_speed_rad_s (force_nm) or more:
+the engine's servo reaches the limit only to within its solver's tolerance."""
 
 
 def connect(gui: bool = False) -> int:
@@ -137,7 +142,10 @@ class World:
         length_link = link("robot.body_length.link", robot.body_length.link)
 
         self.driven = self.hip_joints + self.knee_joints + self.fixed_joints
-        self.actuator = Actuator(robot.motor, sim.dt, len(self.driven))
+        self.actuator = Actuator(robot.motor, sim.dt, len(self.driven), robot.board)
+        speed = robot.motor.max_speed_rad_s
+        self._slew_at = SATURATED * speed if speed is not None else math.inf  # rad/s: a joint at its speed limit
+        self._torque_at = SATURATED * robot.motor.force_nm  # N*m: a joint at its torque limit
 
         contact = {}
         if robot.foot_friction is not None:
@@ -170,6 +178,7 @@ class World:
         self._saved = pb.saveState(physicsClientId=c)
         self.steps = 0
         self._push: list[float] | None = None
+        self.count_saturation()
 
     # ------------------------------------------------------------------------------------------ trial API
     def reset(self, spawn_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
@@ -182,6 +191,26 @@ class World:
         )
         self.steps = 0  # physics steps since the reset
         self._push = None
+        self.count_saturation()
+
+    def count_saturation(self) -> None:
+        """Count from now on, per driven joint, the physics steps at the speed or torque limit (the run phase)."""
+        n, board = len(self.driven), self.actuator.board
+        skipped = board.skipped if board is not None else 0
+        self.saturation = {"from_step": self.steps, "slew": [0] * n, "torque": [0] * n, "skipped": skipped}
+
+    def actuator_metrics(self) -> dict[str, float]:
+        """Saturation shares and the board's pace since :meth:`count_saturation` (:func:`actuator_metrics`).
+
+        Only for a robot with a firmware board (the measured servo model, whose limits are the real robot's); NaN
+        for the others, whose motor limits are the engine's (the Laikago's 100 N*m is its URDF's effort)."""
+        sat, board = self.saturation, self.actuator.board
+        if board is None:
+            return actuator_metrics([], [], 0, None, None, self.sim_cfg.dt)
+        frames = [k for k in board.started if k >= sat["from_step"]]
+        steps = self.steps - sat["from_step"]
+        skipped = board.skipped - sat["skipped"]
+        return actuator_metrics(sat["slew"], sat["torque"], steps, frames, skipped, self.sim_cfg.dt)
 
     def standing_targets(self) -> np.ndarray:
         """The eight leg targets of the robot's standing pose (URDF angles, rad): hips, then knees."""
@@ -224,6 +253,8 @@ class World:
         due = self.actuator.due
         power = 0.0
         st: list = []
+        slew_at, torque_at = self._slew_at, self._torque_at
+        slew, torque = self.saturation["slew"], self.saturation["torque"]
         for _ in range(n):
             q = due(self.steps)
             if q is not None:
@@ -236,6 +267,11 @@ class World:
             self.steps += 1
             st = states(body, driven, physicsClientId=c)
             power += sum([abs(s[1] * s[3]) for s in st])
+            for i, s in enumerate(st):
+                if abs(s[1]) >= slew_at:
+                    slew[i] += 1
+                if abs(s[3]) >= torque_at:
+                    torque[i] += 1
         return power * self.sim_cfg.dt, [s[0] for s in st]
 
     def com_velocity(self) -> np.ndarray:
@@ -245,6 +281,15 @@ class World:
         links = pb.getLinkStates(self.body, self._link_ids, computeLinkVelocity=1, physicsClientId=c)
         v = np.array([base, *(ls[6] for ls in links)])
         return self._link_masses @ v / self.mass_kg
+
+    def fix_base(self, height_m: float) -> None:
+        """Hold the base still, level, ``height_m`` above the plane (a robot on a stand, its feet in the air) until
+        the world is closed: for measuring the servos (``python -m sweep.actuator step``). Not for sweeps."""
+        c = self.client
+        pb.resetBasePositionAndOrientation(self.body, [0.0, 0.0, height_m], [0, 0, 0, 1], physicsClientId=c)
+        pb.createConstraint(
+            self.body, -1, -1, -1, pb.JOINT_FIXED, [0, 0, 0], [0, 0, 0], [0.0, 0.0, height_m], physicsClientId=c
+        )
 
     def step_only(self, n: int) -> None:
         """``n`` bare physics steps: no actuator, no readings (the benchmark's baseline of engine stepping)."""

@@ -16,6 +16,7 @@ import cpg
 
 from .controllers import ControllerSpec, check_controller
 from .errors import ConfigError
+from .firmware import BOARDS
 from .perturb import check_perturb
 from .schema import FAULTS, TRIAL_GROUPS, PerturbConfig, RobotConfig, SimConfig, TrialConfig
 from .typed import CONTROL_PERIOD, fail, positive, steps_per, typed
@@ -110,6 +111,11 @@ def check_robot(robot: RobotConfig) -> None:
         positive("robot.motor.max_speed_rad_s", m.max_speed_rad_s)
     positive("robot.motor.latency_s", m.latency_s, allow_zero=True)
     positive("robot.motor.resolution_rad", m.resolution_rad, allow_zero=True)
+    if robot.board is not None:
+        if robot.board.name not in BOARDS:
+            fail("robot.board.name", f"one of {', '.join(BOARDS)}", robot.board.name)
+        if robot.board.pass_s is not None:
+            positive("robot.board.pass_s", robot.board.pass_s)
     if robot.body_length.axis not in ("x", "y", "z"):
         fail("robot.body_length.axis", "x, y or z", robot.body_length.axis)
     for name in ("foot_friction", "foot_spinning_friction", "foot_stiffness", "foot_damping"):

@@ -142,6 +142,7 @@ def _episode(
     energy = 0.0
     start = (pos, rpy)  # base position and attitude when the controller starts
     no_signal = np.full(4, math.nan)
+    world.count_saturation()  # the servos' limits and the board's pace are counted over the run phase
     for k in range(n_run if cause is None else 0):
         t = k * control_dt
         for event in perturb.due(t):
@@ -195,6 +196,7 @@ def _episode(
         )
     )
     row["tracking_rms_rad"] = float(np.sqrt(np.mean((ang_arr - applied) ** 2))) if n else math.nan
+    row.update(world.actuator_metrics())
     fell = cause is not None
     row.update(
         status="fell" if fell else "ok",

@@ -266,7 +266,8 @@ def test_schemas_hold_types_only_so_every_value_is_said_once_in_the_yaml_files()
     assert with_values == []
     for group in ("robot", "gait", "cpg", "mapping", "sim", "trial", "perturb", "controller"):
         for option in options(group):
-            extra = ["robot=bittle"] if group in ("cpg", "mapping", "sim") and option == "bittle" else []
+            bittle_only = group in ("cpg", "mapping", "sim") and option == "bittle" or option == "skill"
+            extra = ["robot=bittle"] if bittle_only else []  # OpenCat skills need an OpenCat robot
             trial_spec(compose_config(["grid=none", *extra, f"{group}={option}"]))
 
 

@@ -35,16 +35,38 @@ body_length:
 
 body_links: [body]
 
+# The servo (P1S / P1L) behind the actuator seam: whole degrees, dead time, first-order lag, slew and torque
+# limits. Defaults from measurements on a Bittle X (bittlejuice: measurements/reference, CAVEATS.md, the
+# constants of sim/mj_vec_env.py); each with the range it could plausibly take. Servo ALONE: the firmware's
+# ramp is the `board` below, so it is not counted twice (README, Bittle: "The servo and the board").
 motor:
-  force_nm: 0.2              # N*m servo torque limit. NOT an official figure: published models assume 0.18-0.29
-  time_constant_s: 0.0033333333333333335   # s (kp 0.3 at 1 ms): stiff, the speed limit below dominates big moves
+  # N*m torque limit: P1S stall torque 3 kg*cm = 0.29 N*m (spec); bittlejuice's model 0.18 (x 0.85-1.0).
+  # Range 0.15-0.29. 0.25: below stall, as a servo at the battery's sagging voltage.
+  force_nm: 0.25
+  # s, first-order lag: 0.033 identified from the IMU with the servo driven at 50 Hz (bittlejuice); their
+  # simulation randomises 0.020-0.090; a single step through the stock firmware's ramp gave 0.084 (ramp included).
+  time_constant_s: 0.033
   velocity_gain: 1.0
-  max_speed_rad_s: 14.96     # P1S/P1L no-load speed about 0.07 s per 60 deg = 857 deg/s
-  latency_s: 0.02            # command to motion: one 50 Hz serial tick
-  resolution_rad: 0.017453292519943295   # whole degrees: the serial protocol carries integers
+  # rad/s servo speed limit, servo alone: 8.73 = 500 deg/s. Range 2.4-15: the stock-firmware slew 110-166 deg/s
+  # (median 137, bittlejuice) bounds servo + firmware ramp, so the servo alone is faster; the P1S datasheet's
+  # no-load 0.07 s/60 deg = 857 deg/s (15 rad/s) is the top. 500: a loaded servo, and the slowest that keeps a
+  # 30 deg step on patched firmware near the measured 33 ms lag (python -m sweep.actuator step --board immediate).
+  max_speed_rad_s: 8.73
+  # s, dead time command -> joint motion: 22 ms measured on patched firmware (bittlejuice; their link round
+  # trip 15-20 ms): 20 ms here plus the frame's 1.6 ms on the wire (the board model). Range 0.015-0.030.
+  latency_s: 0.02
+  resolution_rad: 0.017453292519943295   # whole degrees: the serial protocol and the firmware carry integers
+
+# The firmware's motion path (sweep/firmware.py): each command is an L frame, eased in passes of 2 deg, one frame
+# in flight. biboard: the Bittle X that bittlejuice measured; 8 ms a pass from the source (OpenCatEsp32
+# src/motion.h). nyboard: pass time not in the source (sweep.firmware.NYBOARD_PASS_S, an estimate; set pass_s).
+# immediate: patched firmware, frames written at once.
+board:
+  name: biboard
+  pass_s: null               # s per pass; null = the board's figure in sweep/firmware.py
 
 self_collision: false
-foot_friction: 1.0           # rubber feet (the paper's custom rubber shoes)
+foot_friction: 1.0           # x the floor's sim.ground_friction (conf/sim/bittle.yaml) = the contact's friction
 # Torsional friction of a foot, m: about the friction coefficient times the radius of the contact patch
 # (~3-5 mm on a rubber foot). With 0 (PyBullet's default for a URDF link) the point feet twist freely; 0.005
 # doubled the cells that stayed up in a scan of 0, 0.002, 0.005 (README, Bittle).

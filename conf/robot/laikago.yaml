@@ -46,6 +46,7 @@ motor:
   max_speed_rad_s: null
   latency_s: 0.0
   resolution_rad: 0.0
+board: null                  # no firmware between the commands and the motors
 
 self_collision: false        # the paper's model; self-collision costs 1.5-2x stepping time
 foot_friction: null          # the URDF's (toes: lateral 1.0, spinning 0.1, stiffness 3e4 N/m, damping 1e3)

@@ -17,6 +17,7 @@ from ..typed import typed
 from .base import STANCE_SIGNAL, Controller, Sensed
 from .feedback_cpg import FeedbackCpg, FeedbackCpgConfig, check_feedback_cpg
 from .open_loop_cpg import CpgSpec, OpenLoopCpg, OpenLoopCpgConfig, check_cpg
+from .skill import SkillConfig, SkillPlayer, check_skill
 
 
 @dataclass(frozen=True)
@@ -28,6 +29,7 @@ class ControllerType:
 
 CONTROLLERS: dict[str, ControllerType] = {
     "cpg": ControllerType(OpenLoopCpgConfig, check_cpg, OpenLoopCpg),
+    "skill": ControllerType(SkillConfig, check_skill, SkillPlayer),
     "cpg_feedback": ControllerType(FeedbackCpgConfig, check_feedback_cpg, FeedbackCpg),
 }
 
