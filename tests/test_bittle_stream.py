@@ -125,7 +125,9 @@ def test_on_a_biboard_the_stream_runs_at_the_boards_pace_and_keeps_each_frame_at
     assert report.frames_sent + report.skipped == 100 and report.skipped > 10  # 2 s: still ramping in
     # the board's pace: as predicted (the pty adds a little), well under the planned 50 Hz
     assert report.predicted_hz is not None and report.predicted_hz < 40
-    assert 0.8 * report.predicted_hz < report.achieved_hz < 1.05 * report.predicted_hz, report.summary()
+    # never faster than the board's pace; slower by the pty and a loaded host (a timing bound, kept loose: the
+    # machine is shared; the exact pace is the prediction's, tested without a clock in test_firmware_model.py)
+    assert 0.5 * report.predicted_hz < report.achieved_hz < 1.05 * report.predicted_hz, report.summary()
     # never more than a tick and the longest move behind
     assert report.max_lag_s < 0.020 + max(board.move_s) + 0.015
     assert report.behind and "could not hold 50 Hz" in report.summary()

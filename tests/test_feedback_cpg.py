@@ -17,7 +17,8 @@ def test_with_every_gain_at_zero_it_is_the_open_loop_cpg_bit_for_bit():
 
 
 def test_contact_feedback_holds_legs_and_raises_the_laikagos_duty_factor():
-    cfg = compose_config([*WALK, "controller=cpg_feedback", "controller.heading_gain=0", "trial.record=true"])
+    hold = ["controller.contact_gain=1", "controller.contact_window=0.3", "controller.heading_gain=0"]
+    cfg = compose_config([*WALK, "controller=cpg_feedback", *hold, "trial.record=true"])
     row, rec = simulate(trial_spec(cfg), 7)
     open_loop = run_trial(compose_config(WALK), 7)
     assert row["status"] == open_loop["status"] == "ok"

@@ -42,7 +42,8 @@ def sweep(run: Path, *args: str, expect: int = 0, timeout: float = 180) -> subpr
 
 
 def one_line(stderr: str) -> str:
-    lines = [ln for ln in stderr.splitlines() if ln.strip() and "pybullet build time" not in ln]
+    # the physics engine prints its build time on every start
+    lines = [ln for ln in stderr.splitlines() if ln.strip() and "build time:" not in ln]
     assert len(lines) == 1 and "Traceback" not in stderr, stderr
     return lines[0]
 
