@@ -188,7 +188,7 @@ def test_a_trial_that_kills_its_dask_worker_becomes_an_error_row_without_hanging
         "+grid.axes.trial.fault=[none,exit]",
         "backend=dask",
         f"dask.address={dask_address}",
-        "trial_timeout_s=20",
+        "trial_timeout_s=60",  # also how long the sweep waits for the nannies to restart killed workers
         timeout=900,
     )
     df = load_results(run)
