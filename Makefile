@@ -5,6 +5,8 @@
 # make cpg-plots [GAIT=trot]                                  oscillator time series and limit cycle
 # make replay PORT=/dev/ttyUSB0 [RUN=...]                     replay a run's best gait on a Bittle
 # make bench           speed of the harness against bare PyBullet
+# make optimize-report [RUN=...] [ARGS="--grid <grid run>"]    what a search run found (python -m sweep search=tpe)
+# make bench-search    trials TPE, CMA-ES and random need to reach 95 % of the grid's best (30–60 minutes on 2 cores)
 
 PYTHON ?= python3
 VENV ?= .venv
@@ -14,7 +16,7 @@ RUN ?= outputs/latest
 GAIT ?= trot
 ARGS ?=
 
-.PHONY: install sweep test lint format heatmap best plots video cpg-plots replay bench clean
+.PHONY: install sweep test lint format heatmap best plots video cpg-plots replay bench optimize-report bench-search clean
 
 install: $(STAMP)
 
@@ -60,6 +62,12 @@ replay: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m bench $(ARGS)
+
+optimize-report: $(STAMP)
+	$(PY) -m analysis.optimize_report $(RUN) $(ARGS)
+
+bench-search: $(STAMP)
+	$(PY) -m bench.search $(ARGS)
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache *.egg-info

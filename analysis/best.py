@@ -36,6 +36,8 @@ def best_config(run_cfg: DictConfig, values: dict) -> DictConfig:
     OmegaConf.set_struct(cfg, False)
     cfg.grid = {"name": "none", "axes": {}}
     cfg.resume = None
+    if "search" in cfg:  # the cell of a study reruns as a single point, not as another study
+        cfg.search.name = "none"
     cfg.pop("hydra", None)
     out = OmegaConf.create({"defaults": ["base_config", {"override hydra/job_logging": "stdout"}, "_self_"]})
     return OmegaConf.merge(out, cfg, {"hydra": hydra_run_settings()})
@@ -97,9 +99,9 @@ def main(argv: list[str] | None = None) -> int:
         "yaw_max_rad": "--yaw-max",
         "roll_rms_max_rad": "--roll-rms-max",
         "pitch_rms_max_rad": "--pitch-rms-max",
+        "saturation_max": "--saturation-max",
     }
     for name, flag in flags.items():
-        "saturation_max": "--saturation-max",
         ap.add_argument(flag, dest=name, type=float, default=None, help=f"stability.{name} (default: the run's)")
     args = ap.parse_args(argv)
     try:

@@ -172,6 +172,8 @@ def title_for(run: Run, gait: str, metric: str) -> str:
 
 def write_heatmaps(run: Run, metric: str = "distance_m") -> list[Path]:
     """Compute and draw the heatmap of every gait in the run; write PNG and CSV; return their paths."""
+    if run.config.grid.get("name") == "search":  # its points are not on a grid: one panel per value of each key
+        raise RunError(f"{run.path} is a search run, whose points lie on no grid: make optimize-report draws them")
     table = heatmap_table(run.results, metric, run.axis_keys)
     plt = headless_pyplot()
     paths = []

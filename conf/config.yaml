@@ -5,6 +5,7 @@ defaults:
   - controller: cpg
   - gait: trot
   - grid: omega
+  - search: none       # search=tpe|cmaes|random: an Optuna study over search.space instead of the grid
   - cpg: table1
   - mapping: table1
   - sim: laikago
@@ -32,10 +33,10 @@ stability:
   yaw_max_rad: 1.0         # mean |yaw_rad| at the end
   roll_rms_max_rad: 0.15
   pitch_rms_max_rad: 0.15
-
   # Rows with servo limits (the Bittle): the busiest servo's share of time at its speed or torque limit.
   # bittlejuice: gaits slew-saturated more than ~15 % of the time did not transfer to the real Bittle.
   saturation_max: 0.15
+
 hydra:
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S.%f}

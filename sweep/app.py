@@ -56,15 +56,7 @@ def plan_sweep(cfg: DictConfig) -> SweepPlan:
     """Validate every key and every cell before the first trial; load each robot once to check its joints."""
     from .sim import World, model_fingerprint, world_key
 
-    if cfg.backend not in BACKENDS:
-        raise ConfigError(f"backend must be one of {', '.join(BACKENDS)}, got {cfg.backend!r}")
-    if cfg.n_jobs == 0 or cfg.n_jobs < -1:
-        raise ConfigError(f"n_jobs must be >= 1 or -1 (all cores), got {cfg.n_jobs!r}")
-    if not (
-        isinstance(cfg.trial_timeout_s, (int, float)) and math.isfinite(cfg.trial_timeout_s) and cfg.trial_timeout_s > 0
-    ):
-        raise ConfigError(f"trial_timeout_s must be > 0 (s), got {cfg.trial_timeout_s!r}")
-    stability_limits(cfg)
+    check_run_keys(cfg)
     axes, cells, task_list = tasks(cfg, model_fingerprint)
     for cell in cells:
         fits_in_timeout(cell, float(cfg.trial_timeout_s))
@@ -78,6 +70,19 @@ def plan_sweep(cfg: DictConfig) -> SweepPlan:
     for cell in cells:
         plan.columns[cell.key] = config_columns(cell.config)
     return plan
+
+
+def check_run_keys(cfg: DictConfig) -> None:
+    """The keys of how a run runs (backend, n_jobs, trial_timeout_s, stability limits); ConfigError naming one."""
+    if cfg.backend not in BACKENDS:
+        raise ConfigError(f"backend must be one of {', '.join(BACKENDS)}, got {cfg.backend!r}")
+    if cfg.n_jobs == 0 or cfg.n_jobs < -1:
+        raise ConfigError(f"n_jobs must be >= 1 or -1 (all cores), got {cfg.n_jobs!r}")
+    if not (
+        isinstance(cfg.trial_timeout_s, (int, float)) and math.isfinite(cfg.trial_timeout_s) and cfg.trial_timeout_s > 0
+    ):
+        raise ConfigError(f"trial_timeout_s must be > 0 (s), got {cfg.trial_timeout_s!r}")
+    stability_limits(cfg)
 
 
 def fits_in_timeout(cell: Cell, timeout_s: float) -> None:
@@ -190,6 +195,23 @@ def nested_axes(axes: list[Axis]) -> dict:
     return out
 
 
+def open_store(run_dir: Path, types: dict, tell: Callable[[str], None]) -> tuple[ResultStore, list]:
+    """The run's store, once unreadable files are set aside (said with ``tell``) and the harness version checked.
+
+    Returns the store and the (file, where, why) of each file set aside. Take :func:`sweep.store.run_lock` first.
+    """
+    set_aside = set_aside_damaged(run_dir)
+    for path, dest, why in set_aside:
+        tell(f"set aside {path} ({why}) as {dest}: its trials run again")
+    other = sorted(stored_harness_versions(run_dir) - {HARNESS_VERSION})
+    if other:
+        raise StoreError(
+            f"{run_dir} holds results of harness version {other[0]}, this is version {HARNESS_VERSION}: their "
+            "results mean different things (sweep/identity.py says what changed); start a new run"
+        )
+    return ResultStore(run_dir, run_schema(types)), set_aside
+
+
 def run_sweep(
     cfg: DictConfig, run_dir: Path | str, overrides: list[str] = (), say: Callable[[str], None] | None = None
 ) -> dict:
@@ -199,7 +221,12 @@ def run_sweep(
     is reached before anything is written (a refused cluster leaves no folder); the run directory is locked
     while the sweep writes it. ``say`` prints a line for the user (stderr, above the progress bar, by default).
     """
+    from .search import check_run_kind, run_search, search_name
+
     run_dir = Path(run_dir)
+    check_run_kind(cfg, run_dir)  # a grid into a study's directory, or a study into a grid's, is refused
+    if search_name(cfg) != "none":
+        return run_search(cfg, run_dir, overrides, say or _tell)
     plan = plan_sweep(cfg)
     axis_conflicts(list(overrides), [a.key for a in plan.axes])
     to_save = check_same_experiment(cfg, plan, run_dir)
@@ -216,16 +243,7 @@ def run_sweep(
         run_lock(run_dir),
     ):
         tell = say or _tell
-        set_aside = set_aside_damaged(run_dir)
-        for path, dest, why in set_aside:
-            tell(f"set aside {path} ({why}) as {dest}: its trials run again")
-        other = sorted(stored_harness_versions(run_dir) - {HARNESS_VERSION})
-        if other:
-            raise StoreError(
-                f"{run_dir} holds results of harness version {other[0]}, this is version {HARNESS_VERSION}: their "
-                "results mean different things (sweep/identity.py says what changed); start a new run"
-            )
-        store = ResultStore(run_dir, run_schema(types))
+        store, set_aside = open_store(run_dir, types, tell)
         saved = run_dir / CONFIG_NAME
         old_axes = parse_axes(OmegaConf.load(saved).grid.axes) if saved.is_file() else None
         tmp = saved.with_name(f".{CONFIG_NAME}.tmp")
@@ -348,6 +366,10 @@ def format_summary(s: dict) -> str:
         lines.append(f"           BL = {s['body_length']}")
     else:
         lines.append(f"best       none: {s['why_no_best']}")
+    if s.get("search"):
+        from .search import format_search
+
+        lines.append(format_search(s["search"]))
     lines.append(f"dataset    {s['results']}")
     if s["trials_run"]:
         lines.append(

@@ -116,6 +116,9 @@ def check_overrides(argv: list[str], conf_dir: Path = CONF_DIR) -> None:
         if arg.startswith("-") or "=" not in arg:
             continue
         key, value = arg.split("=", 1)
+        if key.lstrip("+").startswith("search.space."):
+            check_space_key(key, value, argv, conf_dir)
+            continue
         if key.startswith(("+", "~", "hydra.", "hydra/")) or "@" in key:
             continue
         if key in GROUPS:
@@ -140,6 +143,52 @@ def check_overrides(argv: list[str], conf_dir: Path = CONF_DIR) -> None:
             hint = f" (did you mean {' or '.join(near)}?)" if near else " (see conf/config.yaml and conf/<group>/)"
             raise ConfigError(f"{key} is not a config key{hint}; got {arg!r}")
         check_value(key, value, hint)
+
+
+SPACE_LEAF = ("low", "high", "log")
+
+
+def _search_space(option: str, conf_dir: Path) -> dict:
+    """``space`` of ``conf/search/<option>.yaml``, or of the file of the group it starts from (its defaults)."""
+    path = conf_dir / "search" / f"{option}.yaml"
+    data = yaml.safe_load(path.read_text()) if path.is_file() else None
+    if not isinstance(data, dict):
+        return {}
+    if "space" in data:
+        return data["space"] or {}
+    for item in data.get("defaults") or []:
+        if isinstance(item, str) and item != "_self_" and item != option:
+            return _search_space(item, conf_dir)
+    return {}
+
+
+def check_space_key(key: str, value: str, argv: list[str], conf_dir: Path) -> None:
+    """A ``search.space.<config key>[.low|.high|.log]`` override must name a trial key, and an existing entry of
+    the selected search's space unless it adds one with ``+``; ConfigError with the nearest keys otherwise."""
+    from .schema import TRIAL_GROUPS
+
+    parts = key.lstrip("+")[len("search.space.") :].split(".")
+    if parts[-1] in SPACE_LEAF:
+        parts = parts[:-1]
+    target = ".".join(parts)
+    if target in TRIAL_GROUPS:
+        return  # a whole group's entries, as a mapping
+    controller = _controller_name(_selected("controller", argv, conf_dir), conf_dir)
+    if parts[0] not in TRIAL_GROUPS or _hint(target, controller) in (_UNKNOWN, Any):
+        trial_keys = [k for k in schema_keys() if k.split(".", 1)[0] in TRIAL_GROUPS]
+        near = difflib.get_close_matches(target, trial_keys, n=3, cutoff=0.6)
+        hint = f" (did you mean {' or '.join(near)}?)" if near else " (a scalar key of a trial group, e.g. cpg.gamma)"
+        raise ConfigError(f"search.space.{target} is not a config key{hint}; got {key}={value}")
+    if key.startswith("+"):
+        return
+    node: Any = _search_space(_selected("search", argv, conf_dir), conf_dir)
+    for part in parts:
+        node = node.get(part) if isinstance(node, dict) else None
+    if node is None:
+        raise ConfigError(
+            f"search.space.{target} is not in the search space (see conf/search/none.yaml); to add it, write "
+            f"+search.space.{target}={{low: .., high: ..}} (or a list of choices)"
+        )
 
 
 def axis_conflicts(argv: list[str], axis_keys: list[str]) -> None:

@@ -19,6 +19,10 @@ TRIAL_GROUPS = ("controller", "gait", "cpg", "mapping", "robot", "sim", "trial",
 FAULTS = ("none", "raise", "exit", "nan")
 """trial.fault: injected failures that test the harness itself."""
 BACKENDS = ("loky", "dask")
+SAMPLERS = ("tpe", "cmaes", "random")
+"""search.name: the Optuna samplers of sweep/search.py (``none``: no search, the grid runs)."""
+OBJECTIVES = ("speed", "cot")
+"""search.objective: mean speed_bls (maximised), or mean cost_of_transport at a speed floor (minimised)."""
 
 
 @dataclass
@@ -86,10 +90,6 @@ class MotorConfig:
 
 
 @dataclass
-class BodyLengthConfig:
-    link: str = MISSING  # link whose collision box defines the length
-    axis: str = MISSING  # axis of the model along which it is measured, at spawn
-@dataclass
 class BoardConfig:
     """The firmware board between the host and the servos (:class:`sweep.actuator.BoardPlant`)."""
 
@@ -97,6 +97,10 @@ class BoardConfig:
     pass_s: float | None = MISSING  # s per eased pass; null = the board's figure (sweep.firmware)
 
 
+@dataclass
+class BodyLengthConfig:
+    link: str = MISSING  # link whose collision box defines the length
+    axis: str = MISSING  # axis of the model along which it is measured, at spawn
     definition: str = MISSING  # said in titles and summaries next to every BL/s figure
 
 
@@ -134,11 +138,11 @@ class RobotConfig:
     body_length: BodyLengthConfig = field(default_factory=BodyLengthConfig)
     body_links: list[str] = MISSING  # links whose ground contact is a fall
     motor: MotorConfig = field(default_factory=MotorConfig)
+    board: BoardConfig | None = MISSING  # null: targets reach the servos directly (no firmware)
     self_collision: bool = MISSING
     foot_friction: float | None = MISSING  # lateral friction of the foot links; null = the URDF's
     foot_spinning_friction: float | None = MISSING  # m, torsional friction of the feet; null = the URDF's
     foot_stiffness: float | None = MISSING  # N/m, contact stiffness of the feet; null = rigid
-    board: BoardConfig | None = MISSING  # null: targets reach the servos directly (no firmware)
     foot_damping: float | None = MISSING  # N*s/m, contact damping of the feet, with foot_stiffness
     foot_sensors: bool = MISSING  # the real robot senses foot contact (a controller may use contacts only then)
     firmware: FirmwareConfig | None = MISSING  # null: a robot without a serial replay
@@ -190,6 +194,19 @@ class GridConfig:
 
 
 @dataclass
+class SearchConfig:
+    """An Optuna study over config keys instead of a grid (:mod:`sweep.search`); ``name: none`` runs the grid."""
+
+    name: str = MISSING  # none or one of SAMPLERS
+    space: dict[str, Any] = MISSING  # nested config keys -> {low, high, log} or a list of choices
+    budget: int = MISSING  # trials of the study
+    seed: int = MISSING  # the sampler's seed
+    batch: int | None = MISSING  # points proposed at once; null = n_jobs
+    objective: str = MISSING  # one of OBJECTIVES
+    speed_floor_bls: float = MISSING  # BL/s, the speed a point must reach with objective=cot
+
+
+@dataclass
 class DaskConfig:
     address: str | None = MISSING  # tcp://host:port of a running scheduler
 
@@ -202,6 +219,7 @@ class StabilityConfig:
     yaw_max_rad: float = MISSING  # mean |final heading change|
     roll_rms_max_rad: float = MISSING
     pitch_rms_max_rad: float = MISSING
+    saturation_max: float = MISSING  # mean share of time the busiest servo is at its speed or torque limit
 
 
 @dataclass
@@ -215,11 +233,11 @@ class Config:
     trial: TrialConfig = field(default_factory=TrialConfig)
     perturb: PerturbConfig = field(default_factory=PerturbConfig)
     grid: GridConfig = field(default_factory=GridConfig)
+    search: SearchConfig = field(default_factory=SearchConfig)
     seeds: int = MISSING  # trials per grid cell
     n_jobs: int = MISSING  # worker processes; -1 = all cores
     backend: str = MISSING  # one of BACKENDS
     trial_timeout_s: float = MISSING  # s; a trial not back after this long becomes an error row (any backend)
-    saturation_max: float = MISSING  # mean share of time the busiest servo is at its speed or torque limit
     retry_errors: bool = MISSING  # a resume reruns every error row, not only those the infrastructure lost
     wait_for_workers: bool = MISSING  # dask: with no worker left, wait for one instead of ending the sweep
     dask: DaskConfig = field(default_factory=DaskConfig)
