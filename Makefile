@@ -4,6 +4,7 @@
 # make heatmap|best|plots|video [RUN=outputs/<date>/<time>]   analyse a run (default outputs/latest)
 # make cpg-plots [GAIT=trot]                                  oscillator time series and limit cycle
 # make replay PORT=/dev/ttyUSB0 [RUN=...]                     replay a run's best gait on a Bittle
+# make robust [RUN=...] the robustness suite on a run's best config (conf/robust/<robot>.yaml)
 # make bench           speed of the harness against bare PyBullet
 # make optimize-report [RUN=...] [ARGS="--grid <grid run>"]    what a search run found (python -m sweep search=tpe)
 # make bench-search    trials TPE, CMA-ES and random need to reach 95 % of the grid's best (30–60 minutes on 2 cores)
@@ -16,7 +17,7 @@ RUN ?= outputs/latest
 GAIT ?= trot
 ARGS ?=
 
-.PHONY: install sweep test lint format heatmap best plots video cpg-plots replay bench optimize-report bench-search clean
+.PHONY: install sweep test lint format heatmap best robust plots video cpg-plots replay bench optimize-report bench-search clean
 
 install: $(STAMP)
 
@@ -46,6 +47,9 @@ heatmap: $(STAMP)
 
 best: $(STAMP)
 	$(PY) -m analysis.best $(RUN) $(ARGS)
+
+robust: $(STAMP)
+	$(PY) -m analysis.robust $(RUN) $(ARGS)
 
 plots: $(STAMP)
 	$(PY) -m analysis.plots $(RUN) $(ARGS)

@@ -1,9 +1,12 @@
 """The best configuration of a run: fastest mean speed (BL/s) among cells that stayed up and stayed stable.
 
-``python -m analysis.best [RUN] [--lateral-max M --yaw-max RAD --roll-rms-max RAD --pitch-rms-max RAD]``
+``python -m analysis.best [RUN] [--objective speed|robust] [--lateral-max M --yaw-max RAD --roll-rms-max RAD
+--pitch-rms-max RAD]``
 (``make best [RUN=...]``) writes ``best.yaml`` into the run: the complete resolved config of that cell, a
 primary config that reruns it with ``python -m sweep --config-dir <run> --config-name best`` (same trial keys,
-same metrics). Without a stable cell it says so, writes nothing and exits non-zero.
+same metrics). Without a stable cell it says so, writes nothing and exits non-zero. ``--objective robust`` ranks
+cells by survival-weighted speed instead (:mod:`sweep.selection`), for a run whose seeds were perturbed or
+randomised (``randomize=<preset>``); ``python -m analysis.robust`` then tests the choice condition by condition.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from sweep.compose import hydra_run_settings
 from sweep.grid import set_key
 from sweep.identity import cell_key
 from sweep.schema import StabilityConfig
-from sweep.selection import Choice, NoStableCell, select_best
+from sweep.selection import OBJECTIVES, Choice, NoStableCell, select_best
 from sweep.spec import trial_config
 
 from .run import BEST_NAME, DEFAULT_RUN, PAPER_PHYSICAL_BLS, PAPER_SIM_BLS, Run, RunError, load_run
@@ -43,10 +46,10 @@ def best_config(run_cfg: DictConfig, values: dict) -> DictConfig:
     return OmegaConf.merge(out, cfg, {"hydra": hydra_run_settings()})
 
 
-def write_best(run: Run, limits: StabilityConfig) -> tuple[Path, Choice]:
+def write_best(run: Run, limits: StabilityConfig, objective: str = "speed") -> tuple[Path, Choice]:
     """Select the best cell and write ``best.yaml`` atomically; RunError (nothing written) if none is stable."""
     try:
-        choice = select_best(run.results, run.axis_keys, limits)
+        choice = select_best(run.results, run.axis_keys, limits, objective)
     except NoStableCell as exc:
         raise RunError(str(exc)) from None
     cfg = best_config(run.config, choice.values)
@@ -55,8 +58,9 @@ def write_best(run: Run, limits: StabilityConfig) -> tuple[Path, Choice]:
         raise RunError(f"internal: best.yaml would not reproduce cell {expected}")
     path = run.path / BEST_NAME
     tmp = path.with_name(f".{BEST_NAME}.tmp")
+    how = "" if objective == "speed" else f" by the {objective} objective"
     tmp.write_text(
-        "# The best cell of this run (python -m analysis.best). Rerun it with\n"
+        f"# The best cell of this run{how} (python -m analysis.best). Rerun it with\n"
         f"#   {python_command()} -m sweep --config-dir {run.path} --config-name best\n" + OmegaConf.to_yaml(cfg)
     )
     os.replace(tmp, path)
@@ -68,10 +72,16 @@ def report(choice: Choice, run: Run, path: Path) -> str:
     first = df.iloc[0]
     where = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in choice.values.items())
     bl = f"{first['robot.body_length.definition']} = {first['body_length_m']:.3f} m"
+    up = (
+        "none fell"
+        if choice.objective == "speed"
+        else f"of the {choice.survival:.0%} that stayed up; survival-weighted {choice.score:.3f} BL/s"
+    )
     lines = [
-        f"best cell  {where or 'the single cell'} ({choice.stable_cells} of {choice.cells} cells stable)",
+        f"best cell  {where or 'the single cell'} ({choice.stable_cells} of {choice.cells} cells stable)"
+        + ("" if choice.objective == "speed" else f", by the {choice.objective} objective"),
         f"speed      {choice.speed_bls:.3f} BL/s = {choice.speed_mps:.3f} m/s, {choice.distance_m:.2f} m "
-        f"(mean of {choice.seeds} seed(s), none fell), simulated {first['robot']}",
+        f"(mean of {choice.seeds} seed(s), {up}), simulated {first['robot']}",
         f"BL         {bl}",
         f"paper      {PAPER_SIM_BLS} BL/s on a simulated Laikago (the paper does not say which length BL is), "
         f"{PAPER_PHYSICAL_BLS} BL/s on the real Bittle",
@@ -103,12 +113,18 @@ def main(argv: list[str] | None = None) -> int:
     }
     for name, flag in flags.items():
         ap.add_argument(flag, dest=name, type=float, default=None, help=f"stability.{name} (default: the run's)")
+    ap.add_argument(
+        "--objective",
+        choices=OBJECTIVES,
+        default="speed",
+        help="speed: the fastest cell that kept every seed up (default); robust: the highest survival x mean speed",
+    )
     args = ap.parse_args(argv)
     try:
         run = load_run(args.run)
         limits = StabilityConfig(**{k: float(v) for k, v in run.config.stability.items() if k in names})
         limits = replace(limits, **{k: getattr(args, k) for k in flags if getattr(args, k) is not None})
-        path, choice = write_best(run, limits)
+        path, choice = write_best(run, limits, args.objective)
     except RunError as exc:
         sys.stderr.write(f"error: {exc}\n")
         return 1

@@ -12,6 +12,7 @@ defaults:
   - robot: laikago      # after cpg, mapping, sim: a robot file may pick its own (robot/bittle.yaml does)
   - trial: default
   - perturb: none
+  - randomize: none    # domain randomisation: randomize=<preset> fills perturb.randomize (conf/randomize/)
   - override hydra/job_logging: stdout   # log to the terminal only: no empty <app>.log in every run
   - _self_
 

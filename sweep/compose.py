@@ -24,7 +24,7 @@ _WHEEL_CONF = _PACKAGE / "_conf"
 CONF_DIR = _CHECKOUT_CONF if (_CHECKOUT_CONF / "config.yaml").is_file() else _WHEEL_CONF
 """The Hydra config directory: the checkout's ``conf/``, else the copy installed with the package."""
 HYDRA_VERSION_BASE = "1.3"
-GROUPS = ("controller", "gait", "grid", "search", "cpg", "mapping", "sim", "robot", "trial", "perturb")
+GROUPS = ("controller", "gait", "grid", "search", "cpg", "mapping", "sim", "robot", "trial", "perturb", "randomize")
 """Config groups: a folder of ``conf/`` each, one option a file."""
 
 

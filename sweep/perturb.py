@@ -1,35 +1,147 @@
-"""The perturbation seam: disturbances applied to a world at times of a trial, without touching the trial loop.
+"""The perturbation seam: disturbances of a trial's world, chosen by the ``perturb`` group, without touching the loop.
 
-A :class:`Perturbations` is built from the ``perturb`` group for one trial. ``setup`` makes the per-trial physical
-changes (none are configured yet; the robustness suite adds ground, body and terrain changes here); ``due`` hands
-the trial loop the events whose time has come, each a function of the world. Any randomness comes from the
-trial's seed through its own generator, so a trial stays a pure function of (config, seed).
+A :class:`Perturbations` is built from the checked group (:func:`check_perturb`) for one trial. ``setup`` makes the
+per-trial changes: the floor (friction, restitution, a slope as tilted gravity, a seeded heightfield or boxes), the
+body (mass scale, payload, centre of mass), the motors (torque limit) and the command path (extra latency); it sets
+every one of them each trial, nominal when unperturbed, because the engine's ``restoreState`` does not undo
+dynamics changes. ``due`` hands the trial loop the events whose time has come (pushes). With ``perturb.randomize``
+(``randomize=<preset>``, ``conf/randomize/``) the keys it names are drawn per trial from their ranges.
+
+All randomness (draws, terrain) comes from the trial's seed through generators of their own, so a trial stays a
+pure function of (config, seed), resume and keys keep working, and a trial's seed (which ignores this group) gives
+a perturbed trial the same start as the unperturbed one.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from .schema import PerturbConfig
-from .typed import fail, positive
+from .errors import ConfigError
+from .schema import TERRAINS, PerturbConfig, RobotConfig, SimConfig, TrialConfig
+from .typed import fail, positive, steps_per
 
 Event = Callable[[Any], None]
 """Something done to a world at a time: called with the :class:`sweep.sim.World`."""
 PERTURB_STREAM = 0x9E3779B9
 """Second word of the perturbations' random generator seed, so their draws never alias the controller's."""
+TERRAIN_STREAM = 1
+"""Third word of the terrain's generator seed: the floor of a seed does not depend on what else is drawn."""
+TERRAIN_REACH_BL_PER_S = 4.0
+"""The terrain reaches as far ahead as this speed (body lengths a second) goes in the trial (the fastest cells of
+either robot make about 3); past it, and past its sides (0.3 of that reach), there is no floor."""
+TERRAIN_SIDE = 0.3
+CELLS_PER_FEATURE = 4
+"""Heightfield vertices per feature (bump width or box side); a box's edge is a ramp of one cell."""
+MAX_TERRAIN_VERTICES = 2_000_000
+START_PAD_BL = 1.0
+"""The floor is flat within this many body lengths of the spawn point, blending into the terrain over as much again,
+so that every robot spawns and settles as on the plane."""
+BOX_COVER = 0.3
+"""Share of the floor that boxes cover."""
+MAX_SLOPE_DEG = 30.0
+VECTORS = ("push_dv", "com_offset_m")
+"""Keys holding three numbers [forward, left, up] (body frame)."""
+NOT_RANDOMIZED = ("randomize", "terrain")
 
 
-def check_perturb(p: PerturbConfig) -> PerturbConfig:
-    """Range checks of the ``perturb`` group; ConfigError naming the key."""
-    if len(p.push_dv) != 3:
-        fail("perturb.push_dv", "a vector of 3 velocities [forward, left, up] in m/s", list(p.push_dv))
-    positive("perturb.push_at_s", p.push_at_s, allow_zero=True)
-    return p
+@dataclass(frozen=True)
+class PerturbSpec:
+    """The checked ``perturb`` group of a trial, with what it needs of the rest of the trial."""
+
+    config: PerturbConfig
+    dt: float  # s, physics step: latency is whole steps of it
+    duration_s: float  # s of the run phase: pushes are due within it, the terrain reaches beyond it
+    nominal_height_m: float  # m, the robot's standing height (terrain amplitudes must stay below it)
+
+
+def _check_values(p: PerturbConfig, prefix: str, dt: float, height_m: float, whole_latency: bool = True) -> None:
+    def key(name: str) -> str:
+        return f"{prefix}.{name}"
+
+    for name, unit in (
+        ("push_dv", "velocities [forward, left, up] in m/s"),
+        ("com_offset_m", "lengths [forward, left, up] in m"),
+    ):
+        v = getattr(p, name)
+        if len(v) != 3 or not all(isinstance(x, (int, float)) and math.isfinite(x) for x in v):
+            fail(key(name), f"a vector of 3 {unit} (body frame)", list(v))
+    if np.linalg.norm(p.com_offset_m) >= height_m:
+        fail(
+            key("com_offset_m"),
+            f"shorter than the robot's height ({height_m:g} m, robot.nominal_height_m)",
+            list(p.com_offset_m),
+        )
+    positive(key("push_at_s"), p.push_at_s, allow_zero=True)
+    if p.push_every_s is not None:
+        positive(key("push_every_s"), p.push_every_s)
+    if p.ground_friction is not None:
+        positive(key("ground_friction"), p.ground_friction, allow_zero=True)
+    if not (math.isfinite(p.restitution) and 0 <= p.restitution <= 1):
+        fail(key("restitution"), "between 0 and 1", p.restitution)
+    positive(key("mass_scale"), p.mass_scale)
+    positive(key("added_mass_kg"), p.added_mass_kg, allow_zero=True)
+    positive(key("added_mass_frac"), p.added_mass_frac, allow_zero=True)
+    positive(key("motor_strength"), p.motor_strength)
+    positive(key("latency_s"), p.latency_s, allow_zero=True)
+    if p.latency_s > 0 and whole_latency:
+        steps_per(key("latency_s"), p.latency_s, "sim.dt", dt)
+    if p.terrain not in TERRAINS:
+        fail(key("terrain"), f"one of {', '.join(TERRAINS)}", p.terrain)
+    positive(key("terrain_amplitude_m"), p.terrain_amplitude_m, allow_zero=True)
+    if p.terrain_amplitude_m >= height_m:
+        fail(
+            key("terrain_amplitude_m"),
+            f"below the robot's height ({height_m:g} m, robot.nominal_height_m)",
+            p.terrain_amplitude_m,
+        )
+    positive(key("terrain_feature_m"), p.terrain_feature_m)
+    if not (math.isfinite(p.slope_deg) and abs(p.slope_deg) < MAX_SLOPE_DEG):
+        fail(key("slope_deg"), f"between -{MAX_SLOPE_DEG:g} and {MAX_SLOPE_DEG:g} degrees", p.slope_deg)
+
+
+def _ranges(p: PerturbConfig) -> dict[str, Any]:
+    """``perturb.randomize`` checked for form: each key a scalar key of the group with [low, high], or a vector key
+    with three such ranges. Values are checked by :func:`check_perturb` at both ends."""
+    names = [f.name for f in dataclasses.fields(PerturbConfig) if f.name not in NOT_RANDOMIZED]
+    out = {}
+    for name, value in p.randomize.items():
+        key = f"perturb.randomize.{name}"
+        if name not in names:
+            raise ConfigError(f"{key} is not a key that can be randomised (keys: {', '.join(names)})")
+
+        def pair(v: Any, where: str = key) -> tuple[float, float]:
+            ok = isinstance(v, (list, tuple)) and len(v) == 2
+            ok = ok and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)
+            if not ok or v[0] > v[1]:
+                fail(where, "a range [low, high] of two finite numbers, low <= high", v)
+            return float(v[0]), float(v[1])
+
+        if name in VECTORS:
+            if not (isinstance(value, (list, tuple)) and len(value) == 3):
+                fail(key, "three ranges [[low, high], [low, high], [low, high]] (forward, left, up)", value)
+            out[name] = tuple(pair(v, f"{key}[{i}]") for i, v in enumerate(value))
+        else:
+            out[name] = pair(value)
+    return out
+
+
+def check_perturb(p: PerturbConfig, robot: RobotConfig, sim: SimConfig, trial: TrialConfig) -> PerturbSpec:
+    """Range checks of the ``perturb`` group and of both ends of each randomised range; ConfigError naming the key."""
+    height = robot.nominal_height_m
+    _check_values(p, "perturb", sim.dt, height)
+    ranges = _ranges(p)
+    for end in (0, 1):
+        values = {k: [r[end] for r in v] if k in VECTORS else v[end] for k, v in ranges.items()}
+        _check_values(dataclasses.replace(p, **values), "perturb.randomize", sim.dt, height, whole_latency=False)
+    return PerturbSpec(p, sim.dt, trial.duration_s, height)
 
 
 def body_to_world(v_body: np.ndarray, yaw: float) -> np.ndarray:
@@ -53,20 +165,156 @@ class Push:
         world.push(world.mass_kg * body_to_world(self.dv, rpy[2]))
 
 
+class PerturbedActuator:
+    """The world's actuator behind extra command latency (whole physics steps) and scaled torque limits.
+
+    Commands wait ``delay_steps`` here, then enter the actuator (which adds its own latency); everything else is the
+    actuator's own.
+    """
+
+    def __init__(self, inner, delay_steps: int, strength: float) -> None:
+        self.inner = inner
+        self.delay_steps = delay_steps
+        self.forces = [f * strength for f in inner.forces]
+        self._queue: deque = deque()
+
+    def __getattr__(self, name: str):
+        return getattr(self.inner, name)
+
+    def reset(self, targets: np.ndarray, tag: Any = None) -> None:
+        self._queue.clear()
+        self.inner.reset(targets, tag)
+
+    def command(self, targets: np.ndarray, step: int, tag: Any = None) -> None:
+        if self.delay_steps:
+            self._queue.append((step + self.delay_steps, targets, tag))
+        else:
+            self.inner.command(targets, step, tag)
+
+    def due(self, step: int) -> np.ndarray | None:
+        while self._queue and self._queue[0][0] <= step:
+            at, q, tag = self._queue.popleft()
+            self.inner.command(q, at, tag)
+        return self.inner.due(step)
+
+
+def draw(ranges: dict[str, Any], rng: np.random.Generator, dt: float) -> dict[str, Any]:
+    """One value per randomised key, uniform in its range, in key order; latency rounded to whole physics steps."""
+    out: dict[str, Any] = {}
+    for name in sorted(ranges):
+        r = ranges[name]
+        if name in VECTORS:
+            out[name] = [float(lo + (hi - lo) * rng.random()) for lo, hi in r]
+        else:
+            lo, hi = r
+            out[name] = float(lo + (hi - lo) * rng.random())
+    if "latency_s" in out:
+        out["latency_s"] = round(out["latency_s"] / dt) * dt
+    return out
+
+
+def terrain(p: PerturbConfig, rng: np.random.Generator, body_length_m: float, duration_s: float):
+    """The seeded floor of ``p`` for a robot of this length: (heights (nx, ny) m, cell m, x0, y0), or None if flat.
+
+    The field spans from 2 body lengths behind the spawn point to as far as :data:`TERRAIN_REACH_BL_PER_S` goes in
+    the trial, :data:`TERRAIN_SIDE` of that to each side; flat within :data:`START_PAD_BL` of the spawn point.
+    ``bumps``: Gaussian-smoothed noise (correlation length ``terrain_feature_m``) scaled to +-amplitude; ``boxes``:
+    squares of side 0.5-1 x feature, covering :data:`BOX_COVER` of the floor, each of a height uniform up to the
+    amplitude (overlaps take the higher).
+    """
+    amp, feature = p.terrain_amplitude_m, p.terrain_feature_m
+    if amp <= 0:
+        return None
+    cell = feature / CELLS_PER_FEATURE
+    reach = TERRAIN_REACH_BL_PER_S * duration_s * body_length_m + 2 * body_length_m
+    x0, x1, half = -2 * body_length_m, reach, max(TERRAIN_SIDE * reach, 4 * body_length_m)
+    nx, ny = int(math.ceil((x1 - x0) / cell)) + 1, int(math.ceil(2 * half / cell)) + 1
+    if nx * ny > MAX_TERRAIN_VERTICES:
+        raise ConfigError(
+            f"perturb.terrain_feature_m must be at least {feature * math.sqrt(nx * ny / MAX_TERRAIN_VERTICES):.3g} m "
+            f"for a {x1 - x0:.3g} x {2 * half:.3g} m floor ({nx * ny} vertices, at most {MAX_TERRAIN_VERTICES}), "
+            f"got {feature!r}"
+        )
+    y0 = -half
+    x = x0 + cell * np.arange(nx)
+    y = y0 + cell * np.arange(ny)
+    r = np.hypot(x[:, None], y[None, :]) / body_length_m
+    if p.terrain == "bumps":
+        sigma = feature / (2 * cell)  # cells; the feature is about two standard deviations of the kernel
+        k = np.arange(-math.ceil(3 * sigma), math.ceil(3 * sigma) + 1)
+        kernel = np.exp(-0.5 * (k / sigma) ** 2)
+        h = rng.standard_normal((nx + 2 * len(k), ny + 2 * len(k)))
+        h = np.apply_along_axis(np.convolve, 0, h, kernel, mode="same")
+        h = np.apply_along_axis(np.convolve, 1, h, kernel, mode="same")[len(k) : -len(k), len(k) : -len(k)]
+        h *= amp / np.abs(h).max()
+        blend = np.clip((r - START_PAD_BL) / START_PAD_BL, 0.0, 1.0)
+        h *= blend * blend * (3 - 2 * blend)  # smoothstep: flat pad, then the bumps
+    else:
+        h = np.zeros((nx, ny))
+        n = int(BOX_COVER * (x1 - x0) * 2 * half / (0.5625 * feature**2))  # mean box area (0.75 feature)^2
+        cx, cy = rng.uniform(x0, x1, n), rng.uniform(-half, half, n)
+        sx, sy = rng.uniform(0.5, 1.0, (2, n)) * feature
+        hz = rng.uniform(0.0, 1.0, n) * amp
+        for i in range(n):
+            ia, ib = np.searchsorted(x, [cx[i] - sx[i] / 2, cx[i] + sx[i] / 2])
+            ja, jb = np.searchsorted(y, [cy[i] - sy[i] / 2, cy[i] + sy[i] / 2])
+            h[ia:ib, ja:jb] = np.maximum(h[ia:ib, ja:jb], hz[i])
+        h[r < 1.5 * START_PAD_BL] = 0.0
+    return h, cell, x0, y0
+
+
 class Perturbations:
     """The perturbations of one trial: per-trial changes at setup, then events in time order."""
 
-    def __init__(self, config: PerturbConfig, seed: int) -> None:
-        self.rng = np.random.default_rng([int(seed), PERTURB_STREAM])
+    def __init__(self, spec: PerturbSpec, seed: int) -> None:
+        self.spec = spec
+        self.seed = int(seed)
+        rng = np.random.default_rng([self.seed, PERTURB_STREAM])
+        self.drawn = draw(_ranges(spec.config), rng, spec.dt) if spec.config.randomize else {}
+        self.config = c = dataclasses.replace(spec.config, **self.drawn)
         self.events: list[tuple[float, Event]] = []
-        dv = np.asarray(config.push_dv, dtype=float)
+        dv = np.asarray(c.push_dv, dtype=float)
         if np.any(dv != 0):
-            self.events.append((config.push_at_s, Push(config.push_at_s, dv)))
+            t = c.push_at_s
+            while True:
+                self.events.append((t, Push(t, dv)))
+                if c.push_every_s is None or t + c.push_every_s >= spec.duration_s:
+                    break
+                t += c.push_every_s
         self.events.sort(key=lambda e: e[0])
         self._next = 0
 
-    def setup(self, world) -> None:
-        """Per-trial physical changes to a freshly reset world (none configured yet)."""
+    def setup(self, world) -> dict[str, object]:
+        """Set every per-trial change on a freshly reset world (nominal values where unperturbed); return the row's
+        columns that say what the trial was: its mass (payload included), the push's impulse, the drawn values."""
+        from .sim import Heightfield, Physics  # the engine is imported with the world, not with the config
+
+        c, spec = self.config, self.spec
+        field = None
+        made = terrain(
+            c, np.random.default_rng([self.seed, PERTURB_STREAM, TERRAIN_STREAM]), world.body_length_m, spec.duration_s
+        )
+        if made is not None:
+            h, cell, x0, y0 = made
+            key = json.dumps(
+                [c.terrain, c.terrain_amplitude_m, c.terrain_feature_m, self.seed, world.body_length_m, spec.duration_s]
+            )
+            field = Heightfield(h, cell, x0, y0, key)
+        world.set_model(tuple(c.com_offset_m), field)
+        added = c.added_mass_kg + c.added_mass_frac * world.nominal_mass_kg
+        friction = world.sim_cfg.ground_friction if c.ground_friction is None else c.ground_friction
+        world.set_physics(Physics(friction, c.restitution, c.mass_scale, added, math.radians(c.slope_deg)))
+        actuator = getattr(world.actuator, "inner", world.actuator)
+        delay = round(c.latency_s / spec.dt)
+        if delay or c.motor_strength != 1.0:
+            actuator = PerturbedActuator(actuator, delay, c.motor_strength)
+        world.actuator = actuator
+        dv = float(np.linalg.norm(c.push_dv))
+        return {
+            "mass_kg": world.mass_kg,
+            "push_impulse_n_s": world.mass_kg * dv if self.events else 0.0,
+            "randomized": json.dumps(self.drawn, sort_keys=True) if self.drawn else "",
+        }
 
     def due(self, t_s: float) -> list[Event]:
         """The events whose time (s after the controller started) is at or before ``t_s``, each once."""
@@ -75,3 +323,6 @@ class Perturbations:
             out.append(self.events[self._next][1])
             self._next += 1
         return out
+
+
+__all__ = ["Perturbations", "PerturbSpec", "PerturbedActuator", "check_perturb", "draw", "terrain"]

@@ -32,7 +32,9 @@ OUTCOME_COLUMNS: dict[str, type] = {
     "sim_steps": int,
     "wall_s": float,
     "body_length_m": float,
-    "mass_kg": float,
+    "mass_kg": float,  # kg, with any payload of the perturb group
+    "push_impulse_n_s": float,  # N*s of each push: mass_kg x |perturb.push_dv|; 0 without a push
+    "randomized": str,  # the values drawn for perturb.randomize (JSON); "" without randomisation
 }
 ERROR_KINDS = ("config", "trial", "infrastructure")
 """Why a trial failed: ``config`` its own config was refused when it ran, ``trial`` it raised, ``infrastructure``
@@ -53,5 +55,7 @@ PROVENANCE_COLUMNS: dict[str, type] = {
 def empty_row() -> dict[str, object]:
     """The outcome columns of a trial that produced nothing yet: an error with no text, no steps."""
     row: dict[str, object] = dict.fromkeys(OUTCOME_COLUMNS, math.nan)
-    row.update(status="error", error="", error_kind="", fell=False, fall_cause="", sim_steps=0, wall_s=0.0)
+    row.update(
+        status="error", error="", error_kind="", fell=False, fall_cause="", sim_steps=0, wall_s=0.0, randomized=""
+    )
     return row

@@ -23,6 +23,8 @@ SAMPLERS = ("tpe", "cmaes", "random")
 """search.name: the Optuna samplers of sweep/search.py (``none``: no search, the grid runs)."""
 OBJECTIVES = ("speed", "cot")
 """search.objective: mean speed_bls (maximised), or mean cost_of_transport at a speed floor (minimised)."""
+TERRAINS = ("bumps", "boxes")
+"""perturb.terrain: a smooth seeded heightfield, or seeded boxes on the floor (:mod:`sweep.perturb`)."""
 
 
 @dataclass
@@ -179,10 +181,24 @@ class TrialConfig:
 
 @dataclass
 class PerturbConfig:
-    """Disturbances applied by :mod:`sweep.perturb` without touching the trial loop."""
+    """Disturbances applied by :mod:`sweep.perturb` without touching the trial loop (conf/perturb/none.yaml: units)."""
 
     push_dv: list[float] = MISSING  # m/s, [forward, left, up] in the body frame at the push; zeros = no push
     push_at_s: float = MISSING  # s after the controller starts
+    push_every_s: float | None = MISSING  # s between pushes; null = one push
+    ground_friction: float | None = MISSING  # lateral friction of the floor in this trial; null = sim.ground_friction
+    restitution: float = MISSING  # restitution of the robot's contacts with the floor (0..1)
+    mass_scale: float = MISSING  # every link's mass (and inertia) times this
+    added_mass_kg: float = MISSING  # kg, payload spread over the base
+    added_mass_frac: float = MISSING  # payload as a share of the robot's mass (added to added_mass_kg)
+    com_offset_m: list[float] = MISSING  # m, shift of the base's centre of mass [forward, left, up]
+    motor_strength: float = MISSING  # the motors' torque limit times this
+    latency_s: float = MISSING  # s of command latency on top of robot.motor.latency_s (whole sim.dt steps)
+    terrain: str = MISSING  # one of TERRAINS
+    terrain_amplitude_m: float = MISSING  # m: bumps +-amplitude, boxes up to it; 0 = the flat plane
+    terrain_feature_m: float = MISSING  # m: size of a bump or a box
+    slope_deg: float = MISSING  # deg, uphill along the robot's initial heading (negative: downhill)
+    randomize: dict[str, Any] = MISSING  # key -> [low, high] drawn per trial (conf/randomize/); {} = none
 
 
 @dataclass

@@ -1,6 +1,9 @@
 """Which cell of a run is best: the fastest mean speed (BL/s) among cells that stayed up and stayed stable.
 
 The one definition of "best": the sweep's summary and ``python -m analysis.best`` both call :func:`select_best`.
+With ``objective="robust"`` a cell need not keep every seed up: it is ranked by its survival-weighted speed (the
+share of its seeds that stayed up times their mean speed), for runs whose seeds differ in more than their start
+(``randomize=<preset>``, pushes, terrain); the stability limits then apply to the means of the seeds that stayed up.
 """
 
 from __future__ import annotations
@@ -10,6 +13,10 @@ from dataclasses import dataclass
 import pandas as pd
 
 from .schema import StabilityConfig
+
+OBJECTIVES = ("speed", "robust")
+"""How cells are ranked: ``speed`` the fastest of the cells that kept every seed up; ``robust`` the highest
+survival-weighted speed (survival x mean speed_bls of the seeds that stayed up)."""
 
 
 class NoStableCell(RuntimeError):
@@ -28,12 +35,21 @@ class Choice:
     cells: int
     excluded: dict  # reason -> number of cells (a cell may fail several limits)
     on_edge: list  # axis keys at whose first or last value the chosen cell sits
+    objective: str = "speed"  # one of OBJECTIVES
+    survival: float = 1.0  # share of the cell's seeds that stayed up
+    score: float = float("nan")  # the ranked value: speed_bls, or survival x speed_bls (robust)
 
 
-def cell_summary(df: pd.DataFrame, axis_keys: list[str]) -> pd.DataFrame:
-    """Per cell: means over seeds of the stability metrics and the speed, and whether every seed stayed up."""
+def cell_summary(df: pd.DataFrame, axis_keys: list[str], survivors: bool = False) -> pd.DataFrame:
+    """Per cell: means over seeds of the stability metrics and the speed, whether every seed stayed up, the share
+    that did (``survival``) and ``score`` (the mean speed; with ``survivors``, survival x the mean speed).
+
+    ``survivors``: means over the seeds that stayed up (NaN for a cell with none), and ``all_ok`` only says that
+    no seed failed with an error.
+    """
     g = df.groupby("cell_key", sort=True)
-    out = g.agg(
+    rows = df[df["status"] == "ok"] if survivors else df
+    out = rows.groupby("cell_key", sort=True).agg(
         speed_bls=("speed_bls", "mean"),
         speed_mps=("speed_mps", "mean"),
         distance_m=("distance_m", "mean"),
@@ -41,22 +57,32 @@ def cell_summary(df: pd.DataFrame, axis_keys: list[str]) -> pd.DataFrame:
         yaw_rad=("yaw_rad", lambda s: s.abs().mean()),
         roll_rms_rad=("roll_rms_rad", "mean"),
         pitch_rms_rad=("pitch_rms_rad", "mean"),
-        seeds=("trial_key", "count"),
-        all_ok=("status", lambda s: bool((s == "ok").all())),
     )
-    if {"slew_saturation", "torque_saturation"} <= set(df.columns):  # rows of a harness that counts them
-        busiest = df[["slew_saturation", "torque_saturation"]].max(axis=1, skipna=True)
-        out["saturation"] = busiest.groupby(df["cell_key"], sort=True).mean()
+    out = out.reindex(g["trial_key"].count().index)
+    if {"slew_saturation", "torque_saturation"} <= set(rows.columns):  # rows of a harness that counts them
+        busiest = rows[["slew_saturation", "torque_saturation"]].max(axis=1, skipna=True)
+        out["saturation"] = busiest.groupby(rows["cell_key"], sort=True).mean()
+    out["seeds"] = g["trial_key"].count()
+    out["survival"] = g["status"].agg(lambda s: float((s == "ok").mean()))
+    ok = (lambda s: bool((s != "error").all())) if survivors else (lambda s: bool((s == "ok").all()))
+    out["all_ok"] = g["status"].agg(ok)
+    out["score"] = out["survival"] * out["speed_bls"] if survivors else out["speed_bls"]
     for key in axis_keys:
         out[key] = g[key].first()
     return out.reset_index()
 
 
-def limit_checks(summary: pd.DataFrame, limits: StabilityConfig) -> dict[str, pd.Series]:
-    """Per reason, which cells fail it: a seed fell or failed, or a mean outside a stability limit. Saturation
-    counts only where rows report it (NaN: a robot without servo limits passes)."""
+def limit_checks(summary: pd.DataFrame, limits: StabilityConfig, robust: bool = False) -> dict[str, pd.Series]:
+    """Per reason, which cells fail it: a seed fell or failed (robust: a seed failed, or none stayed up), or a mean
+    outside a stability limit. Saturation counts only where rows report it (NaN: a robot without servo limits
+    passes)."""
+    first = (
+        {"a seed failed or none stayed up": ~summary["all_ok"] | (summary["survival"] == 0)}
+        if robust
+        else {"a seed fell or failed": ~summary["all_ok"]}
+    )
     checks = {
-        "a seed fell or failed": ~summary["all_ok"],
+        **first,
         f"lateral drift > {limits.lateral_max_frac:g} x distance": summary["lateral_m"]
         > limits.lateral_max_frac * summary["distance_m"],
         f"|yaw| > {limits.yaw_max_rad:g} rad": summary["yaw_rad"] > limits.yaw_max_rad,
@@ -69,18 +95,23 @@ def limit_checks(summary: pd.DataFrame, limits: StabilityConfig) -> dict[str, pd
     return checks
 
 
-def stable_cells(summary: pd.DataFrame, limits: StabilityConfig) -> pd.DataFrame:
-    """Cells where no seed fell or failed and the mean drift (relative to the distance walked), |yaw| and
-    roll/pitch RMS keep within ``limits``."""
-    failing = pd.concat(limit_checks(summary, limits), axis=1).any(axis=1)
+def stable_cells(summary: pd.DataFrame, limits: StabilityConfig, robust: bool = False) -> pd.DataFrame:
+    """Cells where no seed fell or failed (robust: none failed and one stayed up) and the mean drift (relative to
+    the distance walked), |yaw| and roll/pitch RMS keep within ``limits``."""
+    failing = pd.concat(limit_checks(summary, limits, robust), axis=1).any(axis=1)
     return summary[~failing]
 
 
-def select_best(df: pd.DataFrame, axis_keys: list[str], limits: StabilityConfig) -> Choice:
-    """The stable cell with the highest mean speed_bls; ties go to the smaller axis values, then the cell key."""
-    summary = cell_summary(df, axis_keys)
-    stable = stable_cells(summary, limits)
-    excluded = {reason: int(fails.sum()) for reason, fails in limit_checks(summary, limits).items() if fails.any()}
+def select_best(df: pd.DataFrame, axis_keys: list[str], limits: StabilityConfig, objective: str = "speed") -> Choice:
+    """The stable cell with the highest mean speed_bls (``objective="robust"``: survival-weighted speed); ties go
+    to the smaller axis values, then the cell key."""
+    if objective not in OBJECTIVES:
+        raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
+    robust = objective == "robust"
+    summary = cell_summary(df, axis_keys, survivors=robust)
+    stable = stable_cells(summary, limits, robust)
+    checks = limit_checks(summary, limits, robust)
+    excluded = {reason: int(fails.sum()) for reason, fails in checks.items() if fails.any()}
     if stable.empty:
         why = "; ".join(f"{n} cells: {reason}" for reason, n in excluded.items())
         raise NoStableCell(
@@ -88,7 +119,7 @@ def select_best(df: pd.DataFrame, axis_keys: list[str], limits: StabilityConfig)
             "or sweep elsewhere"
         )
     ranked = stable.sort_values(
-        ["speed_bls", *axis_keys, "cell_key"], ascending=[False, *([True] * len(axis_keys)), True], kind="stable"
+        ["score", *axis_keys, "cell_key"], ascending=[False, *([True] * len(axis_keys)), True], kind="stable"
     )
     top = ranked.iloc[0]
     return Choice(
@@ -102,4 +133,7 @@ def select_best(df: pd.DataFrame, axis_keys: list[str], limits: StabilityConfig)
         cells=len(summary),
         excluded=excluded,
         on_edge=[k for k in axis_keys if summary[k].nunique() > 1 and top[k] in (summary[k].min(), summary[k].max())],
+        objective=objective,
+        survival=float(top["survival"]),
+        score=float(top["score"]),
     )

@@ -6,7 +6,10 @@ state saved right after loading. With ``deterministicOverlappingPairs=1`` set be
 steps bit-identically to a freshly built one whatever ran before (``tests/test_trial.py`` proves it).
 The trial talks to it in four verbs: :meth:`World.command` (joint targets, through the world's
 :class:`~sweep.actuator.Actuator`), :meth:`World.advance` (physics steps), :meth:`World.sense` and
-:meth:`World.push` (an impulse on the base, for :mod:`sweep.perturb`).
+:meth:`World.push` (an impulse on the base, for :mod:`sweep.perturb`). The perturbations change a world per trial
+through :meth:`World.set_physics` (floor friction and restitution, masses, a slope as tilted gravity: values that
+``restoreState`` does not undo, so every trial sets them all) and :meth:`World.set_model` (a shifted centre of mass
+or a heightfield instead of the plane: the world is rebuilt in place when these change).
 """
 
 from __future__ import annotations
@@ -15,7 +18,9 @@ import contextlib
 import functools
 import hashlib
 import math
-from dataclasses import asdict
+import tempfile
+import xml.etree.ElementTree as ET
+from dataclasses import asdict, dataclass
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
@@ -45,6 +50,28 @@ _AXES = {"x": 0, "y": 1, "z": 2}
 SATURATED = 0.98
 """A joint counts as at its speed (torque) limit at this share of robot.motor.max_speed_rad_s (force_nm) or more:
 the engine's servo reaches the limit only to within its solver's tolerance."""
+
+
+@dataclass(frozen=True)
+class Heightfield:
+    """A floor of heights (m) on a regular grid: ``heights[i, j]`` at x = x0 + i * cell_m, y = y0 + j * cell_m."""
+
+    heights: np.ndarray  # (nx, ny) m
+    cell_m: float
+    x0: float
+    y0: float
+    key: str  # a digest of all of the above: worlds with equal keys have the same floor
+
+
+@dataclass(frozen=True)
+class Physics:
+    """What a trial may change in a world without rebuilding it; :meth:`World.nominal_physics` is the unperturbed."""
+
+    ground_friction: float  # lateral friction of the floor
+    restitution: float  # restitution of robot-floor contacts (PyBullet multiplies the two bodies' values)
+    mass_scale: float  # every link's mass times this (PyBullet rescales inertia from the collision shapes)
+    added_mass_kg: float  # kg on the base
+    slope_rad: float  # gravity tilted so that the floor rises along the spawn heading at this angle
 
 
 def connect(gui: bool = False) -> int:
@@ -81,14 +108,20 @@ class World:
     """A DIRECT (or GUI) PyBullet client holding a plane and the robot, with name-checked joint indices."""
 
     def __init__(self, robot: RobotConfig, sim: SimConfig, gui: bool = False) -> None:
-        urdf = resolve_urdf(robot)
+        self.urdf = resolve_urdf(robot)
         self.robot_cfg = robot
         self.sim_cfg = sim
-        self.client = connect(gui)
+        self.gui = gui
+        self.com_offset_m = (0.0, 0.0, 0.0)
+        self.heightfield: Heightfield | None = None
+        self._connect_and_build()
+
+    def _connect_and_build(self) -> None:
+        self.client = connect(self.gui)
         if self.client < 0:
             raise RuntimeError("PyBullet could not connect (a GUI needs a display)")
         try:
-            self._build(urdf)
+            self._build(self.urdf)
         except Exception:
             self.close()
             raise
@@ -103,12 +136,16 @@ class World:
             physicsClientId=c,
         )
         pb.setGravity(0, 0, -sim.gravity, physicsClientId=c)
-        self.plane = pb.loadURDF(str(Path(pybullet_data.getDataPath()) / "plane.urdf"), physicsClientId=c)
+        if self.heightfield is None:
+            self.plane = pb.loadURDF(str(Path(pybullet_data.getDataPath()) / "plane.urdf"), physicsClientId=c)
+        else:
+            self.plane = _load_heightfield(self.heightfield, c)
         pb.changeDynamics(self.plane, -1, lateralFriction=sim.ground_friction, physicsClientId=c)
         flags = pb.URDF_USE_SELF_COLLISION if robot.self_collision else 0
-        self.body = pb.loadURDF(
-            str(urdf), [0.0, 0.0, robot.spawn_height_m], [0, 0, 0, 1], flags=flags, physicsClientId=c
-        )
+        with _model_file(urdf, self.com_offset_m) as model:
+            self.body = pb.loadURDF(
+                str(model), [0.0, 0.0, robot.spawn_height_m], [0, 0, 0, 1], flags=flags, physicsClientId=c
+            )
         joints, links = {}, {pb.getBodyInfo(self.body, physicsClientId=c)[0].decode(): -1}
         for j in range(pb.getNumJoints(self.body, physicsClientId=c)):
             info = pb.getJointInfo(self.body, j, physicsClientId=c)
@@ -175,6 +212,13 @@ class World:
             [pb.getDynamicsInfo(self.body, j, physicsClientId=c)[0] for j in [-1, *self._link_ids]]
         )
         self.mass_kg = float(self._link_masses.sum())
+        self._nominal_masses = self._link_masses.copy()
+        self.nominal_mass_kg = self.mass_kg  # kg, as loaded (no perturbation)
+        self._restitution = [pb.getDynamicsInfo(self.body, j, physicsClientId=c)[5] for j in [-1, *self._link_ids]]
+        self._ground_restitution = pb.getDynamicsInfo(self.plane, -1, physicsClientId=c)[5]
+        self.physics = self.nominal_physics()
+        self._gravity = (0, 0, -sim.gravity)
+        self._spawn_rpy = (0.0, 0.0, 0.0)
         self._saved = pb.saveState(physicsClientId=c)
         self.steps = 0
         self._push: list[float] | None = None
@@ -185,6 +229,7 @@ class World:
         """Back to the state saved after loading (standing pose, at rest, spawn height), then orient the base."""
         c = self.client
         pb.restoreState(stateId=self._saved, physicsClientId=c)
+        self._spawn_rpy = tuple(spawn_rpy)
         quat = pb.getQuaternionFromEuler(list(spawn_rpy))
         pb.resetBasePositionAndOrientation(
             self.body, [0.0, 0.0, self.robot_cfg.spawn_height_m], quat, physicsClientId=c
@@ -211,6 +256,61 @@ class World:
         steps = self.steps - sat["from_step"]
         skipped = board.skipped - sat["skipped"]
         return actuator_metrics(sat["slew"], sat["torque"], steps, frames, skipped, self.sim_cfg.dt)
+
+    def nominal_physics(self) -> Physics:
+        """The world as configured (sim and robot groups): no perturbation."""
+        return Physics(self.sim_cfg.ground_friction, 0.0, 1.0, 0.0, 0.0)
+
+    def set_physics(self, p: Physics) -> None:
+        """Make this trial's floor, masses and gravity ``p``. ``restoreState`` keeps changed dynamics, so every trial
+        calls this (with :meth:`nominal_physics` when unperturbed); values already in place are not set again."""
+        c, body, old = self.client, self.body, self.physics
+        if p.ground_friction != old.ground_friction:
+            pb.changeDynamics(self.plane, -1, lateralFriction=p.ground_friction, physicsClientId=c)
+        if p.restitution != old.restitution:  # PyBullet's restitution of a contact: the product of both bodies'
+            ground, links = (
+                (p.restitution, [1.0] * len(self._restitution))
+                if p.restitution > 0
+                else (
+                    self._ground_restitution,
+                    self._restitution,
+                )
+            )
+            pb.changeDynamics(self.plane, -1, restitution=ground, physicsClientId=c)
+            for j, e in zip([-1, *self._link_ids], links, strict=True):
+                pb.changeDynamics(body, j, restitution=e, physicsClientId=c)
+        if (p.mass_scale, p.added_mass_kg) != (old.mass_scale, old.added_mass_kg):
+            masses = self._nominal_masses * p.mass_scale
+            masses[0] += p.added_mass_kg
+            for j, m in zip([-1, *self._link_ids], masses, strict=True):
+                if m > 0:  # massless links (a fixed toe frame) stay massless
+                    pb.changeDynamics(body, j, mass=float(m), physicsClientId=c)
+            self._link_masses = masses
+            self.mass_kg = float(masses.sum())
+        g, yaw, s = self.sim_cfg.gravity, self._spawn_rpy[2], math.sin(p.slope_rad)
+        gravity = (-g * s * math.cos(yaw), -g * s * math.sin(yaw), -g * math.cos(p.slope_rad)) if s else (0, 0, -g)
+        if gravity != self._gravity:
+            pb.setGravity(*gravity, physicsClientId=c)
+            self._gravity = gravity
+        self.physics = p
+
+    def set_model(self, com_offset_m: tuple[float, float, float], heightfield: Heightfield | None) -> bool:
+        """Shift the base's centre of mass (m, body frame) and lay ``heightfield`` instead of the plane (None: the
+        plane). The world is rebuilt (and reset to the last spawn orientation) when either changes; True if it was.
+
+        PyBullet reports the base's position at its centre of mass, so a shifted one moves the measured height too.
+        """
+        com = tuple(float(v) for v in com_offset_m)
+        key = (com, heightfield.key if heightfield is not None else None)
+        if key == (self.com_offset_m, self.heightfield.key if self.heightfield is not None else None):
+            return False
+        rpy, length = self._spawn_rpy, self.body_length_m  # the length is the unperturbed model's
+        self.close()
+        self.com_offset_m, self.heightfield = com, heightfield
+        self._connect_and_build()
+        self.body_length_m = length
+        self.reset(rpy)
+        return True
 
     def standing_targets(self) -> np.ndarray:
         """The eight leg targets of the robot's standing pose (URDF angles, rad): hips, then knees."""
@@ -361,6 +461,53 @@ class World:
             with contextlib.suppress(pb.error):
                 pb.disconnect(physicsClientId=self.client)
         self.client = -1
+
+
+def _load_heightfield(field: Heightfield, client: int) -> int:
+    """A static heightfield body whose vertex (i, j) lies at (x0 + i cell, y0 + j cell, heights[i, j])."""
+    h = np.asarray(field.heights, dtype=float)
+    nx, ny = h.shape
+    shape = pb.createCollisionShape(
+        pb.GEOM_HEIGHTFIELD,
+        meshScale=[field.cell_m, field.cell_m, 1.0],
+        heightfieldData=h.flatten(order="F").tolist(),  # x runs fastest
+        numHeightfieldRows=nx,
+        numHeightfieldColumns=ny,
+        physicsClientId=client,
+    )
+    lo, hi = float(h.min()), float(h.max())
+    centre = [field.x0 + (nx - 1) * field.cell_m / 2, field.y0 + (ny - 1) * field.cell_m / 2, (lo + hi) / 2]
+    # PyBullet centres a heightfield on its origin, vertically at the middle of its range
+    return pb.createMultiBody(0, shape, basePosition=centre, physicsClientId=client)
+
+
+@contextlib.contextmanager
+def _model_file(urdf: Path, com_offset_m: tuple[float, float, float]):
+    """The URDF to load: ``urdf`` itself, or a copy whose base link's centre of mass is moved by ``com_offset_m``
+    (mesh paths made absolute, so the copy loads from a temporary folder)."""
+    if not any(com_offset_m):
+        yield urdf
+        return
+    tree = ET.parse(urdf)
+    root = tree.getroot()
+    children = {j.find("child").get("link") for j in root.iter("joint") if j.find("child") is not None}
+    base = next(link for link in root.iter("link") if link.get("name") not in children)
+    inertial = base.find("inertial")
+    if inertial is None:
+        raise ConfigError(f"perturb.com_offset_m needs an <inertial> on the base link of {urdf.name}")
+    origin = inertial.find("origin")
+    if origin is None:
+        origin = ET.SubElement(inertial, "origin")
+    xyz = [float(v) for v in (origin.get("xyz") or "0 0 0").split()]
+    origin.set("xyz", " ".join(repr(a + b) for a, b in zip(xyz, com_offset_m, strict=True)))
+    for mesh in root.iter("mesh"):
+        name = mesh.get("filename", "")
+        if name and "://" not in name and not Path(name).is_absolute():
+            mesh.set("filename", str(urdf.parent / name))
+    with tempfile.TemporaryDirectory(prefix="cpg-model-") as tmp:
+        path = Path(tmp) / urdf.name
+        tree.write(path)
+        yield path
 
 
 # ---------------------------------------------------------------------------------------------- per process

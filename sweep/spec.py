@@ -17,7 +17,7 @@ import cpg
 from .controllers import ControllerSpec, check_controller
 from .errors import ConfigError
 from .firmware import BOARDS
-from .perturb import check_perturb
+from .perturb import PerturbSpec, check_perturb
 from .schema import FAULTS, TRIAL_GROUPS, PerturbConfig, RobotConfig, SimConfig, TrialConfig
 from .typed import CONTROL_PERIOD, fail, positive, steps_per, typed
 
@@ -30,7 +30,7 @@ class TrialSpec:
     robot: RobotConfig
     sim: SimConfig
     trial: TrialConfig
-    perturb: PerturbConfig
+    perturb: PerturbSpec  # the perturb group, checked, with what it needs of the trial
     control_dt: float  # s, sim.dt * sim.control_every
 
     @property
@@ -61,7 +61,7 @@ def trial_spec(cfg: DictConfig | dict) -> TrialSpec:
     if sim.control_every < 1:
         fail("sim.control_every", "an integer >= 1", sim.control_every)
     positive("sim.gravity", sim.gravity, allow_zero=True)
-    positive("sim.ground_friction", sim.ground_friction)
+    positive("sim.ground_friction", sim.ground_friction, allow_zero=True)
     if sim.solver_iterations < 1:
         fail("sim.solver_iterations", "an integer >= 1", sim.solver_iterations)
     f = sim.fall
@@ -76,7 +76,7 @@ def trial_spec(cfg: DictConfig | dict) -> TrialSpec:
         fail("trial.spawn_rpy", "three finite angles [roll, pitch, yaw] in rad", list(trial.spawn_rpy))
     if trial.fault not in FAULTS:
         fail("trial.fault", f"one of {', '.join(FAULTS)}", trial.fault)
-    perturb = check_perturb(typed(groups["perturb"], PerturbConfig, "perturb"))
+    perturb = check_perturb(typed(groups["perturb"], PerturbConfig, "perturb"), robot, sim, trial)
     if robot.motor.time_constant_s < sim.dt:
         raise ConfigError(
             f"robot.motor.time_constant_s must be >= sim.dt ({sim.dt!r} s; the engine's gain dt/tau must be <= 1), "

@@ -118,7 +118,7 @@ def _episode(
     )
 
     world.reset(tuple(trial.spawn_rpy))
-    perturb.setup(world)
+    row.update(perturb.setup(world))  # the trial's mass with any payload, the push's impulse, drawn values
     pos, rpy, feet, _ = world.sense()
     world.hold(controller.targets(_sensed(0.0, pos, rpy, feet, [])), controller.state())
 

@@ -1,0 +1,306 @@
+"""The robustness suite: how a config survives pushes, floors, loads, terrain and delays.
+
+``python -m analysis.robust <run dir | best.yaml> [--suite FILE] [--seeds N] [--out DIR] [--only a,b]``
+(``make robust [RUN=...]``) runs every condition of the robot's suite (``conf/robust/<robot>.yaml``: named sets of
+overrides on the tested config, whose ``perturb`` group starts from ``conf/perturb/none.yaml``) for N seeds, each
+condition as a sweep of its own (:func:`sweep.app.run_sweep`: the same runner, store, keys and resume) under the
+suite's run directory, ``<run>/robust/<suite>-<cell key>/`` by default. Run again, it completes what is missing.
+It writes ``robust.csv`` (one row per condition) and ``robust.png`` there, and prints the table.
+
+Per condition: ``survival`` (share of seeds that stayed up), ``speed_retained`` (median speed of the seeds that
+stayed up over the nominal condition's), ``heading_change_rad`` (median |final yaw|), the push's impulse and the
+fall causes. A seed's trial starts from the same initial state in every condition (its seed ignores the perturb
+group), so differences come from the condition.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+import yaml
+from omegaconf import DictConfig, OmegaConf
+
+from sweep.compose import CONF_DIR
+from sweep.errors import ConfigError, StoreError
+from sweep.identity import cell_key
+from sweep.spec import trial_config
+from sweep.store import load_results
+
+from .figures import headless_pyplot
+from .run import BEST_NAME, RunError
+from .tables import markdown_table
+
+SURVIVAL_TARGET = 0.9
+"""The issue's bar: each condition keeps at least this share of seeds up..."""
+SPEED_TARGET = 0.7
+"""... at at least this share of the nominal speed."""
+NOMINAL = "nominal"
+CSV_NAME = "robust.csv"
+PNG_NAME = "robust.png"
+SUITE_NAME = "suite.yaml"
+
+
+@dataclass(frozen=True)
+class Suite:
+    """A robot's standard conditions (``conf/robust/<robot>.yaml``)."""
+
+    name: str
+    robot: str
+    seeds: int
+    conditions: dict[str, dict]  # name -> {dotted key: value}
+    path: Path
+
+
+def suite_path(robot: str, conf_dir: Path = CONF_DIR) -> Path:
+    return Path(conf_dir) / "robust" / f"{robot}.yaml"
+
+
+def load_suite(path: Path | str) -> Suite:
+    """Read and check a suite file; RunError naming the file and the key otherwise."""
+    path = Path(path)
+    if not path.is_file():
+        known = ", ".join(sorted(p.stem for p in path.parent.glob("*.yaml"))) or "none"
+        raise RunError(f"no robustness suite at {path} (suites: {known}); pass --suite FILE")
+    data = yaml.safe_load(path.read_text()) or {}
+    where = str(path)
+    for key, kind in (("robot", str), ("seeds", int), ("conditions", dict)):
+        if not isinstance(data.get(key), kind) or isinstance(data.get(key), bool):
+            raise RunError(f"{where}: {key} must be a {kind.__name__}, got {data.get(key)!r}")
+    if data["seeds"] < 1:
+        raise RunError(f"{where}: seeds must be >= 1, got {data['seeds']}")
+    conditions = data["conditions"]
+    if NOMINAL not in conditions:
+        raise RunError(f"{where}: conditions must include {NOMINAL!r} (the reference of speed_retained)")
+    for name, overrides in conditions.items():
+        if not isinstance(overrides, dict) or conditions[NOMINAL] and name == NOMINAL:
+            raise RunError(f"{where}: conditions.{name} must be a mapping of dotted keys to values (nominal: {{}})")
+        for key in overrides:
+            if "." not in str(key):
+                raise RunError(f"{where}: conditions.{name}.{key} must be a dotted config key, e.g. perturb.slope_deg")
+        if not str(name).replace("_", "").replace("-", "").replace(".", "").isalnum():
+            raise RunError(f"{where}: condition names are folder names (letters, digits, _ - .), got {name!r}")
+    return Suite(path.stem, data["robot"], int(data["seeds"]), dict(conditions), path)
+
+
+def tested_config(target: Path | str) -> tuple[DictConfig, Path]:
+    """The config to test and the folder it belongs to: ``<run>/best.yaml`` (written if missing), or a file."""
+    target = Path(target)
+    if target.is_dir():
+        path = target / BEST_NAME
+        if not path.is_file():
+            from sweep.app import stability_limits
+
+            from .best import write_best
+            from .run import load_run
+
+            run = load_run(target)
+            path, _ = write_best(run, stability_limits(run.config))
+            print(f"wrote {path} (the run's fastest stable cell)")
+    else:
+        path = target
+    if not path.is_file():
+        raise RunError(f"no config at {target} (pass a run directory or a best.yaml)")
+    cfg = OmegaConf.load(path)
+    for key in ("defaults", "hydra"):
+        cfg.pop(key, None)
+    return cfg, path.resolve().parent
+
+
+def condition_config(base: DictConfig, overrides: dict, seeds: int, nominal_perturb: dict) -> DictConfig:
+    """``base`` as one cell (no grid, no resume, no study) with the perturb group at none.yaml, then ``overrides``."""
+    cfg = OmegaConf.create(OmegaConf.to_container(base, resolve=True))  # plain data: no schema, no interpolation
+    cfg.grid = {"name": "none", "axes": {}}
+    cfg.resume = None
+    cfg.seeds = seeds
+    if "search" in cfg:
+        cfg.search.name = "none"
+    cfg.perturb = dict(nominal_perturb)
+    for key, value in overrides.items():
+        OmegaConf.update(cfg, str(key), value, merge=False)
+    return cfg
+
+
+def nominal_perturb(conf_dir: Path = CONF_DIR) -> dict:
+    data = yaml.safe_load((Path(conf_dir) / "perturb" / "none.yaml").read_text())
+    data["randomize"] = {}
+    return data
+
+
+def run_suite(
+    target: Path | str,
+    suite: Suite | None = None,
+    seeds: int | None = None,
+    out: Path | None = None,
+    only: list[str] | None = None,
+    n_jobs: int | None = None,
+    say=print,
+) -> tuple[Path, pd.DataFrame]:
+    """Run (or complete) the suite on the tested config; return the suite's directory and its table."""
+    from sweep.app import run_sweep
+
+    base, folder = tested_config(target)
+    robot = str(base.robot.name)
+    suite = suite or load_suite(suite_path(robot))
+    if suite.robot != robot:
+        raise RunError(f"{suite.path} is the suite of the {suite.robot}, the config is of the {robot} (pass --suite)")
+    seeds = seeds or suite.seeds
+    names = [NOMINAL, *(n for n in suite.conditions if n != NOMINAL)]  # the reference first
+    if only:
+        unknown = [n for n in only if n not in suite.conditions]
+        if unknown:
+            raise RunError(f"--only: no condition {unknown[0]!r} in {suite.path} (conditions: {', '.join(names)})")
+        names = [NOMINAL, *(n for n in only if n != NOMINAL)]
+    perturb = nominal_perturb()
+    nominal_cfg = condition_config(base, {}, seeds, perturb)
+    out = Path(out) if out else folder / "robust" / f"{suite.name}-{cell_key(trial_config(nominal_cfg))[:8]}"
+    out.mkdir(parents=True, exist_ok=True)
+    (out / SUITE_NAME).write_text(
+        f"# {suite.path} run on {target}\n" + yaml.safe_dump({"seeds": seeds, "conditions": suite.conditions})
+    )
+    latest = _latest_link(out)
+    before = os.readlink(latest) if latest is not None and latest.is_symlink() else None
+    try:
+        for i, name in enumerate(names, 1):
+            cfg = condition_config(base, suite.conditions[name], seeds, perturb)
+            if n_jobs is not None:
+                cfg.n_jobs = n_jobs
+            cfg.progress = False
+            try:
+                summary = run_sweep(cfg, out / name, say=say)
+            except ConfigError as exc:
+                raise RunError(f"condition {name!r} of {suite.path}: {exc}") from None
+            say(
+                f"[{i}/{len(names)}] {name}: {summary['trials'] - summary['falls'] - summary['errors']} of "
+                f"{summary['trials']} up ({summary['trials_run']} run now, {summary['wall_s']:.0f} s)"
+            )
+    finally:
+        if before is not None:  # the suite is not a new sweep: outputs/latest keeps pointing at what it was
+            tmp = latest.with_name(f".latest.{os.getpid()}")
+            os.symlink(before, tmp)
+            os.replace(tmp, latest)
+    table = suite_table(out, names)
+    table.to_csv(out / CSV_NAME, index=False)
+    draw_suite(table, f"{suite.name} suite, {seeds} seeds: {target}").savefig(out / PNG_NAME, dpi=110)
+    return out, table
+
+
+def _latest_link(run_dir: Path) -> Path | None:
+    for parent in run_dir.resolve().parents:
+        if parent.name == "outputs":
+            return parent / "latest"
+    return None
+
+
+def condition_row(df: pd.DataFrame, nominal_speed: float) -> dict:
+    """The table's row of one condition's trials (``nominal_speed``: median BL/s of the nominal's survivors)."""
+    up = df[df["status"] == "ok"]
+    speed = float(up["speed_bls"].median()) if len(up) else float("nan")
+    causes = df.loc[df["status"] == "fell", "fall_cause"].value_counts()
+    return {
+        "seeds": len(df),
+        "survival": float((df["status"] == "ok").mean()),
+        "speed_bls": speed,
+        "speed_retained": speed / nominal_speed if nominal_speed > 0 else float("nan"),
+        "heading_change_rad": float(df["yaw_rad"].abs().median()),
+        "lateral_frac": float((up["lateral_m"].abs() / up["distance_m"].abs()).median()) if len(up) else float("nan"),
+        "push_n_s": float(df["push_impulse_n_s"].median()),
+        "mass_kg": float(df["mass_kg"].median()),
+        "fall_time_s": float(df["fall_time_s"].median()) if causes.sum() else float("nan"),
+        "fall_causes": ", ".join(f"{c} {n}" for c, n in causes.items()),
+        "errors": int((df["status"] == "error").sum()),
+    }
+
+
+def suite_table(out: Path, names: list[str]) -> pd.DataFrame:
+    """One row per condition (``names``, the nominal first) from the condition runs under ``out``."""
+    try:
+        frames = {name: load_results(out / name) for name in names}
+    except (FileNotFoundError, StoreError) as exc:
+        raise RunError(str(exc)) from None
+    nominal = frames[NOMINAL]
+    up = nominal[nominal["status"] == "ok"]
+    ref = float(up["speed_bls"].median()) if len(up) else float("nan")
+    rows = [{"condition": name, **condition_row(frames[name], ref)} for name in names]
+    table = pd.DataFrame(rows)
+    table["meets"] = (table["survival"] >= SURVIVAL_TARGET) & (table["speed_retained"] >= SPEED_TARGET)
+    return table
+
+
+def draw_suite(table: pd.DataFrame, title: str):
+    """Survival and speed retained per condition, with the issue's bars (90 %, 70 %)."""
+    plt = headless_pyplot()
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.55 * len(table) + 2), 4.2))
+    x = range(len(table))
+    ax.bar([i - 0.2 for i in x], table["survival"], 0.4, label="survival (share of seeds up)", color="#4c72b0")
+    ax.bar(
+        [i + 0.2 for i in x],
+        table["speed_retained"].fillna(0),
+        0.4,
+        label="speed retained (median / nominal)",
+        color="#dd8452",
+    )
+    ax.axhline(SURVIVAL_TARGET, color="#4c72b0", ls="--", lw=0.8)
+    ax.axhline(SPEED_TARGET, color="#dd8452", ls="--", lw=0.8)
+    ax.set_xticks(list(x), table["condition"], rotation=45, ha="right", fontsize=8)
+    ax.set_ylim(0, max(1.2, float(table["speed_retained"].max(skipna=True) or 0) + 0.1))
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=8, loc="lower left")
+    fig.tight_layout()
+    return fig
+
+
+SHOWN = [
+    "condition",
+    "survival",
+    "speed_bls",
+    "speed_retained",
+    "heading_change_rad",
+    "push_n_s",
+    "mass_kg",
+    "fall_causes",
+    "meets",
+]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m analysis.robust", description=__doc__.splitlines()[0])
+    ap.add_argument("target", nargs="?", default="outputs/latest", help="a run directory or a best.yaml")
+    ap.add_argument("--suite", help="suite file (default conf/robust/<robot>.yaml)")
+    ap.add_argument("--seeds", type=int, help="seeds per condition (default: the suite's)")
+    ap.add_argument("--out", help="the suite's run directory (default <run>/robust/<suite>-<cell key>)")
+    ap.add_argument("--only", help="comma-separated conditions to run (with the nominal)")
+    ap.add_argument("--n-jobs", type=int, help="worker processes (default: the config's n_jobs)")
+    args = ap.parse_args(argv)
+    if args.seeds is not None and args.seeds < 1:
+        ap.error(f"--seeds must be >= 1, got {args.seeds}")
+    try:
+        suite = load_suite(args.suite) if args.suite else None
+        out, table = run_suite(
+            args.target,
+            suite,
+            args.seeds,
+            Path(args.out) if args.out else None,
+            args.only.split(",") if args.only else None,
+            args.n_jobs,
+            say=lambda m: print(m, file=sys.stderr),
+        )
+    except RunError as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        return 1
+    print(markdown_table(table[SHOWN], floatfmt=".2f"))
+    met = int(table["meets"].sum())
+    print(
+        f"\n{met} of {len(table)} conditions keep >= {SURVIVAL_TARGET:.0%} of seeds up at >= {SPEED_TARGET:.0%} "
+        "of the nominal speed"
+    )
+    print(f"wrote {out / CSV_NAME}\nwrote {out / PNG_NAME}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,175 @@
+"""The robustness suite (analysis/robust.py) and robust selection (sweep/selection.py, analysis.best --objective)."""
+
+import pandas as pd
+import pytest
+import yaml
+from matplotlib.image import imread
+from test_analysis import AXES, LOOSE, synthetic
+
+from analysis import robust
+from analysis.best import main as best_main
+from analysis.run import RunError
+from sweep import compose_config, trial_spec
+from sweep.compose import CONF_DIR
+from sweep.selection import select_best
+
+
+@pytest.mark.parametrize("robot", ["laikago", "bittle"])
+def test_every_condition_of_the_shipped_suites_is_a_valid_config_of_its_robot(robot):
+    suite = robust.load_suite(robust.suite_path(robot))
+    assert suite.robot == robot and suite.seeds == 10 and robust.NOMINAL in suite.conditions
+    assert 12 <= len(suite.conditions) <= 18
+    base = compose_config(["grid=none", f"robot={robot}"])
+    for name, overrides in suite.conditions.items():
+        cfg = robust.condition_config(base, overrides, suite.seeds, robust.nominal_perturb())
+        spec = trial_spec(cfg)  # ConfigError naming the key if a level is out of range
+        assert name == robust.NOMINAL or overrides, name
+        assert spec.perturb.config.randomize == {}
+    text = robust.suite_path(robot).read_text()
+    assert "Sources" in text or "from" in text  # levels are cited in the file
+
+
+def test_a_suite_file_is_checked_naming_the_file_and_the_key(tmp_path):
+    bad = tmp_path / "s.yaml"
+    bad.write_text(yaml.safe_dump({"robot": "laikago", "seeds": 3, "conditions": {"push": {"perturb.push_dv": [1]}}}))
+    with pytest.raises(RunError, match="must include 'nominal'"):
+        robust.load_suite(bad)
+    bad.write_text(yaml.safe_dump({"robot": "laikago", "seeds": 0, "conditions": {"nominal": {}}}))
+    with pytest.raises(RunError, match="seeds must be >= 1"):
+        robust.load_suite(bad)
+    bad.write_text(yaml.safe_dump({"robot": "laikago", "seeds": 2, "conditions": {"nominal": {}, "x": {"slope": 1}}}))
+    with pytest.raises(RunError, match=r"conditions\.x\.slope must be a dotted config key"):
+        robust.load_suite(bad)
+    with pytest.raises(RunError, match="no robustness suite"):
+        robust.load_suite(tmp_path / "nope.yaml")
+
+
+def test_robust_selection_ranks_by_survival_weighted_speed():
+    df = synthetic(
+        [
+            (2.0, 2.0, 0, "ok", 5, 3.0, 0.1),  # fastest, but half its seeds fell
+            (2.0, 2.0, 1, "fell", 1, 3.0, 0.1),
+            (3.0, 2.0, 0, "ok", 4, 2.0, 0.1),  # slower, every seed up: 2.0 > 0.5 x 3.0
+            (3.0, 2.0, 1, "ok", 4, 2.0, 0.1),
+            (2.0, 3.0, 0, "fell", 1, 4.0, 0.1),  # nobody up
+            (2.0, 3.0, 1, "fell", 1, 4.0, 0.1),
+        ]
+    )
+    fast = select_best(df, AXES, LOOSE)
+    assert fast.values == {"cpg.omega_stance": 3.0, "cpg.omega_swing": 2.0}  # the only cell with every seed up
+    choice = select_best(df, AXES, LOOSE, objective="robust")
+    assert choice.values == {"cpg.omega_stance": 3.0, "cpg.omega_swing": 2.0} and choice.score == pytest.approx(2.0)
+    df.loc[df["cell_key"] == "3.0-2.0", "speed_bls"] = 1.2  # now 0.5 x 3.0 = 1.5 beats 1.2
+    choice = select_best(df, AXES, LOOSE, objective="robust")
+    assert choice.values == {"cpg.omega_stance": 2.0, "cpg.omega_swing": 2.0}
+    assert choice.survival == 0.5 and choice.score == pytest.approx(1.5) and choice.objective == "robust"
+    assert choice.excluded == {"a seed failed or none stayed up": 1}
+    with pytest.raises(ValueError, match="objective must be one of speed, robust"):
+        select_best(df, AXES, LOOSE, objective="fastest")
+
+
+@pytest.fixture(scope="module")
+def suite_run(tmp_path_factory):
+    """A short suite (nominal, a push, a payload; 2 seeds, 2 s) on a short Laikago trot."""
+    folder = tmp_path_factory.mktemp("robust")
+    cfg = compose_config(["grid=none", "cpg.omega_stance=3.5", "cpg.omega_swing=4.5", "trial.duration_s=2", "n_jobs=2"])
+    best = folder / "best.yaml"
+    from omegaconf import OmegaConf
+
+    best.write_text(OmegaConf.to_yaml(cfg))
+    suite = folder / "mini.yaml"
+    suite.write_text(
+        yaml.safe_dump(
+            {
+                "robot": "laikago",
+                "seeds": 2,
+                "conditions": {
+                    "nominal": {},
+                    "push_side_5": {"perturb.push_dv": [0.0, 5.0, 0.0], "perturb.push_at_s": 0.5},
+                    "heavy": {"perturb.added_mass_frac": 0.5},
+                },
+            },
+            sort_keys=False,
+        )
+    )
+    out = folder / "suite"
+    assert robust.main([str(best), "--suite", str(suite), "--out", str(out)]) == 0
+    return best, suite, out
+
+
+@pytest.mark.slow
+def test_the_suite_writes_its_table_and_figure_into_its_own_run_directory(suite_run, capsys):
+    _, _, out = suite_run
+    table = pd.read_csv(out / robust.CSV_NAME)
+    assert list(table["condition"]) == ["nominal", "push_side_5", "heavy"]
+    assert {"condition", "survival", "speed_retained", "heading_change_rad", "fall_causes", "push_n_s"} <= set(table)
+    t = table.set_index("condition")
+    assert t.loc["nominal", "survival"] == 1.0 and t.loc["nominal", "speed_retained"] == pytest.approx(1.0)
+    assert t.loc["push_side_5", "survival"] == 0.0 and "roll" in t.loc["push_side_5", "fall_causes"]
+    assert t.loc["push_side_5", "push_n_s"] == pytest.approx(5 * 25.567, rel=1e-3)
+    assert t.loc["heavy", "mass_kg"] == pytest.approx(1.5 * 25.567, rel=1e-3)
+    assert t.loc["heavy", "survival"] == 1.0 and 0.5 < t.loc["heavy", "speed_retained"] < 1.5
+    img = imread(out / robust.PNG_NAME)
+    assert img.shape[0] > 200
+    for name in ("nominal", "push_side_5", "heavy"):  # each condition is a run of its own (config, results)
+        assert (out / name / "config.yaml").is_file() and (out / name / "results").is_dir()
+
+
+@pytest.mark.slow
+def test_the_suite_resumes_what_is_missing_and_reruns_nothing_that_is_done(suite_run, capsys):
+    best, suite, out = suite_run
+    lines = []
+    robust.run_suite(best, robust.load_suite(suite), out=out, say=lines.append)
+    assert all("(0 run now" in line for line in lines if line.startswith("[")), lines
+    more = []
+    robust.run_suite(best, robust.load_suite(suite), seeds=3, out=out, say=more.append)
+    assert all("(1 run now" in line for line in more if line.startswith("[")), more  # only the third seeds
+
+
+def test_the_suite_refuses_another_robots_config_and_unknown_conditions(config_file, tmp_path):
+    bittle = config_file(["robot=bittle", "grid=none"])
+    with pytest.raises(RunError, match="is the suite of the laikago, the config is of the bittle"):
+        robust.run_suite(bittle, robust.load_suite(CONF_DIR / "robust" / "laikago.yaml"), out=tmp_path / "x")
+    laikago = config_file(["grid=none"], name="l.yaml")
+    with pytest.raises(RunError, match="--only: no condition 'moon'"):
+        robust.run_suite(laikago, only=["moon"], out=tmp_path / "y")
+
+
+@pytest.mark.slow
+def test_make_best_robust_objective_writes_best_yaml(tmp_path, capsys):
+    """A randomised two-cell sweep, then analysis.best --objective robust."""
+    import subprocess
+    import sys
+
+    run = tmp_path / "run"
+    args = [
+        "grid.axes.cpg.omega_stance=[3.5,4.5]",
+        "grid.axes.cpg.omega_swing=[4.5]",
+        "seeds=2",
+        "trial.duration_s=2",
+        "randomize=laikago",
+        "progress=false",
+        f"hydra.run.dir={run}",
+    ]
+    subprocess.run([sys.executable, "-m", "sweep", *args], check=True, capture_output=True, timeout=300)
+    status = best_main(
+        [
+            str(run),
+            "--objective",
+            "robust",
+            "--lateral-max-frac",
+            "10",
+            "--yaw-max",
+            "3",
+            "--roll-rms-max",
+            "1",
+            "--pitch-rms-max",
+            "1",
+        ]
+    )
+    out = capsys.readouterr()
+    if status == 0:
+        assert "by the robust objective" in out.out and (run / "best.yaml").is_file()
+        assert "by the robust objective" in (run / "best.yaml").read_text()
+    else:  # every seed of both cells fell: said so, nothing written
+        assert "none stayed up" in out.err and not (run / "best.yaml").exists()
