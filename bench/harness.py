@@ -94,6 +94,37 @@ def physics_share(cfg: dict, seed: int) -> float:
     return inside[0] / wall
 
 
+BITTLE_WALKING = ["robot=bittle", "controller=skill"]
+"""Petoi's trot on the Bittle model through its BiBoard: the trial whose firmware and servo model is timed."""
+
+
+def actuator_share(cfg: dict, seed: int) -> float:
+    """Share of a Bittle trial's wall time spent in the firmware and servo model: the board's passes and the
+    latency (``Actuator.due``) and handing targets to the engine's servo (``World._drive``). Not timed: the servo's
+    own physics (inside stepSimulation) and the saturation count in ``World.advance`` (8 comparisons a step)."""
+    from sweep.actuator import Actuator
+    from sweep.sim import World
+
+    inside = [0.0]
+    originals = (Actuator.due, World._drive)
+
+    def timed(fn):
+        def wrapper(*args, **kwargs):
+            t0 = _clock()
+            out = fn(*args, **kwargs)
+            inside[0] += _clock() - t0
+            return out
+
+        return wrapper
+
+    Actuator.due, World._drive = timed(Actuator.due), timed(World._drive)
+    try:
+        wall, _ = _timed(lambda: run_trial(cfg, seed))
+    finally:
+        Actuator.due, World._drive = originals
+    return inside[0] / wall
+
+
 def cpg_steps_per_s(network, steps: int = 3000) -> tuple[float, float]:
     """(compiled RK4 steps/s, plain-numpy RK4 steps/s) for a network spec (:class:`sweep.controllers.CpgSpec`)."""
     net = cpg.HopfNetwork(network.hopf, network.coupling)
@@ -145,7 +176,13 @@ def run(repeats: int = 3, quick: bool = False) -> tuple[list[Figure], dict]:
         "cpg": Figure("6. CPG alone, compiled RK4", unit="steps/s"),
         "cpg_numpy": Figure("6. CPG alone, plain numpy RK4 (for comparison)", unit="steps/s"),
         "cpg_share": Figure("6. CPG cost per physics step, as a share of one bare step", unit="ratio"),
+        "actuator": Figure(
+            "7. Bittle trial (trF, BiBoard): share in the firmware + servo model", unit="ratio", target="<= 0.15"
+        ),
     }
+    bittle = trial_config(compose_config(BITTLE_WALKING))
+    if quick:
+        bittle["trial"]["duration_s"] = 0.5
     short = {**standing, "trial": {**standing["trial"], "duration_s": spec.control_dt}}
     run_trial(walking, 1)  # compile and load once
     for _ in range(repeats):
@@ -169,6 +206,7 @@ def run(repeats: int = 3, quick: bool = False) -> tuple[list[Figure], dict]:
         figs["cpg_numpy"].values.append(plain)
         cpg_per_step = (1 / compiled) * (spec.sim.dt / spec.controller.spec.cpg_dt)  # CPG steps per physics step
         figs["cpg_share"].values.append(cpg_per_step * bare)
+        figs["actuator"].values.append(actuator_share(bittle, 1))
     scaling = {}
     if not quick:
         # outside outputs/: a benchmark's sweeps must not move outputs/latest away from the user's last run

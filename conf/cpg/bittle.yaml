@@ -7,9 +7,9 @@ beta: 20.0
 b: 100.0
 gamma: 5.0
 mu: 1.0
-omega_stance: 4.0
-omega_swing: 2.0
-omega_scale: 9.0      # rad/s per grid unit: see the header
+omega_stance: 3.0    # grid units: the best stable cell of grid=bittle on the measured model (README, Bittle)
+omega_swing: 4.5
+omega_scale: 6.0      # rad/s per grid unit: 9 on the stiff servo before issue 12; 6 on the measured one (README, Bittle)
 ramp_s: 2.0          # s; amplitude ramp-in from zero: the replay's default (--ramp 2), so sim and robot start alike
 normalize: false     # divide x, y by sqrt(mu) before the mapping (the paper's other suggestion); off
 dt: 0.0033333333333333335   # s = 1/300: fixed integration step (see cpg/network.py for the measurement)
