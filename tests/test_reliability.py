@@ -325,6 +325,7 @@ def test_a_stopped_sweep_leaves_no_worker_running_and_says_so_in_one_line(tmp_pa
             "-m",
             "sweep",
             "grid.axes.cpg.omega_stance=2.0:4.5:0.5",
+            "grid.axes.cpg.omega_swing=[3.0]",
             "seeds=2",
             "trial.duration_s=4",
             "n_jobs=2",
@@ -355,6 +356,7 @@ def test_a_stopped_sweep_leaves_no_worker_running_and_says_so_in_one_line(tmp_pa
     resumed = sweep(
         tmp_path / "x",
         "grid.axes.cpg.omega_stance=2.0:4.5:0.5",
+        "grid.axes.cpg.omega_swing=[3.0]",
         "seeds=2",
         "trial.duration_s=4",
         "progress=false",
