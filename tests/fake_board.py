@@ -69,6 +69,7 @@ class FakeBoard:
         gyro_on: bool = True,
         echo_frames: bool = True,
         banner_after_s: float | None = None,
+        boot_from_first_byte: bool = False,
         close_after_frames: int | None = None,
         on_frame=None,
         pass_s: float = 0.0005,
@@ -86,6 +87,9 @@ class FakeBoard:
         self.gyro_on, self.fine = gyro_on, True
         self.echo_frames, self.pass_s = echo_frames, pass_s
         self.banner_after_s, self.close_after_frames, self.on_frame = banner_after_s, close_after_frames, on_frame
+        # the boot clock starts at the host's first byte, not at the port's creation: a boot that is late for the
+        # host whatever the host did before it opened the port (a slow start on a loaded machine)
+        self.boot_from_first_byte = boot_from_first_byte
         self.drop_echoes, self.reset_after_frames, self.gb_ignored = set(drop_echoes), reset_after_frames, gb_ignored
         self.rng = np.random.default_rng(seed)
         self.master, self.slave = os.openpty()
@@ -177,6 +181,11 @@ class FakeBoard:
             if not self._receive(0.0005):
                 return
             now = time.monotonic()
+            if booting and self.boot_from_first_byte:
+                if not self._uart:
+                    boot_done = now + self.banner_after_s
+                    continue
+                self.boot_from_first_byte = False  # the clock runs from this first byte on
             if booting and now >= boot_done:
                 booting = False
                 self._boot_banner()

@@ -176,7 +176,8 @@ def test_one_lost_echo_costs_one_timeout_not_the_stream(config_file, capsys):
 
 # ---------------------------------------------------------------------------------------------- 5. a late banner
 def test_a_late_boot_banner_is_not_a_reset(config_file, capsys):
-    with FakeBoard(banner_after_s=0.35) as board:  # after FAST's 0.2 s boot wait, while "?" waits for a reply
+    # the banner comes 0.15 s after the host's first byte, "?", which it sends after FAST's 0.2 s boot wait
+    with FakeBoard(banner_after_s=0.15, boot_from_first_byte=True) as board:
         code = replay(config_file, board.port, "--duration", "0.5")
     out = capsys.readouterr().out
     assert code == 0, out
