@@ -39,6 +39,11 @@ def test_a_wheel_install_runs_a_sweep_in_an_empty_directory(tmp_path):
         check=True,
     ).stdout.split()
     assert all(Path(p).is_relative_to(target) for p in where), where
+    data = (
+        "from sweep.controllers.skill import SKILLS_FILE; from sweep.compose import CONF_DIR; "
+        "assert SKILLS_FILE.is_file(), SKILLS_FILE; assert (CONF_DIR / 'robust' / 'bittle.yaml').is_file()"
+    )
+    subprocess.run([sys.executable, "-c", data], cwd=work, env=env, check=True)  # the data files came along
     run = subprocess.run(
         [sys.executable, "-m", "sweep", "grid=none", "seeds=1", "trial.duration_s=1", "progress=false"],
         capture_output=True,
