@@ -20,6 +20,7 @@ from .errors import ConfigError, StoreError
 from .grid import Axis, Cell, Task, parse_axes, tasks
 from .identity import HARNESS_VERSION
 from .overrides import axis_conflicts
+from .row import new_tally, stored_row, tally
 from .runner import TrialRunner, backend
 from .schema import BACKENDS, StabilityConfig
 from .selection import NoStableCell, select_best
@@ -235,7 +236,7 @@ def run_sweep(
     cell_of = {c.key: c for c in plan.cells}
     prov = provenance()
     dt_s = float(cfg.sim.dt)
-    stats = {"run": 0, "fell": 0, "error": 0, "sim_steps": 0}
+    stats = new_tally()
     runner = None
     retried = 0
     with (
@@ -274,24 +275,8 @@ def run_sweep(
                 task = by_key[row["trial_key"]]
                 cell = cell_of[task.cell_key]
                 cols, _ = plan.columns[cell.key]
-                full = {
-                    **cols,
-                    **row,
-                    **prov,
-                    "cell_key": task.cell_key,
-                    "gait": cell.config["gait"]["name"],
-                    "robot": cell.spec.robot.name,
-                    "controller": cell.spec.controller.name,
-                    "seed": task.seed,
-                    "seed_index": task.seed_index,
-                }
-                store.append([full])
-                stats["run"] += 1
-                stats["fell"] += row["status"] == "fell"
-                stats["error"] += row["status"] == "error"
-                stats["sim_steps"] += int(row.get("sim_steps") or 0)
-                bar.set_postfix(falls=stats["fell"], errors=stats["error"], refresh=False)
-                bar.update()
+                store.append([stored_row(row, cell, task, cols, prov)])
+                tally(stats, row, bar)
         finally:
             bar.close()
         wall = time.perf_counter() - wall0

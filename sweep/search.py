@@ -38,6 +38,7 @@ from omegaconf import DictConfig, OmegaConf
 from .errors import ConfigError
 from .grid import Axis, Cell, Task, set_value
 from .identity import HARNESS_VERSION, cell_key, trial_key, trial_seed
+from .row import new_tally, stored_row, tally
 from .schema import OBJECTIVES, SAMPLERS, StabilityConfig
 from .selection import cell_summary, stable_cells
 from .spec import trial_config, trial_spec
@@ -587,7 +588,7 @@ def run_search(
     prov = provenance()
     to_save = OmegaConf.to_container(cfg, resolve=True)
     to_save["grid"] = {"name": "search", "axes": nested({p.key: p.axis_values() for p in settings.params})}
-    stats = {"run": 0, "fell": 0, "error": 0, "sim_steps": 0}
+    stats = new_tally()
     progress = Progress()
     points: dict[int, Point] = {}
     runner = None
@@ -691,25 +692,11 @@ def run_search(
                     owners = waiting[row["trial_key"]]
                     first = owners[0]
                     task = next(t for t in first.tasks if t.key == row["trial_key"])
-                    full = {
-                        **config_columns(first.cell.config)[0],
-                        **row,
-                        **prov,
-                        "cell_key": first.cell.key,
-                        "gait": first.cell.config["gait"]["name"],
-                        "robot": first.cell.spec.robot.name,
-                        "controller": first.cell.spec.controller.name,
-                        "seed": task.seed,
-                        "seed_index": task.seed_index,
-                        "search_trial": first.number,
-                    }
+                    full = stored_row(
+                        row, first.cell, task, config_columns(first.cell.config)[0], prov, search_trial=first.number
+                    )
                     store.append([full])
-                    stats["run"] += 1
-                    stats["fell"] += row["status"] == "fell"
-                    stats["error"] += row["status"] == "error"
-                    stats["sim_steps"] += int(row.get("sim_steps") or 0)
-                    bar.set_postfix(falls=stats["fell"], errors=stats["error"], refresh=False)
-                    bar.update()
+                    tally(stats, row, bar)
                     if row.get("error_kind") == "infrastructure" and str(row.get("error")).startswith("not run"):
                         stranded = True  # no worker was left (runner.lost_row): the point stays in flight
                         continue
