@@ -264,13 +264,7 @@ def run_sweep(
         by_key = {t.key: t for t in todo}
         wall0 = time.perf_counter()
         try:
-            runner = TrialRunner(
-                n_jobs=int(cfg.n_jobs),
-                timeout_s=float(cfg.trial_timeout_s),
-                client=client,
-                wait_for_workers=bool(cfg.wait_for_workers),
-                say=tell,
-            )
+            runner = TrialRunner.for_sweep(cfg, client, say=tell)
             for row in runner.run(todo):
                 task = by_key[row["trial_key"]]
                 cell = cell_of[task.cell_key]

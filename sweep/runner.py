@@ -202,6 +202,17 @@ class TrialRunner:
         self.lost_workers = 0
         self.stranded = 0
 
+    @classmethod
+    def for_sweep(cls, cfg, client=None, say: Callable[[str], None] = _say) -> TrialRunner:
+        """The runner a sweep's config asks for: ``n_jobs``, ``trial_timeout_s``, ``wait_for_workers``."""
+        return cls(
+            n_jobs=int(cfg.n_jobs),
+            timeout_s=float(cfg.trial_timeout_s),
+            client=client,
+            wait_for_workers=bool(cfg.wait_for_workers),
+            say=say,
+        )
+
     def _parallel(self, tasks: list[Task], dispatched: set[str], n_jobs: int | None = None) -> Iterator[dict]:
         def feed():
             for task in tasks:

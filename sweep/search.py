@@ -654,13 +654,7 @@ def run_search(
             p.told = True
 
         try:
-            runner = TrialRunner(
-                n_jobs=int(cfg.n_jobs),
-                timeout_s=float(cfg.trial_timeout_s),
-                client=client,
-                wait_for_workers=bool(cfg.wait_for_workers),
-                say=tell,
-            )
+            runner = TrialRunner.for_sweep(cfg, client, say=tell)
             while finished < settings.budget and not stranded:
                 if in_flight:  # the points a stop left in flight: completed first, none asked again
                     batch = [point(t.number, t._trial_id, t.params) for t in in_flight]
