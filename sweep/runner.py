@@ -8,7 +8,8 @@ without bound (every row of a failure says its kind, :data:`sweep.row.ERROR_KIND
   (at most a few), and the rest in parallel again. A trial that breaks its worker when alone becomes an
   ``infrastructure`` error row. loky workers exit within a second of the sweep's process dying (even by SIGKILL).
 - on Dask, trials are the client's futures, at most one per worker thread in flight: the scheduler moves the
-  trials of a lost worker to another (a trial that kills three workers is ``KilledWorker``), a trial not back
+  trials of a lost worker to another (a trial that kills three workers is ``KilledWorker``; one that did so
+  among others is run again alone at the end, as on loky), a trial not back
   after ``trial_timeout_s`` is cancelled, and with no worker left the runner says so every
   :data:`SAY_EVERY_S` and, after ``trial_timeout_s`` without one, ends the unfinished trials as error rows
   (or, with ``wait_for_workers``, waits for one). joblib's own Dask backend would wait for a worker forever.
@@ -69,6 +70,8 @@ SAY_EVERY_S = 5.0
 """s between two lines saying that no Dask worker is connected (the longest the sweep stays silent then)."""
 POLL_S = 1.0
 """s between two looks at the Dask cluster (worker count, finished futures, deadlines)."""
+SETTLE_S = 10.0
+"""s the suspects' pass waits, after a trial killed its worker, for the nannies to bring the workers back."""
 PARENT_CHECK_S = 1.0
 """s between two checks, in a loky worker, that the sweep's process is still its parent."""
 
@@ -289,17 +292,42 @@ class TrialRunner:
             return 0
 
     def _dask(self, tasks: list[Task], lost: tuple[type[BaseException], ...]) -> Iterator[dict]:
-        """Tasks as futures of the client, at most one per worker thread in flight; see the module's docstring."""
+        """Tasks as futures of the client, at most one per worker thread in flight; see the module's docstring.
+
+        A trial that the scheduler gives up on (``KilledWorker``) while others were in flight may only have
+        shared a worker with the trial that killed it: such suspects are run again at the end, one at a time on
+        the cluster, and only a trial that kills its workers when alone becomes an error row.
+        """
+        suspects: list[Task] = []
+        yield from self._dask_pass(tasks, lost, suspects)
+        yield from self._dask_pass(suspects, lost, None)
+
+    def _dask_pass(
+        self, tasks: list[Task], lost: tuple[type[BaseException], ...], suspects: list[Task] | None
+    ) -> Iterator[dict]:
+        """One pass over ``tasks``: with a ``suspects`` list, trials killed among others go there, not to a row;
+        without one (the suspects' pass), one trial at a time, and a worker lost while it runs ends it."""
         from distributed import wait
+        from distributed.scheduler import KilledWorker
 
         pending = list(reversed(tasks))  # popped from the end: in order
         running: dict = {}  # future -> (task, deadline on time.monotonic())
         idle_since: float | None = None
         said = -math.inf
         last = time.monotonic()
+        before = peak = 0  # worker threads at the previous look, and the most seen
+        settled = -math.inf  # the suspects' pass: no new trial before this time unless the threads are back
         try:
             while pending or running:
                 threads = self._threads()
+                if suspects is None and running and threads < before:  # alone on the cluster: it killed the worker
+                    ((fut, (task, _)),) = running.items()
+                    fut.cancel()
+                    running = {}
+                    self.lost_workers += 1
+                    yield lost_row(task, "its worker died while it ran alone on the cluster (rerun of a KilledWorker)")
+                    settled = time.monotonic() + SETTLE_S  # its rescheduled copy may still kill another worker
+                before, peak = threads, max(peak, threads)
                 now = time.monotonic()
                 if threads == 0:
                     idle_since = now if idle_since is None else idle_since
@@ -333,7 +361,10 @@ class TrialRunner:
                         self.say(f"{threads} Dask worker thread(s) connected again: the sweep goes on")
                     idle_since, said = None, -math.inf
                 last = now
-                while pending and len(running) < threads:
+                room = threads if suspects is not None else min(threads, 1)
+                if suspects is None and threads < peak and now < settled:
+                    room = 0
+                while pending and len(running) < room:
                     task = pending.pop()
                     fut = self.client.submit(
                         trial_entry, task, pure=False, key=f"trial-{task.key}-{uuid.uuid4().hex[:8]}"
@@ -348,8 +379,15 @@ class TrialRunner:
                     finished = set()
                     time.sleep(POLL_S)
                 for fut in finished:
-                    task, _ = running.pop(fut)
-                    yield self._dask_row(fut, task, lost)
+                    task, deadline = running.pop(fut)
+                    if suspects is not None and _killed(fut, KilledWorker):
+                        suspects.append(task)
+                        continue
+                    row = self._dask_row(fut, task, lost)
+                    if row is None:  # its result died with its worker before we read it: the scheduler reruns it
+                        running[fut] = (task, deadline)
+                        continue
+                    yield row
                 now = time.monotonic()
                 for fut, (task, deadline) in list(running.items()):
                     if now > deadline:
@@ -363,9 +401,12 @@ class TrialRunner:
             if running:  # stopped (Ctrl-C, SIGTERM, an error): the cluster must not go on with our trials
                 self.client.cancel(list(running))
 
-    def _dask_row(self, fut, task: Task, lost: tuple[type[BaseException], ...]) -> dict:
+    def _dask_row(self, fut, task: Task, lost: tuple[type[BaseException], ...]) -> dict | None:
+        """The row of a finished future; None if its result cannot be read now (lost with its worker)."""
         try:
             return fut.result(timeout=POLL_S * 5)
+        except TimeoutError:  # not the trial's (it catches its own): the result is not reachable; deadline bounds it
+            return None
         except lost as exc:
             self.lost_workers += 1
             first = str(exc).splitlines()[0] if str(exc) else ""
@@ -373,6 +414,14 @@ class TrialRunner:
         except Exception as exc:  # noqa: BLE001 - the future failed outside the trial (pickling, the cluster)
             self.lost_workers += 1
             return lost_row(task, f"{type(exc).__name__}: {exc}", what="failed on the cluster")
+
+
+def _killed(fut, killed_worker: type[BaseException]) -> bool:
+    """Whether a finished Dask future failed because the scheduler gave up on the workers it killed."""
+    try:
+        return fut.status == "error" and isinstance(fut.exception(timeout=POLL_S * 5), killed_worker)
+    except Exception:  # noqa: BLE001 - a future the client cannot read is not a suspect; its row says why
+        return False
 
 
 def stop_workers() -> None:
