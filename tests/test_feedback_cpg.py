@@ -29,15 +29,30 @@ def test_contact_feedback_holds_legs_and_raises_the_laikagos_duty_factor():
     assert duty > duty_open + 0.05
 
 
+def test_the_imu_heading_loop_walks_the_measured_bittle_straight_at_full_speed():
+    """Seed 6 of the default cell: the open loop turns by 0.42 rad in 10 s (README, "Closed-loop CPG")."""
+    open_loop = run_trial(compose_config(["robot=bittle", "grid=none"]), 6)
+    closed = run_trial(compose_config(["robot=bittle", "grid=none", "controller=cpg_imu"]), 6)
+    assert open_loop["status"] == closed["status"] == "ok"
+    assert open_loop["yaw_max_rad"] > 0.3
+    assert closed["yaw_max_rad"] < 0.1
+    assert closed["speed_bls"] >= 0.9 * open_loop["speed_bls"]
+
+
 @pytest.mark.parametrize(
     ("overrides", "message"),
     [
-        (["robot=bittle", "controller=cpg_feedback"], r"controller\.contact_gain must be 0 on robot 'bittle'"),
+        (
+            ["robot=bittle", "controller=cpg_feedback", "controller.contact_gain=0.3"],
+            r"controller\.contact_gain must be 0 on robot 'bittle'",
+        ),
+        (["controller=cpg_feedback", "controller.attitude_gain=nan"], r"controller\.attitude_gain must be a finite"),
         (["controller=cpg_feedback", "controller.imu_rate_hz=-5"], r"controller\.imu_rate_hz must be > 0"),
         (["controller=cpg_feedback", "controller.imu_noise_rad=-1"], r"controller\.imu_noise_rad must be >= 0"),
         (["controller=cpg_feedback", "controller.contact_gain=2"], r"controller\.contact_gain must be between 0 and 1"),
         (["controller=cpg_feedback", "controller.imu_rate_hz=1000"], r"imu_rate_hz must be at most the control rate"),
         (["controller=cpg_feedback", "controller.heading_limit=0"], r"controller\.heading_limit must be in \(0, 1\]"),
+        (["controller=cpg_feedback", "controller.heading_via=tail"], r"controller\.heading_via must be one of knee_"),
     ],
 )
 def test_bad_feedback_settings_are_refused_naming_the_key(overrides, message):

@@ -3,9 +3,10 @@
 name: cpg_feedback
 contact_gain: 0.0        # no foot contact sensors on a Bittle
 contact_window: 0.3
-heading_gain: 6.0        # 1/rad. On the model before the measured servo and board (harness 3) 6-12 held the heading
-                         # to 0.04-0.15 rad; on the measured model it halves the speed (README, "Closed-loop CPG")
-heading_limit: 0.5
+heading_via: knee_offset # the left knees lengthen and the right shorten the legs as the robot turns left
+heading_gain: 1.0        # rad of knee offset per rad of heading: |heading change| <= 0.09 rad in 10 s over 10 seeds
+                         # on the measured Bittle at full speed; 1.5 and more let it oscillate (README)
+heading_limit: 0.1       # rad: at most 6 deg of knee offset (0.1 rad turns the model ~0.9 rad in 10 s)
 attitude_gain: 0.0       # rad/rad
 imu_rate_hz: 50.0        # Hz: the control rate; the stock firmware's 5 Hz stream is slower (README)
 imu_noise_rad: 0.002     # rad

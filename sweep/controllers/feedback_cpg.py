@@ -9,13 +9,16 @@ Equations, per leg i, on top of the paper's (1)-(5) (README, "Closed-loop CPG"):
   (a) at the end of the lifting half (y_i > 0, x_i < 0, y_i < contact_window * sqrt(mu)) while the foot has not
   touched down, or (b) at the end of the support half (y_i <= 0, x_i > 0, |y_i| < contact_window * sqrt(mu))
   while none of the legs it alternates with (k_ij < 0 in the gait's coupling) is on the ground; else 0.
-- **Heading correction** from the IMU yaw ψ (unwrapped, against the heading at the start): the hip amplitude of the
-  left legs is scaled by ``1 + a`` and of the right legs by ``1 - a``, with
-  ``a = clip(heading_gain * (ψ - ψ0), -heading_limit, heading_limit)``: a robot that turned left lengthens its
-  left strides and turns back.
+- **Heading correction** from the IMU yaw ψ (unwrapped, against the heading at the start), with
+  ``a = clip(heading_gain * (ψ - ψ0), -heading_limit, heading_limit)`` and ``heading_via``:
+  ``knee_offset`` (default): each knee's mapping angle moves by ``a * left_i`` (rad): the left legs stand longer,
+  the right shorter, and a robot that turned left turns back (measured: a constant 0.1 rad turns the measured
+  Bittle model by about 0.9 rad in 10 s at no loss of speed, README); ``hip_amplitude``: the hip amplitude of the
+  left legs is scaled by ``1 + a`` and of the right legs by ``1 - a`` (longer strides on the side that lags).
 - **Attitude correction** from roll φ and pitch θ (PyBullet: θ > 0 nose down, φ > 0 right side down): each knee's
   mapping angle moves by ``+attitude_gain * (θ * front_i - φ * left_i)`` (front_i, left_i = +1 or -1): the mapping's
-  knee extends the leg as it grows, so the legs on the low side straighten.
+  knee extends the leg as it grows, so with a gain > 0 the legs on the low side straighten, with a gain < 0 they
+  bend.
 
 The IMU is sampled at ``imu_rate_hz`` (held between samples) with Gaussian noise ``imu_noise_rad`` drawn from the
 trial's seed; contacts only where the robot description has foot sensors (``robot.foot_sensors``). With all three
@@ -54,11 +57,16 @@ class FeedbackCpgConfig:
     name: str = MISSING
     contact_gain: float = MISSING  # 0..1, share of an oscillator's speed removed while it waits at a transition
     contact_window: float = MISSING  # share of sqrt(mu) in |y| at the end of a half-cycle where a leg may wait
-    heading_gain: float = MISSING  # 1/rad: relative left/right hip-amplitude change per rad of heading error
-    heading_limit: float = MISSING  # largest relative amplitude change (0..1)
-    attitude_gain: float = MISSING  # rad of knee offset per rad of roll or pitch
+    heading_via: str = MISSING  # knee_offset | hip_amplitude: what the heading correction moves
+    heading_gain: float = MISSING  # per rad of heading error: rad of knee offset, or relative hip-amplitude change
+    heading_limit: float = MISSING  # largest correction (0..1): rad of knee offset, or relative amplitude change
+    attitude_gain: float = MISSING  # rad of knee offset per rad of roll or pitch; > 0 straightens the low side
     imu_rate_hz: float = MISSING  # Hz, IMU attitude samples (held in between)
     imu_noise_rad: float = MISSING  # rad, standard deviation of the IMU's roll/pitch/yaw noise
+
+
+HEADING_VIA = ("knee_offset", "hip_amplitude")
+"""What the heading correction moves (the module's equations)."""
 
 
 @dataclass(frozen=True)
@@ -71,10 +79,14 @@ class FeedbackCpgSpec:
 def check_feedback_cpg(own: FeedbackCpgConfig, groups: dict[str, Any], control_dt: float) -> FeedbackCpgSpec:
     """The network as for ``controller=cpg``, and the feedback keys; ConfigError naming the key."""
     net = check_cpg(OpenLoopCpgConfig(name="cpg"), groups, control_dt)
-    for key in ("contact_gain", "heading_gain", "attitude_gain", "imu_noise_rad"):
+    for key in ("contact_gain", "heading_gain", "imu_noise_rad"):
         positive(f"controller.{key}", getattr(own, key), allow_zero=True)
+    if not math.isfinite(own.attitude_gain):
+        raise ConfigError(f"controller.attitude_gain must be a finite number (rad/rad), got {own.attitude_gain!r}")
     if own.contact_gain > 1:
         raise ConfigError(f"controller.contact_gain must be between 0 and 1 (1 holds a leg), got {own.contact_gain!r}")
+    if own.heading_via not in HEADING_VIA:
+        raise ConfigError(f"controller.heading_via must be one of {', '.join(HEADING_VIA)}, got {own.heading_via!r}")
     for key in ("contact_window", "heading_limit"):
         value = getattr(own, key)
         if not (math.isfinite(value) and 0 < value <= 1):
@@ -143,14 +155,17 @@ class FeedbackCpg(OpenLoopCpg):
             self._steps = due
         if g.contact_gain > 0:
             self.rate = 1.0 - g.contact_gain * self._hold(sensed.feet)
-        if g.heading_gain > 0 or g.attitude_gain > 0:
+        if g.heading_gain > 0 or g.attitude_gain != 0:
             self._sample_imu(sensed)
         ox, oy = self.net.outputs(self.x, self.y, t)
         hip, knee = cpg.joint_angles(ox, oy, self.spec.mapping)
         if g.heading_gain > 0 and self._yaw0 is not None:
             a = float(np.clip(g.heading_gain * (self._imu[2] - self._yaw0), -g.heading_limit, g.heading_limit))
-            hip = self.spec.mapping.hip_base + (hip - self.spec.mapping.hip_base) * (1.0 + a * LEFT)
-        if g.attitude_gain > 0 and self._yaw0 is not None:
+            if g.heading_via == "knee_offset":
+                knee = knee + a * LEFT
+            else:
+                hip = self.spec.mapping.hip_base + (hip - self.spec.mapping.hip_base) * (1.0 + a * LEFT)
+        if g.attitude_gain != 0 and self._yaw0 is not None:
             roll, pitch = self._imu[0], self._imu[1]
             knee = knee + g.attitude_gain * (pitch * FRONT - roll * LEFT)
         return np.concatenate(self.conversion.model_angles(hip, knee))
