@@ -24,6 +24,10 @@ NOT_IN_KEYS = ("trial.record", "robot.firmware", "robot.body_length.definition",
 controller may sense: a controller that uses a sensor says so in its own keys)."""
 
 
+READ_BY_CONTROLLER = {"skill": ("hip_sign", "knee_sign", "hip_offset_deg", "knee_offset_deg", "legs")}
+"""Parts of ``robot.firmware`` (in NOT_IN_KEYS) that a controller reads, by ``controller.name``: controller=skill
+maps Petoi's frames through the firmware's joint map, so for it they decide the simulation and are in the keys."""
+
 ABSENT_IF_NULL = ("robot.board",)
 """Keys added after results existed whose null means what their absence meant (no firmware board): hashed as
 absent when null, so the keys and seeds of older configs (the Laikago's) stay as they were."""
@@ -52,6 +56,9 @@ def config_hash(data: Any, length: int = 16) -> str:
 def physical_config(trial_cfg: dict[str, Any]) -> dict[str, Any]:
     """The trial config without NOT_IN_KEYS: what decides the simulation."""
     out = {g: dict(v) if isinstance(v, dict) else v for g, v in trial_cfg.items()}
+    controller, robot = out.get("controller"), out.get("robot")
+    read = READ_BY_CONTROLLER.get(controller.get("name", "") if isinstance(controller, dict) else "", ())
+    firmware = robot.get("firmware") if isinstance(robot, dict) else None
     for dotted in NOT_IN_KEYS:
         group, _, rest = dotted.partition(".")
         node = out.get(group)
@@ -64,6 +71,8 @@ def physical_config(trial_cfg: dict[str, Any]) -> dict[str, Any]:
             node = node[part]
         if isinstance(node, dict):
             node.pop(leaf, None)
+    if read and isinstance(firmware, dict):
+        out["robot"]["firmware"] = {k: firmware[k] for k in read if k in firmware}
     for dotted in ABSENT_IF_NULL:
         group, _, leaf = dotted.partition(".")
         node = out.get(group)

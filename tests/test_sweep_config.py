@@ -99,6 +99,16 @@ def test_bittle_firmware_notes_do_not_change_the_keys():
     assert cell_key(base) == cell_key(changed)
 
 
+def test_the_firmware_joint_map_is_in_the_keys_only_of_a_controller_that_reads_it():
+    def key(*overrides):
+        return cell_key(trial_config(compose_config(["robot=bittle", "grid=none", *overrides])))
+
+    skill = ["controller=skill"]
+    assert key(*skill) != key(*skill, "robot.firmware.hip_offset_deg=2")  # the skill's frames move by 2 deg
+    assert key(*skill) == key(*skill, "robot.firmware.source=edited")  # a note
+    assert key() == key("robot.firmware.hip_offset_deg=2")  # the CPG never reads the firmware's map
+
+
 def test_the_model_file_is_part_of_the_trial_key(tmp_path):
     import shutil
 
