@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from contextlib import contextmanager
 from pathlib import Path
 
 import yaml
@@ -13,7 +14,7 @@ import cpg
 from sweep import compose_config
 from sweep.compose import CONF_DIR, gait_coupling
 
-__all__ = ["FAST_LINK", "gait_coupling", "resolved_config", "same_row", "table1", "table1_mapping"]
+__all__ = ["FAST_LINK", "gait_coupling", "local_cluster", "resolved_config", "same_row", "table1", "table1_mapping"]
 
 
 def table1(**changes) -> cpg.HopfParams:
@@ -41,6 +42,29 @@ def same_row(a: dict, b: dict, ignore: tuple[str, ...] = ("wall_s",)) -> bool:
         if x != y:
             return False
     return True
+
+
+@contextmanager
+def local_cluster(n_workers: int = 2):
+    """A Dask cluster on loopback, one thread a worker, whose nannies restart killed workers for good, as
+    ``dask worker`` nannies do (a LocalCluster otherwise closes a nanny whose worker is still down
+    ``distributed.deploy.lost-worker-timeout`` after a death)."""
+    import dask
+    import distributed
+
+    with dask.config.set({"distributed.deploy.lost-worker-timeout": "1h"}):
+        cluster = distributed.LocalCluster(
+            n_workers=n_workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            worker_dashboard_address=None,
+        )
+        try:
+            yield cluster
+        finally:
+            cluster.close()
 
 
 def resolved_config(path: Path, overrides, run_keys: bool = True) -> Path:

@@ -14,6 +14,7 @@ import pandas as pd
 import psutil
 import pytest
 import yaml
+from support import local_cluster
 
 from sweep.errors import ConfigError
 from sweep.row import empty_row
@@ -67,19 +68,9 @@ def run_copy(tiny_run, tmp_path) -> Path:
 # ---------------------------------------------------------------- 1. Dask: every worker killed, or none yet
 @pytest.fixture(params=[2])
 def cluster(request):
-    distributed = pytest.importorskip("distributed")
-    c = distributed.LocalCluster(
-        n_workers=request.param,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-        worker_dashboard_address=None,
-    )
-    try:
+    pytest.importorskip("distributed")
+    with local_cluster(request.param) as c:
         yield c
-    finally:
-        c.close()
 
 
 def kill_every_worker(cluster) -> None:

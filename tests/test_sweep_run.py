@@ -10,6 +10,7 @@ from pathlib import Path
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
+from support import local_cluster
 
 from sweep.app import update_latest
 from sweep.metrics import METRIC_COLUMNS
@@ -155,26 +156,9 @@ def test_update_latest_points_at_the_newest_run(tmp_path):
 # --------------------------------------------------------------------------------------------------- Dask
 @pytest.fixture(scope="module")
 def dask_address():
-    """A two-worker cluster whose nannies restart killed workers for good, as ``dask worker`` nannies do.
-
-    (A LocalCluster otherwise closes a nanny whose worker is still down ``lost-worker-timeout`` after a death.)
-    """
-    distributed = pytest.importorskip("distributed")
-    import dask
-
-    with dask.config.set({"distributed.deploy.lost-worker-timeout": "1h"}):
-        cluster = distributed.LocalCluster(
-            n_workers=2,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-            worker_dashboard_address=None,
-        )
-        try:
-            yield cluster.scheduler_address
-        finally:
-            cluster.close()
+    pytest.importorskip("distributed")
+    with local_cluster(2) as cluster:
+        yield cluster.scheduler_address
 
 
 def test_dask_cluster_gives_the_same_results_as_loky(tmp_path, dask_address):
