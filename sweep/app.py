@@ -128,7 +128,8 @@ def provenance() -> dict[str, object]:
     return {"harness_version": HARNESS_VERSION, "project_version": project_version, "git_commit": commit}
 
 
-def _progress(total: int, enabled: bool):
+def progress_bar(total: int, enabled: bool):
+    """The trials' progress bar on stderr (a context manager: it closes on the way out, however the run ends)."""
     from tqdm import tqdm
 
     return tqdm(total=total, unit="trial", disable=not enabled, dynamic_ncols=True, file=sys.stderr)
@@ -260,10 +261,9 @@ def run_sweep(
         done = store.done_keys(retry_errors=bool(cfg.retry_errors))
         todo = [t for t in plan.tasks if t.key not in done]
         retried = sum(t.key in stored for t in todo)
-        bar = _progress(len(todo), bool(cfg.progress))
         by_key = {t.key: t for t in todo}
         wall0 = time.perf_counter()
-        try:
+        with progress_bar(len(todo), bool(cfg.progress)) as bar:
             runner = TrialRunner.for_sweep(cfg, client, say=tell)
             for row in runner.run(todo):
                 task = by_key[row["trial_key"]]
@@ -271,8 +271,6 @@ def run_sweep(
                 cols, _ = plan.columns[cell.key]
                 store.append([stored_row(row, cell, task, cols, prov)])
                 tally(stats, row, bar)
-        finally:
-            bar.close()
         wall = time.perf_counter() - wall0
         results = store.compact()
     update_latest(run_dir)

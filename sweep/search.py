@@ -568,7 +568,7 @@ def run_search(
     ``until`` (the benchmark's): no batch is asked after one in which a stable point's told value satisfies it.
     """
     from .app import SweepPlan as Plan
-    from .app import _progress, check_run_keys, open_store, provenance, stability_limits, summarize, update_latest
+    from .app import check_run_keys, open_store, progress_bar, provenance, stability_limits, summarize, update_latest
     from .runner import TrialRunner, backend
     from .sim import World, model_fingerprint
     from .store import run_lock
@@ -614,7 +614,6 @@ def run_search(
         in_flight = [t for t in trials if t.state == TrialState.RUNNING]
         dists = {p.key: p.distribution() for p in settings.params}
         n_todo = max(0, settings.budget - finished)
-        bar = _progress(n_todo * settings.seeds, bool(cfg.progress))
         wall0 = time.perf_counter()
         stranded = False
 
@@ -653,7 +652,7 @@ def run_search(
             progress.history.append((p.number, out.value, out.result))
             p.told = True
 
-        try:
+        with progress_bar(n_todo * settings.seeds, bool(cfg.progress)) as bar:
             runner = TrialRunner.for_sweep(cfg, client, say=tell)
             while finished < settings.budget and not stranded:
                 if in_flight:  # the points a stop left in flight: completed first, none asked again
@@ -703,8 +702,6 @@ def run_search(
                 points.update({p.number: p for p in batch})
                 if until is not None and any(until(v) for n, v, r in progress.history if r == "stable"):
                     break
-        finally:
-            bar.close()
         wall = time.perf_counter() - wall0
         results = store.compact()
     update_latest(run_dir)
