@@ -67,6 +67,12 @@ def write_best(run: Run, limits: StabilityConfig, objective: str = "speed") -> t
     return path, choice
 
 
+def controller_line(controller: dict) -> str:
+    """Which controller ran, with its own keys (a closed-loop CPG's gains): ``controller cpg_feedback (...)``."""
+    keys = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in controller.items() if k != "name")
+    return f"controller {controller['name']}" + (f" ({keys})" if keys else "")
+
+
 def report(choice: Choice, run: Run, path: Path) -> str:
     df = run.results
     first = df.iloc[0]
@@ -82,6 +88,7 @@ def report(choice: Choice, run: Run, path: Path) -> str:
         + ("" if choice.objective == "speed" else f", by the {choice.objective} objective"),
         f"speed      {choice.speed_bls:.3f} BL/s = {choice.speed_mps:.3f} m/s, {choice.distance_m:.2f} m "
         f"(mean of {choice.seeds} seed(s), {up}), simulated {first['robot']}",
+        controller_line(OmegaConf.to_container(OmegaConf.load(path).controller, resolve=True)),
         f"BL         {bl}",
         f"paper      {PAPER_SIM_BLS} BL/s on a simulated Laikago (the paper does not say which length BL is), "
         f"{PAPER_PHYSICAL_BLS} BL/s on the real Bittle",

@@ -141,6 +141,7 @@ def test_best_yaml_round_trips_to_the_same_trials_and_metrics(run_dir, tmp_path,
     assert best.main([str(run_dir), "--lateral-max-frac", "10", "--yaw-max", "3"]) == 0
     out = capsys.readouterr().out
     assert "1.94 BL/s" in out and "0.68 BL/s" in out and "BL/s =" in out and "BL         " in out
+    assert "\ncontroller cpg\n" in out  # which controller ran (the open-loop CPG: no keys of its own)
     best_yaml = run_dir / "best.yaml"
     cfg = OmegaConf.load(best_yaml)
     assert cfg.grid.name == "none"
