@@ -164,7 +164,7 @@ def title_for(run: Run, gait: str, metric: str) -> str:
     )
     seeds = int(df.groupby("cell_key")["trial_key"].count().max())
     return (
-        f"{gait} on {first['robot']}: mean {metric} over {seeds} seed(s), "
+        f"{gait} on {first['robot']}, controller {first['controller']}: mean {metric} over {seeds} seed(s), "
         f"{first['trial.duration_s']:g} s trials; red x = a seed fell, 'up k/n' = seeds that stayed up\n"
         f"BL = {first['robot.body_length.definition']} = {first['body_length_m']:.3f} m\n{fixed}"
     )

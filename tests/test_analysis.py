@@ -134,6 +134,7 @@ def test_heatmap_command_writes_png_and_csv(run_dir, capsys):
     img = imread(png)
     assert img.shape[0] > 200 and np.var(img[..., :3]) > 0.001
     assert len(pd.read_csv(csv)) == 2
+    assert "controller cpg:" in heatmap.title_for(load_run(run_dir), "trot", "speed_bls")  # which controller ran
 
 
 @pytest.mark.slow
