@@ -8,8 +8,8 @@ without bound (every row of a failure says its kind, :data:`sweep.row.ERROR_KIND
   (at most a few), and the rest in parallel again. A trial that breaks its worker when alone becomes an
   ``infrastructure`` error row. loky workers exit within a second of the sweep's process dying (even by SIGKILL).
 - on Dask, trials are the client's futures, at most one per worker thread in flight: the scheduler moves the
-  trials of a lost worker to another (a trial that kills three workers is ``KilledWorker``; one that did so
-  among others is run again alone at the end, as on loky), a trial not back
+  trials of a lost worker to another (a trial that kills three workers is ``KilledWorker``, and is run again
+  alone at the end, as on loky: it may only have shared a worker with a killer), a trial not back
   after ``trial_timeout_s`` is cancelled, and with no worker left the runner says so every
   :data:`SAY_EVERY_S` and, after ``trial_timeout_s`` without one, ends the unfinished trials as error rows
   (or, with ``wait_for_workers``, waits for one). joblib's own Dask backend would wait for a worker forever.
@@ -70,8 +70,10 @@ SAY_EVERY_S = 5.0
 """s between two lines saying that no Dask worker is connected (the longest the sweep stays silent then)."""
 POLL_S = 1.0
 """s between two looks at the Dask cluster (worker count, finished futures, deadlines)."""
+SETTLE_MIN_S = 2.0
+"""s the suspects' pass waits at least after it ended a trial (a cancelled copy of it may still start)."""
 SETTLE_S = 10.0
-"""s the suspects' pass waits, after a trial killed its worker, for the nannies to bring the workers back."""
+"""s the suspects' pass waits at most, after it ended a trial, for the nannies to bring the workers back."""
 PARENT_CHECK_S = 1.0
 """s between two checks, in a loky worker, that the sweep's process is still its parent."""
 
@@ -284,29 +286,47 @@ class TrialRunner:
             self.lost_workers += 1
             return lost_row(task, f"{type(exc).__name__} ({reason})")
 
-    def _threads(self) -> int:
-        """Worker threads of the Dask cluster now; 0 if it has none or its scheduler does not answer."""
+    def _workers(self) -> dict[str, int]:
+        """The Dask cluster's workers now and their threads; none if its scheduler does not answer."""
         try:
-            return int(sum(self.client.nthreads(callback_timeout=POLL_S * 5).values()))
+            return {str(k): int(v) for k, v in self.client.nthreads(callback_timeout=POLL_S * 5).items()}
         except Exception:  # noqa: BLE001 - a scheduler that does not answer is a cluster without workers
-            return 0
+            return {}
+
+    def _host_of(self, key: str) -> str | None:
+        """The worker that the scheduler has the task ``key`` on now, if any."""
+        try:
+            processing = self.client.processing()
+        except Exception:  # noqa: BLE001 - not known this time; the next look may say
+            return None
+        return next((str(w) for w, keys in processing.items() if key in keys), None)
 
     def _dask(self, tasks: list[Task], lost: tuple[type[BaseException], ...]) -> Iterator[dict]:
         """Tasks as futures of the client, at most one per worker thread in flight; see the module's docstring.
 
-        A trial that the scheduler gives up on (``KilledWorker``) while others were in flight may only have
-        shared a worker with the trial that killed it: such suspects are run again at the end, one at a time on
-        the cluster, and only a trial that kills its workers when alone becomes an error row.
+        A trial that the scheduler gives up on (``KilledWorker``) may only have shared a worker with the trial
+        that killed it: such suspects are run again at the end, one at a time on the cluster, and only a trial
+        that kills its worker when alone becomes an error row.
         """
         suspects: list[Task] = []
+        stranded = self.stranded
         yield from self._dask_pass(tasks, lost, suspects)
+        if self.stranded > stranded:  # the cluster had no worker for trial_timeout_s: not a second wait
+            for task in suspects:
+                yield lost_row(task, "no Dask worker was left to rerun it alone", what="not run")
+            self.stranded += len(suspects)
+            return
         yield from self._dask_pass(suspects, lost, None)
 
     def _dask_pass(
         self, tasks: list[Task], lost: tuple[type[BaseException], ...], suspects: list[Task] | None
     ) -> Iterator[dict]:
-        """One pass over ``tasks``: with a ``suspects`` list, trials killed among others go there, not to a row;
-        without one (the suspects' pass), one trial at a time, and a worker lost while it runs ends it."""
+        """One pass over ``tasks``: with a ``suspects`` list, trials the scheduler gave up on go there, not to a row.
+
+        Without one (the suspects' pass): one trial at a time; when the worker that ran it leaves while others stay,
+        the trial killed it (an error row), and the next waits SETTLE_MIN_S, then until the workers are back (at
+        most SETTLE_S), for a cancelled copy that may still run. One client on the cluster is assumed there.
+        """
         from distributed import wait
         from distributed.scheduler import KilledWorker
 
@@ -315,19 +335,23 @@ class TrialRunner:
         idle_since: float | None = None
         said = -math.inf
         last = time.monotonic()
-        before = peak = 0  # worker threads at the previous look, and the most seen
-        settled = -math.inf  # the suspects' pass: no new trial before this time unless the threads are back
+        peak = 0  # the most worker threads seen
+        host: str | None = None  # the suspects' pass: the worker that runs the trial in flight
+        ended = -math.inf  # the suspects' pass: when a trial was last ended by us (killed its worker, timed out)
         try:
             while pending or running:
-                threads = self._threads()
-                if suspects is None and running and threads < before:  # alone on the cluster: it killed the worker
+                workers = self._workers()
+                threads = sum(workers.values())
+                if suspects is None and running:
                     ((fut, (task, _)),) = running.items()
-                    fut.cancel()
-                    running = {}
-                    self.lost_workers += 1
-                    yield lost_row(task, "its worker died while it ran alone on the cluster (rerun of a KilledWorker)")
-                    settled = time.monotonic() + SETTLE_S  # its rescheduled copy may still kill another worker
-                before, peak = threads, max(peak, threads)
+                    if host is not None and host not in workers and workers:  # alone on the cluster: it killed it
+                        fut.cancel()
+                        running, host, ended = {}, None, time.monotonic()
+                        self.lost_workers += 1
+                        yield lost_row(task, "its worker died while it ran alone on the cluster (a KilledWorker rerun)")
+                    else:
+                        host = self._host_of(fut.key) or host
+                peak = max(peak, threads)
                 now = time.monotonic()
                 if threads == 0:
                     idle_since = now if idle_since is None else idle_since
@@ -362,7 +386,7 @@ class TrialRunner:
                     idle_since, said = None, -math.inf
                 last = now
                 room = threads if suspects is not None else min(threads, 1)
-                if suspects is None and threads < peak and now < settled:
+                if suspects is None and (now < ended + SETTLE_MIN_S or (threads < peak and now < ended + SETTLE_S)):
                     room = 0
                 while pending and len(running) < room:
                     task = pending.pop()
@@ -381,6 +405,7 @@ class TrialRunner:
                 for fut in finished:
                     task, deadline = running.pop(fut)
                     if suspects is not None and _killed(fut, KilledWorker):
+                        self.lost_workers += 1
                         suspects.append(task)
                         continue
                     row = self._dask_row(fut, task, lost)
@@ -393,6 +418,7 @@ class TrialRunner:
                     if now > deadline:
                         del running[fut]
                         fut.cancel()
+                        host, ended = None, now
                         self.lost_workers += 1
                         yield lost_row(
                             task, f"TimeoutError: not back after trial_timeout_s={self.timeout_s:g} s", what="timeout"

@@ -184,8 +184,9 @@ def test_a_trial_that_kills_its_dask_worker_becomes_an_error_row_without_hanging
     )
     df = load_results(run)
     assert len(df) == 8
-    assert (df[df["trial.fault"] == "exit"]["status"] == "error").all()
-    assert (df[df["trial.fault"] == "none"]["status"] != "error").all()
+    killers = df[df["trial.fault"] == "exit"]
+    assert (killers["status"] == "error").all() and (killers["error_kind"] == "infrastructure").all()
+    assert (df[df["trial.fault"] == "none"]["status"] != "error").all()  # none blamed for sharing a worker
     assert time.time() - t0 < 800
 
 
