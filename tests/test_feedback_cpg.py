@@ -7,7 +7,13 @@ from support import same_row
 from sweep import ConfigError, compose_config, run_trial, simulate, trial_spec
 
 WALK = ["grid=none", "cpg.omega_stance=3.5", "cpg.omega_swing=3.0", "trial.duration_s=3"]
-OFF = ["controller.contact_gain=0", "controller.heading_gain=0", "controller.attitude_gain=0"]
+OFF = [
+    "controller.contact_gain=0",
+    "controller.heading_gain=0",
+    "controller.attitude_gain=0",
+    "controller.roll_rate_gain=0",
+    "controller.pitch_rate_gain=0",
+]
 
 
 def test_with_every_gain_at_zero_it_is_the_open_loop_cpg_bit_for_bit():
@@ -17,7 +23,7 @@ def test_with_every_gain_at_zero_it_is_the_open_loop_cpg_bit_for_bit():
 
 
 def test_contact_feedback_holds_legs_and_raises_the_laikagos_duty_factor():
-    hold = ["controller.contact_gain=1", "controller.contact_window=0.3", "controller.heading_gain=0"]
+    hold = [*OFF, "controller.contact_gain=1", "controller.contact_window=0.3"]  # contact feedback alone
     cfg = compose_config([*WALK, "controller=cpg_feedback", *hold, "trial.record=true"])
     row, rec = simulate(trial_spec(cfg), 7)
     open_loop = run_trial(compose_config(WALK), 7)
@@ -47,6 +53,8 @@ def test_the_imu_heading_loop_walks_the_measured_bittle_straight_at_full_speed()
             r"controller\.contact_gain must be 0 on robot 'bittle'",
         ),
         (["controller=cpg_feedback", "controller.attitude_gain=nan"], r"controller\.attitude_gain must be a finite"),
+        (["controller=cpg_feedback", "controller.roll_rate_gain=inf"], r"controller\.roll_rate_gain must be a finite"),
+        (["controller=cpg_feedback", "controller.attitude_limit=0"], r"controller\.attitude_limit must be > 0"),
         (["controller=cpg_feedback", "controller.imu_rate_hz=-5"], r"controller\.imu_rate_hz must be > 0"),
         (["controller=cpg_feedback", "controller.imu_noise_rad=-1"], r"controller\.imu_noise_rad must be >= 0"),
         (["controller=cpg_feedback", "controller.contact_gain=2"], r"controller\.contact_gain must be between 0 and 1"),

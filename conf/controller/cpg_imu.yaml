@@ -8,5 +8,8 @@ heading_gain: 1.0        # rad of knee offset per rad of heading: |heading chang
                          # on the measured Bittle at full speed; 1.5 and more let it oscillate (README)
 heading_limit: 0.1       # rad: at most 6 deg of knee offset (0.1 rad turns the model ~0.9 rad in 10 s)
 attitude_gain: 0.0       # rad/rad
+roll_rate_gain: 0.0      # s (see controller=cpg_feedback); the Bittle model survives the suite's pushes without it
+pitch_rate_gain: 0.0     # s
+attitude_limit: 0.2      # rad
 imu_rate_hz: 50.0        # Hz: the control rate; the stock firmware's 5 Hz stream is slower (README)
 imu_noise_rad: 0.002     # rad

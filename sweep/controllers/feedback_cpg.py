@@ -18,7 +18,11 @@ Equations, per leg i, on top of the paper's (1)-(5) (README, "Closed-loop CPG"):
 - **Attitude correction** from roll φ and pitch θ (PyBullet: θ > 0 nose down, φ > 0 right side down): each knee's
   mapping angle moves by ``+attitude_gain * (θ * front_i - φ * left_i)`` (front_i, left_i = +1 or -1): the mapping's
   knee extends the leg as it grows, so with a gain > 0 the legs on the low side straighten, with a gain < 0 they
-  bend.
+  bend. The same form on the attitude's rates damps a roll or pitch as it starts: ``+roll_rate_gain * (-φ' * left_i)
+  + pitch_rate_gain * θ' * front_i`` (s; φ', θ' in rad/s: the difference of two IMU samples over their interval),
+  the legs on the side that is going down extend. The whole attitude correction is clipped to
+  ``±attitude_limit`` rad a knee. (Roll rate 0.15 s: the Laikago's fast trot survives the robustness suite's
+  pushes in 53 of 60 trials, open loop 42; README.)
 
 The IMU is sampled at ``imu_rate_hz`` (held between samples) with Gaussian noise ``imu_noise_rad`` drawn from the
 trial's seed; contacts only where the robot description has foot sensors (``robot.foot_sensors``). With all three
@@ -61,6 +65,9 @@ class FeedbackCpgConfig:
     heading_gain: float = MISSING  # per rad of heading error: rad of knee offset, or relative hip-amplitude change
     heading_limit: float = MISSING  # largest correction (0..1): rad of knee offset, or relative amplitude change
     attitude_gain: float = MISSING  # rad of knee offset per rad of roll or pitch; > 0 straightens the low side
+    roll_rate_gain: float = MISSING  # s: rad of knee offset per rad/s of roll rate; > 0 extends the falling side
+    pitch_rate_gain: float = MISSING  # s: rad of knee offset per rad/s of pitch rate; > 0 extends the falling end
+    attitude_limit: float = MISSING  # rad: the largest attitude correction of a knee (angle and rate terms)
     imu_rate_hz: float = MISSING  # Hz, IMU attitude samples (held in between)
     imu_noise_rad: float = MISSING  # rad, standard deviation of the IMU's roll/pitch/yaw noise
 
@@ -81,8 +88,10 @@ def check_feedback_cpg(own: FeedbackCpgConfig, groups: dict[str, Any], control_d
     net = check_cpg(OpenLoopCpgConfig(name="cpg"), groups, control_dt)
     for key in ("contact_gain", "heading_gain", "imu_noise_rad"):
         positive(f"controller.{key}", getattr(own, key), allow_zero=True)
-    if not math.isfinite(own.attitude_gain):
-        raise ConfigError(f"controller.attitude_gain must be a finite number (rad/rad), got {own.attitude_gain!r}")
+    for key, unit in (("attitude_gain", "rad/rad"), ("roll_rate_gain", "s"), ("pitch_rate_gain", "s")):
+        if not math.isfinite(getattr(own, key)):
+            raise ConfigError(f"controller.{key} must be a finite number ({unit}), got {getattr(own, key)!r}")
+    positive("controller.attitude_limit", own.attitude_limit)
     if own.contact_gain > 1:
         raise ConfigError(f"controller.contact_gain must be between 0 and 1 (1 holds a leg), got {own.contact_gain!r}")
     if own.heading_via not in HEADING_VIA:
@@ -119,21 +128,26 @@ class FeedbackCpg(OpenLoopCpg):
         self.rng = np.random.default_rng([int(seed), SENSOR_STREAM])
         self._imu_t = -math.inf
         self._imu = np.zeros(3)  # roll, pitch, yaw as last sampled (yaw unwrapped)
+        self._imu_rate = np.zeros(3)  # rad/s, between the last two samples (0 until there are two)
         self._yaw0: float | None = None
         self.rate = np.ones(4)
 
     def _sample_imu(self, sensed: Sensed) -> None:
-        """Roll, pitch and unwrapped yaw at the IMU's rate, with its noise; held between samples."""
+        """Roll, pitch and unwrapped yaw at the IMU's rate, with its noise, and their rates from the last two
+        samples; held between samples."""
         if sensed.t_s + 1e-9 < self._imu_t + self.imu_period_s or not math.isfinite(sensed.rpy_rad[0]):
             return
-        self._imu_t = sensed.t_s
+        previous_t, self._imu_t = self._imu_t, sensed.t_s
         noise = self.rng.normal(0.0, self.gains.imu_noise_rad, 3) if self.gains.imu_noise_rad > 0 else np.zeros(3)
         roll, pitch, yaw = (np.asarray(sensed.rpy_rad, dtype=float) + noise).tolist()
         if self._yaw0 is None:
             self._yaw0, unwrapped = yaw, yaw
+            sample = np.array([roll, pitch, unwrapped])
         else:
             unwrapped = self._imu[2] + math.remainder(yaw - self._imu[2], 2 * math.pi)
-        self._imu = np.array([roll, pitch, unwrapped])
+            sample = np.array([roll, pitch, unwrapped])
+            self._imu_rate = (sample - self._imu) / (sensed.t_s - previous_t)
+        self._imu = sample
 
     def _hold(self, feet: tuple[bool, ...]) -> np.ndarray:
         """Which oscillators wait at a transition for their event (contact feedback)."""
@@ -155,7 +169,8 @@ class FeedbackCpg(OpenLoopCpg):
             self._steps = due
         if g.contact_gain > 0:
             self.rate = 1.0 - g.contact_gain * self._hold(sensed.feet)
-        if g.heading_gain > 0 or g.attitude_gain != 0:
+        attitude = g.attitude_gain != 0 or g.roll_rate_gain != 0 or g.pitch_rate_gain != 0
+        if g.heading_gain > 0 or attitude:
             self._sample_imu(sensed)
         ox, oy = self.net.outputs(self.x, self.y, t)
         hip, knee = cpg.joint_angles(ox, oy, self.spec.mapping)
@@ -165,9 +180,14 @@ class FeedbackCpg(OpenLoopCpg):
                 knee = knee + a * LEFT
             else:
                 hip = self.spec.mapping.hip_base + (hip - self.spec.mapping.hip_base) * (1.0 + a * LEFT)
-        if g.attitude_gain != 0 and self._yaw0 is not None:
-            roll, pitch = self._imu[0], self._imu[1]
-            knee = knee + g.attitude_gain * (pitch * FRONT - roll * LEFT)
+        if attitude and self._yaw0 is not None:
+            (roll, pitch, _), (roll_rate, pitch_rate, _) = self._imu, self._imu_rate
+            correction = (
+                g.attitude_gain * (pitch * FRONT - roll * LEFT)
+                - g.roll_rate_gain * roll_rate * LEFT
+                + g.pitch_rate_gain * pitch_rate * FRONT
+            )
+            knee = knee + np.clip(correction, -g.attitude_limit, g.attitude_limit)
         return np.concatenate(self.conversion.model_angles(hip, knee))
 
     def state(self) -> dict[str, np.ndarray]:
