@@ -63,6 +63,7 @@ class FeedbackCpgConfig:
     contact_window: float = MISSING  # share of sqrt(mu) in |y| at the end of a half-cycle where a leg may wait
     heading_via: str = MISSING  # knee_offset | hip_amplitude: what the heading correction moves
     heading_gain: float = MISSING  # per rad of heading error: rad of knee offset, or relative hip-amplitude change
+    # (signed: a robot that turns the other way for the same offset needs it negative)
     heading_limit: float = MISSING  # largest correction (0..1): rad of knee offset, or relative amplitude change
     attitude_gain: float = MISSING  # rad of knee offset per rad of roll or pitch; > 0 straightens the low side
     roll_rate_gain: float = MISSING  # s: rad of knee offset per rad/s of roll rate; > 0 extends the falling side
@@ -86,9 +87,14 @@ class FeedbackCpgSpec:
 def check_feedback_cpg(own: FeedbackCpgConfig, groups: dict[str, Any], control_dt: float) -> FeedbackCpgSpec:
     """The network as for ``controller=cpg``, and the feedback keys; ConfigError naming the key."""
     net = check_cpg(OpenLoopCpgConfig(name="cpg"), groups, control_dt)
-    for key in ("contact_gain", "heading_gain", "imu_noise_rad"):
+    for key in ("contact_gain", "imu_noise_rad"):
         positive(f"controller.{key}", getattr(own, key), allow_zero=True)
-    for key, unit in (("attitude_gain", "rad/rad"), ("roll_rate_gain", "s"), ("pitch_rate_gain", "s")):
+    for key, unit in (
+        ("heading_gain", "per rad"),
+        ("attitude_gain", "rad/rad"),
+        ("roll_rate_gain", "s"),
+        ("pitch_rate_gain", "s"),
+    ):
         if not math.isfinite(getattr(own, key)):
             raise ConfigError(f"controller.{key} must be a finite number ({unit}), got {getattr(own, key)!r}")
     positive("controller.attitude_limit", own.attitude_limit)
@@ -170,11 +176,11 @@ class FeedbackCpg(OpenLoopCpg):
         if g.contact_gain > 0:
             self.rate = 1.0 - g.contact_gain * self._hold(sensed.feet)
         attitude = g.attitude_gain != 0 or g.roll_rate_gain != 0 or g.pitch_rate_gain != 0
-        if g.heading_gain > 0 or attitude:
+        if g.heading_gain != 0 or attitude:
             self._sample_imu(sensed)
         ox, oy = self.net.outputs(self.x, self.y, t)
         hip, knee = cpg.joint_angles(ox, oy, self.spec.mapping)
-        if g.heading_gain > 0 and self._yaw0 is not None:
+        if g.heading_gain != 0 and self._yaw0 is not None:
             a = float(np.clip(g.heading_gain * (self._imu[2] - self._yaw0), -g.heading_limit, g.heading_limit))
             if g.heading_via == "knee_offset":
                 knee = knee + a * LEFT
