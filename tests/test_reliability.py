@@ -151,12 +151,24 @@ def test_with_wait_for_workers_a_dask_sweep_waits_saying_so_and_goes_on_when_a_w
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(9)  # three times the timeout: it must wait, not end
-    assert proc.poll() is None
+    lines: list[str] = []
+
+    def read_stderr() -> None:
+        for line in iter(proc.stderr.readline, ""):
+            lines.append(line)
+
+    reader = threading.Thread(target=read_stderr, daemon=True)
+    reader.start()
+    deadline = time.monotonic() + 90  # the sweep's start-up (imports, compose) takes seconds on a loaded machine
+    while sum("waiting for a Dask worker" in line for line in lines) < 2 and time.monotonic() < deadline:
+        time.sleep(0.2)
+    # said twice, SAY_EVERY_S apart: it has waited past trial_timeout_s (3 s) without ending
+    assert sum("waiting for a Dask worker" in line for line in lines) >= 2 and proc.poll() is None, "".join(lines)
     cluster.scale(1)
-    out, err = proc.communicate(timeout=60)
-    assert proc.returncode == 0, out + err
-    assert err.count("waiting for a Dask worker") >= 2, err
+    out = proc.stdout.read()
+    proc.wait(timeout=60)
+    reader.join(timeout=10)
+    assert proc.returncode == 0, out + "".join(lines)
     assert (load_results(tmp_path / "run")["status"] != "error").all()
 
 
