@@ -4,6 +4,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import signal
+import subprocess
+import sys
+import time
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -14,7 +19,17 @@ import cpg
 from sweep import compose_config
 from sweep.compose import CONF_DIR, gait_coupling
 
-__all__ = ["FAST_LINK", "gait_coupling", "local_cluster", "resolved_config", "same_row", "table1", "table1_mapping"]
+__all__ = [
+    "FAST_LINK",
+    "gait_coupling",
+    "local_cluster",
+    "resolved_config",
+    "same_row",
+    "sigkill_sweep_after",
+    "table1",
+    "table1_mapping",
+    "wait_for_parts",
+]
 
 
 def table1(**changes) -> cpg.HopfParams:
@@ -65,6 +80,26 @@ def local_cluster(n_workers: int = 2):
             yield cluster
         finally:
             cluster.close()
+
+
+def wait_for_parts(run: Path, n: int, timeout_s: float) -> None:
+    """Until the run directory holds ``n`` stored trial parts, or ``timeout_s`` has passed (the caller checks)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and len(list((run / "results").glob("part-*.parquet"))) < n:
+        time.sleep(0.05)
+
+
+def sigkill_sweep_after(run: Path, args, n: int, timeout_s: float) -> None:
+    """``python -m sweep *args`` into ``run``, SIGKILLed (its whole process group) once ``n`` trials are stored."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "sweep", *args, f"hydra.run.dir={run}"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    wait_for_parts(run, n, timeout_s)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
 
 
 def resolved_config(path: Path, overrides, run_keys: bool = True) -> Path:

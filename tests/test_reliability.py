@@ -14,7 +14,7 @@ import pandas as pd
 import psutil
 import pytest
 import yaml
-from support import local_cluster
+from support import local_cluster, wait_for_parts
 
 from sweep.errors import ConfigError
 from sweep.row import empty_row
@@ -100,9 +100,7 @@ def test_a_dask_sweep_whose_workers_are_all_killed_ends_within_the_timeout_and_r
         stderr=subprocess.PIPE,
         text=True,
     )
-    deadline = time.time() + 60
-    while time.time() < deadline and len(list((run / "results").glob("part-*.parquet"))) < 2:
-        time.sleep(0.05)
+    wait_for_parts(run, 2, 60)
     kill_every_worker(cluster)
     killed = time.time()
     out, err = proc.communicate(timeout=timeout_s + 30)

@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
-import os
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pandas as pd
 import pytest
 from omegaconf import OmegaConf
+from support import sigkill_sweep_after
 
 from analysis.best import write_best
 from analysis.optimize_report import write_report
@@ -185,17 +183,7 @@ def test_a_batch_proposes_the_same_points_whatever_the_workers(tmp_path):
 def test_a_search_killed_with_sigkill_resumes_to_exactly_the_budget_without_repeating_a_point(tmp_path):
     args = ["search=random", "search.budget=8", "seeds=2", "trial.duration_s=3", "n_jobs=1", "progress=false"]
     killed = tmp_path / "killed"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "sweep", *args, f"hydra.run.dir={killed}"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,
-    )
-    deadline = time.time() + 180
-    while time.time() < deadline and len(list((killed / "results").glob("part-*.parquet"))) < 5:
-        time.sleep(0.05)  # an odd number of seeds back: a point is in flight, one of its seeds stored
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
+    sigkill_sweep_after(killed, args, 5, 180)  # an odd number of seeds back: a point in flight, one seed stored
     partial = load_results(killed)
     assert 5 <= len(partial) < 16, "the kill must land mid-search"
     before = proposals(killed)

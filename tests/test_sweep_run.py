@@ -1,7 +1,5 @@
 """Sweeps end to end through the command line: the dataset, resume after SIGKILL, failing and dying trials, Dask."""
 
-import os
-import signal
 import subprocess
 import sys
 import time
@@ -10,7 +8,7 @@ from pathlib import Path
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
-from support import local_cluster
+from support import local_cluster, sigkill_sweep_after
 
 from sweep.app import update_latest
 from sweep.metrics import METRIC_COLUMNS
@@ -103,17 +101,7 @@ def test_a_sweep_killed_with_sigkill_resumes_to_the_same_result(tmp_path):
         "progress=false",
     ]
     killed = tmp_path / "killed"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "sweep", *args, f"hydra.run.dir={killed}"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,
-    )
-    deadline = time.time() + 120
-    while time.time() < deadline and len(list((killed / "results").glob("part-*.parquet"))) < 2:
-        time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
+    sigkill_sweep_after(killed, args, 2, 120)
     partial = load_results(killed)
     assert 2 <= len(partial) < 8, "the kill must land mid-run"
     resumed = sweep(tmp_path / "ignored", *args, f"resume={killed}")
