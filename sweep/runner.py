@@ -389,7 +389,7 @@ class TrialRunner:
                 if suspects is None and (now < ended + SETTLE_MIN_S or (threads < peak and now < ended + SETTLE_S)):
                     room = 0
                 while pending and len(running) < room:
-                    task = pending.pop()
+                    task, host = pending.pop(), None  # a new trial: where the last one ran says nothing of it
                     fut = self.client.submit(
                         trial_entry, task, pure=False, key=f"trial-{task.key}-{uuid.uuid4().hex[:8]}"
                     )
