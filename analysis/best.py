@@ -5,7 +5,7 @@
 (``make best [RUN=...]``) writes ``best.yaml`` into the run: the complete resolved config of that cell, a
 primary config that reruns it with ``python -m sweep --config-dir <run> --config-name best`` (same trial keys,
 same metrics). Without a stable cell it says so, writes nothing and exits non-zero. ``--objective robust`` ranks
-cells by survival-weighted speed instead (:mod:`sweep.selection`), for a run whose seeds were perturbed or
+cells by survival-weighted speed instead (:mod:`sweep.run.selection`), for a run whose seeds were perturbed or
 randomised (``randomize=<preset>``); ``python -m analysis.robust`` then tests the choice condition by condition.
 """
 
@@ -21,12 +21,12 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from sweep.commands import python_command
-from sweep.compose import hydra_run_settings
-from sweep.grid import set_key
-from sweep.identity import cell_key
-from sweep.schema import StabilityConfig
-from sweep.selection import OBJECTIVES, Choice, NoStableCell, select_best
-from sweep.spec import trial_config
+from sweep.config.compose import hydra_run_settings
+from sweep.config.identity import cell_key
+from sweep.config.schema import StabilityConfig
+from sweep.run.grid import set_key
+from sweep.run.selection import OBJECTIVES, Choice, NoStableCell, select_best
+from sweep.trial.spec import trial_config
 
 from .run import BEST_NAME, DEFAULT_RUN, PAPER_PHYSICAL_BLS, PAPER_SIM_BLS, Run, RunError, load_run
 

@@ -18,7 +18,7 @@ import pandas as pd
 import cpg
 from cpg.signals import circular_distance, rhythm
 from sweep import ConfigError, compose_config, trial_spec
-from sweep.compose import gait_coupling, options
+from sweep.config.compose import gait_coupling, options
 
 from .figures import headless_pyplot
 from .tables import markdown_table

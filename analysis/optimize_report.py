@@ -21,9 +21,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from sweep.schema import StabilityConfig
-from sweep.search import load_study
-from sweep.selection import NoStableCell, cell_summary, select_best
+from sweep.config.schema import StabilityConfig
+from sweep.run.search import load_study
+from sweep.run.selection import NoStableCell, cell_summary, select_best
 
 from .figures import headless_pyplot
 from .heatmap import X_AXIS, Y_AXIS

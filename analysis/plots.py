@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from cpg import LEGS
-from sweep.controllers import network_spec
-from sweep.spec import TrialSpec
-from sweep.trial import Recording
+from sweep.trial.controllers import network_spec
+from sweep.trial.episode import Recording
+from sweep.trial.spec import TrialSpec
 
 from .cpg_plots import plot_limit_cycle
 from .figures import headless_pyplot

@@ -8,10 +8,10 @@ from pathlib import Path
 from omegaconf import OmegaConf
 
 from sweep import simulate, trial_spec
-from sweep.identity import trial_seed
-from sweep.schema import StabilityConfig
-from sweep.spec import TrialSpec, trial_config
-from sweep.trial import Observer, Recording
+from sweep.config.identity import trial_seed
+from sweep.config.schema import StabilityConfig
+from sweep.trial.episode import Observer, Recording
+from sweep.trial.spec import TrialSpec, trial_config
 
 from .best import write_best
 from .run import BEST_NAME, load_run

@@ -3,7 +3,7 @@
 ``python -m analysis.robust <run dir | best.yaml> [--suite FILE] [--seeds N] [--out DIR] [--only a,b]``
 (``make robust [RUN=...]``) runs every condition of the robot's suite (``conf/robust/<robot>.yaml``: named sets of
 overrides on the tested config, whose ``perturb`` group starts from ``conf/perturb/none.yaml``) for N seeds, each
-condition as a sweep of its own (:func:`sweep.app.run_sweep`: the same runner, store, keys and resume) under the
+condition as a sweep of its own (:func:`sweep.run.app.run_sweep`: the same runner, store, keys and resume) under the
 suite's run directory, ``<run>/robust/<suite>-<cell key>/`` by default. Run again, it completes what is missing.
 It writes ``robust.csv`` (one row per condition) and ``robust.png`` there, and prints the table.
 
@@ -25,11 +25,11 @@ import pandas as pd
 import yaml
 from omegaconf import DictConfig, OmegaConf
 
-from sweep.compose import CONF_DIR
-from sweep.errors import ConfigError, StoreError
-from sweep.identity import cell_key
-from sweep.spec import trial_config
-from sweep.store import load_results
+from sweep.config.compose import CONF_DIR
+from sweep.config.errors import ConfigError, StoreError
+from sweep.config.identity import cell_key
+from sweep.run.store import load_results
+from sweep.trial.spec import trial_config
 
 from .figures import headless_pyplot
 from .run import BEST_NAME, RunError
@@ -93,7 +93,7 @@ def tested_config(target: Path | str) -> tuple[DictConfig, Path]:
     if target.is_dir():
         path = target / BEST_NAME
         if not path.is_file():
-            from sweep.app import stability_limits
+            from sweep.run.app import stability_limits
 
             from .best import write_best
             from .run import load_run
@@ -141,7 +141,7 @@ def run_suite(
     say=print,
 ) -> tuple[Path, pd.DataFrame]:
     """Run (or complete) the suite on the tested config; return the suite's directory and its table."""
-    from sweep.app import run_sweep
+    from sweep.run.app import run_sweep
 
     base, folder = tested_config(target)
     robot = str(base.robot.name)

@@ -10,10 +10,10 @@ from pathlib import Path
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from sweep.errors import StoreError
-from sweep.grid import Axis, parse_axes
-from sweep.schema import TRIAL_GROUPS
-from sweep.store import CONFIG_NAME, load_results
+from sweep.config.errors import StoreError
+from sweep.config.schema import TRIAL_GROUPS
+from sweep.run.grid import Axis, parse_axes
+from sweep.run.store import CONFIG_NAME, load_results
 
 DEFAULT_RUN = Path("outputs/latest")
 BEST_NAME = "best.yaml"

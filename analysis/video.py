@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sweep.sim import World
+from sweep.trial.world import World
 
 from .rerun import best_spec, record_trial
 from .run import DEFAULT_RUN, RunError, write_and_report
@@ -87,7 +87,7 @@ def render_best(
 
 
 def _body_length(spec) -> float:
-    from sweep.sim import get_world
+    from sweep.trial.world import get_world
 
     return get_world(spec.robot, spec.sim).body_length_m
 

@@ -29,9 +29,10 @@ import numpy as np
 
 import cpg
 from sweep import compose_config, run_trial, trial_spec
-from sweep.app import run_sweep
-from sweep.sim import ENGINE_VERSION, World, close_worlds, get_world
-from sweep.spec import trial_config
+from sweep.run.app import run_sweep
+from sweep.trial.model import ENGINE_VERSION
+from sweep.trial.spec import trial_config
+from sweep.trial.world import World, close_worlds, get_world
 
 WALKING = ["cpg.omega_stance=3.5", "cpg.omega_swing=3.0"]
 STANDING = ["mapping.hip_range=0", "mapping.knee_range=0"]
@@ -76,7 +77,7 @@ def bare_steps_per_s(world: World, steps: int) -> float:
 
 def physics_share(cfg: dict, seed: int) -> float:
     """Share of a trial's wall time spent inside stepSimulation (the rest is the harness)."""
-    from sweep.sim import pb
+    from sweep.trial.world import pb
 
     inside = [0.0]
     original = pb.stepSimulation
@@ -102,8 +103,8 @@ def actuator_share(cfg: dict, seed: int) -> float:
     """Share of a Bittle trial's wall time spent in the firmware and servo model: the board's passes and the
     latency (``Actuator.due``) and handing targets to the engine's servo (``World._drive``). Not timed: the servo's
     own physics (inside stepSimulation) and the saturation count in ``World.advance`` (8 comparisons a step)."""
-    from sweep.actuator import Actuator
-    from sweep.sim import World
+    from sweep.trial.actuator import Actuator
+    from sweep.trial.world import World
 
     inside = [0.0]
     originals = (Actuator.due, World._drive)
@@ -126,7 +127,7 @@ def actuator_share(cfg: dict, seed: int) -> float:
 
 
 def cpg_steps_per_s(network, steps: int = 3000) -> tuple[float, float]:
-    """(compiled RK4 steps/s, plain-numpy RK4 steps/s) for a network spec (:class:`sweep.controllers.CpgSpec`)."""
+    """(compiled RK4 steps/s, plain-numpy RK4 steps/s) for a network spec (:class:`sweep.trial.controllers.CpgSpec`)."""
     net = cpg.HopfNetwork(network.hopf, network.coupling)
     x, y = cpg.initial_state(0)
     net.advance(x, y, 1 / 300, 1)

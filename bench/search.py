@@ -25,10 +25,10 @@ from pathlib import Path
 
 from bench.harness import machine
 from sweep import compose_config
-from sweep.app import run_sweep, stability_limits
-from sweep.search import load_study, run_search
-from sweep.selection import select_best
-from sweep.store import load_results
+from sweep.run.app import run_sweep, stability_limits
+from sweep.run.search import load_study, run_search
+from sweep.run.selection import select_best
+from sweep.run.store import load_results
 
 SAMPLERS = ("tpe", "cmaes", "random")
 GRID = ["grid=gains", "seeds=1", "progress=false"]

@@ -3,6 +3,6 @@
 ``protocol`` (pure: command bytes, L frames, echoes), ``convert`` (pure: model angles to firmware degrees, clamping),
 ``plan`` (the config's CPG as frames, checked before the port opens), ``link`` (pyserial: the safe sequence),
 ``stream`` (the real-time stream, one frame in flight), ``pace`` (the rate each board sustains, from
-``sweep.firmware``), ``replay`` (the sessions), ``dry_run`` (describe and write the frames), ``cli``
+``sweep.trial.firmware``), ``replay`` (the sessions), ``dry_run`` (describe and write the frames), ``cli``
 (``python -m bittle``).
 """

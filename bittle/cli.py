@@ -17,7 +17,7 @@ from pathlib import Path
 import serial
 
 from sweep.commands import python_command
-from sweep.errors import ConfigError
+from sweep.config.errors import ConfigError
 
 from .config_file import load_config, project_bittle
 from .convert import FirmwareMap

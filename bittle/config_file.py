@@ -12,10 +12,10 @@ import yaml
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from sweep.compose import compose_config
-from sweep.errors import ConfigError
-from sweep.schema import TRIAL_GROUPS, RobotConfig
-from sweep.spec import trial_spec
+from sweep.config.compose import compose_config
+from sweep.config.errors import ConfigError
+from sweep.config.schema import TRIAL_GROUPS, RobotConfig
+from sweep.trial.spec import trial_spec
 
 BITTLE_OVERRIDES = ("robot=bittle", "grid=none")
 """The project's Bittle description, for configs from a robot without a ``firmware`` section."""

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from cpg import LEGS
-from sweep.errors import ConfigError
-from sweep.schema import FirmwareConfig
+from sweep.config.errors import ConfigError
+from sweep.config.schema import FirmwareConfig
 
 from .protocol import MAX_BINARY_ANGLE, N_JOINTS
 

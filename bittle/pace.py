@@ -1,4 +1,4 @@
-"""The board's pace for a plan: the rate each board sustains for this gait, predicted by :mod:`sweep.firmware`.
+"""The board's pace for a plan: the rate each board sustains for this gait, predicted by :mod:`sweep.trial.firmware`.
 
 The prediction runs the plan's frames through the firmware's move rule (one frame in flight, the frame due when the
 board is ready, starting from the firmware's ``balance``). It counts the move, the read delay and the wire, not the
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sweep.firmware import BIBOARD, NYBOARD, BoardModel, StreamForecast, forecast_stream
+from sweep.trial.firmware import BIBOARD, NYBOARD, BoardModel, StreamForecast, forecast_stream
 
 from . import protocol as P
 from .plan import ReplayPlan, balance_degrees, frames
@@ -51,6 +51,6 @@ def describe_forecast(fc: StreamForecast, board: str) -> str:
 def pace_lines(found: dict[str, StreamForecast]) -> list[str]:
     """The lines a dry run and a live run print before the port opens."""
     return [
-        "predicted pace (each L frame is a blocking eased move: round(maxDiff/2)+1 passes, sweep/firmware.py):",
+        "predicted pace (each L frame is a blocking eased move: round(maxDiff/2)+1 passes, sweep/trial/firmware.py):",
         *(f"  {describe_forecast(fc, board)}" for board, fc in found.items()),
     ]

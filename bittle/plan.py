@@ -1,10 +1,10 @@
 """What a replay sends: the config's controller, the very one a sweep's trial runs, as firmware frames.
 
 Frame ``i`` is due at ``t_i = i / rate`` (s since the controller started); the controller is asked for its
-targets at that time (:class:`sweep.controllers.Sensed` with the clock only), and the model angles are converted to
-firmware degrees by the robot description (:mod:`bittle.convert`). At 50 Hz with ``cpg.dt = 1/300 s`` frame ``i``
-is the simulation's control step ``i`` of a Bittle trial with the same seed. The whole sequence is cheap (about
-50 us per frame), so it is computed once before the port opens to check clamping, and again while streaming.
+targets at that time (:class:`sweep.trial.controllers.Sensed` with the clock only), and the model angles are
+converted to firmware degrees by the robot description (:mod:`bittle.convert`). At 50 Hz with ``cpg.dt = 1/300 s``
+frame ``i`` is the simulation's control step ``i`` of a Bittle trial with the same seed. The whole sequence is
+cheap (about 50 us per frame), so it is computed once before the port opens to check clamping, and again when streaming.
 """
 
 from __future__ import annotations
@@ -16,11 +16,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sweep.controllers import CpgSpec, Sensed, build_controller
-from sweep.errors import ConfigError
-from sweep.identity import cell_key, trial_seed
-from sweep.schema import RobotConfig
-from sweep.spec import TrialSpec, trial_spec
+from sweep.config.errors import ConfigError
+from sweep.config.identity import cell_key, trial_seed
+from sweep.config.schema import RobotConfig
+from sweep.trial.controllers import CpgSpec, Sensed, build_controller
+from sweep.trial.spec import TrialSpec, trial_spec
 
 from .config_file import project_bittle
 from .convert import ClampTracker, FirmwareMap, JointClamp
@@ -32,7 +32,8 @@ CLAMP_TOLERANCE_DEG = 3
 on a NyBoard, -3..+2 on a BiBoard)."""
 MAX_RATE_HZ = 100.0
 """Hz, the highest planned frame rate accepted. The board's real pace is slower for most gaits: each L frame is a
-blocking eased move of (round(largest change / 2) + 1) passes (8 ms each on a BiBoard), see :mod:`sweep.firmware`."""
+blocking eased move of (round(largest change / 2) + 1) passes (8 ms each on a BiBoard), see
+:mod:`sweep.trial.firmware`."""
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ Facts (OpenCat firmware: PetoiCamp/OpenCat for the NyBoard, PetoiCamp/OpenCatEsp
   before its echo.
 - ``L`` + 16 int8 angles (joints 0-15, whole degrees) + ``~``: 18 bytes, no beep. It is not applied at once: the
   board runs a blocking, cosine-eased move from its current angles (``transform()``, src/motion.h; timing in
-  :mod:`sweep.firmware`) and echoes ``L`` when the move is done.
+  :mod:`sweep.trial.firmware`) and echoes ``L`` when the move is done.
 - Gyro balance depends on the board and the firmware date (see :func:`gyro_method`): ``G`` toggles it and echoes
   ``G`` (now on) or ``g`` (now off) on a NyBoard since 2023-03 and on a BiBoard before 241101; a BiBoard from 241101
   takes ``gb`` (off) and prints its ``Gyro state`` line when ``?`` follows (``gb?``). ``d`` (rest) turns balance

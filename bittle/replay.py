@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from sweep.commands import python_command
-from sweep.firmware import StreamForecast
+from sweep.trial.firmware import StreamForecast
 
 from . import protocol as P
 from .link import DEFAULT_TIMING, BoardInfo, BoardLink, GyroError, LinkError, LinkTiming, gyro_unsupported, open_port

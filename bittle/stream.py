@@ -1,6 +1,6 @@
 """The real-time stream of ``L`` frames: one frame in flight, each frame sent at (or after) the time it was planned for.
 
-The board runs an ``L`` frame as a blocking eased move and echoes ``L`` when it is done (:mod:`sweep.firmware`);
+The board runs an ``L`` frame as a blocking eased move and echoes ``L`` when it is done (:mod:`sweep.trial.firmware`);
 frames sent meanwhile queue in its UART buffer and are merged, the oldest runs, and a NyBoard loses bytes past 64.
 So the stream keeps one frame in flight: it sends a frame, waits for one new echo, then sends the frame due *now*
 (frame ``k`` is due ``k / rate`` s after the first), skipping the frames that fell due while the board was moving.
@@ -32,7 +32,7 @@ class StreamReport:
 
     rate_hz: float  # planned
     frames_due: int
-    predicted_hz: float | None = None  # from sweep.firmware for this board, if known
+    predicted_hz: float | None = None  # from sweep.trial.firmware for this board, if known
     frames_sent: int = 0
     skipped: int = 0  # frames not sent: a newer frame was due when the board was ready
     max_lag_s: float = 0.0  # worst delay of a sent frame after its planned time

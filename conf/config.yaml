@@ -1,4 +1,4 @@
-# The experiment: one gait on one robot, swept over a grid. Every key is typed by sweep/schema.py;
+# The experiment: one gait on one robot, swept over a grid. Every key is typed by sweep/config/schema.py;
 # an unknown key, a wrong type or an out-of-range value stops the run before the first trial.
 defaults:
   - base_config

@@ -5,16 +5,16 @@ The physics engine is imported on first use of :func:`run_trial` or :func:`simul
 (the Bittle replay) do not load it. ``docs/architecture.md`` shows how the modules fit together.
 """
 
-from .compose import compose_config
-from .errors import ConfigError
-from .spec import trial_spec
+from sweep.config.compose import compose_config
+from sweep.config.errors import ConfigError
+from sweep.trial.spec import trial_spec
 
 __all__ = ["ROW_COLUMNS", "ConfigError", "compose_config", "run_trial", "simulate", "trial_spec"]
 
 
 def __getattr__(name: str):
     if name in ("ROW_COLUMNS", "run_trial", "simulate"):
-        from . import trial
+        from sweep.trial import episode
 
-        return getattr(trial, name)
+        return getattr(episode, name)
     raise AttributeError(f"module 'sweep' has no attribute {name!r}")

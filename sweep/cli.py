@@ -17,15 +17,15 @@ import yaml
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from .app import format_summary, run_sweep
-from .commands import python_command
-from .compose import CONF_DIR, GROUPS, HYDRA_VERSION_BASE, default_option, options
-from .errors import ConfigError, StoreError
-from .grid import parse_axes
-from .overrides import check_overrides
-from .runner import stop_workers
-from .schema import register_schemas
-from .store import load_results
+from sweep.commands import python_command
+from sweep.config.compose import CONF_DIR, GROUPS, HYDRA_VERSION_BASE, default_option, options
+from sweep.config.errors import ConfigError, StoreError
+from sweep.config.schema import register_schemas
+from sweep.overrides import check_overrides
+from sweep.run.app import format_summary, run_sweep
+from sweep.run.grid import parse_axes
+from sweep.run.runner import stop_workers
+from sweep.run.store import load_results
 
 EXIT_NOT_FINISHED = 1
 EXIT_USAGE = 2

@@ -17,12 +17,12 @@ from typing import Any
 
 import yaml
 
-from .compose import CONF_DIR, GROUPS, default_option, options
-from .controllers import CONTROLLERS
-from .errors import ConfigError
-from .grid import parse_axes
-from .schema import Config
-from .typed import optional_inner, schema_hints
+from sweep.config.compose import CONF_DIR, GROUPS, default_option, options
+from sweep.config.errors import ConfigError
+from sweep.config.schema import Config
+from sweep.config.typed import optional_inner, schema_hints
+from sweep.run.grid import parse_axes
+from sweep.trial.controllers import CONTROLLERS
 
 
 def schema_keys(schema: type = Config, prefix: str = "") -> list[str]:
@@ -165,7 +165,7 @@ def _search_space(option: str, conf_dir: Path) -> dict:
 def check_space_key(key: str, value: str, argv: list[str], conf_dir: Path) -> None:
     """A ``search.space.<config key>[.low|.high|.log]`` override must name a trial key, and an existing entry of
     the selected search's space unless it adds one with ``+``; ConfigError with the nearest keys otherwise."""
-    from .schema import TRIAL_GROUPS
+    from sweep.config.schema import TRIAL_GROUPS
 
     parts = key.lstrip("+")[len("search.space.") :].split(".")
     if parts[-1] in SPACE_LEAF:
@@ -189,17 +189,3 @@ def check_space_key(key: str, value: str, argv: list[str], conf_dir: Path) -> No
             f"search.space.{target} is not in the search space (see conf/search/none.yaml); to add it, write "
             f"+search.space.{target}={{low: .., high: ..}} (or a list of choices)"
         )
-
-
-def axis_conflicts(argv: list[str], axis_keys: list[str]) -> None:
-    """A fixed value given for a key that a grid axis sweeps would be silently replaced: refuse it."""
-    for arg in argv:
-        if "=" not in arg or arg.startswith("-"):
-            continue
-        key, value = arg.split("=", 1)
-        key = key.lstrip("+")
-        if key in axis_keys:
-            raise ConfigError(
-                f"{key}={value} would be replaced by the grid's axis over {key}: to run that value, use "
-                f"grid=none {key}={value}, or grid.axes.{key}=[{value}]"
-            )

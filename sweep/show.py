@@ -9,10 +9,10 @@ import os
 import sys
 import time
 
-from .compose import compose_config
-from .errors import ConfigError
-from .identity import trial_seed
-from .spec import trial_config, trial_spec
+from sweep.config.compose import compose_config
+from sweep.config.errors import ConfigError
+from sweep.config.identity import trial_seed
+from sweep.trial.spec import trial_config, trial_spec
 
 
 def has_display() -> bool:
@@ -38,8 +38,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     seeds = [int(a.split("=", 1)[1]) for a in argv if a.startswith("seed=")]
     seed = seeds[-1] if seeds else trial_seed(trial_config(cfg), 0)
-    from .sim import World
-    from .trial import simulate
+    from sweep.trial.episode import simulate
+    from sweep.trial.world import World
 
     world = World(spec.robot, spec.sim, gui=True)
     start = time.perf_counter()

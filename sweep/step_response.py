@@ -1,4 +1,4 @@
-"""``python -m sweep.actuator step``: the model's servo step response, the body held in the air.
+"""``python -m sweep.step_response step``: the model's servo step response, the body held in the air.
 
 One joint is stepped from the standing pose by ``--step-deg`` through the robot's actuator (dead time, board,
 servo) and its angle is read every physics step. Reported, as the last line: ``t63_ms`` (from the first motion to
@@ -15,10 +15,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .compose import compose_config
-from .errors import ConfigError
-from .firmware import BOARDS
-from .spec import trial_spec
+from sweep.config.compose import compose_config
+from sweep.config.errors import ConfigError
+from sweep.trial.firmware import BOARDS
+from sweep.trial.spec import trial_spec
 
 ONSET_FRAC = 0.02
 """The joint has started to move once it has covered this share of the step (2 %: above the solver's jitter)."""
@@ -65,7 +65,7 @@ def analyse(t_s: np.ndarray, angle_deg: np.ndarray, start_deg: float, step_deg: 
 
 def step_response(robot: str, joint: str, step_deg: float, board: str | None = None) -> StepResponse:
     """Step ``joint`` of ``robot`` (a conf/robot option) by ``step_deg`` from its standing pose, body in the air."""
-    from .sim import World  # the engine only when measuring
+    from sweep.trial.world import World  # the engine only when measuring
 
     spec = trial_spec(compose_config([f"robot={robot}"]))
     rcfg = spec.robot
@@ -102,7 +102,7 @@ def step_response(robot: str, joint: str, step_deg: float, board: str | None = N
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m sweep.actuator", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m sweep.step_response", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     step = sub.add_parser("step", help="a step on one joint, the body held in the air")
     step.add_argument("--robot", default="bittle", help="a conf/robot option (default: bittle)")

@@ -17,7 +17,7 @@ from omegaconf import OmegaConf
 
 import cpg
 from sweep import compose_config
-from sweep.compose import CONF_DIR, gait_coupling
+from sweep.config.compose import CONF_DIR, gait_coupling
 
 __all__ = [
     "FAST_LINK",

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from sweep import ConfigError, compose_config, trial_spec
-from sweep.actuator import Actuator, BoardPlant, board_of
-from sweep.firmware import BIBOARD, IMMEDIATE, NYBOARD, commanded_deg, frame_time_s
-from sweep.metrics import actuator_metrics
-from sweep.schema import BoardConfig, MotorConfig
+from sweep.config.schema import BoardConfig, MotorConfig
 from sweep.step_response import analyse, main, step_response
+from sweep.trial.actuator import Actuator, BoardPlant, board_of
+from sweep.trial.firmware import BIBOARD, IMMEDIATE, NYBOARD, commanded_deg, frame_time_s
+from sweep.trial.metrics import actuator_metrics
 
 DEG = math.pi / 180
 DT = 0.001

@@ -12,9 +12,9 @@ from omegaconf import OmegaConf
 
 from analysis import best, heatmap, plots, video
 from analysis.run import load_run
-from sweep.compose import hydra_run_settings
-from sweep.schema import StabilityConfig
-from sweep.store import load_results
+from sweep.config.compose import hydra_run_settings
+from sweep.config.schema import StabilityConfig
+from sweep.run.store import load_results
 
 AXES = ["cpg.omega_stance", "cpg.omega_swing"]
 LOOSE = StabilityConfig(lateral_max_frac=10, yaw_max_rad=3, roll_rms_max_rad=1, pitch_rms_max_rad=1)

@@ -8,8 +8,8 @@ import pytest
 from bittle.config_file import project_bittle
 from bittle.convert import ClampTracker, FirmwareMap
 from bittle.plan import balance_degrees
-from sweep.errors import ConfigError
-from sweep.schema import FirmwareConfig, FirmwareLegConfig
+from sweep.config.errors import ConfigError
+from sweep.config.schema import FirmwareConfig, FirmwareLegConfig
 
 HIPS = (8, 9, 10, 11)
 KNEES = (12, 13, 14, 15)

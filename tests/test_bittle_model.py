@@ -7,8 +7,8 @@ import pytest
 
 from cpg import LEGS
 from sweep import compose_config, simulate, trial_spec
-from sweep.robots.bittle import build
-from sweep.sim import World, pb
+from sweep.trial.robots.bittle import build
+from sweep.trial.world import World, pb
 
 DEG = math.pi / 180
 

@@ -18,9 +18,9 @@ from bittle.config_file import load_config
 from bittle.dry_run import read_dry_run
 from bittle.plan import CLAMP_TOLERANCE_DEG, ClampRefused, check_plan, frames, make_plan, refuse_clamping
 from sweep import compose_config, simulate, trial_spec
-from sweep.identity import cell_key
-from sweep.robot import JointConversion
-from sweep.spec import trial_config
+from sweep.config.identity import cell_key
+from sweep.trial.robot import JointConversion
+from sweep.trial.spec import trial_config
 
 BITTLE = ["robot=bittle", "grid=none"]
 RATE_HZ = 50.0

@@ -6,7 +6,7 @@ from support import gait_coupling, table1
 
 import cpg
 from cpg.signals import circular_distance, rhythm
-from sweep.compose import options
+from sweep.config.compose import options
 
 DT = 1 / 300
 # Expected lags against LF, leg order LF, RF, LH, RH (cycles).

@@ -31,7 +31,7 @@ def test_a_wheel_install_runs_a_sweep_in_an_empty_directory(tmp_path):
     assert install.returncode == 0, install.stderr[-2000:]
     env = {**os.environ, "PYTHONPATH": str(target)}  # the wheel's copy comes before the checkout's editable one
     where = subprocess.run(
-        [sys.executable, "-c", "import sweep, sweep.compose as c; print(sweep.__file__); print(c.CONF_DIR)"],
+        [sys.executable, "-c", "import sweep, sweep.config.compose as c; print(sweep.__file__); print(c.CONF_DIR)"],
         capture_output=True,
         text=True,
         cwd=work,
@@ -40,7 +40,7 @@ def test_a_wheel_install_runs_a_sweep_in_an_empty_directory(tmp_path):
     ).stdout.split()
     assert all(Path(p).is_relative_to(target) for p in where), where
     data = (
-        "from sweep.controllers.skill import SKILLS_FILE; from sweep.compose import CONF_DIR; "
+        "from sweep.trial.controllers.skill import SKILLS_FILE; from sweep.config.compose import CONF_DIR; "
         "assert SKILLS_FILE.is_file(), SKILLS_FILE; assert (CONF_DIR / 'robust' / 'bittle.yaml').is_file()"
     )
     subprocess.run([sys.executable, "-c", data], cwd=work, env=env, check=True)  # the data files came along

@@ -1,4 +1,4 @@
-"""Perturbations (sweep/perturb.py): every key does what it says, draws from the trial's seed, and leaves nothing
+"""Perturbations (sweep/trial/perturb.py): every key does what it says, draws from the trial's seed, and leaves nothing
 behind in the world for the next trial."""
 
 import json
@@ -8,9 +8,9 @@ import pytest
 from support import same_row
 
 from sweep import ConfigError, compose_config, run_trial, simulate, trial_spec
-from sweep.identity import trial_seed
-from sweep.perturb import Perturbations, terrain
-from sweep.spec import trial_config
+from sweep.config.identity import trial_seed
+from sweep.trial.perturb import Perturbations, terrain
+from sweep.trial.spec import trial_config
 
 WALK = ["grid=none", "cpg.omega_stance=3.5", "cpg.omega_swing=4.5", "trial.duration_s=3"]
 """A fast Laikago trot (the default grid's best region), 3 s."""
@@ -89,7 +89,7 @@ def test_a_slope_is_gravity_tilted_along_the_heading_uphill_slower_downhill_fast
 def test_a_centre_of_mass_moved_forward_loads_the_front_legs():
     """Standing in the pose, the body pitches nose down (positive pitch) as its centre of mass moves forward; the
     engine reports the base at its centre of mass, so positions are the centre of mass's."""
-    from sweep.sim import World
+    from sweep.trial.world import World
 
     spec = trial_spec(compose_config(["grid=none"]))
     world = World(spec.robot, spec.sim)

@@ -16,9 +16,9 @@ import pytest
 import yaml
 from support import local_cluster, wait_for_parts
 
-from sweep.errors import ConfigError
-from sweep.row import empty_row
-from sweep.store import DAMAGED_DIR, LOCK_NAME, ResultStore, load_results, run_lock, run_schema, set_aside_damaged
+from sweep.config.errors import ConfigError
+from sweep.run.store import DAMAGED_DIR, LOCK_NAME, ResultStore, load_results, run_lock, run_schema, set_aside_damaged
+from sweep.trial.row import empty_row
 
 TINY = [
     "grid.axes.cpg.omega_stance=[3.5,4.5]",
@@ -280,7 +280,7 @@ def test_a_lock_left_by_a_dead_process_is_taken_over_and_a_held_one_is_refused(t
     with run_lock(tmp_path) as path:
         assert path.read_text() == f"{os.getpid()}\n"
         holder = subprocess.run(
-            [sys.executable, "-c", f"from sweep.store import run_lock\nwith run_lock({str(tmp_path)!r}): pass"],
+            [sys.executable, "-c", f"from sweep.run.store import run_lock\nwith run_lock({str(tmp_path)!r}): pass"],
             capture_output=True,
             text=True,
         )
@@ -378,7 +378,7 @@ def test_a_disk_that_refuses_a_write_is_one_line_naming_the_file(tmp_path):
 
 def test_a_trial_that_cannot_end_within_the_timeout_is_refused_with_the_bound():
     from sweep import compose_config
-    from sweep.app import plan_sweep
+    from sweep.run.app import plan_sweep
 
     with pytest.raises(
         ConfigError, match=r"trial.duration_s must be at most 4.5 s with trial_timeout_s=2.4 .* got 1e\+09"

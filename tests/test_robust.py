@@ -1,4 +1,4 @@
-"""The robustness suite (analysis/robust.py) and robust selection (sweep/selection.py, analysis.best --objective)."""
+"""The robustness suite (analysis/robust.py) and robust selection (sweep/run/selection.py, best --objective)."""
 
 import pandas as pd
 import pytest
@@ -10,8 +10,8 @@ from analysis import robust
 from analysis.best import main as best_main
 from analysis.run import RunError
 from sweep import compose_config, trial_spec
-from sweep.compose import CONF_DIR
-from sweep.selection import select_best
+from sweep.config.compose import CONF_DIR
+from sweep.run.selection import select_best
 
 
 @pytest.mark.parametrize("robot", ["laikago", "bittle"])

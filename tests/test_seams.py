@@ -10,10 +10,10 @@ import pytest
 from support import same_row
 
 from sweep import compose_config, run_trial, simulate, trial_spec
-from sweep.actuator import Actuator, quantize
-from sweep.controllers import Sensed, build_controller
-from sweep.schema import MotorConfig
-from sweep.sim import World
+from sweep.config.schema import MotorConfig
+from sweep.trial.actuator import Actuator, quantize
+from sweep.trial.controllers import Sensed, build_controller
+from sweep.trial.world import World
 
 DEG = np.pi / 180
 
@@ -50,18 +50,21 @@ def test_without_latency_a_command_takes_effect_at_the_next_step_and_the_gain_is
 
 
 def test_the_trial_loop_knows_controllers_and_actuators_only_by_their_interfaces():
-    import sweep.trial
+    import sweep.trial.episode
 
-    source = Path(sweep.trial.__file__).read_text()
+    source = Path(sweep.trial.episode.__file__).read_text()
     assert "import cpg" not in source and "from cpg" not in source
     for internal in ("open_loop_cpg", "quantize", "latency", "HopfNetwork"):
         assert internal not in source, internal
-    root = Path(sweep.trial.__file__).parent.parent
-    grep = subprocess.run(
-        ["git", "grep", "-l", "-E", "py[b]ullet", "--", "*.py"], capture_output=True, text=True, cwd=root
+    root = Path(sweep.trial.episode.__file__).parents[2]
+    grep = subprocess.run(  # the engine itself; its data package (pybullet_data) holds only model files
+        ["git", "grep", "-l", "-E", "(import|from) py[b]ullet( |$)", "--", "*.py"],
+        capture_output=True,
+        text=True,
+        cwd=root,
     )
     assert grep.returncode == 0, grep.stderr
-    assert grep.stdout.split() == ["sweep/sim.py"]
+    assert grep.stdout.split() == ["sweep/trial/world.py"]
     out = subprocess.run(
         [sys.executable, "-c", "import sys, cpg; print(sorted(m for m in sys.modules if m.startswith('sweep')))"],
         capture_output=True,

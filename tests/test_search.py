@@ -1,4 +1,4 @@
-"""Search beyond the grid (sweep/search.py): rows of a study, resume after SIGKILL, seeded proposals, bad input."""
+"""Search beyond the grid (sweep/run/search.py): rows of a study, resume after SIGKILL, seeded proposals, bad input."""
 
 from __future__ import annotations
 
@@ -15,12 +15,12 @@ from analysis.best import write_best
 from analysis.optimize_report import write_report
 from analysis.run import load_run
 from sweep import compose_config
-from sweep.app import run_sweep
-from sweep.errors import ConfigError
+from sweep.config.errors import ConfigError
+from sweep.config.schema import StabilityConfig
 from sweep.overrides import check_overrides
-from sweep.schema import StabilityConfig
-from sweep.search import FAILED_SPEED_BLS, JOURNAL_NAME, Settings, load_study, objective
-from sweep.store import load_results
+from sweep.run.app import run_sweep
+from sweep.run.search import FAILED_SPEED_BLS, JOURNAL_NAME, Settings, load_study, objective
+from sweep.run.store import load_results
 
 SHORT = ["trial.settle_s=0.2", "trial.duration_s=0.5", "progress=false", "seeds=1"]
 LIMITS = StabilityConfig(lateral_max_frac=0.5, yaw_max_rad=1.0, roll_rms_max_rad=0.15, pitch_rms_max_rad=0.15)

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from sweep import ConfigError, compose_config, simulate, trial_spec
-from sweep.controllers.base import Sensed
-from sweep.controllers.skill import SKILLS_FILE, SkillPlayer, load_skill, parse_skill, read_skills
+from sweep.trial.controllers.base import Sensed
+from sweep.trial.controllers.skill import SKILLS_FILE, SkillPlayer, load_skill, parse_skill, read_skills
 
 BITTLE_SKILL = ["robot=bittle", "controller=skill"]
 CUSTOM = """// a user's skill, as Petoi's Skill Composer exports it

@@ -6,10 +6,10 @@ import sys
 import pyarrow as pa
 import pytest
 
-from sweep.errors import StoreError
-from sweep.row import KEY_COLUMNS, OUTCOME_COLUMNS, PROVENANCE_COLUMNS, empty_row
-from sweep.store import ResultStore, run_schema
-from sweep.trial import ROW_COLUMNS
+from sweep.config.errors import StoreError
+from sweep.run.store import ResultStore, run_schema
+from sweep.trial.episode import ROW_COLUMNS
+from sweep.trial.row import KEY_COLUMNS, OUTCOME_COLUMNS, PROVENANCE_COLUMNS, empty_row
 
 
 def row(key: str) -> dict:

@@ -8,11 +8,11 @@ from hydra.errors import ConfigCompositionException, HydraException
 from omegaconf.errors import OmegaConfBaseException
 
 from sweep import ConfigError, compose_config
-from sweep.grid import cells, expand_range
-from sweep.grid import tasks as grid_tasks
-from sweep.identity import HARNESS_VERSION, cell_key, trial_key, trial_seed
-from sweep.sim import model_fingerprint
-from sweep.spec import trial_config, trial_spec
+from sweep.config.identity import HARNESS_VERSION, cell_key, trial_key, trial_seed
+from sweep.run.grid import cells, expand_range
+from sweep.run.grid import tasks as grid_tasks
+from sweep.trial.model import model_fingerprint
+from sweep.trial.spec import trial_config, trial_spec
 
 
 def tasks(cfg):
@@ -112,7 +112,7 @@ def test_the_firmware_joint_map_is_in_the_keys_only_of_a_controller_that_reads_i
 def test_the_model_file_is_part_of_the_trial_key(tmp_path):
     import shutil
 
-    from sweep.sim import PROJECT_ROBOTS
+    from sweep.trial.model import PROJECT_ROBOTS
 
     copy = tmp_path / "bittle.urdf"
     shutil.copy(PROJECT_ROBOTS / "bittle" / "bittle.urdf", copy)
@@ -197,7 +197,7 @@ def test_the_command_line_names_the_key_and_exits_non_zero(tmp_path, args, fragm
 def test_generated_configs_use_the_same_run_directory_pattern_as_config_yaml():
     from omegaconf import OmegaConf
 
-    from sweep.compose import CONF_DIR, hydra_run_settings
+    from sweep.config.compose import CONF_DIR, hydra_run_settings
 
     hydra = OmegaConf.to_container(OmegaConf.load(CONF_DIR / "config.yaml"), resolve=False)["hydra"]
     assert hydra == hydra_run_settings() and hydra["run"]["dir"].startswith("outputs/")
@@ -247,7 +247,7 @@ def test_valid_overrides_pass_the_precheck():
 
 
 def test_a_fixed_value_for_a_swept_key_is_refused():
-    from sweep.overrides import axis_conflicts
+    from sweep.run.grid import axis_conflicts
 
     with pytest.raises(ConfigError, match=r"cpg\.omega_swing=3 would be replaced by the grid's axis"):
         axis_conflicts(["cpg.omega_swing=3"], ["cpg.omega_stance", "cpg.omega_swing"])
@@ -261,9 +261,9 @@ def test_schemas_hold_types_only_so_every_value_is_said_once_in_the_yaml_files()
 
     from omegaconf import MISSING
 
-    from sweep import schema
-    from sweep.compose import options
-    from sweep.controllers import CONTROLLERS
+    from sweep.config import schema
+    from sweep.config.compose import options
+    from sweep.trial.controllers import CONTROLLERS
 
     classes = [c for c in vars(schema).values() if dataclasses.is_dataclass(c)]
     classes += [c.schema for c in CONTROLLERS.values()]
@@ -282,11 +282,11 @@ def test_schemas_hold_types_only_so_every_value_is_said_once_in_the_yaml_files()
 
 
 def test_the_harness_version_is_part_of_the_trial_key(monkeypatch):
-    import sweep.identity
+    import sweep.config.identity
 
     tc = trial_config(compose_config(["grid=none"]))
     before = trial_key(tc, 1)
-    monkeypatch.setattr(sweep.identity, "HARNESS_VERSION", HARNESS_VERSION + 1)
+    monkeypatch.setattr(sweep.config.identity, "HARNESS_VERSION", HARNESS_VERSION + 1)
     assert trial_key(tc, 1) != before
 
 

@@ -10,9 +10,9 @@ import pyarrow.parquet as pq
 import pytest
 from support import local_cluster, sigkill_sweep_after
 
-from sweep.app import update_latest
-from sweep.metrics import METRIC_COLUMNS
-from sweep.store import load_results
+from sweep.run.app import update_latest
+from sweep.run.store import load_results
+from sweep.trial.metrics import METRIC_COLUMNS
 
 TINY = [
     "grid.axes.cpg.omega_stance=[3.5,4.5]",

@@ -10,7 +10,7 @@ import pytest
 from support import same_row as same
 
 from sweep import ConfigError, compose_config, simulate, trial_spec
-from sweep.sim import close_worlds
+from sweep.trial.world import close_worlds
 
 WALKING = ["cpg.omega_stance=3.5", "cpg.omega_swing=3.0"]  # a cell of the walking region (README heatmap)
 METRICS = ("distance_m", "lateral_m", "yaw_rad", "roll_rms_rad", "duty_LF", "contact_lag_RH", "energy_j")
@@ -176,7 +176,7 @@ def test_show_without_a_display_says_it_needs_one(monkeypatch, capsys):
 
 
 def test_touchdowns_need_a_real_lift_off_before_they_count():
-    from sweep.metrics import touchdowns
+    from sweep.trial.metrics import touchdowns
 
     t = np.arange(12) * 0.1
     contact = np.array([0, 0, 1, 1, 0, 1, 1, 0, 0, 0, 1, 1], dtype=bool)  # a one-sample chatter at index 4
@@ -188,7 +188,7 @@ def test_touchdowns_need_a_real_lift_off_before_they_count():
 
 def test_joint_work_is_summed_over_every_physics_step():
     """Energy is sum |tau * omega| dt after each step, not one reading per control step."""
-    from sweep.sim import World, pb
+    from sweep.trial.world import World, pb
 
     spec = trial_spec(compose_config(["robot=bittle"]))
     world = World(spec.robot, spec.sim)
@@ -213,7 +213,7 @@ def test_joint_work_is_summed_over_every_physics_step():
 
 
 def test_heading_change_is_unwrapped_past_half_a_turn():
-    from sweep.metrics import Episode, episode_metrics
+    from sweep.trial.metrics import Episode, episode_metrics
 
     n = 200
     t = np.arange(1, n + 1) * 0.05

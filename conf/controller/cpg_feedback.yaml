@@ -1,4 +1,4 @@
-# The paper's CPG closed through the robot's senses (sweep/controllers/feedback_cpg.py; README, "Closed-loop CPG"):
+# The paper's CPG closed through the robot's senses (sweep/trial/controllers/feedback_cpg.py; README, "Closed-loop CPG"):
 # foot contacts hold an oscillator at a transition until its event (Righetti & Ijspeert, ICRA 2008), the IMU's
 # heading and attitude correct the mapping. Every gain at 0 is the open-loop CPG, bit for bit. The network is the
 # `cpg`, `gait` and `mapping` groups, as for controller=cpg. Gains: the README's recommendation (its comparison).

@@ -1,4 +1,4 @@
-# Petoi Bittle: the paper's physical robot, modelled for this project (sweep/robots/bittle/bittle.urdf).
+# Petoi Bittle: the paper's physical robot, modelled for this project (sweep/trial/robots/bittle/bittle.urdf).
 # Sources: Petoi's dimension drawing and OpenCat firmware (see the URDF's header for every number).
 # Joint convention: the model's joint angles ARE the OpenCat firmware's angles for joints 8-15, in rad:
 #   zero = thigh straight down and shank pointing forward (horizontal); +shoulder swings the foot backward;
@@ -50,20 +50,20 @@ motor:
   # rad/s servo speed limit, servo alone: 8.73 = 500 deg/s. Range 2.4-15: the stock-firmware slew 110-166 deg/s
   # (median 137, bittlejuice) bounds servo + firmware ramp, so the servo alone is faster; the P1S datasheet's
   # no-load 0.07 s/60 deg = 857 deg/s (15 rad/s) is the top. 500: a loaded servo, and the slowest that keeps a
-  # 30 deg step on patched firmware near the measured 33 ms lag (python -m sweep.actuator step --board immediate).
+  # 30 deg step on patched firmware near the measured 33 ms lag (python -m sweep.step_response step --board immediate).
   max_speed_rad_s: 8.73
   # s, dead time command -> joint motion: 22 ms measured on patched firmware (bittlejuice; their link round
   # trip 15-20 ms): 20 ms here plus the frame's 1.6 ms on the wire (the board model). Range 0.015-0.030.
   latency_s: 0.02
   resolution_rad: 0.017453292519943295   # whole degrees: the serial protocol and the firmware carry integers
 
-# The firmware's motion path (sweep/firmware.py): each command is an L frame, eased in passes of 2 deg, one frame
+# The firmware's motion path (sweep/trial/firmware.py): each command is an L frame, eased in passes of 2 deg, one frame
 # in flight. biboard: the Bittle X that bittlejuice measured; 8 ms a pass from the source (OpenCatEsp32
-# src/motion.h). nyboard: pass time not in the source (sweep.firmware.NYBOARD_PASS_S, an estimate; set pass_s).
+# src/motion.h). nyboard: pass time not in the source (sweep.trial.firmware.NYBOARD_PASS_S, an estimate; set pass_s).
 # immediate: patched firmware, frames written at once.
 board:
   name: biboard
-  pass_s: null               # s per pass; null = the board's figure in sweep/firmware.py
+  pass_s: null               # s per pass; null = the board's figure in sweep/trial/firmware.py
 
 self_collision: false
 foot_friction: 1.0           # x the floor's sim.ground_friction (conf/sim/bittle.yaml) = the contact's friction

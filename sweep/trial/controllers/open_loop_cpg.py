@@ -12,13 +12,12 @@ import numpy as np
 from omegaconf import MISSING
 
 import cpg
-
-from ..compose import gait_coupling, options
-from ..errors import ConfigError
-from ..robot import JointConversion
-from ..schema import CpgConfig, GaitConfig, MappingConfig, RobotConfig
-from ..typed import CONTROL_PERIOD, fail, positive, steps_per, typed
-from .base import STANCE_SIGNAL, Sensed
+from sweep.config.compose import gait_coupling, options
+from sweep.config.errors import ConfigError
+from sweep.config.schema import CpgConfig, GaitConfig, MappingConfig, RobotConfig
+from sweep.config.typed import CONTROL_PERIOD, fail, positive, steps_per, typed
+from sweep.trial.controllers.base import STANCE_SIGNAL, Sensed
+from sweep.trial.robot import JointConversion
 
 GAIT_SKIP_S = 1.0
 """s after the start that gait statistics skip at least: the oscillators' transient from their random start."""

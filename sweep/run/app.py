@@ -16,16 +16,13 @@ from pathlib import Path
 import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
-from .errors import ConfigError, StoreError
-from .grid import Axis, Cell, Task, parse_axes, tasks
-from .identity import HARNESS_VERSION
-from .overrides import axis_conflicts
-from .row import new_tally, stored_row, tally
-from .runner import TrialRunner, backend
-from .schema import BACKENDS, StabilityConfig
-from .selection import NoStableCell, select_best
-from .spec import trial_config
-from .store import (
+from sweep.config.errors import ConfigError, StoreError
+from sweep.config.identity import HARNESS_VERSION
+from sweep.config.schema import BACKENDS, StabilityConfig
+from sweep.run.grid import Axis, Cell, Task, axis_conflicts, parse_axes, tasks
+from sweep.run.runner import TrialRunner, backend
+from sweep.run.selection import NoStableCell, select_best
+from sweep.run.store import (
     CONFIG_NAME,
     ResultStore,
     config_columns,
@@ -35,6 +32,8 @@ from .store import (
     set_aside_damaged,
     stored_harness_versions,
 )
+from sweep.trial.row import new_tally, stored_row, tally
+from sweep.trial.spec import trial_config
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 SLOWEST_STEPS_PER_S = 500.0
@@ -55,7 +54,8 @@ class SweepPlan:
 
 def plan_sweep(cfg: DictConfig) -> SweepPlan:
     """Validate every key and every cell before the first trial; load each robot once to check its joints."""
-    from .sim import World, model_fingerprint, world_key
+    from sweep.trial.model import model_fingerprint, world_key
+    from sweep.trial.world import World
 
     check_run_keys(cfg)
     axes, cells, task_list = tasks(cfg, model_fingerprint)
@@ -106,7 +106,7 @@ def fits_in_timeout(cell: Cell, timeout_s: float) -> None:
 
 def stability_limits(cfg: DictConfig) -> StabilityConfig:
     """The run's stability limits (``stability`` group), checked; ConfigError naming the key."""
-    from .typed import positive, typed
+    from sweep.config.typed import positive, typed
 
     limits = typed(cfg.stability, StabilityConfig, "stability")
     for name, value in vars(limits).items():
@@ -200,7 +200,7 @@ def nested_axes(axes: list[Axis]) -> dict:
 def open_store(run_dir: Path, types: dict, tell: Callable[[str], None]) -> tuple[ResultStore, list]:
     """The run's store, once unreadable files are set aside (said with ``tell``) and the harness version checked.
 
-    Returns the store and the (file, where, why) of each file set aside. Take :func:`sweep.store.run_lock` first.
+    Returns the store and the (file, where, why) of each file set aside. Take :func:`sweep.run.store.run_lock` first.
     """
     set_aside = set_aside_damaged(run_dir)
     for path, dest, why in set_aside:
@@ -209,7 +209,7 @@ def open_store(run_dir: Path, types: dict, tell: Callable[[str], None]) -> tuple
     if other:
         raise StoreError(
             f"{run_dir} holds results of harness version {other[0]}, this is version {HARNESS_VERSION}: their "
-            "results mean different things (sweep/identity.py says what changed); start a new run"
+            "results mean different things (sweep/config/identity.py says what changed); start a new run"
         )
     return ResultStore(run_dir, run_schema(types)), set_aside
 
@@ -223,7 +223,7 @@ def run_sweep(
     is reached before anything is written (a refused cluster leaves no folder); the run directory is locked
     while the sweep writes it. ``say`` prints a line for the user (stderr, above the progress bar, by default).
     """
-    from .search import check_run_kind, run_search, search_name
+    from sweep.run.search import check_run_kind, run_search, search_name
 
     run_dir = Path(run_dir)
     check_run_kind(cfg, run_dir)  # a grid into a study's directory, or a study into a grid's, is refused
@@ -288,7 +288,7 @@ def run_sweep(
 def summarize(
     df: pd.DataFrame, plan: SweepPlan, run_dir: Path, wall: float, stats: dict, dt_s: float, limits: StabilityConfig
 ) -> dict:
-    """Counts, the best cell (:func:`sweep.selection.select_best`, as ``make best`` picks it) and the throughput."""
+    """Counts, the best cell (:func:`sweep.run.selection.select_best`, as ``make best`` picks it) and the throughput."""
     axis_keys = [a.key for a in plan.axes]
     mine = df[df["cell_key"].isin({c.key for c in plan.cells})]
     best, why_none = None, "no trial ran"
@@ -344,7 +344,7 @@ def format_summary(s: dict) -> str:
     else:
         lines.append(f"best       none: {s['why_no_best']}")
     if s.get("search"):
-        from .search import format_search
+        from sweep.run.search import format_search
 
         lines.append(format_search(s["search"]))
     lines.append(f"dataset    {s['results']}")

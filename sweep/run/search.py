@@ -1,9 +1,9 @@
 """Search beyond the grid: an Optuna study over config keys, run by the sweep's runner into the sweep's store.
 
 ``python -m sweep search=tpe|cmaes|random search.budget=N [search.seed=S] [seeds=K]``. Each study trial is a
-point of ``search.space``: the run's config with those keys set (:func:`sweep.grid.set_value`), checked as a
-cell (:func:`sweep.spec.trial_spec`), run with ``seeds`` seeds (:mod:`sweep.identity` keys and seeds) by
-:class:`sweep.runner.TrialRunner` on loky or Dask and stored as ordinary rows with its number in
+point of ``search.space``: the run's config with those keys set (:func:`sweep.run.grid.set_value`), checked as a
+cell (:func:`sweep.trial.spec.trial_spec`), run with ``seeds`` seeds (:mod:`sweep.config.identity` keys and seeds) by
+:class:`sweep.run.runner.TrialRunner` on loky or Dask and stored as ordinary rows with its number in
 ``search_trial``. So heatmaps, ``make best``, ``best.yaml`` and the replay read a study as they read a grid.
 
 Points are asked ``search.batch`` at a time; each is told its objective once all its seeds are back, and the
@@ -35,14 +35,14 @@ import pandas as pd
 import pyarrow as pa
 from omegaconf import DictConfig, OmegaConf
 
-from .errors import ConfigError
-from .grid import Axis, Cell, Task, set_value
-from .identity import HARNESS_VERSION, cell_key, trial_key, trial_seed
-from .row import new_tally, stored_row, tally
-from .schema import OBJECTIVES, SAMPLERS, StabilityConfig
-from .selection import cell_summary, stable_cells
-from .spec import trial_config, trial_spec
-from .store import CONFIG_NAME, RESULTS_DIR, config_columns, load_results
+from sweep.config.errors import ConfigError
+from sweep.config.identity import HARNESS_VERSION, cell_key, trial_key, trial_seed
+from sweep.config.schema import OBJECTIVES, SAMPLERS, StabilityConfig
+from sweep.run.grid import Axis, Cell, Task, set_value
+from sweep.run.selection import cell_summary, stable_cells
+from sweep.run.store import CONFIG_NAME, RESULTS_DIR, config_columns, load_results
+from sweep.trial.row import new_tally, stored_row, tally
+from sweep.trial.spec import trial_config, trial_spec
 
 JOURNAL_NAME = "search.journal"
 """The study's Optuna journal, in the run directory (``optuna-dashboard <run>/search.journal`` reads it)."""
@@ -327,7 +327,7 @@ def point_config(base: dict[str, Any], values: dict[str, Any]) -> dict[str, Any]
 
 def check_extremes(base: dict[str, Any], params: list[Param], timeout_s: float) -> None:
     """Every end of every range and every choice must make a valid cell (the rest at the config's values)."""
-    from .app import fits_in_timeout
+    from sweep.run.app import fits_in_timeout
 
     for p in params:
         for where, value in p.extremes():
@@ -373,7 +373,7 @@ def _shown(v: Any) -> str:
 
 def check_same_study(settings: Settings, run_dir: Path, cfg: DictConfig) -> None:
     """Resuming a study with another space, seed, objective or seeds (or other fixed values) is refused."""
-    from .app import check_same_experiment
+    from sweep.run.app import check_same_experiment
 
     saved = _saved_search(run_dir)
     if saved is None:
@@ -454,7 +454,7 @@ def journal_storage(run_dir: Path):
     from optuna.storages import JournalStorage
 
     path = run_dir / JOURNAL_NAME
-    # The run lock (sweep.store.run_lock) makes this process the study's only writer: a lock file left by a
+    # The run lock (sweep.run.store.run_lock) makes this process the study's only writer: a lock file left by a
     # process that was killed while appending is stale, and would make every append wait for its grace period.
     Path(f"{path}.lock").unlink(missing_ok=True)
     backend = _journal_backend(path, synced=True)
@@ -527,7 +527,7 @@ def open_study(settings: Settings, run_dir: Path):
 
 
 def objective(rows: list[dict], settings: Settings, limits: StabilityConfig) -> Outcome:
-    """A point's value from its seeds' rows: stable (:func:`sweep.selection.stable_cells`, as make best) or failed."""
+    """A point's value from its seeds' rows: stable (:func:`sweep.run.selection.stable_cells`, as make best) or not."""
     df = pd.DataFrame(rows).assign(cell_key="point")
     summary = cell_summary(df, [])
     stable = not stable_cells(summary, limits).empty
@@ -567,11 +567,20 @@ def run_search(
 
     ``until`` (the benchmark's): no batch is asked after one in which a stable point's told value satisfies it.
     """
-    from .app import SweepPlan as Plan
-    from .app import check_run_keys, open_store, progress_bar, provenance, stability_limits, summarize, update_latest
-    from .runner import TrialRunner, backend
-    from .sim import World, model_fingerprint
-    from .store import run_lock
+    from sweep.run.app import SweepPlan as Plan
+    from sweep.run.app import (
+        check_run_keys,
+        open_store,
+        progress_bar,
+        provenance,
+        stability_limits,
+        summarize,
+        update_latest,
+    )
+    from sweep.run.runner import TrialRunner, backend
+    from sweep.run.store import run_lock
+    from sweep.trial.model import model_fingerprint
+    from sweep.trial.world import World
 
     check_run_keys(cfg)
     limits = stability_limits(cfg)

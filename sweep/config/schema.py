@@ -1,7 +1,7 @@
 """The schemas of the config groups: types only. Every value lives in the YAML files of ``conf/``.
 
 Hydra composes ``conf/config.yaml`` onto :class:`Config` (registered by :func:`register_schemas` as
-``base_config``) and rejects unknown keys and wrong types; :mod:`sweep.spec` checks ranges and relations. A field
+``base_config``) and rejects unknown keys and wrong types; :mod:`sweep.trial.spec` checks ranges and relations. A field
 here has no default value: a default said here and again in a YAML file drifts (a test keeps it so), and a file
 that lacks a key is refused naming it rather than filled in silently.
 """
@@ -20,11 +20,11 @@ FAULTS = ("none", "raise", "exit", "nan")
 """trial.fault: injected failures that test the harness itself."""
 BACKENDS = ("loky", "dask")
 SAMPLERS = ("tpe", "cmaes", "random")
-"""search.name: the Optuna samplers of sweep/search.py (``none``: no search, the grid runs)."""
+"""search.name: the Optuna samplers of sweep/run/search.py (``none``: no search, the grid runs)."""
 OBJECTIVES = ("speed", "cot")
 """search.objective: mean speed_bls (maximised), or mean cost_of_transport at a speed floor (minimised)."""
 TERRAINS = ("bumps", "boxes")
-"""perturb.terrain: a smooth seeded heightfield, or seeded boxes on the floor (:mod:`sweep.perturb`)."""
+"""perturb.terrain: a smooth seeded heightfield, or seeded boxes on the floor (:mod:`sweep.trial.perturb`)."""
 
 
 @dataclass
@@ -81,7 +81,7 @@ class PoseConfig:
 
 @dataclass
 class MotorConfig:
-    """How a command reaches a joint (:mod:`sweep.actuator`): quantisation, latency, then a position servo."""
+    """How a command reaches a joint (:mod:`sweep.trial.actuator`): quantisation, latency, then a position servo."""
 
     force_nm: float = MISSING  # N*m, maximum motor torque
     time_constant_s: float = MISSING  # s, first-order lag of the position servo (independent of sim.dt)
@@ -93,10 +93,10 @@ class MotorConfig:
 
 @dataclass
 class BoardConfig:
-    """The firmware board between the host and the servos (:class:`sweep.actuator.BoardPlant`)."""
+    """The firmware board between the host and the servos (:class:`sweep.trial.actuator.BoardPlant`)."""
 
-    name: str = MISSING  # one of sweep.firmware.BOARDS: nyboard | biboard | immediate
-    pass_s: float | None = MISSING  # s per eased pass; null = the board's figure (sweep.firmware)
+    name: str = MISSING  # one of sweep.trial.firmware.BOARDS: nyboard | biboard | immediate
+    pass_s: float | None = MISSING  # s per eased pass; null = the board's figure (sweep.trial.firmware)
 
 
 @dataclass
@@ -131,7 +131,7 @@ class FirmwareConfig:
 class RobotConfig:
     name: str = MISSING
     urdf: str = MISSING  # path relative to urdf_root
-    urdf_root: str = MISSING  # the physics engine's data folder (see sweep.sim.ENGINE_DATA) | project | a folder
+    urdf_root: str = MISSING  # the engine's data folder (sweep.trial.model.ENGINE_DATA) | project | a folder
     legs: dict[str, LegConfig] = MISSING  # LF, RF, LH, RH
     fixed_joints: dict[str, float] = MISSING  # joint name -> angle held (rad)
     standing_pose: PoseConfig = field(default_factory=PoseConfig)
@@ -181,7 +181,7 @@ class TrialConfig:
 
 @dataclass
 class PerturbConfig:
-    """Disturbances applied by :mod:`sweep.perturb` without touching the trial loop (conf/perturb/none.yaml: units)."""
+    """Disturbances applied by :mod:`sweep.trial.perturb` outside the trial loop (conf/perturb/none.yaml: units)."""
 
     push_dv: list[float] = MISSING  # m/s, [forward, left, up] in the body frame at the push; zeros = no push
     push_at_s: float = MISSING  # s after the controller starts
@@ -211,7 +211,7 @@ class GridConfig:
 
 @dataclass
 class SearchConfig:
-    """An Optuna study over config keys instead of a grid (:mod:`sweep.search`); ``name: none`` runs the grid."""
+    """An Optuna study over config keys instead of a grid (:mod:`sweep.run.search`); ``name: none`` runs the grid."""
 
     name: str = MISSING  # none or one of SAMPLERS
     space: dict[str, Any] = MISSING  # nested config keys -> {low, high, log} or a list of choices
@@ -240,7 +240,7 @@ class StabilityConfig:
 
 @dataclass
 class Config:
-    controller: dict[str, Any] = MISSING  # checked against the schema of the controller it names (sweep.controllers)
+    controller: dict[str, Any] = MISSING  # checked by the schema of the controller it names (sweep.trial.controllers)
     gait: GaitConfig = field(default_factory=GaitConfig)
     cpg: CpgConfig = field(default_factory=CpgConfig)
     mapping: MappingConfig = field(default_factory=MappingConfig)

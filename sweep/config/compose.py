@@ -15,10 +15,9 @@ import yaml
 from omegaconf import DictConfig
 
 import cpg
+from sweep.config.schema import register_schemas
 
-from .schema import register_schemas
-
-_PACKAGE = Path(__file__).resolve().parent
+_PACKAGE = Path(__file__).resolve().parent.parent  # sweep/
 _CHECKOUT_CONF = _PACKAGE.parent / "conf"
 _WHEEL_CONF = _PACKAGE / "_conf"
 CONF_DIR = _CHECKOUT_CONF if (_CHECKOUT_CONF / "config.yaml").is_file() else _WHEEL_CONF

@@ -5,7 +5,7 @@ frames of 8 angles, joints 8-15 (shoulders LF, RF, RB, LB, then knees LF, RF, RB
 Frame ``k`` is due at ``k / frame_rate_hz`` s; the controller returns it until the next one, and the robot's
 actuator (with its firmware board, as the replay would stream it in ``L`` frames) turns it into servo targets.
 A posture (``period == 1``: 16 angles) is held. The skills come from the shipped data file (Petoi's gaits, MIT,
-``sweep/skills/InstinctBittle_gaits.h``) or a user's ``Instinct*.h`` file or Skill Composer array
+``sweep/trial/skills/InstinctBittle_gaits.h``) or a user's ``Instinct*.h`` file or Skill Composer array
 (``controller.instinct``). The seed shifts the first frame by a small noise (``controller.posture_noise_deg``), so
 seeds differ in the posture the gait starts from.
 """
@@ -22,11 +22,10 @@ import numpy as np
 from omegaconf import MISSING
 
 from cpg import LEGS
-
-from ..errors import ConfigError
-from ..schema import RobotConfig
-from ..typed import fail, positive
-from .base import Sensed
+from sweep.config.errors import ConfigError
+from sweep.config.schema import RobotConfig
+from sweep.config.typed import fail, positive
+from sweep.trial.controllers.base import Sensed
 
 SKILLS_FILE = Path(__file__).resolve().parent.parent / "skills" / "InstinctBittle_gaits.h"
 """Petoi's wkF, trF and crF, copied from OpenCat src/InstinctBittle.h (MIT licence, in the file's header)."""

@@ -1,6 +1,6 @@
 """Robot descriptions as pure data: the conversion from the mapping's joint angles to a model's joint angles.
 
-The controllers (``sweep.controllers``) and the replay on the real robot (``bittle``) both convert through here,
+The controllers (``sweep.trial.controllers``) and the replay on the real robot (``bittle``) both convert through here,
 so the angles a robot is sent are the angles its simulated twin was given.
 """
 
@@ -11,8 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cpg import LEGS
-
-from .schema import RobotConfig
+from sweep.config.schema import RobotConfig
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """The result row of a trial, declared once: every column's name and type, in the order the store writes them.
 
 A trial fills :data:`OUTCOME_COLUMNS`; the runner adds the trial's identity and provenance; the sweep adds the
-cell's config columns (typed by the schema, :func:`sweep.store.config_columns`). The store refuses a row with a
+cell's config columns (typed by the schema, :func:`sweep.run.store.config_columns`). The store refuses a row with a
 column that is not declared here, naming it, rather than dropping it.
 """
 
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from .metrics import METRIC_COLUMNS
+from sweep.trial.metrics import METRIC_COLUMNS
 
 KEY_COLUMNS: dict[str, type] = {
     "trial_key": str,
@@ -19,7 +19,7 @@ KEY_COLUMNS: dict[str, type] = {
     "controller": str,
     "seed": int,
     "seed_index": int,
-    "search_trial": int,  # the Optuna study's trial number of a search run (sweep/search.py); null in a grid run
+    "search_trial": int,  # the Optuna study's trial number of a search run (sweep/run/search.py); null in a grid run
 }
 OUTCOME_COLUMNS: dict[str, type] = {
     "status": str,  # ok | fell | error
@@ -63,7 +63,7 @@ def empty_row() -> dict[str, object]:
 
 def stored_row(row: dict, cell, task, columns: dict, provenance: dict, **extra) -> dict:
     """A finished trial's row as the store keeps it: the cell's config columns, the trial's outcome, provenance,
-    and its identity (``cell`` a :class:`sweep.grid.Cell`, ``task`` its :class:`sweep.grid.Task`)."""
+    and its identity (``cell`` a :class:`sweep.run.grid.Cell`, ``task`` its :class:`sweep.run.grid.Task`)."""
     return {
         **columns,
         **row,

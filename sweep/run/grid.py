@@ -4,7 +4,7 @@ An axis is a leaf of ``grid.axes`` given as a list of values, or as a range (sto
 ``"start:stop:step"`` or ``{start: .., stop: .., step: ..}``. The shipped grids use the string form, which a
 command-line override can replace by a list or another range (Hydra cannot merge a list into a mapping).
 Nested keys spell the dotted config key: ``axes: {cpg: {omega_swing: [2, 3]}}`` sweeps ``cpg.omega_swing``.
-Every cell's config is checked once (types by the schema, ranges by :func:`sweep.spec.trial_spec`) before any
+Every cell's config is checked once (types by the schema, ranges by :func:`sweep.trial.spec.trial_spec`) before any
 trial; the workers receive the checked spec. The number of cells is counted from the axes before any is built.
 """
 
@@ -20,10 +20,10 @@ from typing import Any
 from omegaconf import DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from .errors import ConfigError
-from .identity import cell_key, trial_key, trial_seed
-from .schema import TRIAL_GROUPS, RobotConfig
-from .spec import TrialSpec, trial_config, trial_spec
+from sweep.config.errors import ConfigError, first_line
+from sweep.config.identity import cell_key, trial_key, trial_seed
+from sweep.config.schema import TRIAL_GROUPS, RobotConfig
+from sweep.trial.spec import TrialSpec, trial_config, trial_spec
 
 RANGE_KEYS = frozenset({"start", "stop", "step"})
 MAX_TRIALS = 1_000_000
@@ -118,7 +118,7 @@ def set_key(cfg: DictConfig, key: str, value: Any) -> None:
     try:
         node = OmegaConf.select(cfg, key, throw_on_missing=False, default=KeyError)
     except OmegaConfBaseException as exc:
-        raise ConfigError(f"grid.axes.{key}: {str(exc).splitlines()[0]}") from None
+        raise ConfigError(f"grid.axes.{key}: {first_line(exc)}") from None
     if node is KeyError:
         raise ConfigError(f"grid.axes.{key} must name an existing config key, got {key!r} (no such key)")
     if isinstance(node, (DictConfig, ListConfig)):
@@ -126,13 +126,13 @@ def set_key(cfg: DictConfig, key: str, value: Any) -> None:
     try:
         OmegaConf.update(cfg, key, value, merge=False)
     except OmegaConfBaseException as exc:
-        raise ConfigError(f"grid.axes.{key}: value {value!r}: {str(exc).splitlines()[0]}") from None
+        raise ConfigError(f"grid.axes.{key}: value {value!r}: {first_line(exc)}") from None
 
 
 def set_value(trial_cfg: dict[str, Any], key: str, value: Any) -> None:
     """Set the dotted key ``key`` of a plain trial config to ``value``; ConfigError unless it names a scalar key.
 
-    The value's type and range are checked afterwards, with the whole cell, by :func:`sweep.spec.trial_spec`.
+    The value's type and range are checked afterwards, with the whole cell, by :func:`sweep.trial.spec.trial_spec`.
     """
     group, _, rest = key.partition(".")
     if group not in TRIAL_GROUPS or not rest:
@@ -188,7 +188,7 @@ def cells(cfg: DictConfig, seeds: int = 1) -> tuple[list[Axis], list[Cell]]:
 def tasks(cfg: DictConfig, fingerprint: Callable[[RobotConfig], str]) -> tuple[list[Axis], list[Cell], list[Task]]:
     """Axes, cells and the trials of the sweep: ``seeds`` per cell, each seed derived from the cell and its index.
 
-    ``fingerprint`` gives the model's part of a trial key (:func:`sweep.sim.model_fingerprint`).
+    ``fingerprint`` gives the model's part of a trial key (:func:`sweep.trial.model.model_fingerprint`).
     """
     seeds = cfg.seeds
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
@@ -201,3 +201,17 @@ def tasks(cfg: DictConfig, fingerprint: Callable[[RobotConfig], str]) -> tuple[l
             seed = trial_seed(cell.config, s)
             out.append(Task(trial_key(cell.config, seed, model), cell.key, cell.index, s, seed, cell.spec))
     return axes, cell_list, out
+
+
+def axis_conflicts(argv: list[str], axis_keys: list[str]) -> None:
+    """A fixed value given for a key that a grid axis sweeps would be silently replaced: refuse it."""
+    for arg in argv:
+        if "=" not in arg or arg.startswith("-"):
+            continue
+        key, value = arg.split("=", 1)
+        key = key.lstrip("+")
+        if key in axis_keys:
+            raise ConfigError(
+                f"{key}={value} would be replaced by the grid's axis over {key}: to run that value, use "
+                f"grid=none {key}={value}, or grid.axes.{key}=[{value}]"
+            )

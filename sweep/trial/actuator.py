@@ -5,10 +5,11 @@ A command is rounded to the servo's resolution (a Bittle takes whole degrees), h
 first-order lag with time constant tau, a torque limit and an optional speed limit. The engine's per-step gain is
 a fraction of the error corrected per step, so a fixed gain is a different servo at another dt; here
 ``kp = dt / tau`` and the servo stays the same when dt changes. Pure logic: the world
-(:class:`sweep.sim.World`) asks :meth:`Actuator.due` before each physics step and hands the result to the engine.
+(:class:`sweep.trial.world.World`) asks :meth:`Actuator.due` before each physics step and hands the result to the
+engine.
 
 A robot with a board (``robot.board``, the OpenCat firmware) puts the board's motion path between the latency and
-the servo (:class:`BoardPlant`): each command is an ``L`` frame, eased pass by pass by :mod:`sweep.firmware`,
+the servo (:class:`BoardPlant`): each command is an ``L`` frame, eased pass by pass by :mod:`sweep.trial.firmware`,
 one frame in flight; a frame that arrives while a move runs waits, and a newer one replaces it (the host sends the
 frame due when the board is ready, as the replay does).
 """
@@ -22,8 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from . import firmware
-from .schema import BoardConfig, MotorConfig
+from sweep.config.schema import BoardConfig, MotorConfig
+from sweep.trial import firmware
 
 
 def quantize(angles: np.ndarray, resolution_rad: float) -> np.ndarray:
@@ -103,8 +104,8 @@ class BoardPlant:
     """An OpenCat board between the host and the servos, in physics steps of ``dt`` s.
 
     A frame sent at step ``k`` (after the latency) is read once its bytes are on the wire and the board is free;
-    the move then writes the eased passes of :func:`sweep.firmware.eased_targets`, the first ``read_s`` after the
-    read, one every ``pass_s``; the board is free again when :func:`sweep.firmware.frame_time_s` has passed since
+    the move then writes the eased passes of :func:`sweep.trial.firmware.eased_targets`, the first ``read_s`` after the
+    read, one every ``pass_s``; the board is free again when :func:`sweep.trial.firmware.frame_time_s` has passed since
     the send. While it moves, a newer frame replaces a waiting one (the older is skipped, counted in ``skipped``
     unless the newer repeats it). An immediate board writes the frame once it is on the wire.
     """
@@ -165,11 +166,3 @@ class BoardPlant:
     @property
     def busy(self) -> bool:
         return bool(self._passes)
-
-
-if __name__ == "__main__":  # python -m sweep.actuator step ...: the step response (sweep/step_response.py)
-    import sys
-
-    from .step_response import main
-
-    sys.exit(main())

@@ -5,8 +5,8 @@ A :class:`World` is built once per process and robot/world config and reset betw
 state saved right after loading. With ``deterministicOverlappingPairs=1`` set before loading, a restored world
 steps bit-identically to a freshly built one whatever ran before (``tests/test_trial.py`` proves it).
 The trial talks to it in four verbs: :meth:`World.command` (joint targets, through the world's
-:class:`~sweep.actuator.Actuator`), :meth:`World.advance` (physics steps), :meth:`World.sense` and
-:meth:`World.push` (an impulse on the base, for :mod:`sweep.perturb`). The perturbations change a world per trial
+:class:`~sweep.trial.actuator.Actuator`), :meth:`World.advance` (physics steps), :meth:`World.sense` and
+:meth:`World.push` (an impulse on the base, for :mod:`sweep.trial.perturb`). The perturbations change a world per trial
 through :meth:`World.set_physics` (floor friction and restitution, masses, a slope as tilted gravity: values that
 ``restoreState`` does not undo, so every trial sets them all) and :meth:`World.set_model` (a shifted centre of mass
 or a heightfield instead of the plane: the world is rebuilt in place when these change).
@@ -15,13 +15,9 @@ or a heightfield instead of the plane: the world is rebuilt in place when these 
 from __future__ import annotations
 
 import contextlib
-import functools
-import hashlib
 import math
 import tempfile
 import xml.etree.ElementTree as ET
-from dataclasses import asdict, dataclass
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 import numpy as np
@@ -29,22 +25,11 @@ import pybullet as pb
 import pybullet_data
 
 from cpg import LEGS
-
-from .actuator import Actuator
-from .errors import ConfigError
-from .identity import config_hash
-from .metrics import actuator_metrics
-from .schema import RobotConfig, SimConfig
-
-try:
-    ENGINE_VERSION = f"pybullet-{version('pybullet')}"
-except PackageNotFoundError:  # pragma: no cover - built from source
-    ENGINE_VERSION = "pybullet-unknown"
-"""The physics engine and its release, for provenance and trial keys."""
-PROJECT_ROBOTS = Path(__file__).resolve().parent / "robots"
-"""URDF models shipped with the project (``urdf_root: project``)."""
-ENGINE_DATA = "pybullet_data"
-"""``urdf_root`` naming the models that ship with the engine (the Laikago)."""
+from sweep.config.errors import ConfigError
+from sweep.config.schema import RobotConfig, SimConfig
+from sweep.trial.actuator import Actuator
+from sweep.trial.metrics import actuator_metrics
+from sweep.trial.model import Heightfield, Physics, resolve_urdf, world_key
 
 _AXES = {"x": 0, "y": 1, "z": 2}
 SATURATED = 0.98
@@ -52,56 +37,9 @@ SATURATED = 0.98
 the engine's servo reaches the limit only to within its solver's tolerance."""
 
 
-@dataclass(frozen=True)
-class Heightfield:
-    """A floor of heights (m) on a regular grid: ``heights[i, j]`` at x = x0 + i * cell_m, y = y0 + j * cell_m."""
-
-    heights: np.ndarray  # (nx, ny) m
-    cell_m: float
-    x0: float
-    y0: float
-    key: str  # a digest of all of the above: worlds with equal keys have the same floor
-
-
-@dataclass(frozen=True)
-class Physics:
-    """What a trial may change in a world without rebuilding it; :meth:`World.nominal_physics` is the unperturbed."""
-
-    ground_friction: float  # lateral friction of the floor
-    restitution: float  # restitution of robot-floor contacts (PyBullet multiplies the two bodies' values)
-    mass_scale: float  # every link's mass times this (PyBullet rescales inertia from the collision shapes)
-    added_mass_kg: float  # kg on the base
-    slope_rad: float  # gravity tilted so that the floor rises along the spawn heading at this angle
-
-
 def connect(gui: bool = False) -> int:
     """A new client (DIRECT, or GUI), its id; -1 if it could not connect."""
     return pb.connect(pb.GUI if gui else pb.DIRECT)
-
-
-def resolve_urdf(robot: RobotConfig) -> Path:
-    """Absolute path of the robot's URDF; ConfigError naming ``robot.urdf`` if it does not exist."""
-    roots = {ENGINE_DATA: Path(pybullet_data.getDataPath()), "project": PROJECT_ROBOTS}
-    root = roots.get(robot.urdf_root, Path(robot.urdf_root))
-    path = (root / robot.urdf).resolve()
-    if not path.is_file():
-        raise ConfigError(f"robot.urdf must name an existing URDF file, got {robot.urdf!r} (looked for {path})")
-    return path
-
-
-@functools.cache
-def _file_digest(path: Path, size: int, mtime_ns: int) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()[:12]
-
-
-def model_fingerprint(robot: RobotConfig) -> str:
-    """What a trial's result depends on beyond its config: the URDF's bytes and the engine's release.
-
-    Part of every trial key, so that a resumed run never mixes results of two models or two engines.
-    """
-    path = resolve_urdf(robot)
-    stat = path.stat()
-    return f"{_file_digest(path, stat.st_size, stat.st_mtime_ns)}/{ENGINE_VERSION}"
 
 
 class World:
@@ -384,7 +322,7 @@ class World:
 
     def fix_base(self, height_m: float) -> None:
         """Hold the base still, level, ``height_m`` above the plane (a robot on a stand, its feet in the air) until
-        the world is closed: for measuring the servos (``python -m sweep.actuator step``). Not for sweeps."""
+        the world is closed: for measuring the servos (``python -m sweep.step_response step``). Not for sweeps."""
         c = self.client
         pb.resetBasePositionAndOrientation(self.body, [0.0, 0.0, height_m], [0, 0, 0, 1], physicsClientId=c)
         pb.createConstraint(
@@ -512,12 +450,6 @@ def _model_file(urdf: Path, com_offset_m: tuple[float, float, float]):
 
 # ---------------------------------------------------------------------------------------------- per process
 _WORLDS: dict[str, World] = {}
-
-
-def world_key(robot: RobotConfig, sim: SimConfig) -> str:
-    """Worlds are shared only between trials with the same robot and the same physics settings."""
-    physics = {k: v for k, v in asdict(sim).items() if k not in ("control_every", "fall")}
-    return config_hash({"robot": asdict(robot), "physics": physics})
 
 
 def get_world(robot: RobotConfig, sim: SimConfig) -> World:

@@ -1,7 +1,7 @@
 """Parallel execution of trials: local worker processes (joblib's loky) or the futures of an existing Dask cluster.
 
 Rows stream back as trials finish. Whatever a trial does to its worker, the sweep goes on and never waits
-without bound (every row of a failure says its kind, :data:`sweep.row.ERROR_KINDS`):
+without bound (every row of a failure says its kind, :data:`sweep.trial.row.ERROR_KINDS`):
 - an exception inside a trial becomes an ``error`` row in the worker (:func:`trial_entry`);
 - on loky, a trial that kills its worker process (or runs past ``trial_timeout_s``) breaks joblib's call. The
   runner then reruns, one at a time in a fresh worker, only the trials that were dispatched but had not come back
@@ -32,10 +32,10 @@ from contextlib import contextmanager
 
 from joblib import Parallel, delayed, parallel_config
 
-from .errors import ConfigError
-from .grid import Task
-from .row import empty_row
-from .schema import BACKENDS
+from sweep.config.errors import ConfigError, error_line
+from sweep.config.schema import BACKENDS
+from sweep.run.grid import Task
+from sweep.trial.row import empty_row
 
 try:  # the exception loky raises when a worker process dies
     from joblib.externals.loky.process_executor import TerminatedWorkerError
@@ -107,8 +107,8 @@ def trial_entry(task: Task) -> dict:
 
     The task carries the cell's checked spec: nothing is checked again here.
     """
-    from .sim import ENGINE_VERSION  # the engine is imported in the worker, on its first trial
-    from .trial import simulate
+    from sweep.trial.episode import simulate
+    from sweep.trial.model import ENGINE_VERSION
 
     started = dt.datetime.now(dt.timezone.utc).isoformat(timespec="milliseconds")
     try:
@@ -248,7 +248,7 @@ class TrialRunner:
                 return
             except lost as exc:
                 self.lost_workers += 1
-                reason = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}".strip()
+                reason = error_line(exc)
             suspects = [t for t in remaining if t.key in dispatched and t.key not in done]
             remaining = [t for t in remaining if t.key not in dispatched]
             for task in suspects:
@@ -435,8 +435,7 @@ class TrialRunner:
             return None
         except lost as exc:
             self.lost_workers += 1
-            first = str(exc).splitlines()[0] if str(exc) else ""
-            return lost_row(task, f"{type(exc).__name__}: {first}".strip())
+            return lost_row(task, error_line(exc))
         except Exception as exc:  # noqa: BLE001 - the future failed outside the trial (pickling, the cluster)
             self.lost_workers += 1
             return lost_row(task, f"{type(exc).__name__}: {exc}", what="failed on the cluster")

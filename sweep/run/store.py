@@ -28,10 +28,10 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from .errors import StoreError
-from .row import KEY_COLUMNS, OUTCOME_COLUMNS, PROVENANCE_COLUMNS, RETRIED_KINDS
-from .schema import TRIAL_GROUPS, Config
-from .typed import optional_inner, schema_hints
+from sweep.config.errors import StoreError, error_line
+from sweep.config.schema import TRIAL_GROUPS, Config
+from sweep.config.typed import optional_inner, schema_hints
+from sweep.trial.row import KEY_COLUMNS, OUTCOME_COLUMNS, PROVENANCE_COLUMNS, RETRIED_KINDS
 
 CONFIG_NAME = "config.yaml"
 """The resolved config of a run, saved beside its data."""
@@ -101,7 +101,7 @@ def run_schema(config_types: dict[str, pa.DataType]) -> pa.Schema:
     ]
     clash = set(config_types) & {name for name, _ in declared}
     if clash:  # pragma: no cover - a schema bug: a config key named like a result column
-        raise StoreError(f"config columns {sorted(clash)} clash with result columns of sweep/row.py")
+        raise StoreError(f"config columns {sorted(clash)} clash with result columns of sweep/trial/row.py")
     return pa.schema([pa.field(name, dtype) for name, dtype in fields])
 
 
@@ -119,7 +119,7 @@ def _damage(path: Path) -> str | None:
     except FileNotFoundError:
         raise
     except (pa.ArrowException, OSError, ValueError) as exc:
-        return f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else 'unreadable'}"
+        return error_line(exc, empty="unreadable")
     return None
 
 
@@ -249,7 +249,7 @@ class ResultStore:
             extra = sorted(set(row) - names)
             if extra:
                 raise StoreError(
-                    f"result column {extra[0]!r} is not in the run's schema (declare it in sweep/row.py); "
+                    f"result column {extra[0]!r} is not in the run's schema (declare it in sweep/trial/row.py); "
                     f"row of trial {row.get('trial_key')!r}"
                 )
         table = pa.Table.from_pylist([{name: row.get(name) for name in self.schema.names} for row in rows], self.schema)
@@ -329,7 +329,7 @@ def load_results(run_dir: Path | str, on_damaged: Callable[[Path, str], None] | 
                 except FileNotFoundError:
                     raise
                 except (pa.ArrowException, OSError, ValueError) as exc:
-                    damaged.append((p, f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"))
+                    damaged.append((p, error_line(exc)))
         except FileNotFoundError:
             continue  # merged into results.parquet by a compaction since the listing: list again
         break

@@ -2,7 +2,7 @@
 
 Each entry of :data:`CONTROLLERS` names the schema of its ``controller`` group, the other groups it reads, how
 its spec is checked (before any trial) and how it is built in a worker. The trial loop sees only the
-:class:`~sweep.controllers.base.Controller` interface.
+:class:`~sweep.trial.controllers.base.Controller` interface.
 """
 
 from __future__ import annotations
@@ -11,13 +11,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from ..errors import ConfigError
-from ..schema import RobotConfig
-from ..typed import typed
-from .base import STANCE_SIGNAL, Controller, Sensed
-from .feedback_cpg import FeedbackCpg, FeedbackCpgConfig, check_feedback_cpg
-from .open_loop_cpg import CpgSpec, OpenLoopCpg, OpenLoopCpgConfig, check_cpg
-from .skill import SkillConfig, SkillPlayer, check_skill
+from sweep.config.errors import ConfigError
+from sweep.config.schema import RobotConfig
+from sweep.config.typed import typed
+from sweep.trial.controllers.base import STANCE_SIGNAL, Controller, Sensed
+from sweep.trial.controllers.feedback_cpg import FeedbackCpg, FeedbackCpgConfig, check_feedback_cpg
+from sweep.trial.controllers.open_loop_cpg import CpgSpec, OpenLoopCpg, OpenLoopCpgConfig, check_cpg
+from sweep.trial.controllers.skill import SkillConfig, SkillPlayer, check_skill
 
 
 @dataclass(frozen=True)

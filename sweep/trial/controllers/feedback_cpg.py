@@ -39,12 +39,11 @@ import numpy as np
 from omegaconf import MISSING
 
 import cpg
-
-from ..errors import ConfigError
-from ..schema import RobotConfig
-from ..typed import positive
-from .base import STANCE_SIGNAL, Sensed
-from .open_loop_cpg import CpgSpec, OpenLoopCpg, OpenLoopCpgConfig, check_cpg
+from sweep.config.errors import ConfigError
+from sweep.config.schema import RobotConfig
+from sweep.config.typed import positive
+from sweep.trial.controllers.base import STANCE_SIGNAL, Sensed
+from sweep.trial.controllers.open_loop_cpg import CpgSpec, OpenLoopCpg, OpenLoopCpgConfig, check_cpg
 
 LEFT = np.array([1.0, -1.0, 1.0, -1.0])
 """+1 for the left legs (LF, LH), -1 for the right (RF, RH)."""

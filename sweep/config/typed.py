@@ -15,7 +15,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from .errors import ConfigError
+from sweep.config.errors import ConfigError
 
 
 def fail(key: str, expected: str, found: object) -> typing.NoReturn:

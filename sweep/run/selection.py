@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-from .schema import StabilityConfig
+from sweep.config.schema import StabilityConfig
 
 OBJECTIVES = ("speed", "robust")
 """How cells are ranked: ``speed`` the fastest of the cells that kept every seed up; ``robust`` the highest

@@ -24,12 +24,13 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigError
-from .schema import TERRAINS, PerturbConfig, RobotConfig, SimConfig, TrialConfig
-from .typed import fail, positive, steps_per
+from sweep.config.errors import ConfigError
+from sweep.config.schema import TERRAINS, PerturbConfig, RobotConfig, SimConfig, TrialConfig
+from sweep.config.typed import fail, positive, steps_per
+from sweep.trial.model import Heightfield, Physics
 
 Event = Callable[[Any], None]
-"""Something done to a world at a time: called with the :class:`sweep.sim.World`."""
+"""Something done to a world at a time: called with the :class:`sweep.trial.world.World`."""
 PERTURB_STREAM = 0x9E3779B9
 """Second word of the perturbations' random generator seed, so their draws never alias the controller's."""
 TERRAIN_STREAM = 1
@@ -287,7 +288,6 @@ class Perturbations:
     def setup(self, world) -> dict[str, object]:
         """Set every per-trial change on a freshly reset world (nominal values where unperturbed); return the row's
         columns that say what the trial was: its mass (payload included), the push's impulse, the drawn values."""
-        from .sim import Heightfield, Physics  # the engine is imported with the world, not with the config
 
         c, spec = self.config, self.spec
         field = None

@@ -1,7 +1,7 @@
 // Petoi's gaits for the Bittle, copied unchanged from the OpenCat firmware: PetoiCamp/OpenCat, src/InstinctBittle.h
 // (commit 54da7b7, June 2025). Each gait is {period, expected roll, expected pitch, angleRatio, frames...}; a frame
 // is 8 angles in degrees (x angleRatio): shoulders 8 LF, 9 RF, 10 RB, 11 LB, then knees 12 LF, 13 RF, 14 RB, 15 LB.
-// Read by sweep/controllers/skill.py (controller=skill controller.skill=<name>).
+// Read by sweep/trial/controllers/skill.py (controller=skill controller.skill=<name>).
 //
 // MIT License
 //

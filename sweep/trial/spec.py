@@ -13,13 +13,12 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 import cpg
-
-from .controllers import ControllerSpec, check_controller
-from .errors import ConfigError
-from .firmware import BOARDS
-from .perturb import PerturbSpec, check_perturb
-from .schema import FAULTS, TRIAL_GROUPS, PerturbConfig, RobotConfig, SimConfig, TrialConfig
-from .typed import CONTROL_PERIOD, fail, positive, steps_per, typed
+from sweep.config.errors import ConfigError
+from sweep.config.schema import FAULTS, TRIAL_GROUPS, PerturbConfig, RobotConfig, SimConfig, TrialConfig
+from sweep.config.typed import CONTROL_PERIOD, fail, positive, steps_per, typed
+from sweep.trial.controllers import ControllerSpec, check_controller
+from sweep.trial.firmware import BOARDS
+from sweep.trial.perturb import PerturbSpec, check_perturb
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ A trial is a function of its checked spec and seed. Phases: spawn in the standin
 (``sim.control_every`` physics steps): apply the perturbations that are due, ask the controller for targets from
 what the robot senses, command them (the world's actuator delays and rounds them), step the physics, sense once
 (fall checks and metrics need no more). The loop knows the controller, the actuator and the perturbations only by
-their interfaces (:mod:`sweep.controllers`, :mod:`sweep.actuator`, :mod:`sweep.perturb`).
+their interfaces (:mod:`sweep.trial.controllers`, :mod:`sweep.trial.actuator`, :mod:`sweep.trial.perturb`).
 """
 
 from __future__ import annotations
@@ -20,13 +20,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .controllers import STANCE_SIGNAL, Sensed, build_controller
-from .falls import FallLimits, fall_cause
-from .metrics import Episode, episode_metrics
-from .perturb import Perturbations
-from .row import OUTCOME_COLUMNS, empty_row
-from .sim import World, close_worlds, get_world
-from .spec import TrialSpec, trial_spec
+from sweep.trial.controllers import STANCE_SIGNAL, Sensed, build_controller
+from sweep.trial.falls import FallLimits, fall_cause
+from sweep.trial.metrics import Episode, episode_metrics
+from sweep.trial.perturb import Perturbations
+from sweep.trial.row import OUTCOME_COLUMNS, empty_row
+from sweep.trial.spec import TrialSpec, trial_spec
+from sweep.trial.world import World, close_worlds, get_world
 
 ROW_COLUMNS = tuple(OUTCOME_COLUMNS)
 """Columns of the row a trial returns (the sweep adds keys, config columns and provenance)."""
