@@ -118,7 +118,35 @@ def test_the_servo_alone_has_the_measured_lag_and_dead_time_and_the_stock_board_
 
 def test_the_step_command_refuses_a_joint_the_model_does_not_drive(capsys):
     assert main(["step", "--joint", "LF_elbow"]) == 2
-    assert "--joint must be a driven joint of bittle, got 'LF_elbow'" in capsys.readouterr().err
+    assert "--joint must be a leg joint of bittle, got 'LF_elbow'" in capsys.readouterr().err
+    assert main(["step", "--robot", "laikago", "--joint", "FL_hip_motor_2_chassis_joint"]) == 2  # held fixed
+    err = capsys.readouterr().err
+    assert "--joint must be a leg joint of laikago" in err and "FL_lower_leg_2_upper_leg_joint" in err
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--robot", "nope"], "--robot must be one of bittle, laikago, got 'nope'"),
+        (["--step-deg", "1e6"], "--step-deg must end within LF_knee's limits [-80.0, 120.0] deg"),
+        (
+            ["--robot", "laikago", "--joint", "FL_upper_leg_2_hip_motor_joint", "--step-deg", "1e6"],
+            "--step-deg must be within +-90 deg (FL_upper_leg_2_hip_motor_joint has no URDF limits)",
+        ),
+    ],
+)
+def test_the_step_command_refuses_a_robot_or_a_step_it_cannot_measure(argv, message, capsys):
+    assert main(["step", *argv]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_a_laikago_knee_steps_in_the_air_and_a_step_that_is_never_reached_is_an_error(capsys):
+    """The body is held above the Laikago's feet (2 standing heights): the knee moves and the lag is finite."""
+    assert main(["step", "--robot", "laikago", "--joint", "FL_lower_leg_2_upper_leg_joint"]) == 0
+    values = dict(item.split("=") for item in capsys.readouterr().out.strip().splitlines()[-1].split())
+    assert all(math.isfinite(float(v)) and float(v) > 0 for v in values.values()), values
+    assert main(["step", "--robot", "laikago", "--joint", "FL_lower_leg_2_upper_leg_joint", "--step-deg", "1e-9"]) == 1
+    assert "did not reach 63 % of the step" in capsys.readouterr().err  # below the solver's resolution: no nan line
 
 
 def test_saturation_is_the_busiest_joints_share_of_the_run_and_the_pace_counts_new_frames():
