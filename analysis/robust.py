@@ -29,7 +29,7 @@ from sweep.config.compose import CONF_DIR
 from sweep.config.errors import ConfigError, StoreError
 from sweep.config.identity import cell_key
 from sweep.run.store import load_results
-from sweep.trial.spec import trial_config
+from sweep.trial.spec import trial_config, trial_spec
 
 from .figures import headless_pyplot
 from .run import BEST_NAME, RunError
@@ -156,6 +156,13 @@ def run_suite(
             raise RunError(f"--only: no condition {unknown[0]!r} in {suite.path} (conditions: {', '.join(names)})")
         names = [NOMINAL, *(n for n in only if n != NOMINAL)]
     perturb = nominal_perturb()
+    configs = {}
+    for name in names:  # every condition is checked before the first trial of any
+        configs[name] = cfg = condition_config(base, suite.conditions[name], seeds, perturb)
+        try:
+            trial_spec(cfg)
+        except ConfigError as exc:
+            raise RunError(f"condition {name!r} of {suite.path}: {exc}") from None
     nominal_cfg = condition_config(base, {}, seeds, perturb)
     out = Path(out) if out else folder / "robust" / f"{suite.name}-{cell_key(trial_config(nominal_cfg))[:8]}"
     out.mkdir(parents=True, exist_ok=True)
@@ -166,7 +173,7 @@ def run_suite(
     before = os.readlink(latest) if latest is not None and latest.is_symlink() else None
     try:
         for i, name in enumerate(names, 1):
-            cfg = condition_config(base, suite.conditions[name], seeds, perturb)
+            cfg = configs[name]
             if n_jobs is not None:
                 cfg.n_jobs = n_jobs
             cfg.progress = False

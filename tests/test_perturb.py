@@ -179,6 +179,42 @@ def test_every_perturbation_key_is_checked_naming_it(override, message):
         trial_spec(compose_config(["grid=none", override]))
 
 
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (  # a push after the run phase would leave the trial unpushed while its row reported the impulse
+            ["trial.duration_s=2", "perturb.push_dv=[0,5,0]", "perturb.push_at_s=2"],
+            r"perturb\.push_at_s must be within the trial's run phase \(before trial\.duration_s = 2 s\), got 2\.0",
+        ),
+        (["perturb.push_dv=[0,5,0]", "perturb.push_at_s=50"], r"perturb\.push_at_s must be within the trial's run"),
+        (  # a period finer than the control loop would schedule ~1e9 events
+            ["perturb.push_dv=[0,5,0]", "perturb.push_every_s=1e-9"],
+            r"perturb\.push_every_s must be >= the control period \(0\.0166667 s, sim\.dt \* sim\.control_every\)",
+        ),
+        (
+            ["trial.duration_s=4", "+perturb.randomize.push_at_s=[4,5]", "perturb.push_dv=[0,1,0]"],
+            r"perturb\.randomize\.push_at_s must be within the trial's run phase .*got 4\.0",
+        ),
+    ],
+)
+def test_a_push_that_cannot_happen_within_the_trial_is_refused(overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        trial_spec(compose_config(["grid=none", *overrides]))
+    ok = ["grid=none", "trial.duration_s=2", "perturb.push_dv=[0,5,0]", "perturb.push_at_s=1.9"]
+    assert trial_spec(compose_config(ok)).perturb.config.push_at_s == 1.9  # the last moment of the run is fine
+
+
+def test_a_randomised_push_drawn_past_the_run_is_not_applied_and_its_row_says_no_impulse():
+    """Only the low end of a randomised push time must fall within the run; a draw past it is no push."""
+    cfg = ["grid=none", "trial.duration_s=1", "perturb.push_dv=[0,1,0]", "+perturb.randomize.push_at_s=[0.5,1.5]"]
+    spec = trial_spec(compose_config(cfg))
+    drawn = {seed: Perturbations(spec.perturb, seed) for seed in range(40)}
+    late = [p for p in drawn.values() if p.config.push_at_s >= 1.0]
+    early = [p for p in drawn.values() if p.config.push_at_s < 1.0]
+    assert len(late) >= 5 and len(early) >= 5  # both kinds among the draws (half each)
+    assert all(not p.events for p in late) and all(len(p.events) == 1 for p in early)
+
+
 def test_the_bittle_takes_its_perturbations_too():
     """A light robot with its own latency and whole-degree servos: payload, centre of mass and pushes apply."""
     base = ["robot=bittle", "grid=none", "trial.duration_s=2"]

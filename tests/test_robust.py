@@ -97,6 +97,23 @@ def suite_run(tmp_path_factory):
     return best, suite, out
 
 
+def test_a_suite_whose_push_falls_after_the_trial_is_refused_before_any_trial(tmp_path, capsys):
+    """A 2 s trial pushed at 3 s would pass the push condition unpushed: every condition is checked first."""
+    from omegaconf import OmegaConf
+
+    best = tmp_path / "best.yaml"
+    best.write_text(OmegaConf.to_yaml(compose_config(["grid=none", "trial.duration_s=2"])))
+    suite = tmp_path / "late.yaml"
+    late = {"perturb.push_dv": [0.0, 1.0, 0.0], "perturb.push_at_s": 3.0}
+    conditions = {"nominal": {}, "heavy": {"perturb.added_mass_frac": 0.5}, "push_late": late}
+    suite.write_text(yaml.safe_dump({"robot": "laikago", "seeds": 1, "conditions": conditions}, sort_keys=False))
+    out = tmp_path / "suite"
+    assert robust.main([str(best), "--suite", str(suite), "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "condition 'push_late'" in err and "perturb.push_at_s must be within the trial's run phase" in err
+    assert not out.exists()  # no condition ran, the nominal and heavy ones included
+
+
 @pytest.mark.slow
 def test_the_suite_writes_its_table_and_figure_into_its_own_run_directory(suite_run, capsys):
     _, _, out = suite_run
@@ -146,7 +163,7 @@ def test_make_best_robust_objective_writes_best_yaml(tmp_path, capsys):
         "grid.axes.cpg.omega_stance=[3.5,4.5]",
         "grid.axes.cpg.omega_swing=[4.5]",
         "seeds=2",
-        "trial.duration_s=2",
+        "trial.duration_s=3",  # randomize=laikago pushes from 2 s on
         "randomize=laikago",
         "progress=false",
         f"hydra.run.dir={run}",

@@ -1,0 +1,151 @@
+"""The ``perturb`` group checked before the first trial: every value, both ends of each randomised range.
+
+:func:`check_perturb` returns the :class:`PerturbSpec` that :class:`sweep.trial.perturb.runtime.Perturbations`
+is built from; nothing here touches a world.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from sweep.config.errors import ConfigError
+from sweep.config.schema import TERRAINS, PerturbConfig, RobotConfig, SimConfig, TrialConfig
+from sweep.config.typed import fail, positive, steps_per
+
+MAX_SLOPE_DEG = 30.0
+VECTORS = ("push_dv", "com_offset_m")
+"""Keys holding three numbers [forward, left, up] (body frame)."""
+NOT_RANDOMIZED = ("randomize", "terrain")
+
+
+@dataclass(frozen=True)
+class PerturbSpec:
+    """The checked ``perturb`` group of a trial, with what it needs of the rest of the trial."""
+
+    config: PerturbConfig
+    dt: float  # s, physics step: latency is whole steps of it
+    duration_s: float  # s of the run phase: pushes are due within it, the terrain reaches beyond it
+    nominal_height_m: float  # m, the robot's standing height (terrain amplitudes must stay below it)
+
+
+@dataclass(frozen=True)
+class _Trial:
+    """What the values of the group are checked against: the trial's physics step, robot height and run phase."""
+
+    dt: float  # s, physics step
+    control_s: float  # s, control period (sim.dt * sim.control_every): no event is finer than a control step
+    height_m: float  # m, robot.nominal_height_m
+    duration_s: float  # s, trial.duration_s: events are due within it
+
+
+def _check_events(p: PerturbConfig, key, t: _Trial, push_within: bool = True) -> None:
+    """A push must fall within the run phase (one after it would leave the row unpushed but reporting its impulse),
+    and pushes repeat no faster than the control loop runs. The upper end of a randomised push time may lie past
+    the run (``push_within`` false): a trial that draws it is not pushed, and its row says so."""
+    if push_within and any(p.push_dv) and not p.push_at_s < t.duration_s:
+        fail(
+            key("push_at_s"),
+            f"within the trial's run phase (before trial.duration_s = {t.duration_s:g} s)",
+            p.push_at_s,
+        )
+    if p.push_every_s is not None and p.push_every_s < t.control_s - 1e-12:
+        fail(
+            key("push_every_s"),
+            f">= the control period ({t.control_s:g} s, sim.dt * sim.control_every)",
+            p.push_every_s,
+        )
+
+
+def _check_values(
+    p: PerturbConfig, prefix: str, t: _Trial, whole_latency: bool = True, upper: bool = False, events: bool = True
+) -> None:
+    def key(name: str) -> str:
+        return f"{prefix}.{name}"
+
+    dt, height_m = t.dt, t.height_m
+
+    for name, unit in (
+        ("push_dv", "velocities [forward, left, up] in m/s"),
+        ("com_offset_m", "lengths [forward, left, up] in m"),
+    ):
+        v = getattr(p, name)
+        if len(v) != 3 or not all(isinstance(x, (int, float)) and math.isfinite(x) for x in v):
+            fail(key(name), f"a vector of 3 {unit} (body frame)", list(v))
+    if np.linalg.norm(p.com_offset_m) >= height_m:
+        fail(
+            key("com_offset_m"),
+            f"shorter than the robot's height ({height_m:g} m, robot.nominal_height_m)",
+            list(p.com_offset_m),
+        )
+    positive(key("push_at_s"), p.push_at_s, allow_zero=True)
+    if p.push_every_s is not None:
+        positive(key("push_every_s"), p.push_every_s)
+    if events:
+        _check_events(p, key, t, push_within=not upper)
+    if p.ground_friction is not None:
+        positive(key("ground_friction"), p.ground_friction, allow_zero=True)
+    if not (math.isfinite(p.restitution) and 0 <= p.restitution <= 1):
+        fail(key("restitution"), "between 0 and 1", p.restitution)
+    positive(key("mass_scale"), p.mass_scale)
+    positive(key("added_mass_kg"), p.added_mass_kg, allow_zero=True)
+    positive(key("added_mass_frac"), p.added_mass_frac, allow_zero=True)
+    positive(key("motor_strength"), p.motor_strength)
+    positive(key("latency_s"), p.latency_s, allow_zero=True)
+    if p.latency_s > 0 and whole_latency:
+        steps_per(key("latency_s"), p.latency_s, "sim.dt", dt)
+    if p.terrain not in TERRAINS:
+        fail(key("terrain"), f"one of {', '.join(TERRAINS)}", p.terrain)
+    positive(key("terrain_amplitude_m"), p.terrain_amplitude_m, allow_zero=True)
+    if p.terrain_amplitude_m >= height_m:
+        fail(
+            key("terrain_amplitude_m"),
+            f"below the robot's height ({height_m:g} m, robot.nominal_height_m)",
+            p.terrain_amplitude_m,
+        )
+    positive(key("terrain_feature_m"), p.terrain_feature_m)
+    if not (math.isfinite(p.slope_deg) and abs(p.slope_deg) < MAX_SLOPE_DEG):
+        fail(key("slope_deg"), f"between -{MAX_SLOPE_DEG:g} and {MAX_SLOPE_DEG:g} degrees", p.slope_deg)
+
+
+def ranges(p: PerturbConfig) -> dict[str, Any]:
+    """``perturb.randomize`` checked for form: each key a scalar key of the group with [low, high], or a vector key
+    with three such ranges. Values are checked by :func:`check_perturb` at both ends."""
+    names = [f.name for f in dataclasses.fields(PerturbConfig) if f.name not in NOT_RANDOMIZED]
+    out = {}
+    for name, value in p.randomize.items():
+        key = f"perturb.randomize.{name}"
+        if name not in names:
+            raise ConfigError(f"{key} is not a key that can be randomised (keys: {', '.join(names)})")
+
+        def pair(v: Any, where: str = key) -> tuple[float, float]:
+            ok = isinstance(v, (list, tuple)) and len(v) == 2
+            ok = ok and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)
+            if not ok or v[0] > v[1]:
+                fail(where, "a range [low, high] of two finite numbers, low <= high", v)
+            return float(v[0]), float(v[1])
+
+        if name in VECTORS:
+            if not (isinstance(value, (list, tuple)) and len(value) == 3):
+                fail(key, "three ranges [[low, high], [low, high], [low, high]] (forward, left, up)", value)
+            out[name] = tuple(pair(v, f"{key}[{i}]") for i, v in enumerate(value))
+        else:
+            out[name] = pair(value)
+    return out
+
+
+def check_perturb(p: PerturbConfig, robot: RobotConfig, sim: SimConfig, trial: TrialConfig) -> PerturbSpec:
+    """Range checks of the ``perturb`` group and of both ends of each randomised range; ConfigError naming the key."""
+    height = robot.nominal_height_m
+    t = _Trial(sim.dt, sim.dt * sim.control_every, height, trial.duration_s)
+    drawn = ranges(p)
+    events_drawn = bool({"push_dv", "push_at_s", "push_every_s"} & set(drawn))  # then checked at the ranges' ends
+    _check_values(p, "perturb", t, events=not events_drawn)
+    for end in (0, 1):
+        values = {k: [r[end] for r in v] if k in VECTORS else v[end] for k, v in drawn.items()}
+        _check_values(dataclasses.replace(p, **values), "perturb.randomize", t, whole_latency=False, upper=end == 1)
+    return PerturbSpec(p, sim.dt, trial.duration_s, height)
