@@ -137,12 +137,38 @@ def check_overrides(argv: list[str], conf_dir: Path = CONF_DIR) -> None:
                     f"to add one, write +{key}={value}"
                 )
             continue
-        hint = _hint(key, _controller_name(_selected("controller", argv, conf_dir), conf_dir))
+        controller = _controller_name(_selected("controller", argv, conf_dir), conf_dir)
+        hint = _hint(key, controller)
         if hint is _UNKNOWN:
-            near = difflib.get_close_matches(key, schema_keys(), n=3, cutoff=0.6)
-            hint = f" (did you mean {' or '.join(near)}?)" if near else " (see conf/config.yaml and conf/<group>/)"
-            raise ConfigError(f"{key} is not a config key{hint}; got {arg!r}")
+            raise ConfigError(_unknown_key(key, arg, controller, conf_dir))
+        _check_group_value(key, value, hint)
         check_value(key, value, hint)
+
+
+def _unknown_key(key: str, arg: str, controller: str, conf_dir: Path) -> str:
+    """The refusal of a key the schema does not have: the controllers that do have it, or the nearest keys."""
+    if key.startswith("controller."):
+        owners = [o for o in options("controller", conf_dir) if _known(key, _controller_name(o, conf_dir))]
+        if owners:
+            return (
+                f"{key} is not a key of controller={controller}; it is a key of "
+                f"{', '.join(f'controller={o}' for o in owners)}; got {arg!r}"
+            )
+    near = [k for k in difflib.get_close_matches(key, schema_keys(), n=4, cutoff=0.6) if k != key][:3]
+    hint = f" (did you mean {' or '.join(near)}?)" if near else " (see conf/config.yaml and conf/<group>/)"
+    return f"{key} is not a config key{hint}; got {arg!r}"
+
+
+def _check_group_value(key: str, value: str, hint: Any) -> None:
+    """A key that holds a group of keys (``robot.board``) takes a mapping or null, not a scalar: say which keys."""
+    inner = optional_inner(hint)
+    if not dataclasses.is_dataclass(inner) or value in ("null", "~") or value.startswith(("{", "${")):
+        return
+    names = [f.name for f in dataclasses.fields(inner)]
+    raise ConfigError(
+        f"{key} holds the keys {', '.join(names)}, got {value!r}: set one of them, e.g. {key}.{names[0]}={value}"
+        + (" (or null for none)" if inner is not hint else "")
+    )
 
 
 SPACE_LEAF = ("low", "high", "log")
