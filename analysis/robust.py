@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +29,7 @@ from omegaconf import DictConfig, OmegaConf
 from sweep.config.compose import CONF_DIR
 from sweep.config.errors import ConfigError, StoreError
 from sweep.config.identity import cell_key
+from sweep.run.runner import stop_workers
 from sweep.run.store import load_results
 from sweep.trial.spec import trial_config, trial_spec
 
@@ -64,8 +66,8 @@ def load_suite(path: Path | str) -> Suite:
     """Read and check a suite file; RunError naming the file and the key otherwise."""
     path = Path(path)
     if not path.is_file():
-        known = ", ".join(sorted(p.stem for p in path.parent.glob("*.yaml"))) or "none"
-        raise RunError(f"no robustness suite at {path} (suites: {known}); pass --suite FILE")
+        known = ", ".join(str(p) for p in sorted((Path(CONF_DIR) / "robust").glob("*.yaml"))) or "none"
+        raise RunError(f"no robustness suite at {path} (the shipped suites: {known}); pass --suite FILE")
     data = yaml.safe_load(path.read_text()) or {}
     where = str(path)
     for key, kind in (("robot", str), ("seeds", int), ("conditions", dict)):
@@ -105,7 +107,14 @@ def tested_config(target: Path | str) -> tuple[DictConfig, Path]:
         path = target
     if not path.is_file():
         raise RunError(f"no config at {target} (pass a run directory or a best.yaml)")
-    cfg = OmegaConf.load(path)
+    try:
+        cfg = OmegaConf.load(path)
+    except (yaml.YAMLError, UnicodeDecodeError, ValueError) as exc:
+        raise RunError(
+            f"{path} is not a YAML config ({type(exc).__name__}): pass a run directory or a best.yaml"
+        ) from None
+    if not isinstance(cfg, DictConfig) or "robot" not in cfg:
+        raise RunError(f"{path} is not a run's config (no robot group): pass a run directory or a best.yaml")
     for key in ("defaults", "hydra"):
         cfg.pop(key, None)
     return cfg, path.resolve().parent
@@ -181,16 +190,18 @@ def run_suite(
                 summary = run_sweep(cfg, out / name, say=say)
             except ConfigError as exc:
                 raise RunError(f"condition {name!r} of {suite.path}: {exc}") from None
+            df = condition_frame(out / name, seeds)  # what the table counts: this suite's seeds, stored
             say(
-                f"[{i}/{len(names)}] {name}: {summary['trials'] - summary['falls'] - summary['errors']} of "
-                f"{summary['trials']} up ({summary['trials_run']} run now, {summary['wall_s']:.0f} s)"
+                f"[{i}/{len(names)}] {name}: {int((df['status'] == 'ok').sum())} of {len(df)} up "
+                f"({summary['trials_run']} run now, {summary['wall_s']:.0f} s)"
             )
     finally:
         if before is not None:  # the suite is not a new sweep: outputs/latest keeps pointing at what it was
             tmp = latest.with_name(f".latest.{os.getpid()}")
             os.symlink(before, tmp)
             os.replace(tmp, latest)
-    table = suite_table(out, names)
+    ran = [NOMINAL, *(n for n in suite.conditions if n != NOMINAL and (out / n / "results").is_dir())]
+    table = suite_table(out, ran, seeds)  # every condition run so far (--only adds to the table, never shrinks it)
     table.to_csv(out / CSV_NAME, index=False)
     draw_suite(table, f"{suite.name} suite, {seeds} seeds: {target}").savefig(out / PNG_NAME, dpi=110)
     return out, table
@@ -223,12 +234,18 @@ def condition_row(df: pd.DataFrame, nominal_speed: float) -> dict:
     }
 
 
-def suite_table(out: Path, names: list[str]) -> pd.DataFrame:
-    """One row per condition (``names``, the nominal first) from the condition runs under ``out``."""
+def condition_frame(run_dir: Path, seeds: int) -> pd.DataFrame:
+    """A condition's stored trials of seeds ``0 .. seeds - 1`` (a folder may hold more from an earlier call)."""
     try:
-        frames = {name: load_results(out / name) for name in names}
+        df = load_results(run_dir)
     except (FileNotFoundError, StoreError) as exc:
         raise RunError(str(exc)) from None
+    return df[df["seed_index"] < seeds]
+
+
+def suite_table(out: Path, names: list[str], seeds: int) -> pd.DataFrame:
+    """One row per condition (``names``, the nominal first) from the condition runs under ``out``, ``seeds`` each."""
+    frames = {name: condition_frame(out / name, seeds) for name in names}
     nominal = frames[NOMINAL]
     up = nominal[nominal["status"] == "ok"]
     ref = float(up["speed_bls"].median()) if len(up) else float("nan")
@@ -274,6 +291,19 @@ SHOWN = [
 ]
 
 
+EXIT_REFUSED = 2  # a target, suite or condition refused: nothing ran
+EXIT_INTERRUPTED = 130  # 128 + SIGINT
+EXIT_TERMINATED = 143  # 128 + SIGTERM
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM in the main thread: the suite stops as on Ctrl-C (workers stopped, finished trials kept)."""
+
+
+def _terminate(signum: int, frame: object) -> None:
+    raise _Terminated(f"signal {signum}")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m analysis.robust", description=__doc__.splitlines()[0])
     ap.add_argument("target", nargs="?", default="outputs/latest", help="a run directory or a best.yaml")
@@ -285,6 +315,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.seeds is not None and args.seeds < 1:
         ap.error(f"--seeds must be >= 1, got {args.seeds}")
+    signal.signal(signal.SIGTERM, _terminate)
     try:
         suite = load_suite(args.suite) if args.suite else None
         out, table = run_suite(
@@ -298,7 +329,12 @@ def main(argv: list[str] | None = None) -> int:
         )
     except RunError as exc:
         sys.stderr.write(f"error: {exc}\n")
-        return 1
+        return EXIT_REFUSED
+    except KeyboardInterrupt as exc:
+        stop_workers()
+        what = "terminated (SIGTERM)" if isinstance(exc, _Terminated) else "interrupted"
+        sys.stderr.write(f"{what}: the finished trials are kept; the same command completes the suite\n")
+        return EXIT_TERMINATED if isinstance(exc, _Terminated) else EXIT_INTERRUPTED
     print(markdown_table(table[SHOWN], floatfmt=".2f"))
     met = int(table["meets"].sum())
     print(

@@ -1,6 +1,12 @@
 """Command-line refusals that must be one line naming the key (issue 25): what the schema has, and where."""
 
+import signal
+import subprocess
+import sys
+
 import pytest
+import yaml
+from support import wait_for_parts
 
 from sweep import ConfigError
 from sweep.overrides import check_overrides
@@ -33,3 +39,55 @@ def test_a_group_of_keys_takes_null_or_its_keys():
     check_overrides(["robot=bittle", "robot.board=null"])
     check_overrides(["robot=bittle", "robot.board.name=immediate"])
     check_overrides(["controller=cpg_feedback", "controller.heading_gain=1"])
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("\x00\x01garbage: [", "is not a YAML config"),
+        ("a: 1\n", "is not a run's config (no robot group)"),
+    ],
+)
+def test_the_robust_suite_refuses_a_target_that_is_not_a_config_in_one_line(tmp_path, capsys, content, message):
+    from analysis import robust
+
+    target = tmp_path / "best.yaml"
+    target.write_text(content)
+    assert robust.main([str(target)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err and not (tmp_path / "robust").exists()
+
+
+def test_a_missing_suite_file_is_refused_naming_the_shipped_suites(tmp_path, capsys):
+    from analysis import robust
+
+    assert robust.main([str(tmp_path), "--suite", str(tmp_path / "nope.yaml")]) == 2
+    err = capsys.readouterr().err
+    assert "no robustness suite at" in err and "robust/laikago.yaml" in err and "(suites: none)" not in err
+
+
+@pytest.mark.slow
+def test_a_robust_suite_stopped_by_sigterm_says_so_in_one_line_and_keeps_its_trials(tmp_path):
+    """SIGTERM mid-suite: exit 143, one line saying what was kept, no traceback (it printed only "Terminated")."""
+    from omegaconf import OmegaConf
+
+    from sweep import compose_config
+
+    best = tmp_path / "best.yaml"
+    best.write_text(OmegaConf.to_yaml(compose_config(["grid=none", "trial.duration_s=3", "n_jobs=1"])))
+    suite = tmp_path / "two.yaml"
+    heavy = {"perturb.added_mass_frac": 0.5}
+    suite.write_text(yaml.safe_dump({"robot": "laikago", "seeds": 8, "conditions": {"nominal": {}, "heavy": heavy}}))
+    out = tmp_path / "suite"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "analysis.robust", str(best), "--suite", str(suite), "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    wait_for_parts(out / "nominal", 1, timeout_s=300)  # a trial stored: the suite is under way
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err[-2000:]
+    assert "terminated (SIGTERM): the finished trials are kept" in err and "Traceback" not in err
+    assert list((out / "nominal" / "results").glob("*.parquet"))

@@ -1,5 +1,7 @@
 """The robustness suite (analysis/robust.py) and robust selection (sweep/run/selection.py, best --objective)."""
 
+import shutil
+
 import pandas as pd
 import pytest
 import yaml
@@ -108,10 +110,25 @@ def test_a_suite_whose_push_falls_after_the_trial_is_refused_before_any_trial(tm
     conditions = {"nominal": {}, "heavy": {"perturb.added_mass_frac": 0.5}, "push_late": late}
     suite.write_text(yaml.safe_dump({"robot": "laikago", "seeds": 1, "conditions": conditions}, sort_keys=False))
     out = tmp_path / "suite"
-    assert robust.main([str(best), "--suite", str(suite), "--out", str(out)]) == 1
+    assert robust.main([str(best), "--suite", str(suite), "--out", str(out)]) == robust.EXIT_REFUSED == 2
     err = capsys.readouterr().err
     assert "condition 'push_late'" in err and "perturb.push_at_s must be within the trial's run phase" in err
     assert not out.exists()  # no condition ran, the nominal and heavy ones included
+
+
+@pytest.mark.slow
+def test_only_adds_to_the_table_and_each_line_counts_what_the_table_counts(suite_run, tmp_path, capsys):
+    """--only reruns a condition without dropping the others' rows; --seeds 1 on a folder holding 2 seeds a
+    condition counts 1 seed everywhere (the line said "2 of 2 up" where the CSV counted another number)."""
+    best, suite, out = suite_run
+    copy = tmp_path / "suite"
+    shutil.copytree(out, copy)
+    capsys.readouterr()
+    assert robust.main([str(best), "--suite", str(suite), "--out", str(copy), "--only", "heavy", "--seeds", "1"]) == 0
+    err = capsys.readouterr().err
+    table = pd.read_csv(copy / robust.CSV_NAME)
+    assert list(table["condition"]) == ["nominal", "push_side_5", "heavy"] and set(table["seeds"]) == {1}
+    assert "heavy: 1 of 1 up (0 run now" in err and "nominal: 1 of 1 up (0 run now" in err
 
 
 @pytest.mark.slow
