@@ -113,12 +113,22 @@ def _controller_name(option: str, conf_dir: Path) -> str:
 def check_overrides(argv: list[str], conf_dir: Path = CONF_DIR) -> None:
     """Raise ConfigError for the first override naming a key, group option or grid axis that does not exist."""
     for arg in argv:
+        if arg == "~search.space":  # deletion without a value
+            arg = "~search.space=null"
         if arg.startswith("-") or "=" not in arg:
             continue
         key, value = arg.split("=", 1)
         if key.lstrip("+").startswith("search.space."):
             check_space_key(key, value, argv, conf_dir)
             continue
+        if key.lstrip("+~") == "search.space" or arg.startswith("~search.space"):
+            raise ConfigError(
+                "search.space cannot be replaced or deleted as a whole (Hydra merges a mapping into the default "
+                "space and refuses a deletion): set the keys to search, search.space.<key>={low: .., high: ..}, "
+                "and take a default key out with ~search.space.<key>"
+            )
+        if key == "randomize":
+            _check_preset_robot(value, _selected("robot", argv, conf_dir), conf_dir)
         if key.startswith(("+", "~", "hydra.", "hydra/")) or "@" in key:
             continue
         if key in GROUPS:
@@ -143,6 +153,17 @@ def check_overrides(argv: list[str], conf_dir: Path = CONF_DIR) -> None:
             raise ConfigError(_unknown_key(key, arg, controller, conf_dir))
         _check_group_value(key, value, hint)
         check_value(key, value, hint)
+
+
+def _check_preset_robot(preset: str, robot: str, conf_dir: Path) -> None:
+    """A randomisation preset named for one robot has that robot's ranges (1 m/s pushes are the Laikago's):
+    refuse it on another robot."""
+    robots = options("robot", conf_dir)
+    if preset in robots and preset != robot:
+        raise ConfigError(
+            f"randomize={preset} holds the ranges of robot={preset}, got robot={robot}: use randomize={robot}"
+            + ("" if robot in options("randomize", conf_dir) else " (or write conf/randomize/<name>.yaml)")
+        )
 
 
 def _unknown_key(key: str, arg: str, controller: str, conf_dir: Path) -> str:

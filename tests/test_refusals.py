@@ -26,6 +26,12 @@ from sweep.overrides import check_overrides
             "controller=cpg_imu",
         ),
         (["cpg.omega_stnce=3"], "cpg.omega_stnce is not a config key (did you mean cpg.omega_stance"),
+        (["search=tpe", "~search.space"], "search.space cannot be replaced or deleted as a whole"),  # 7 Hydra lines
+        (["search=tpe", "search.space={}"], "search.space cannot be replaced or deleted as a whole"),  # kept silently
+        (  # the Laikago's 1 m/s pushes on a 0.27 kg robot
+            ["robot=bittle", "randomize=laikago"],
+            "randomize=laikago holds the ranges of robot=laikago, got robot=bittle: use randomize=bittle",
+        ),
     ],
 )
 def test_a_key_that_is_not_there_is_refused_saying_where_it_is(argv, message):
@@ -36,6 +42,8 @@ def test_a_key_that_is_not_there_is_refused_saying_where_it_is(argv, message):
 
 
 def test_a_group_of_keys_takes_null_or_its_keys():
+    check_overrides(["search=tpe", "~search.space.cpg.omega_swing"])  # one key out of the default space
+    check_overrides(["robot=bittle", "randomize=bittle"])
     check_overrides(["robot=bittle", "robot.board=null"])
     check_overrides(["robot=bittle", "robot.board.name=immediate"])
     check_overrides(["controller=cpg_feedback", "controller.heading_gain=1"])
