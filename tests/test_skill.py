@@ -67,8 +67,14 @@ def test_bad_skills_and_rates_are_refused_in_one_line_naming_what_is_wrong(tmp_p
     bad[4 + 8 + 5] = 200
     with pytest.raises(ConfigError, match=r"frame 1, joint 13 is 200, outside the firmware's int8 angles"):
         parse_skill("bad", bad, "test")
-    with pytest.raises(ConfigError, match=r"is a behaviour"):
+    with pytest.raises(ConfigError, match=r"has period -3: .* not behaviours \(period < 0\)"):
         parse_skill("hi", [-3, 0, 0, 1, *([0] * 3 * 20)], "test")
+    with pytest.raises(ConfigError, match=r"has period 0: controller=skill plays gaits \(period > 1\) and postures"):
+        parse_skill("none", [0, 0, 0, 1], "test")  # said "period 0 < 0"
+    with pytest.raises(ConfigError, match=r"skill 'typo': value 6 must be an integer, got '1O'"):  # the bad token
+        read_skills("const int8_t typo[] PROGMEM = {2, 0, 0, 1, 10, 20, 1O, 30, 40, 50, 60, 70};")
+    with pytest.raises(ConfigError, match=r"skill 'twice' is defined twice in the file"):  # the last won silently
+        read_skills("int8_t twice[] = {1, 0, 0, 1};\nint8_t twice[] = {1, 0, 0, 2};")
     for rate in ("0", "-5", "1001"):
         with pytest.raises(ConfigError, match=r"controller\.frame_rate_hz must be > 0 and at most the physics rate"):
             spec_of(f"controller.frame_rate_hz={rate}")

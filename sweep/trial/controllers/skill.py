@@ -41,6 +41,7 @@ The firmware's ``angleLimit`` table (src/OpenCat.h) is not a bound on skill angl
 shoulder at 89 deg, past that table's 80."""
 _ARRAY = re.compile(r"(?:const\s+)?int8_t\s+(\w+)\s*\[\s*\]\s*(?:PROGMEM\s*)?=\s*\{([^}]*)\}", re.S)
 _COMMENTS = re.compile(r"//[^\n]*|/\*.*?\*/", re.S)
+_INTEGER = re.compile(r"[+-]?\d+")
 
 
 @dataclass
@@ -76,13 +77,15 @@ class SkillSpec:
 
 def read_skills(text: str) -> dict[str, list[int]]:
     """Every ``int8_t name[] = {...}`` array of a C source (an Instinct*.h, a Skill Composer export), by name."""
-    out = {}
+    out: dict[str, list[int]] = {}
     for name, body in _ARRAY.findall(_COMMENTS.sub("", text)):
+        if name in out:  # the C compiler refuses a second definition; silently taking the last would hide it
+            raise ConfigError(f"skill {name!r} is defined twice in the file: keep one")
         values = [v.strip() for v in body.split(",") if v.strip()]
-        try:
-            out[name] = [int(v) for v in values]
-        except ValueError:
-            raise ConfigError(f"skill {name!r}: every value must be an integer, got {body.strip()[:60]!r}") from None
+        for i, v in enumerate(values):
+            if not _INTEGER.fullmatch(v):
+                raise ConfigError(f"skill {name!r}: value {i} must be an integer, got {v!r}")
+        out[name] = [int(v) for v in values]
     return out
 
 
@@ -93,7 +96,10 @@ def parse_skill(name: str, data: list[int], source: str) -> Skill:
         raise ConfigError(f"{key} must start with {{period, roll, pitch, angleRatio}}, got {len(data)} values")
     period, ratio = data[0], data[3]
     if period < 1:
-        raise ConfigError(f"{key} is a behaviour (period {period} < 0): controller=skill plays gaits and postures")
+        raise ConfigError(
+            f"{key} has period {period}: controller=skill plays gaits (period > 1) and postures (period 1)"
+            + (", not behaviours (period < 0)" if period < 0 else "")
+        )
     if ratio not in (1, 2):
         raise ConfigError(f"{key}: angleRatio must be 1 or 2, got {ratio}")
     width = GAIT_JOINTS if period > 1 else POSTURE_JOINTS
