@@ -99,3 +99,17 @@ def test_a_robust_suite_stopped_by_sigterm_says_so_in_one_line_and_keeps_its_tri
     assert proc.returncode == 143, err[-2000:]
     assert "terminated (SIGTERM): the finished trials are kept" in err and "Traceback" not in err
     assert list((out / "nominal" / "results").glob("*.parquet"))
+
+
+def test_a_grid_over_keys_the_controller_does_not_read_is_refused_naming_the_controller():
+    """controller=skill with the default grid=omega ran one skill 108 times as 36 "cells"."""
+    from sweep import compose_config
+    from sweep.run.grid import cells
+
+    with pytest.raises(ConfigError, match=r"grid\.axes\.cpg\.omega_stance: controller=skill does not read the cpg"):
+        cells(compose_config(["robot=bittle", "controller=skill"]))
+    mapping = ["robot=bittle", "controller=skill", "grid=none", "+grid.axes.mapping.hip_range=[0.1,0.2]"]
+    with pytest.raises(ConfigError, match=r"controller=skill does not read the mapping group \(it reads none of"):
+        cells(compose_config(mapping))
+    _, skill_cells = cells(compose_config(["robot=bittle", "controller=skill", "grid=skills"]))
+    assert len(skill_cells) == 9

@@ -23,6 +23,7 @@ from omegaconf.errors import OmegaConfBaseException
 from sweep.config.errors import ConfigError, first_line
 from sweep.config.identity import cell_key, trial_key, trial_seed
 from sweep.config.schema import TRIAL_GROUPS, RobotConfig
+from sweep.trial.controllers import check_reaches
 from sweep.trial.spec import TrialSpec, trial_config, trial_spec
 
 RANGE_KEYS = frozenset({"start", "stop", "step"})
@@ -179,6 +180,7 @@ def cells(cfg: DictConfig, seeds: int = 1) -> tuple[list[Axis], list[Cell]]:
             for key, value in values.items():
                 set_value(cell_cfg, key, value)
             spec = trial_spec(cell_cfg)
+            check_reaches(keys, spec.controller.name, "grid.axes")
         except ConfigError as exc:
             raise ConfigError(f"{exc} (in grid cell {where})" if where else str(exc)) from None
         out.append(Cell(i, values, cell_cfg, cell_key(cell_cfg), spec))

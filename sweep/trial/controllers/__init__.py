@@ -19,19 +19,37 @@ from sweep.trial.controllers.feedback_cpg import FeedbackCpg, FeedbackCpgConfig,
 from sweep.trial.controllers.open_loop_cpg import CpgSpec, OpenLoopCpg, OpenLoopCpgConfig, check_cpg
 from sweep.trial.controllers.skill import SkillConfig, SkillPlayer, check_skill
 
+CONTROLLER_GROUPS = ("gait", "cpg", "mapping")
+"""Trial groups that only some controllers read (every trial reads robot, sim, trial and perturb)."""
+
 
 @dataclass(frozen=True)
 class ControllerType:
     schema: type  # dataclass of the keys of the controller group
     check: Callable[[Any, dict[str, Any], float], Any]  # (typed group, plain trial config, control dt s) -> spec
     build: Callable[[Any, RobotConfig], Controller]  # (spec, robot) -> a controller, in the worker
+    reads: tuple[str, ...]  # which of CONTROLLER_GROUPS it reads: a grid or search over another one changes nothing
 
 
 CONTROLLERS: dict[str, ControllerType] = {
-    "cpg": ControllerType(OpenLoopCpgConfig, check_cpg, OpenLoopCpg),
-    "skill": ControllerType(SkillConfig, check_skill, SkillPlayer),
-    "cpg_feedback": ControllerType(FeedbackCpgConfig, check_feedback_cpg, FeedbackCpg),
+    "cpg": ControllerType(OpenLoopCpgConfig, check_cpg, OpenLoopCpg, CONTROLLER_GROUPS),
+    "skill": ControllerType(SkillConfig, check_skill, SkillPlayer, ()),
+    "cpg_feedback": ControllerType(FeedbackCpgConfig, check_feedback_cpg, FeedbackCpg, CONTROLLER_GROUPS),
 }
+
+
+def check_reaches(keys: list[str], controller: str, where: str) -> None:
+    """ConfigError naming the first of ``keys`` (dotted) in a group that ``controller`` does not read: swept or
+    searched, it would run the same trial under other names."""
+    reads = CONTROLLERS[controller].reads
+    for key in keys:
+        group = key.split(".", 1)[0]
+        if group in CONTROLLER_GROUPS and group not in reads:
+            read = ", ".join(reads) if reads else "none of " + ", ".join(CONTROLLER_GROUPS)
+            raise ConfigError(
+                f"{where}.{key}: controller={controller} does not read the {group} group (it reads {read}), so "
+                "every value would run the same trial: vary keys it reads (grid.axes.controller.*), or grid=none"
+            )
 
 
 @dataclass(frozen=True)
@@ -71,6 +89,7 @@ def build_controller(spec: ControllerSpec, robot: RobotConfig) -> Controller:
 
 __all__ = [
     "CONTROLLERS",
+    "CONTROLLER_GROUPS",
     "STANCE_SIGNAL",
     "Controller",
     "ControllerSpec",
@@ -78,6 +97,7 @@ __all__ = [
     "Sensed",
     "build_controller",
     "check_controller",
+    "check_reaches",
     "controller_type",
     "network_spec",
 ]
