@@ -111,11 +111,16 @@ def make_plan(
     ``seed`` to the seed of the sweep's first trial of this cell: then frame k is that trial's control step k.
     """
     spec = trial_spec(config)  # every key from the file, checked: nothing sent to a robot is filled in
+    if spec.controller.name == "skill":  # open loop, but a table the firmware plays itself, not a CPG to stream
+        raise ConfigError(
+            "controller 'skill' plays one of Petoi's frame tables: the robot's firmware plays those itself (send "
+            f"k{spec.controller.spec.skill.name} over serial); the replay streams the CPG ({', '.join(OPEN_LOOP)})"
+        )
     if spec.controller.name not in OPEN_LOOP:
         raise ConfigError(
             f"controller {spec.controller.name!r} closes its loop through the robot's senses; the replay streams "
-            f"open loop ({', '.join(OPEN_LOOP)}): rerun its cell with controller=cpg to replay it (README, "
-            "'Closed-loop CPG', says what closing the loop on the robot needs)"
+            f"open loop ({', '.join(OPEN_LOOP)}): rerun its cell with controller=cpg to replay it (the guide's "
+            "'Closed-loop CPG' says what closing the loop on the robot needs)"
         )
     if seed is None:
         seed = trial_seed(config, 0)

@@ -113,3 +113,18 @@ def test_a_grid_over_keys_the_controller_does_not_read_is_refused_naming_the_con
         cells(compose_config(mapping))
     _, skill_cells = cells(compose_config(["robot=bittle", "controller=skill", "grid=skills"]))
     assert len(skill_cells) == 9
+
+
+def test_the_replay_does_not_call_a_skill_closed_loop(tmp_path):
+    """controller=skill is open loop: the refusal says the firmware plays Petoi's tables itself (it said "closes
+    its loop through the robot's senses")."""
+    from support import resolved_config
+
+    from bittle.config_file import load_config
+    from bittle.plan import make_plan
+
+    path = resolved_config(tmp_path / "best.yaml", ["robot=bittle", "grid=none", "controller=skill"])
+    with pytest.raises(ConfigError) as err:
+        make_plan(load_config(path))
+    assert "the robot's firmware plays those itself (send ktrF" in str(err.value)
+    assert "closes its loop" not in str(err.value)
