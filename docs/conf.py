@@ -1,0 +1,100 @@
+"""Sphinx configuration of the cpg-gait-harness site (``make docs``).
+
+Pages are MyST Markdown. The reference is generated at build time: the config groups and the result columns by
+``docs/_ext/harness_reference.py`` (from ``sweep/config/schema.py``, the controllers' schemas, ``conf/`` and
+``sweep/trial/row.py``), the API by autosummary walking the packages (a new module appears without editing the docs).
+Importing the project needs no display and no robot (PyBullet imports headless).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+DOCS = Path(__file__).resolve().parent
+ROOT = DOCS.parent
+sys.path.insert(0, str(ROOT))  # the checkout's packages, installed or not
+sys.path.insert(0, str(DOCS / "_ext"))
+
+project = "cpg-gait-harness"
+author = "cpg-gait-harness contributors"
+copyright = "2026, " + author
+
+try:  # the version a trial row carries; the harness version is what results pages quote
+    from sweep.config.identity import HARNESS_VERSION
+
+    release = f"harness {HARNESS_VERSION}"
+except ImportError:  # pragma: no cover - the docs still build while a refactoring moves the module
+    release = ""
+
+extensions = [
+    "myst_parser",
+    "sphinx.ext.autodoc",
+    "sphinx.ext.autosummary",
+    "sphinx.ext.napoleon",
+    "sphinx.ext.viewcode",
+    "harness_reference",
+]
+
+source_suffix = {".md": "markdown", ".rst": "restructuredtext"}  # .rst: the autosummary stubs
+root_doc = "index"
+exclude_patterns = ["_build", "reference/_generated/*", "Thumbs.db", ".DS_Store"]
+templates_path = ["_templates"]
+
+myst_enable_extensions = ["colon_fence", "deflist", "dollarmath"]
+myst_heading_anchors = 3  # [text](page.md#a-heading) links between pages
+
+autosummary_generate = True
+autosummary_imported_members = False
+autodoc_default_options = {"members": True, "show-inheritance": True}
+autodoc_member_order = "bysource"
+autodoc_typehints = "description"
+autodoc_class_signature = "separated"
+# The schemas' fields default to omegaconf.MISSING ("???"): their signature says nothing a reader needs.
+autodoc_preserve_defaults = True
+# Sphinx roles in the docstrings name objects by where they are re-exported (``cpg.HopfParams``); they resolve
+# when they can and stay plain text when not, without a warning (nitpicky off).
+nitpicky = False
+
+html_theme = "furo"
+html_title = "cpg-gait-harness"
+html_static_path: list[str] = []
+
+
+# ---------------------------------------------------------------- docstrings written as plain text
+# Some docstrings are written for a terminal rather than for rST: ``|yaw|`` for an absolute value (rST reads a
+# substitution) and a list straight after its paragraph (rST wants a blank line before and after). Rather than
+# rewrite them, the docs read them as meant.
+import re  # noqa: E402
+
+_LIST_ITEM = re.compile(r"(?:[-*+] |\d+[.)] )")
+_LITERAL = re.compile(r"(``.+?``|`[^`]+`)")
+
+
+def _escape_bars(line: str) -> str:
+    parts = _LITERAL.split(line)
+    return "".join(p if i % 2 else p.replace("|", "\\|") for i, p in enumerate(parts))
+
+
+def _plain_text_docstring(app, what, name, obj, options, lines: list[str]) -> None:
+    out: list[str] = []
+    in_list = False
+    for line in lines:
+        stripped = line.lstrip()
+        top = line == stripped and bool(stripped)
+        if top and _LIST_ITEM.match(stripped):
+            if out and out[-1].strip() and not in_list:
+                out.append("")
+            in_list = True
+        elif top and in_list:
+            if out and out[-1].strip():
+                out.append("")
+            in_list = False
+        elif not stripped:
+            in_list = False
+        out.append(_escape_bars(line))
+    lines[:] = out
+
+
+def setup(app) -> None:
+    app.connect("autodoc-process-docstring", _plain_text_docstring)
