@@ -8,6 +8,7 @@
 # make bench           speed of the harness against bare PyBullet
 # make optimize-report [RUN=...] [ARGS="--grid <grid run>"]    what a search run found (python -m sweep search=tpe)
 # make bench-search    trials TPE, CMA-ES and random need to reach 95 % of the grid's best (30–60 minutes on 2 cores)
+# make docs            the documentation site into docs/_build/html (Sphinx, MyST; warnings are errors)
 
 PYTHON ?= python3
 VENV ?= .venv
@@ -17,7 +18,7 @@ RUN ?= outputs/latest
 GAIT ?= trot
 ARGS ?=
 
-.PHONY: install sweep test lint format heatmap best robust plots video cpg-plots replay bench optimize-report bench-search clean
+.PHONY: install sweep test lint format heatmap best robust plots video cpg-plots replay bench optimize-report bench-search docs clean
 
 install: $(STAMP)
 
@@ -73,6 +74,10 @@ optimize-report: $(STAMP)
 
 bench-search: $(STAMP)
 	$(PY) -m bench.search $(ARGS)
+
+docs: $(STAMP)
+	$(VENV)/bin/sphinx-build -W --keep-going -q -b html docs docs/_build/html
+	@echo "docs: docs/_build/html/index.html"
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache *.egg-info

@@ -45,6 +45,23 @@ myst_enable_extensions = ["colon_fence", "deflist", "dollarmath"]
 myst_heading_anchors = 3  # [text](page.md#a-heading) links between pages
 
 autosummary_generate = True
+
+
+def _drop_stale_stubs(stubs: Path = DOCS / "reference" / "_autosummary") -> None:
+    """Remove the autosummary pages of modules that no longer exist (moved or deleted by a refactoring): autosummary
+    writes a page per module but never deletes one, and a page whose module is gone fails the build."""
+    import importlib.util
+
+    for stub in stubs.glob("*.rst") if stubs.is_dir() else ():
+        try:
+            found = importlib.util.find_spec(stub.stem) is not None
+        except (ImportError, ValueError):
+            found = False
+        if not found:
+            stub.unlink()
+
+
+_drop_stale_stubs()
 autosummary_imported_members = False
 autodoc_default_options = {"members": True, "show-inheritance": True}
 autodoc_member_order = "bysource"
