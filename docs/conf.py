@@ -31,7 +31,6 @@ extensions = [
     "myst_parser",
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
-    "sphinx.ext.napoleon",
     "sphinx.ext.viewcode",
     "harness_reference",
 ]
@@ -41,7 +40,7 @@ root_doc = "index"
 exclude_patterns = ["_build", "reference/_generated/*", "Thumbs.db", ".DS_Store"]
 templates_path = ["_templates"]
 
-myst_enable_extensions = ["colon_fence", "deflist", "dollarmath"]
+myst_enable_extensions = ["colon_fence"]  # ::: fences for the results pages' provenance notes
 myst_heading_anchors = 3  # [text](page.md#a-heading) links between pages
 
 autosummary_generate = True
@@ -63,12 +62,10 @@ def _drop_stale_stubs(stubs: Path = DOCS / "reference" / "_autosummary") -> None
 
 _drop_stale_stubs()
 autosummary_imported_members = False
-autodoc_default_options = {"members": True, "show-inheritance": True}
+# each object documented once, in the module that defines it (a package's __all__ re-exports are not repeated)
+autodoc_default_options = {"members": True, "show-inheritance": True, "ignore-module-all": True}
 autodoc_member_order = "bysource"
 autodoc_typehints = "description"
-autodoc_class_signature = "separated"
-# The schemas' fields default to omegaconf.MISSING ("???"): their signature says nothing a reader needs.
-autodoc_preserve_defaults = True
 # Sphinx roles in the docstrings name objects by where they are re-exported (``cpg.HopfParams``); they resolve
 # when they can and stay plain text when not, without a warning (nitpicky off).
 nitpicky = False
@@ -113,5 +110,23 @@ def _plain_text_docstring(app, what, name, obj, options, lines: list[str]) -> No
     lines[:] = out
 
 
+# The schemas' fields default to omegaconf.MISSING ("???"): that default says nothing a reader needs (every value is
+# in conf/), nor does the docstring that dataclasses write for a class without one.
+_MISSING_DEFAULT = re.compile(r"\s*=\s*'\?\?\?'")
+
+
+def _schema_signature(app, what, name, obj, options, signature, return_annotation):
+    if signature and "???" in signature:
+        return _MISSING_DEFAULT.sub("", signature), return_annotation
+    return None
+
+
+def _drop_dataclass_repr(app, what, name, obj, options, lines: list[str]) -> None:
+    if what == "class" and lines and lines[0].startswith(f"{getattr(obj, '__name__', '')}(") and "???" in lines[0]:
+        lines[:] = []
+
+
 def setup(app) -> None:
+    app.connect("autodoc-process-docstring", _drop_dataclass_repr)
     app.connect("autodoc-process-docstring", _plain_text_docstring)
+    app.connect("autodoc-process-signature", _schema_signature)
