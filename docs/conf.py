@@ -82,12 +82,13 @@ html_static_path: list[str] = []
 import re  # noqa: E402
 
 _LIST_ITEM = re.compile(r"(?:[-*+] |\d+[.)] )")
-_LITERAL = re.compile(r"(``.+?``|`[^`]+`)")
+_LITERAL = re.compile(r"(``.+?``|`[^`]+`)", re.DOTALL)  # an inline literal may run over a line break
 
 
-def _escape_bars(line: str) -> str:
-    parts = _LITERAL.split(line)
-    return "".join(p if i % 2 else p.replace("|", "\\|") for i, p in enumerate(parts))
+def _escape_plain(text: str) -> str:
+    """``|x|`` and a lone ``*`` (``a * b``) as plain characters, outside inline literals."""
+    parts = _LITERAL.split(text)
+    return "".join(p if i % 2 else p.replace("|", "\\|").replace(" * ", " \\* ") for i, p in enumerate(parts))
 
 
 def _plain_text_docstring(app, what, name, obj, options, lines: list[str]) -> None:
@@ -106,8 +107,8 @@ def _plain_text_docstring(app, what, name, obj, options, lines: list[str]) -> No
             in_list = False
         elif not stripped:
             in_list = False
-        out.append(_escape_bars(line))
-    lines[:] = out
+        out.append(line)
+    lines[:] = _escape_plain("\n".join(out)).split("\n") if out else []
 
 
 # The schemas' fields default to omegaconf.MISSING ("???"): that default says nothing a reader needs (every value is
