@@ -1,7 +1,7 @@
 """The oscillator network on its own: Figure 4 (x_i, y_i over time), Figure 5 (limit cycle) and the phase table.
 
 ``python -m analysis.cpg_plots --gait trot [--omega-stance 4 --omega-swing 2 --seed 0 --out outputs/cpg] [key=value]``
-writes two PNG files and prints the measured rhythm of every gait as a Markdown table (the README's table). The
+writes two PNG files and prints the measured rhythm of every gait as a Markdown table (docs/results/cpg-rhythm.md). The
 network, its clock (``cpg.omega_scale``) and its step (``cpg.dt``) come from the config, as in a sweep: Table I by
 default, the Bittle's with ``robot=bittle``, any key with ``key=value``.
 """

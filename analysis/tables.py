@@ -1,4 +1,4 @@
-"""Tables as text: GitHub Markdown tables of data frames, for the README and the terminal."""
+"""Tables as text: GitHub Markdown tables of data frames, for the docs and the terminal."""
 
 from __future__ import annotations
 

@@ -8,7 +8,7 @@ the median over the optimiser seeds of the trials needed (a study that never got
 and the optimiser's own time per trial (ask + tell) against a trial's wall time. ``--overhead N`` also runs one
 TPE study of N trials to the end, for the time per trial at that size.
 
-Writes ``outputs/bench/search_<date>.md`` (a Markdown table, as in the README) and keeps every run under
+Writes ``outputs/bench/search_<date>.md`` (a Markdown table, as in docs/results/search.md) and keeps every run under
 ``outputs/bench/search/`` (each a run directory: ``make optimize-report RUN=...`` reads it).
 """
 

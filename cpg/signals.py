@@ -1,6 +1,6 @@
 """Measuring rhythm from sampled signals: crossing times, period, duty, phase lags between legs.
 
-Used on oscillator states (tests, README tables) and on foot contacts (trial metrics). Pure numpy.
+Used on oscillator states (tests, the docs' tables) and on foot contacts (trial metrics). Pure numpy.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""``python -m sweep gait=trot grid=omega [key=value ...]``: run a grid of trials (see README)."""
+"""``python -m sweep gait=trot grid=omega [key=value ...]``: run a grid of trials (docs/guide/sweeps.md)."""
 
 import sys
 

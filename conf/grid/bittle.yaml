@@ -1,4 +1,4 @@
-# The Bittle study on the measured model (issue 12; README, Bittle): Petoi-sized amplitudes (trF swings the
+# The Bittle study on the measured model (issue 12; docs/results/bittle.md): Petoi-sized amplitudes (trF swings the
 # shoulders over ~57 deg and lifts the knees up to ~50 deg: hip_range up to 0.5 rad, knee_range up to 0.9) and
 # clock rates the slower servo and the BiBoard's ramp can follow (cpg.omega_scale 6: 1.5-3 Hz). 81 cells.
 name: bittle

@@ -4,5 +4,5 @@ hip_base: 0.5235987755982988
 hip_range: 0.3      # rad: +-17 deg
 knee_base: 0.5235987755982988
 knee_range: 0.15    # rad: the knee turns up to 9 deg below balance to lift the foot
-# The best stable cell of grid=bittle on the measured model (issue 12; README, Bittle: 0.715 BL/s over 5
+# The best stable cell of grid=bittle on the measured model (issue 12; docs/results/bittle.md: 0.715 BL/s over 5
 # seeds); swings of 0.5 rad or knee lifts of 0.9 rad, Petoi-sized, roll the open-loop CPG over.

@@ -38,7 +38,7 @@ body_links: [body]
 # The servo (P1S / P1L) behind the actuator seam: whole degrees, dead time, first-order lag, slew and torque
 # limits. Defaults from measurements on a Bittle X (bittlejuice: measurements/reference, CAVEATS.md, the
 # constants of sim/mj_vec_env.py); each with the range it could plausibly take. Servo ALONE: the firmware's
-# ramp is the `board` below, so it is not counted twice (README, Bittle: "The servo and the board").
+# ramp is the `board` below, so it is not counted twice (docs/results/bittle.md: "The servo and the board").
 motor:
   # N*m torque limit: P1S stall torque 3 kg*cm = 0.29 N*m (spec); bittlejuice's model 0.18 (x 0.85-1.0).
   # Range 0.15-0.29. 0.25: below stall, as a servo at the battery's sagging voltage.
@@ -69,7 +69,7 @@ self_collision: false
 foot_friction: 1.0           # x the floor's sim.ground_friction (conf/sim/bittle.yaml) = the contact's friction
 # Torsional friction of a foot, m: about the friction coefficient times the radius of the contact patch
 # (~3-5 mm on a rubber foot). With 0 (PyBullet's default for a URDF link) the point feet twist freely; 0.005
-# doubled the cells that stayed up in a scan of 0, 0.002, 0.005 (README, Bittle).
+# doubled the cells that stayed up in a scan of 0, 0.002, 0.005 (docs/results/bittle.md).
 foot_spinning_friction: 0.005
 foot_stiffness: null         # rigid contacts: the legs' springs are not modelled
 foot_damping: null
