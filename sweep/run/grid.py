@@ -23,7 +23,7 @@ from omegaconf.errors import OmegaConfBaseException
 from sweep.config.errors import ConfigError, first_line
 from sweep.config.identity import cell_key, trial_key, trial_seed
 from sweep.config.schema import TRIAL_GROUPS, RobotConfig
-from sweep.trial.controllers import check_reaches
+from sweep.trial.controllers import check_reaches, inputs_key
 from sweep.trial.spec import TrialSpec, trial_config, trial_spec
 
 RANGE_KEYS = frozenset({"start", "stop", "step"})
@@ -198,7 +198,7 @@ def tasks(cfg: DictConfig, fingerprint: Callable[[RobotConfig], str]) -> tuple[l
     axes, cell_list = cells(cfg, seeds)
     out = []
     for cell in cell_list:
-        model = fingerprint(cell.spec.robot)  # ConfigError if the URDF is missing
+        model = fingerprint(cell.spec.robot) + inputs_key(cell.spec.controller)  # ConfigError if no URDF
         for s in range(seeds):
             seed = trial_seed(cell.config, s)
             out.append(Task(trial_key(cell.config, seed, model), cell.key, cell.index, s, seed, cell.spec))

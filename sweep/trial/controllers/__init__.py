@@ -17,7 +17,7 @@ from sweep.config.typed import typed
 from sweep.trial.controllers.base import STANCE_SIGNAL, Controller, Sensed
 from sweep.trial.controllers.feedback_cpg import FeedbackCpg, FeedbackCpgConfig, check_feedback_cpg
 from sweep.trial.controllers.open_loop_cpg import CpgSpec, OpenLoopCpg, OpenLoopCpgConfig, check_cpg
-from sweep.trial.controllers.skill import SkillConfig, SkillPlayer, check_skill
+from sweep.trial.controllers.skill import Skill, SkillConfig, SkillPlayer, check_skill
 
 CONTROLLER_GROUPS = ("gait", "cpg", "mapping")
 """Trial groups that only some controllers read (every trial reads robot, sim, trial and perturb)."""
@@ -82,6 +82,13 @@ def network_spec(spec: ControllerSpec) -> CpgSpec | None:
     return inner if isinstance(inner, CpgSpec) else None
 
 
+def inputs_key(spec: ControllerSpec) -> str:
+    """What a controller reads beyond its config, for the trial key: "" for the config alone, or a digest of the
+    table a user's skill file holds (its path alone would keep an edited file's old results)."""
+    skill = getattr(spec.spec, "skill", None)
+    return f"/{skill.name}:{skill.digest()}" if isinstance(skill, Skill) and not skill.shipped else ""
+
+
 def build_controller(spec: ControllerSpec, robot: RobotConfig) -> Controller:
     """The controller of a checked spec, for one robot."""
     return CONTROLLERS[spec.name].build(spec.spec, robot)
@@ -98,6 +105,7 @@ __all__ = [
     "build_controller",
     "check_controller",
     "check_reaches",
+    "inputs_key",
     "controller_type",
     "network_spec",
 ]

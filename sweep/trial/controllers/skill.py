@@ -12,6 +12,8 @@ seeds differ in the posture the gait starts from.
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import math
 import re
 from dataclasses import dataclass
@@ -62,10 +64,15 @@ class Skill:
     name: str
     frames: np.ndarray
     source: str
+    shipped: bool = True  # from the shipped gaits (their bytes are the harness's); False: a user's file
 
     @property
     def period(self) -> int:
         return len(self.frames)
+
+    def digest(self) -> str:
+        """A digest of what a trial plays (the angles, in order): a user's file edited is another trial."""
+        return hashlib.sha256(np.ascontiguousarray(self.frames, dtype=float).tobytes()).hexdigest()[:12]
 
 
 @dataclass(frozen=True)
@@ -129,7 +136,7 @@ def load_skill(name: str, instinct: str | None) -> Skill:
     if name not in skills:
         known = ", ".join(skills) or "none"
         raise ConfigError(f"{key}: no skill {name!r} in {path.name} (skills: {known})")
-    return parse_skill(name, skills[name], path.name)
+    return dataclasses.replace(parse_skill(name, skills[name], path.name), shipped=instinct is None)
 
 
 def check_skill(own: SkillConfig, groups: dict[str, Any], control_dt: float) -> SkillSpec:

@@ -1,0 +1,52 @@
+"""What a trial reads is in its key (issue 25): a user's skill table by its contents, not only its path."""
+
+import subprocess
+import sys
+
+import pandas as pd
+
+from sweep import compose_config
+from sweep.config.identity import trial_key
+from sweep.run.grid import tasks
+from sweep.trial.model import model_fingerprint
+from sweep.trial.spec import trial_config
+
+SKILL = ["robot=bittle", "controller=skill", "grid=none", "seeds=1"]
+
+
+def step(a: int) -> str:
+    """A user's two-frame gait whose first frame's outer shoulders are at ``a`` deg."""
+    frames = f"{a}, 40, 40, {a}, 10, 10, 10, 10, 20, 40, 40, 20, 10, 10, 10, 10"
+    return f"const int8_t myStep[] PROGMEM = {{2, 0, 0, 1, {frames}}};\n"
+
+
+def keys(path) -> list[str]:
+    cfg = compose_config([*SKILL, "controller.skill=myStep", f"controller.instinct={path}"])
+    return [t.key for t in tasks(cfg, model_fingerprint)[2]]
+
+
+def test_an_edited_skill_file_is_another_trial_and_the_shipped_tables_keep_their_keys(tmp_path):
+    path = tmp_path / "InstinctMine.h"
+    path.write_text(step(20))
+    first = keys(path)
+    path.write_text("// a comment changes nothing the trial plays\n" + step(20))
+    assert keys(path) == first
+    path.write_text(step(25))
+    assert keys(path) != first
+    shipped = compose_config(SKILL)  # Petoi's tables: the key is the config's, as before (old runs resume)
+    (task,) = tasks(shipped, model_fingerprint)[2]
+    assert task.key == trial_key(trial_config(shipped), task.seed, model_fingerprint(task.spec.robot))
+
+
+def test_a_resume_after_editing_the_skill_file_runs_the_new_table(tmp_path):
+    """It said "0 run now, 1 already done" and kept the old distance."""
+    path = tmp_path / "InstinctMine.h"
+    path.write_text(step(20))
+    run = tmp_path / "run"
+    args = [sys.executable, "-m", "sweep", *SKILL, "controller.skill=myStep", f"controller.instinct={path}"]
+    args += ["trial.duration_s=1", "progress=false", f"hydra.run.dir={run}"]
+    subprocess.run(args, check=True, capture_output=True, timeout=300)
+    path.write_text(step(35))
+    subprocess.run([*args, f"resume={run}"], check=True, capture_output=True, timeout=300)
+    df = pd.read_parquet(run / "results")
+    assert len(df) == 2 and df["trial_key"].nunique() == 2 and df["status"].eq("ok").all()
