@@ -6,7 +6,7 @@ the parts are compacted into ``results/results.parquet``. Readers de-duplicate o
 wins over an error row, then the newest), so a crash between compaction and clean-up loses nothing and doubles
 nothing, and a retried trial's new row replaces its error row. A reader that finds a part gone (merged by a
 compaction meanwhile) lists the files again. A file that cannot be read is named and skipped by readers, and
-set aside into ``results/damaged/`` (never deleted) by the sweep, which then runs its trials again. One sweep at
+set aside into ``<run>/damaged/`` (never deleted, and outside the dataset) by the sweep, which then runs its trials again. One sweep at
 a time writes a run: :func:`run_lock`.
 """
 
@@ -124,8 +124,10 @@ def _damage(path: Path) -> str | None:
 
 
 def _set_aside(path: Path) -> Path:
-    """Move a damaged file into results/damaged/ under a name that overwrites nothing; return where it went."""
-    dest_dir = path.parent / DAMAGED_DIR
+    """Move a damaged file of ``<run>/results/`` into ``<run>/damaged/`` under a name that overwrites nothing;
+    return where it went. Outside the dataset folder: Parquet readers (pandas, pyarrow) descend into subfolders,
+    and one unreadable file there would make the whole dataset unreadable."""
+    dest_dir = path.parent.parent / DAMAGED_DIR
     dest_dir.mkdir(exist_ok=True)
     dest = dest_dir / path.name
     if dest.exists():
@@ -171,7 +173,7 @@ def run_lock(run_dir: Path | str) -> Iterator[Path]:
 
 
 def set_aside_damaged(run_dir: Path | str) -> list[tuple[Path, Path, str]]:
-    """Move every results file of the run that cannot be read into results/damaged/; (file, where, why) each.
+    """Move every results file of the run that cannot be read into <run>/damaged/; (file, where, why) each.
 
     Their trials are then missing, so a resume runs them again. Take :func:`run_lock` first.
     """
