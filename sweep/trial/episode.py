@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sweep.trial.controllers import STANCE_SIGNAL, Sensed, build_controller
+from sweep.trial.controllers import STANCE_SIGNAL, Controller, Sensed, build_controller
 from sweep.trial.falls import FallLimits, fall_cause
 from sweep.trial.metrics import Episode, episode_metrics
 from sweep.trial.perturb import Perturbations
@@ -96,51 +96,105 @@ def _sensed(t: float, pos: tuple, rpy: tuple, feet: list[bool], angles: list[flo
     return Sensed(t, pos, rpy, tuple(feet), tuple(angles))
 
 
+@dataclass
+class _State:
+    """What the robot sensed after the last control step, and the fall it showed (None while up)."""
+
+    pos: tuple
+    rpy: tuple
+    feet: list[bool]
+    angles: list[float]
+    cause: str | None = None
+
+
+@dataclass
+class _Run:
+    """What the run phase leaves: one sample per control step and how the episode ended."""
+
+    samples: list[tuple]  # (pos, rpy, feet, stance signal of the applied command, angles, applied targets)
+    commanded: list[np.ndarray]  # the controller's targets per step (with ``record``), rad
+    states: list[dict[str, np.ndarray]]  # the controller's named state per step (with ``record``)
+    energy_j: float  # the joints' work over the run phase, J
+    cause: str | None  # the fall's cause, None if the robot stayed up
+    fall_t: float  # s since the controller started when it fell (0 for a fall while settling), NaN if it did not
+
+
+def _inject_fault(fault: str) -> None:
+    """``trial.fault``: fail the way the harness must survive (an exception, a worker that exits)."""
+    if fault == "raise":
+        raise RuntimeError("fault injected by trial.fault=raise")
+    if fault == "exit":
+        os._exit(70)  # simulates a trial that kills its worker process
+
+
+def _fall_limits(spec: TrialSpec) -> FallLimits:
+    fall = spec.sim.fall
+    return FallLimits(
+        h_min_m=fall.h_min_frac * spec.robot.nominal_height_m,
+        roll_max_rad=fall.roll_max_rad,
+        pitch_max_rad=fall.pitch_max_rad,
+        body_contact=fall.body_contact,
+    )
+
+
 def _episode(
     spec: TrialSpec, seed: int, world: World, row: dict, observer: Observer | None, record: bool
 ) -> Recording | None:
-    sim, robot, trial = spec.sim, spec.robot, spec.trial
-    if trial.fault == "raise":
-        raise RuntimeError("fault injected by trial.fault=raise")
-    if trial.fault == "exit":
-        os._exit(70)  # simulates a trial that kills its worker process
-    controller = build_controller(spec.controller, robot)
+    """One episode into ``row``: set up, settle, run, then the run's arrays, its metrics and outcome."""
+    _inject_fault(spec.trial.fault)
+    controller = build_controller(spec.controller, spec.robot)
     controller.reset(seed)
     perturb = Perturbations(spec.perturb, seed)
-    n_settle = round(trial.settle_s / spec.control_dt)
-    n_run = round(trial.duration_s / spec.control_dt)
-    every, control_dt = sim.control_every, spec.control_dt
-    limits = FallLimits(
-        h_min_m=sim.fall.h_min_frac * robot.nominal_height_m,
-        roll_max_rad=sim.fall.roll_max_rad,
-        pitch_max_rad=sim.fall.pitch_max_rad,
-        body_contact=sim.fall.body_contact,
-    )
-
-    world.reset(tuple(trial.spawn_rpy))
+    limits = _fall_limits(spec)
+    world.reset(tuple(spec.trial.spawn_rpy))
     row.update(perturb.setup(world))  # the trial's mass with any payload, the push's impulse, drawn values
     pos, rpy, feet, _ = world.sense()
     world.hold(controller.targets(_sensed(0.0, pos, rpy, feet, [])), controller.state())
+    start = _settle(spec, world, limits, _State(pos, rpy, feet, []))
+    run = _run(spec, world, controller, perturb, limits, start, observer, record)
+    ep, angles, applied = _arrays(run, start, spec.control_dt)
+    row.update(_outcome(spec, world, controller.transient_s, ep, angles, applied, run))
+    return _recording(ep, angles, run) if record else None
 
-    # Settle: the controller's first targets held; a robot that falls here fell at t = 0.
-    cause = None
-    angles: list[float] = []
-    for _ in range(n_settle):
-        _, angles = world.advance(every)
-        pos, rpy, feet, body_touching = world.sense()
-        _check_finite(pos, rpy, world.steps)
-        cause = fall_cause(pos[2], rpy[0], rpy[1], body_touching, limits)
-        if cause is not None:
+
+def _settle(spec: TrialSpec, world: World, limits: FallLimits, state: _State) -> _State:
+    """Settle for ``trial.settle_s`` holding the controller's first targets; a robot that falls here fell at t = 0."""
+    every = spec.sim.control_every
+    for _ in range(round(spec.trial.settle_s / spec.control_dt)):
+        _, state.angles = world.advance(every)
+        state.pos, state.rpy, state.feet, body_touching = world.sense()
+        _check_finite(state.pos, state.rpy, world.steps)
+        state.cause = fall_cause(state.pos[2], state.rpy[0], state.rpy[1], body_touching, limits)
+        if state.cause is not None:
             break
-    fall_t = 0.0 if cause is not None else math.nan
+    return state
 
-    # Run: each control step commands the controller's targets, steps the physics (summing the joints' work),
-    # then senses once. A sample pairs the feet with the controller state of the command the motors track.
-    samples: list[tuple] = []  # (pos, rpy, feet, stance signal of the applied command, angles, applied targets)
+
+def _run(
+    spec: TrialSpec,
+    world: World,
+    controller: Controller,
+    perturb: Perturbations,
+    limits: FallLimits,
+    start: _State,
+    observer: Observer | None,
+    record: bool,
+) -> _Run:
+    """Run for ``trial.duration_s`` unless the robot fell while settling; stop at a fall.
+
+    Each control step: the perturbations due, the controller's targets from what was sensed, the command, the
+    physics (summing the joints' work), one sense and the fall check. A sample pairs the feet with the controller
+    state of the command the motors track. This loop runs once per control step: keep it free of extra calls.
+    """
+    control_dt, every = spec.control_dt, spec.sim.control_every
+    n_run = round(spec.trial.duration_s / control_dt)
+    nan_at = n_run // 2 if spec.trial.fault == "nan" else -1  # trial.fault=nan: non-finite targets half-way
+    pos, rpy, feet, angles, cause = start.pos, start.rpy, start.feet, start.angles, start.cause
+    fall_t = 0.0 if cause is not None else math.nan
+    samples: list[tuple] = []
     commanded: list[np.ndarray] = []
     states: list[dict[str, np.ndarray]] = []
     energy = 0.0
-    start = (pos, rpy)  # base position and attitude when the controller starts
     no_signal = np.full(4, math.nan)
     world.count_saturation()  # the servos' limits and the board's pace are counted over the run phase
     for k in range(n_run if cause is None else 0):
@@ -148,7 +202,7 @@ def _episode(
         for event in perturb.due(t):
             event(world)
         q = controller.targets(_sensed(t, pos, rpy, feet, angles))
-        if trial.fault == "nan" and k == n_run // 2:
+        if k == nan_at:
             q = np.full_like(q, np.nan)
         if not math.isfinite(float(q.sum())):
             raise FloatingPointError(
@@ -170,53 +224,66 @@ def _episode(
         if cause is not None:
             fall_t = t + control_dt
             break
+    return _Run(samples, commanded, states, energy, cause, fall_t)
 
-    n = len(samples)
-    cols = list(zip(*samples, strict=True)) if n else [()] * 6
-    t_arr = (np.arange(n) + 1) * control_dt
-    pos_arr = np.array(cols[0], dtype=float).reshape(n, 3)
-    rpy_arr = np.array(cols[1], dtype=float).reshape(n, 3)
-    feet_arr = np.array(cols[2], dtype=bool).reshape(n, 4)
-    signal = np.array(cols[3], dtype=float).reshape(n, 4)
-    ang_arr = np.array(cols[4], dtype=float).reshape(n, -1)[:, :8] if n else np.empty((0, 8))
-    applied = np.array(cols[5], dtype=float).reshape(n, -1)[:, :8] if n else np.empty((0, 8))
+
+def _arrays(run: _Run, start: _State, control_dt: float) -> tuple[Episode, np.ndarray, np.ndarray]:
+    """(episode, measured angles (n, 8), applied targets (n, 8)) from the run's samples; rad for the angles."""
+    n = len(run.samples)
+    cols = list(zip(*run.samples, strict=True)) if n else [()] * 6
     ep = Episode(
-        t=t_arr,
-        pos=pos_arr,
-        rpy=rpy_arr,
-        feet=feet_arr,
-        stance_signal=signal,
-        start_pos=np.array(start[0]),
-        start_yaw=start[1][2],
-        energy_j=energy,
+        t=(np.arange(n) + 1) * control_dt,
+        pos=np.array(cols[0], dtype=float).reshape(n, 3),
+        rpy=np.array(cols[1], dtype=float).reshape(n, 3),
+        feet=np.array(cols[2], dtype=bool).reshape(n, 4),
+        stance_signal=np.array(cols[3], dtype=float).reshape(n, 4),
+        start_pos=np.array(start.pos),
+        start_yaw=start.rpy[2],
+        energy_j=run.energy_j,
     )
-    row.update(
-        episode_metrics(
-            ep, robot.nominal_height_m, world.body_length_m, world.mass_kg, sim.gravity, skip_s=controller.transient_s
-        )
+    angles = np.array(cols[4], dtype=float).reshape(n, -1)[:, :8] if n else np.empty((0, 8))
+    applied = np.array(cols[5], dtype=float).reshape(n, -1)[:, :8] if n else np.empty((0, 8))
+    return ep, angles, applied
+
+
+def _outcome(
+    spec: TrialSpec,
+    world: World,
+    transient_s: float,
+    ep: Episode,
+    angles: np.ndarray,
+    applied: np.ndarray,
+    run: _Run,
+) -> dict[str, object]:
+    """The episode's part of the row: gait and actuator metrics, tracking error (rad), status and fall."""
+    out = episode_metrics(
+        ep, spec.robot.nominal_height_m, world.body_length_m, world.mass_kg, spec.sim.gravity, skip_s=transient_s
     )
-    row["tracking_rms_rad"] = float(np.sqrt(np.mean((ang_arr - applied) ** 2))) if n else math.nan
-    row.update(world.actuator_metrics())
-    fell = cause is not None
-    row.update(
+    out["tracking_rms_rad"] = float(np.sqrt(np.mean((angles - applied) ** 2))) if len(ep.t) else math.nan
+    out.update(world.actuator_metrics())
+    fell = run.cause is not None
+    out.update(
         status="fell" if fell else "ok",
         error="",
         fell=fell,
-        fall_time_s=fall_t,
-        fall_cause=cause or "",
+        fall_time_s=run.fall_t,
+        fall_cause=run.cause or "",
         sim_steps=world.steps,
     )
-    if not record:
-        return None
-    names = states[0].keys() if states else ()
+    return out
+
+
+def _recording(ep: Episode, angles: np.ndarray, run: _Run) -> Recording:
+    n = len(ep.t)
+    names = run.states[0].keys() if run.states else ()
     return Recording(
-        t=t_arr,
-        pos=pos_arr,
-        rpy=rpy_arr,
-        feet=feet_arr,
-        targets=np.array(commanded, dtype=float).reshape(n, -1)[:, :8],
-        angles=ang_arr,
-        state={name: np.array([s[name] for s in states], dtype=float) for name in names},
+        t=ep.t,
+        pos=ep.pos,
+        rpy=ep.rpy,
+        feet=ep.feet,
+        targets=np.array(run.commanded, dtype=float).reshape(n, -1)[:, :8],
+        angles=angles,
+        state={name: np.array([s[name] for s in run.states], dtype=float) for name in names},
     )
 
 
