@@ -1,0 +1,103 @@
+"""What runs in a worker process (loky's or Dask's): one task into its row, and the rows of trials that never
+came back. Workers import :func:`trial_entry` by this module's path: keep it a plain module-level function.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import os
+import socket
+import threading
+import time
+import traceback
+from concurrent.futures import BrokenExecutor
+from concurrent.futures import CancelledError as FutureCancelled
+
+from sweep.run.grid import Task
+from sweep.trial.row import empty_row
+
+try:  # the exception loky raises when a worker process dies
+    from joblib.externals.loky.process_executor import TerminatedWorkerError
+except ImportError:  # pragma: no cover - joblib without loky
+    TerminatedWorkerError = RuntimeError  # type: ignore[misc,assignment]
+
+PARENT_CHECK_S = 1.0
+"""s between two checks, in a loky worker, that the sweep's process is still its parent."""
+
+
+def worker_lost_errors() -> tuple[type[BaseException], ...]:
+    """The exceptions by which loky, joblib or Dask say that a trial's worker died, hung or was cancelled."""
+    import multiprocessing
+
+    errors: list[type[BaseException]] = [
+        TerminatedWorkerError,
+        BrokenExecutor,
+        TimeoutError,
+        multiprocessing.TimeoutError,  # what joblib raises when a result is later than its timeout
+        FutureCancelled,
+    ]
+    try:
+        from distributed.client import FutureCancelledError
+        from distributed.comm.core import CommClosedError
+        from distributed.scheduler import KilledWorker
+
+        errors += [KilledWorker, CommClosedError, FutureCancelledError]
+    except ImportError:
+        pass
+    return tuple(errors)
+
+
+def exit_with_parent() -> None:
+    """loky worker initializer: exit as soon as the sweep's process dies, whatever killed it.
+
+    A loky worker otherwise outlives a SIGKILLed parent until its idle timeout (300 s), holding its memory.
+    """
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_CHECK_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
+def _error_kind(error: str) -> str:
+    name = error.split(":", 1)[0]
+    if name == "ConfigError":
+        return "config"
+    if name == "MemoryError":
+        return "infrastructure"
+    return "trial"
+
+
+def _now() -> str:
+    return dt.datetime.now(dt.timezone.utc).isoformat(timespec="milliseconds")
+
+
+def trial_entry(task: Task) -> dict:
+    """Run in a worker: the row of one trial, with its key, start time and host; exceptions become error rows.
+
+    The task carries the cell's checked spec: nothing is checked again here.
+    """
+    from sweep.trial.episode import simulate
+    from sweep.trial.model import ENGINE_VERSION
+
+    started = _now()
+    try:
+        row, _ = simulate(task.spec, task.seed)
+    except Exception as exc:  # the sweep goes on; the row says what went wrong
+        row = empty_row()
+        row["error"] = f"{type(exc).__name__}: {exc}\n" + "".join(traceback.format_exception(exc)[-3:])
+    if row["status"] == "error" and not row.get("error_kind"):
+        row["error_kind"] = _error_kind(str(row["error"]))
+    row.update(trial_key=task.key, started_at=started, host=socket.gethostname(), engine_version=ENGINE_VERSION)
+    return row
+
+
+def lost_row(task: Task, reason: str, what: str = "worker lost") -> dict:
+    """The row of a trial that the infrastructure failed: its worker died or hung, or no worker was left."""
+    row = empty_row()
+    row.update(trial_key=task.key, error=f"{what}: {reason}", error_kind="infrastructure", host="", engine_version="")
+    row["started_at"] = _now()
+    return row
