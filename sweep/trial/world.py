@@ -66,6 +66,24 @@ class World:
 
     # ------------------------------------------------------------------------------------------ build
     def _build(self, urdf: Path) -> None:
+        """Load the plane and the robot, check and index the configured joints and links, set up the actuator and
+        the contacts, pose the robot standing and save that state (what :meth:`reset` restores)."""
+        self._load(urdf)
+        joints = self._index_model()
+        length_link = self._name_parts(urdf.name, joints)
+        self._set_up_actuator()
+        self._set_up_contacts(joints)
+        self._stand_and_measure(length_link)
+        self.physics = self.nominal_physics()
+        self._gravity = (0, 0, -self.sim_cfg.gravity)
+        self._spawn_rpy = (0.0, 0.0, 0.0)
+        self._saved = pb.saveState(physicsClientId=self.client)
+        self.steps = 0
+        self._push: list[float] | None = None
+        self.count_saturation()
+
+    def _load(self, urdf: Path) -> None:
+        """The engine's parameters and gravity, the floor (plane or heightfield) and the robot at its spawn height."""
         c, robot, sim = self.client, self.robot_cfg, self.sim_cfg
         pb.setPhysicsEngineParameter(
             deterministicOverlappingPairs=1,
@@ -84,6 +102,10 @@ class World:
             self.body = pb.loadURDF(
                 str(model), [0.0, 0.0, robot.spawn_height_m], [0, 0, 0, 1], flags=flags, physicsClientId=c
             )
+
+    def _index_model(self) -> dict[str, tuple[int, int]]:
+        """The model's joints by name as (index, type); sets :attr:`joint_index` and :attr:`link_index`."""
+        c = self.client
         joints, links = {}, {pb.getBodyInfo(self.body, physicsClientId=c)[0].decode(): -1}
         for j in range(pb.getNumJoints(self.body, physicsClientId=c)):
             info = pb.getJointInfo(self.body, j, physicsClientId=c)
@@ -91,10 +113,16 @@ class World:
             links[info[12].decode()] = j
         self.joint_index = {name: j for name, (j, _) in joints.items()}
         self.link_index = links
+        return joints
+
+    def _name_parts(self, model: str, joints: dict[str, tuple[int, int]]) -> int:
+        """The robot group's joints and links found in the model (ConfigError naming the key otherwise): hips,
+        knees, fixed joints, feet, body links; the index of the link that gives the body length."""
+        links, robot = self.link_index, self.robot_cfg
 
         def joint(key: str, name: str) -> int:
             if name not in joints:
-                raise ConfigError(f"{key} must name a joint of {urdf.name}, got {name!r} (joints: {', '.join(joints)})")
+                raise ConfigError(f"{key} must name a joint of {model}, got {name!r} (joints: {', '.join(joints)})")
             j, kind = joints[name]
             if kind != pb.JOINT_REVOLUTE:
                 raise ConfigError(f"{key} must name a revolute joint, got {name!r} (type {kind})")
@@ -102,7 +130,7 @@ class World:
 
         def link(key: str, name: str) -> int:
             if name not in links:
-                raise ConfigError(f"{key} must name a link of {urdf.name}, got {name!r} (links: {', '.join(links)})")
+                raise ConfigError(f"{key} must name a link of {model}, got {name!r} (links: {', '.join(links)})")
             return links[name]
 
         legs = robot.legs
@@ -114,14 +142,20 @@ class World:
             {link(f"robot.legs.{leg}.foot_links", name) for name in legs[leg].foot_links} for leg in LEGS
         ]
         self.body_link_ids = {link("robot.body_links", name) for name in robot.body_links}
-        length_link = link("robot.body_length.link", robot.body_length.link)
+        return link("robot.body_length.link", robot.body_length.link)
 
+    def _set_up_actuator(self) -> None:
+        """The driven joints (hips, knees, fixed joints), their actuator and the thresholds of saturation."""
+        motor = self.robot_cfg.motor
         self.driven = self.hip_joints + self.knee_joints + self.fixed_joints
-        self.actuator = Actuator(robot.motor, sim.dt, len(self.driven), robot.board)
-        speed = robot.motor.max_speed_rad_s
+        self.actuator = Actuator(motor, self.sim_cfg.dt, len(self.driven), self.robot_cfg.board)
+        speed = motor.max_speed_rad_s
         self._slew_at = SATURATED * speed if speed is not None else math.inf  # rad/s: a joint at its speed limit
-        self._torque_at = SATURATED * robot.motor.force_nm  # N*m: a joint at its torque limit
+        self._torque_at = SATURATED * motor.force_nm  # N*m: a joint at its torque limit
 
+    def _set_up_contacts(self, joints: dict[str, tuple[int, int]]) -> None:
+        """The feet's contact dynamics as configured; the engine's own motors off on every joint not driven."""
+        c, robot = self.client, self.robot_cfg
         contact = {}
         if robot.foot_friction is not None:
             contact["lateralFriction"] = robot.foot_friction
@@ -139,11 +173,14 @@ class World:
             if j not in self.driven and joints[name][1] == pb.JOINT_REVOLUTE:
                 pb.setJointMotorControl2(self.body, j, pb.VELOCITY_CONTROL, force=0, physicsClientId=c)
 
+    def _stand_and_measure(self, length_link: int) -> None:
+        """Pose the robot standing; read its body length (m), link masses (kg) and restitutions as loaded."""
+        c = self.client
         pose = np.concatenate((self.standing_targets(), self.fixed_angles))
         for j, q in zip(self.driven, pose, strict=True):
             pb.resetJointState(self.body, j, q, physicsClientId=c)
         lo, hi = pb.getAABB(self.body, length_link, physicsClientId=c)
-        axis = _AXES[robot.body_length.axis]
+        axis = _AXES[self.robot_cfg.body_length.axis]
         self.body_length_m = float(hi[axis] - lo[axis])
         self._link_ids = sorted(self.joint_index.values())
         self._link_masses = np.array(
@@ -154,13 +191,6 @@ class World:
         self.nominal_mass_kg = self.mass_kg  # kg, as loaded (no perturbation)
         self._restitution = [pb.getDynamicsInfo(self.body, j, physicsClientId=c)[5] for j in [-1, *self._link_ids]]
         self._ground_restitution = pb.getDynamicsInfo(self.plane, -1, physicsClientId=c)[5]
-        self.physics = self.nominal_physics()
-        self._gravity = (0, 0, -sim.gravity)
-        self._spawn_rpy = (0.0, 0.0, 0.0)
-        self._saved = pb.saveState(physicsClientId=c)
-        self.steps = 0
-        self._push: list[float] | None = None
-        self.count_saturation()
 
     # ------------------------------------------------------------------------------------------ trial API
     def reset(self, spawn_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
