@@ -83,11 +83,20 @@ def episode_metrics(
 
     Duty factors, contact shares, stride and phase lags use samples from ``skip_s`` on (s since the start).
     """
-    n = len(ep.t)
     out = dict.fromkeys(METRIC_COLUMNS, math.nan)
-    if n == 0:
+    if len(ep.t) == 0:
         out.update(distance_m=0.0, speed_mps=0.0, speed_bls=0.0, walked_s=0.0, energy_j=ep.energy_j)
         return out
+    out.update(_path_metrics(ep, nominal_height_m, body_length_m))
+    distance = out["distance_m"]
+    if distance >= MIN_COT_DISTANCE_M:
+        out["cost_of_transport"] = float(ep.energy_j / (mass_kg * gravity * distance))
+    out.update(_gait_metrics(ep, skip_s))
+    return out
+
+
+def _path_metrics(ep: Episode, nominal_height_m: float, body_length_m: float) -> dict[str, float]:
+    """Where the base went in the frame of its start heading (m, m/s, BL/s), its heading and attitude (rad)."""
     heading = np.array([math.cos(ep.start_yaw), math.sin(ep.start_yaw)])
     normal = np.array([-heading[1], heading[0]])
     d = ep.pos[:, :2] - ep.start_pos[:2]
@@ -97,7 +106,7 @@ def episode_metrics(
     walked = float(ep.t[-1])
     distance = float(forward[-1])
     speed = distance / walked if walked > 0 else 0.0
-    out.update(
+    return dict(
         distance_m=distance,
         speed_mps=speed,
         speed_bls=speed / body_length_m,
@@ -112,12 +121,17 @@ def episode_metrics(
         energy_j=float(ep.energy_j),
         walked_s=walked,
     )
-    # Gait statistics skip the first skip_s (the oscillators' transient, and the amplitude ramp if any).
+
+
+def _gait_metrics(ep: Episode, skip_s: float) -> dict[str, float]:
+    """Duty factors, contact shares per half-cycle, stride (Hz) and phase lags, of the samples from ``skip_s`` on.
+
+    Skipped: the oscillators' transient, and the amplitude ramp if any. Only the defined ones are returned.
+    """
     keep = ep.t >= skip_s
     if not keep.any():
-        keep = np.ones(n, dtype=bool)
-    for i, leg in enumerate(LEGS):
-        out[f"duty_{leg}"] = float(np.mean(ep.feet[keep, i]))
+        keep = np.ones(len(ep.t), dtype=bool)
+    out = {f"duty_{leg}": float(np.mean(ep.feet[keep, i])) for i, leg in enumerate(LEGS)}
     # Which half of the oscillation the feet are really on the ground in (all legs pooled). Under equation (3)
     # the "stance" frequency runs while y > 0, which is also when equation (5) lifts the knee.
     signal = ep.stance_signal[keep]
@@ -127,8 +141,6 @@ def episode_metrics(
         out["contact_in_stance_half"] = float(feet[named_stance].mean())
     if named_swing.any():
         out["contact_in_swing_half"] = float(feet[named_swing].mean())
-    if distance >= MIN_COT_DISTANCE_M:
-        out["cost_of_transport"] = float(ep.energy_j / (mass_kg * gravity * distance))
     events = [touchdowns(ep.feet[keep, i], ep.t[keep]) for i in range(len(LEGS))]
     if events[0].size >= 3:
         period = float(np.median(np.diff(events[0])))
