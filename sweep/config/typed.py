@@ -65,21 +65,7 @@ def typed(node: DictConfig | dict, schema: type, key: str):
 def convert(value: Any, hint: Any, key: str) -> Any:
     """``value`` converted to the type ``hint`` (dataclass, list, dict, Optional, scalar); ConfigError otherwise."""
     if dataclasses.is_dataclass(hint):
-        if not isinstance(value, dict):
-            fail(key, f"a mapping of {', '.join(f.name for f in dataclasses.fields(hint))}", value)
-        hints = schema_hints(hint)
-        names = [f.name for f in dataclasses.fields(hint)]
-        unknown = sorted(set(value) - set(names))
-        if unknown:
-            raise ConfigError(
-                f"{key}.{unknown[0]} is not a config key (known keys of {key}: {', '.join(sorted(names))})"
-            )
-        out = {}
-        for name in names:
-            if name not in value:
-                raise ConfigError(f"{key}.{name} must be set, got nothing")
-            out[name] = convert(value[name], hints[name], f"{key}.{name}")
-        return hint(**out)
+        return _convert_record(value, hint, key)
     origin, args = typing.get_origin(hint), typing.get_args(hint)
     if value == "???":
         raise ConfigError(f"{key} must be set, got nothing")
@@ -100,6 +86,28 @@ def convert(value: Any, hint: Any, key: str) -> Any:
         return {str(k): convert(v, args[1], f"{key}.{k}") for k, v in value.items()}
     if hint is Any:
         return value
+    return _convert_scalar(value, hint, key)
+
+
+def _convert_record(value: Any, schema: type, key: str) -> Any:
+    """A mapping into the dataclass ``schema``: every field set, no unknown key."""
+    names = [f.name for f in dataclasses.fields(schema)]
+    if not isinstance(value, dict):
+        fail(key, f"a mapping of {', '.join(names)}", value)
+    hints = schema_hints(schema)
+    unknown = sorted(set(value) - set(names))
+    if unknown:
+        raise ConfigError(f"{key}.{unknown[0]} is not a config key (known keys of {key}: {', '.join(sorted(names))})")
+    out = {}
+    for name in names:
+        if name not in value:
+            raise ConfigError(f"{key}.{name} must be set, got nothing")
+        out[name] = convert(value[name], hints[name], f"{key}.{name}")
+    return schema(**out)
+
+
+def _convert_scalar(value: Any, hint: Any, key: str) -> Any:
+    """A bool, a finite float (an int is one), an int or a str, as ``hint`` says; a bool is no number."""
     if hint is bool:
         if not isinstance(value, bool):
             fail(key, "true or false", value)
