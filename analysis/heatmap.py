@@ -91,62 +91,16 @@ def draw_heatmap(table: pd.DataFrame, gait: str, axis_keys: list[str], title: st
     ys = sorted(t[y].unique()) if y else [None]
     size = (1.0 + 0.75 * len(xs) * ncols + 1.2, 1.2 + 0.6 * len(ys) * nrows + 1.0)
     fig, axes = plt.subplots(nrows, ncols, figsize=size, squeeze=False)
-    finite = t["mean"][np.isfinite(t["mean"])]
-    vmin, vmax = (float(finite.min()), float(finite.max())) if len(finite) else (0.0, 1.0)
-    if vmin == vmax:
-        vmin, vmax = vmin - 0.5, vmax + 0.5
-    cmap = plt.get_cmap("Blues").with_extremes(bad="lightgrey")
+    scale = _colour_scale(t["mean"], plt.get_cmap("Blues").with_extremes(bad="lightgrey"))
     image = None
     metric = t["metric"].iloc[0] if len(t) else ""
     for ax, combo in zip(axes.flat, combos, strict=False):
         sel = t
         for f, v in zip(facets, combo, strict=True):
             sel = sel[sel[f] == v]
-        grid = np.full((len(ys), len(xs)), np.nan)
-        for _, row in sel.iterrows():
-            i = ys.index(row[y]) if y else 0
-            j = xs.index(row[x]) if x else 0
-            grid[i, j] = row["mean"]
-            mid = (vmin + vmax) / 2
-            color = "white" if np.isfinite(row["mean"]) and row["mean"] > mid else "black"
-            text = "err" if row["errors"] == row["seeds"] else f"{row['mean']:.2f}"
-            if row["fell"] > 0:  # under the numbers, so they stay readable
-                ax.plot(j, i, marker="x", color="red", markersize=22, markeredgewidth=1.5, alpha=0.55, zorder=2)
-            outline = [patheffects.withStroke(linewidth=2, foreground="white" if color == "black" else "black")]
-            ax.text(
-                j,
-                i - (0.15 if row["seeds"] > 1 else 0),
-                text,
-                ha="center",
-                va="center",
-                fontsize=8,
-                color=color,
-                zorder=3,
-                path_effects=outline,
-            )
-            if row["seeds"] > 1:
-                ax.text(
-                    j,
-                    i + 0.27,
-                    f"up {row['survival']}",
-                    ha="center",
-                    va="center",
-                    fontsize=7,
-                    color=color,
-                    zorder=3,
-                    path_effects=outline,
-                )
-        image = ax.imshow(grid, origin="lower", cmap=cmap, vmin=vmin, vmax=vmax, aspect="auto", zorder=1)
-        ax.set_xticks(range(len(xs)), [f"{v:g}" if v is not None else "" for v in xs])
-        ax.set_yticks(range(len(ys)), [f"{v:g}" if v is not None else "" for v in ys])
-        ax.set_xlabel(x.split(".")[-1] if x else "")
-        ax.set_ylabel(y.split(".")[-1] if y else "")
+        image = _draw_panel(ax, sel, (y, ys), (x, xs), scale)
         if facets:
-            where = (
-                f"{f.split('.')[-1]}={v:g}" if isinstance(v, float) else f"{f.split('.')[-1]}={v}"
-                for f, v in zip(facets, combo, strict=True)
-            )
-            ax.set_title(", ".join(where), fontsize=8)
+            ax.set_title(_facet_title(facets, combo), fontsize=8)
     for ax in list(axes.flat)[len(combos) :]:
         ax.axis("off")
     if image is not None:
@@ -154,6 +108,53 @@ def draw_heatmap(table: pd.DataFrame, gait: str, axis_keys: list[str], title: st
         fig.colorbar(image, ax=axes, shrink=0.8, label=f"mean {metric}" + (f" ({unit})" if unit else ""))
     fig.suptitle(title, fontsize=8)
     return fig
+
+
+def _colour_scale(means: pd.Series, cmap) -> dict:
+    """One colour scale for every panel: the finite means' range (widened if it is a single value)."""
+    finite = means[np.isfinite(means)]
+    vmin, vmax = (float(finite.min()), float(finite.max())) if len(finite) else (0.0, 1.0)
+    if vmin == vmax:
+        vmin, vmax = vmin - 0.5, vmax + 0.5
+    return {"cmap": cmap, "vmin": vmin, "vmax": vmax}
+
+
+def _draw_panel(ax, sel: pd.DataFrame, y_axis: tuple, x_axis: tuple, scale: dict):
+    """One panel: the cells of ``sel`` on the (key, values) axes, annotated; the image (for the colour bar)."""
+    (y, ys), (x, xs) = y_axis, x_axis
+    grid = np.full((len(ys), len(xs)), np.nan)
+    mid = (scale["vmin"] + scale["vmax"]) / 2
+    for _, row in sel.iterrows():
+        i = ys.index(row[y]) if y else 0
+        j = xs.index(row[x]) if x else 0
+        grid[i, j] = row["mean"]
+        _annotate_cell(ax, i, j, row, mid)
+    image = ax.imshow(grid, origin="lower", aspect="auto", zorder=1, **scale)
+    ax.set_xticks(range(len(xs)), [f"{v:g}" if v is not None else "" for v in xs])
+    ax.set_yticks(range(len(ys)), [f"{v:g}" if v is not None else "" for v in ys])
+    ax.set_xlabel(x.split(".")[-1] if x else "")
+    ax.set_ylabel(y.split(".")[-1] if y else "")
+    return image
+
+
+def _annotate_cell(ax, i: int, j: int, row: pd.Series, mid: float) -> None:
+    """The cell's mean (``err`` if every seed errored), ``up k/n`` with several seeds, a red cross if one fell."""
+    color = "white" if np.isfinite(row["mean"]) and row["mean"] > mid else "black"
+    text = "err" if row["errors"] == row["seeds"] else f"{row['mean']:.2f}"
+    if row["fell"] > 0:  # under the numbers, so they stay readable
+        ax.plot(j, i, marker="x", color="red", markersize=22, markeredgewidth=1.5, alpha=0.55, zorder=2)
+    outline = [patheffects.withStroke(linewidth=2, foreground="white" if color == "black" else "black")]
+    style = {"ha": "center", "va": "center", "color": color, "zorder": 3, "path_effects": outline}
+    ax.text(j, i - (0.15 if row["seeds"] > 1 else 0), text, fontsize=8, **style)
+    if row["seeds"] > 1:
+        ax.text(j, i + 0.27, f"up {row['survival']}", fontsize=7, **style)
+
+
+def _facet_title(facets: list[str], combo: tuple) -> str:
+    return ", ".join(
+        f"{f.split('.')[-1]}={v:g}" if isinstance(v, float) else f"{f.split('.')[-1]}={v}"
+        for f, v in zip(facets, combo, strict=True)
+    )
 
 
 def title_for(run: Run, gait: str, metric: str) -> str:
