@@ -155,18 +155,31 @@ def sweep_once(overrides: list[str], n_jobs: int, root: Path) -> dict:
     return run_sweep(cfg, run)
 
 
-def run(repeats: int = 3, quick: bool = False) -> tuple[list[Figure], dict]:
-    """Measure everything; ``quick`` shrinks the work (a smoke test of the benchmark, not a measurement)."""
-    cores = os.cpu_count() or 1
-    steps = 300 if quick else 3000
-    walking = trial_config(compose_config(WALKING))
-    standing = trial_config(compose_config(STANDING))
-    if quick:
-        for c in (walking, standing):
-            c["trial"]["duration_s"] = 0.5
-    spec = trial_spec(standing)
-    trial_steps = round((spec.trial.settle_s + spec.trial.duration_s) / spec.sim.dt)
-    figs = {
+@dataclass
+class _Trials:
+    """The resolved trial configs that the single-process figures time."""
+
+    walking: dict
+    standing: dict
+    short: dict  # standing, one control step long: the fixed cost of a trial
+    bittle: dict
+
+    @classmethod
+    def compose(cls, quick: bool) -> _Trials:
+        walking = trial_config(compose_config(WALKING))
+        standing = trial_config(compose_config(STANDING))
+        bittle = trial_config(compose_config(BITTLE_WALKING))
+        if quick:
+            for c in (walking, standing, bittle):
+                c["trial"]["duration_s"] = 0.5
+        control_dt = trial_spec(standing).control_dt
+        short = {**standing, "trial": {**standing["trial"], "duration_s": control_dt}}
+        return cls(walking, standing, short, bittle)
+
+
+def _trial_figures() -> dict[str, Figure]:
+    """The figures measured in this process (1, 2, 3, 6, 7), by key."""
+    return {
         "bare": Figure("1. bare stepSimulation, standing Laikago", unit="steps/s"),
         "trial": Figure("2. run_trial, same standing world", unit="steps/s"),
         "ratio": Figure("2. run_trial / bare stepping (same world)", unit="ratio", target=">= 0.9"),
@@ -181,61 +194,78 @@ def run(repeats: int = 3, quick: bool = False) -> tuple[list[Figure], dict]:
             "7. Bittle trial (trF, BiBoard): share in the firmware + servo model", unit="ratio", target="<= 0.15"
         ),
     }
-    bittle = trial_config(compose_config(BITTLE_WALKING))
-    if quick:
-        bittle["trial"]["duration_s"] = 0.5
-    short = {**standing, "trial": {**standing["trial"], "duration_s": spec.control_dt}}
-    run_trial(walking, 1)  # compile and load once
+
+
+def _measure_trials(figs: dict[str, Figure], trials: _Trials, steps: int) -> None:
+    """One repeat of the single-process figures, appended to ``figs``; ``steps``: bare physics steps timed."""
+    spec = trial_spec(trials.standing)
+    close_worlds()
+    load, world = _timed(lambda: get_world(spec.robot, spec.sim))
+    figs["load"].values.append(load)
+    before = bare_steps_per_s(world, steps)
+    wall, row = _timed(lambda: run_trial(trials.standing, 1))
+    after = bare_steps_per_s(get_world(spec.robot, spec.sim), steps)
+    bare = (before + after) / 2  # bracket the trial: the machine's speed drifts
+    figs["bare"].values.append(bare)
+    figs["trial"].values.append(row["sim_steps"] / wall)
+    figs["ratio"].values.append(row["sim_steps"] / wall / bare)
+    figs["share"].values.append(physics_share(trials.walking, 1))
+    fixed, _ = _timed(lambda: run_trial(trials.short, 1))
+    figs["fixed"].values.append(fixed)
+    full, _ = _timed(lambda: run_trial(trials.walking, 1))
+    figs["fixed_share"].values.append(fixed / full)
+    compiled, plain = cpg_steps_per_s(spec.controller.spec, steps)
+    figs["cpg"].values.append(compiled)
+    figs["cpg_numpy"].values.append(plain)
+    cpg_per_step = (1 / compiled) * (spec.sim.dt / spec.controller.spec.cpg_dt)  # CPG steps per physics step
+    figs["cpg_share"].values.append(cpg_per_step * bare)
+    figs["actuator"].values.append(actuator_share(trials.bittle, 1))
+
+
+def _measure_grids(repeats: int, spec, cores: int) -> tuple[dict[str, Figure], dict]:
+    """Figures 4 and 5: the paper's grid at n_jobs=1 and all cores, and a fall-heavy variant; the falls seen."""
+    trial_steps = round((spec.trial.settle_s + spec.trial.duration_s) / spec.sim.dt)
+    full_steps = 36 * trial_steps
+    # outside outputs/: a benchmark's sweeps must not move outputs/latest away from the user's last run
+    root = Path(tempfile.mkdtemp(prefix="cpg-bench-"))
+    one, all_, heavy = (
+        Figure("4. grid=omega seeds=1, n_jobs=1", unit="s"),
+        Figure(f"4. grid=omega seeds=1, n_jobs={cores}", unit="s"),
+        Figure("5. fall-heavy grid (kp 0.1), n_jobs=all", unit="s"),
+    )
+    speedup = Figure(f"4. speed-up over {cores} cores / {cores}", unit="ratio", target=">= 0.85")
+    saved, saved_heavy = (
+        Figure("5. simulated time saved by stopping at falls", unit="share"),
+        Figure("5. ... on the fall-heavy grid", unit="share"),
+    )
+    scaling = {}
     for _ in range(repeats):
-        close_worlds()
-        load, world = _timed(lambda: get_world(spec.robot, spec.sim))
-        figs["load"].values.append(load)
-        before = bare_steps_per_s(world, steps)
-        wall, row = _timed(lambda: run_trial(standing, 1))
-        after = bare_steps_per_s(get_world(spec.robot, spec.sim), steps)
-        bare = (before + after) / 2  # bracket the trial: the machine's speed drifts
-        figs["bare"].values.append(bare)
-        figs["trial"].values.append(row["sim_steps"] / wall)
-        figs["ratio"].values.append(row["sim_steps"] / wall / bare)
-        figs["share"].values.append(physics_share(walking, 1))
-        fixed, _ = _timed(lambda: run_trial(short, 1))
-        figs["fixed"].values.append(fixed)
-        full, _ = _timed(lambda: run_trial(walking, 1))
-        figs["fixed_share"].values.append(fixed / full)
-        compiled, plain = cpg_steps_per_s(spec.controller.spec, steps)
-        figs["cpg"].values.append(compiled)
-        figs["cpg_numpy"].values.append(plain)
-        cpg_per_step = (1 / compiled) * (spec.sim.dt / spec.controller.spec.cpg_dt)  # CPG steps per physics step
-        figs["cpg_share"].values.append(cpg_per_step * bare)
-        figs["actuator"].values.append(actuator_share(bittle, 1))
+        s1 = sweep_once([], 1, root)
+        sn = sweep_once([], -1, root)
+        sh = sweep_once(FALL_HEAVY, -1, root)
+        one.values.append(s1["wall_s"])
+        all_.values.append(sn["wall_s"])
+        heavy.values.append(sh["wall_s"])
+        speedup.values.append(s1["wall_s"] / sn["wall_s"] / cores)
+        saved.values.append(1 - sn["simulated_s"] / (full_steps * spec.sim.dt))
+        saved_heavy.values.append(1 - sh["simulated_s"] / (full_steps * spec.sim.dt))
+        scaling = {"falls": sn["falls"], "falls_heavy": sh["falls"]}
+    shutil.rmtree(root, ignore_errors=True)
+    figs = {"one": one, "all": all_, "speedup": speedup, "heavy": heavy, "saved": saved, "saved_heavy": saved_heavy}
+    return figs, scaling
+
+
+def run(repeats: int = 3, quick: bool = False) -> tuple[list[Figure], dict]:
+    """Measure everything; ``quick`` shrinks the work (a smoke test of the benchmark, not a measurement)."""
+    trials = _Trials.compose(quick)
+    figs = _trial_figures()
+    run_trial(trials.walking, 1)  # compile and load once
+    for _ in range(repeats):
+        _measure_trials(figs, trials, steps=300 if quick else 3000)
     scaling = {}
     if not quick:
-        # outside outputs/: a benchmark's sweeps must not move outputs/latest away from the user's last run
-        root = Path(tempfile.mkdtemp(prefix="cpg-bench-"))
-        one, all_, heavy = (
-            Figure("4. grid=omega seeds=1, n_jobs=1", unit="s"),
-            Figure(f"4. grid=omega seeds=1, n_jobs={cores}", unit="s"),
-            Figure("5. fall-heavy grid (kp 0.1), n_jobs=all", unit="s"),
-        )
-        speedup = Figure(f"4. speed-up over {cores} cores / {cores}", unit="ratio", target=">= 0.85")
-        saved, saved_heavy = (
-            Figure("5. simulated time saved by stopping at falls", unit="share"),
-            Figure("5. ... on the fall-heavy grid", unit="share"),
-        )
-        full_steps = 36 * trial_steps
-        for _ in range(repeats):
-            s1 = sweep_once([], 1, root)
-            sn = sweep_once([], -1, root)
-            sh = sweep_once(FALL_HEAVY, -1, root)
-            one.values.append(s1["wall_s"])
-            all_.values.append(sn["wall_s"])
-            heavy.values.append(sh["wall_s"])
-            speedup.values.append(s1["wall_s"] / sn["wall_s"] / cores)
-            saved.values.append(1 - sn["simulated_s"] / (full_steps * spec.sim.dt))
-            saved_heavy.values.append(1 - sh["simulated_s"] / (full_steps * spec.sim.dt))
-            scaling = {"falls": sn["falls"], "falls_heavy": sh["falls"]}
-        shutil.rmtree(root, ignore_errors=True)
-        figs.update(one=one, all=all_, speedup=speedup, heavy=heavy, saved=saved, saved_heavy=saved_heavy)
+        grid_figs, scaling = _measure_grids(repeats, trial_spec(trials.standing), os.cpu_count() or 1)
+        figs.update(grid_figs)
     return list(figs.values()), scaling
 
 
