@@ -302,8 +302,9 @@ def markdown(figures: list[Figure], info: dict[str, str], notes: dict, repeats: 
     for f in figures:
         met = ""
         if f.target:
-            bound = float(f.target.split()[-1])
-            met = f"{f.target} ({'met' if f.median >= bound else 'missed'})"
+            op, bound = f.target.split()
+            ok = f.median <= float(bound) if op == "<=" else f.median >= float(bound)
+            met = f"{f.target} ({'met' if ok else 'missed'})"
         lines.append(f"| {f.name} | {f.median:.4g} | {f.spread()} | {f.unit} | {met} |")
     if notes:
         lines.append("")
