@@ -83,7 +83,7 @@ def one_study(root: Path, sampler: str, seed: int, budget: int, target: float | 
     }
 
 
-def main(argv: list[str] | None = None) -> int:
+def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m bench.search", description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=5, help="optimiser seeds per sampler (default 5)")
     ap.add_argument("--cap", type=int, default=150, help="trials at most per study (default 150)")
@@ -91,23 +91,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--samplers", default=",".join(SAMPLERS), help="comma-separated (default tpe,cmaes,random)")
     ap.add_argument("--overhead", type=int, default=300, help="trials of one full TPE study for the overhead (0: none)")
     ap.add_argument("--fresh", action="store_true", help="rerun the grid even if outputs/bench/search has it")
-    args = ap.parse_args(argv)
-    root = Path("outputs/bench/search")  # not outputs/<date>: a benchmark must not move outputs/latest
-    root.mkdir(parents=True, exist_ok=True)
-    t_start = time.perf_counter()
-    notes = []
-    if args.reference is None:
-        ref, cell, wall = grid_reference(root, args.fresh)
-        where = ", ".join(f"{k.split('.')[-1]}={v:g}" for k, v in cell.items())
-        notes.append(f"grid=gains seeds=1 (324 trials, {wall:.0f} s): best stable cell {where}: {ref:.3f} BL/s")
-    else:
-        ref = args.reference
-        notes.append(f"reference given: {ref:.3f} BL/s")
-    target = SHARE * ref
+    return ap
+
+
+def _reference(root: Path, given: float | None, fresh: bool) -> tuple[float, str]:
+    """The grid's best speed (BL/s), given or measured, and the line that says where it came from."""
+    if given is not None:
+        return given, f"reference given: {given:.3f} BL/s"
+    ref, cell, wall = grid_reference(root, fresh)
+    where = ", ".join(f"{k.split('.')[-1]}={v:g}" for k, v in cell.items())
+    return ref, f"grid=gains seeds=1 (324 trials, {wall:.0f} s): best stable cell {where}: {ref:.3f} BL/s"
+
+
+def _run_studies(root: Path, samplers: list[str], seeds: int, cap: int, target: float) -> list[dict]:
+    """Every sampler's studies, one per optimiser seed, each said on stderr as it ends."""
     rows = []
-    for sampler in args.samplers.split(","):
-        for seed in range(args.seeds):
-            r = one_study(root, sampler, seed, args.cap, target)
+    for sampler in samplers:
+        for seed in range(seeds):
+            r = one_study(root, sampler, seed, cap, target)
             rows.append(r)
             got = f"hit at {r['hit']}" if r["hit"] else f"no hit in {r['trials']}"
             ms = 1e3 * r["optimizer_s"] / max(r["told"], 1)
@@ -115,48 +116,68 @@ def main(argv: list[str] | None = None) -> int:
                 f"{sampler:6} seed {seed}: {got} trials, best {r['best']:.3f} BL/s, optimiser {ms:.1f} ms/trial",
                 file=sys.stderr,
             )
+    return rows
+
+
+def _table(rows: list[dict], samplers: list[str], target: float, seeds: int, cap: int) -> list[str]:
+    """The Markdown table of trials to target, one line per sampler, with the line that explains it."""
     lines = [
         f"Target: {SHARE:.0%} of the best stable grid=gains cell = {target:.3f} BL/s (seeds=1, full-length trials). "
-        f"Trials to reach it, {args.seeds} optimiser seeds each, a study stopped at the first stable point at or "
-        f"above it, or at {args.cap} trials (counted as > {args.cap}). The grid: 324 trials.",
+        f"Trials to reach it, {seeds} optimiser seeds each, a study stopped at the first stable point at or "
+        f"above it, or at {cap} trials (counted as > {cap}). The grid: 324 trials.",
         "",
         "| sampler | median trials to target | per seed | reached | best BL/s (median) | optimiser ms/trial | "
         "trial wall s | optimiser / trial wall |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for sampler in args.samplers.split(","):
+    for sampler in samplers:
         mine = [r for r in rows if r["sampler"] == sampler]
         hits = [r["hit"] if r["hit"] else math.inf for r in mine]
         med = statistics.median(hits)
-        per = ", ".join(str(h) if math.isfinite(h) else f">{args.cap}" for h in hits)
+        per = ", ".join(str(h) if math.isfinite(h) else f">{cap}" for h in hits)
         opt = sum(r["optimizer_s"] for r in mine) / max(sum(r["told"] for r in mine), 1)
         trial_wall = statistics.median(r["trial_wall_s"] for r in mine)
         lines.append(
-            f"| {sampler} | {med:g} | {per} | {sum(math.isfinite(h) for h in hits)}/{len(hits)} | "
-            f"{statistics.median(r['best'] for r in mine):.3f} | {1e3 * opt:.1f} | {trial_wall:.2f} | "
-            f"{opt / trial_wall:.2%} |"
-            if math.isfinite(med)
-            else f"| {sampler} | >{args.cap} | {per} | {sum(math.isfinite(h) for h in hits)}/{len(hits)} | "
+            f"| {sampler} | {f'{med:g}' if math.isfinite(med) else f'>{cap}'} | {per} | "
+            f"{sum(math.isfinite(h) for h in hits)}/{len(hits)} | "
             f"{statistics.median(r['best'] for r in mine):.3f} | {1e3 * opt:.1f} | {trial_wall:.2f} | "
             f"{opt / trial_wall:.2%} |"
         )
+    return lines
+
+
+def _overhead(root: Path, budget: int) -> list[str]:
+    """One TPE study of ``budget`` trials run to the end: the optimiser's time per trial, as lines of the report."""
+    r = one_study(root, "tpe", 0, budget, None)
+    per = r["optimizer_s"] / max(r["told"], 1)
+    return [
+        "",
+        f"Overhead at budget {budget} (one TPE study run to the end, batches of 2 on 2 workers): "
+        f"the optimiser's own time {1e3 * per:.1f} ms per trial (ask + tell, journal included), "
+        f"{per / r['trial_wall_s']:.1%} of a trial's wall time ({r['trial_wall_s']:.2f} s) and "
+        f"{per / (r['wall_s'] / max(r['told'], 1)):.1%} of the study's wall time per trial "
+        f"({r['wall_s'] / max(r['told'], 1):.2f} s with 2 trials at a time); best {r['best']:.3f} BL/s.",
+    ]
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    root = Path("outputs/bench/search")  # not outputs/<date>: a benchmark must not move outputs/latest
+    root.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    ref, note = _reference(root, args.reference, args.fresh)
+    target = SHARE * ref
+    samplers = args.samplers.split(",")
+    rows = _run_studies(root, samplers, args.seeds, args.cap, target)
+    lines = _table(rows, samplers, target, args.seeds, args.cap)
     if args.overhead:
-        r = one_study(root, "tpe", 0, args.overhead, None)
-        per = r["optimizer_s"] / max(r["told"], 1)
-        lines += [
-            "",
-            f"Overhead at budget {args.overhead} (one TPE study run to the end, batches of 2 on 2 workers): "
-            f"the optimiser's own time {1e3 * per:.1f} ms per trial (ask + tell, journal included), "
-            f"{per / r['trial_wall_s']:.1%} of a trial's wall time ({r['trial_wall_s']:.2f} s) and "
-            f"{per / (r['wall_s'] / max(r['told'], 1)):.1%} of the study's wall time per trial "
-            f"({r['wall_s'] / max(r['told'], 1):.2f} s with 2 trials at a time); best {r['best']:.3f} BL/s.",
-        ]
+        lines += _overhead(root, args.overhead)
     info = machine()
     text = "\n".join(
         [
             "Machine: " + ", ".join(f"{k} {v}" for k, v in info.items()) + ".",
             "",
-            *notes,
+            note,
             "",
             *lines,
             "",
