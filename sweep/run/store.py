@@ -6,8 +6,8 @@ the parts are compacted into ``results/results.parquet``. Readers de-duplicate o
 wins over an error row, then the newest), so a crash between compaction and clean-up loses nothing and doubles
 nothing, and a retried trial's new row replaces its error row. A reader that finds a part gone (merged by a
 compaction meanwhile) lists the files again. A file that cannot be read is named and skipped by readers, and
-set aside into ``<run>/damaged/`` (never deleted, and outside the dataset) by the sweep, which then runs its trials again. One sweep at
-a time writes a run: :func:`run_lock`.
+set aside into ``<run>/damaged/`` (never deleted, and outside the dataset) by the sweep, which then runs its
+trials again. One sweep at a time writes a run: :func:`run_lock`.
 """
 
 from __future__ import annotations

@@ -1,0 +1,48 @@
+"""After every kind of repair the dataset reads with the tools the docs name (issue 25): pandas and pyarrow."""
+
+from pathlib import Path
+
+import pandas as pd
+import pyarrow.dataset as ds
+import pytest
+
+from sweep.config.identity import HARNESS_VERSION
+from sweep.run.store import DAMAGED_DIR, RESULTS_DIR, ResultStore, run_schema, set_aside_damaged
+from sweep.trial.row import empty_row
+
+
+def row(key: str) -> dict:
+    return {
+        **empty_row(),
+        "trial_key": key,
+        "cell_key": "c",
+        "seed": 1,
+        "seed_index": 0,
+        "harness_version": HARNESS_VERSION,
+    }
+
+
+def truncate(path: Path) -> None:
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+
+
+def readable_keys(run: Path) -> set[str]:
+    """The trial keys as pandas and as pyarrow read the dataset folder (they must agree)."""
+    by_pandas = set(pd.read_parquet(run / RESULTS_DIR)["trial_key"])
+    by_arrow = set(ds.dataset(run / RESULTS_DIR, format="parquet").to_table().column("trial_key").to_pylist())
+    assert by_pandas == by_arrow
+    return by_pandas
+
+
+@pytest.mark.parametrize("damaged", ["part", "compacted"])
+def test_the_dataset_reads_with_pandas_and_pyarrow_after_a_damaged_file_is_set_aside(tmp_path, damaged):
+    store = ResultStore(tmp_path, run_schema({}))
+    first = store.append([row("a")])
+    if damaged == "compacted":
+        first = store.compact()  # results.parquet holds "a"
+    store.append([row("b")])
+    truncate(first)
+    moved = set_aside_damaged(tmp_path)
+    assert [(p, d.parent) for p, d, _ in moved] == [(first, tmp_path / DAMAGED_DIR)] and moved[0][1].is_file()
+    assert readable_keys(tmp_path) == {"b"}  # the readers descend into results/: nothing unreadable is left there
+    assert not (tmp_path / RESULTS_DIR / DAMAGED_DIR).exists()
