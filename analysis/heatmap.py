@@ -119,6 +119,13 @@ def _colour_scale(means: pd.Series, cmap) -> dict:
     return {"cmap": cmap, "vmin": vmin, "vmax": vmax}
 
 
+def _tick(value) -> str:
+    """An axis value as a tick label: numbers in short form, names (a skill, a gait) as they are."""
+    if value is None:
+        return ""
+    return f"{value:g}" if isinstance(value, (int, float)) and not isinstance(value, bool) else str(value)
+
+
 def _draw_panel(ax, sel: pd.DataFrame, y_axis: tuple, x_axis: tuple, scale: dict):
     """One panel: the cells of ``sel`` on the (key, values) axes, annotated; the image (for the colour bar)."""
     (y, ys), (x, xs) = y_axis, x_axis
@@ -130,8 +137,8 @@ def _draw_panel(ax, sel: pd.DataFrame, y_axis: tuple, x_axis: tuple, scale: dict
         grid[i, j] = row["mean"]
         _annotate_cell(ax, i, j, row, mid)
     image = ax.imshow(grid, origin="lower", aspect="auto", zorder=1, **scale)
-    ax.set_xticks(range(len(xs)), [f"{v:g}" if v is not None else "" for v in xs])
-    ax.set_yticks(range(len(ys)), [f"{v:g}" if v is not None else "" for v in ys])
+    ax.set_xticks(range(len(xs)), [_tick(v) for v in xs])
+    ax.set_yticks(range(len(ys)), [_tick(v) for v in ys])
     ax.set_xlabel(x.split(".")[-1] if x else "")
     ax.set_ylabel(y.split(".")[-1] if y else "")
     return image

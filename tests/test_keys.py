@@ -4,6 +4,7 @@ import subprocess
 import sys
 
 import pandas as pd
+import pytest
 
 from sweep import compose_config
 from sweep.config.identity import trial_key
@@ -50,3 +51,14 @@ def test_a_resume_after_editing_the_skill_file_runs_the_new_table(tmp_path):
     subprocess.run([*args, f"resume={run}"], check=True, capture_output=True, timeout=300)
     df = pd.read_parquet(run / "results")
     assert len(df) == 2 and df["trial_key"].nunique() == 2 and df["status"].eq("ok").all()
+
+
+@pytest.mark.slow
+def test_the_shipped_skills_grid_runs_and_draws_its_heatmap(tmp_path):
+    """make sweep ARGS="robot=bittle controller=skill grid=skills" ended in a traceback (a skill name as a tick)."""
+    run = tmp_path / "run"
+    args = [*SKILL[:2], "grid=skills", "seeds=1", "trial.duration_s=0.5", "progress=false", f"hydra.run.dir={run}"]
+    subprocess.run([sys.executable, "-m", "sweep", *args], check=True, capture_output=True, timeout=300)
+    drawn = subprocess.run([sys.executable, "-m", "analysis.heatmap", str(run)], capture_output=True, text=True)
+    assert drawn.returncode == 0 and "Traceback" not in drawn.stderr, drawn.stderr[-2000:]
+    assert list(run.glob("heatmap_*.png"))
