@@ -153,6 +153,26 @@ def check_overrides(argv: list[str], conf_dir: Path = CONF_DIR) -> None:
             raise ConfigError(_unknown_key(key, arg, controller, conf_dir))
         _check_group_value(key, value, hint)
         check_value(key, value, hint)
+    _check_robot_files(argv, conf_dir)
+
+
+def _check_robot_files(argv: list[str], conf_dir: Path) -> None:
+    """A controller option whose values are the robot's own (``feedback@_here_: ${robot}`` in its defaults) needs
+    a file for the selected robot: say which, in one line, rather than Hydra's missing-config page."""
+    option, robot = _selected("controller", argv, conf_dir), _selected("robot", argv, conf_dir)
+    path = conf_dir / "controller" / f"{option}.yaml"
+    data = yaml.safe_load(path.read_text()) if path.is_file() else None
+    for item in data.get("defaults") or [] if isinstance(data, dict) else []:
+        if isinstance(item, dict):
+            for group, choice in item.items():
+                sub = str(group).split("@", 1)[0]
+                if choice == "${robot}" and not (conf_dir / "controller" / sub / f"{robot}.yaml").is_file():
+                    known = ", ".join(options(f"controller/{sub}", conf_dir))
+                    raise ConfigError(
+                        f"controller={option} takes the robot's own values from conf/controller/{sub}/<robot>.yaml, "
+                        f"and robot={robot} has none (robots with one: {known}): write "
+                        f"conf/controller/{sub}/{robot}.yaml"
+                    )
 
 
 def _check_preset_robot(preset: str, robot: str, conf_dir: Path) -> None:

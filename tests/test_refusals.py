@@ -128,3 +128,34 @@ def test_the_replay_does_not_call_a_skill_closed_loop(tmp_path):
         make_plan(load_config(path))
     assert "the robot's firmware plays those itself (send ktrF" in str(err.value)
     assert "closes its loop" not in str(err.value)
+
+
+@pytest.mark.parametrize("option", ["cpg_feedback", "cpg_imu"])
+def test_closed_loop_gains_are_the_robots_own(option):
+    """robot=bittle controller=cpg_feedback took the Laikago's roll-rate gain (half the speed, four times the yaw);
+    controller=cpg_imu on the Laikago the Bittle's heading gain. Each robot's gains are in its own file; the keys
+    of the combinations that were tuned (Laikago cpg_feedback, Bittle cpg_imu) are as before."""
+    from sweep import compose_config
+    from sweep.config.identity import cell_key
+    from sweep.trial.spec import trial_config
+
+    bittle = compose_config([f"controller={option}", "robot=bittle"]).controller
+    laikago = compose_config([f"controller={option}", "robot=laikago"]).controller
+    assert (bittle.heading_gain, bittle.roll_rate_gain) == (1.0, 0.0)
+    assert (laikago.heading_gain, laikago.roll_rate_gain) == (0.0, 0.15)
+    assert bittle.contact_gain == laikago.contact_gain == 0.0
+    tuned = {"cpg_feedback": ("laikago", "f9168ffac1d3d667"), "cpg_imu": ("bittle", "2b831685313608bc")}
+    robot, key = tuned[option]
+    assert cell_key(trial_config(compose_config([f"controller={option}", f"robot={robot}"]))) == key
+
+
+def test_a_robot_without_closed_loop_gains_is_refused_naming_the_file(tmp_path):
+    import shutil
+
+    from sweep.config.compose import CONF_DIR
+
+    conf = tmp_path / "conf"
+    shutil.copytree(CONF_DIR, conf)
+    shutil.copy(conf / "robot" / "laikago.yaml", conf / "robot" / "mybot.yaml")
+    with pytest.raises(ConfigError, match=r"robot=mybot has none .* write conf/controller/feedback/mybot\.yaml"):
+        check_overrides(["robot=mybot", "controller=cpg_imu"], conf)

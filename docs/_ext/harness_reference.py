@@ -322,7 +322,7 @@ def value_at(data: Any, path: list[str]) -> Any:
 # ---------------------------------------------------------------- the config page
 
 
-def group_schema(group: str, yf: YamlFile) -> tuple[Any, str]:
+def group_schema(group: str, yf: YamlFile, path: Path | None = None) -> tuple[Any, str]:
     """(schema class or None, its dotted name) of one file of a group."""
     from sweep.config.schema import Config
 
@@ -330,6 +330,8 @@ def group_schema(group: str, yf: YamlFile) -> tuple[Any, str]:
         from sweep.trial.controllers import CONTROLLERS
 
         name = (yf.data or {}).get("name") if isinstance(yf.data, dict) else None
+        if name is None and path is not None and path.parent.name == "feedback":  # a robot's cpg_feedback gains
+            name = "cpg_feedback"
         if name not in CONTROLLERS:
             return None, ""
         cls = CONTROLLERS[name].schema
@@ -357,10 +359,10 @@ def describe_defaults(defaults: list[Any]) -> str:
 
 def file_section(group: str, path: Path, default: str) -> list[str]:
     yf = read_yaml(path)
-    schema, schema_name = group_schema(group, yf)
+    schema, schema_name = group_schema(group, yf, path)
     option = path.stem
     rel = path.relative_to(ROOT).as_posix()
-    title = f"`{group}={option}`" if group not in ("robust",) else f"`{rel}`"
+    title = f"`{group}={option}`" if group not in ("robust",) and path.parent.name == group else f"`{rel}`"
     if option == default:
         title += " (default)"
     out = [f"### {title}\n", f"File `{rel}`."]
@@ -448,6 +450,11 @@ def config_page() -> str:
                 out.append(md(scomment) + "\n")
         for f in files:
             out += file_section(group, f, default)
+        for sub in sorted(d for d in gdir.iterdir() if d.is_dir()):  # values a group's option picks by robot
+            out.append(f"### `conf/{group}/{sub.name}/`: per robot\n")
+            out.append(f"Picked by the robot group (`{sub.name}@_here_: ${{robot}}` in an option's defaults).\n")
+            for f in sorted(sub.glob("*.yaml")):
+                out += file_section(group, f, "")
     return "\n".join(out)
 
 
