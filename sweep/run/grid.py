@@ -110,6 +110,18 @@ def parse_axes(axes: DictConfig | dict) -> list[Axis]:
     return out
 
 
+def nested_axes(axes: list[Axis]) -> dict:
+    """``grid.axes`` as a config writes them (the inverse of :func:`parse_axes`): nested keys, lists of values."""
+    out: dict = {}
+    for axis in axes:
+        *path, leaf = axis.key.split(".")
+        node = out
+        for part in path:
+            node = node.setdefault(part, {})
+        node[leaf] = list(axis.values)
+    return out
+
+
 def set_key(cfg: DictConfig, key: str, value: Any) -> None:
     """Set the dotted trial key ``key`` of ``cfg`` to ``value``, checked by the schema; ConfigError naming it."""
     group = key.split(".", 1)[0]

@@ -27,6 +27,7 @@ from typing import Any
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
+from omegaconf import OmegaConf
 
 from sweep.config.errors import StoreError, error_line
 from sweep.config.schema import TRIAL_GROUPS, Config
@@ -281,13 +282,25 @@ def stored_harness_versions(run_dir: Path | str) -> set[int]:
     return versions
 
 
-def _atomic_write(table: pa.Table, path: Path) -> Path:
+def atomic_write(path: Path, write: Callable[[Path], object]) -> Path:
+    """Write ``path`` whole or not at all, durably: ``write`` fills a hidden temporary file beside it, which is
+    fsynced, then renamed over ``path`` (readers skip hidden files; a crash leaves the old file or the new)."""
     tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
-    pq.write_table(table, tmp)
+    write(tmp)
     with open(tmp, "rb") as fh:
         os.fsync(fh.fileno())
     os.replace(tmp, path)
     return path
+
+
+def _atomic_write(table: pa.Table, path: Path) -> Path:
+    return atomic_write(path, lambda tmp: pq.write_table(table, tmp))
+
+
+def save_config(run_dir: Path | str, config: dict[str, Any]) -> Path:
+    """Write the run's ``config.yaml`` (plain data) atomically and durably; return its path."""
+    text = OmegaConf.to_yaml(OmegaConf.create(config))
+    return atomic_write(Path(run_dir) / CONFIG_NAME, lambda tmp: tmp.write_text(text))
 
 
 def _dedupe(table: pa.Table) -> pa.Table:
