@@ -93,7 +93,7 @@ def tested_config(target: Path | str) -> tuple[DictConfig, Path]:
     if target.is_dir():
         path = target / BEST_NAME
         if not path.is_file():
-            from sweep.run.app import stability_limits
+            from sweep.run.checks import stability_limits
 
             from .best import write_best
             from .run import load_run
@@ -141,7 +141,7 @@ def run_suite(
     say=print,
 ) -> tuple[Path, pd.DataFrame]:
     """Run (or complete) the suite on the tested config; return the suite's directory and its table."""
-    from sweep.run.app import run_sweep
+    from sweep.cli import run_sweep
 
     base, folder = tested_config(target)
     robot = str(base.robot.name)

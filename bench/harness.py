@@ -29,7 +29,7 @@ import numpy as np
 
 import cpg
 from sweep import compose_config, run_trial, trial_spec
-from sweep.run.app import run_sweep
+from sweep.cli import run_sweep
 from sweep.trial.model import ENGINE_VERSION
 from sweep.trial.spec import trial_config
 from sweep.trial.world import World, close_worlds, get_world

@@ -25,7 +25,8 @@ from pathlib import Path
 
 from bench.harness import machine
 from sweep import compose_config
-from sweep.run.app import run_sweep, stability_limits
+from sweep.cli import run_sweep
+from sweep.run.checks import stability_limits
 from sweep.run.search import load_study, run_search
 from sweep.run.selection import select_best
 from sweep.run.store import load_results

@@ -1,4 +1,4 @@
-"""Command-line entry of ``python -m sweep``: Hydra composes the config, :func:`main` hands it to run_sweep.
+"""Command-line entry of ``python -m sweep``: Hydra composes the config, :func:`main` hands it to :func:`run_sweep`.
 
 Exit status: 0 done; 1 the sweep ended with trials that no worker could run (resume the run), or the disk
 refused a write (one line: which file, why); 2 a bad command line or config (nothing run); 130 Ctrl-C;
@@ -10,6 +10,7 @@ from __future__ import annotations
 import signal
 import sys
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 
 import hydra
@@ -22,10 +23,12 @@ from sweep.config.compose import CONF_DIR, GROUPS, HYDRA_VERSION_BASE, default_o
 from sweep.config.errors import ConfigError, StoreError
 from sweep.config.schema import register_schemas
 from sweep.overrides import check_overrides
-from sweep.run.app import format_summary, run_sweep
+from sweep.run.app import run_grid
 from sweep.run.grid import parse_axes
 from sweep.run.runner import stop_workers
+from sweep.run.search import format_search, run_search, search_name
 from sweep.run.store import load_results
+from sweep.run.summary import format_summary
 
 EXIT_NOT_FINISHED = 1
 EXIT_USAGE = 2
@@ -98,6 +101,20 @@ def _drop_empty_run_dir(run_dir: Path) -> None:
         p.unlink()
     hydra_dir.rmdir()
     run_dir.rmdir()
+
+
+def run_sweep(
+    cfg: DictConfig, run_dir: Path | str, overrides: list[str] = (), say: Callable[[str], None] | None = None
+) -> dict:
+    """Run ``cfg`` into ``run_dir`` as the command line does: its study if it sets ``search``
+    (:func:`sweep.run.search.run_search`), else its grid (:func:`sweep.run.app.run_grid`); return the summary."""
+    run = run_grid if search_name(cfg) == "none" else run_search
+    return run(cfg, run_dir, overrides, say)
+
+
+def summary_text(summary: dict) -> str:
+    """The summary's lines, the study's among them for a search."""
+    return format_summary(summary, format_search(summary["search"]) if summary.get("search") else "")
 
 
 def report_single_cell(run_dir: Path) -> str:
@@ -209,7 +226,7 @@ def main(cfg: DictConfig) -> None:
     single = report_single_cell(run_dir)
     if single:
         print(single)
-    print(format_summary(summary))
+    print(summary_text(summary))
     if summary.get("stranded"):
         sys.stderr.write(
             f"error: {summary['stranded']} trials were not run: no Dask worker was left for trial_timeout_s; they "

@@ -15,10 +15,10 @@ from analysis.best import write_best
 from analysis.optimize_report import write_report
 from analysis.run import load_run
 from sweep import compose_config
+from sweep.cli import run_sweep
 from sweep.config.errors import ConfigError
 from sweep.config.schema import StabilityConfig
 from sweep.overrides import check_overrides
-from sweep.run.app import run_sweep
 from sweep.run.search import FAILED_SPEED_BLS, JOURNAL_NAME, Settings, load_study, objective
 from sweep.run.store import load_results
 

@@ -10,7 +10,7 @@ import pyarrow.parquet as pq
 import pytest
 from support import local_cluster, sigkill_sweep_after
 
-from sweep.run.app import update_latest
+from sweep.run.session import update_latest
 from sweep.run.store import load_results
 from sweep.trial.metrics import METRIC_COLUMNS
 

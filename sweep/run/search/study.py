@@ -1,0 +1,223 @@
+"""The Optuna study of a search run: its journal file, its sampler, its identity, asked and told by trial number.
+
+The study lives in ``<run>/search.journal``: Optuna's :class:`~optuna.storages.JournalStorage` over a
+:class:`BatchedJournal`, which buffers the logs appended and writes them to Optuna's
+:class:`~optuna.storages.journal.JournalFileBackend` (one fsynced append) when the run flushes it, once a batch.
+Only Optuna's public API is used (``study.ask``, ``study.tell``, the storage and backend interfaces), so that
+an Optuna upgrade cannot break a study.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import warnings
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import optuna
+from omegaconf import DictConfig, OmegaConf
+from optuna.storages import JournalStorage
+from optuna.storages.journal import BaseJournalBackend, JournalFileBackend, JournalFileOpenLock
+from optuna.trial import FrozenTrial, TrialState
+
+from sweep.config.errors import ConfigError
+from sweep.config.identity import HARNESS_VERSION
+from sweep.run.checks import check_same_config, saved_search
+from sweep.run.search.space import Settings, parse_space
+from sweep.run.store import CONFIG_NAME
+from sweep.trial.spec import trial_config
+
+JOURNAL_NAME = "search.journal"
+"""The study's Optuna journal, in the run directory (``optuna-dashboard <run>/search.journal`` reads it)."""
+LOCK_SUFFIX = ".lock"
+"""Beside the journal while :class:`~optuna.storages.journal.JournalFileOpenLock` holds it (an append)."""
+STUDY_NAME = "search"
+TPE_STARTUP = 10
+"""Random points before TPE builds its model (Optuna's default)."""
+IDENTITY = ("name", "space", "seed", "objective", "speed_floor_bls", "seeds")
+"""What a study is: resuming it with another of these is refused (budget and batch may change)."""
+FINISHED = (TrialState.COMPLETE, TrialState.FAIL)
+
+
+class BatchedJournal(BaseJournalBackend):
+    """Optuna's journal file, the logs appended kept in memory until :meth:`flush` appends them all (one fsync).
+
+    Optuna's own file backend fsyncs every append: about six a point (its creation, each parameter, its value),
+    some ms each, more than the TPE model costs. The storage reads the buffered logs back as if written (the
+    sampler sees them). A process killed, even by SIGKILL, loses the logs since the last flush: the run flushes
+    a batch's points once asked, before any of their trials runs, and their values once the batch is told, so
+    a resume finds at worst points in flight, which it completes from their stored rows (none runs again).
+    """
+
+    def __init__(self, path: Path | str) -> None:
+        self._file = JournalFileBackend(str(path), lock_obj=JournalFileOpenLock(str(path)))
+        self._in_file = sum(1 for _ in self._file.read_logs(0))  # the run lock makes this the only writer
+        self._pending: list[str] = []  # JSON lines, as the file will hold them
+
+    def read_logs(self, log_number_from: int) -> Iterator[dict[str, Any]]:
+        if log_number_from < self._in_file:
+            yield from self._file.read_logs(log_number_from)
+        for line in self._pending[max(0, log_number_from - self._in_file) :]:
+            yield json.loads(line)  # a fresh copy, as read from the file
+
+    def append_logs(self, logs: list[dict[str, Any]]) -> None:
+        self._pending.extend(json.dumps(log, separators=(",", ":")) for log in logs)
+
+    def flush(self) -> None:
+        """Append the buffered logs to the journal file, made durable (fsync)."""
+        if self._pending:
+            self._file.append_logs([json.loads(line) for line in self._pending])
+            self._in_file += len(self._pending)
+            self._pending = []
+
+
+def journal_storage(run_dir: Path) -> tuple[JournalStorage, BatchedJournal]:
+    """(storage, journal) of the run's study: Optuna's journal in one file of the run directory."""
+    path = run_dir / JOURNAL_NAME
+    # The run lock (sweep.run.store.run_lock) makes this process the study's only writer: a lock file left by a
+    # process that was killed while appending is stale, and would make every append wait for its grace period.
+    Path(f"{path}{LOCK_SUFFIX}").unlink(missing_ok=True)
+    journal = BatchedJournal(path)
+    return JournalStorage(journal), journal
+
+
+def load_study(run_dir: Path | str) -> optuna.Study:
+    """The study of a search run, for reading (reports, benchmarks); FileNotFoundError without a journal."""
+    path = Path(run_dir) / JOURNAL_NAME
+    if not path.is_file():
+        raise FileNotFoundError(f"no study in {run_dir}: no {JOURNAL_NAME} (is it a run of `python -m sweep search=`?)")
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    storage = JournalStorage(JournalFileBackend(str(path), lock_obj=JournalFileOpenLock(str(path))))
+    return optuna.load_study(study_name=STUDY_NAME, storage=storage)
+
+
+def sampler_seed(seed: int, trials: int) -> int:
+    """The sampler's seed: ``seed`` for a new study; for a resumed one, a seed of its own from ``trials`` already
+    in the study, so that it does not draw again the random points it drew before the stop."""
+    if trials == 0:
+        return seed
+    return int.from_bytes(hashlib.sha256(f"{seed}/{trials}".encode()).digest()[:4], "big") & 0x7FFFFFFF
+
+
+def make_sampler(name: str, seed: int) -> optuna.samplers.BaseSampler:
+    """The sampler ``search.name`` names, seeded."""
+    if name == "tpe":
+        # multivariate: one model of all the keys (the optimum lies along a ridge of omega_swing and the gains);
+        # constant liar: points in flight count as bad, so a batch spreads out instead of asking one point twice
+        return optuna.samplers.TPESampler(
+            seed=seed,
+            multivariate=True,
+            constant_liar=True,
+            n_startup_trials=TPE_STARTUP,
+        )
+    if name == "cmaes":
+        return optuna.samplers.CmaEsSampler(seed=seed, warn_independent_sampling=False)
+    return optuna.samplers.RandomSampler(seed=seed)
+
+
+class SearchStudy:
+    """The run's study, asked and told by trial number; its journal flushed when the run says."""
+
+    def __init__(self, study: optuna.Study, storage: JournalStorage, journal: BatchedJournal) -> None:
+        self.study = study
+        self._storage = storage
+        self._journal = journal
+        self._study_id = storage.get_study_id_from_name(STUDY_NAME)
+
+    def ask(self, distributions: dict[str, Any]) -> tuple[int, dict[str, Any]]:
+        """A new point: (its trial number, its values)."""
+        trial = self.study.ask(distributions)
+        return trial.number, trial.params
+
+    def tell(self, number: int, value: float, result: dict[str, Any]) -> None:
+        """Finish trial ``number`` with ``value``; ``result`` becomes its user attribute ``result`` (one journal
+        line: what ``make optimize-report`` plots). A trial in flight since a stop is told as one asked now."""
+        trial_id = self._storage.get_trial_id_from_study_id_trial_number(self._study_id, number)
+        self._storage.set_trial_user_attr(trial_id, "result", result)
+        self.study.tell(number, value)
+
+    def flush(self) -> None:
+        """Make what was asked and told durable in the journal file."""
+        self._journal.flush()
+
+    def trials(self) -> list[FrozenTrial]:
+        return self.study.get_trials(deepcopy=False)
+
+
+def open_study(settings: Settings, run_dir: Path) -> SearchStudy:
+    """The run's study, created with its identity or loaded and checked against it; ConfigError naming the key."""
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
+    storage, journal = journal_storage(run_dir)
+    names = [s.study_name for s in optuna.study.get_all_study_summaries(storage)]
+    trials = 0
+    if STUDY_NAME in names:
+        loaded = optuna.load_study(study_name=STUDY_NAME, storage=storage)
+        differ(loaded.user_attrs.get("identity", {}), settings.identity(), run_dir)
+        trials = len(loaded.get_trials(deepcopy=False))
+    study = optuna.create_study(
+        study_name=STUDY_NAME,
+        storage=storage,
+        sampler=make_sampler(settings.name, sampler_seed(settings.seed, trials)),
+        direction=settings.direction,
+        load_if_exists=True,
+    )
+    if STUDY_NAME not in names:
+        study.set_user_attr("identity", settings.identity())
+        study.set_user_attr("harness_version", HARNESS_VERSION)
+    journal.flush()
+    return SearchStudy(study, storage, journal)
+
+
+def check_same_study(settings: Settings, run_dir: Path, cfg: DictConfig) -> None:
+    """Resuming a study with another space, seed, objective or seeds (or other fixed values) is refused."""
+    saved = saved_search(run_dir)
+    if saved is None:
+        return
+    old_cfg = OmegaConf.load(run_dir / CONFIG_NAME)
+    differ(identity_of(old_cfg, saved), settings.identity(), run_dir)
+    check_same_config(cfg, [p.key for p in settings.params], run_dir)
+
+
+def identity_of(old_cfg: DictConfig, saved: dict) -> dict:
+    """The identity (:data:`IDENTITY`) of the study saved in a run's config.yaml, as Settings.identity says it."""
+    base = trial_config(old_cfg)
+    params = parse_space(saved.get("space") or {}, base)
+    return {
+        "name": saved.get("name"),
+        "space": {p.key: p.described() for p in params},
+        "seed": saved.get("seed"),
+        "objective": saved.get("objective"),
+        "speed_floor_bls": saved.get("speed_floor_bls") if saved.get("objective") == "cot" else None,
+        "seeds": old_cfg.get("seeds"),
+    }
+
+
+def _shown(v: Any) -> str:
+    return json.dumps(v, separators=(", ", ": "))
+
+
+def differ(old: dict, new: dict, run_dir: Path) -> None:
+    """ConfigError naming the first key of :data:`IDENTITY` in which the study ``new`` is not ``old``."""
+    for key in IDENTITY:
+        if old.get(key) == new.get(key):
+            continue
+        name = "seeds" if key == "seeds" else f"search.{key}"
+        if key == "space":
+            a, b = old.get(key) or {}, new.get(key) or {}
+            keys = [k for k in [*a, *(k for k in b if k not in a)] if a.get(k) != b.get(k)]
+            what = "; ".join(
+                f"{k}: {_shown(a[k]) if k in a else 'not searched'} there, {_shown(b[k]) if k in b else 'not searched'}"
+                " now"
+                for k in keys[:2]
+            )
+            if not keys:  # the same keys in another order: another study's parameters' order
+                what = f"order {', '.join(a)} there, {', '.join(b)} now"
+        else:
+            what = f"{old.get(key)!r} there, {new.get(key)!r} now"
+        raise ConfigError(
+            f"{name} differs from the study in {run_dir} ({what}); resume it with the settings it was started "
+            "with, or run into a new directory"
+        )

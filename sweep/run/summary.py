@@ -1,0 +1,100 @@
+"""A run's summary, grid or study: counts, the best cell (as ``make best`` picks it), throughput, and its lines."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Collection
+from pathlib import Path
+
+import pandas as pd
+
+from sweep.config.schema import StabilityConfig
+from sweep.run.selection import NoStableCell, select_best
+
+
+def best_cell(mine: pd.DataFrame, axis_keys: list[str], limits: StabilityConfig) -> tuple[dict | None, str]:
+    """(the best cell of ``mine`` as the summary says it, or None; why there is none, or "")."""
+    if not len(mine):
+        return None, "no trial ran"
+    try:
+        choice = select_best(mine, axis_keys, limits)
+    except NoStableCell as exc:
+        return None, str(exc)
+    best = {
+        "cell": choice.values,
+        "speed_bls": choice.speed_bls,
+        "speed_mps": choice.speed_mps,
+        "distance_m": choice.distance_m,
+        "seeds": choice.seeds,
+        "stable_cells": choice.stable_cells,
+    }
+    return best, ""
+
+
+def summarize(
+    df: pd.DataFrame,
+    axis_keys: list[str],
+    cell_keys: Collection[str],
+    trials: int,
+    run_dir: Path,
+    wall_s: float,
+    stats: dict,
+    dt_s: float,
+    limits: StabilityConfig,
+) -> dict:
+    """Counts of the rows of ``cell_keys`` in ``df``, the best of those cells (:func:`select_best`), throughput.
+
+    ``trials`` is how many trials the run holds; ``stats`` the tally of those run now (wall_s of wall time, in
+    physics steps of ``dt_s`` s).
+    """
+    mine = df[df["cell_key"].isin(set(cell_keys))]
+    best, why_none = best_cell(mine, axis_keys, limits)
+    simulated = stats["sim_steps"] * dt_s
+    return {
+        "run_dir": str(run_dir),
+        "trials": trials,
+        "trials_run": stats["run"],
+        "falls": int((mine["status"] == "fell").sum()) if len(mine) else 0,
+        "errors": int((mine["status"] == "error").sum()) if len(mine) else 0,
+        "cells": len(cell_keys),
+        "axes": axis_keys,
+        "best": best,
+        "why_no_best": why_none,
+        "wall_s": wall_s,
+        "simulated_s": simulated,
+        "throughput": simulated / wall_s if wall_s > 0 else math.nan,
+        "body_length": str(mine["robot.body_length.definition"].iloc[0]) if len(mine) else "",
+    }
+
+
+def format_summary(s: dict, study: str = "") -> str:
+    """The summary's lines; ``study``, a search's own lines (:func:`sweep.run.search.format_search`), above the
+    dataset's."""
+    lines = [
+        f"run        {s['run_dir']}",
+        f"trials     {s['trials']} in {s['cells']} cells ({s['trials_run']} run now"
+        + (f", {s['retried']} of them retried" if s.get("retried") else "")
+        + f", {s['skipped']} already done)",
+        f"falls      {s['falls']}    errors {s['errors']}"
+        + (f"    workers lost {s['lost_workers']}" if s.get("lost_workers") else ""),
+    ]
+    b = s["best"]
+    if b:
+        where = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in b["cell"].items())
+        lines.append(
+            f"best       {where or 'the single cell'}: {b['speed_bls']:.3f} BL/s ({b['speed_mps']:.3f} m/s, "
+            f"{b['distance_m']:.2f} m) mean of {b['seeds']} seed(s), none fell, within the stability limits "
+            f"({b['stable_cells']} of {s['cells']} cells stable)"
+        )
+        lines.append(f"           BL = {s['body_length']}")
+    else:
+        lines.append(f"best       none: {s['why_no_best']}")
+    if study:
+        lines.append(study)
+    lines.append(f"dataset    {s['results']}")
+    if s["trials_run"]:
+        lines.append(
+            f"throughput {s['simulated_s']:.0f} simulated s in {s['wall_s']:.1f} wall s "
+            f"= {s['throughput']:.1f} x real time"
+        )
+    return "\n".join(lines)
