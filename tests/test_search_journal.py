@@ -1,0 +1,60 @@
+"""The study's journal (sweep/run/search/study.py): logs buffered until a flush, read back as if written."""
+
+from __future__ import annotations
+
+import optuna
+import pytest
+from optuna.distributions import FloatDistribution
+from optuna.storages import JournalStorage
+from optuna.storages.journal import JournalFileBackend
+
+from sweep.run.search.study import BatchedJournal
+
+SPACE = {"x": FloatDistribution(-2.0, 2.0), "y": FloatDistribution(0.1, 10.0, log=True)}
+
+
+def _points(storage, n: int, flush=lambda: None, every: int = 3) -> list[dict]:
+    """n points of a seeded TPE study on ``storage``, told (x - 1)^2 + log y, flushed every ``every``."""
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study(
+        study_name="s", storage=storage, sampler=optuna.samplers.TPESampler(seed=3, n_startup_trials=4)
+    )
+    out = []
+    for i in range(n):
+        trial = study.ask(SPACE)
+        study.tell(trial.number, (trial.params["x"] - 1) ** 2 + trial.params["y"])
+        out.append(trial.params)
+        if i % every == every - 1:
+            flush()
+    flush()
+    return out
+
+
+def _reader(path) -> optuna.Study:
+    return optuna.load_study(study_name="s", storage=JournalStorage(JournalFileBackend(str(path))))
+
+
+def test_buffered_logs_propose_the_same_points_as_optunas_own_file_backend(tmp_path):
+    own = _points(JournalStorage(JournalFileBackend(str(tmp_path / "own.journal"))), 10)
+    journal = BatchedJournal(tmp_path / "batched.journal")
+    batched = _points(JournalStorage(journal), 10, journal.flush)
+    assert batched == own
+    assert [t.params for t in _reader(tmp_path / "batched.journal").get_trials()] == own
+
+
+def test_nothing_reaches_the_file_before_a_flush_and_a_reopened_journal_continues_it(tmp_path):
+    path = tmp_path / "search.journal"
+    journal = BatchedJournal(path)
+    storage = JournalStorage(journal)
+    study = optuna.create_study(study_name="s", storage=storage)
+    trial = study.ask(SPACE)
+    study.tell(trial.number, 1.0)
+    assert path.stat().st_size == 0  # buffered: a killed process leaves nothing half-told
+    assert len(study.get_trials()) == 1  # but the storage reads it back
+    journal.flush()
+    assert [t.state.name for t in _reader(path).get_trials()] == ["COMPLETE"]
+    again = BatchedJournal(path)  # a resume: the file's logs first, then those appended now
+    study = optuna.load_study(study_name="s", storage=JournalStorage(again))
+    study.tell(study.ask(SPACE).number, 2.0)
+    again.flush()
+    assert [t.value for t in _reader(path).get_trials()] == pytest.approx([1.0, 2.0])
