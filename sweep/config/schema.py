@@ -20,7 +20,7 @@ FAULTS = ("none", "raise", "exit", "nan")
 """trial.fault: injected failures that test the harness itself."""
 BACKENDS = ("loky", "dask")
 SAMPLERS = ("tpe", "cmaes", "random")
-"""search.name: the Optuna samplers of sweep/run/search.py (``none``: no search, the grid runs)."""
+"""search.name: the Optuna samplers of sweep/run/search/study.py (``none``: no search, the grid runs)."""
 OBJECTIVES = ("speed", "cot")
 """search.objective: mean speed_bls (maximised), or mean cost_of_transport at a speed floor (minimised)."""
 TERRAINS = ("bumps", "boxes")

@@ -19,7 +19,7 @@ KEY_COLUMNS: dict[str, type] = {
     "controller": str,
     "seed": int,
     "seed_index": int,
-    "search_trial": int,  # the Optuna study's trial number of a search run (sweep/run/search.py); null in a grid run
+    "search_trial": int,  # the Optuna study's trial number of a search run (sweep/run/search/); null in a grid run
 }
 OUTCOME_COLUMNS: dict[str, type] = {
     "status": str,  # ok | fell | error
