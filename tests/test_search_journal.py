@@ -58,3 +58,24 @@ def test_nothing_reaches_the_file_before_a_flush_and_a_reopened_journal_continue
     study.tell(study.ask(SPACE).number, 2.0)
     again.flush()
     assert [t.value for t in _reader(path).get_trials()] == pytest.approx([1.0, 2.0])
+
+
+def test_a_last_line_cut_short_is_kept_aside_and_the_journal_goes_on_readable(tmp_path):
+    path = tmp_path / "search.journal"
+    journal = BatchedJournal(path)
+    study = optuna.create_study(study_name="s", storage=JournalStorage(journal))
+    for value in (1.0, 2.0):
+        study.tell(study.ask(SPACE).number, value)
+    journal.flush()
+    whole = path.read_bytes()
+    torn = whole[:-25]  # the machine stopped mid-append: the last line (the second value) cut short
+    path.write_bytes(torn)
+    again = BatchedJournal(path)
+    assert again.torn == len(torn) - (torn.rfind(b"\n") + 1) > 0
+    assert path.read_bytes().endswith(b"\n") and (tmp_path / "search.journal.torn").is_file()
+    study = optuna.load_study(study_name="s", storage=JournalStorage(again))
+    assert [t.state.name for t in study.get_trials()] == ["COMPLETE", "RUNNING"]  # in flight: a resume tells it
+    study.tell(1, 2.0)
+    study.tell(study.ask(SPACE).number, 3.0)
+    again.flush()
+    assert [t.value for t in _reader(path).get_trials()] == pytest.approx([1.0, 2.0, 3.0])  # no line joined

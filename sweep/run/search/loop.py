@@ -200,7 +200,7 @@ def run_search(
     base, settings = plan_search(cfg, session.run_dir, list(overrides))
     _, types_ = config_columns(base)
     with session.open(types_, search_config(cfg, settings)):
-        loop = SearchLoop(session, settings, base, open_study(settings, session.run_dir))
+        loop = SearchLoop(session, settings, base, open_study(settings, session.run_dir, session.say))
         with session.progress(loop.trials_to_run()) as bar:
             loop.run(bar, until)
     summary = session.summary([p.key for p in settings.params])

@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +34,8 @@ JOURNAL_NAME = "search.journal"
 """The study's Optuna journal, in the run directory (``optuna-dashboard <run>/search.journal`` reads it)."""
 LOCK_SUFFIX = ".lock"
 """Beside the journal while :class:`~optuna.storages.journal.JournalFileOpenLock` holds it (an append)."""
+TORN_SUFFIX = ".torn"
+"""Beside the journal: the lines cut short that a resume found at its end (kept, never deleted)."""
 STUDY_NAME = "search"
 TPE_STARTUP = 10
 """Random points before TPE builds its model (Optuna's default)."""
@@ -48,12 +51,15 @@ class BatchedJournal(BaseJournalBackend):
     some ms each, more than the TPE model costs. The storage reads the buffered logs back as if written (the
     sampler sees them). A process killed, even by SIGKILL, loses the logs since the last flush: the run flushes
     a batch's points once asked, before any of their trials runs, and their values once the batch is told, so
-    a resume finds at worst points in flight, which it completes from their stored rows (none runs again).
+    a resume finds at worst points in flight, which it completes from their stored rows (none runs again). A
+    line cut short by a machine that stopped mid-flush is cut off when the journal is opened (:func:`cut_torn_tail`,
+    :attr:`torn` its bytes).
     """
 
     def __init__(self, path: Path | str) -> None:
+        self.torn = cut_torn_tail(Path(path))  # the run lock makes this the only writer
         self._file = JournalFileBackend(str(path), lock_obj=JournalFileOpenLock(str(path)))
-        self._in_file = sum(1 for _ in self._file.read_logs(0))  # the run lock makes this the only writer
+        self._in_file = sum(1 for _ in self._file.read_logs(0))
         self._pending: list[str] = []  # JSON lines, as the file will hold them
 
     def read_logs(self, log_number_from: int) -> Iterator[dict[str, Any]]:
@@ -73,13 +79,38 @@ class BatchedJournal(BaseJournalBackend):
             self._pending = []
 
 
-def journal_storage(run_dir: Path) -> tuple[JournalStorage, BatchedJournal]:
+def cut_torn_tail(path: Path) -> int:
+    """Cut off the journal's last line if a write was cut short (no newline: the machine stopped mid-append) and
+    keep it in ``<journal>.torn``; return its length in bytes (0 if none).
+
+    Optuna's reader skips such a line, but the next append would join it to a new one and make both unreadable.
+    What it held is lost like the lines after the last flush: a resume completes or asks those points again.
+    """
+    data = path.read_bytes() if path.is_file() else b""
+    if not data or data.endswith(b"\n"):
+        return 0
+    keep = data.rfind(b"\n") + 1
+    with open(f"{path}{TORN_SUFFIX}", "ab") as kept:
+        kept.write(data[keep:] + b"\n")
+        os.fsync(kept.fileno())
+    with open(path, "rb+") as f:
+        f.truncate(keep)
+        os.fsync(f.fileno())
+    return len(data) - keep
+
+
+def journal_storage(run_dir: Path, say: Callable[[str], None]) -> tuple[JournalStorage, BatchedJournal]:
     """(storage, journal) of the run's study: Optuna's journal in one file of the run directory."""
     path = run_dir / JOURNAL_NAME
     # The run lock (sweep.run.store.run_lock) makes this process the study's only writer: a lock file left by a
     # process that was killed while appending is stale, and would make every append wait for its grace period.
     Path(f"{path}{LOCK_SUFFIX}").unlink(missing_ok=True)
     journal = BatchedJournal(path)
+    if journal.torn:
+        say(
+            f"{path} ended in a line cut short ({journal.torn} bytes, kept in {path}{TORN_SUFFIX}): the points "
+            "it told are completed again"
+        )
     return JournalStorage(journal), journal
 
 
@@ -146,11 +177,13 @@ class SearchStudy:
         return self.study.get_trials(deepcopy=False)
 
 
-def open_study(settings: Settings, run_dir: Path) -> SearchStudy:
-    """The run's study, created with its identity or loaded and checked against it; ConfigError naming the key."""
+def open_study(settings: Settings, run_dir: Path, say: Callable[[str], None]) -> SearchStudy:
+    """The run's study, created with its identity or loaded and checked against it; ConfigError naming the key.
+
+    ``say`` tells the user of a journal's last line cut short (:func:`cut_torn_tail`)."""
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
-    storage, journal = journal_storage(run_dir)
+    storage, journal = journal_storage(run_dir, say)
     names = [s.study_name for s in optuna.study.get_all_study_summaries(storage)]
     trials = 0
     if STUDY_NAME in names:
