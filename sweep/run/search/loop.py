@@ -1,0 +1,213 @@
+"""A study's run: points asked a batch at a time, their seeds' trials run into the run's store, each point told.
+
+Points are asked ``search.batch`` at a time; each is told its objective once all its seeds are back, and the
+next batch is asked when the whole batch is told: the proposals depend on the config, the seed and the batch,
+never on how many workers run them or in which order they finish. A resume first completes the points that were
+in flight (seeds already stored are not rerun), then asks new points until the study holds ``budget`` finished
+trials: none is lost, none runs twice. A point whose cell was run before (a repeated choice) is told the same
+result without running again. The steps every run shares are :class:`sweep.run.session.RunSession`'s.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+from optuna.trial import TrialState
+
+from sweep.config.errors import ConfigError
+from sweep.config.identity import cell_key, trial_key, trial_seed
+from sweep.run.checks import search_name
+from sweep.run.grid import Axis, Cell, Task, nested_axes
+from sweep.run.search.objective import objective
+from sweep.run.search.report import Progress, study_summary
+from sweep.run.search.space import Settings, check_conflicts, check_extremes, check_settings, point_config, where
+from sweep.run.search.study import FINISHED, SearchStudy, check_same_study, open_study
+from sweep.run.session import RunSession
+from sweep.run.store import config_columns, load_results
+from sweep.trial.spec import trial_config, trial_spec
+
+
+@dataclass
+class Point:
+    """A study trial being evaluated: its cell and the trials of its seeds."""
+
+    number: int
+    cell: Cell  # its index is the trial's number
+    tasks: list[Task]
+    told: bool = False
+
+
+def plan_search(cfg: DictConfig, run_dir: Path, overrides: list[str]) -> tuple[dict[str, Any], Settings]:
+    """(the plain trial config the points start from, the checked settings); ConfigError naming the key."""
+    from sweep.trial.world import World
+
+    base = trial_config(cfg)
+    spec = trial_spec(base)  # every fixed value is checked, even one that the search then replaces
+    settings = check_settings(cfg, base)
+    check_conflicts(list(overrides), settings.params)
+    check_extremes(base, settings.params, float(cfg.trial_timeout_s))
+    check_same_study(settings, run_dir, cfg)
+    World(spec.robot, spec.sim).close()  # joint and link names, URDF path: checked once
+    return base, settings
+
+
+def search_config(cfg: DictConfig, settings: Settings) -> dict:
+    """The config to save as the run's config.yaml: ``cfg`` with, as its grid, the space's ends (analysis reads
+    it as it reads a grid's axes)."""
+    to_save = OmegaConf.to_container(cfg, resolve=True)
+    axes = [Axis(p.key, tuple(p.axis_values())) for p in settings.params]
+    to_save["grid"] = {"name": "search", "axes": nested_axes(axes)}
+    return to_save
+
+
+class SearchLoop:
+    """The ask/tell loop of one run of a study, its trials run and stored by ``session``."""
+
+    def __init__(self, session: RunSession, settings: Settings, base: dict[str, Any], study: SearchStudy) -> None:
+        self.session = session
+        self.settings = settings
+        self.base = base
+        self.study = study
+        self.progress = Progress()
+        self.dists = {p.key: p.distribution() for p in settings.params}
+        self.rows = self._done_rows()  # trial key -> stored row, of every finished trial of the run
+        self._models: dict[str, str] = {}  # URDF path -> model fingerprint
+        trials = study.trials()
+        self.finished = sum(t.state in FINISHED for t in trials)
+        self.in_flight = [t for t in trials if t.state == TrialState.RUNNING]
+
+    def _done_rows(self) -> dict[str, dict]:
+        store = self.session.store
+        if not store.stored_keys():
+            return {}
+        done = store.done_keys(retry_errors=bool(self.session.cfg.retry_errors))
+        old = load_results(self.session.run_dir, on_damaged=None)
+        return {r["trial_key"]: r for r in old.to_dict("records") if r["trial_key"] in done}
+
+    def trials_to_run(self) -> int:
+        """Trials (points x seeds) this run has left, for the progress bar."""
+        return max(0, self.settings.budget - self.finished) * self.settings.seeds
+
+    def run(self, bar, until: Callable[[float], bool] | None = None) -> None:
+        """Complete the points in flight, then ask and run batches until the budget (or ``until``) is reached.
+
+        A batch whose trials found no worker left ends the loop (its points stay in flight for a resume).
+        """
+        try:
+            stranded = False
+            while self.finished < self.settings.budget and not stranded:
+                stranded = self.run_batch(self.next_batch(), bar)
+                if until is not None and any(until(v) for _, v, r in self.progress.history if r == "stable"):
+                    break
+        finally:
+            self.study.flush()  # a stop keeps what was told (a SIGKILL loses at most the batch's told values)
+
+    def next_batch(self) -> list[Point]:
+        """The points a stop left in flight (completed first, none asked again), or a new batch, in the journal
+        before any of its trials runs."""
+        if self.in_flight:
+            batch = [self.point(t.number, t.params) for t in self.in_flight]
+            self.progress.resumed += len(batch)
+            self.in_flight = []
+            return batch
+        batch = []
+        for _ in range(min(self.settings.batch, self.settings.budget - self.finished)):
+            t0 = time.perf_counter()
+            number, values = self.study.ask(self.dists)
+            self.progress.asked_s += time.perf_counter() - t0
+            batch.append(self.point(number, values))
+        self.study.flush()
+        return batch
+
+    def point(self, number: int, values: dict[str, Any]) -> Point:
+        """Study trial ``number`` as a cell of its values and one trial a seed; ConfigError if its cell is bad."""
+        from sweep.trial.model import model_fingerprint
+
+        pcfg = point_config(self.base, values)
+        try:
+            spec = trial_spec(pcfg)
+        except ConfigError as exc:  # the ends were checked; a relation between two keys can still fail
+            raise ConfigError(f"search trial {number} ({where(values)}): {exc}") from None
+        key = cell_key(pcfg)
+        urdf = spec.robot.urdf
+        model = self._models.get(urdf) or self._models.setdefault(urdf, model_fingerprint(spec.robot))
+        tasks = []
+        for s in range(self.settings.seeds):
+            seed = trial_seed(pcfg, s)
+            tasks.append(Task(trial_key(pcfg, seed, model), key, number, s, seed, spec))
+        return Point(number, Cell(number, dict(values), pcfg, key, spec), tasks)
+
+    def run_batch(self, batch: list[Point], bar) -> bool:
+        """Run the batch's missing trials (a trial two points share runs once) and tell each point when its seeds
+        are all back; True if a trial found no worker left."""
+        waiting: dict[str, list[Point]] = {}  # trial key -> the points waiting for it, the first owns its row
+        todo: list[Task] = []
+        for p in batch:
+            missing = [t for t in p.tasks if t.key not in self.rows]
+            bar.update(self.settings.seeds - len(missing))
+            if not missing:
+                self.progress.reused += 1
+                self.tell(p)
+            for t in missing:
+                if t.key not in waiting:
+                    todo.append(t)
+                waiting.setdefault(t.key, []).append(p)
+        stranded = False
+        for row, stored in self.session.run([(t, waiting[t.key][0].cell) for t in todo], bar, search=True):
+            if row.get("error_kind") == "infrastructure" and str(row.get("error")).startswith("not run"):
+                stranded = True  # no worker was left (runner.lost_row): the point stays in flight
+                continue
+            self.rows[row["trial_key"]] = stored
+            for p in waiting[row["trial_key"]]:
+                if not p.told and all(t.key in self.rows for t in p.tasks):
+                    self.tell(p)
+        self.study.flush()
+        self.finished += sum(p.told for p in batch)
+        return stranded
+
+    def tell(self, p: Point) -> None:
+        """Tell the study point ``p``'s objective, from its seeds' rows."""
+        out = objective([self.rows[t.key] for t in p.tasks], self.settings, self.session.limits)
+        t0 = time.perf_counter()
+        self.study.tell(p.number, out.value, out.attrs(p.cell.key))
+        self.progress.told_s += time.perf_counter() - t0
+        self.progress.told += 1
+        self.progress.history.append((p.number, out.value, out.result))
+        p.told = True
+
+
+def run_search(
+    cfg: DictConfig,
+    run_dir: Path | str,
+    overrides: list[str] = (),
+    say: Callable[[str], None] | None = None,
+    until: Callable[[float], bool] | None = None,
+) -> dict:
+    """Run (or continue) the study of ``cfg`` into ``run_dir``; return the run's summary, with ``search``.
+
+    ``overrides`` are the command line's (a grid, or a fixed value for a searched key, is refused); ``say``
+    prints a line for the user. ``until`` (the benchmark's): no batch is asked after one in which a stable
+    point's told value satisfies it.
+    """
+    if search_name(cfg) == "none":
+        raise ConfigError("search=none: run_search runs a study; run the grid with sweep.run.app.run_grid")
+    session = RunSession(cfg, run_dir, say)
+    base, settings = plan_search(cfg, session.run_dir, list(overrides))
+    _, types_ = config_columns(base)
+    with session.open(types_, search_config(cfg, settings)):
+        loop = SearchLoop(session, settings, base, open_study(settings, session.run_dir, session.say))
+        with session.progress(loop.trials_to_run()) as bar:
+            loop.run(bar, until)
+    summary = session.summary([p.key for p in settings.params])
+    ran = session.stats["run"]
+    summary.update(
+        skipped=summary["trials"] - ran,
+        retried=0,
+        search=study_summary(loop.study, settings, loop.progress, session.wall_s, session.run_dir),
+    )
+    return summary
