@@ -159,3 +159,45 @@ def test_a_robot_without_closed_loop_gains_is_refused_naming_the_file(tmp_path):
     shutil.copy(conf / "robot" / "laikago.yaml", conf / "robot" / "mybot.yaml")
     with pytest.raises(ConfigError, match=r"robot=mybot has none .* write conf/controller/feedback/mybot\.yaml"):
         check_overrides(["robot=mybot", "controller=cpg_imu"], conf)
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (  # 4 and 8 pass; 5 was refused mid-study, leaving a run every resume refused
+            ["+search.space.sim.control_every={low:4,high:8}"],
+            r"search\.space\.sim\.control_every \(inside 4\.\.8\) = 5: control period",
+        ),
+        (  # a "best" cpg.omega_stance of a skill that never read it
+            ["robot=bittle", "controller=skill"],
+            r"search\.space\.cpg\.omega_stance: controller=skill does not read the cpg group",
+        ),
+        (  # ran trot's coupling under the name gallop
+            ["+search.space.gait.name=[gallop,trot]"],
+            r"search\.space\.gait\.name\[0\] = 'gallop': search\.space\.gait\.name must be one of bound, pace, trot",
+        ),
+    ],
+)
+def test_a_search_space_is_checked_at_every_value_it_can_propose_before_the_study(tmp_path, extra, message):
+    from sweep import compose_config
+    from sweep.run.search.loop import plan_search
+
+    with pytest.raises(ConfigError, match=message):
+        plan_search(compose_config(["search=tpe", *extra]), tmp_path / "run", extra)
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_gait_chosen_by_name_in_a_grid_or_a_search_switches_its_coupling(tmp_path):
+    """+search.space.gait.name='[trot,pace]' was refused ("gait.name must match gait.coupling")."""
+    from sweep import compose_config
+    from sweep.config.identity import cell_key
+    from sweep.run.grid import cells
+    from sweep.run.search.loop import plan_search
+    from sweep.trial.spec import trial_config
+
+    _, by_name = cells(compose_config(["grid=none", "+grid.axes.gait.name=[trot,pace]"]))
+    assert [c.key for c in by_name] == [cell_key(trial_config(compose_config(["grid=none", f"gait={g}"])))
+                                        for g in ("trot", "pace")]  # fmt: skip
+    extra = ["+search.space.gait.name=[trot,pace]"]
+    _, settings = plan_search(compose_config(["search=tpe", *extra]), tmp_path / "run", extra)
+    assert [p.key for p in settings.params][-1] == "gait.name"

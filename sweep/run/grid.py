@@ -20,6 +20,7 @@ from typing import Any
 from omegaconf import DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from sweep.config.compose import gait_coupling, options
 from sweep.config.errors import ConfigError, first_line
 from sweep.config.identity import cell_key, trial_key, trial_seed
 from sweep.config.schema import TRIAL_GROUPS, RobotConfig
@@ -142,23 +143,28 @@ def set_key(cfg: DictConfig, key: str, value: Any) -> None:
         raise ConfigError(f"grid.axes.{key}: value {value!r}: {first_line(exc)}") from None
 
 
-def set_value(trial_cfg: dict[str, Any], key: str, value: Any) -> None:
+def set_value(trial_cfg: dict[str, Any], key: str, value: Any, where: str = "grid.axes") -> None:
     """Set the dotted key ``key`` of a plain trial config to ``value``; ConfigError unless it names a scalar key.
 
     The value's type and range are checked afterwards, with the whole cell, by :func:`sweep.trial.spec.trial_spec`.
     """
     group, _, rest = key.partition(".")
     if group not in TRIAL_GROUPS or not rest:
-        raise ConfigError(f"grid.axes.{key} must be a key inside one of {', '.join(TRIAL_GROUPS)}, got {key!r}")
+        raise ConfigError(f"{where}.{key} must be a key inside one of {', '.join(TRIAL_GROUPS)}, got {key!r}")
     node = trial_cfg[group]
     *path, leaf = rest.split(".")
     for part in path:
         node = node.get(part) if isinstance(node, dict) else None
     if not isinstance(node, dict) or leaf not in node:
-        raise ConfigError(f"grid.axes.{key} must name an existing config key, got {key!r} (no such key)")
+        raise ConfigError(f"{where}.{key} must name an existing config key, got {key!r} (no such key)")
     if isinstance(node[leaf], (dict, list)):
-        raise ConfigError(f"grid.axes.{key} must name a scalar config key, got a {type(node[leaf]).__name__}")
+        raise ConfigError(f"{where}.{key} must name a scalar config key, got a {type(node[leaf]).__name__}")
     node[leaf] = value
+    if key == "gait.name":  # a gait is its coupling: choosing one by name switches the whole gait
+        gaits = options("gait")
+        if value not in gaits:
+            raise ConfigError(f"{where}.gait.name must be one of {', '.join(gaits)} (conf/gait/), got {value!r}")
+        node["coupling"] = gait_coupling(value).tolist()
 
 
 def count_cells(axes: list[Axis]) -> int:

@@ -29,6 +29,7 @@ from sweep.run.search.space import Settings, check_conflicts, check_extremes, ch
 from sweep.run.search.study import FINISHED, SearchStudy, check_same_study, open_study
 from sweep.run.session import RunSession
 from sweep.run.store import config_columns, load_results
+from sweep.trial.controllers import check_reaches, inputs_key
 from sweep.trial.spec import trial_config, trial_spec
 
 
@@ -49,6 +50,7 @@ def plan_search(cfg: DictConfig, run_dir: Path, overrides: list[str]) -> tuple[d
     base = trial_config(cfg)
     spec = trial_spec(base)  # every fixed value is checked, even one that the search then replaces
     settings = check_settings(cfg, base)
+    check_reaches([p.key for p in settings.params], spec.controller.name, "search.space")
     check_conflicts(list(overrides), settings.params)
     check_extremes(base, settings.params, float(cfg.trial_timeout_s))
     check_same_study(settings, run_dir, cfg)
@@ -136,6 +138,7 @@ class SearchLoop:
         key = cell_key(pcfg)
         urdf = spec.robot.urdf
         model = self._models.get(urdf) or self._models.setdefault(urdf, model_fingerprint(spec.robot))
+        model += inputs_key(spec.controller)  # a user's skill table by its contents, as in a grid
         tasks = []
         for s in range(self.settings.seeds):
             seed = trial_seed(pcfg, s)

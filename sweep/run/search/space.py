@@ -28,6 +28,11 @@ from sweep.trial.spec import trial_spec
 RANGE_KEYS = frozenset({"low", "high", "log"})
 
 
+MAX_CHECKED_INTS = 1000
+"""An int range of at most this many values is checked at every value before the study (each check is a config
+check, about a millisecond); a wider one at its ends."""
+
+
 @dataclass(frozen=True)
 class Param:
     """One searched key: a range (kind float or int, maybe on a log scale) or a list of choices."""
@@ -60,9 +65,13 @@ class Param:
         return list(self.choices) if self.kind == "choice" else [self.low, self.high]
 
     def extremes(self) -> list[tuple[str, Any]]:
-        """(where, value) of every value a check must accept: both ends of a range, every choice."""
+        """(where, value) of every value a check must accept: both ends of a float range, every choice, every
+        integer of an int range up to MAX_CHECKED_INTS of them (a rule may refuse 6 and take 4 and 8)."""
         if self.kind == "choice":
             return [(f"[{i}]", v) for i, v in enumerate(self.choices)]
+        if self.kind == "int" and int(self.high) - int(self.low) < MAX_CHECKED_INTS:
+            inner = [(f" (inside {self.low}..{self.high})", v) for v in range(int(self.low) + 1, int(self.high))]
+            return [(".low", self.low), *inner, (".high", self.high)]
         return [(".low", self.low), (".high", self.high)]
 
 
@@ -261,7 +270,7 @@ def point_config(base: dict[str, Any], values: dict[str, Any]) -> dict[str, Any]
     """The plain trial config of a point: ``base`` with ``values`` set (dotted keys)."""
     cfg = copy.deepcopy(base)
     for key, value in values.items():
-        set_value(cfg, key, value)
+        set_value(cfg, key, value, "search.space")
     return cfg
 
 
