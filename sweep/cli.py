@@ -7,6 +7,7 @@ refused a write (one line: which file, why); 2 a bad command line or config (not
 
 from __future__ import annotations
 
+import shlex
 import signal
 import sys
 import warnings
@@ -70,6 +71,13 @@ SHOWN_METRICS = (
     "wall_s",
     "error",
 )
+
+
+def resume_command(run_dir: Path, overrides: list[str]) -> str:
+    """The command that completes this run, as a user pastes it: the run's own arguments and ``resume=<dir>``
+    (a resume with other fixed values, or a search's without its search group, is refused)."""
+    kept = [a for a in overrides if not a.startswith(("resume=", "hydra.run.dir="))]
+    return shlex.join([python_command(), "-m", "sweep", *kept, f"resume={run_dir}"])
 
 
 def resume_argv(argv: list[str]) -> list[str]:
@@ -200,7 +208,7 @@ def main(cfg: DictConfig) -> None:
     signal.signal(signal.SIGTERM, _terminate)
     # joblib warns, on a stop, that the trials in flight were cancelled: the one line below says what happened
     warnings.filterwarnings("ignore", message=r".*tasks which were still being processed", category=UserWarning)
-    resume = f"{python_command()} -m sweep resume={run_dir}"
+    resume = resume_command(run_dir, list(hc.overrides.task))
     try:
         summary = run_sweep(cfg, run_dir, overrides=list(hc.overrides.task))
     except (ConfigError, StoreError) as exc:

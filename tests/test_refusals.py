@@ -4,6 +4,7 @@ import signal
 import subprocess
 import sys
 
+import pandas as pd
 import pytest
 import yaml
 from support import wait_for_parts
@@ -201,3 +202,29 @@ def test_a_gait_chosen_by_name_in_a_grid_or_a_search_switches_its_coupling(tmp_p
     extra = ["+search.space.gait.name=[trot,pace]"]
     _, settings = plan_search(compose_config(["search=tpe", *extra]), tmp_path / "run", extra)
     assert [p.key for p in settings.params][-1] == "gait.name"
+
+
+@pytest.mark.slow
+def test_the_stop_hint_is_a_command_that_completes_the_run(tmp_path):
+    """SIGTERM printed "complete the run with ... resume=<dir>" without the run's arguments: for a search (or any
+    non-default key) that command was refused. The printed command, pasted, completes the study."""
+    import shlex
+
+    run = tmp_path / "run"
+    args = ["search=random", "search.budget=4", "seeds=1", "trial.duration_s=1", "n_jobs=1", "cpg.gamma=4"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "sweep", *args, "progress=false", f"hydra.run.dir={run}"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    wait_for_parts(run, 1, timeout_s=300)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err[-2000:]
+    hint = err.split("complete the run with ", 1)[1].strip().splitlines()[0]
+    command = shlex.split(hint)
+    assert command[1:3] == ["-m", "sweep"] and "search=random" in command and f"resume={run}" in command
+    done = subprocess.run([sys.executable, *command[1:]], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert pd.read_parquet(run / "results")["search_trial"].nunique() == 4
