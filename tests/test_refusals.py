@@ -228,3 +228,23 @@ def test_the_stop_hint_is_a_command_that_completes_the_run(tmp_path):
     done = subprocess.run([sys.executable, *command[1:]], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
     assert pd.read_parquet(run / "results")["search_trial"].nunique() == 4
+
+
+@pytest.mark.parametrize(
+    "extra",
+    [
+        ["grid=none", "perturb.terrain_amplitude_m=0.02", "perturb.terrain_feature_m=0.001"],
+        ["grid=none", "perturb.terrain_amplitude_m=0.02", "+perturb.randomize.terrain_feature_m=[0.001,0.3]"],
+    ],
+)
+def test_too_fine_a_terrain_is_refused_before_the_first_trial(tmp_path, extra):
+    """It was an error row with a traceback and exit 0: the floor's size needs the body length, measured from the
+    model, so the plan measures it when it loads each robot."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "sweep", *extra, "seeds=1", f"hydra.run.dir={tmp_path / 'run'}"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 2 and "terrain_feature_m must be at least 0.05" in proc.stderr, proc.stderr[-2000:]
+    assert "Traceback" not in proc.stderr and not (tmp_path / "run").exists()

@@ -18,6 +18,7 @@ from sweep.run.checks import check_same_config, fits_in_timeout, search_name
 from sweep.run.grid import Axis, Cell, Task, axis_conflicts, nested_axes, parse_axes, tasks
 from sweep.run.session import RunSession
 from sweep.run.store import CONFIG_NAME, config_columns
+from sweep.trial.perturb import check_terrain
 from sweep.trial.spec import trial_config
 
 
@@ -38,12 +39,18 @@ def plan_sweep(cfg: DictConfig) -> SweepPlan:
     axes, cells, task_list = tasks(cfg, model_fingerprint)
     for cell in cells:
         fits_in_timeout(cell, float(cfg.trial_timeout_s))
-    seen = set()
+    lengths: dict[str, float] = {}  # world key -> body length (m), measured from the model
     for cell in cells:
         key = world_key(cell.spec.robot, cell.spec.sim)
-        if key not in seen:  # joint and link names, URDF path: checked by building the world once
-            World(cell.spec.robot, cell.spec.sim).close()
-            seen.add(key)
+        if key not in lengths:  # joint and link names, URDF path: checked by building the world once
+            world = World(cell.spec.robot, cell.spec.sim)
+            lengths[key] = world.body_length_m
+            world.close()
+        try:
+            check_terrain(cell.spec.perturb, lengths[key])  # the floor's size needs the body length
+        except ConfigError as exc:
+            where = ", ".join(f"{k}={v!r}" for k, v in cell.values.items())
+            raise ConfigError(f"{exc} (in grid cell {where})" if where else str(exc)) from None
     return SweepPlan(axes, cells, task_list)
 
 

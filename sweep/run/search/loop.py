@@ -30,6 +30,7 @@ from sweep.run.search.study import FINISHED, SearchStudy, check_same_study, open
 from sweep.run.session import RunSession
 from sweep.run.store import config_columns, load_results
 from sweep.trial.controllers import check_reaches, inputs_key
+from sweep.trial.perturb import check_terrain
 from sweep.trial.spec import trial_config, trial_spec
 
 
@@ -54,7 +55,10 @@ def plan_search(cfg: DictConfig, run_dir: Path, overrides: list[str]) -> tuple[d
     check_conflicts(list(overrides), settings.params)
     check_extremes(base, settings.params, float(cfg.trial_timeout_s))
     check_same_study(settings, run_dir, cfg)
-    World(spec.robot, spec.sim).close()  # joint and link names, URDF path: checked once
+    world = World(spec.robot, spec.sim)  # joint and link names, URDF path: checked once
+    body_length_m = world.body_length_m
+    world.close()
+    check_terrain(spec.perturb, body_length_m)  # the floor's size needs the body length
     return base, settings
 
 

@@ -14,6 +14,15 @@ a perturbed trial the same start as the unperturbed one.
 """
 
 from sweep.trial.perturb.checks import PerturbSpec, check_perturb
-from sweep.trial.perturb.runtime import Perturbations, PerturbedActuator, Push, draw, terrain
+from sweep.trial.perturb.runtime import Perturbations, PerturbedActuator, Push, check_terrain, draw, terrain
 
-__all__ = ["PerturbSpec", "Perturbations", "PerturbedActuator", "Push", "check_perturb", "draw", "terrain"]
+__all__ = [
+    "PerturbSpec",
+    "Perturbations",
+    "PerturbedActuator",
+    "Push",
+    "check_perturb",
+    "check_terrain",
+    "draw",
+    "terrain",
+]

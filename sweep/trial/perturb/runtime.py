@@ -109,6 +109,36 @@ def draw(ranges: dict[str, Any], rng: np.random.Generator, dt: float) -> dict[st
     return out
 
 
+def _floor_grid(feature: float, body_length_m: float, duration_s: float, key: str = "perturb.terrain_feature_m"):
+    """(cell m, x0, x1, half width m, nx, ny) of the terrain's heightfield; ConfigError naming ``key`` if it would
+    hold more than MAX_TERRAIN_VERTICES vertices."""
+    cell = feature / CELLS_PER_FEATURE
+    reach = TERRAIN_REACH_BL_PER_S * duration_s * body_length_m + 2 * body_length_m
+    x0, x1, half = -2 * body_length_m, reach, max(TERRAIN_SIDE * reach, 4 * body_length_m)
+    nx, ny = int(math.ceil((x1 - x0) / cell)) + 1, int(math.ceil(2 * half / cell)) + 1
+    if nx * ny > MAX_TERRAIN_VERTICES:
+        raise ConfigError(
+            f"{key} must be at least {feature * math.sqrt(nx * ny / MAX_TERRAIN_VERTICES):.3g} m "
+            f"for a {x1 - x0:.3g} x {2 * half:.3g} m floor ({nx * ny} vertices, at most {MAX_TERRAIN_VERTICES}), "
+            f"got {feature!r}"
+        )
+    return cell, x0, x1, half, nx, ny
+
+
+def check_terrain(spec: PerturbSpec, body_length_m: float) -> None:
+    """Before the first trial: the finest floor a trial of ``spec`` can draw fits in MAX_TERRAIN_VERTICES (the
+    body length is the world's, measured from the model); ConfigError naming the key otherwise."""
+    c, drawn = spec.config, ranges(spec.config)
+    amp_high = drawn["terrain_amplitude_m"][1] if "terrain_amplitude_m" in drawn else c.terrain_amplitude_m
+    if amp_high <= 0:
+        return
+    if "terrain_feature_m" in drawn:
+        finest = drawn["terrain_feature_m"][0]
+        _floor_grid(finest, body_length_m, spec.duration_s, "perturb.randomize.terrain_feature_m")
+    else:
+        _floor_grid(c.terrain_feature_m, body_length_m, spec.duration_s)
+
+
 def terrain(p: PerturbConfig, rng: np.random.Generator, body_length_m: float, duration_s: float):
     """The seeded floor of ``p`` for a robot of this length: (heights (nx, ny) m, cell m, x0, y0), or None if flat.
 
@@ -121,16 +151,7 @@ def terrain(p: PerturbConfig, rng: np.random.Generator, body_length_m: float, du
     amp, feature = p.terrain_amplitude_m, p.terrain_feature_m
     if amp <= 0:
         return None
-    cell = feature / CELLS_PER_FEATURE
-    reach = TERRAIN_REACH_BL_PER_S * duration_s * body_length_m + 2 * body_length_m
-    x0, x1, half = -2 * body_length_m, reach, max(TERRAIN_SIDE * reach, 4 * body_length_m)
-    nx, ny = int(math.ceil((x1 - x0) / cell)) + 1, int(math.ceil(2 * half / cell)) + 1
-    if nx * ny > MAX_TERRAIN_VERTICES:
-        raise ConfigError(
-            f"perturb.terrain_feature_m must be at least {feature * math.sqrt(nx * ny / MAX_TERRAIN_VERTICES):.3g} m "
-            f"for a {x1 - x0:.3g} x {2 * half:.3g} m floor ({nx * ny} vertices, at most {MAX_TERRAIN_VERTICES}), "
-            f"got {feature!r}"
-        )
+    cell, x0, x1, half, nx, ny = _floor_grid(feature, body_length_m, duration_s)
     y0 = -half
     x = x0 + cell * np.arange(nx)
     y = y0 + cell * np.arange(ny)
