@@ -6,11 +6,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from support import resolved_config
+from support import BITTLE, resolved_config
 
 from sweep import compose_config, run_trial
-
-BITTLE = ("robot=bittle", "grid=none")
 
 
 @pytest.fixture

@@ -9,7 +9,8 @@ import signal
 import subprocess
 import sys
 import time
-from contextlib import contextmanager
+from collections.abc import Callable
+from contextlib import contextmanager, suppress
 from pathlib import Path
 
 import yaml
@@ -20,16 +21,34 @@ from sweep import compose_config
 from sweep.config.compose import CONF_DIR, gait_coupling
 
 __all__ = [
+    "BITTLE",
     "FAST_LINK",
+    "TINY",
     "gait_coupling",
     "local_cluster",
+    "replay",
     "resolved_config",
     "same_row",
     "sigkill_sweep_after",
+    "stored_parts",
+    "sweep",
     "table1",
     "table1_mapping",
     "wait_for_parts",
+    "wait_until",
 ]
+
+BITTLE = ("robot=bittle", "grid=none")
+"""Overrides of the Bittle's default config: one cell, no grid."""
+TINY = (
+    "grid.axes.cpg.omega_stance=[3.5,4.5]",
+    "grid.axes.cpg.omega_swing=[2.5]",
+    "seeds=2",
+    "trial.settle_s=0.2",
+    "trial.duration_s=0.5",
+    "progress=false",
+)
+"""A sweep of 2 cells x 2 seeds of short trials: seconds through the command line."""
 
 
 def table1(**changes) -> cpg.HopfParams:
@@ -82,11 +101,41 @@ def local_cluster(n_workers: int = 2):
             cluster.close()
 
 
-def wait_for_parts(run: Path, n: int, timeout_s: float) -> None:
-    """Until the run directory holds ``n`` stored trial parts, or ``timeout_s`` has passed (the caller checks)."""
+POLL_S = 0.02
+"""s between two looks of :func:`wait_until`."""
+
+
+def wait_until(predicate: Callable[[], object], timeout_s: float, what: str | Callable[[], str]) -> object:
+    """Poll ``predicate`` until it returns something true, and return that; AssertionError saying ``what`` it waited
+    for (a string, or a function giving one then) once ``timeout_s`` has passed. For tests that wait on another
+    thread or process: a deadline, never a fixed sleep."""
     deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline and len(list((run / "results").glob("part-*.parquet"))) < n:
-        time.sleep(0.05)
+    while True:
+        value = predicate()
+        if value:
+            return value
+        if time.monotonic() >= deadline:
+            raise AssertionError(f"waited {timeout_s:g} s for {what() if callable(what) else what}")
+        time.sleep(POLL_S)
+
+
+def stored_parts(run: Path) -> int:
+    """How many trial part files the run directory holds (written one per finished trial, merged at the end)."""
+    return len(list((run / "results").glob("part-*.parquet")))
+
+
+def wait_for_parts(run: Path, n: int, timeout_s: float, proc: subprocess.Popen | None = None) -> None:
+    """Until the run directory holds ``n`` stored trial parts; AssertionError after ``timeout_s``, or at once if the
+    sweep ``proc`` ended first."""
+
+    def stored() -> bool:
+        if proc is not None and proc.poll() is not None and stored_parts(run) < n:
+            raise AssertionError(
+                f"the sweep ended (exit {proc.returncode}) with {stored_parts(run)} of {n} parts stored"
+            )
+        return stored_parts(run) >= n
+
+    wait_until(stored, timeout_s, lambda: f"{n} stored trial parts in {run}, found {stored_parts(run)}")
 
 
 def sigkill_sweep_after(run: Path, args, n: int, timeout_s: float) -> None:
@@ -97,9 +146,23 @@ def sigkill_sweep_after(run: Path, args, n: int, timeout_s: float) -> None:
         stderr=subprocess.DEVNULL,
         start_new_session=True,
     )
-    wait_for_parts(run, n, timeout_s)
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
+    try:
+        wait_for_parts(run, n, timeout_s, proc)
+    finally:
+        with suppress(ProcessLookupError):  # it ended by itself (the caller's check says why that is wrong)
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+
+
+def sweep(run: Path, *args: str, expect: int | None = 0, timeout: float = 300) -> subprocess.CompletedProcess:
+    """``python -m sweep *args`` into ``run`` (its ``hydra.run.dir``), its output captured; asserts that it exits
+    with ``expect`` (None: any status, the caller checks)."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "sweep", *args, f"hydra.run.dir={run}"], capture_output=True, text=True, timeout=timeout
+    )
+    if expect is not None:
+        assert proc.returncode == expect, proc.stdout + proc.stderr
+    return proc
 
 
 def resolved_config(path: Path, overrides, run_keys: bool = True) -> Path:
@@ -129,3 +192,10 @@ def _fast_link():
 
 FAST_LINK = _fast_link()
 """Link timeouts short enough for tests against a fake board on a pty (the real ones wait for a reboot)."""
+
+
+def replay(config_file: Path, port: str, *extra: str, on_tick=None) -> int:
+    """``bittle replay config_file --port port *extra`` with :data:`FAST_LINK` timeouts; its exit status."""
+    from bittle import cli
+
+    return cli.main(["replay", str(config_file), "--port", port, *extra], timing=FAST_LINK, on_tick=on_tick)

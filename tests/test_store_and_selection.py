@@ -1,25 +1,59 @@
 """The result row is declared once and the store refuses what does not fit; one definition of the best cell."""
 
-import subprocess
-import sys
-
 import pyarrow as pa
+import pyarrow.parquet as pq
 import pytest
+from support import sweep
 
 from sweep.config.errors import StoreError
+from sweep.config.identity import HARNESS_VERSION
 from sweep.run.store import ResultStore, run_schema
-from sweep.trial.episode import ROW_COLUMNS
 from sweep.trial.row import KEY_COLUMNS, OUTCOME_COLUMNS, PROVENANCE_COLUMNS, empty_row
 
 
 def row(key: str) -> dict:
-    return {**empty_row(), "trial_key": key, "cell_key": "c", "seed": 1, "seed_index": 0, "harness_version": 2}
+    return {
+        **empty_row(),
+        "trial_key": key,
+        "cell_key": "c",
+        "seed": 1,
+        "seed_index": 0,
+        "harness_version": HARNESS_VERSION,
+    }
 
 
-def test_the_trial_row_is_the_declared_outcome_columns_and_the_store_writes_exactly_the_declared_ones():
-    assert tuple(OUTCOME_COLUMNS) == ROW_COLUMNS
+SHORT = ("trial.settle_s=0.1", "trial.duration_s=0.2")
+
+
+@pytest.mark.parametrize(
+    ("overrides", "status"),
+    [
+        (SHORT, "ok"),
+        ((*SHORT, "trial.spawn_rpy=[3.14159,0,0]"), "fell"),  # upside down: a roll fall at once
+        ((*SHORT, "trial.fault=raise"), "error"),
+    ],
+)
+def test_a_trial_row_has_exactly_the_declared_outcome_columns_with_their_types(trial, overrides, status):
+    got = trial(*overrides)
+    assert got["status"] == status, got["error"]
+    assert list(got) == list(OUTCOME_COLUMNS)  # no column more, none less, in the declared order
+    wrong = {
+        k: f"{type(v).__name__}, declared {OUTCOME_COLUMNS[k].__name__}"
+        for k, v in got.items()
+        if not isinstance(v, OUTCOME_COLUMNS[k]) or (isinstance(v, bool) and OUTCOME_COLUMNS[k] is not bool)
+    }
+    assert wrong == {}
+    assert empty_row().keys() == OUTCOME_COLUMNS.keys()
+
+
+def test_the_store_writes_exactly_the_declared_columns_with_their_arrow_types(tmp_path):
     schema = run_schema({"cpg.omega_stance": pa.float64()})
     assert schema.names == [*KEY_COLUMNS, "cpg.omega_stance", *OUTCOME_COLUMNS, *PROVENANCE_COLUMNS]
+    arrow = {bool: pa.bool_(), int: pa.int64(), float: pa.float64(), str: pa.string()}
+    declared = {**KEY_COLUMNS, **OUTCOME_COLUMNS, **PROVENANCE_COLUMNS}
+    stored = pq.read_schema(ResultStore(tmp_path, schema).append([{**row("a"), "cpg.omega_stance": 3.5}]))
+    assert {n: stored.field(n).type for n in declared} == {n: arrow[t] for n, t in declared.items()}
+    assert stored.field("cpg.omega_stance").type == pa.float64()
 
 
 def test_a_column_the_schema_does_not_declare_is_refused_naming_it(tmp_path):
@@ -48,13 +82,6 @@ ARGS = [
 ]
 
 
-def sweep(run, *extra):
-    proc = subprocess.run(
-        [sys.executable, "-m", "sweep", *ARGS, *extra, f"hydra.run.dir={run}"], capture_output=True, text=True
-    )
-    return proc
-
-
 def best_line(stdout: str) -> str:
     return next(line for line in stdout.splitlines() if line.startswith("best "))
 
@@ -66,8 +93,7 @@ def test_make_sweep_and_make_best_name_the_same_cell_under_the_stability_limits(
     from analysis import best
 
     run = tmp_path / "run"
-    proc = sweep(run)
-    assert proc.returncode == 0, proc.stderr
+    proc = sweep(run, *ARGS)
     df = pd.read_parquet(run / "results")
     ok = df[df["status"] == "ok"]
     assert len(ok) >= 2
@@ -89,8 +115,8 @@ def test_make_sweep_and_make_best_name_the_same_cell_under_the_stability_limits(
     # a yaw limit just below the fastest cell's: the summary must exclude it too (the old one did not)
     fastest = ok.groupby("cell_key")["speed_bls"].mean().idxmax()
     yaw = float(df[df["cell_key"] == fastest]["yaw_rad"].abs().mean())
-    again = sweep(run, f"stability.yaw_max_rad={0.99 * yaw}")
-    assert again.returncode == 0 and "0 run now" in again.stdout
+    again = sweep(run, *ARGS, f"stability.yaw_max_rad={0.99 * yaw}")
+    assert "0 run now" in again.stdout
     second = both_agree(again.stdout)
     values = ", ".join(f"{k}={df[df['cell_key'] == fastest][k].iloc[0]:g}" for k in axes)
     assert first is not None and second != values
@@ -98,16 +124,15 @@ def test_make_sweep_and_make_best_name_the_same_cell_under_the_stability_limits(
 
 @pytest.mark.slow
 def test_a_run_of_another_harness_version_is_not_resumed(tmp_path):
-    import pyarrow.parquet as pq
-
-    run = tmp_path / "run"
-    assert sweep(run, "grid.axes.cpg.omega_swing=[3.0]", "grid.axes.cpg.omega_stance=[3.0]").returncode == 0
+    run, one_cell = tmp_path / "run", (*ARGS, "grid.axes.cpg.omega_swing=[3.0]", "grid.axes.cpg.omega_stance=[3.0]")
+    sweep(run, *one_cell)
     path = run / "results" / "results.parquet"
     table = pq.read_table(path)
+    assert set(table.column("harness_version").to_pylist()) == {HARNESS_VERSION}
+    older = HARNESS_VERSION - 1  # deliberately another version: rows a previous harness wrote
     i = table.schema.get_field_index("harness_version")
-    pq.write_table(table.set_column(i, "harness_version", pa.array([1] * len(table), pa.int64())), path)
-    proc = sweep(run, "grid.axes.cpg.omega_swing=[3.0]", "grid.axes.cpg.omega_stance=[3.0]")
-    assert proc.returncode == 2
-    assert "holds results of harness version 1, this is version" in proc.stderr
+    pq.write_table(table.set_column(i, "harness_version", pa.array([older] * len(table), pa.int64())), path)
+    proc = sweep(run, *one_cell, expect=2)
+    assert f"holds results of harness version {older}, this is version {HARNESS_VERSION}" in proc.stderr
     errors = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
     assert len(errors) == 1 and "Traceback" not in proc.stderr
