@@ -1,41 +1,19 @@
 """Sweeps end to end through the command line: the dataset, resume after SIGKILL, failing and dying trials, Dask."""
 
-import subprocess
-import sys
 import time
-from pathlib import Path
 
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
-from support import local_cluster, sigkill_sweep_after
+from support import TINY, local_cluster, sigkill_sweep_after, sweep
 
 from sweep.run.app import update_latest
 from sweep.run.store import load_results
 from sweep.trial.metrics import METRIC_COLUMNS
 
-TINY = [
-    "grid.axes.cpg.omega_stance=[3.5,4.5]",
-    "grid.axes.cpg.omega_swing=[2.5]",
-    "seeds=2",
-    "trial.settle_s=0.2",
-    "trial.duration_s=0.5",
-    "progress=false",
-]
 pytestmark = pytest.mark.slow  # each test runs sweeps through the command line
 
 VOLATILE = {"wall_s", "started_at", "host", "git_commit", "project_version"}
-
-
-def sweep(run: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    proc = subprocess.run(
-        [sys.executable, "-m", "sweep", *args, f"hydra.run.dir={run}"],
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-    )
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    return proc
 
 
 def comparable(df: pd.DataFrame) -> pd.DataFrame:
@@ -159,35 +137,34 @@ def test_dask_cluster_gives_the_same_results_as_loky(tmp_path, dask_address):
 
 
 def test_a_trial_that_kills_its_dask_worker_becomes_an_error_row_without_hanging(tmp_path, dask_address):
-    run = tmp_path / "run"
-    t0 = time.time()
+    run, timeout_s = tmp_path / "run", 60  # trial_timeout_s: also how long the sweep waits for restarted workers
+    t0 = time.monotonic()
     sweep(
         run,
         *TINY,
         "+grid.axes.trial.fault=[none,exit]",
         "backend=dask",
         f"dask.address={dask_address}",
-        "trial_timeout_s=60",  # also how long the sweep waits for the nannies to restart killed workers
+        f"trial_timeout_s={timeout_s}",
         timeout=900,
     )
+    took = time.monotonic() - t0
     df = load_results(run)
     assert len(df) == 8
     killers = df[df["trial.fault"] == "exit"]
     assert (killers["status"] == "error").all() and (killers["error_kind"] == "infrastructure").all()
+    # each seen to kill its worker, not ended by the trial timeout ("timeout: ...") nor left unrun ("not run: ...")
+    assert killers["error"].str.startswith("worker lost: ").all(), killers["error"].tolist()
     assert (df[df["trial.fault"] == "none"]["status"] != "error").all()  # none blamed for sharing a worker
-    assert time.time() - t0 < 800
+    # without hanging: a sweep that waited out trial_timeout_s for each killer would take 4 x 60 s at least (its
+    # trials take seconds; about 50 s in all on a loaded 2-core machine)
+    assert took < len(killers) * timeout_s, f"{took:.0f} s"
 
 
 def test_resuming_a_run_with_other_fixed_values_is_refused(tmp_path):
     run = tmp_path / "run"
     sweep(run, *TINY)
-    proc = subprocess.run(
-        [sys.executable, "-m", "sweep", *TINY, "mapping.knee_range=0.7", f"hydra.run.dir={run}"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert proc.returncode != 0
+    proc = sweep(run, *TINY, "mapping.knee_range=0.7", expect=2)
     assert "holds a run of another config (mapping.knee_range: 1.0 there, 0.7 now)" in proc.stderr
     assert len(load_results(run)) == 4
     grown = sweep(run, *TINY[1:], "grid.axes.cpg.omega_stance=[3.5,4.5,4.0]")  # a grid may grow
@@ -208,18 +185,8 @@ def test_a_refused_run_never_deletes_a_folder_it_did_not_make(tmp_path):
     mine = tmp_path / "mine"
     mine.mkdir()
     (mine / "notes.txt").write_text("keep me")
-    proc = subprocess.run(
-        [sys.executable, "-m", "sweep", "grid=none", "mapping.hip_range=-1", f"hydra.run.dir={mine}"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert proc.returncode == 2 and (mine / "notes.txt").read_text() == "keep me"
+    sweep(mine, "grid=none", "mapping.hip_range=-1", expect=2)
+    assert (mine / "notes.txt").read_text() == "keep me"
     fresh = tmp_path / "fresh"
-    proc = subprocess.run(
-        [sys.executable, "-m", "sweep", "grid=none", "trial.duration_s=-1", f"hydra.run.dir={fresh}"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert proc.returncode == 2 and not fresh.exists()  # a folder made by the refused run itself is removed
+    sweep(fresh, "grid=none", "trial.duration_s=-1", expect=2)
+    assert not fresh.exists()  # a folder made by the refused run itself is removed
