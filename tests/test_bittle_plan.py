@@ -10,7 +10,7 @@ import re
 import numpy as np
 import pytest
 import yaml
-from support import resolved_config
+from support import BITTLE
 
 import cpg
 from bittle import cli
@@ -22,14 +22,9 @@ from sweep.config.identity import cell_key
 from sweep.trial.robot import JointConversion
 from sweep.trial.spec import trial_config
 
-BITTLE = ["robot=bittle", "grid=none"]
 RATE_HZ = 50.0
 DURATION_S = 4.0
 RAMP_S = 2.0
-
-
-def write_config(tmp_path, overrides, name="best.yaml"):
-    return resolved_config(tmp_path / name, overrides)
 
 
 def expected_frames(overrides, seed, rate_hz, duration_s, ramp_s):
@@ -63,8 +58,8 @@ def dry_run(path, out, *extra):
     return cli.main(args)
 
 
-def test_dry_run_is_identical_across_runs_and_equals_the_mapping(tmp_path, capsys):
-    cfg = write_config(tmp_path, BITTLE)
+def test_dry_run_is_identical_across_runs_and_equals_the_mapping(bittle_config_file, tmp_path, capsys):
+    cfg = bittle_config_file
     a, b = tmp_path / "a.txt", tmp_path / "b.txt"
     assert dry_run(cfg, a, "--seed", "3") == 0
     assert dry_run(cfg, b, "--seed", "3") == 0
@@ -85,20 +80,25 @@ def test_dry_run_is_identical_across_runs_and_equals_the_mapping(tmp_path, capsy
     assert "dry run: wrote 200 frames" in capsys.readouterr().out
 
 
-def test_another_seed_gives_another_start(tmp_path):
-    cfg = write_config(tmp_path, BITTLE)
-    dry_run(cfg, tmp_path / "a.txt", "--seed", "0", "--ramp", "0")
-    dry_run(cfg, tmp_path / "b.txt", "--seed", "1", "--ramp", "0")
-    assert not np.array_equal(read_dry_run(tmp_path / "a.txt")[1][:10], read_dry_run(tmp_path / "b.txt")[1][:10])
+def test_another_seed_gives_another_start(bittle_config_file, tmp_path):
+    starts = {}
+    for seed in (0, 1):
+        assert dry_run(bittle_config_file, tmp_path / f"{seed}.txt", "--seed", str(seed), "--ramp", "0") == 0
+        _, angles = read_dry_run(tmp_path / f"{seed}.txt")
+        _, expected = expected_frames(BITTLE, seed, RATE_HZ, DURATION_S, 0.0)
+        np.testing.assert_array_equal(angles, expected, err_msg=f"seed {seed}")  # the oscillators' start of this seed
+        starts[seed] = angles[0, 8:]
+    # the seeds' first frames differ by whole degrees on the legs (a seed sets where the oscillators start)
+    assert np.abs(starts[0] - starts[1]).max() >= 1, starts
 
 
-def test_frames_equal_the_simulations_targets(tmp_path):
+def test_frames_equal_the_simulations_targets(config_file):
     """With the simulation's ramp and rate, frame k is the Bittle trial's control step k in firmware degrees."""
     overrides = [*BITTLE, "cpg.ramp_s=1.0", "trial.duration_s=2.0"]
     spec = trial_spec(compose_config(overrides))
     _, rec = simulate(spec, 5, record=True)
     rate = 1 / spec.control_dt
-    plan = make_plan(load_config(write_config(tmp_path, overrides)), rate, 2.0, ramp_s=1.0, seed=5)
+    plan = make_plan(load_config(config_file(overrides)), rate, 2.0, ramp_s=1.0, seed=5)
     sent = np.array([f.angles for f in frames(plan)])
     n = min(len(sent), len(rec.targets))
     assert n >= 0.5 * rate  # at least half a second before any fall
@@ -110,9 +110,9 @@ def test_frames_equal_the_simulations_targets(tmp_path):
         np.testing.assert_array_equal(sent[:n, fw.legs[leg].knee_index], knee, err_msg=f"{leg} knee")
 
 
-def test_clamping_beyond_the_tolerance_is_refused_naming_the_joints(tmp_path, capsys):
+def test_clamping_beyond_the_tolerance_is_refused_naming_the_joints(config_file, tmp_path, capsys):
     overrides = [*BITTLE, "mapping.knee_range=2.5"]  # knees swing far below their safe lower limit
-    cfg = write_config(tmp_path, overrides)
+    cfg = config_file(overrides)
     check = check_plan(make_plan(load_config(cfg), RATE_HZ, DURATION_S, RAMP_S))
     assert check.worst_clamp_deg > CLAMP_TOLERANCE_DEG
     assert {c.name for c in check.clamps} == {"LF knee", "RF knee", "LH knee", "RH knee"}
@@ -131,19 +131,19 @@ def test_clamping_beyond_the_tolerance_is_refused_naming_the_joints(tmp_path, ca
     assert angles[:, 12:].min() == lo  # clamped exactly to the limit
 
 
-def test_small_clamping_is_accepted_without_the_flag(tmp_path):
+def test_small_clamping_is_accepted_without_the_flag(config_file):
     spec = trial_spec(compose_config(BITTLE))
     lo = spec.robot.firmware.knee_limits_deg[0]
     # put the knee's base 2 deg below the lower limit: every frame clamped by 2-ish deg at rest
     base = math.radians(lo - 2)
-    cfg = write_config(tmp_path, [*BITTLE, f"mapping.knee_base={base}", "mapping.knee_range=0"])
+    cfg = config_file([*BITTLE, f"mapping.knee_base={base}", "mapping.knee_range=0"])
     check = check_plan(make_plan(load_config(cfg), RATE_HZ, 1.0, RAMP_S))
     assert check.worst_clamp_deg == 2
     refuse_clamping(check, allow_clamp=False)  # no raise
 
 
-def test_a_laikago_config_warns_of_another_body(tmp_path, capsys):
-    cfg = write_config(tmp_path, ["grid=none"])  # robot=laikago: no firmware section
+def test_a_laikago_config_warns_of_another_body(config_file, tmp_path, capsys):
+    cfg = config_file(["grid=none"])  # robot=laikago: no firmware section
     out = tmp_path / "out.txt"
     code = dry_run(cfg, out)
     err = capsys.readouterr().err
@@ -157,13 +157,13 @@ def test_a_laikago_config_warns_of_another_body(tmp_path, capsys):
     assert angles[:, 12:].min() >= fw.knee_limits_deg[0]
 
 
-def test_the_config_key_is_the_sweeps_cell_key(tmp_path):
-    plan = make_plan(load_config(write_config(tmp_path, BITTLE)))
+def test_the_config_key_is_the_sweeps_cell_key(bittle_config_file):
+    plan = make_plan(load_config(bittle_config_file))
     assert plan.config_key == cell_key(trial_config(compose_config(BITTLE)))
 
 
-def test_a_bittle_config_gives_no_warning(tmp_path, capsys):
-    assert dry_run(write_config(tmp_path, BITTLE), tmp_path / "o.txt") == 0
+def test_a_bittle_config_gives_no_warning(bittle_config_file, tmp_path, capsys):
+    assert dry_run(bittle_config_file, tmp_path / "o.txt") == 0
     assert "warning" not in capsys.readouterr().err
 
 
@@ -177,13 +177,13 @@ def test_a_bittle_config_gives_no_warning(tmp_path, capsys):
         (["--seed", "-1"], "--seed must be an integer >= 0, got -1"),
     ],
 )
-def test_bad_options_are_named(tmp_path, capsys, args, match):
-    cfg = write_config(tmp_path, BITTLE)
+def test_bad_options_are_named(bittle_config_file, tmp_path, capsys, args, match):
+    cfg = bittle_config_file
     assert cli.main(["replay", str(cfg), "--dry-run", str(tmp_path / "o.txt"), *args]) == cli.EXIT_USAGE
     assert re.search(match, capsys.readouterr().err)
 
 
-def test_bad_config_files_are_named(tmp_path, capsys):
+def test_bad_config_files_are_named(bittle_config_file, tmp_path, capsys):
     missing = tmp_path / "nope.yaml"
     assert cli.main(["replay", str(missing), "--dry-run", str(tmp_path / "o.txt")]) == cli.EXIT_USAGE
     assert f"config file {missing} not found" in capsys.readouterr().err
@@ -191,13 +191,13 @@ def test_bad_config_files_are_named(tmp_path, capsys):
     partial.write_text(yaml.safe_dump({"gait": {"name": "trot"}}))
     assert cli.main(["replay", str(partial), "--dry-run", str(tmp_path / "o.txt")]) == cli.EXIT_USAGE
     assert "lacks the config groups controller, cpg, mapping, robot, sim, trial, perturb" in capsys.readouterr().err
-    typo = yaml.safe_load(write_config(tmp_path, BITTLE).read_text())
+    typo = yaml.safe_load(bittle_config_file.read_text())
     typo["cpg"]["omega_stanse"] = 3.0
     partial.write_text(yaml.safe_dump(typo))
     assert cli.main(["replay", str(partial), "--dry-run", str(tmp_path / "o.txt")]) == cli.EXIT_USAGE
     assert "cpg.omega_stanse is not a config key" in capsys.readouterr().err
 
 
-def test_replay_needs_a_port_or_a_dry_run(tmp_path, capsys):
-    assert cli.main(["replay", str(write_config(tmp_path, BITTLE))]) == cli.EXIT_USAGE
+def test_replay_needs_a_port_or_a_dry_run(bittle_config_file, capsys):
+    assert cli.main(["replay", str(bittle_config_file)]) == cli.EXIT_USAGE
     assert "needs --port" in capsys.readouterr().err
