@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pandas as pd
 import pytest
 from omegaconf import OmegaConf
-from support import sigkill_sweep_after
+from support import sigkill_sweep_after, sweep
 
 from analysis.best import write_best
 from analysis.optimize_report import write_report
@@ -147,8 +145,12 @@ def test_a_tiny_search_writes_one_row_per_trial_with_search_trial_and_make_best_
     assert rerun["best"]["speed_bls"] == pytest.approx(choice.speed_bls, rel=1e-12)
     # the report draws from the journal
     written = write_report(run, reference=3.15)
-    assert all(p.is_file() for p in written)
-    assert len(pd.read_csv(run / "search_trials.csv")) == 6
+    names = ["search_progress.png", "search_points.png", "search_importance.png", "search_trials.csv"]
+    assert written == [run / name for name in names]
+    for png in written[:3]:
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000, png  # a drawn figure
+    trials = pd.read_csv(written[3])
+    assert len(trials) == 6 and sorted(trials["number"]) == list(range(6))
     # a grid into the study's directory, and a study with another space, are refused before any trial
     with pytest.raises(ConfigError, match="holds a search=tpe study"):
         search(run, *SHORT, "grid=none")
@@ -187,10 +189,7 @@ def test_a_search_killed_with_sigkill_resumes_to_exactly_the_budget_without_repe
     partial = load_results(killed)
     assert 5 <= len(partial) < 16, "the kill must land mid-search"
     before = proposals(killed)
-    resumed = subprocess.run(
-        [sys.executable, "-m", "sweep", *args, f"resume={killed}"], capture_output=True, text=True, timeout=300
-    )
-    assert resumed.returncode == 0, resumed.stdout + resumed.stderr
+    resumed = sweep(tmp_path / "ignored", *args, f"resume={killed}")
     assert "8 of 8 trials finished" in resumed.stdout
     study = load_study(killed)
     trials = study.get_trials(deepcopy=False)
