@@ -37,6 +37,8 @@ BANNER = ("Flush the serial buffer...", "* Start *", "Bittle", "Ready!")
 REST_POSE = np.array([0] * 8 + [75] * 4 + [-55] * 4)
 BALANCE_POSE = np.array([0] * 8 + [30] * 8)
 FRAME_BYTES = 18
+DRAIN_S = 5.0
+"""s the board may take, when the test ends it, to read and run what the host has sent (see ``__exit__``)."""
 
 
 @dataclass
@@ -133,10 +135,26 @@ class FakeBoard:
         return self
 
     def __exit__(self, *exc):
+        # the host may have written its last command (a rest, d) without waiting for the echo: let the board read
+        # what is on the wire first, so that what it records is what the host sent, however loaded the machine
+        deadline = time.monotonic() + DRAIN_S
+        while not self._drained() and time.monotonic() < deadline:
+            time.sleep(0.005)
         self._stop.set()
         self._thread.join(timeout=2)
         self._close_master()
         os.close(self.slave)
+
+    def _drained(self) -> bool:
+        """Nothing left to run: no byte waiting on the wire nor in the UART buffer (or the cable is pulled, or the
+        board thread has ended). A command being read when this is true is still run: the loop ends after it."""
+        if self._closed or not self._thread.is_alive():
+            return True
+        try:
+            waiting = select.select([self.master], [], [], 0)[0]
+        except (OSError, ValueError):
+            return True
+        return not waiting and not self._uart
 
     def _close_master(self):
         if not self._closed:

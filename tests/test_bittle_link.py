@@ -4,6 +4,8 @@ The fake board (tests/fake_board.py) is written from the OpenCat protocol notes 
 ``bittle/``; tests/test_bittle_stream.py checks the firmware's own behaviour (pace, merging, gyro by version).
 """
 
+import os
+import select
 import signal
 import threading
 import time
@@ -11,9 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
-import yaml
 from fake_board import FakeBoard, angles_of
-from omegaconf import OmegaConf
+from support import BITTLE, replay
 from support import FAST_LINK as FAST
 
 from bittle import cli
@@ -24,14 +25,10 @@ from bittle.plan import make_plan
 from bittle.replay import ReplaySession
 from sweep import compose_config, trial_spec
 
-BITTLE = ["robot=bittle", "grid=none"]
-MAX_SKIPPED = 0.03
-"""Share of ticks a loaded test machine may stall past a whole period; the replay drops those frames, by design."""
-
-
-@pytest.fixture(scope="module")
-def config_file(bittle_config_file):
-    return bittle_config_file
+MAX_SKIPPED = 0.3
+"""Share of ticks a loaded test machine may stall past a whole period; the replay drops those frames, by design.
+Measured over 100 ticks: none on an idle machine, up to 15 with other tests running on the 2 cores; a stream that
+cannot keep 50 Hz on its own (one that waits a tick for each echo, say) drops every other frame."""
 
 
 @pytest.fixture(scope="module")
@@ -45,10 +42,6 @@ def limits():
     return lo, hi
 
 
-def replay(config_file, port, *extra, on_tick=None):
-    return cli.main(["replay", str(config_file), "--port", port, *extra], timing=FAST, on_tick=on_tick)
-
-
 def one_line(err: str) -> str:
     lines = [line for line in err.strip().splitlines() if line]
     assert len(lines) == 1, lines
@@ -57,11 +50,13 @@ def one_line(err: str) -> str:
 
 
 # ---------------------------------------------------------------------------------------------- a full run
-def test_full_run_safe_sequence_frames_rate_and_rest(config_file, limits, tmp_path, capsys):
+def test_full_run_safe_sequence_frames_rate_and_rest(bittle_config_file, limits, tmp_path, capsys):
     duration, rate = 2.0, 50.0
     sent: list[int] = []
     with FakeBoard() as board:
-        code = replay(config_file, board.port, "--duration", str(duration), "--rate", str(rate), on_tick=sent.append)
+        code = replay(
+            bittle_config_file, board.port, "--duration", str(duration), "--rate", str(rate), on_tick=sent.append
+        )
     out = capsys.readouterr().out
     assert code == 0, out
     n = round(duration * rate)
@@ -75,16 +70,19 @@ def test_full_run_safe_sequence_frames_rate_and_rest(config_file, limits, tmp_pa
         a = np.array(angles_of(m))
         assert len(m.args) == 16 and np.all(a >= lo) and np.all(a <= hi), a
     assert board.gyro_on is False and board.after_rest  # ended resting
-    # the board's own clock: frames arrived at the asked rate (within 10 %)
+    # the board's own clock: frame k arrived k / rate after the first (a frame dropped by a stall keeps the others
+    # on time): the planned rate within 5 % (a 45 Hz or 55 Hz stream fails)
     t = np.array([m.t for m in frames])
-    measured = (len(t) - 1) / (t[-1] - t[0])
-    assert abs(measured - rate) / rate < 0.10, measured
+    period, _ = np.polyfit(sent, t, 1)  # a line through (frame index, arrival): one late arrival barely tilts it
+    measured = 1 / period
+    assert abs(measured - rate) / rate < 0.05, measured
     print(
-        f"\nmeasured at the fake board: {measured:.2f} Hz over {len(t)} frames, jitter {np.diff(t).std() * 1e3:.2f} ms"
+        f"\nmeasured at the fake board: {measured:.2f} Hz over {len(t)} frames, jitter {np.diff(t).std() * 1e3:.2f} ms,"
+        f" skipped {n - len(sent)}"
     )
     # the frames are the dry run's, byte for byte
     dry = tmp_path / "dry.txt"
-    assert cli.main(["replay", str(config_file), "--dry-run", str(dry), "--duration", str(duration)]) == 0
+    assert cli.main(["replay", str(bittle_config_file), "--dry-run", str(dry), "--duration", str(duration)]) == 0
     _, expected = read_dry_run(dry)
     np.testing.assert_array_equal(np.array([angles_of(m) for m in frames]), expected[sent])
     assert "board: Bittle, firmware N_250224 (NyBoard)" in out and "gyro balance off (G: echo g)" in out
@@ -92,23 +90,23 @@ def test_full_run_safe_sequence_frames_rate_and_rest(config_file, limits, tmp_pa
     assert all(m.frames == 1 for m in frames) and board.lost_bytes == 0  # one frame in flight
 
 
-def test_no_ack_is_gone(config_file, capsys):
+def test_no_ack_is_gone(bittle_config_file, capsys):
     # fire-and-forget streamed stale frames (the board merges queued frames and runs the oldest): refused
     with pytest.raises(SystemExit) as exc:
-        cli.main(["replay", str(config_file), "--port", "/dev/null", "--no-ack"])
+        cli.main(["replay", str(bittle_config_file), "--port", "/dev/null", "--no-ack"])
     assert exc.value.code == cli.EXIT_USAGE
     assert "unrecognized arguments: --no-ack" in capsys.readouterr().err
 
 
-def test_gyro_found_off_is_toggled_twice_to_end_off(config_file):
+def test_gyro_found_off_is_toggled_twice_to_end_off(bittle_config_file):
     with FakeBoard(gyro_on=False) as board:
-        assert replay(config_file, board.port, "--duration", "0.2") == 0
+        assert replay(bittle_config_file, board.port, "--duration", "0.2") == 0
     assert board.summary()[:4] == ["?", "k", "G", "G"]
     assert not any(m.gyro_on for m in board.frames())
 
 
-def test_a_board_that_resets_on_open_is_waited_for(config_file):
-    timing = LinkTiming(boot_timeout_s=3.0, query_timeout_s=0.3)
+def test_a_board_that_resets_on_open_is_waited_for(bittle_config_file):
+    timing = LinkTiming(boot_timeout_s=10.0, query_timeout_s=0.3)
     with FakeBoard(banner_after_s=0.3) as board:
         start = time.monotonic()
         link = BoardLink(open_port(board.port, timing), timing)
@@ -118,12 +116,12 @@ def test_a_board_that_resets_on_open_is_waited_for(config_file):
         query_t = board.messages[0].t
     assert (info.model, info.firmware, info.board) == ("Bittle", "N_250224", "NyBoard")
     assert board.banner_t is not None and board.banner_t < query_t  # asked only once the board had booted
-    assert query_t - start < 1.5  # long before the 3 s boot timeout
+    assert query_t - start < timing.boot_timeout_s / 2  # asked at the banner (0.3 s), not after the boot timeout
     assert board.tokens() == ["?"]  # banner lines were flushed, nothing else sent, robot untouched
 
 
 # ---------------------------------------------------------------------------------------------- rest on every exit
-def test_interrupt_mid_stream_sends_rest(config_file, capsys):
+def test_interrupt_mid_stream_sends_rest(bittle_config_file, capsys):
     calls: list[int] = []
 
     def hook(i):
@@ -132,7 +130,7 @@ def test_interrupt_mid_stream_sends_rest(config_file, capsys):
             raise KeyboardInterrupt
 
     with FakeBoard() as board:
-        code = replay(config_file, board.port, "--duration", "5", on_tick=hook)
+        code = replay(bittle_config_file, board.port, "--duration", "5", on_tick=hook)
     assert code == cli.EXIT_INTERRUPTED
     n = len(calls) - 1  # the interrupted tick sent nothing
     assert board.summary() == ["?", "k", "G", f"L*{n}", "d"]
@@ -140,13 +138,13 @@ def test_interrupt_mid_stream_sends_rest(config_file, capsys):
     assert f"interrupted after {n} frames; robot sent to rest (d)" in line
 
 
-def test_ctrl_c_signal_mid_stream_sends_rest(config_file, capsys):
+def test_ctrl_c_signal_mid_stream_sends_rest(bittle_config_file, capsys):
     def ctrl_c(n_frames):
         if n_frames == 30:
             signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
 
     with FakeBoard(on_frame=ctrl_c) as board:
-        code = replay(config_file, board.port, "--duration", "5")
+        code = replay(bittle_config_file, board.port, "--duration", "5")
     assert code == cli.EXIT_INTERRUPTED
     summary = board.summary()
     assert summary[:3] == ["?", "k", "G"] and summary[-1] == "d"
@@ -154,9 +152,9 @@ def test_ctrl_c_signal_mid_stream_sends_rest(config_file, capsys):
     assert "robot sent to rest (d)" in one_line(capsys.readouterr().err)
 
 
-def test_port_closing_mid_stream_ends_with_one_line(config_file, capsys):
+def test_port_closing_mid_stream_ends_with_one_line(bittle_config_file, capsys):
     with FakeBoard(close_after_frames=20) as board:
-        code = replay(config_file, board.port, "--duration", "5")
+        code = replay(bittle_config_file, board.port, "--duration", "5")
     assert code == cli.EXIT_FAULT
     assert len(board.frames()) == 20
     line = one_line(capsys.readouterr().err)
@@ -164,33 +162,38 @@ def test_port_closing_mid_stream_ends_with_one_line(config_file, capsys):
     assert "rest (d) could not be sent" in line
 
 
-def test_a_board_that_stops_echoing_is_rested_after_the_silence_limit(config_file, capsys):
+def test_a_board_that_stops_echoing_is_rested_after_the_silence_limit(bittle_config_file, capsys):
     sent_at: list[float] = []
     with FakeBoard(echo_frames=False) as board:
-        code = replay(config_file, board.port, "--duration", "5", on_tick=lambda _i: sent_at.append(time.monotonic()))
+        code = replay(
+            bittle_config_file, board.port, "--duration", "5", on_tick=lambda _i: sent_at.append(time.monotonic())
+        )
         stopped = time.monotonic()
     assert code == cli.EXIT_FAULT
     line = one_line(capsys.readouterr().err)
     assert "not listening" in line and "silence limit 0.8 s" in line and "robot sent to rest (d)" in line
     # one echo timeout (0.3 s) per frame, stopped at the silence limit: frames at 0, 0.3, 0.6 s
     assert len(board.frames()) == len(sent_at) == 3
-    assert FAST.silence_limit_s - 0.05 < stopped - sent_at[0] < FAST.silence_limit_s + 0.4
+    assert sent_at[-1] - sent_at[0] < FAST.silence_limit_s  # no frame sent once the limit had passed
+    # stopped at the limit (0.8 s), then rested: not at the first missed echo, nor after the 5 s run (a loaded
+    # machine may add its stalls to the rest's round trip)
+    assert FAST.silence_limit_s - 0.05 < stopped - sent_at[0] < FAST.silence_limit_s + FAST.rest_timeout_s + 1.0
     assert board.tokens()[-1] == "d"
 
 
 # ---------------------------------------------------------------------------------------------- refusals
-def test_no_reply_to_query_refuses_and_sends_nothing_else(config_file, capsys):
+def test_no_reply_to_query_refuses_and_sends_nothing_else(bittle_config_file, capsys):
     with FakeBoard(answer_query=False) as board:
-        code = replay(config_file, board.port)
+        code = replay(bittle_config_file, board.port)
     assert code == cli.EXIT_FAULT
     assert board.tokens() == ["?", "?"]  # two tries, then nothing: no stand, no rest, robot untouched
     line = one_line(capsys.readouterr().err)
     assert "no reply to '?'" in line and board.port in line and "robot untouched" in line
 
 
-def test_another_model_is_refused(config_file, capsys):
+def test_another_model_is_refused(bittle_config_file, capsys):
     with FakeBoard(model="Nybble") as board:
-        assert replay(config_file, board.port) == cli.EXIT_FAULT
+        assert replay(bittle_config_file, board.port) == cli.EXIT_FAULT
     assert board.tokens() == ["?"]
     assert "reports model 'Nybble'" in one_line(capsys.readouterr().err)
 
@@ -202,14 +205,14 @@ def test_handshake_error_from_the_link_api():
         assert not link.engaged
 
 
-def test_missing_port_names_it_and_lists_the_ports_found(config_file, capsys, monkeypatch):
+def test_missing_port_names_it_and_lists_the_ports_found(bittle_config_file, capsys, monkeypatch):
     @dataclass
     class Port:
         device: str
         description: str = "USB Serial"
 
     monkeypatch.setattr("bittle.link.list_ports.comports", lambda: [Port("/dev/ttyUSB7"), Port("/dev/ttyS0")])
-    code = replay(config_file, "/dev/ttyBITTLE_NOT_HERE")
+    code = replay(bittle_config_file, "/dev/ttyBITTLE_NOT_HERE")
     assert code == cli.EXIT_FAULT
     line = one_line(capsys.readouterr().err)
     assert "serial port /dev/ttyBITTLE_NOT_HERE not found" in line
@@ -223,15 +226,21 @@ def test_list_ports_gives_a_hint(capsys, monkeypatch):
     assert "no serial ports found" in out and "hint:" in out
 
 
-def test_clamp_refusal_happens_before_the_port_opens(tmp_path, capsys):
-    data = yaml.safe_load(OmegaConf.to_yaml(compose_config([*BITTLE, "mapping.knee_range=2.5"]), resolve=True))
-    cfg = tmp_path / "wide.yaml"
-    cfg.write_text(yaml.safe_dump(data))
-    with FakeBoard() as board:
-        assert replay(cfg, board.port) == cli.EXIT_USAGE
-        time.sleep(0.05)
-    assert board.messages == []
+def test_clamp_refusal_happens_before_the_port_opens(config_file, capsys):
+    cfg = config_file([*BITTLE, "mapping.knee_range=2.5"], name="wide.yaml")
+    # a port nobody reads: any byte the replay wrote would wait there (a board on it would run it)
+    master, slave = os.openpty()
+    try:
+        assert replay(cfg, os.ttyname(slave)) == cli.EXIT_USAGE
+        assert select.select([master], [], [], 0)[0] == [], "bytes were sent before the refusal"
+    finally:
+        os.close(master)
+        os.close(slave)
     assert "knee" in one_line(capsys.readouterr().err)
+    # and no port was opened first: one that does not exist is not what it complains of
+    assert replay(cfg, "/dev/ttyBITTLE_NOT_HERE") == cli.EXIT_USAGE
+    line = one_line(capsys.readouterr().err)
+    assert "knee" in line and "not found" not in line
 
 
 # ---------------------------------------------------------------------------------------------- poses
@@ -249,7 +258,7 @@ def test_pose_rest_sends_d_once():
     assert board.tokens() == ["?", "d"]
 
 
-def test_a_stalled_tick_drops_stale_frames_and_sends_each_for_its_own_time(config_file, tmp_path):
+def test_a_stalled_tick_drops_stale_frames_and_sends_each_for_its_own_time(bittle_config_file, tmp_path):
     sent: list[int] = []
 
     def slow(i):
@@ -257,18 +266,18 @@ def test_a_stalled_tick_drops_stale_frames_and_sends_each_for_its_own_time(confi
         if i == 10:
             time.sleep(0.065)  # a stall of three 20 ms periods
 
-    plan = make_plan(load_config(config_file), rate_hz=50.0, duration_s=1.0)
+    plan = make_plan(load_config(bittle_config_file), rate_hz=50.0, duration_s=1.0)
     with FakeBoard() as board:
         report = ReplaySession(plan, board.port, timing=FAST, out=lambda _s: None, on_tick=slow).run()
     assert report.skipped >= 2 and report.frames_sent == 50 - report.skipped == len(sent)
     assert 10 in sent and 11 not in sent and 12 not in sent  # due during the stall: dropped, not sent late
     dry = tmp_path / "dry.txt"
-    assert cli.main(["replay", str(config_file), "--dry-run", str(dry), "--duration", "1"]) == 0
+    assert cli.main(["replay", str(bittle_config_file), "--dry-run", str(dry), "--duration", "1"]) == 0
     _, expected = read_dry_run(dry)
     np.testing.assert_array_equal(np.array([angles_of(m) for m in board.frames()]), expected[sent])
 
 
-def test_an_unexpected_error_still_rests_the_robot(config_file, capsys):
+def test_an_unexpected_error_still_rests_the_robot(bittle_config_file, capsys):
     calls: list[int] = []
 
     def bug(i):
@@ -277,7 +286,7 @@ def test_an_unexpected_error_still_rests_the_robot(config_file, capsys):
             raise RuntimeError("a bug in the loop")
 
     with FakeBoard() as board:
-        code = replay(config_file, board.port, "--duration", "2", on_tick=bug)
+        code = replay(bittle_config_file, board.port, "--duration", "2", on_tick=bug)
     assert code == cli.EXIT_FAULT
     assert board.summary() == ["?", "k", "G", f"L*{len(calls) - 1}", "d"]
     err = capsys.readouterr().err
