@@ -156,6 +156,11 @@ class FakeBoard:
             return True
         return not waiting and not self._uart
 
+    def settled(self) -> bool:
+        """Idle: nothing waiting to be read or run, not moving, and every reply said (an echo waits for its move)."""
+        now = time.monotonic()
+        return self._drained() and now >= self._busy_until and not any(at > now for at, _ in self._outbox)
+
     def _close_master(self):
         if not self._closed:
             self._closed = True

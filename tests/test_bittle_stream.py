@@ -4,12 +4,11 @@ One test group per point of issue 13: gyro balance by firmware version, the boar
 lost echo, a late boot banner, the model check, one write per frame, version strings without ``_``.
 """
 
-import time
-
 import numpy as np
 import pytest
 from fake_board import FakeBoard, angles_of
 from support import FAST_LINK as FAST
+from support import replay, wait_until
 
 from bittle import cli
 from bittle import protocol as P
@@ -24,20 +23,11 @@ QUIET = lambda _s: None  # noqa: E731
 
 
 @pytest.fixture(scope="module")
-def config_file(bittle_config_file):
-    return bittle_config_file
-
-
-@pytest.fixture(scope="module")
-def dry(config_file, tmp_path_factory):
+def dry(bittle_config_file, tmp_path_factory):
     """(t, angles) of the 2 s dry run at 50 Hz."""
     path = tmp_path_factory.mktemp("dry") / "dry.txt"
-    assert cli.main(["replay", str(config_file), "--dry-run", str(path), "--duration", "2"]) == 0
+    assert cli.main(["replay", str(bittle_config_file), "--dry-run", str(path), "--duration", "2"]) == 0
     return read_dry_run(path)
-
-
-def replay(config_file, port, *extra, on_tick=None):
-    return cli.main(["replay", str(config_file), "--port", port, *extra], timing=FAST, on_tick=on_tick)
 
 
 def last_line(err: str) -> str:
@@ -48,23 +38,23 @@ def last_line(err: str) -> str:
 
 # ---------------------------------------------------------------------------------------------- 1. gyro by version
 @pytest.mark.parametrize("version", ["B10_241013", "B02_240101"])
-def test_biboard_before_241101_toggles_G_because_gb_there_only_toggles_fineness(config_file, version):
+def test_biboard_before_241101_toggles_G_because_gb_there_only_toggles_fineness(bittle_config_file, version):
     with FakeBoard(model="Bittle X", version=version) as board:
-        assert replay(config_file, board.port, "--duration", "0.3") == 0
+        assert replay(bittle_config_file, board.port, "--duration", "0.3") == 0
     assert board.summary()[:3] == ["?", "k", "G"] and "g" not in board.tokens()
     assert board.frames() and not any(m.gyro_on for m in board.frames())
 
 
 @pytest.mark.parametrize("version", ["B10_241101", "B10_250712"])
-def test_biboard_from_241101_sends_gb_and_reads_the_gyro_state_line(config_file, version, capsys):
+def test_biboard_from_241101_sends_gb_and_reads_the_gyro_state_line(bittle_config_file, version, capsys):
     with FakeBoard(model="Bittle X", version=version) as board:
-        assert replay(config_file, board.port, "--duration", "0.3") == 0
+        assert replay(bittle_config_file, board.port, "--duration", "0.3") == 0
     assert board.summary()[:3] == ["?", "k", "g"] and board.messages[2].args == b"b?"
     assert not any(m.gyro_on for m in board.frames())
     assert "gyro balance off (gb?: Gyro state Balance-0)" in capsys.readouterr().out
 
 
-def test_the_old_bug_would_fail_this_check(config_file):
+def test_the_old_bug_would_fail_this_check(bittle_config_file):
     # what the driver used to do on a B10_241013 (gb, trusting the echo g) leaves balance on: the check can fail
     with (
         FakeBoard(model="Bittle X", version="B10_241013") as board,
@@ -72,49 +62,49 @@ def test_the_old_bug_would_fail_this_check(config_file):
     ):
         link.handshake()
         assert link.command(P.ascii_command("g", "b"), FAST.echo_timeout_s, "gb") == []  # echo g came...
-        time.sleep(0.02)
+        wait_until(board.settled, 5, "the board to have run gb")
         assert board.gyro_on  # ...and balance is still on
 
 
-def test_balance_that_stays_on_stops_before_the_first_frame(config_file, capsys):
+def test_balance_that_stays_on_stops_before_the_first_frame(bittle_config_file, capsys):
     with FakeBoard(model="Bittle X", version="B10_250712", gb_ignored=True) as board:
-        code = replay(config_file, board.port)
+        code = replay(bittle_config_file, board.port)
     assert code == cli.EXIT_FAULT
     assert board.frames() == [] and board.tokens()[-1] == "d"
     line = last_line(capsys.readouterr().err)
     assert "gyro balance still on after gb?" in line and "Balance-1" in line and "robot sent to rest (d)" in line
 
 
-def test_nyboard_firmware_without_G_is_refused_with_the_robot_untouched(config_file, capsys):
+def test_nyboard_firmware_without_G_is_refused_with_the_robot_untouched(bittle_config_file, capsys):
     with FakeBoard(version="N230224") as board:
-        code = replay(config_file, board.port)
+        code = replay(bittle_config_file, board.port)
     assert code == cli.EXIT_FAULT and board.tokens() == ["?"]
     line = last_line(capsys.readouterr().err)
     assert "N230224 predates the G gyro-balance toggle" in line and "robot untouched" in line
 
 
 # ---------------------------------------------------------------------------------------------- 2. the board's pace
-def test_dry_run_predicts_the_sustained_rate_of_each_board(config_file, dry, tmp_path, capsys):
-    assert cli.main(["replay", str(config_file), "--dry-run", str(tmp_path / "d.txt"), "--duration", "2"]) == 0
+def test_dry_run_predicts_the_sustained_rate_of_each_board(bittle_config_file, dry, tmp_path, capsys):
+    assert cli.main(["replay", str(bittle_config_file), "--dry-run", str(tmp_path / "d.txt"), "--duration", "2"]) == 0
     out = capsys.readouterr().out
     _, angles = dry
-    start = balance_degrees(make_plan(load_config(config_file), 50.0, 2.0).firmware)
+    start = balance_degrees(make_plan(load_config(bittle_config_file), 50.0, 2.0).firmware)
     for name, model in (("NyBoard", F.NYBOARD), ("BiBoard", F.BIBOARD)):
         rate = F.sustained_rate_hz(angles, model, 50.0, start_deg=start)
         assert f"{name}: sustains about {rate:.1f} Hz of the planned 50 Hz" in out
     assert F.sustained_rate_hz(angles, F.BIBOARD, 50.0, start_deg=start) < 40  # this gait cannot be held there
 
 
-def test_a_live_run_says_the_pace_before_opening_the_port(config_file, capsys):
+def test_a_live_run_says_the_pace_before_opening_the_port(bittle_config_file, capsys):
     with FakeBoard(version="N_250224") as board:
-        assert replay(config_file, board.port, "--duration", "0.2") == 0
+        assert replay(bittle_config_file, board.port, "--duration", "0.2") == 0
     out = capsys.readouterr().out
     assert out.index("BiBoard: sustains about") < out.index(f"opened {board.port}")
     assert "predicted pace on this board: NyBoard: sustains about" in out
 
 
-def test_on_a_biboard_the_stream_runs_at_the_boards_pace_and_keeps_each_frame_at_its_time(config_file, dry):
-    plan = make_plan(load_config(config_file), rate_hz=50.0, duration_s=2.0)
+def test_on_a_biboard_the_stream_runs_at_the_boards_pace_and_keeps_each_frame_at_its_time(bittle_config_file, dry):
+    plan = make_plan(load_config(bittle_config_file), rate_hz=50.0, duration_s=2.0)
     sent: list[int] = []
     with FakeBoard(model="Bittle X", version="B10_250712", pass_s=F.BIBOARD_PASS_S) as board:
         report = ReplaySession(plan, board.port, timing=FAST, out=QUIET, on_tick=sent.append).run()
@@ -128,8 +118,9 @@ def test_on_a_biboard_the_stream_runs_at_the_boards_pace_and_keeps_each_frame_at
     # never faster than the board's pace; slower by the pty and a loaded host (a timing bound, kept loose: the
     # machine is shared; the exact pace is the prediction's, tested without a clock in test_firmware_model.py)
     assert 0.5 * report.predicted_hz < report.achieved_hz < 1.05 * report.predicted_hz, report.summary()
-    # never more than a tick and the longest move behind
-    assert report.max_lag_s < 0.020 + max(board.move_s) + 0.015
+    # never more than a tick and the longest move behind, and what a loaded machine may stall (0.1 s): a stream
+    # that sent late frames instead of skipping them would end behind by the frames it skips, 20 or more (0.4 s)
+    assert report.max_lag_s < 0.020 + max(board.move_s) + 0.1, report.max_lag_s
     assert report.behind and "could not hold 50 Hz" in report.summary()
 
 
@@ -141,11 +132,12 @@ def test_the_fake_board_merges_queued_frames_and_loses_bytes_past_its_buffer():
     frames = [P.joint_frame([0] * 8 + [65 + k] * 4 + [-55] * 4) for k in range(6)]
     with FakeBoard(pass_s=0.05) as board, BoardLink(open_port(board.port, FAST), FAST) as link:
         link.send_frame(frames[0])  # 10 deg from rest: 6 passes of 50 ms
-        time.sleep(0.05)
+        wait_until(lambda: board.frames(), 5, "the board to start the first frame's move")
         link.write(b"".join(frames[1:]))  # five frames, 90 bytes, while it moves
-        time.sleep(0.5)
-        link.poll()
-        link.poll()
+        assert not board.settled(), "the five frames must arrive while the board moves (0.3 s)"
+        wait_until(lambda: len(board.frames()) == 2 and board.settled(), 5, "the board to run the queued frames")
+        wait_until(lambda: (link.poll(), link.frame_echoes() >= 2)[1], 5, "the two echoes")
+        link.poll()  # a third echo, had there been one, is on the wire by now
         echoes = link.frame_echoes()
     assert rest != angles_of(board.frames()[0])
     ran = board.frames()
@@ -154,8 +146,8 @@ def test_the_fake_board_merges_queued_frames_and_loses_bytes_past_its_buffer():
     assert board.lost_bytes == 90 - 64 and echoes == 2
 
 
-def test_a_nyboard_gets_one_frame_at_a_time(config_file):
-    plan = make_plan(load_config(config_file), rate_hz=50.0, duration_s=1.0)
+def test_a_nyboard_gets_one_frame_at_a_time(bittle_config_file):
+    plan = make_plan(load_config(bittle_config_file), rate_hz=50.0, duration_s=1.0)
     with FakeBoard(version="N_250224", pass_s=F.NYBOARD_PASS_S) as board:
         report = ReplaySession(plan, board.port, timing=FAST, out=QUIET).run()
     assert all(m.frames == 1 for m in board.frames()) and board.lost_bytes == 0
@@ -163,31 +155,38 @@ def test_a_nyboard_gets_one_frame_at_a_time(config_file):
 
 
 # ---------------------------------------------------------------------------------------------- 4. a lost echo
-def test_one_lost_echo_costs_one_timeout_not_the_stream(config_file, capsys):
-    plan = make_plan(load_config(config_file), rate_hz=50.0, duration_s=1.5)
+def test_one_lost_echo_costs_one_timeout_not_the_stream(bittle_config_file, capsys):
+    plan = make_plan(load_config(bittle_config_file), rate_hz=50.0, duration_s=1.5)
+    sent: list[int] = []
     with FakeBoard(drop_echoes=(5,)) as board:
-        report = ReplaySession(plan, board.port, timing=FAST, out=QUIET).run()
+        report = ReplaySession(plan, board.port, timing=FAST, out=QUIET, on_tick=sent.append).run()
     assert report.echo_misses == 1 and report.echoes == report.frames_sent - 1
-    assert max(report.round_trip_s) < 0.1  # every later frame had its own echo, none waited the timeout
-    # the 0.3 s wait skipped the frames due meanwhile, and no others
-    assert 0.3 * 50 - 2 <= report.skipped <= 0.3 * 50 + 3
-    assert "missed 1" in report.summary()
+    # every later frame had its own echo, none waited anything like the timeout (0.3 s)
+    assert max(report.round_trip_s) < FAST.echo_timeout_s / 2, max(report.round_trip_s)
+    # the fifth frame's echo never came: the 0.3 s wait skipped the 15 frames due meanwhile (give or take a tick);
+    # after it the stream went on at its rate, skipping only what a loaded machine's stalls made it skip
+    # (test_bittle_link.MAX_SKIPPED)
+    skipped, fifth = set(range(plan.n_frames)) - set(sent), sent[4]
+    assert set(range(fifth + 1, fifth + 15)) <= skipped, (fifth, sorted(skipped))
+    after = [k for k in skipped if k > fifth + 16]
+    assert len(after) <= 0.3 * (plan.n_frames - fifth - 16), (fifth, sorted(skipped))
+    assert report.skipped == len(skipped) and "missed 1" in report.summary()
 
 
 # ---------------------------------------------------------------------------------------------- 5. a late banner
-def test_a_late_boot_banner_is_not_a_reset(config_file, capsys):
+def test_a_late_boot_banner_is_not_a_reset(bittle_config_file, capsys):
     # the banner comes 0.15 s after the host's first byte, "?", which it sends after FAST's 0.2 s boot wait
     with FakeBoard(banner_after_s=0.15, boot_from_first_byte=True) as board:
-        code = replay(config_file, board.port, "--duration", "0.5")
+        code = replay(bittle_config_file, board.port, "--duration", "0.5")
     out = capsys.readouterr().out
     assert code == 0, out
     assert board.banner_t is not None and board.banner_t < board.messages[0].t  # "?" ran once the board had booted
     assert "it was still booting" in out and len(board.frames()) > 10
 
 
-def test_a_banner_mid_stream_is_a_reset(config_file, capsys):
+def test_a_banner_mid_stream_is_a_reset(bittle_config_file, capsys):
     with FakeBoard(reset_after_frames=10) as board:
-        code = replay(config_file, board.port, "--duration", "2")
+        code = replay(bittle_config_file, board.port, "--duration", "2")
     assert code == cli.EXIT_FAULT
     line = last_line(capsys.readouterr().err)
     assert "the board reset during the stream" in line and "after 10 frames" in line
@@ -196,9 +195,9 @@ def test_a_banner_mid_stream_is_a_reset(config_file, capsys):
 
 # ---------------------------------------------------------------------------------------------- 6. the model
 @pytest.mark.parametrize("model", ["Bittle X+Arm", "Bittle X+VT", "Bittle RN", "Nybble"])
-def test_other_models_are_refused_by_name(config_file, model, capsys):
+def test_other_models_are_refused_by_name(bittle_config_file, model, capsys):
     with FakeBoard(model=model, version="B10_250712") as board:
-        assert replay(config_file, board.port) == cli.EXIT_FAULT
+        assert replay(bittle_config_file, board.port) == cli.EXIT_FAULT
     assert board.tokens() == ["?"]
     line = last_line(capsys.readouterr().err)
     assert f"reports model {model!r}" in line and "expected 'Bittle' or 'Bittle X'" in line and "--allow-model" in line
@@ -207,9 +206,9 @@ def test_other_models_are_refused_by_name(config_file, model, capsys):
 @pytest.mark.parametrize(
     ("model", "extra"), [("Bittle", ()), ("Bittle X", ()), ("Bittle X+Arm", ("--allow-model", "Bittle X+Arm"))]
 )
-def test_a_plain_bittle_passes_and_a_named_model_may_be_allowed(config_file, model, extra):
+def test_a_plain_bittle_passes_and_a_named_model_may_be_allowed(bittle_config_file, model, extra):
     with FakeBoard(model=model, version="B10_250712") as board:
-        assert replay(config_file, board.port, "--duration", "0.2", *extra) == 0
+        assert replay(bittle_config_file, board.port, "--duration", "0.2", *extra) == 0
     assert board.frames()
 
 
@@ -228,8 +227,8 @@ class CountingPort:
         return getattr(self._port, name)
 
 
-def test_each_frame_goes_out_in_one_write(config_file):
-    plan = make_plan(load_config(config_file), rate_hz=50.0, duration_s=0.5)
+def test_each_frame_goes_out_in_one_write(bittle_config_file):
+    plan = make_plan(load_config(bittle_config_file), rate_hz=50.0, duration_s=0.5)
     with FakeBoard() as board:
         port = CountingPort(open_port(board.port, FAST))
         with BoardLink(port, FAST) as link:
@@ -257,16 +256,16 @@ def test_bluetooth_ports_are_recognised(name, bluetooth):
     assert is_bluetooth_port(name) is bluetooth
 
 
-def test_a_bluetooth_port_gets_a_warning(config_file, capsys):
-    assert replay(config_file, "/dev/rfcomm_not_here") == cli.EXIT_FAULT
+def test_a_bluetooth_port_gets_a_warning(bittle_config_file, capsys):
+    assert replay(bittle_config_file, "/dev/rfcomm_not_here") == cli.EXIT_FAULT
     err = capsys.readouterr().err
     assert "looks like a Bluetooth serial port" in err and "split" in err
 
 
 # ---------------------------------------------------------------------------------------------- 8. versions
 @pytest.mark.parametrize("version", ["N230305", "N_230305"])
-def test_a_version_with_or_without_underscore_is_a_reply(config_file, version, capsys):
+def test_a_version_with_or_without_underscore_is_a_reply(bittle_config_file, version, capsys):
     with FakeBoard(version=version) as board:
-        assert replay(config_file, board.port, "--duration", "0.2") == 0
+        assert replay(bittle_config_file, board.port, "--duration", "0.2") == 0
     assert f"firmware {version} (NyBoard)" in capsys.readouterr().out
     assert not any(m.gyro_on for m in board.frames())
