@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable
 from contextlib import contextmanager, suppress
@@ -23,6 +24,8 @@ from sweep.config.compose import CONF_DIR, gait_coupling
 __all__ = [
     "BITTLE",
     "FAST_LINK",
+    "LOSSY_LINK",
+    "SKIP_ALLOWANCE",
     "TINY",
     "gait_coupling",
     "local_cluster",
@@ -30,6 +33,7 @@ __all__ = [
     "resolved_config",
     "same_row",
     "sigkill_sweep_after",
+    "stall_meter",
     "stored_parts",
     "sweep",
     "table1",
@@ -119,6 +123,54 @@ def wait_until(predicate: Callable[[], object], timeout_s: float, what: str | Ca
         time.sleep(POLL_S)
 
 
+SKIP_ALLOWANCE = 3
+"""Frames a replay's stream may skip beyond what the measured stalls of a loaded machine explain (stalls below
+:func:`stall_meter`'s threshold that add up within a tick)."""
+
+
+@dataclasses.dataclass
+class Stalls:
+    """How long this process was kept from running while a :func:`stall_meter` watched, in stalls of at least
+    ``threshold_s`` (s each)."""
+
+    threshold_s: float
+    durations: list[float] = dataclasses.field(default_factory=list)
+
+    def frames_lost(self, rate_hz: float) -> int:
+        """The most frames a stream at ``rate_hz`` can have had to skip because of these stalls: each stall of d s
+        makes it late for at most ceil(d x rate) frames, and one more (a tick it straddles)."""
+        return sum(math.ceil(d * rate_hz) + 1 for d in self.durations)
+
+    @property
+    def longest_s(self) -> float:
+        return max(self.durations, default=0.0)
+
+
+@contextmanager
+def stall_meter(threshold_s: float = 0.008):
+    """Measure the stalls of this process (a loaded machine descheduling it): a thread that wakes every ms records
+    each gap between two wake-ups longer than ``threshold_s``. Timing bounds of a test can then allow what the
+    machine took and still fail when the code under test is slow by itself. The default is above Python's 5 ms
+    switch interval: another thread's own work is not a stall."""
+    stalls, stop = Stalls(threshold_s), threading.Event()
+
+    def watch() -> None:
+        last = time.monotonic()
+        while not stop.wait(0.001):
+            now = time.monotonic()
+            if now - last > threshold_s:
+                stalls.durations.append(now - last)
+            last = now
+
+    thread = threading.Thread(target=watch, daemon=True)
+    thread.start()
+    try:
+        yield stalls
+    finally:
+        stop.set()
+        thread.join()
+
+
 def stored_parts(run: Path) -> int:
     """How many trial part files the run directory holds (written one per finished trial, merged at the end)."""
     return len(list((run / "results").glob("part-*.parquet")))
@@ -181,21 +233,25 @@ def _fast_link():
 
     return LinkTiming(
         boot_timeout_s=0.2,
-        query_timeout_s=0.3,
+        query_timeout_s=2.0,
         query_attempts=2,
         skill_timeout_s=1.0,
-        echo_timeout_s=0.3,
-        silence_limit_s=0.8,
+        echo_timeout_s=2.0,
+        silence_limit_s=4.0,
         rest_timeout_s=0.3,
     )
 
 
 FAST_LINK = _fast_link()
-"""Link timeouts short enough for tests against a fake board on a pty (the real ones wait for a reboot)."""
+"""Link timeouts short enough for tests against a fake board on a pty (the real ones wait for a reboot), but waits
+for a reply (query, echo) longer than a loaded machine's stalls: a board that answers must not seem silent."""
+LOSSY_LINK = dataclasses.replace(FAST_LINK, query_timeout_s=0.3, echo_timeout_s=0.3, silence_limit_s=0.8)
+"""FAST_LINK for the tests of a board that does not answer: a query or echo waited 0.3 s, silence ends it at 0.8 s."""
 
 
-def replay(config_file: Path, port: str, *extra: str, on_tick=None) -> int:
-    """``bittle replay config_file --port port *extra`` with :data:`FAST_LINK` timeouts; its exit status."""
+def replay(config_file: Path, port: str, *extra: str, on_tick=None, timing=None) -> int:
+    """``bittle replay config_file --port port *extra`` with :data:`FAST_LINK` timeouts (or ``timing``); its exit
+    status."""
     from bittle import cli
 
-    return cli.main(["replay", str(config_file), "--port", port, *extra], timing=FAST_LINK, on_tick=on_tick)
+    return cli.main(["replay", str(config_file), "--port", port, *extra], timing=timing or FAST_LINK, on_tick=on_tick)

@@ -14,8 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 from fake_board import FakeBoard, angles_of
-from support import BITTLE, replay
+from support import BITTLE, SKIP_ALLOWANCE, replay, stall_meter
 from support import FAST_LINK as FAST
+from support import LOSSY_LINK as LOSSY
 
 from bittle import cli
 from bittle.config_file import load_config
@@ -24,11 +25,6 @@ from bittle.link import BoardLink, HandshakeError, LinkTiming, open_port
 from bittle.plan import make_plan
 from bittle.replay import ReplaySession
 from sweep import compose_config, trial_spec
-
-MAX_SKIPPED = 0.3
-"""Share of ticks a loaded test machine may stall past a whole period; the replay drops those frames, by design.
-Measured over 100 ticks: none on an idle machine, up to 15 with other tests running on the 2 cores; a stream that
-cannot keep 50 Hz on its own (one that waits a tick for each echo, say) drops every other frame."""
 
 
 @pytest.fixture(scope="module")
@@ -53,14 +49,17 @@ def one_line(err: str) -> str:
 def test_full_run_safe_sequence_frames_rate_and_rest(bittle_config_file, limits, tmp_path, capsys):
     duration, rate = 2.0, 50.0
     sent: list[int] = []
-    with FakeBoard() as board:
+    with FakeBoard() as board, stall_meter() as stalls:
         code = replay(
             bittle_config_file, board.port, "--duration", str(duration), "--rate", str(rate), on_tick=sent.append
         )
-    out = capsys.readouterr().out
-    assert code == 0, out
+    out, err = capsys.readouterr()
+    assert code == 0, out + err
+    # it keeps the rate: a frame is skipped only when the machine stalled the replay past its time (none on an
+    # idle machine; 56 of 100 were, once, beside other tests on 2 cores); a stream slow by itself (one that waited
+    # a tick for each echo, say) would skip every other frame with no stall to explain it
     n = round(duration * rate)
-    assert n - len(sent) <= MAX_SKIPPED * n and sent[0] == 0
+    assert n - len(sent) <= stalls.frames_lost(rate) + SKIP_ALLOWANCE and sent[0] == 0, (n - len(sent), stalls)
     assert board.summary() == ["?", "k", "G", f"L*{len(sent)}", "d"]
     assert board.messages[1].args == b"balance"
     frames = board.frames()
@@ -106,7 +105,7 @@ def test_gyro_found_off_is_toggled_twice_to_end_off(bittle_config_file):
 
 
 def test_a_board_that_resets_on_open_is_waited_for(bittle_config_file):
-    timing = LinkTiming(boot_timeout_s=10.0, query_timeout_s=0.3)
+    timing = LinkTiming(boot_timeout_s=10.0, query_timeout_s=FAST.query_timeout_s)
     with FakeBoard(banner_after_s=0.3) as board:
         start = time.monotonic()
         link = BoardLink(open_port(board.port, timing), timing)
@@ -166,7 +165,12 @@ def test_a_board_that_stops_echoing_is_rested_after_the_silence_limit(bittle_con
     sent_at: list[float] = []
     with FakeBoard(echo_frames=False) as board:
         code = replay(
-            bittle_config_file, board.port, "--duration", "5", on_tick=lambda _i: sent_at.append(time.monotonic())
+            bittle_config_file,
+            board.port,
+            "--duration",
+            "5",
+            on_tick=lambda _i: sent_at.append(time.monotonic()),
+            timing=LOSSY,
         )
         stopped = time.monotonic()
     assert code == cli.EXIT_FAULT
@@ -174,17 +178,17 @@ def test_a_board_that_stops_echoing_is_rested_after_the_silence_limit(bittle_con
     assert "not listening" in line and "silence limit 0.8 s" in line and "robot sent to rest (d)" in line
     # one echo timeout (0.3 s) per frame, stopped at the silence limit: frames at 0, 0.3, 0.6 s
     assert len(board.frames()) == len(sent_at) == 3
-    assert sent_at[-1] - sent_at[0] < FAST.silence_limit_s  # no frame sent once the limit had passed
+    assert sent_at[-1] - sent_at[0] < LOSSY.silence_limit_s  # no frame sent once the limit had passed
     # stopped at the limit (0.8 s), then rested: not at the first missed echo, nor after the 5 s run (a loaded
     # machine may add its stalls to the rest's round trip)
-    assert FAST.silence_limit_s - 0.05 < stopped - sent_at[0] < FAST.silence_limit_s + FAST.rest_timeout_s + 1.0
+    assert LOSSY.silence_limit_s - 0.05 < stopped - sent_at[0] < LOSSY.silence_limit_s + LOSSY.rest_timeout_s + 1.0
     assert board.tokens()[-1] == "d"
 
 
 # ---------------------------------------------------------------------------------------------- refusals
 def test_no_reply_to_query_refuses_and_sends_nothing_else(bittle_config_file, capsys):
     with FakeBoard(answer_query=False) as board:
-        code = replay(bittle_config_file, board.port)
+        code = replay(bittle_config_file, board.port, timing=LOSSY)
     assert code == cli.EXIT_FAULT
     assert board.tokens() == ["?", "?"]  # two tries, then nothing: no stand, no rest, robot untouched
     line = one_line(capsys.readouterr().err)
@@ -199,7 +203,7 @@ def test_another_model_is_refused(bittle_config_file, capsys):
 
 
 def test_handshake_error_from_the_link_api():
-    with FakeBoard(answer_query=False) as board, BoardLink(open_port(board.port, FAST), FAST) as link:
+    with FakeBoard(answer_query=False) as board, BoardLink(open_port(board.port, LOSSY), LOSSY) as link:
         with pytest.raises(HandshakeError, match="no reply"):
             link.handshake()
         assert not link.engaged

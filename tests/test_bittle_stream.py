@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from fake_board import FakeBoard, angles_of
 from support import FAST_LINK as FAST
-from support import replay, wait_until
+from support import LOSSY_LINK as LOSSY
+from support import SKIP_ALLOWANCE, replay, stall_meter, wait_until
 
 from bittle import cli
 from bittle import protocol as P
@@ -106,7 +107,7 @@ def test_a_live_run_says_the_pace_before_opening_the_port(bittle_config_file, ca
 def test_on_a_biboard_the_stream_runs_at_the_boards_pace_and_keeps_each_frame_at_its_time(bittle_config_file, dry):
     plan = make_plan(load_config(bittle_config_file), rate_hz=50.0, duration_s=2.0)
     sent: list[int] = []
-    with FakeBoard(model="Bittle X", version="B10_250712", pass_s=F.BIBOARD_PASS_S) as board:
+    with FakeBoard(model="Bittle X", version="B10_250712", pass_s=F.BIBOARD_PASS_S) as board, stall_meter() as stalls:
         report = ReplaySession(plan, board.port, timing=FAST, out=QUIET, on_tick=sent.append).run()
     _, angles = dry
     # every frame that ran is the dry run's frame for the time it was sent at, and ran alone
@@ -115,12 +116,16 @@ def test_on_a_biboard_the_stream_runs_at_the_boards_pace_and_keeps_each_frame_at
     assert report.frames_sent + report.skipped == 100 and report.skipped > 10  # 2 s: still ramping in
     # the board's pace: as predicted (the pty adds a little), well under the planned 50 Hz
     assert report.predicted_hz is not None and report.predicted_hz < 40
-    # never faster than the board's pace; slower by the pty and a loaded host (a timing bound, kept loose: the
-    # machine is shared; the exact pace is the prediction's, tested without a clock in test_firmware_model.py)
-    assert 0.5 * report.predicted_hz < report.achieved_hz < 1.05 * report.predicted_hz, report.summary()
-    # never more than a tick and the longest move behind, and what a loaded machine may stall (0.1 s): a stream
-    # that sent late frames instead of skipping them would end behind by the frames it skips, 20 or more (0.4 s)
-    assert report.max_lag_s < 0.020 + max(board.move_s) + 0.1, report.max_lag_s
+    # never faster than the board's pace; slower by the pty, and by the frames a loaded host's measured stalls
+    # cost (a loose bound: the exact pace is the prediction's, tested without a clock in test_firmware_model.py)
+    assert report.achieved_hz < 1.05 * report.predicted_hz, report.summary()
+    span = report.last_send_s - report.first_send_s
+    pace = (report.frames_sent - 1 + stalls.frames_lost(report.predicted_hz)) / span
+    assert pace > 0.5 * report.predicted_hz, (report.summary(), stalls)
+    # never more than a tick and the longest move behind, and what a loaded machine stalls (0.1 s, and the longest
+    # stall measured): a stream that sent late frames instead of skipping them would end behind by the frames it
+    # skips, 20 or more (0.4 s)
+    assert report.max_lag_s < 0.020 + max(board.move_s) + 0.1 + stalls.longest_s, (report.max_lag_s, stalls)
     assert report.behind and "could not hold 50 Hz" in report.summary()
 
 
@@ -158,18 +163,18 @@ def test_a_nyboard_gets_one_frame_at_a_time(bittle_config_file):
 def test_one_lost_echo_costs_one_timeout_not_the_stream(bittle_config_file, capsys):
     plan = make_plan(load_config(bittle_config_file), rate_hz=50.0, duration_s=1.5)
     sent: list[int] = []
-    with FakeBoard(drop_echoes=(5,)) as board:
-        report = ReplaySession(plan, board.port, timing=FAST, out=QUIET, on_tick=sent.append).run()
+    with FakeBoard(drop_echoes=(5,)) as board, stall_meter() as stalls:
+        report = ReplaySession(plan, board.port, timing=LOSSY, out=QUIET, on_tick=sent.append).run()
     assert report.echo_misses == 1 and report.echoes == report.frames_sent - 1
-    # every later frame had its own echo, none waited anything like the timeout (0.3 s)
-    assert max(report.round_trip_s) < FAST.echo_timeout_s / 2, max(report.round_trip_s)
+    # every later frame had its own echo at once (a few ms; a stream waiting on the wrong echo would take the 0.3 s
+    # timeout): the median, as a loaded machine delays a few
+    assert np.median(report.round_trip_s) < 0.05, sorted(report.round_trip_s)[-5:]
     # the fifth frame's echo never came: the 0.3 s wait skipped the 15 frames due meanwhile (give or take a tick);
-    # after it the stream went on at its rate, skipping only what a loaded machine's stalls made it skip
-    # (test_bittle_link.MAX_SKIPPED)
+    # after it the stream went on at its rate, skipping only what the machine's measured stalls made it skip
     skipped, fifth = set(range(plan.n_frames)) - set(sent), sent[4]
     assert set(range(fifth + 1, fifth + 15)) <= skipped, (fifth, sorted(skipped))
     after = [k for k in skipped if k > fifth + 16]
-    assert len(after) <= 0.3 * (plan.n_frames - fifth - 16), (fifth, sorted(skipped))
+    assert len(after) <= stalls.frames_lost(plan.rate_hz) + SKIP_ALLOWANCE, (fifth, sorted(skipped), stalls)
     assert report.skipped == len(skipped) and "missed 1" in report.summary()
 
 
