@@ -2,6 +2,7 @@
 that grow, concurrent resumes, signals and bad input. Each test fails if its guarantee is broken."""
 
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -14,32 +15,18 @@ import pandas as pd
 import psutil
 import pytest
 import yaml
-from support import local_cluster, wait_for_parts
+from support import TINY, local_cluster, sweep, wait_for_parts, wait_until
 
 from sweep.config.errors import ConfigError
+from sweep.config.identity import HARNESS_VERSION
 from sweep.run.store import DAMAGED_DIR, LOCK_NAME, ResultStore, load_results, run_lock, run_schema, set_aside_damaged
 from sweep.trial.row import empty_row
-
-TINY = [
-    "grid.axes.cpg.omega_stance=[3.5,4.5]",
-    "grid.axes.cpg.omega_swing=[2.5]",
-    "seeds=2",
-    "trial.settle_s=0.2",
-    "trial.duration_s=0.5",
-    "progress=false",
-]
 
 
 def run_cli(*args: str, timeout: float = 180, cwd: Path | None = None) -> subprocess.CompletedProcess:
     return subprocess.run(
         [sys.executable, "-m", *args], capture_output=True, text=True, timeout=timeout, cwd=cwd or os.getcwd()
     )
-
-
-def sweep(run: Path, *args: str, expect: int = 0, timeout: float = 180) -> subprocess.CompletedProcess:
-    proc = run_cli("sweep", *args, f"hydra.run.dir={run}", timeout=timeout)
-    assert proc.returncode == expect, proc.stdout + proc.stderr
-    return proc
 
 
 def one_line(stderr: str) -> str:
@@ -50,7 +37,14 @@ def one_line(stderr: str) -> str:
 
 
 def row(key: str) -> dict:
-    return {**empty_row(), "trial_key": key, "cell_key": "c", "seed": 1, "seed_index": 0, "harness_version": 3}
+    return {
+        **empty_row(),
+        "trial_key": key,
+        "cell_key": "c",
+        "seed": 1,
+        "seed_index": 0,
+        "harness_version": HARNESS_VERSION,
+    }
 
 
 @pytest.fixture(scope="module")
@@ -100,11 +94,11 @@ def test_a_dask_sweep_whose_workers_are_all_killed_ends_within_the_timeout_and_r
         stderr=subprocess.PIPE,
         text=True,
     )
-    wait_for_parts(run, 2, 60)
+    wait_for_parts(run, 2, 60, proc)
     kill_every_worker(cluster)
-    killed = time.time()
+    killed = time.monotonic()
     out, err = proc.communicate(timeout=timeout_s + 30)
-    ended_after = time.time() - killed
+    ended_after = time.monotonic() - killed
     print(f"the sweep ended {ended_after:.1f} s after its last worker was killed (trial_timeout_s={timeout_s})")
     assert proc.returncode == 1, out + err
     assert ended_after < timeout_s + 8, f"ended {ended_after:.1f} s after the last worker died"
@@ -133,6 +127,8 @@ def test_with_wait_for_workers_a_dask_sweep_waits_saying_so_and_goes_on_when_a_w
     )
     assert refused.returncode == 2 and "has no workers" in one_line(refused.stderr)
     assert not (tmp_path / "refused").exists(), "a refused Dask run leaves no folder"
+    # long enough for the first trial on a worker that has just started (its imports) on a loaded machine
+    timeout_s = 8
     proc = subprocess.Popen(
         [
             sys.executable,
@@ -142,7 +138,7 @@ def test_with_wait_for_workers_a_dask_sweep_waits_saying_so_and_goes_on_when_a_w
             "backend=dask",
             f"dask.address={cluster.scheduler_address}",
             "wait_for_workers=true",
-            "trial_timeout_s=3",
+            f"trial_timeout_s={timeout_s}",
             f"hydra.run.dir={tmp_path / 'run'}",
         ],
         stdout=subprocess.PIPE,
@@ -157,17 +153,27 @@ def test_with_wait_for_workers_a_dask_sweep_waits_saying_so_and_goes_on_when_a_w
 
     reader = threading.Thread(target=read_stderr, daemon=True)
     reader.start()
-    deadline = time.monotonic() + 90  # the sweep's start-up (imports, compose) takes seconds on a loaded machine
-    while sum("waiting for a Dask worker" in line for line in lines) < 2 and time.monotonic() < deadline:
-        time.sleep(0.2)
-    # said twice, SAY_EVERY_S apart: it has waited past trial_timeout_s (3 s) without ending
-    assert sum("waiting for a Dask worker" in line for line in lines) >= 2 and proc.poll() is None, "".join(lines)
+
+    def waited_s() -> float:
+        """The longest wait the sweep has said ("waiting for a Dask worker: none connected for 10 s ...")."""
+        said = [re.search(r"waiting for a Dask worker: none connected for (\d+) s", line) for line in lines]
+        return max((float(m[1]) for m in said if m), default=-1.0)
+
+    # the sweep's start-up (imports, compose) takes seconds on a loaded machine
+    wait_until(
+        lambda: waited_s() > timeout_s or proc.poll() is not None,
+        90 + 2 * timeout_s,
+        lambda: f"the sweep to say it has waited past trial_timeout_s={timeout_s}; it said: {''.join(lines)}",
+    )
+    # it has waited past trial_timeout_s without ending, saying so
+    assert waited_s() > timeout_s and proc.poll() is None, "".join(lines)
     cluster.scale(1)
     out = proc.stdout.read()
     proc.wait(timeout=60)
     reader.join(timeout=10)
     assert proc.returncode == 0, out + "".join(lines)
-    assert (load_results(tmp_path / "run")["status"] != "error").all()
+    df = load_results(tmp_path / "run")
+    assert (df["status"] != "error").all(), df.loc[df["status"] == "error", "error"].tolist()
 
 
 # ---------------------------------------------------------------- 2. what a resume retries
@@ -337,9 +343,7 @@ def test_a_stopped_sweep_leaves_no_worker_running_and_says_so_in_one_line(tmp_pa
         stderr=subprocess.PIPE,
         text=True,
     )
-    deadline = time.time() + 60
-    while time.time() < deadline and not list((run / "results").glob("part-*.parquet")):
-        time.sleep(0.05)
+    wait_for_parts(run, 1, 60, proc)
     workers = children(proc.pid)
     assert workers, "loky workers must be running"
     proc.send_signal(sig)
