@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 from matplotlib.image import imread
 from omegaconf import OmegaConf
+from support import sweep
 
 from analysis import best, heatmap, plots, video
 from analysis.run import load_run
@@ -119,9 +120,8 @@ def run_dir(tmp_path_factory):
         "seeds=2",
         "trial.duration_s=2",
         "progress=false",
-        f"hydra.run.dir={run}",
     ]
-    subprocess.run([sys.executable, "-m", "sweep", *args], check=True, capture_output=True, timeout=300)
+    sweep(run, *args)
     return run
 
 

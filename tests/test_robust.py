@@ -4,6 +4,7 @@ import pandas as pd
 import pytest
 import yaml
 from matplotlib.image import imread
+from support import sweep
 from test_analysis import AXES, LOOSE, synthetic
 
 from analysis import robust
@@ -138,9 +139,6 @@ def test_the_suite_refuses_another_robots_config_and_unknown_conditions(config_f
 @pytest.mark.slow
 def test_make_best_robust_objective_writes_best_yaml(tmp_path, capsys):
     """A randomised two-cell sweep, then analysis.best --objective robust."""
-    import subprocess
-    import sys
-
     run = tmp_path / "run"
     args = [
         "grid.axes.cpg.omega_stance=[3.5,4.5]",
@@ -149,9 +147,8 @@ def test_make_best_robust_objective_writes_best_yaml(tmp_path, capsys):
         "trial.duration_s=2",
         "randomize=laikago",
         "progress=false",
-        f"hydra.run.dir={run}",
     ]
-    subprocess.run([sys.executable, "-m", "sweep", *args], check=True, capture_output=True, timeout=300)
+    sweep(run, *args)
     status = best_main(
         [
             str(run),

@@ -1,11 +1,9 @@
 """Config composition and grids: each grid expands to the right product; every bad input says what is wrong."""
 
-import subprocess
-import sys
-
 import pytest
 from hydra.errors import ConfigCompositionException, HydraException
 from omegaconf.errors import OmegaConfBaseException
+from support import sweep
 
 from sweep import ConfigError, compose_config
 from sweep.config.identity import HARNESS_VERSION, cell_key, trial_key, trial_seed
@@ -181,13 +179,7 @@ def test_typos_wrong_types_and_unknown_gaits_are_hydra_errors_naming_the_key(ove
 )
 @pytest.mark.slow
 def test_the_command_line_names_the_key_and_exits_non_zero(tmp_path, args, fragments):
-    proc = subprocess.run(
-        [sys.executable, "-m", "sweep", *args, f"hydra.run.dir={tmp_path}/run"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert proc.returncode != 0
+    proc = sweep(tmp_path / "run", *args, expect=2)  # refused before any trial: exit 2
     text = proc.stdout + proc.stderr
     for fragment in fragments:
         assert fragment in text, text
