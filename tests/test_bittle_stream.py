@@ -155,6 +155,7 @@ def test_a_nyboard_gets_one_frame_at_a_time(bittle_config_file):
     plan = make_plan(load_config(bittle_config_file), rate_hz=50.0, duration_s=1.0)
     with FakeBoard(version="N_250224", pass_s=F.NYBOARD_PASS_S) as board:
         report = ReplaySession(plan, board.port, timing=FAST, out=QUIET).run()
+    assert report.frames_sent + report.skipped == plan.n_frames and report.frames_sent >= 10, report.summary()
     assert all(m.frames == 1 for m in board.frames()) and board.lost_bytes == 0
     assert report.echoes == report.frames_sent == len(board.frames())
 
@@ -244,6 +245,7 @@ def test_each_frame_goes_out_in_one_write(bittle_config_file):
             stream(link, frames(plan), StreamReport(rate_hz=50.0, frames_due=plan.n_frames))
     frame_writes = [w for w in port.writes if w[:1] == b"L"]
     assert frame_writes and all(len(w) == 18 and w[-1:] == b"~" for w in frame_writes)
+    assert len(board.frames()) == len(frame_writes)  # each write ran as a frame of its own
     assert all(len(m.args) == 16 and m.frames == 1 for m in board.frames())  # none cut short
 
 

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from support import same_row
+from support import BITTLE, same_row
 
 from sweep import ConfigError, compose_config, run_trial, simulate, trial_spec
 
@@ -37,8 +37,8 @@ def test_contact_feedback_holds_legs_and_raises_the_laikagos_duty_factor():
 
 def test_the_imu_heading_loop_walks_the_measured_bittle_straight_at_full_speed():
     """Seed 6 of the default cell: the open loop turns by 0.42 rad in 10 s (README, "Closed-loop CPG")."""
-    open_loop = run_trial(compose_config(["robot=bittle", "grid=none"]), 6)
-    closed = run_trial(compose_config(["robot=bittle", "grid=none", "controller=cpg_imu"]), 6)
+    open_loop = run_trial(compose_config(list(BITTLE)), 6)
+    closed = run_trial(compose_config([*BITTLE, "controller=cpg_imu"]), 6)
     assert open_loop["status"] == closed["status"] == "ok"
     assert open_loop["yaw_max_rad"] > 0.3
     assert closed["yaw_max_rad"] < 0.1
@@ -78,13 +78,11 @@ def test_an_unknown_controller_key_is_caught_before_hydra_with_a_suggestion():
     check_overrides(["controller=cpg_imu", "controller.heading_gain=2"])
 
 
-def test_the_replay_refuses_a_closed_loop_config(tmp_path):
-    from support import resolved_config
-
+def test_the_replay_refuses_a_closed_loop_config(config_file):
     from bittle.config_file import load_config
     from bittle.plan import make_plan
 
-    path = resolved_config(tmp_path / "best.yaml", ["robot=bittle", "grid=none", "controller=cpg_imu"])
+    path = config_file([*BITTLE, "controller=cpg_imu"])
     with pytest.raises(
         ConfigError, match=r"controller 'cpg_feedback' closes its loop .* rerun its cell with controller=cpg"
     ):

@@ -5,7 +5,7 @@ import json
 
 import numpy as np
 import pytest
-from support import same_row
+from support import BITTLE, same_row
 
 from sweep import ConfigError, compose_config, run_trial, simulate, trial_spec
 from sweep.config.identity import trial_seed
@@ -181,7 +181,7 @@ def test_every_perturbation_key_is_checked_naming_it(override, message):
 
 def test_the_bittle_takes_its_perturbations_too():
     """A light robot with its own latency and whole-degree servos: payload, centre of mass and pushes apply."""
-    base = ["robot=bittle", "grid=none", "trial.duration_s=2"]
+    base = [*BITTLE, "trial.duration_s=2"]
     nominal = run_trial(compose_config(base), 0)
     loaded = run_trial(
         compose_config(

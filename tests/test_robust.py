@@ -4,7 +4,7 @@ import pandas as pd
 import pytest
 import yaml
 from matplotlib.image import imread
-from support import sweep
+from support import BITTLE, sweep
 from test_analysis import AXES, LOOSE, synthetic
 
 from analysis import robust
@@ -119,16 +119,24 @@ def test_the_suite_writes_its_table_and_figure_into_its_own_run_directory(suite_
 @pytest.mark.slow
 def test_the_suite_resumes_what_is_missing_and_reruns_nothing_that_is_done(suite_run, capsys):
     best, suite, out = suite_run
+    names = ["nominal", "push_side_5", "heavy"]
+
+    def per_condition(said: list[str]) -> list[str]:
+        """The line the suite says for each condition, in order: '[1/3] nominal: 2 of 2 up (0 run now, ...'."""
+        lines = [line for line in said if line.startswith("[")]
+        assert [line.split(" ")[1] for line in lines] == [f"{n}:" for n in names], said
+        return lines
+
     lines = []
     robust.run_suite(best, robust.load_suite(suite), out=out, say=lines.append)
-    assert all("(0 run now" in line for line in lines if line.startswith("[")), lines
+    assert all("of 2 up (0 run now" in line for line in per_condition(lines)), lines
     more = []
     robust.run_suite(best, robust.load_suite(suite), seeds=3, out=out, say=more.append)
-    assert all("(1 run now" in line for line in more if line.startswith("[")), more  # only the third seeds
+    assert all("of 3 up (1 run now" in line for line in per_condition(more)), more  # only the third seeds
 
 
 def test_the_suite_refuses_another_robots_config_and_unknown_conditions(config_file, tmp_path):
-    bittle = config_file(["robot=bittle", "grid=none"])
+    bittle = config_file(BITTLE)
     with pytest.raises(RunError, match="is the suite of the laikago, the config is of the bittle"):
         robust.run_suite(bittle, robust.load_suite(CONF_DIR / "robust" / "laikago.yaml"), out=tmp_path / "x")
     laikago = config_file(["grid=none"], name="l.yaml")

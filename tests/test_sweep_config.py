@@ -3,7 +3,7 @@
 import pytest
 from hydra.errors import ConfigCompositionException, HydraException
 from omegaconf.errors import OmegaConfBaseException
-from support import sweep
+from support import BITTLE, sweep
 
 from sweep import ConfigError, compose_config
 from sweep.config.identity import HARNESS_VERSION, cell_key, trial_key, trial_seed
@@ -92,14 +92,14 @@ def test_keys_ignore_what_does_not_change_the_simulation(override):
 
 
 def test_bittle_firmware_notes_do_not_change_the_keys():
-    base = trial_config(compose_config(["robot=bittle", "grid=none"]))
-    changed = trial_config(compose_config(["robot=bittle", "grid=none", "robot.firmware.source=edited"]))
+    base = trial_config(compose_config(list(BITTLE)))
+    changed = trial_config(compose_config([*BITTLE, "robot.firmware.source=edited"]))
     assert cell_key(base) == cell_key(changed)
 
 
 def test_the_firmware_joint_map_is_in_the_keys_only_of_a_controller_that_reads_it():
     def key(*overrides):
-        return cell_key(trial_config(compose_config(["robot=bittle", "grid=none", *overrides])))
+        return cell_key(trial_config(compose_config([*BITTLE, *overrides])))
 
     skill = ["controller=skill"]
     assert key(*skill) != key(*skill, "robot.firmware.hip_offset_deg=2")  # the skill's frames move by 2 deg
