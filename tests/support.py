@@ -33,6 +33,7 @@ __all__ = [
     "resolved_config",
     "same_row",
     "sigkill_sweep_after",
+    "store_row",
     "stall_meter",
     "stored_parts",
     "sweep",
@@ -66,6 +67,16 @@ def table1_mapping(**changes) -> cpg.MappingParams:
     """The paper's Table I mapping (``conf/mapping/table1.yaml``), with ``changes``."""
     data = yaml.safe_load((CONF_DIR / "mapping" / "table1.yaml").read_text())
     return cpg.MappingParams(**{**data, **changes})
+
+
+def store_row(key: str, **changes) -> dict:
+    """A row the run store takes: an empty trial row (an error with no text) of trial ``key`` in cell ``c``, at
+    this harness's version, with ``changes``."""
+    from sweep.config.identity import HARNESS_VERSION
+    from sweep.trial.row import empty_row
+
+    identity = {"trial_key": key, "cell_key": "c", "seed": 1, "seed_index": 0, "harness_version": HARNESS_VERSION}
+    return {**empty_row(), **identity, **changes}
 
 
 def same_row(a: dict, b: dict, ignore: tuple[str, ...] = ("wall_s",)) -> bool:

@@ -15,12 +15,10 @@ import pandas as pd
 import psutil
 import pytest
 import yaml
-from support import TINY, local_cluster, sweep, wait_for_parts, wait_until
+from support import TINY, local_cluster, store_row, sweep, wait_for_parts, wait_until
 
 from sweep.config.errors import ConfigError
-from sweep.config.identity import HARNESS_VERSION
 from sweep.run.store import DAMAGED_DIR, LOCK_NAME, ResultStore, load_results, run_lock, run_schema, set_aside_damaged
-from sweep.trial.row import empty_row
 
 
 def run_cli(*args: str, timeout: float = 180, cwd: Path | None = None) -> subprocess.CompletedProcess:
@@ -34,17 +32,6 @@ def one_line(stderr: str) -> str:
     lines = [ln for ln in stderr.splitlines() if ln.strip() and "build time:" not in ln]
     assert len(lines) == 1 and "Traceback" not in stderr, stderr
     return lines[0]
-
-
-def row(key: str) -> dict:
-    return {
-        **empty_row(),
-        "trial_key": key,
-        "cell_key": "c",
-        "seed": 1,
-        "seed_index": 0,
-        "harness_version": HARNESS_VERSION,
-    }
 
 
 @pytest.fixture(scope="module")
@@ -179,14 +166,14 @@ def test_with_wait_for_workers_a_dask_sweep_waits_saying_so_and_goes_on_when_a_w
 # ---------------------------------------------------------------- 2. what a resume retries
 def test_resume_retries_lost_and_timed_out_trials_not_those_that_raised_unless_asked(tmp_path):
     store = ResultStore(tmp_path, run_schema({}))
-    lost = {**row("lost"), "error": "worker lost: KilledWorker", "error_kind": "infrastructure"}
-    raised = {**row("raised"), "error": "ValueError: bad gait", "error_kind": "trial"}
-    ok = {**row("ok"), "status": "ok", "started_at": "2026-01-01T00:00:00"}
+    lost = {**store_row("lost"), "error": "worker lost: KilledWorker", "error_kind": "infrastructure"}
+    raised = {**store_row("raised"), "error": "ValueError: bad gait", "error_kind": "trial"}
+    ok = {**store_row("ok"), "status": "ok", "started_at": "2026-01-01T00:00:00"}
     store.append([lost, raised, ok])
     assert store.done_keys() == {"raised", "ok"}
     assert store.done_keys(retry_errors=True) == {"ok"}
     # the retry's row replaces the error row, in whichever file order they are read
-    store.append([{**row("lost"), "status": "ok", "started_at": "2026-01-01T00:00:01"}])
+    store.append([{**store_row("lost"), "status": "ok", "started_at": "2026-01-01T00:00:01"}])
     store.compact()
     store.append([{**lost, "started_at": "2026-01-01T00:00:02"}])  # a later failure never hides a success
     df = load_results(tmp_path)
@@ -214,8 +201,8 @@ def truncate(path: Path) -> None:
 
 def test_a_damaged_part_is_named_and_skipped_by_readers_and_set_aside_by_the_sweep(tmp_path, capsys):
     store = ResultStore(tmp_path, run_schema({}))
-    store.append([row("a")])
-    bad = store.append([row("b")])
+    store.append([store_row("a")])
+    bad = store.append([store_row("b")])
     truncate(bad)
     df = load_results(tmp_path)
     assert list(df["trial_key"]) == ["a"]
@@ -295,7 +282,7 @@ def test_a_lock_left_by_a_dead_process_is_taken_over_and_a_held_one_is_refused(t
 
 def test_compaction_never_breaks_a_concurrent_reader(tmp_path):
     store = ResultStore(tmp_path, run_schema({}))
-    store.append([row("k0")])
+    store.append([store_row("k0")])
     errors, counts, stop = [], [], threading.Event()
 
     def read():
@@ -308,7 +295,7 @@ def test_compaction_never_breaks_a_concurrent_reader(tmp_path):
     reader = threading.Thread(target=read)
     reader.start()
     for i in range(1, 60):
-        store.append([row(f"k{i}")])
+        store.append([store_row(f"k{i}")])
         if i % 3 == 0:
             store.compact()
     stop.set()

@@ -3,24 +3,12 @@
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-from support import sweep
+from support import store_row, sweep
 
 from sweep.config.errors import StoreError
 from sweep.config.identity import HARNESS_VERSION
 from sweep.run.store import ResultStore, run_schema
 from sweep.trial.row import KEY_COLUMNS, OUTCOME_COLUMNS, PROVENANCE_COLUMNS, empty_row
-
-
-def row(key: str) -> dict:
-    return {
-        **empty_row(),
-        "trial_key": key,
-        "cell_key": "c",
-        "seed": 1,
-        "seed_index": 0,
-        "harness_version": HARNESS_VERSION,
-    }
-
 
 SHORT = ("trial.settle_s=0.1", "trial.duration_s=0.2")
 
@@ -51,7 +39,7 @@ def test_the_store_writes_exactly_the_declared_columns_with_their_arrow_types(tm
     assert schema.names == [*KEY_COLUMNS, "cpg.omega_stance", *OUTCOME_COLUMNS, *PROVENANCE_COLUMNS]
     arrow = {bool: pa.bool_(), int: pa.int64(), float: pa.float64(), str: pa.string()}
     declared = {**KEY_COLUMNS, **OUTCOME_COLUMNS, **PROVENANCE_COLUMNS}
-    stored = pq.read_schema(ResultStore(tmp_path, schema).append([{**row("a"), "cpg.omega_stance": 3.5}]))
+    stored = pq.read_schema(ResultStore(tmp_path, schema).append([{**store_row("a"), "cpg.omega_stance": 3.5}]))
     assert {n: stored.field(n).type for n in declared} == {n: arrow[t] for n, t in declared.items()}
     assert stored.field("cpg.omega_stance").type == pa.float64()
 
@@ -59,13 +47,13 @@ def test_the_store_writes_exactly_the_declared_columns_with_their_arrow_types(tm
 def test_a_column_the_schema_does_not_declare_is_refused_naming_it(tmp_path):
     store = ResultStore(tmp_path, run_schema({}))
     with pytest.raises(StoreError, match=r"result column 'stride_rms' is not in the run's schema"):
-        store.append([{**row("a"), "stride_rms": 1.0}])
-    store.append([row("b")])
+        store.append([{**store_row("a"), "stride_rms": 1.0}])
+    store.append([store_row("b")])
     assert store.done_keys() == {"b"}
 
 
 def test_a_run_of_another_shape_is_a_one_line_error_naming_the_columns(tmp_path):
-    ResultStore(tmp_path, run_schema({"cpg.omega_stance": pa.float64()})).append([row("a")])
+    ResultStore(tmp_path, run_schema({"cpg.omega_stance": pa.float64()})).append([store_row("a")])
     with pytest.raises(
         StoreError, match=r"columns only now: \['mapping.hip_range'\]; only there: \['cpg.omega_stance'\]"
     ):
