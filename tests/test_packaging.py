@@ -38,7 +38,7 @@ def test_a_wheel_install_runs_a_sweep_in_an_empty_directory(tmp_path):
         env=env,
         check=True,
     ).stdout.split()
-    assert all(Path(p).is_relative_to(target) for p in where), where
+    assert len(where) == 2 and all(Path(p).is_relative_to(target) for p in where), where  # the package, its conf/
     data = (
         "from sweep.trial.controllers.skill import SKILLS_FILE; from sweep.config.compose import CONF_DIR; "
         "assert SKILLS_FILE.is_file(), SKILLS_FILE; assert (CONF_DIR / 'robust' / 'bittle.yaml').is_file()"
