@@ -182,12 +182,14 @@ def test_one_lost_echo_costs_one_timeout_not_the_stream(bittle_config_file, caps
 # ---------------------------------------------------------------------------------------------- 5. a late banner
 def test_a_late_boot_banner_is_not_a_reset(bittle_config_file, capsys):
     # the banner comes 0.15 s after the host's first byte, "?", which it sends after FAST's 0.2 s boot wait
-    with FakeBoard(banner_after_s=0.15, boot_from_first_byte=True) as board:
+    with FakeBoard(banner_after_s=0.15, boot_from_first_byte=True) as board, stall_meter() as stalls:
         code = replay(bittle_config_file, board.port, "--duration", "0.5")
     out = capsys.readouterr().out
     assert code == 0, out
     assert board.banner_t is not None and board.banner_t < board.messages[0].t  # "?" ran once the board had booted
-    assert "it was still booting" in out and len(board.frames()) > 10
+    # and the whole stream ran: the 25 frames of 0.5 s but those a loaded machine's stalls made it skip
+    skipped = 25 - len(board.frames())
+    assert "it was still booting" in out and skipped <= stalls.frames_lost(50.0) + SKIP_ALLOWANCE, (skipped, stalls)
 
 
 def test_a_banner_mid_stream_is_a_reset(bittle_config_file, capsys):
