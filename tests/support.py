@@ -8,8 +8,10 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
-from contextlib import contextmanager
+from collections.abc import Callable
+from contextlib import contextmanager, suppress
 from pathlib import Path
 
 import yaml
@@ -20,16 +22,38 @@ from sweep import compose_config
 from sweep.config.compose import CONF_DIR, gait_coupling
 
 __all__ = [
+    "BITTLE",
     "FAST_LINK",
+    "LOSSY_LINK",
+    "SKIP_ALLOWANCE",
+    "TINY",
     "gait_coupling",
     "local_cluster",
+    "replay",
     "resolved_config",
     "same_row",
     "sigkill_sweep_after",
+    "store_row",
+    "stall_meter",
+    "stored_parts",
+    "sweep",
     "table1",
     "table1_mapping",
     "wait_for_parts",
+    "wait_until",
 ]
+
+BITTLE = ("robot=bittle", "grid=none")
+"""Overrides of the Bittle's default config: one cell, no grid."""
+TINY = (
+    "grid.axes.cpg.omega_stance=[3.5,4.5]",
+    "grid.axes.cpg.omega_swing=[2.5]",
+    "seeds=2",
+    "trial.settle_s=0.2",
+    "trial.duration_s=0.5",
+    "progress=false",
+)
+"""A sweep of 2 cells x 2 seeds of short trials: seconds through the command line."""
 
 
 def table1(**changes) -> cpg.HopfParams:
@@ -43,6 +67,16 @@ def table1_mapping(**changes) -> cpg.MappingParams:
     """The paper's Table I mapping (``conf/mapping/table1.yaml``), with ``changes``."""
     data = yaml.safe_load((CONF_DIR / "mapping" / "table1.yaml").read_text())
     return cpg.MappingParams(**{**data, **changes})
+
+
+def store_row(key: str, **changes) -> dict:
+    """A row the run store takes: an empty trial row (an error with no text) of trial ``key`` in cell ``c``, at
+    this harness's version, with ``changes``."""
+    from sweep.config.identity import HARNESS_VERSION
+    from sweep.trial.row import empty_row
+
+    identity = {"trial_key": key, "cell_key": "c", "seed": 1, "seed_index": 0, "harness_version": HARNESS_VERSION}
+    return {**empty_row(), **identity, **changes}
 
 
 def same_row(a: dict, b: dict, ignore: tuple[str, ...] = ("wall_s",)) -> bool:
@@ -82,11 +116,89 @@ def local_cluster(n_workers: int = 2):
             cluster.close()
 
 
-def wait_for_parts(run: Path, n: int, timeout_s: float) -> None:
-    """Until the run directory holds ``n`` stored trial parts, or ``timeout_s`` has passed (the caller checks)."""
+POLL_S = 0.02
+"""s between two looks of :func:`wait_until`."""
+
+
+def wait_until(predicate: Callable[[], object], timeout_s: float, what: str | Callable[[], str]) -> object:
+    """Poll ``predicate`` until it returns something true, and return that; AssertionError saying ``what`` it waited
+    for (a string, or a function giving one then) once ``timeout_s`` has passed. For tests that wait on another
+    thread or process: a deadline, never a fixed sleep."""
     deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline and len(list((run / "results").glob("part-*.parquet"))) < n:
-        time.sleep(0.05)
+    while True:
+        value = predicate()
+        if value:
+            return value
+        if time.monotonic() >= deadline:
+            raise AssertionError(f"waited {timeout_s:g} s for {what() if callable(what) else what}")
+        time.sleep(POLL_S)
+
+
+SKIP_ALLOWANCE = 3
+"""Frames a replay's stream may skip beyond what the measured stalls of a loaded machine explain (stalls below
+:func:`stall_meter`'s threshold that add up within a tick)."""
+
+
+@dataclasses.dataclass
+class Stalls:
+    """How long this process was kept from running while a :func:`stall_meter` watched, in stalls of at least
+    ``threshold_s`` (s each)."""
+
+    threshold_s: float
+    durations: list[float] = dataclasses.field(default_factory=list)
+
+    def frames_lost(self, rate_hz: float) -> int:
+        """The most frames a stream at ``rate_hz`` can have had to skip because of these stalls: each stall of d s
+        makes it late for at most ceil(d x rate) frames, and one more (a tick it straddles)."""
+        return sum(math.ceil(d * rate_hz) + 1 for d in self.durations)
+
+    @property
+    def longest_s(self) -> float:
+        return max(self.durations, default=0.0)
+
+
+@contextmanager
+def stall_meter(threshold_s: float = 0.008):
+    """Measure the stalls of this process (a loaded machine descheduling it): a thread that wakes every ms records
+    each gap between two wake-ups longer than ``threshold_s``. Timing bounds of a test can then allow what the
+    machine took and still fail when the code under test is slow by itself. The default is above Python's 5 ms
+    switch interval: another thread's own work is not a stall."""
+    stalls, stop = Stalls(threshold_s), threading.Event()
+
+    def watch() -> None:
+        last = time.monotonic()
+        while not stop.wait(0.001):
+            now = time.monotonic()
+            if now - last > threshold_s:
+                stalls.durations.append(now - last)
+            last = now
+
+    thread = threading.Thread(target=watch, daemon=True)
+    thread.start()
+    try:
+        yield stalls
+    finally:
+        stop.set()
+        thread.join()
+
+
+def stored_parts(run: Path) -> int:
+    """How many trial part files the run directory holds (written one per finished trial, merged at the end)."""
+    return len(list((run / "results").glob("part-*.parquet")))
+
+
+def wait_for_parts(run: Path, n: int, timeout_s: float, proc: subprocess.Popen | None = None) -> None:
+    """Until the run directory holds ``n`` stored trial parts; AssertionError after ``timeout_s``, or at once if the
+    sweep ``proc`` ended first."""
+
+    def stored() -> bool:
+        if proc is not None and proc.poll() is not None and stored_parts(run) < n:
+            raise AssertionError(
+                f"the sweep ended (exit {proc.returncode}) with {stored_parts(run)} of {n} parts stored"
+            )
+        return stored_parts(run) >= n
+
+    wait_until(stored, timeout_s, lambda: f"{n} stored trial parts in {run}, found {stored_parts(run)}")
 
 
 def sigkill_sweep_after(run: Path, args, n: int, timeout_s: float) -> None:
@@ -97,9 +209,23 @@ def sigkill_sweep_after(run: Path, args, n: int, timeout_s: float) -> None:
         stderr=subprocess.DEVNULL,
         start_new_session=True,
     )
-    wait_for_parts(run, n, timeout_s)
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
+    try:
+        wait_for_parts(run, n, timeout_s, proc)
+    finally:
+        with suppress(ProcessLookupError):  # it ended by itself (the caller's check says why that is wrong)
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+
+
+def sweep(run: Path, *args: str, expect: int | None = 0, timeout: float = 300) -> subprocess.CompletedProcess:
+    """``python -m sweep *args`` into ``run`` (its ``hydra.run.dir``), its output captured; asserts that it exits
+    with ``expect`` (None: any status, the caller checks)."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "sweep", *args, f"hydra.run.dir={run}"], capture_output=True, text=True, timeout=timeout
+    )
+    if expect is not None:
+        assert proc.returncode == expect, proc.stdout + proc.stderr
+    return proc
 
 
 def resolved_config(path: Path, overrides, run_keys: bool = True) -> Path:
@@ -118,14 +244,25 @@ def _fast_link():
 
     return LinkTiming(
         boot_timeout_s=0.2,
-        query_timeout_s=0.3,
+        query_timeout_s=2.0,
         query_attempts=2,
         skill_timeout_s=1.0,
-        echo_timeout_s=0.3,
-        silence_limit_s=0.8,
+        echo_timeout_s=2.0,
+        silence_limit_s=4.0,
         rest_timeout_s=0.3,
     )
 
 
 FAST_LINK = _fast_link()
-"""Link timeouts short enough for tests against a fake board on a pty (the real ones wait for a reboot)."""
+"""Link timeouts short enough for tests against a fake board on a pty (the real ones wait for a reboot), but waits
+for a reply (query, echo) longer than a loaded machine's stalls: a board that answers must not seem silent."""
+LOSSY_LINK = dataclasses.replace(FAST_LINK, query_timeout_s=0.3, echo_timeout_s=0.3, silence_limit_s=0.8)
+"""FAST_LINK for the tests of a board that does not answer: a query or echo waited 0.3 s, silence ends it at 0.8 s."""
+
+
+def replay(config_file: Path, port: str, *extra: str, on_tick=None, timing=None) -> int:
+    """``bittle replay config_file --port port *extra`` with :data:`FAST_LINK` timeouts (or ``timing``); its exit
+    status."""
+    from bittle import cli
+
+    return cli.main(["replay", str(config_file), "--port", port, *extra], timing=timing or FAST_LINK, on_tick=on_tick)

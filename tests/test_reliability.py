@@ -2,6 +2,7 @@
 that grow, concurrent resumes, signals and bad input. Each test fails if its guarantee is broken."""
 
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -14,20 +15,10 @@ import pandas as pd
 import psutil
 import pytest
 import yaml
-from support import local_cluster, wait_for_parts
+from support import TINY, local_cluster, store_row, sweep, wait_for_parts, wait_until
 
 from sweep.config.errors import ConfigError
 from sweep.run.store import DAMAGED_DIR, LOCK_NAME, ResultStore, load_results, run_lock, run_schema, set_aside_damaged
-from sweep.trial.row import empty_row
-
-TINY = [
-    "grid.axes.cpg.omega_stance=[3.5,4.5]",
-    "grid.axes.cpg.omega_swing=[2.5]",
-    "seeds=2",
-    "trial.settle_s=0.2",
-    "trial.duration_s=0.5",
-    "progress=false",
-]
 
 
 def run_cli(*args: str, timeout: float = 180, cwd: Path | None = None) -> subprocess.CompletedProcess:
@@ -36,21 +27,11 @@ def run_cli(*args: str, timeout: float = 180, cwd: Path | None = None) -> subpro
     )
 
 
-def sweep(run: Path, *args: str, expect: int = 0, timeout: float = 180) -> subprocess.CompletedProcess:
-    proc = run_cli("sweep", *args, f"hydra.run.dir={run}", timeout=timeout)
-    assert proc.returncode == expect, proc.stdout + proc.stderr
-    return proc
-
-
 def one_line(stderr: str) -> str:
     # the physics engine prints its build time on every start
     lines = [ln for ln in stderr.splitlines() if ln.strip() and "build time:" not in ln]
     assert len(lines) == 1 and "Traceback" not in stderr, stderr
     return lines[0]
-
-
-def row(key: str) -> dict:
-    return {**empty_row(), "trial_key": key, "cell_key": "c", "seed": 1, "seed_index": 0, "harness_version": 3}
 
 
 @pytest.fixture(scope="module")
@@ -100,11 +81,11 @@ def test_a_dask_sweep_whose_workers_are_all_killed_ends_within_the_timeout_and_r
         stderr=subprocess.PIPE,
         text=True,
     )
-    wait_for_parts(run, 2, 60)
+    wait_for_parts(run, 2, 60, proc)
     kill_every_worker(cluster)
-    killed = time.time()
+    killed = time.monotonic()
     out, err = proc.communicate(timeout=timeout_s + 30)
-    ended_after = time.time() - killed
+    ended_after = time.monotonic() - killed
     print(f"the sweep ended {ended_after:.1f} s after its last worker was killed (trial_timeout_s={timeout_s})")
     assert proc.returncode == 1, out + err
     assert ended_after < timeout_s + 8, f"ended {ended_after:.1f} s after the last worker died"
@@ -133,6 +114,8 @@ def test_with_wait_for_workers_a_dask_sweep_waits_saying_so_and_goes_on_when_a_w
     )
     assert refused.returncode == 2 and "has no workers" in one_line(refused.stderr)
     assert not (tmp_path / "refused").exists(), "a refused Dask run leaves no folder"
+    # long enough for the first trial on a worker that has just started (its imports) on a loaded machine
+    timeout_s = 8
     proc = subprocess.Popen(
         [
             sys.executable,
@@ -142,7 +125,7 @@ def test_with_wait_for_workers_a_dask_sweep_waits_saying_so_and_goes_on_when_a_w
             "backend=dask",
             f"dask.address={cluster.scheduler_address}",
             "wait_for_workers=true",
-            "trial_timeout_s=3",
+            f"trial_timeout_s={timeout_s}",
             f"hydra.run.dir={tmp_path / 'run'}",
         ],
         stdout=subprocess.PIPE,
@@ -157,30 +140,40 @@ def test_with_wait_for_workers_a_dask_sweep_waits_saying_so_and_goes_on_when_a_w
 
     reader = threading.Thread(target=read_stderr, daemon=True)
     reader.start()
-    deadline = time.monotonic() + 90  # the sweep's start-up (imports, compose) takes seconds on a loaded machine
-    while sum("waiting for a Dask worker" in line for line in lines) < 2 and time.monotonic() < deadline:
-        time.sleep(0.2)
-    # said twice, SAY_EVERY_S apart: it has waited past trial_timeout_s (3 s) without ending
-    assert sum("waiting for a Dask worker" in line for line in lines) >= 2 and proc.poll() is None, "".join(lines)
+
+    def waited_s() -> float:
+        """The longest wait the sweep has said ("waiting for a Dask worker: none connected for 10 s ...")."""
+        said = [re.search(r"waiting for a Dask worker: none connected for (\d+) s", line) for line in lines]
+        return max((float(m[1]) for m in said if m), default=-1.0)
+
+    # the sweep's start-up (imports, compose) takes seconds on a loaded machine
+    wait_until(
+        lambda: waited_s() > timeout_s or proc.poll() is not None,
+        90 + 2 * timeout_s,
+        lambda: f"the sweep to say it has waited past trial_timeout_s={timeout_s}; it said: {''.join(lines)}",
+    )
+    # it has waited past trial_timeout_s without ending, saying so
+    assert waited_s() > timeout_s and proc.poll() is None, "".join(lines)
     cluster.scale(1)
     out = proc.stdout.read()
     proc.wait(timeout=60)
     reader.join(timeout=10)
     assert proc.returncode == 0, out + "".join(lines)
-    assert (load_results(tmp_path / "run")["status"] != "error").all()
+    df = load_results(tmp_path / "run")
+    assert (df["status"] != "error").all(), df.loc[df["status"] == "error", "error"].tolist()
 
 
 # ---------------------------------------------------------------- 2. what a resume retries
 def test_resume_retries_lost_and_timed_out_trials_not_those_that_raised_unless_asked(tmp_path):
     store = ResultStore(tmp_path, run_schema({}))
-    lost = {**row("lost"), "error": "worker lost: KilledWorker", "error_kind": "infrastructure"}
-    raised = {**row("raised"), "error": "ValueError: bad gait", "error_kind": "trial"}
-    ok = {**row("ok"), "status": "ok", "started_at": "2026-01-01T00:00:00"}
+    lost = {**store_row("lost"), "error": "worker lost: KilledWorker", "error_kind": "infrastructure"}
+    raised = {**store_row("raised"), "error": "ValueError: bad gait", "error_kind": "trial"}
+    ok = {**store_row("ok"), "status": "ok", "started_at": "2026-01-01T00:00:00"}
     store.append([lost, raised, ok])
     assert store.done_keys() == {"raised", "ok"}
     assert store.done_keys(retry_errors=True) == {"ok"}
     # the retry's row replaces the error row, in whichever file order they are read
-    store.append([{**row("lost"), "status": "ok", "started_at": "2026-01-01T00:00:01"}])
+    store.append([{**store_row("lost"), "status": "ok", "started_at": "2026-01-01T00:00:01"}])
     store.compact()
     store.append([{**lost, "started_at": "2026-01-01T00:00:02"}])  # a later failure never hides a success
     df = load_results(tmp_path)
@@ -208,8 +201,8 @@ def truncate(path: Path) -> None:
 
 def test_a_damaged_part_is_named_and_skipped_by_readers_and_set_aside_by_the_sweep(tmp_path, capsys):
     store = ResultStore(tmp_path, run_schema({}))
-    store.append([row("a")])
-    bad = store.append([row("b")])
+    store.append([store_row("a")])
+    bad = store.append([store_row("b")])
     truncate(bad)
     df = load_results(tmp_path)
     assert list(df["trial_key"]) == ["a"]
@@ -289,7 +282,7 @@ def test_a_lock_left_by_a_dead_process_is_taken_over_and_a_held_one_is_refused(t
 
 def test_compaction_never_breaks_a_concurrent_reader(tmp_path):
     store = ResultStore(tmp_path, run_schema({}))
-    store.append([row("k0")])
+    store.append([store_row("k0")])
     errors, counts, stop = [], [], threading.Event()
 
     def read():
@@ -302,7 +295,7 @@ def test_compaction_never_breaks_a_concurrent_reader(tmp_path):
     reader = threading.Thread(target=read)
     reader.start()
     for i in range(1, 60):
-        store.append([row(f"k{i}")])
+        store.append([store_row(f"k{i}")])
         if i % 3 == 0:
             store.compact()
     stop.set()
@@ -337,9 +330,7 @@ def test_a_stopped_sweep_leaves_no_worker_running_and_says_so_in_one_line(tmp_pa
         stderr=subprocess.PIPE,
         text=True,
     )
-    deadline = time.time() + 60
-    while time.time() < deadline and not list((run / "results").glob("part-*.parquet")):
-        time.sleep(0.05)
+    wait_for_parts(run, 1, 60, proc)
     workers = children(proc.pid)
     assert workers, "loky workers must be running"
     proc.send_signal(sig)

@@ -1,11 +1,9 @@
 """Config composition and grids: each grid expands to the right product; every bad input says what is wrong."""
 
-import subprocess
-import sys
-
 import pytest
 from hydra.errors import ConfigCompositionException, HydraException
 from omegaconf.errors import OmegaConfBaseException
+from support import BITTLE, sweep
 
 from sweep import ConfigError, compose_config
 from sweep.config.identity import HARNESS_VERSION, cell_key, trial_key, trial_seed
@@ -94,14 +92,14 @@ def test_keys_ignore_what_does_not_change_the_simulation(override):
 
 
 def test_bittle_firmware_notes_do_not_change_the_keys():
-    base = trial_config(compose_config(["robot=bittle", "grid=none"]))
-    changed = trial_config(compose_config(["robot=bittle", "grid=none", "robot.firmware.source=edited"]))
+    base = trial_config(compose_config(list(BITTLE)))
+    changed = trial_config(compose_config([*BITTLE, "robot.firmware.source=edited"]))
     assert cell_key(base) == cell_key(changed)
 
 
 def test_the_firmware_joint_map_is_in_the_keys_only_of_a_controller_that_reads_it():
     def key(*overrides):
-        return cell_key(trial_config(compose_config(["robot=bittle", "grid=none", *overrides])))
+        return cell_key(trial_config(compose_config([*BITTLE, *overrides])))
 
     skill = ["controller=skill"]
     assert key(*skill) != key(*skill, "robot.firmware.hip_offset_deg=2")  # the skill's frames move by 2 deg
@@ -181,13 +179,7 @@ def test_typos_wrong_types_and_unknown_gaits_are_hydra_errors_naming_the_key(ove
 )
 @pytest.mark.slow
 def test_the_command_line_names_the_key_and_exits_non_zero(tmp_path, args, fragments):
-    proc = subprocess.run(
-        [sys.executable, "-m", "sweep", *args, f"hydra.run.dir={tmp_path}/run"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert proc.returncode != 0
+    proc = sweep(tmp_path / "run", *args, expect=2)  # refused before any trial: exit 2
     text = proc.stdout + proc.stderr
     for fragment in fragments:
         assert fragment in text, text
