@@ -218,7 +218,7 @@ def test_a_damaged_compacted_file_is_set_aside_and_its_trials_rerun_and_analysis
     proc = sweep(run_copy.parent / "x", *TINY, f"resume={run_copy}")
     assert "set aside" in proc.stderr and "results.parquet" in proc.stderr
     assert "4 run now, 0 already done" in proc.stdout
-    assert (run_copy / "results" / DAMAGED_DIR / "results.parquet").is_file()
+    assert (run_copy / DAMAGED_DIR / "results.parquet").is_file()  # outside the dataset
     (run_copy / "results" / "part-broken.parquet").write_bytes(b"PAR1 not a parquet file")
     for tool in ("analysis.heatmap", "analysis.best"):
         shown = run_cli(tool, str(run_copy))
