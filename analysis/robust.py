@@ -3,7 +3,7 @@
 ``python -m analysis.robust <run dir | best.yaml> [--suite FILE] [--seeds N] [--out DIR] [--only a,b]``
 (``make robust [RUN=...]``) runs every condition of the robot's suite (``conf/robust/<robot>.yaml``: named sets of
 overrides on the tested config, whose ``perturb`` group starts from ``conf/perturb/none.yaml``) for N seeds, each
-condition as a sweep of its own (:func:`sweep.run.app.run_sweep`: the same runner, store, keys and resume) under the
+condition as a sweep of its own (:func:`sweep.cli.run_sweep`: the same runner, store, keys and resume) under the
 suite's run directory, ``<run>/robust/<suite>-<cell key>/`` by default. Run again, it completes what is missing.
 It writes ``robust.csv`` (one row per condition) and ``robust.png`` there, and prints the table.
 
