@@ -28,7 +28,7 @@ from sweep.run.grid import set_key
 from sweep.run.selection import OBJECTIVES, Choice, NoStableCell, select_best
 from sweep.trial.spec import trial_config
 
-from .run import BEST_NAME, DEFAULT_RUN, PAPER_PHYSICAL_BLS, PAPER_SIM_BLS, Run, RunError, load_run
+from .run import BEST_NAME, DEFAULT_RUN, PAPER_PHYSICAL_BLS, PAPER_SIM_BLS, Run, RunError, cannot_write, load_run
 
 
 def best_config(run_cfg: DictConfig, values: dict) -> DictConfig:
@@ -134,6 +134,11 @@ def main(argv: list[str] | None = None) -> int:
         path, choice = write_best(run, limits, args.objective)
     except RunError as exc:
         sys.stderr.write(f"error: {exc}\n")
+        return 1
+    except OSError as exc:
+        if exc.errno is None:
+            raise
+        sys.stderr.write(cannot_write(exc))
         return 1
     print(report(choice, run, path))
     return 0

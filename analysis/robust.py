@@ -34,7 +34,7 @@ from sweep.run.store import load_results
 from sweep.trial.spec import trial_config, trial_spec
 
 from .figures import headless_pyplot
-from .run import BEST_NAME, RunError
+from .run import BEST_NAME, RunError, cannot_write
 from .tables import markdown_table
 
 SURVIVAL_TARGET = 0.9
@@ -330,6 +330,12 @@ def main(argv: list[str] | None = None) -> int:
     except RunError as exc:
         sys.stderr.write(f"error: {exc}\n")
         return EXIT_REFUSED
+    except OSError as exc:
+        if exc.errno is None:
+            raise
+        stop_workers()
+        sys.stderr.write(cannot_write(exc))
+        return 1
     except KeyboardInterrupt as exc:
         stop_workers()
         what = "terminated (SIGTERM)" if isinstance(exc, _Terminated) else "interrupted"

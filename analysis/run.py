@@ -75,6 +75,12 @@ def check_axes(df: pd.DataFrame, axis_keys: list[str], path: Path) -> None:
     )
 
 
+def cannot_write(exc: OSError) -> str:
+    """The one line for a write the disk refused (a read-only run folder, a full disk): which file, why."""
+    where = f" {exc.filename}" if exc.filename else ""
+    return f"error: cannot write{where}: {exc.strerror or exc}\n"
+
+
 def write_and_report(make: Callable[[], list[Path]], error_status: int = 1) -> int:
     """Run a command's ``make`` (which writes files and returns their paths); print them, or the error in one line."""
     try:
@@ -82,6 +88,11 @@ def write_and_report(make: Callable[[], list[Path]], error_status: int = 1) -> i
     except RunError as exc:
         sys.stderr.write(f"error: {exc}\n")
         return error_status
+    except OSError as exc:
+        if exc.errno is None:  # not the disk's refusal: a bug to report in full
+            raise
+        sys.stderr.write(cannot_write(exc))
+        return 1
     for p in paths:
         print(f"wrote {p}")
     return 0

@@ -46,3 +46,24 @@ def test_the_dataset_reads_with_pandas_and_pyarrow_after_a_damaged_file_is_set_a
     assert [(p, d.parent) for p, d, _ in moved] == [(first, tmp_path / DAMAGED_DIR)] and moved[0][1].is_file()
     assert readable_keys(tmp_path) == {"b"}  # the readers descend into results/: nothing unreadable is left there
     assert not (tmp_path / RESULTS_DIR / DAMAGED_DIR).exists()
+
+
+@pytest.mark.parametrize("tool", ["analysis.best", "analysis.heatmap"])
+def test_an_analysis_that_cannot_write_says_which_file_in_one_line(tmp_path, tool, capsys):
+    """A read-only run folder gave an OSError traceback. A directory where the file goes refuses the write even
+    to root, as a read-only folder refuses it to a user."""
+    import importlib
+    import shutil
+
+    from support import TINY, sweep
+
+    run = tmp_path / "run"
+    sweep(run, *TINY)
+    for name in ("best.yaml", "heatmap_trot_distance_m.png", "heatmap_trot_distance_m.csv"):
+        shutil.rmtree(run / name, ignore_errors=True)
+        (run / name).unlink(missing_ok=True)
+        (run / name).mkdir()
+    capsys.readouterr()
+    assert importlib.import_module(tool).main([str(run)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("error: cannot write ") and str(run) in err and len(err.strip().splitlines()) == 1, err
