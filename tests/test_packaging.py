@@ -56,3 +56,16 @@ def test_a_wheel_install_runs_a_sweep_in_an_empty_directory(tmp_path):
     results = list((work / "outputs").glob("*/*/results/results.parquet"))
     assert len(results) == 1 and (work / "outputs" / "latest").is_symlink()
     assert "status" in run.stdout and " ok" in run.stdout
+
+
+def test_the_wheel_lists_every_package_of_the_tree():
+    """A package missing from pyproject.toml's list is left out of the wheel (an editable checkout hides it)."""
+    tomllib = pytest.importorskip("tomllib")  # Python 3.11+
+
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {
+        ".".join(p.parent.relative_to(ROOT).parts)
+        for top in ("cpg", "sweep", "analysis", "bittle", "bench")
+        for p in (ROOT / top).rglob("__init__.py")
+    }
+    assert found <= listed, sorted(found - listed)
