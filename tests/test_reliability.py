@@ -63,7 +63,9 @@ def kill_every_worker(cluster) -> None:
 
 @pytest.mark.slow
 def test_a_dask_sweep_whose_workers_are_all_killed_ends_within_the_timeout_and_resume_reruns_them(tmp_path, cluster):
-    run, timeout_s = tmp_path / "run", 8
+    # 20 s, not 8: on a loaded 2-core machine a fresh worker's first 4 s trial (imports, world) took longer than 8 s
+    # and every trial became an infrastructure row (issue 25); the bound below stays relative to the timeout
+    run, timeout_s = tmp_path / "run", 20
     args = [
         "grid.axes.cpg.omega_stance=2.0:4.5:0.5",
         "grid.axes.cpg.omega_swing=[2.5,3.5]",
