@@ -19,6 +19,8 @@ import argparse
 import os
 import signal
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -158,29 +160,15 @@ def run_suite(
     if suite.robot != robot:
         raise RunError(f"{suite.path} is the suite of the {suite.robot}, the config is of the {robot} (pass --suite)")
     seeds = seeds or suite.seeds
-    names = [NOMINAL, *(n for n in suite.conditions if n != NOMINAL)]  # the reference first
-    if only:
-        unknown = [n for n in only if n not in suite.conditions]
-        if unknown:
-            raise RunError(f"--only: no condition {unknown[0]!r} in {suite.path} (conditions: {', '.join(names)})")
-        names = [NOMINAL, *(n for n in only if n != NOMINAL)]
-    perturb = nominal_perturb()
-    configs = {}
-    for name in names:  # every condition is checked before the first trial of any
-        configs[name] = cfg = condition_config(base, suite.conditions[name], seeds, perturb)
-        try:
-            trial_spec(cfg)
-        except ConfigError as exc:
-            raise RunError(f"condition {name!r} of {suite.path}: {exc}") from None
-    nominal_cfg = condition_config(base, {}, seeds, perturb)
+    names = _condition_names(suite, only)
+    configs = _checked_configs(base, suite, names, seeds)
+    nominal_cfg = condition_config(base, {}, seeds, nominal_perturb())
     out = Path(out) if out else folder / "robust" / f"{suite.name}-{cell_key(trial_config(nominal_cfg))[:8]}"
     out.mkdir(parents=True, exist_ok=True)
     (out / SUITE_NAME).write_text(
         f"# {suite.path} run on {target}\n" + yaml.safe_dump({"seeds": seeds, "conditions": suite.conditions})
     )
-    latest = _latest_link(out)
-    before = os.readlink(latest) if latest is not None and latest.is_symlink() else None
-    try:
+    with _latest_kept(out):  # the suite is not a new sweep: outputs/latest keeps pointing at what it was
         for i, name in enumerate(names, 1):
             cfg = configs[name]
             if n_jobs is not None:
@@ -195,16 +183,49 @@ def run_suite(
                 f"[{i}/{len(names)}] {name}: {int((df['status'] == 'ok').sum())} of {len(df)} up "
                 f"({summary['trials_run']} run now, {summary['wall_s']:.0f} s)"
             )
-    finally:
-        if before is not None:  # the suite is not a new sweep: outputs/latest keeps pointing at what it was
-            tmp = latest.with_name(f".latest.{os.getpid()}")
-            os.symlink(before, tmp)
-            os.replace(tmp, latest)
     ran = [NOMINAL, *(n for n in suite.conditions if n != NOMINAL and (out / n / "results").is_dir())]
     table = suite_table(out, ran, seeds)  # every condition run so far (--only adds to the table, never shrinks it)
     table.to_csv(out / CSV_NAME, index=False)
     draw_suite(table, f"{suite.name} suite, {seeds} seeds: {target}").savefig(out / PNG_NAME, dpi=110)
     return out, table
+
+
+def _condition_names(suite: Suite, only: list[str] | None) -> list[str]:
+    """The conditions to run, the nominal (the reference) first: the suite's, or ``only`` those (--only)."""
+    names = [NOMINAL, *(n for n in suite.conditions if n != NOMINAL)]
+    if not only:
+        return names
+    unknown = [n for n in only if n not in suite.conditions]
+    if unknown:
+        raise RunError(f"--only: no condition {unknown[0]!r} in {suite.path} (conditions: {', '.join(names)})")
+    return [NOMINAL, *(n for n in only if n != NOMINAL)]
+
+
+def _checked_configs(base: DictConfig, suite: Suite, names: list[str], seeds: int) -> dict[str, DictConfig]:
+    """Each condition's config, every one checked before the first trial of any; RunError naming the condition."""
+    perturb = nominal_perturb()
+    configs = {}
+    for name in names:
+        configs[name] = cfg = condition_config(base, suite.conditions[name], seeds, perturb)
+        try:
+            trial_spec(cfg)
+        except ConfigError as exc:
+            raise RunError(f"condition {name!r} of {suite.path}: {exc}") from None
+    return configs
+
+
+@contextmanager
+def _latest_kept(out: Path) -> Iterator[None]:
+    """Whatever the sweeps inside do to ``outputs/latest``, it points where it pointed before, afterwards."""
+    latest = _latest_link(out)
+    before = os.readlink(latest) if latest is not None and latest.is_symlink() else None
+    try:
+        yield
+    finally:
+        if before is not None:
+            tmp = latest.with_name(f".latest.{os.getpid()}")
+            os.symlink(before, tmp)
+            os.replace(tmp, latest)
 
 
 def _latest_link(run_dir: Path) -> Path | None:
