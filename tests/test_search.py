@@ -19,7 +19,7 @@ from sweep.cli import run_sweep
 from sweep.config.errors import ConfigError
 from sweep.config.schema import StabilityConfig
 from sweep.overrides import check_overrides
-from sweep.run.search import FAILED_SPEED_BLS, JOURNAL_NAME, Settings, load_study, objective
+from sweep.run.search import FAILED_SPEED_BLS, JOURNAL_NAME, Settings, format_search, load_study, objective
 from sweep.run.store import load_results
 
 SHORT = ["trial.settle_s=0.2", "trial.duration_s=0.5", "progress=false", "seeds=1"]
@@ -205,3 +205,20 @@ def test_a_search_killed_with_sigkill_resumes_to_exactly_the_budget_without_repe
     assert partial["trial_key"].isin(df["trial_key"]).all()
     kept = df.set_index("trial_key").loc[partial["trial_key"], "started_at"]
     assert (kept.to_numpy() == partial["started_at"].to_numpy()).all()  # the stored seeds were not rerun
+
+
+@pytest.mark.slow
+def test_a_resume_with_a_budget_below_the_trials_done_is_refused_naming_it_and_writes_nothing(tmp_path):
+    run = tmp_path / "run"
+    search(run, "search=random", "search.budget=3", *SHORT)
+    files = {p: p.read_bytes() for p in run.rglob("*") if p.is_file()}
+    with pytest.raises(ConfigError) as err:
+        search(run, "search=random", "search.budget=2", *SHORT)
+    text = str(err.value)
+    assert text.startswith("search.budget=2 is below the 3 trials the study in") and "\n" not in text
+    assert "search.budget>=3" in text
+    assert {p: p.read_bytes() for p in run.rglob("*") if p.is_file()} == files  # nothing written
+    again = search(run, "search=random", "search.budget=3", *SHORT)  # the budget reached: a report, nothing run
+    assert again["search"]["finished"] == 3 and again["search"]["told_now"] == 0
+    assert "3 of 3 trials finished (0 now" in format_search(again["search"])
+    assert len(load_results(run)) == 3

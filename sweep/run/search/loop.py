@@ -4,7 +4,8 @@ Points are asked ``search.batch`` at a time; each is told its objective once all
 next batch is asked when the whole batch is told: the proposals depend on the config, the seed and the batch,
 never on how many workers run them or in which order they finish. A resume first completes the points that were
 in flight (seeds already stored are not rerun), then asks new points until the study holds ``budget`` finished
-trials: none is lost, none runs twice. A point whose cell was run before (a repeated choice) is told the same
+trials: none is lost, none runs twice. A budget below the trials the study holds is refused before anything
+is written. A point whose cell was run before (a repeated choice) is told the same
 result without running again. The steps every run shares are :class:`sweep.run.session.RunSession`'s.
 """
 
@@ -26,7 +27,7 @@ from sweep.run.grid import Axis, Cell, Task, nested_axes
 from sweep.run.search.objective import objective
 from sweep.run.search.report import Progress, study_summary
 from sweep.run.search.space import Settings, check_conflicts, check_extremes, check_settings, point_config, where
-from sweep.run.search.study import FINISHED, SearchStudy, check_same_study, open_study
+from sweep.run.search.study import FINISHED, SearchStudy, check_budget, check_same_study, open_study
 from sweep.run.session import RunSession
 from sweep.run.store import config_columns, load_results
 from sweep.trial.controllers import check_reaches, inputs_key
@@ -54,6 +55,7 @@ def plan_search(cfg: DictConfig, run_dir: Path, overrides: list[str]) -> tuple[d
     check_conflicts(list(overrides), settings.params)
     check_extremes(base, settings.params, float(cfg.trial_timeout_s))
     check_same_study(settings, run_dir, cfg)
+    check_budget(settings, run_dir)
     World(spec.robot, spec.sim).close()  # joint and link names, URDF path: checked once
     return base, settings
 

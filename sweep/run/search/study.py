@@ -204,6 +204,28 @@ def open_study(settings: Settings, run_dir: Path, say: Callable[[str], None]) ->
     return SearchStudy(study, storage, journal)
 
 
+def check_budget(settings: Settings, run_dir: Path) -> None:
+    """A resume whose search.budget is below the trials its study holds is refused (a budget counts the study's
+    trials over all its runs; none can be taken back); reads the journal, writes nothing."""
+    path = run_dir / JOURNAL_NAME
+    if not path.is_file():
+        return
+    try:
+        trials = load_study(run_dir).get_trials(deepcopy=False)
+    except KeyError:  # a journal without the study (a run stopped before its first flush)
+        return
+    if settings.budget >= len(trials):
+        return
+    finished = sum(t.state in FINISHED for t in trials)
+    flight = len(trials) - finished
+    held = f"{finished} finished" + (f", {flight} in flight" if flight else "")
+    raise ConfigError(
+        f"search.budget={settings.budget} is below the {len(trials)} trials the study in {run_dir} holds ({held}): "
+        f"the budget counts the study's trials over all its runs; resume with search.budget>={len(trials)} "
+        f"(search.budget={len(trials)} {'completes' if flight else 'reports'} it, a larger one asks more points)"
+    )
+
+
 def check_same_study(settings: Settings, run_dir: Path, cfg: DictConfig) -> None:
     """Resuming a study with another space, seed, objective or seeds (or other fixed values) is refused."""
     saved = saved_search(run_dir)
