@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import math
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from optuna.trial import TrialState
+from optuna.trial import FrozenTrial, TrialState
 
 from sweep.run.search.space import Settings
 from sweep.run.search.study import FINISHED, JOURNAL_NAME, SearchStudy
@@ -24,13 +25,33 @@ class Progress:
     history: list = field(default_factory=list)  # (number, value, result) of each point told
 
 
+STABLE = "stable"
+"""A point's result when it counts (:func:`sweep.run.search.objective.objective`); any other names a failure."""
+
+
+def result_of(trial: FrozenTrial) -> str:
+    """A finished trial's result: "stable", or why it failed (its told value is then only a failure marker)."""
+    return str((trial.user_attrs.get("result") or {}).get("result") or "failed")
+
+
+def best_stable(trials: list[FrozenTrial], direction: str) -> FrozenTrial | None:
+    """The best stable trial (the first of equals, as Optuna's ``best_trial``), or None if no point was stable.
+
+    Optuna's ``best_trial`` also ranks the values that mark a failure (-1 BL/s, a cost of transport of 100).
+    """
+    stable = [t for t in trials if t.state == TrialState.COMPLETE and result_of(t) == STABLE]
+    if not stable:
+        return None
+    sign = -1.0 if direction == "maximize" else 1.0
+    return min(stable, key=lambda t: (sign * float(t.value), t.number))
+
+
 def study_summary(study: SearchStudy, settings: Settings, progress: Progress, wall_s: float, run_dir: Path) -> dict:
     """The summary's ``search``: counts of the study's trials, the best one, the optimiser's share of the time."""
     trials = study.trials()
-    best = None
-    if any(t.state == TrialState.COMPLETE for t in trials):
-        b = study.study.best_trial
-        best = {"number": b.number, "value": b.value, "result": (b.user_attrs.get("result") or {}).get("result")}
+    b = best_stable(trials, settings.direction)
+    best = None if b is None else {"number": b.number, "value": b.value, "result": STABLE}
+    failed = Counter(result_of(t) for t in trials if t.state in FINISHED and result_of(t) != STABLE)
     return {
         "sampler": settings.name,
         "objective": settings.objective,
@@ -46,6 +67,7 @@ def study_summary(study: SearchStudy, settings: Settings, progress: Progress, wa
         "tell_s": progress.told_s,
         "wall_s": wall_s,
         "best": best,
+        "failed": dict(failed),  # why -> trials, of the finished trials that are not stable
         "journal": str(run_dir / JOURNAL_NAME),
     }
 
@@ -67,6 +89,10 @@ def format_search(s: dict) -> str:
     if b:
         unit = "BL/s" if s["objective"] == "speed" else "(cost of transport)"
         lines.append(f"           best trial #{b['number']}: {b['value']:.4g} {unit}, {b['result']}")
+    elif s["finished"]:
+        counts = sorted(s["failed"].items(), key=lambda kv: (-kv[1], kv[0]))
+        why = "; ".join(f"{n} trial{'s' if n > 1 else ''}: {why}" for why, n in counts)
+        lines.append(f"           no stable point: all {s['finished']} finished trials failed ({why}), so no best")
     if s["told_now"]:
         lines.append(
             f"           optimiser {per * 1e3:.1f} ms a trial (ask + tell), against {wall:.2f} s of wall time a trial"
