@@ -4,18 +4,23 @@
 [RUN=...] [ARGS="--grid outputs/<grid run>"]``) reads the study's journal (``<run>/search.journal``) and writes
 into the run directory:
 
-- ``search_progress.png``: every trial's told value and the best so far (stable points only), with the best
-  stable cell of a grid run as a line (``--grid``, selected as ``make best`` does, or ``--reference``);
-- ``search_points.png``: the sampled points over the two ω axes, numbered by trial, failures crossed, on top of
-  the grid's heatmap (mean speed_bls, the best over its other axes) when ``--grid`` is given;
+- ``search_progress.png``: against Optuna's trial number (from 0, as the CSV), every stable trial's told value
+  and the best so far (stable points only; none is drawn if no point was stable, said on the figure), failed
+  trials at what they measured, with the best stable cell of a grid run as a line (``--grid``, selected as
+  ``make best`` does, or ``--reference``);
+- ``search_points.png``: the sampled points over the two ω axes (the first two searched keys if the ω are not
+  both searched; left out, said in one line, if one key is), coloured by trial number, failures crossed, on top
+  of the grid's heatmap over the same keys (mean speed_bls, the best over its other axes) when ``--grid`` is given;
 - ``search_importance.png``: Optuna's parameter importances (PED-ANOVA) of the study;
-- ``search_trials.csv``: one row per trial: number, parameters, value, result, best so far.
+- ``search_trials.csv``: one row per trial: number, parameters, value (a failed trial's marks the failure),
+  result, best so far (empty until a point is stable).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -26,8 +31,11 @@ from sweep.run.search import load_study
 from sweep.run.selection import NoStableCell, cell_summary, select_best
 
 from .figures import headless_pyplot
-from .heatmap import X_AXIS, Y_AXIS
+from .heatmap import X_AXIS, Y_AXIS, plane_axes
 from .run import DEFAULT_RUN, RunError, load_run, write_and_report
+
+TABLE_COLUMNS = ("number", "value", "speed_bls", "cost_of_transport", "result", "best_so_far")
+"""The trials table's columns besides the searched keys."""
 
 
 def trials_table(study) -> pd.DataFrame:
@@ -72,22 +80,63 @@ def grid_best(grid_run: Path) -> tuple[float, str]:
     return choice.speed_bls, f"grid's best stable cell ({where}): {choice.speed_bls:.3f} BL/s"
 
 
+TRIAL_AXIS = "trial number (Optuna's, from 0, as in search_trials.csv)"
+
+
+def _best_row(df: pd.DataFrame, maximize: bool) -> pd.Series | None:
+    """The best stable trial's row (the first of equals), or None if no point was stable."""
+    stable = df[df["result"] == "stable"]
+    if stable.empty:
+        return None
+    return stable.loc[stable["value"].idxmax() if maximize else stable["value"].idxmin()]
+
+
+def no_stable_text(df: pd.DataFrame) -> str:
+    """What a report says when no point was stable: how many trials failed, and why."""
+    counts = df["result"].value_counts()
+    why = "; ".join(f"{n} trial{'s' if n > 1 else ''}: {r}" for r, n in counts.items())
+    return f"no stable point: all {len(df)} trials failed ({why}), so no best so far"
+
+
 def draw_progress(df: pd.DataFrame, objective: str, reference: tuple[float, str] | None, title: str):
+    """Stable trials' told values and the best so far against the trial number; a failed trial at what it measured
+    (its told value only marks the failure), at the bottom edge if it measured nothing (an error)."""
     plt = headless_pyplot()
+    from matplotlib.transforms import blended_transform_factory
+
     fig, ax = plt.subplots(figsize=(7.5, 4.2))
     ok = df["result"] == "stable"
-    ax.plot(df.loc[ok, "number"] + 1, df.loc[ok, "value"], "o", ms=4, color="tab:blue", alpha=0.6, label="stable")
+    if ok.any():
+        ax.plot(df.loc[ok, "number"], df.loc[ok, "value"], "o", ms=4, color="tab:blue", alpha=0.6, label="stable")
     failed = df[~ok]
-    if len(failed):
-        low = df.loc[ok, "value"].min() if ok.any() else 0.0
-        y = failed["speed_bls"].fillna(low).clip(upper=df["value"].max()) if objective == "speed" else failed["value"]
-        ax.plot(failed["number"] + 1, y, "x", ms=5, color="tab:red", alpha=0.6, label="failed (fell or unstable)")
-    ax.step(df["number"] + 1, df["best_so_far"], where="post", color="black", lw=1.5, label="best so far")
+    measure = failed["speed_bls" if objective == "speed" else "cost_of_transport"]
+    if ok.any() and objective == "speed":
+        measure = measure.clip(upper=df.loc[ok, "value"].max())  # a point that fell fast is not drawn above the best
+    seen = measure.notna()
+    if seen.any():
+        ax.plot(failed.loc[seen, "number"], measure[seen], "x", ms=5, color="tab:red", alpha=0.6, label="failed")
+    if (~seen).any():
+        edge = blended_transform_factory(ax.transData, ax.transAxes)
+        ax.plot(
+            failed.loc[~seen, "number"],
+            np.full(int((~seen).sum()), 0.03),
+            "v",
+            ms=5,
+            color="tab:red",
+            alpha=0.6,
+            transform=edge,
+            label="failed, nothing measured (an error)",
+        )
+    if ok.any():
+        ax.step(df["number"], df["best_so_far"], where="post", color="black", lw=1.5, label="best so far")
+    else:
+        ax.text(0.5, 0.5, no_stable_text(df), transform=ax.transAxes, ha="center", va="center", fontsize=8, wrap=True)
     if reference is not None:
         ax.axhline(reference[0], color="tab:green", ls="--", lw=1.2, label=reference[1])
         if objective == "speed":
             ax.axhline(0.95 * reference[0], color="tab:green", ls=":", lw=1.0, label="95 % of it")
-    ax.set_xlabel("trial")
+    ax.set_xlabel(TRIAL_AXIS)
+    ax.xaxis.get_major_locator().set_params(integer=True)
     ax.set_ylabel("mean speed (BL/s)" if objective == "speed" else "mean cost of transport")
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=7, loc="best")
@@ -95,23 +144,39 @@ def draw_progress(df: pd.DataFrame, objective: str, reference: tuple[float, str]
     return fig
 
 
-def grid_plane(grid_run: Path) -> pd.DataFrame:
-    """Mean speed_bls per (omega_stance, omega_swing) of a grid run: the best cell over its other axes."""
+def point_axes(space: list[str]) -> tuple[str, str] | None:
+    """(x, y) of the points' figure: the two ω when both are searched, else the first two searched keys (as
+    :func:`analysis.heatmap.plane_axes` picks a grid's plane); None if fewer than two keys are searched."""
+    y, x, _ = plane_axes(space)
+    return None if x is None or y is None else (x, y)
+
+
+def grid_plane(grid_run: Path, x: str = X_AXIS, y: str = Y_AXIS) -> pd.DataFrame:
+    """Mean speed_bls per (y, x) cell of a grid run: the best cell over its other axes."""
     run = load_run(grid_run)
-    if X_AXIS not in run.axis_keys or Y_AXIS not in run.axis_keys:
-        raise RunError(f"--grid {grid_run}: its grid does not sweep {Y_AXIS} and {X_AXIS}")
+    if x not in run.axis_keys or y not in run.axis_keys:
+        raise RunError(f"--grid {grid_run}: its grid does not sweep {y} and {x}, the keys the points are drawn on")
     summary = cell_summary(run.results, run.axis_keys)
-    return summary.groupby([Y_AXIS, X_AXIS], as_index=False)["speed_bls"].max()
+    return summary.groupby([y, x], as_index=False)["speed_bls"].max()
 
 
-def draw_points(df: pd.DataFrame, plane: pd.DataFrame | None, title: str):
+def draw_points(
+    df: pd.DataFrame,
+    plane: pd.DataFrame | None,
+    title: str,
+    axes: tuple[str, str] = (X_AXIS, Y_AXIS),
+    maximize: bool = True,
+):
+    """The sampled points over the searched keys ``axes`` (x, y), numbered by trial, failures crossed, the best
+    stable one starred; on the grid's heatmap over the same keys if ``plane`` is given."""
     plt = headless_pyplot()
+    x_key, y_key = axes
     fig, ax = plt.subplots(figsize=(6.5, 5.2))
     if plane is not None:
-        xs, ys = sorted(plane[X_AXIS].unique()), sorted(plane[Y_AXIS].unique())
+        xs, ys = sorted(plane[x_key].unique()), sorted(plane[y_key].unique())
         grid = np.full((len(ys), len(xs)), np.nan)
         for _, r in plane.iterrows():
-            grid[ys.index(r[Y_AXIS]), xs.index(r[X_AXIS])] = r["speed_bls"]
+            grid[ys.index(r[y_key]), xs.index(r[x_key])] = r["speed_bls"]
 
         def edges(v: list[float]) -> np.ndarray:
             v = np.asarray(v, dtype=float)
@@ -120,19 +185,20 @@ def draw_points(df: pd.DataFrame, plane: pd.DataFrame | None, title: str):
 
         mesh = ax.pcolormesh(edges(xs), edges(ys), grid, cmap="Blues", shading="flat", alpha=0.85)
         fig.colorbar(mesh, ax=ax, label="grid: mean speed_bls (best over its other axes)")
-    if X_AXIS in df.columns and Y_AXIS in df.columns:
-        ok = df["result"] == "stable"
+    ok = df["result"] == "stable"
+    if ok.any():
         sc = ax.scatter(
-            df.loc[ok, X_AXIS], df.loc[ok, Y_AXIS], c=df.loc[ok, "number"], cmap="autumn", s=18, edgecolors="black"
+            df.loc[ok, x_key], df.loc[ok, y_key], c=df.loc[ok, "number"], cmap="autumn", s=18, edgecolors="black"
         )
-        ax.scatter(df.loc[~ok, X_AXIS], df.loc[~ok, Y_AXIS], marker="x", color="tab:red", s=18, label="failed")
-        best = df.loc[df["value"].where(ok).idxmax()] if ok.any() else None
-        if best is not None:
-            ax.scatter([best[X_AXIS]], [best[Y_AXIS]], marker="*", s=220, color="gold", edgecolors="black", zorder=5)
-        fig.colorbar(sc, ax=ax, label="trial (stable points)")
-        ax.legend(fontsize=7, loc="lower left")
-    ax.set_xlabel(X_AXIS.split(".")[-1])
-    ax.set_ylabel(Y_AXIS.split(".")[-1])
+        fig.colorbar(sc, ax=ax, label=f"{TRIAL_AXIS.split(' (')[0]} (stable points)")
+        best = _best_row(df, maximize)
+        ax.scatter([best[x_key]], [best[y_key]], marker="*", s=220, color="gold", edgecolors="black", zorder=5)
+    else:
+        ax.text(0.5, 0.97, no_stable_text(df), transform=ax.transAxes, ha="center", va="top", fontsize=7, wrap=True)
+    ax.scatter(df.loc[~ok, x_key], df.loc[~ok, y_key], marker="x", color="tab:red", s=18, label="failed")
+    ax.legend(fontsize=7, loc="lower left")
+    ax.set_xlabel(x_key.split(".")[-1])
+    ax.set_ylabel(y_key.split(".")[-1])
     ax.set_title(title, fontsize=9)
     return fig
 
@@ -159,7 +225,14 @@ def draw_importance(study, title: str):
     return fig, importances
 
 
-def write_report(run_dir: Path | str, grid_run: Path | str | None = None, reference: float | None = None) -> list[Path]:
+def write_report(
+    run_dir: Path | str,
+    grid_run: Path | str | None = None,
+    reference: float | None = None,
+    say: Callable[[str], None] = print,
+) -> list[Path]:
+    """Write the report's figures and table into the run directory; return their paths. ``say`` tells the user
+    why a figure is left out (a study that searches one key has no plane of points)."""
     run = load_run(run_dir)
     try:
         study = load_study(run.path)
@@ -168,22 +241,33 @@ def write_report(run_dir: Path | str, grid_run: Path | str | None = None, refere
     df = trials_table(study)
     identity = study.user_attrs.get("identity", {})
     objective = identity.get("objective", "speed")
+    space = list(identity.get("space") or [c for c in df.columns if c not in TABLE_COLUMNS])
+    axes = point_axes(space)
     ref = None
     if grid_run is not None:
         ref = grid_best(Path(grid_run))
     elif reference is not None:
         ref = (float(reference), f"reference: {reference:.3f} BL/s")
+    plane = grid_plane(Path(grid_run), *axes) if grid_run is not None and axes is not None else None
     first = run.results.iloc[0]
     title = (
         f"search={identity.get('name')} on {first['robot']} ({first['gait']}): {len(df)} trials of "
         f"{identity.get('seeds')} seed(s), {first['trial.duration_s']:g} s each, objective {objective}"
     )
     plt = headless_pyplot()
+    figures = [("search_progress.png", draw_progress(df, objective, ref, title))]
+    if axes is not None:
+        maximize = study.direction.name == "MAXIMIZE"
+        figures.append(("search_points.png", draw_points(df, plane, title, axes, maximize)))
+    else:
+        stale = run.path / "search_points.png"
+        stale.unlink(missing_ok=True)  # a figure of another report would be taken for this one's
+        say(
+            f"search_points.png left out: the study searches one key ({', '.join(space) or 'none'}), not a plane; "
+            "search_progress.png and search_trials.csv show its points"
+        )
     out = []
-    for name, fig in (
-        ("search_progress.png", draw_progress(df, objective, ref, title)),
-        ("search_points.png", draw_points(df, grid_plane(Path(grid_run)) if grid_run else None, title)),
-    ):
+    for name, fig in figures:
         fig.savefig(run.path / name, dpi=130, bbox_inches="tight")
         plt.close(fig)
         out.append(run.path / name)
