@@ -222,3 +222,18 @@ def test_a_resume_with_a_budget_below_the_trials_done_is_refused_naming_it_and_w
     assert again["search"]["finished"] == 3 and again["search"]["told_now"] == 0
     assert "3 of 3 trials finished (0 now" in format_search(again["search"])
     assert len(load_results(run)) == 3
+
+
+@pytest.mark.slow
+def test_a_study_stopped_and_resumed_proposes_the_points_of_one_run_uninterrupted(tmp_path):
+    # 12 trials in batches of 2: the 10 random points of TPE's start, then its model. Stopped by a budget that cuts
+    # a batch: before the sampler was kept, the resume drew other points from trial 5; before the batches kept
+    # their places, TPE's points (from trial 10) were asked with other points in flight.
+    args = ["search=tpe", "search.batch=2", "n_jobs=1", *SHORT, "trial.duration_s=0.2"]
+    search(tmp_path / "whole", *args, "search.budget=12")
+    search(tmp_path / "stopped", *args, "search.budget=5")
+    said = []
+    cfg = compose_config([*args, "search.budget=12"])
+    run_sweep(cfg, tmp_path / "stopped", overrides=[*args, "search.budget=12"], say=said.append)
+    assert not [m for m in said if "sampler" in m]  # the sampler was restored, not reseeded
+    assert proposals(tmp_path / "stopped") == proposals(tmp_path / "whole")

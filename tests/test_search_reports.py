@@ -15,7 +15,7 @@ from sweep import compose_config
 from sweep.cli import run_sweep
 from sweep.run.search import FAILED_SPEED_BLS, Param, Settings, format_search, load_study
 from sweep.run.search.report import Progress, study_summary
-from sweep.run.search.study import open_study
+from sweep.run.search.study import SAMPLER_NAME, open_study
 
 SHORT = ["trial.settle_s=0.2", "trial.duration_s=0.3", "progress=false", "seeds=1", "n_jobs=1"]
 X = Param("cpg.omega_swing", "float", 2.0, 4.5)
@@ -50,6 +50,22 @@ def test_the_best_is_the_best_stable_point_never_a_failure_marker(tmp_path):
     s = told(tmp_path, [(FAILED_SPEED_BLS, "1 fell"), (-1.5, "stable"), (FAILED_SPEED_BLS, "outside the limits")])
     assert s["best"] == {"number": 1, "value": -1.5, "result": "stable"}
     assert "best trial #1: -1.5 BL/s, stable" in format_search(s)
+
+
+def test_a_resumed_study_whose_sampler_state_is_missing_says_so_in_one_line(tmp_path):
+    settings = Settings("tpe", [X], 4, 0, 1, "speed", 2.0, 1)
+    study = open_study(settings, tmp_path, lambda m: None)
+    study.ask({X.key: X.distribution()})
+    study.flush()
+    assert (tmp_path / SAMPLER_NAME).is_file()
+    said: list[str] = []
+    open_study(settings, tmp_path, said.append)
+    assert said == []  # restored
+    (tmp_path / SAMPLER_NAME).unlink()
+    open_study(settings, tmp_path, said.append)
+    assert len(said) == 1 and "\n" not in said[0]
+    assert said[0].startswith(f"no {SAMPLER_NAME} beside the journal")
+    assert "seeded from (search.seed, 1 trial)" in said[0]
 
 
 # ----------------------------------------------------------------------------------------------- the report

@@ -4,8 +4,13 @@ Points are asked ``search.batch`` at a time; each is told its objective once all
 next batch is asked when the whole batch is told: the proposals depend on the config, the seed and the batch,
 never on how many workers run them or in which order they finish. A resume first completes the points that were
 in flight (seeds already stored are not rerun), then asks new points until the study holds ``budget`` finished
-trials: none is lost, none runs twice. A budget below the trials the study holds is refused before anything
-is written. A point whose cell was run before (a repeated choice) is told the same
+trials: none is lost, none runs twice; a budget below the trials the study holds is refused before anything is
+written. The resume's sampler is the one saved at the stop (:mod:`.study`) and its batches start where an
+uninterrupted run's do (at multiples of ``search.batch``; a batch a budget cut short is completed first), so a
+study stopped (SIGKILL, Ctrl-C, a budget reached and then raised) and resumed asks the points of one run
+uninterrupted. Except: the points completing a batch cut short are asked with its first points told, not in
+flight, which TPE's model (after its random start) counts, so from them on the points may differ; another
+search.batch on resume cuts other batches. A point whose cell was run before (a repeated choice) is told the same
 result without running again. The steps every run shares are :class:`sweep.run.session.RunSession`'s.
 """
 
@@ -120,7 +125,10 @@ class SearchLoop:
             self.in_flight = []
             return batch
         batch = []
-        for _ in range(min(self.settings.batch, self.settings.budget - self.finished)):
+        # batches start at multiples of search.batch, as in a run never stopped: a budget that cut one short moves
+        # none of the later ones (a batch's points are asked with its earlier ones in flight, which TPE counts)
+        asked = len(self.study.trials())
+        for _ in range(min(self.settings.batch - asked % self.settings.batch, self.settings.budget - self.finished)):
             t0 = time.perf_counter()
             number, values = self.study.ask(self.dists)
             self.progress.asked_s += time.perf_counter() - t0

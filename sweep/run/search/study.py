@@ -5,6 +5,14 @@ The study lives in ``<run>/search.journal``: Optuna's :class:`~optuna.storages.J
 :class:`~optuna.storages.journal.JournalFileBackend` (one fsynced append) when the run flushes it, once a batch.
 Only Optuna's public API is used (``study.ask``, ``study.tell``, the storage and backend interfaces), so that
 an Optuna upgrade cannot break a study.
+
+The journal holds the trials, not the sampler's random state, so beside it ``<run>/search.sampler`` keeps the
+sampler (pickled, as Optuna's "Saving/Resuming Study" recipe restores one) each time asked points are flushed. A
+resume restores it when it was saved at the journal's number of trials: a study stopped and resumed (SIGKILL,
+Ctrl-C, or a budget raised) then proposes the points of one run uninterrupted (with the batches :mod:`.loop`
+says). Otherwise (a stop between the two writes, a journal's torn line, another Optuna, a run from before) the
+sampler is seeded from (search.seed, the trials in the study), said in one line: the resumed points are then
+deterministic given where the study stopped, but not those of an uninterrupted study.
 """
 
 from __future__ import annotations
@@ -12,6 +20,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import pickle
 import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -36,6 +45,8 @@ LOCK_SUFFIX = ".lock"
 """Beside the journal while :class:`~optuna.storages.journal.JournalFileOpenLock` holds it (an append)."""
 TORN_SUFFIX = ".torn"
 """Beside the journal: the lines cut short that a resume found at its end (kept, never deleted)."""
+SAMPLER_NAME = "search.sampler"
+"""The sampler's state beside the journal: a pickle of (what it is, the pickled sampler), rewritten atomically."""
 STUDY_NAME = "search"
 TPE_STARTUP = 10
 """Random points before TPE builds its model (Optuna's default)."""
@@ -125,8 +136,9 @@ def load_study(run_dir: Path | str) -> optuna.Study:
 
 
 def sampler_seed(seed: int, trials: int) -> int:
-    """The sampler's seed: ``seed`` for a new study; for a resumed one, a seed of its own from ``trials`` already
-    in the study, so that it does not draw again the random points it drew before the stop."""
+    """The sampler's seed: ``seed`` for a new study; for a resumed one whose saved sampler cannot be restored, a seed
+    of its own from ``trials`` already in the study, so that it does not draw again the random points it drew
+    before the stop and a resume from the same journal asks the same points."""
     if trials == 0:
         return seed
     return int.from_bytes(hashlib.sha256(f"{seed}/{trials}".encode()).digest()[:4], "big") & 0x7FFFFFFF
@@ -148,14 +160,52 @@ def make_sampler(name: str, seed: int) -> optuna.samplers.BaseSampler:
     return optuna.samplers.RandomSampler(seed=seed)
 
 
-class SearchStudy:
-    """The run's study, asked and told by trial number; its journal flushed when the run says."""
+def sampler_identity(settings: Settings, trials: int) -> dict[str, Any]:
+    """What a saved sampler state must say to be restored: the sampler, the seed, the trials it has seen, Optuna."""
+    return {"sampler": settings.name, "seed": settings.seed, "trials": trials, "optuna": optuna.__version__}
 
-    def __init__(self, study: optuna.Study, storage: JournalStorage, journal: BatchedJournal) -> None:
+
+def save_sampler(sampler: optuna.samplers.BaseSampler, path: Path, identity: dict[str, Any]) -> None:
+    """Write ``(identity, pickled sampler)`` to ``path`` atomically and durably (a stop mid-write keeps the last)."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}")
+    with open(tmp, "wb") as f:
+        pickle.dump((identity, pickle.dumps(sampler)), f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def restore_sampler(path: Path, identity: dict[str, Any]) -> tuple[optuna.samplers.BaseSampler | None, str]:
+    """(the sampler saved in ``path`` if its identity is ``identity``, else None; why not, for the user)."""
+    if not path.is_file():
+        return None, f"no {path.name} beside the journal (a study of an older harness)"
+    try:
+        with open(path, "rb") as f:
+            saved, blob = pickle.load(f)  # plain data and bytes: no Optuna class is loaded before the check
+    except (OSError, EOFError, ValueError, TypeError, pickle.UnpicklingError) as exc:
+        return None, f"{path} is unreadable ({type(exc).__name__}: {exc})"
+    for key, value in identity.items():
+        if not isinstance(saved, dict) or saved.get(key) != value:
+            found = saved.get(key) if isinstance(saved, dict) else None
+            if key == "trials":
+                return None, f"{path} was saved at {found} trials, the study holds {value}"
+            return None, f"{path} was saved with {key} {found!r}, this run has {value!r}"
+    return pickle.loads(blob), ""
+
+
+class SearchStudy:
+    """The run's study, asked and told by trial number; its journal (and sampler state) flushed when the run says."""
+
+    def __init__(
+        self, study: optuna.Study, storage: JournalStorage, journal: BatchedJournal, settings: Settings, run_dir: Path
+    ) -> None:
         self.study = study
         self._storage = storage
         self._journal = journal
         self._study_id = storage.get_study_id_from_name(STUDY_NAME)
+        self._settings = settings
+        self._sampler_path = run_dir / SAMPLER_NAME
+        self._saved_at = len(self.trials())  # trials when the sampler state on disk was saved (or restored)
 
     def ask(self, distributions: dict[str, Any]) -> tuple[int, dict[str, Any]]:
         """A new point: (its trial number, its values)."""
@@ -170,8 +220,13 @@ class SearchStudy:
         self.study.tell(number, value)
 
     def flush(self) -> None:
-        """Make what was asked and told durable in the journal file."""
+        """Make what was asked and told durable in the journal file, then, if points were asked since it was last
+        saved, the sampler's state (:data:`SAMPLER_NAME`: a resume continues from it)."""
         self._journal.flush()
+        trials = len(self.trials())
+        if trials != self._saved_at:
+            save_sampler(self.study.sampler, self._sampler_path, sampler_identity(self._settings, trials))
+            self._saved_at = trials
 
     def trials(self) -> list[FrozenTrial]:
         return self.study.get_trials(deepcopy=False)
@@ -180,7 +235,8 @@ class SearchStudy:
 def open_study(settings: Settings, run_dir: Path, say: Callable[[str], None]) -> SearchStudy:
     """The run's study, created with its identity or loaded and checked against it; ConfigError naming the key.
 
-    ``say`` tells the user of a journal's last line cut short (:func:`cut_torn_tail`)."""
+    A loaded study gets back the sampler saved beside its journal (:data:`SAMPLER_NAME`), or, said with ``say``
+    (as is a journal's last line cut short, :func:`cut_torn_tail`), a sampler seeded by :func:`sampler_seed`."""
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
     storage, journal = journal_storage(run_dir, say)
@@ -190,10 +246,20 @@ def open_study(settings: Settings, run_dir: Path, say: Callable[[str], None]) ->
         loaded = optuna.load_study(study_name=STUDY_NAME, storage=storage)
         differ(loaded.user_attrs.get("identity", {}), settings.identity(), run_dir)
         trials = len(loaded.get_trials(deepcopy=False))
+    sampler = None
+    if trials:
+        path = run_dir / SAMPLER_NAME
+        sampler, why = restore_sampler(path, sampler_identity(settings, trials))
+        if sampler is None:
+            held = f"{trials} trial{'s' if trials != 1 else ''}"
+            say(
+                f"{why}: the sampler is seeded from (search.seed, {held}), so the points asked now are not those an "
+                "uninterrupted study would ask"
+            )
     study = optuna.create_study(
         study_name=STUDY_NAME,
         storage=storage,
-        sampler=make_sampler(settings.name, sampler_seed(settings.seed, trials)),
+        sampler=make_sampler(settings.name, sampler_seed(settings.seed, trials)) if sampler is None else sampler,
         direction=settings.direction,
         load_if_exists=True,
     )
@@ -201,7 +267,7 @@ def open_study(settings: Settings, run_dir: Path, say: Callable[[str], None]) ->
         study.set_user_attr("identity", settings.identity())
         study.set_user_attr("harness_version", HARNESS_VERSION)
     journal.flush()
-    return SearchStudy(study, storage, journal)
+    return SearchStudy(study, storage, journal, settings, run_dir)
 
 
 def check_budget(settings: Settings, run_dir: Path) -> None:
