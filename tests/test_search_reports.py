@@ -3,6 +3,7 @@ from failures, trial numbers from 0 on the figure and the CSV, the points drawn 
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -13,11 +14,14 @@ from analysis import optimize_report
 from analysis.optimize_report import draw_progress, trials_table, write_report
 from sweep import compose_config
 from sweep.cli import run_sweep
-from sweep.run.search import FAILED_SPEED_BLS, Param, Settings, format_search, load_study
+from sweep.run.search import FAILED_SPEED_BLS, JOURNAL_NAME, Param, Settings, format_search, load_study
 from sweep.run.search.report import Progress, study_summary
 from sweep.run.search.study import SAMPLER_NAME, open_study
+from sweep.run.store import load_results
 
 SHORT = ["trial.settle_s=0.2", "trial.duration_s=0.3", "progress=false", "seeds=1", "n_jobs=1"]
+OP_TRIAL_STATE_VALUES, OP_TRIAL_USER_ATTR = 6, 8
+"""Optuna's journal op codes (optuna.storages.journal JournalOperation) of a trial's value and its attribute."""
 X = Param("cpg.omega_swing", "float", 2.0, 4.5)
 
 
@@ -147,3 +151,21 @@ def test_a_study_of_one_key_leaves_the_points_figure_out_saying_why(tmp_path):
         "search_points.png left out: the study searches one key (cpg.omega_stance), not a plane; "
         "search_progress.png and search_trials.csv show its points"
     ]
+
+
+@pytest.mark.slow
+def test_points_in_flight_whose_seeds_were_all_stored_are_completed_not_called_repeats(tmp_path):
+    run = tmp_path / "run"
+    args = ["search=random", "search.budget=2", "search.batch=2", *SHORT]
+    search(run, *args)
+    # a stop after both points' rows were stored, before their values reached the journal: drop the tell lines
+    journal = run / JOURNAL_NAME
+    told = {OP_TRIAL_STATE_VALUES, OP_TRIAL_USER_ATTR}
+    kept = [line for line in journal.read_text().splitlines(True) if json.loads(line)["op_code"] not in told]
+    journal.write_text("".join(kept))
+    assert [t.state.name for t in load_study(run).get_trials()] == ["RUNNING", "RUNNING"]
+    s = search(run, *args)["search"]
+    assert (s["resumed"], s["reused"], s["told_now"], s["finished"]) == (2, 0, 2, 2)
+    text = format_search(s)
+    assert "2 completed from before the stop" in text and "repeated" not in text
+    assert len(load_results(run)) == 2  # none run again

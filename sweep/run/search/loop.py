@@ -47,6 +47,7 @@ class Point:
     cell: Cell  # its index is the trial's number
     tasks: list[Task]
     told: bool = False
+    resumed: bool = False  # in flight since a stop (its seeds may all be stored: not a repeat of another point)
 
 
 def plan_search(cfg: DictConfig, run_dir: Path, overrides: list[str]) -> tuple[dict[str, Any], Settings]:
@@ -121,6 +122,8 @@ class SearchLoop:
         before any of its trials runs."""
         if self.in_flight:
             batch = [self.point(t.number, t.params) for t in self.in_flight]
+            for p in batch:
+                p.resumed = True
             self.progress.resumed += len(batch)
             self.in_flight = []
             return batch
@@ -164,7 +167,7 @@ class SearchLoop:
             missing = [t for t in p.tasks if t.key not in self.rows]
             bar.update(self.settings.seeds - len(missing))
             if not missing:
-                self.progress.reused += 1
+                self.progress.reused += not p.resumed
                 self.tell(p)
             for t in missing:
                 if t.key not in waiting:
