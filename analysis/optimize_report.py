@@ -203,16 +203,18 @@ def draw_points(
     return fig
 
 
-def draw_importance(study, title: str):
+def draw_importance(study, title: str, any_stable: bool = True):
+    """Optuna's parameter importances of the study (none if no point was stable: the failure markers' values
+    would rank the keys by nothing measured); (figure, importances)."""
     import optuna
 
     plt = headless_pyplot()
-    try:
-        importances = optuna.importance.get_param_importances(study)
-    except (RuntimeError, ValueError) as exc:  # too few trials, or none that differ
-        importances, why = {}, str(exc).splitlines()[0]
-    else:
-        why = ""
+    importances, why = {}, "no point was stable, so the values told are only failure markers"
+    if any_stable:
+        try:
+            importances, why = optuna.importance.get_param_importances(study), ""
+        except (RuntimeError, ValueError) as exc:  # too few trials, or none that differ
+            why = str(exc).splitlines()[0]
     fig, ax = plt.subplots(figsize=(6.5, 0.6 + 0.45 * max(len(importances), 2)))
     if importances:
         names = list(importances)[::-1]
@@ -271,7 +273,7 @@ def write_report(
         fig.savefig(run.path / name, dpi=130, bbox_inches="tight")
         plt.close(fig)
         out.append(run.path / name)
-    fig, _ = draw_importance(study, title)
+    fig, _ = draw_importance(study, title, bool((df["result"] == "stable").any()))
     fig.savefig(run.path / "search_importance.png", dpi=130, bbox_inches="tight")
     plt.close(fig)
     out.append(run.path / "search_importance.png")

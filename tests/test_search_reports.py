@@ -95,7 +95,7 @@ def _labels(ax) -> list[str]:
 
 
 @pytest.mark.slow
-def test_a_study_whose_points_all_failed_draws_no_best_so_far_and_says_so(all_failed):
+def test_a_study_whose_points_all_failed_draws_no_best_so_far_and_says_so(all_failed, monkeypatch):
     summary = search(all_failed, "search=random", "search.budget=3", "trial.fault=raise", *SHORT)
     assert summary["search"]["best"] is None and "no stable point" in format_search(summary["search"])
     df = trials_table(load_study(all_failed))
@@ -106,7 +106,11 @@ def test_a_study_whose_points_all_failed_draws_no_best_so_far_and_says_so(all_fa
     assert any(t.get_text().startswith("no stable point: all 3 trials failed") for t in ax.texts)
     drawn = [y for line in ax.get_lines() for y in line.get_ydata()]
     assert FAILED_SPEED_BLS not in drawn  # the value that marks a failure is not drawn as a speed
+    ranked = []
+    draw = optimize_report.draw_importance
+    monkeypatch.setattr(optimize_report, "draw_importance", lambda *a: ranked.append(draw(*a)[1]) or draw(*a))
     write_report(all_failed)
+    assert ranked == [{}]  # no importances ranked from the failure markers' values
     assert pd.read_csv(all_failed / "search_trials.csv")["best_so_far"].isna().all()
 
 
