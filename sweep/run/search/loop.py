@@ -4,7 +4,13 @@ Points are asked ``search.batch`` at a time; each is told its objective once all
 next batch is asked when the whole batch is told: the proposals depend on the config, the seed and the batch,
 never on how many workers run them or in which order they finish. A resume first completes the points that were
 in flight (seeds already stored are not rerun), then asks new points until the study holds ``budget`` finished
-trials: none is lost, none runs twice. A point whose cell was run before (a repeated choice) is told the same
+trials: none is lost, none runs twice; a budget below the trials the study holds is refused before anything is
+written. The resume's sampler is the one saved at the stop (:mod:`.study`) and its batches start where an
+uninterrupted run's do (at multiples of ``search.batch``; a batch a budget cut short is completed first), so a
+study stopped (SIGKILL, Ctrl-C, a budget reached and then raised) and resumed asks the points of one run
+uninterrupted. Except: the points completing a batch cut short are asked with its first points told, not in
+flight, which TPE's model (after its random start) counts, so from them on the points may differ; another
+search.batch on resume cuts other batches. A point whose cell was run before (a repeated choice) is told the same
 result without running again. The steps every run shares are :class:`sweep.run.session.RunSession`'s.
 """
 
@@ -26,7 +32,7 @@ from sweep.run.grid import Axis, Cell, Task, nested_axes
 from sweep.run.search.objective import objective
 from sweep.run.search.report import Progress, study_summary
 from sweep.run.search.space import Settings, check_conflicts, check_extremes, check_settings, point_config, where
-from sweep.run.search.study import FINISHED, SearchStudy, check_same_study, open_study
+from sweep.run.search.study import FINISHED, SearchStudy, check_budget, check_same_study, open_study
 from sweep.run.session import RunSession
 from sweep.run.store import config_columns, load_results
 from sweep.trial.controllers import check_reaches, inputs_key
@@ -42,6 +48,7 @@ class Point:
     cell: Cell  # its index is the trial's number
     tasks: list[Task]
     told: bool = False
+    resumed: bool = False  # in flight since a stop (its seeds may all be stored: not a repeat of another point)
 
 
 def plan_search(cfg: DictConfig, run_dir: Path, overrides: list[str]) -> tuple[dict[str, Any], Settings]:
@@ -55,6 +62,7 @@ def plan_search(cfg: DictConfig, run_dir: Path, overrides: list[str]) -> tuple[d
     check_conflicts(list(overrides), settings.params)
     check_extremes(base, settings.params, float(cfg.trial_timeout_s))
     check_same_study(settings, run_dir, cfg)
+    check_budget(settings, run_dir)
     world = World(spec.robot, spec.sim)  # joint and link names, URDF path: checked once
     body_length_m = world.body_length_m
     world.close()
@@ -118,11 +126,16 @@ class SearchLoop:
         before any of its trials runs."""
         if self.in_flight:
             batch = [self.point(t.number, t.params) for t in self.in_flight]
+            for p in batch:
+                p.resumed = True
             self.progress.resumed += len(batch)
             self.in_flight = []
             return batch
         batch = []
-        for _ in range(min(self.settings.batch, self.settings.budget - self.finished)):
+        # batches start at multiples of search.batch, as in a run never stopped: a budget that cut one short moves
+        # none of the later ones (a batch's points are asked with its earlier ones in flight, which TPE counts)
+        asked = len(self.study.trials())
+        for _ in range(min(self.settings.batch - asked % self.settings.batch, self.settings.budget - self.finished)):
             t0 = time.perf_counter()
             number, values = self.study.ask(self.dists)
             self.progress.asked_s += time.perf_counter() - t0
@@ -158,7 +171,7 @@ class SearchLoop:
             missing = [t for t in p.tasks if t.key not in self.rows]
             bar.update(self.settings.seeds - len(missing))
             if not missing:
-                self.progress.reused += 1
+                self.progress.reused += not p.resumed
                 self.tell(p)
             for t in missing:
                 if t.key not in waiting:
