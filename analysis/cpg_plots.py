@@ -19,6 +19,7 @@ import cpg
 from cpg.signals import circular_distance, rhythm
 from sweep import ConfigError, compose_config, trial_spec
 from sweep.config.compose import gait_coupling, options
+from sweep.config.errors import first_line
 
 from .figures import headless_pyplot
 from .tables import markdown_table
@@ -129,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, ValueError) as exc:
         ap.exit(2, f"error: {exc}\n")
     except Exception as exc:  # Hydra's composition errors (unknown key or option)
-        ap.exit(2, f"error: {str(exc).splitlines()[0]}\n")
+        ap.exit(2, f"error: {first_line(exc)}\n")
     params, dt = net_spec.hopf, net_spec.cpg_dt
     net = cpg.HopfNetwork(params, net_spec.coupling, net_spec.integrator)
     steps = int(round(args.duration / dt))

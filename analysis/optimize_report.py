@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from sweep.config.errors import first_line
 from sweep.config.schema import StabilityConfig
 from sweep.run.search import load_study
 from sweep.run.selection import NoStableCell, cell_summary, select_best
@@ -214,7 +215,7 @@ def draw_importance(study, title: str, any_stable: bool = True):
         try:
             importances, why = optuna.importance.get_param_importances(study), ""
         except (RuntimeError, ValueError) as exc:  # too few trials, or none that differ
-            why = str(exc).splitlines()[0]
+            why = first_line(exc)
     fig, ax = plt.subplots(figsize=(6.5, 0.6 + 0.45 * max(len(importances), 2)))
     if importances:
         names = list(importances)[::-1]

@@ -13,7 +13,7 @@ from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from sweep.config.compose import compose_config
-from sweep.config.errors import ConfigError
+from sweep.config.errors import ConfigError, first_line
 from sweep.config.schema import TRIAL_GROUPS, RobotConfig
 from sweep.trial.spec import trial_spec
 
@@ -38,7 +38,7 @@ def load_config(path: Path | str) -> dict:
             f"{path} is not a text file: expected a resolved config (YAML) such as <run>/best.yaml"
         ) from None
     except yaml.YAMLError as exc:
-        first = str(exc).splitlines()[0] if str(exc) else "syntax error"
+        first = first_line(exc) or "syntax error"
         raise ConfigError(f"{path} is not valid YAML: {first}") from None
     if not isinstance(data, dict):
         raise ConfigError(f"{path} must hold a mapping of config groups, got {type(data).__name__}")
@@ -48,4 +48,4 @@ def load_config(path: Path | str) -> dict:
     try:  # resolves interpolations between trial groups, if a file kept any
         return OmegaConf.to_container(OmegaConf.create({g: data[g] for g in TRIAL_GROUPS}), resolve=True)
     except OmegaConfBaseException as exc:
-        raise ConfigError(f"{path}: {str(exc).splitlines()[0]}") from None
+        raise ConfigError(f"{path}: {first_line(exc)}") from None

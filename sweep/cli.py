@@ -126,7 +126,11 @@ def summary_text(summary: dict) -> str:
 
 
 def report_single_cell(run_dir: Path) -> str:
-    df = load_results(run_dir)
+    """Every shown metric of each seed, for a run of one cell ("" otherwise, or with nothing stored)."""
+    try:
+        df = load_results(run_dir)
+    except FileNotFoundError:
+        return ""
     if df["cell_key"].nunique() != 1:
         return ""
     cols = [c for c in SHOWN_METRICS if c in df.columns]

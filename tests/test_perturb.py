@@ -195,6 +195,10 @@ def test_every_perturbation_key_is_checked_naming_it(override, message):
             ["trial.duration_s=4", "+perturb.randomize.push_at_s=[4,5]", "perturb.push_dv=[0,1,0]"],
             r"perturb\.randomize\.push_at_s must be within the trial's run phase .*got 4\.0",
         ),
+        (  # a randomised push with a zero low end can still push: the fixed time is checked, and named as set
+            ["trial.duration_s=2", "perturb.push_at_s=50", "+perturb.randomize.push_dv=[[0,1],[0,0],[0,0]]"],
+            r"^perturb\.push_at_s must be within the trial's run phase .*got 50\.0",
+        ),
     ],
 )
 def test_a_push_that_cannot_happen_within_the_trial_is_refused(overrides, message):

@@ -67,3 +67,15 @@ def test_an_analysis_that_cannot_write_says_which_file_in_one_line(tmp_path, too
     assert importlib.import_module(tool).main([str(run)]) == 1
     err = capsys.readouterr().err
     assert err.startswith("error: cannot write ") and str(run) in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_files_an_earlier_version_set_aside_inside_the_dataset_are_moved_out(tmp_path):
+    """A run repaired before this change kept results/damaged/ inside the dataset, unreadable to pandas."""
+    store = ResultStore(tmp_path, run_schema({}))
+    store.append([row("a")])
+    old = tmp_path / RESULTS_DIR / DAMAGED_DIR
+    old.mkdir()
+    (old / "part-broken.parquet").write_bytes(b"PAR1 not a parquet file")
+    moved = set_aside_damaged(tmp_path)
+    assert [d for _, d, _ in moved] == [tmp_path / DAMAGED_DIR / "part-broken.parquet"] and not old.exists()
+    assert readable_keys(tmp_path) == {"a"}

@@ -20,6 +20,7 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
 from omegaconf import DictConfig
 
 from sweep.config.errors import StoreError
@@ -186,7 +187,10 @@ class RunSession:
     ) -> dict:
         """The run's summary (:func:`sweep.run.summary.summarize`) over the rows of ``cell_keys`` (all the run's
         rows if None); ``trials`` the trials it holds (its rows if None). Call after :meth:`open`."""
-        df = load_results(self.run_dir)
+        try:
+            df = load_results(self.run_dir)
+        except FileNotFoundError:  # nothing stored: every point of a study was refused before it ran
+            df = pd.DataFrame(columns=["cell_key", "status"])
         cells = list(dict.fromkeys(df["cell_key"])) if cell_keys is None else cell_keys
         held = len(df) if trials is None else trials
         dt_s = float(self.cfg.sim.dt)

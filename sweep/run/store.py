@@ -39,7 +39,8 @@ CONFIG_NAME = "config.yaml"
 RESULTS_DIR = "results"
 COMPACT_NAME = "results.parquet"
 DAMAGED_DIR = "damaged"
-"""Under results/: files that could not be read, set aside by the sweep (kept for a post-mortem)."""
+"""Beside results/ (outside the dataset): files that could not be read, set aside by the sweep (kept for a
+post-mortem)."""
 LOCK_NAME = ".sweep.lock"
 """In the run directory while a sweep writes it: the writer's pid, under an flock (released when it dies)."""
 READ_ATTEMPTS = 5
@@ -124,11 +125,11 @@ def _damage(path: Path) -> str | None:
     return None
 
 
-def _set_aside(path: Path) -> Path:
-    """Move a damaged file of ``<run>/results/`` into ``<run>/damaged/`` under a name that overwrites nothing;
-    return where it went. Outside the dataset folder: Parquet readers (pandas, pyarrow) descend into subfolders,
-    and one unreadable file there would make the whole dataset unreadable."""
-    dest_dir = path.parent.parent / DAMAGED_DIR
+def _set_aside(path: Path, run_dir: Path) -> Path:
+    """Move a damaged file of the run into ``<run>/damaged/`` under a name that overwrites nothing; return where
+    it went. Outside the dataset folder: Parquet readers (pandas, pyarrow) descend into subfolders, and one
+    unreadable file there would make the whole dataset unreadable."""
+    dest_dir = Path(run_dir) / DAMAGED_DIR
     dest_dir.mkdir(exist_ok=True)
     dest = dest_dir / path.name
     if dest.exists():
@@ -182,7 +183,12 @@ def set_aside_damaged(run_dir: Path | str) -> list[tuple[Path, Path, str]]:
     for path in sorted((Path(run_dir) / RESULTS_DIR).glob("*.parquet")):
         why = _damage(path)
         if why is not None:
-            out.append((path, _set_aside(path), why))
+            out.append((path, _set_aside(path, run_dir), why))
+    old = Path(run_dir) / RESULTS_DIR / DAMAGED_DIR  # where files were set aside before: inside the dataset
+    for path in sorted(old.glob("*")) if old.is_dir() else []:
+        out.append((path, _set_aside(path, run_dir), "set aside by an earlier version, inside the dataset"))
+    if old.is_dir() and not any(old.iterdir()):
+        old.rmdir()
     return out
 
 

@@ -29,7 +29,7 @@ from sweep.config.errors import ConfigError
 from sweep.config.identity import cell_key, trial_key, trial_seed
 from sweep.run.checks import search_name
 from sweep.run.grid import Axis, Cell, Task, nested_axes
-from sweep.run.search.objective import objective
+from sweep.run.search.objective import FAILED_COT, FAILED_SPEED_BLS, objective
 from sweep.run.search.report import Progress, study_summary
 from sweep.run.search.space import Settings, check_conflicts, check_extremes, check_settings, point_config, where
 from sweep.run.search.study import FINISHED, SearchStudy, check_budget, check_same_study, open_study
@@ -37,7 +37,7 @@ from sweep.run.session import RunSession
 from sweep.run.store import config_columns, load_results
 from sweep.trial.controllers import check_reaches, inputs_key
 from sweep.trial.perturb import check_terrain
-from sweep.trial.spec import trial_config, trial_spec
+from sweep.trial.spec import TrialSpec, trial_config, trial_spec
 
 
 @dataclass
@@ -60,13 +60,17 @@ def plan_search(cfg: DictConfig, run_dir: Path, overrides: list[str]) -> tuple[d
     settings = check_settings(cfg, base)
     check_reaches([p.key for p in settings.params], spec.controller.name, "search.space")
     check_conflicts(list(overrides), settings.params)
-    check_extremes(base, settings.params, float(cfg.trial_timeout_s))
-    check_same_study(settings, run_dir, cfg)
-    check_budget(settings, run_dir)
     world = World(spec.robot, spec.sim)  # joint and link names, URDF path: checked once
     body_length_m = world.body_length_m
     world.close()
     check_terrain(spec.perturb, body_length_m)  # the floor's size needs the body length
+
+    def floor(point: TrialSpec) -> None:
+        check_terrain(point.perturb, body_length_m)  # at the base robot's body length (the space's keys keep it)
+
+    check_extremes(base, settings.params, float(cfg.trial_timeout_s), floor)
+    check_same_study(settings, run_dir, cfg)
+    check_budget(settings, run_dir)
     return base, settings
 
 
@@ -90,7 +94,6 @@ class SearchLoop:
         self.progress = Progress()
         self.dists = {p.key: p.distribution() for p in settings.params}
         self.rows = self._done_rows()  # trial key -> stored row, of every finished trial of the run
-        self._models: dict[str, str] = {}  # URDF path -> model fingerprint
         trials = study.trials()
         self.finished = sum(t.state in FINISHED for t in trials)
         self.in_flight = [t for t in trials if t.state == TrialState.RUNNING]
@@ -125,7 +128,7 @@ class SearchLoop:
         """The points a stop left in flight (completed first, none asked again), or a new batch, in the journal
         before any of its trials runs."""
         if self.in_flight:
-            batch = [self.point(t.number, t.params) for t in self.in_flight]
+            batch = [p for p in (self.checked_point(t.number, t.params) for t in self.in_flight) if p]
             for p in batch:
                 p.resumed = True
             self.progress.resumed += len(batch)
@@ -139,9 +142,30 @@ class SearchLoop:
             t0 = time.perf_counter()
             number, values = self.study.ask(self.dists)
             self.progress.asked_s += time.perf_counter() - t0
-            batch.append(self.point(number, values))
+            p = self.checked_point(number, values)
+            if p is not None:
+                batch.append(p)
         self.study.flush()
         return batch
+
+    def checked_point(self, number: int, values: dict[str, Any]) -> Point | None:
+        """The point, or None if its config is refused: then it is told as failed, saying why in one line, and
+        the study goes on (refused again at every resume, it would leave a run no resume completes)."""
+        try:
+            return self.point(number, values)
+        except ConfigError as exc:
+            self.refuse(number, str(exc))
+            return None
+
+    def refuse(self, number: int, why: str) -> None:
+        """Tell trial ``number`` as a failed point whose config was refused (no trial ran)."""
+        failed = FAILED_SPEED_BLS if self.settings.objective == "speed" else FAILED_COT
+        attrs = {"cell_key": None, "speed_bls": None, "cost_of_transport": None, "seeds_up": 0, "result": "refused"}
+        self.study.tell(number, failed, {**attrs, "error": why})
+        self.progress.told += 1
+        self.progress.history.append((number, failed, "refused"))
+        self.finished += 1
+        self.session.say(f"refused, told as failed (no trial ran): {why}")
 
     def point(self, number: int, values: dict[str, Any]) -> Point:
         """Study trial ``number`` as a cell of its values and one trial a seed; ConfigError if its cell is bad."""
@@ -150,12 +174,10 @@ class SearchLoop:
         pcfg = point_config(self.base, values)
         try:
             spec = trial_spec(pcfg)
-        except ConfigError as exc:  # the ends were checked; a relation between two keys can still fail
-            raise ConfigError(f"search trial {number} ({where(values)}): {exc}") from None
+        except ConfigError as exc:  # every choice and int were checked; a float between whole steps, or a
+            raise ConfigError(f"search trial {number} ({where(values)}): {exc}") from None  # relation, can fail
         key = cell_key(pcfg)
-        urdf = spec.robot.urdf
-        model = self._models.get(urdf) or self._models.setdefault(urdf, model_fingerprint(spec.robot))
-        model += inputs_key(spec.controller)  # a user's skill table by its contents, as in a grid
+        model = model_fingerprint(spec.robot) + inputs_key(spec.controller)  # (the digest is cached by file)
         tasks = []
         for s in range(self.settings.seeds):
             seed = trial_seed(pcfg, s)

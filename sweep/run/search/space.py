@@ -12,6 +12,7 @@ import difflib
 import json
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,7 +24,7 @@ from sweep.config.schema import OBJECTIVES, SAMPLERS
 from sweep.run.checks import fits_in_timeout
 from sweep.run.grid import Cell, set_value
 from sweep.run.store import config_columns
-from sweep.trial.spec import trial_spec
+from sweep.trial.spec import TrialSpec, trial_spec
 
 RANGE_KEYS = frozenset({"low", "high", "log"})
 
@@ -274,14 +275,19 @@ def point_config(base: dict[str, Any], values: dict[str, Any]) -> dict[str, Any]
     return cfg
 
 
-def check_extremes(base: dict[str, Any], params: list[Param], timeout_s: float) -> None:
-    """Every end of every range and every choice must make a valid cell (the rest at the config's values)."""
+def check_extremes(
+    base: dict[str, Any], params: list[Param], timeout_s: float, check: Callable[[TrialSpec], None] | None = None
+) -> None:
+    """Every end of every range and every choice must make a valid cell (the rest at the config's values), and
+    pass ``check`` (what needs the robot loaded, such as the terrain's size)."""
     for p in params:
         for where, value in p.extremes():
             try:
                 cfg = point_config(base, {p.key: value})
                 cell = Cell(0, {p.key: value}, cfg, "", trial_spec(cfg))
                 fits_in_timeout(cell, timeout_s)
+                if check is not None:
+                    check(cell.spec)
             except ConfigError as exc:
                 raise ConfigError(f"search.space.{p.key}{where} = {value!r}: {exc}") from None
 

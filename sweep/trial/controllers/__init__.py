@@ -46,9 +46,14 @@ def check_reaches(keys: list[str], controller: str, where: str) -> None:
         group = key.split(".", 1)[0]
         if group in CONTROLLER_GROUPS and group not in reads:
             read = ", ".join(reads) if reads else "none of " + ", ".join(CONTROLLER_GROUPS)
+            remedy = (
+                f"take it out with ~search.space.{key}, or search keys it reads (controller.*)"
+                if where.startswith("search")
+                else "vary keys it reads (grid.axes.controller.*), or grid=none"
+            )
             raise ConfigError(
                 f"{where}.{key}: controller={controller} does not read the {group} group (it reads {read}), so "
-                "every value would run the same trial: vary keys it reads (grid.axes.controller.*), or grid=none"
+                f"every value would run the same trial: {remedy}"
             )
 
 

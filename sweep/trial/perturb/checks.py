@@ -43,27 +43,26 @@ class _Trial:
     duration_s: float  # s, trial.duration_s: events are due within it
 
 
-def _check_events(p: PerturbConfig, key, t: _Trial, push_within: bool = True) -> None:
-    """A push must fall within the run phase (one after it would leave the row unpushed but reporting its impulse),
-    and pushes repeat no faster than the control loop runs. The upper end of a randomised push time may lie past
-    the run (``push_within`` false): a trial that draws it is not pushed, and its row says so."""
-    if push_within and any(p.push_dv) and not p.push_at_s < t.duration_s:
-        fail(
-            key("push_at_s"),
-            f"within the trial's run phase (before trial.duration_s = {t.duration_s:g} s)",
-            p.push_at_s,
-        )
-    if p.push_every_s is not None and p.push_every_s < t.control_s - 1e-12:
-        fail(
-            key("push_every_s"),
-            f">= the control period ({t.control_s:g} s, sim.dt * sim.control_every)",
-            p.push_every_s,
-        )
+def _check_events(p: PerturbConfig, drawn: dict[str, Any], t: _Trial) -> None:
+    """A push must be able to fall within the run phase (one after it would leave the row unpushed but reporting its
+    impulse), and pushes repeat no faster than the control loop runs. Drawn keys are checked at their ranges' low
+    ends (a draw past the run is not pushed, and its row says so) and named as ``perturb.randomize.<key>``."""
+
+    def value(name: str) -> tuple[str, Any]:
+        if name in drawn:
+            return f"perturb.randomize.{name}", drawn[name][0]
+        return f"perturb.{name}", getattr(p, name)
+
+    can_push = any(lo or hi for lo, hi in drawn["push_dv"]) if "push_dv" in drawn else any(p.push_dv)
+    key, at = value("push_at_s")
+    if can_push and not at < t.duration_s:
+        fail(key, f"within the trial's run phase (before trial.duration_s = {t.duration_s:g} s)", at)
+    key, every = value("push_every_s")
+    if can_push and every is not None and every < t.control_s - 1e-12:
+        fail(key, f">= the control period ({t.control_s:g} s, sim.dt * sim.control_every)", every)
 
 
-def _check_values(
-    p: PerturbConfig, prefix: str, t: _Trial, whole_latency: bool = True, upper: bool = False, events: bool = True
-) -> None:
+def _check_values(p: PerturbConfig, prefix: str, t: _Trial, whole_latency: bool = True) -> None:
     def key(name: str) -> str:
         return f"{prefix}.{name}"
 
@@ -85,8 +84,6 @@ def _check_values(
     positive(key("push_at_s"), p.push_at_s, allow_zero=True)
     if p.push_every_s is not None:
         positive(key("push_every_s"), p.push_every_s)
-    if events:
-        _check_events(p, key, t, push_within=not upper)
     if p.ground_friction is not None:
         positive(key("ground_friction"), p.ground_friction, allow_zero=True)
     if not (math.isfinite(p.restitution) and 0 <= p.restitution <= 1):
@@ -143,9 +140,9 @@ def check_perturb(p: PerturbConfig, robot: RobotConfig, sim: SimConfig, trial: T
     height = robot.nominal_height_m
     t = _Trial(sim.dt, sim.dt * sim.control_every, height, trial.duration_s)
     drawn = ranges(p)
-    events_drawn = bool({"push_dv", "push_at_s", "push_every_s"} & set(drawn))  # then checked at the ranges' ends
-    _check_values(p, "perturb", t, events=not events_drawn)
+    _check_values(p, "perturb", t)
     for end in (0, 1):
         values = {k: [r[end] for r in v] if k in VECTORS else v[end] for k, v in drawn.items()}
-        _check_values(dataclasses.replace(p, **values), "perturb.randomize", t, whole_latency=False, upper=end == 1)
+        _check_values(dataclasses.replace(p, **values), "perturb.randomize", t, whole_latency=False)
+    _check_events(p, drawn, t)
     return PerturbSpec(p, sim.dt, trial.duration_s, height)
