@@ -24,8 +24,8 @@ from sweep.config.compose import CONF_DIR, GROUPS, HYDRA_VERSION_BASE, default_o
 from sweep.config.errors import ConfigError, StoreError
 from sweep.config.schema import register_schemas
 from sweep.overrides import check_overrides
-from sweep.run.app import run_grid
 from sweep.run.grid import parse_axes
+from sweep.run.grid_run import run_grid
 from sweep.run.runner import stop_workers
 from sweep.run.search import format_search, run_search, search_name
 from sweep.run.store import load_results
@@ -115,7 +115,7 @@ def run_sweep(
     cfg: DictConfig, run_dir: Path | str, overrides: list[str] = (), say: Callable[[str], None] | None = None
 ) -> dict:
     """Run ``cfg`` into ``run_dir`` as the command line does: its study if it sets ``search``
-    (:func:`sweep.run.search.run_search`), else its grid (:func:`sweep.run.app.run_grid`); return the summary."""
+    (:func:`sweep.run.search.run_search`), else its grid (:func:`sweep.run.grid_run.run_grid`); return the summary."""
     run = run_grid if search_name(cfg) == "none" else run_search
     return run(cfg, run_dir, overrides, say)
 

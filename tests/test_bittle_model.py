@@ -90,8 +90,8 @@ def test_standing_in_balance_for_5_s_at_the_real_robots_height():
 @pytest.mark.slow
 def test_a_trot_on_the_measured_model_stays_up_near_the_papers_physical_speed_within_the_servo_limits():
     best = ["cpg.omega_stance=3", "cpg.omega_swing=4.5", "mapping.hip_range=0.3", "mapping.knee_range=0.15"]
-    row = simulate(trial_spec(compose_config(["robot=bittle", *best])), 0)[0]  # grid=bittle's best (README)
+    row = simulate(trial_spec(compose_config(["robot=bittle", *best])), 0)[0]  # grid=bittle's best (results/bittle)
     assert row["status"] == "ok", row
-    assert row["speed_bls"] > 0.6  # the paper's real Bittle: 0.68 BL/s; this cell, 5 seeds: README
+    assert row["speed_bls"] > 0.6  # the paper's real Bittle: 0.68 BL/s; this cell, 5 seeds: docs/results/bittle.md
     assert row["slew_saturation"] < 0.15 and row["torque_saturation"] < 0.15
     assert 0 < row["frame_rate_hz"] <= 50  # the BiBoard's pace for this gait, at most the 50 Hz commands

@@ -46,7 +46,7 @@ def test_coupled_trot_is_a_stable_limit_cycle_larger_and_slower_than_uncoupled()
     late = rhythm(xs, ys, DT, skip_s=12.0)
     assert late["period_spread"] < 0.01  # successive periods agree within 1 %
     assert np.max(cpg.signals.circular_distance(early["lags"], late["lags"])) < 0.01  # lags locked
-    # Coupling changes the orbit: measured here 8.9 % longer period and 14 % larger radius (README).
+    # Coupling changes the orbit: measured here 8.9 % longer period and 14 % larger radius (docs/results/cpg-rhythm.md).
     ratio = late["period_s"] / p.uncoupled_period_s()
     assert 1.07 < ratio < 1.11, ratio
     assert 1.12 < late["radius_mean"] / math.sqrt(p.mu) < 1.16, late["radius_mean"]

@@ -36,7 +36,7 @@ def test_contact_feedback_holds_legs_and_raises_the_laikagos_duty_factor():
 
 
 def test_the_imu_heading_loop_walks_the_measured_bittle_straight_at_full_speed():
-    """Seed 6 of the default cell: the open loop turns by 0.42 rad in 10 s (README, "Closed-loop CPG")."""
+    """Seed 6 of the default cell: the open loop turns by 0.42 rad in 10 s (docs/results/closed-loop.md)."""
     open_loop = run_trial(compose_config(list(BITTLE)), 6)
     closed = run_trial(compose_config([*BITTLE, "controller=cpg_imu"]), 6)
     assert open_loop["status"] == closed["status"] == "ok"

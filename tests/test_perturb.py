@@ -1,4 +1,4 @@
-"""Perturbations (sweep/trial/perturb.py): every key does what it says, draws from the trial's seed, and leaves nothing
+"""Perturbations (sweep/trial/perturb/): every key does what it says, draws from the trial's seed, and leaves nothing
 behind in the world for the next trial."""
 
 import json

@@ -200,8 +200,12 @@ def test_a_gait_chosen_by_name_in_a_grid_or_a_search_switches_its_coupling(tmp_p
     assert [c.key for c in by_name] == [cell_key(trial_config(compose_config(["grid=none", f"gait={g}"])))
                                         for g in ("trot", "pace")]  # fmt: skip
     extra = ["+search.space.gait.name=[trot,pace]"]
-    _, settings = plan_search(compose_config(["search=tpe", *extra]), tmp_path / "run", extra)
+    base, settings = plan_search(compose_config(["search=tpe", *extra]), tmp_path / "run", extra)
     assert [p.key for p in settings.params][-1] == "gait.name"
+    from sweep.config.compose import gait_coupling
+    from sweep.run.search.space import point_config
+
+    assert point_config(base, {"gait.name": "pace"})["gait"]["coupling"] == gait_coupling("pace").tolist()
 
 
 @pytest.mark.slow
@@ -211,7 +215,7 @@ def test_the_stop_hint_is_a_command_that_completes_the_run(tmp_path):
     import shlex
 
     run = tmp_path / "run"
-    args = ["search=random", "search.budget=4", "seeds=1", "trial.duration_s=1", "n_jobs=1", "cpg.gamma=4"]
+    args = ["search=random", "search.budget=12", "seeds=1", "trial.duration_s=2", "n_jobs=1", "cpg.gamma=4"]
     proc = subprocess.Popen(
         [sys.executable, "-m", "sweep", *args, "progress=false", f"hydra.run.dir={run}"],
         stdout=subprocess.PIPE,
@@ -227,7 +231,7 @@ def test_the_stop_hint_is_a_command_that_completes_the_run(tmp_path):
     assert command[1:3] == ["-m", "sweep"] and "search=random" in command and f"resume={run}" in command
     done = subprocess.run([sys.executable, *command[1:]], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
-    assert pd.read_parquet(run / "results")["search_trial"].nunique() == 4
+    assert pd.read_parquet(run / "results")["search_trial"].nunique() == 12
 
 
 @pytest.mark.parametrize(

@@ -371,7 +371,7 @@ def test_a_disk_that_refuses_a_write_is_one_line_naming_the_file(tmp_path):
 
 def test_a_trial_that_cannot_end_within_the_timeout_is_refused_with_the_bound():
     from sweep import compose_config
-    from sweep.run.app import plan_sweep
+    from sweep.run.grid_run import plan_sweep
 
     with pytest.raises(
         ConfigError, match=r"trial.duration_s must be at most 4.5 s with trial_timeout_s=2.4 .* got 1e\+09"

@@ -1,4 +1,4 @@
-"""Search beyond the grid (sweep/run/search.py): rows of a study, resume after SIGKILL, seeded proposals, bad input."""
+"""Search beyond the grid (sweep/run/search/): rows of a study, resume after SIGKILL, seeded proposals, bad input."""
 
 from __future__ import annotations
 

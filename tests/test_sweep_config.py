@@ -290,10 +290,14 @@ def test_seeds_do_not_depend_on_the_perturbation_so_a_push_is_compared_on_the_sa
     assert trial_seed(base, 0) == trial_seed(pushed, 0) != trial_seed(other_cell, 0)
 
 
-def test_a_huge_grid_is_refused_from_its_axis_lengths_before_any_cell_is_built():
-    import time
+def test_a_huge_grid_is_refused_from_its_axis_lengths_before_any_cell_is_built(monkeypatch):
+    import sweep.run.grid as grid
 
-    t0 = time.perf_counter()
+    cfg = compose_config(["grid.axes.cpg.omega_stance=0.1:100:0.01", "grid.axes.cpg.omega_swing=0.1:100:0.01"])
+
+    def no_cell(*args, **kwargs):
+        raise AssertionError("a cell was built")
+
+    monkeypatch.setattr(grid, "trial_spec", no_cell)  # refused from the axes' lengths alone (no wall-clock bound)
     with pytest.raises(ConfigError, match=r"at most 1000000 trials, got 299\d+ \(999\d x 999\d cells x 3 seeds\)"):
-        cells(compose_config(["grid.axes.cpg.omega_stance=0.1:100:0.01", "grid.axes.cpg.omega_swing=0.1:100:0.01"]), 3)
-    assert time.perf_counter() - t0 < 1.0
+        cells(cfg, 3)

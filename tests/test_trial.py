@@ -12,7 +12,7 @@ from support import same_row as same
 from sweep import ConfigError, compose_config, simulate, trial_spec
 from sweep.trial.world import close_worlds
 
-WALKING = ["cpg.omega_stance=3.5", "cpg.omega_swing=3.0"]  # a cell of the walking region (README heatmap)
+WALKING = ["cpg.omega_stance=3.5", "cpg.omega_swing=3.0"]  # a cell of the walking region (docs/results/laikago.md)
 METRICS = ("distance_m", "lateral_m", "yaw_rad", "roll_rms_rad", "duty_LF", "contact_lag_RH", "energy_j")
 
 

@@ -1,5 +1,5 @@
 # No disturbance: the paper's flat, undisturbed floor. Any scalar key here can be a grid axis or set on the command
-# line; each perturbation draws its randomness from the trial's seed (sweep/trial/perturb.py), and a trial's seed does not
+# line; each perturbation draws its randomness from the trial's seed (sweep/trial/perturb/), and a trial's seed does not
 # depend on this group, so a perturbed trial starts as the unperturbed one does. conf/robust/ says where the levels
 # of the robustness suite come from.
 push_dv: [0.0, 0.0, 0.0]   # m/s, velocity change [forward, left, up] of the whole robot (body frame); zeros = none

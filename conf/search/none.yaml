@@ -1,4 +1,4 @@
-# Search beyond the grid (sweep/run/search.py): `search=tpe|cmaes|random` runs an Optuna study over search.space
+# Search beyond the grid (sweep/run/search/): `search=tpe|cmaes|random` runs an Optuna study over search.space
 # instead of the grid's cells. none (the default): no study, the grid runs. The sampler files start from this one.
 name: none
 # Config keys to search, nested as in grid.axes: {low: .., high: .., log: ..} (a range; log: sampled on a log

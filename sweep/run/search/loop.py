@@ -237,7 +237,7 @@ def run_search(
     point's told value satisfies it.
     """
     if search_name(cfg) == "none":
-        raise ConfigError("search=none: run_search runs a study; run the grid with sweep.run.app.run_grid")
+        raise ConfigError("search=none: run_search runs a study; run the grid with sweep.run.grid_run.run_grid")
     session = RunSession(cfg, run_dir, say)
     base, settings = plan_search(cfg, session.run_dir, list(overrides))
     _, types_ = config_columns(base)

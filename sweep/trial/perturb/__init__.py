@@ -13,8 +13,8 @@ pure function of (config, seed), resume and keys keep working, and a trial's see
 a perturbed trial the same start as the unperturbed one.
 """
 
-from sweep.trial.perturb.checks import PerturbSpec, check_perturb
-from sweep.trial.perturb.runtime import Perturbations, PerturbedActuator, Push, check_terrain, draw, terrain
+from sweep.trial.perturb.checks import PerturbSpec, check_perturb, check_terrain
+from sweep.trial.perturb.runtime import Perturbations, PerturbedActuator, Push, draw, terrain
 
 __all__ = [
     "PerturbSpec",

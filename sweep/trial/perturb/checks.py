@@ -17,6 +17,13 @@ from sweep.config.errors import ConfigError
 from sweep.config.schema import TERRAINS, PerturbConfig, RobotConfig, SimConfig, TrialConfig
 from sweep.config.typed import fail, positive, steps_per
 
+TERRAIN_REACH_BL_PER_S = 4.0
+"""The terrain reaches as far ahead as this speed (body lengths a second) goes in the trial (the fastest cells of
+either robot make about 3); past it, and past its sides (0.3 of that reach), there is no floor."""
+TERRAIN_SIDE = 0.3
+CELLS_PER_FEATURE = 4
+"""Heightfield vertices per feature (bump width or box side); a box's edge is a ramp of one cell."""
+MAX_TERRAIN_VERTICES = 2_000_000
 MAX_SLOPE_DEG = 30.0
 VECTORS = ("push_dv", "com_offset_m")
 """Keys holding three numbers [forward, left, up] (body frame)."""
@@ -146,3 +153,33 @@ def check_perturb(p: PerturbConfig, robot: RobotConfig, sim: SimConfig, trial: T
         _check_values(dataclasses.replace(p, **values), "perturb.randomize", t, whole_latency=False)
     _check_events(p, drawn, t)
     return PerturbSpec(p, sim.dt, trial.duration_s, height)
+
+
+def floor_grid(feature: float, body_length_m: float, duration_s: float, key: str = "perturb.terrain_feature_m"):
+    """(cell m, x0, x1, half width m, nx, ny) of the terrain's heightfield; ConfigError naming ``key`` if it would
+    hold more than MAX_TERRAIN_VERTICES vertices."""
+    cell = feature / CELLS_PER_FEATURE
+    reach = TERRAIN_REACH_BL_PER_S * duration_s * body_length_m + 2 * body_length_m
+    x0, x1, half = -2 * body_length_m, reach, max(TERRAIN_SIDE * reach, 4 * body_length_m)
+    nx, ny = int(math.ceil((x1 - x0) / cell)) + 1, int(math.ceil(2 * half / cell)) + 1
+    if nx * ny > MAX_TERRAIN_VERTICES:
+        raise ConfigError(
+            f"{key} must be at least {feature * math.sqrt(nx * ny / MAX_TERRAIN_VERTICES):.3g} m "
+            f"for a {x1 - x0:.3g} x {2 * half:.3g} m floor ({nx * ny} vertices, at most {MAX_TERRAIN_VERTICES}), "
+            f"got {feature!r}"
+        )
+    return cell, x0, x1, half, nx, ny
+
+
+def check_terrain(spec: PerturbSpec, body_length_m: float) -> None:
+    """Before the first trial: the finest floor a trial of ``spec`` can draw fits in MAX_TERRAIN_VERTICES (the
+    body length is the world's, measured from the model); ConfigError naming the key otherwise."""
+    c, drawn = spec.config, ranges(spec.config)
+    amp_high = drawn["terrain_amplitude_m"][1] if "terrain_amplitude_m" in drawn else c.terrain_amplitude_m
+    if amp_high <= 0:
+        return
+    if "terrain_feature_m" in drawn:
+        finest = drawn["terrain_feature_m"][0]
+        floor_grid(finest, body_length_m, spec.duration_s, "perturb.randomize.terrain_feature_m")
+    else:
+        floor_grid(c.terrain_feature_m, body_length_m, spec.duration_s)

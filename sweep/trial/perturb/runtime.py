@@ -15,10 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from sweep.config.errors import ConfigError
 from sweep.config.schema import PerturbConfig
 from sweep.trial.model import Heightfield, Physics
-from sweep.trial.perturb.checks import VECTORS, PerturbSpec, ranges
+from sweep.trial.perturb.checks import VECTORS, PerturbSpec, floor_grid, ranges
 
 Event = Callable[[Any], None]
 """Something done to a world at a time: called with the :class:`sweep.trial.world.World`."""
@@ -26,13 +25,6 @@ PERTURB_STREAM = 0x9E3779B9
 """Second word of the perturbations' random generator seed, so their draws never alias the controller's."""
 TERRAIN_STREAM = 1
 """Third word of the terrain's generator seed: the floor of a seed does not depend on what else is drawn."""
-TERRAIN_REACH_BL_PER_S = 4.0
-"""The terrain reaches as far ahead as this speed (body lengths a second) goes in the trial (the fastest cells of
-either robot make about 3); past it, and past its sides (0.3 of that reach), there is no floor."""
-TERRAIN_SIDE = 0.3
-CELLS_PER_FEATURE = 4
-"""Heightfield vertices per feature (bump width or box side); a box's edge is a ramp of one cell."""
-MAX_TERRAIN_VERTICES = 2_000_000
 START_PAD_BL = 1.0
 """The floor is flat within this many body lengths of the spawn point, blending into the terrain over as much again,
 so that every robot spawns and settles as on the plane."""
@@ -109,41 +101,12 @@ def draw(ranges: dict[str, Any], rng: np.random.Generator, dt: float) -> dict[st
     return out
 
 
-def _floor_grid(feature: float, body_length_m: float, duration_s: float, key: str = "perturb.terrain_feature_m"):
-    """(cell m, x0, x1, half width m, nx, ny) of the terrain's heightfield; ConfigError naming ``key`` if it would
-    hold more than MAX_TERRAIN_VERTICES vertices."""
-    cell = feature / CELLS_PER_FEATURE
-    reach = TERRAIN_REACH_BL_PER_S * duration_s * body_length_m + 2 * body_length_m
-    x0, x1, half = -2 * body_length_m, reach, max(TERRAIN_SIDE * reach, 4 * body_length_m)
-    nx, ny = int(math.ceil((x1 - x0) / cell)) + 1, int(math.ceil(2 * half / cell)) + 1
-    if nx * ny > MAX_TERRAIN_VERTICES:
-        raise ConfigError(
-            f"{key} must be at least {feature * math.sqrt(nx * ny / MAX_TERRAIN_VERTICES):.3g} m "
-            f"for a {x1 - x0:.3g} x {2 * half:.3g} m floor ({nx * ny} vertices, at most {MAX_TERRAIN_VERTICES}), "
-            f"got {feature!r}"
-        )
-    return cell, x0, x1, half, nx, ny
-
-
-def check_terrain(spec: PerturbSpec, body_length_m: float) -> None:
-    """Before the first trial: the finest floor a trial of ``spec`` can draw fits in MAX_TERRAIN_VERTICES (the
-    body length is the world's, measured from the model); ConfigError naming the key otherwise."""
-    c, drawn = spec.config, ranges(spec.config)
-    amp_high = drawn["terrain_amplitude_m"][1] if "terrain_amplitude_m" in drawn else c.terrain_amplitude_m
-    if amp_high <= 0:
-        return
-    if "terrain_feature_m" in drawn:
-        finest = drawn["terrain_feature_m"][0]
-        _floor_grid(finest, body_length_m, spec.duration_s, "perturb.randomize.terrain_feature_m")
-    else:
-        _floor_grid(c.terrain_feature_m, body_length_m, spec.duration_s)
-
-
 def terrain(p: PerturbConfig, rng: np.random.Generator, body_length_m: float, duration_s: float):
     """The seeded floor of ``p`` for a robot of this length: (heights (nx, ny) m, cell m, x0, y0), or None if flat.
 
-    The field spans from 2 body lengths behind the spawn point to as far as :data:`TERRAIN_REACH_BL_PER_S` goes in
-    the trial, :data:`TERRAIN_SIDE` of that to each side; flat within :data:`START_PAD_BL` of the spawn point.
+    The field (:func:`~sweep.trial.perturb.checks.floor_grid`) spans from 2 body lengths behind the spawn point to
+    as far as ``TERRAIN_REACH_BL_PER_S`` goes in the trial, ``TERRAIN_SIDE`` of that to each side; flat within
+    :data:`START_PAD_BL` of the spawn point.
     ``bumps``: Gaussian-smoothed noise (correlation length ``terrain_feature_m``) scaled to +-amplitude; ``boxes``:
     squares of side 0.5-1 x feature, covering :data:`BOX_COVER` of the floor, each of a height uniform up to the
     amplitude (overlaps take the higher).
@@ -151,7 +114,7 @@ def terrain(p: PerturbConfig, rng: np.random.Generator, body_length_m: float, du
     amp, feature = p.terrain_amplitude_m, p.terrain_feature_m
     if amp <= 0:
         return None
-    cell, x0, x1, half, nx, ny = _floor_grid(feature, body_length_m, duration_s)
+    cell, x0, x1, half, nx, ny = floor_grid(feature, body_length_m, duration_s)
     y0 = -half
     x = x0 + cell * np.arange(nx)
     y = y0 + cell * np.arange(ny)
