@@ -41,9 +41,40 @@ from sweep.run.store import (
     stored_harness_versions,
 )
 from sweep.run.summary import summarize
-from sweep.trial.row import new_tally, stored_row, tally
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent.parent
+
+
+def stored_row(row: dict, cell: Cell, task: Task, columns: dict, provenance: dict, **extra) -> dict:
+    """A finished trial's row as the store keeps it: the cell's config columns, the trial's outcome, provenance,
+    and its identity (the cell and the trial)."""
+    return {
+        **columns,
+        **row,
+        **provenance,
+        "cell_key": cell.key,
+        "gait": cell.config["gait"]["name"],
+        "robot": cell.spec.robot.name,
+        "controller": cell.spec.controller.name,
+        "seed": task.seed,
+        "seed_index": task.seed_index,
+        **extra,
+    }
+
+
+def new_tally() -> dict[str, int]:
+    """Counts of a sweep's trials run now, as :func:`tally` keeps them."""
+    return {"run": 0, "fell": 0, "error": 0, "sim_steps": 0}
+
+
+def tally(stats: dict[str, int], row: dict, bar) -> None:
+    """Count a finished trial (run, fell, error, physics steps) and show the falls and errors on the progress bar."""
+    stats["run"] += 1
+    stats["fell"] += row["status"] == "fell"
+    stats["error"] += row["status"] == "error"
+    stats["sim_steps"] += int(row.get("sim_steps") or 0)
+    bar.set_postfix(falls=stats["fell"], errors=stats["error"], refresh=False)
+    bar.update()
 
 
 def provenance() -> dict[str, object]:

@@ -59,35 +59,3 @@ def empty_row() -> dict[str, object]:
         status="error", error="", error_kind="", fell=False, fall_cause="", sim_steps=0, wall_s=0.0, randomized=""
     )
     return row
-
-
-def stored_row(row: dict, cell, task, columns: dict, provenance: dict, **extra) -> dict:
-    """A finished trial's row as the store keeps it: the cell's config columns, the trial's outcome, provenance,
-    and its identity (``cell`` a :class:`sweep.run.grid.Cell`, ``task`` its :class:`sweep.run.grid.Task`)."""
-    return {
-        **columns,
-        **row,
-        **provenance,
-        "cell_key": cell.key,
-        "gait": cell.config["gait"]["name"],
-        "robot": cell.spec.robot.name,
-        "controller": cell.spec.controller.name,
-        "seed": task.seed,
-        "seed_index": task.seed_index,
-        **extra,
-    }
-
-
-def new_tally() -> dict[str, int]:
-    """Counts of a sweep's trials run now, as :func:`tally` keeps them."""
-    return {"run": 0, "fell": 0, "error": 0, "sim_steps": 0}
-
-
-def tally(stats: dict[str, int], row: dict, bar) -> None:
-    """Count a finished trial (run, fell, error, physics steps) and show the falls and errors on the progress bar."""
-    stats["run"] += 1
-    stats["fell"] += row["status"] == "fell"
-    stats["error"] += row["status"] == "error"
-    stats["sim_steps"] += int(row.get("sim_steps") or 0)
-    bar.set_postfix(falls=stats["fell"], errors=stats["error"], refresh=False)
-    bar.update()
