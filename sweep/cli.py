@@ -7,6 +7,8 @@ refused a write (one line: which file, why); 2 a bad command line or config (not
 
 from __future__ import annotations
 
+import errno
+import os
 import shlex
 import signal
 import sys
@@ -200,6 +202,26 @@ def precheck(argv: list[str]) -> None:
     except ConfigError as exc:
         sys.stderr.write(f"error: {exc}\n")
         raise SystemExit(EXIT_USAGE) from None
+    runs = [a.split("=", 1)[1] for a in argv if a.startswith(("resume=", "hydra.run.dir="))]
+    if runs and runs[-1] not in ("", "null"):
+        check_writable(Path(runs[-1]))
+
+
+def check_writable(run: Path) -> None:
+    """An existing run directory must take writes (Hydra's ``.hydra/``, the results, config.yaml) before Hydra
+    writes into it: exit 1 with one line (a read-only folder gave Hydra's traceback)."""
+    if not run.is_dir():
+        return
+    probe = run / f".write-probe-{os.getpid()}"
+    try:
+        if (run / ".hydra").exists() and not (run / ".hydra").is_dir():
+            raise NotADirectoryError(errno.ENOTDIR, "not a folder", str(run / ".hydra"))
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        where = exc.filename or run
+        sys.stderr.write(f"error: cannot write in the run directory {run} ({where}: {exc.strerror or exc})\n")
+        raise SystemExit(EXIT_NOT_FINISHED) from None
 
 
 register_schemas()

@@ -79,3 +79,23 @@ def test_files_an_earlier_version_set_aside_inside_the_dataset_are_moved_out(tmp
     moved = set_aside_damaged(tmp_path)
     assert [d for _, d, _ in moved] == [tmp_path / DAMAGED_DIR / "part-broken.parquet"] and not old.exists()
     assert readable_keys(tmp_path) == {"a"}
+
+
+def test_a_sweep_into_a_run_directory_it_cannot_write_says_so_in_one_line(tmp_path):
+    """A read-only run folder gave Hydra's traceback. A file where Hydra's .hydra/ folder goes refuses the write
+    even to root, as a read-only folder refuses it to a user."""
+    import subprocess
+    import sys
+
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / ".hydra").write_text("")
+    proc = subprocess.run(
+        [sys.executable, "-m", "sweep", "grid=none", "seeds=1", f"resume={run}"], capture_output=True, text=True
+    )
+    assert proc.returncode in (1, 2) and "Traceback" not in proc.stderr, proc.stderr[-2000:]
+    proc = subprocess.run(
+        [sys.executable, "-m", "sweep", "grid=none", "seeds=1", f"hydra.run.dir={run}"], capture_output=True, text=True
+    )
+    assert proc.returncode == 1 and proc.stderr.strip().splitlines()[-1].startswith("error: cannot write in the run")
+    assert "Traceback" not in proc.stderr

@@ -73,6 +73,10 @@ def test_bad_skills_and_rates_are_refused_in_one_line_naming_what_is_wrong(tmp_p
         parse_skill("none", [0, 0, 0, 1], "test")  # said "period 0 < 0"
     with pytest.raises(ConfigError, match=r"skill 'typo': value 6 must be an integer, got '1O'"):  # the bad token
         read_skills("const int8_t typo[] PROGMEM = {2, 0, 0, 1, 10, 20, 1O, 30, 40, 50, 60, 70};")
+    past = read_skills(CUSTOM)["myStep"]  # angleRatio 2: 70 -> 140 deg
+    past[4 + 3] = 70
+    with pytest.raises(ConfigError, match=r"frame 0, joint 11 is 140 deg \(x angleRatio 2\), past the servos' reach"):
+        parse_skill("far", past, "test")  # +-254 deg were accepted
     with pytest.raises(ConfigError, match=r"skill 'twice' is defined twice in the file"):  # the last won silently
         read_skills("int8_t twice[] = {1, 0, 0, 1};\nint8_t twice[] = {1, 0, 0, 2};")
     for rate in ("0", "-5", "1001"):

@@ -41,6 +41,10 @@ INT8 = (-128, 127)
 """A skill's angles are int8 in the firmware (``const int8_t``, OpenCat src/InstinctBittle.h); x angleRatio after.
 The firmware's ``angleLimit`` table (src/OpenCat.h) is not a bound on skill angles: Petoi's crF puts the LF
 shoulder at 89 deg, past that table's 80."""
+SERVO_REACH_DEG = 135.0
+"""deg either side of a servo's zero: the Bittle's P1S and P1L servos travel about 270-290 deg (datasheet, 500-2500 us
+pulses), so an angle past +-135 (x angleRatio: int8 x 2 reaches +-254) is one the robot cannot take. Petoi's gaits
+stay within -50..110."""
 _ARRAY = re.compile(r"(?:const\s+)?int8_t\s+(\w+)\s*\[\s*\]\s*(?:PROGMEM\s*)?=\s*\{([^}]*)\}", re.S)
 _COMMENTS = re.compile(r"//[^\n]*|/\*.*?\*/", re.S)
 _INTEGER = re.compile(r"[+-]?\d+")
@@ -121,6 +125,12 @@ def parse_skill(name: str, data: list[int], source: str) -> Skill:
             f"{INT8[0]}..{INT8[1]} (x angleRatio {ratio})"
         )
     frames = raw * ratio
+    for k, j in zip(*np.nonzero(np.abs(frames) > SERVO_REACH_DEG), strict=True):
+        joint = j + (FIRST_JOINT if width == GAIT_JOINTS else 0)
+        raise ConfigError(
+            f"{key}: frame {k}, joint {joint} is {frames[k, j]:g} deg (x angleRatio {ratio}), past the servos' "
+            f"reach of +-{SERVO_REACH_DEG:g} deg from their zero"
+        )
     if width == POSTURE_JOINTS:
         frames = frames[:, FIRST_JOINT:]
     return Skill(name, frames, source)
