@@ -173,6 +173,10 @@ def test_a_robot_without_closed_loop_gains_is_refused_naming_the_file(tmp_path):
             ["robot=bittle", "controller=skill"],
             r"search\.space\.cpg\.omega_stance: controller=skill does not read the cpg group",
         ),
+        (  # an error row with a traceback, exit 0: the floor's size needs the robot's body length
+            ["perturb.terrain_amplitude_m=0.02", "+search.space.perturb.terrain_feature_m={low:0.001,high:0.002}"],
+            r"search\.space\.perturb\.terrain_feature_m\.low = 0\.001: perturb\.terrain_feature_m must be at least",
+        ),
         (  # ran trot's coupling under the name gallop
             ["+search.space.gait.name=[gallop,trot]"],
             r"search\.space\.gait\.name\[0\] = 'gallop': search\.space\.gait\.name must be one of bound, pace, trot",
@@ -252,3 +256,17 @@ def test_too_fine_a_terrain_is_refused_before_the_first_trial(tmp_path, extra):
     )
     assert proc.returncode == 2 and "terrain_feature_m must be at least 0.05" in proc.stderr, proc.stderr[-2000:]
     assert "Traceback" not in proc.stderr and not (tmp_path / "run").exists()
+
+
+@pytest.mark.slow
+def test_a_search_point_refused_mid_study_is_told_as_failed_and_the_study_goes_on(tmp_path):
+    """A float range between whole physics steps: a drawn latency is refused. It stopped the study and left a run
+    that every resume refused the same way; now the point is told as failed and the study reaches its budget."""
+    run = tmp_path / "run"
+    args = ["search=random", "search.budget=3", "seeds=1", "trial.duration_s=0.5", "progress=false"]
+    args += ["+search.space.perturb.latency_s={low:0.0,high:0.025}", f"hydra.run.dir={run}"]
+    proc = subprocess.run([sys.executable, "-m", "sweep", *args], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "refused, told as failed (no trial ran)" in proc.stderr and "3 of 3 trials finished" in proc.stdout
+    again = subprocess.run([sys.executable, "-m", "sweep", *args, f"resume={run}"], capture_output=True, text=True)
+    assert again.returncode == 0 and "3 of 3 trials finished (0 now" in again.stdout, again.stdout + again.stderr
