@@ -46,6 +46,12 @@ class Cell:
     spec: TrialSpec  # the same, typed and checked
 
 
+def in_cell(exc: Exception, values: dict[str, Any]) -> ConfigError:
+    """A refusal of one grid cell, saying which (``key=value, ...``), or as it is for a grid of one cell."""
+    where = ", ".join(f"{k}={v!r}" for k, v in values.items())
+    return ConfigError(f"{exc} (in grid cell {where})" if where else str(exc))
+
+
 @dataclass(frozen=True)
 class Task:
     """One trial to run: plain, picklable data."""
@@ -193,14 +199,13 @@ def cells(cfg: DictConfig, seeds: int = 1) -> tuple[list[Axis], list[Cell]]:
     for i, combo in enumerate(itertools.product(*(a.values for a in axes))):
         cell_cfg = copy.deepcopy(base)
         values = dict(zip(keys, combo, strict=True))
-        where = ", ".join(f"{k}={v!r}" for k, v in values.items())
         try:
             for key, value in values.items():
                 set_value(cell_cfg, key, value)
             spec = trial_spec(cell_cfg)
             check_reaches(keys, spec.controller.name, "grid.axes")
         except ConfigError as exc:
-            raise ConfigError(f"{exc} (in grid cell {where})" if where else str(exc)) from None
+            raise in_cell(exc, values) from None
         out.append(Cell(i, values, cell_cfg, cell_key(cell_cfg), spec))
     return axes, out
 

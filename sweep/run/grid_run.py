@@ -15,7 +15,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from sweep.config.errors import ConfigError
 from sweep.run.checks import check_same_config, fits_in_timeout, search_name
-from sweep.run.grid import Axis, Cell, Task, axis_conflicts, nested_axes, parse_axes, tasks
+from sweep.run.grid import Axis, Cell, Task, axis_conflicts, in_cell, nested_axes, parse_axes, tasks
 from sweep.run.session import RunSession
 from sweep.run.store import CONFIG_NAME, config_columns
 from sweep.trial.perturb import check_terrain
@@ -49,8 +49,7 @@ def plan_sweep(cfg: DictConfig) -> SweepPlan:
         try:
             check_terrain(cell.spec.perturb, lengths[key])  # the floor's size needs the body length
         except ConfigError as exc:
-            where = ", ".join(f"{k}={v!r}" for k, v in cell.values.items())
-            raise ConfigError(f"{exc} (in grid cell {where})" if where else str(exc)) from None
+            raise in_cell(exc, cell.values) from None
     return SweepPlan(axes, cells, task_list)
 
 
