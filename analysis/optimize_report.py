@@ -33,7 +33,7 @@ from sweep.run.selection import NoStableCell, cell_summary, select_best
 
 from .figures import headless_pyplot
 from .heatmap import X_AXIS, Y_AXIS, plane_axes
-from .run import DEFAULT_RUN, RunError, load_run, write_and_report
+from .run import DEFAULT_RUN, Run, RunError, load_run, write_and_report
 
 TABLE_COLUMNS = ("number", "value", "speed_bls", "cost_of_transport", "result", "best_so_far")
 """The trials table's columns besides the searched keys."""
@@ -228,6 +228,16 @@ def draw_importance(study, title: str, any_stable: bool = True):
     return fig, importances
 
 
+def study_title(run: Run, df: pd.DataFrame, identity: dict) -> str:
+    """The figures' title: which search, on which robot and gait, how many trials of how many seeds."""
+    first = run.results.iloc[0]
+    return (
+        f"search={identity.get('name')} on {first['robot']} ({first['gait']}): {len(df)} trials of "
+        f"{identity.get('seeds')} seed(s), {first['trial.duration_s']:g} s each, "
+        f"objective {identity.get('objective', 'speed')}"
+    )
+
+
 def write_report(
     run_dir: Path | str,
     grid_run: Path | str | None = None,
@@ -252,11 +262,7 @@ def write_report(
     elif reference is not None:
         ref = (float(reference), f"reference: {reference:.3f} BL/s")
     plane = grid_plane(Path(grid_run), *axes) if grid_run is not None and axes is not None else None
-    first = run.results.iloc[0]
-    title = (
-        f"search={identity.get('name')} on {first['robot']} ({first['gait']}): {len(df)} trials of "
-        f"{identity.get('seeds')} seed(s), {first['trial.duration_s']:g} s each, objective {objective}"
-    )
+    title = study_title(run, df, identity)
     plt = headless_pyplot()
     figures = [("search_progress.png", draw_progress(df, objective, ref, title))]
     if axes is not None:

@@ -37,8 +37,11 @@ class Run:
         return [a.key for a in self.axes]
 
 
-def load_run(path: Path | str = DEFAULT_RUN) -> Run:
-    """Load ``<run>/config.yaml`` and ``<run>/results``; RunError saying what is missing otherwise."""
+def load_run(path: Path | str = DEFAULT_RUN, on_damaged: Callable[[Path, str], None] | None = None) -> Run:
+    """Load ``<run>/config.yaml`` and ``<run>/results``; RunError saying what is missing otherwise.
+
+    A results file that cannot be read is skipped and named to ``on_damaged`` (default: a warning on stderr).
+    """
     path = Path(path)
     if not path.exists():
         raise RunError(f"no run at {path} (run `make sweep` first, or pass RUN=<run dir>)")
@@ -48,7 +51,7 @@ def load_run(path: Path | str = DEFAULT_RUN) -> Run:
         raise RunError(f"{path} is not a run directory: no {CONFIG_NAME} in it")
     cfg = OmegaConf.load(cfg_path)
     try:
-        df = load_results(path)  # names on stderr any file it skips as unreadable
+        df = load_results(path) if on_damaged is None else load_results(path, on_damaged)
     except (FileNotFoundError, StoreError) as exc:
         raise RunError(str(exc)) from None
     axes = parse_axes(cfg.grid.axes)

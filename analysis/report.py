@@ -1,0 +1,511 @@
+"""One page per run: a self-contained HTML report of a sweep, a search or a robustness suite.
+
+``python -m analysis.report [RUN] [--render]`` (``make report [RUN=...]``) writes ``<run>/report.html``: the
+run's header (command, robot, controller, space, provenance, counts), its heatmaps and per-seed table, the best
+cell's card with its gait plots and GIF, the search's figures, the robustness suites' tables, and the Bittle's
+replay command. Figures are embedded as PNG data URIs and the CSS is inline: the file opens offline, with no
+JavaScript. A section the run cannot fill is left out, saying why in one line.
+
+It computes nothing of its own: the tables are those of :mod:`analysis.heatmap`, :mod:`sweep.run.selection`,
+:mod:`analysis.optimize_report` and :mod:`analysis.robust`, drawn by their draw functions into memory (nothing is
+written into the run but the report). ``--render`` reruns the best cell to make its missing gait plots and GIF
+(:mod:`analysis.plots`, :mod:`analysis.video`), which are then kept in the run as those commands keep them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import base64
+import html
+import io
+import shlex
+import sys
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+
+import pandas as pd
+import yaml
+from omegaconf import OmegaConf
+
+from sweep.config.errors import ConfigError
+from sweep.config.identity import HARNESS_VERSION, cell_key
+from sweep.run.checks import stability_limits
+from sweep.run.search import JOURNAL_NAME, load_study
+from sweep.run.selection import Choice, NoStableCell, select_best
+from sweep.trial.spec import trial_config
+
+from .best import controller_line
+from .figures import headless_pyplot
+from .heatmap import draw_heatmap, heatmap_table, title_for
+from .optimize_report import draw_importance, draw_points, draw_progress, point_axes, study_title, trials_table
+from .robust import CSV_NAME as ROBUST_CSV
+from .robust import SHOWN as ROBUST_SHOWN
+from .robust import SPEED_TARGET, SURVIVAL_TARGET, draw_suite
+from .run import BEST_NAME, DEFAULT_RUN, PAPER_PHYSICAL_BLS, PAPER_SIM_BLS, Run, RunError, load_run, write_and_report
+
+REPORT_NAME = "report.html"
+EXIT_REFUSED = 2  # not a run, no rows, another harness version: nothing written
+FIGURE_DPI = 100  # embedded figures: sharp on a laptop screen, a few hundred kB each
+GRID_METRICS = (
+    ("speed_bls", "speed (BL/s)"),
+    ("survival", "survival (share of seeds up)"),
+    ("cost_of_transport", "cost of transport"),
+    ("abs_yaw_rad", "|yaw| at the end (rad)"),
+)
+"""The heatmaps of a grid: (metric of :func:`grid_tables`, its heading)."""
+SEED_COLUMNS = (
+    "seed_index",
+    "seed",
+    "status",
+    "speed_bls",
+    "speed_mps",
+    "distance_m",
+    "cost_of_transport",
+    "yaw_rad",
+    "fall_cause",
+    "error_kind",
+)
+"""The per-seed table's columns after the gait and the grid's axes."""
+BEST_FIGURES = ("best_footfall.png", "best_trajectory.png", "best_joints.png", "best_limit_cycle.png", "best.gif")
+"""What ``make plots`` and ``make video`` leave in a run, in the order shown."""
+MIME = {".png": "image/png", ".gif": "image/gif"}
+CSS = """
+body{font:14px/1.45 system-ui,-apple-system,'Segoe UI',sans-serif;margin:0 auto;max-width:1200px;padding:1em 2em;
+color:#222;background:#fff}
+h1{font-size:1.45em;margin-bottom:.2em}h2{font-size:1.15em;border-bottom:1px solid #ccc;padding-bottom:.2em;
+margin-top:1.8em}h3{font-size:1em;margin-bottom:.3em}
+table{border-collapse:collapse;font-size:12px;margin:.4em 0}td,th{border:1px solid #ddd;padding:2px 7px;
+text-align:right}th{background:#f3f3f3}td:first-child,th:first-child{text-align:left}
+table.facts td{text-align:left}table.facts th{text-align:left;white-space:nowrap;vertical-align:top}
+code,pre{font:12px ui-monospace,Menlo,Consolas,monospace;background:#f5f5f5;padding:1px 4px}
+pre{padding:.5em;white-space:pre-wrap;word-break:break-all}
+.figs{display:flex;flex-wrap:wrap;gap:12px;align-items:flex-start}
+figure{margin:0}img{max-width:100%;height:auto;border:1px solid #eee}
+.why{color:#666;font-style:italic}.warn{background:#fff4e0;border-left:4px solid #e0a000;padding:.4em .8em}
+nav a{margin-right:1em}footer{margin-top:3em;color:#888;font-size:12px}
+"""
+
+
+@dataclass(frozen=True)
+class Section:
+    """One part of the page: its HTML ``body``, or (body empty) ``why`` it is left out, in one line."""
+
+    anchor: str
+    title: str
+    body: str = ""
+    why: str = ""
+
+
+def esc(value: object) -> str:
+    return html.escape(str(value))
+
+
+def data_uri(data: bytes, mime: str) -> str:
+    """``data:<mime>;base64,...``: an image inside the page, so that it opens offline."""
+    return f"data:{mime};base64,{base64.b64encode(data).decode('ascii')}"
+
+
+def figure_uri(fig) -> str:
+    """A matplotlib figure as a PNG data URI (the figure is closed)."""
+    plt = headless_pyplot()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=FIGURE_DPI, bbox_inches="tight")
+    plt.close(fig)
+    return data_uri(buf.getvalue(), "image/png")
+
+
+def img(uri: str, caption: str) -> str:
+    return f'<figure><img src="{uri}" alt="{esc(caption)}"><figcaption class="why">{esc(caption)}</figcaption></figure>'
+
+
+def file_img(path: Path) -> str:
+    return img(data_uri(path.read_bytes(), MIME[path.suffix]), path.name)
+
+
+def frame_html(df: pd.DataFrame) -> str:
+    """A plain HTML table of ``df`` (values escaped, floats to 3 decimals)."""
+    return df.to_html(index=False, border=0, na_rep="", float_format=lambda v: f"{v:.3f}", escape=True)
+
+
+def facts_html(facts: Iterable[tuple[str, str]], code: Iterable[str] = ()) -> str:
+    """A two-column table of (name, value); the values named in ``code`` shown as code."""
+    code = set(code)
+    rows = "".join(
+        f"<tr><th>{esc(k)}</th><td>{f'<code>{esc(v)}</code>' if k in code else esc(v)}</td></tr>" for k, v in facts
+    )
+    return f'<table class="facts">{rows}</table>'
+
+
+def fmt(value: object) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+# ---- compute ---------------------------------------------------------------------------------------------------
+
+
+def load_checked(run_dir: Path | str) -> tuple[Run, list[tuple[Path, str]]]:
+    """The run and the results files skipped as unreadable; RunError if it has no rows or another harness's."""
+    damaged: list[tuple[Path, str]] = []
+    run = load_run(run_dir, on_damaged=lambda p, why: damaged.append((p, why)))
+    if run.results.empty:
+        raise RunError(f"{run.path}: its results hold no rows (no trial has finished yet)")
+    versions = sorted({int(v) for v in run.results["harness_version"].dropna()})
+    if versions != [HARNESS_VERSION]:
+        raise RunError(
+            f"{run.path} was made by harness version {', '.join(map(str, versions)) or 'unknown'}, this is version "
+            f"{HARNESS_VERSION} (its metrics may mean something else; see sweep/config/identity.py): report it from "
+            "a checkout of that version, or rerun the sweep"
+        )
+    return run, damaged
+
+
+def is_search(run: Run) -> bool:
+    return run.config.grid.get("name") == "search" or (run.path / JOURNAL_NAME).is_file()
+
+
+def run_command(run_dir: Path) -> str | None:
+    """The command that made the run, as a user pastes it (from Hydra's ``.hydra/overrides.yaml``), or None."""
+    path = run_dir / ".hydra" / "overrides.yaml"
+    if not path.is_file():
+        return None
+    overrides = yaml.safe_load(path.read_text()) or []
+    return shlex.join(["python", "-m", "sweep", *map(str, overrides)])
+
+
+def space_text(run: Run) -> str:
+    """The searched space (``key low..high``) of a search run, else the grid's axes (``key [values]``)."""
+    if is_search(run):
+        space = OmegaConf.to_container(run.config.search.space, resolve=True)
+        parts: list[str] = []
+
+        def walk(prefix: str, node: object) -> None:
+            if isinstance(node, dict) and ("low" in node or "choices" in node):
+                span = f"{node['low']:g}..{node['high']:g}" if "low" in node else str(node["choices"])
+                parts.append(f"{prefix} {span}" + (" (log)" if node.get("log") else ""))
+            elif isinstance(node, dict):
+                for k, v in node.items():
+                    walk(f"{prefix}.{k}" if prefix else str(k), v)
+
+        walk("", space)
+        return f"search={run.config.search.name}: " + "; ".join(parts)
+    if not run.axes:
+        return "a single cell (grid=none)"
+    return "; ".join(f"{a.key} [{', '.join(fmt(v) for v in a.values)}]" for a in run.axes)
+
+
+def header_facts(run: Run) -> list[tuple[str, str]]:
+    """The header's (name, value) rows: what ran, from which code, when, and what came of it."""
+    df = run.results
+    first = df.iloc[0]
+    start = pd.to_datetime(df["started_at"], utc=True, errors="coerce")
+    end = (start + pd.to_timedelta(df["wall_s"].fillna(0), unit="s")).max()
+    errors = df.loc[df["status"] == "error", "error_kind"].replace("", "unknown").value_counts()
+    commits = sorted(set(df["git_commit"].fillna("")) - {""})
+    controller = OmegaConf.to_container(run.config.controller, resolve=True)
+    fell = int((df["status"] == "fell").sum())
+    return [
+        (
+            "command",
+            run_command(run.path) or "not recorded (no .hydra/overrides.yaml: the run was started from Python)",
+        ),
+        ("robot", f"{first['robot']} (BL = {first['robot.body_length.definition']} = {first['body_length_m']:.3f} m)"),
+        ("controller", controller_line(controller).removeprefix("controller ")),
+        ("gait", ", ".join(sorted(df["gait"].unique()))),
+        ("search space" if is_search(run) else "grid", space_text(run)),
+        ("seeds", f"{run.config.seeds} per {'point' if is_search(run) else 'cell'}"),
+        ("trial", f"{first['trial.duration_s']:g} s after {first['trial.settle_s']:g} s settling"),
+        ("harness version", f"{HARNESS_VERSION} (project {', '.join(sorted(set(df['project_version'].astype(str))))})"),
+        ("git commit", ", ".join(commits) or "not recorded" + " (whether the tree was dirty is not recorded)"),
+        ("started", f"{start.min():%Y-%m-%d %H:%M:%S} UTC" if start.notna().any() else "not recorded"),
+        ("ended", f"{end:%Y-%m-%d %H:%M:%S} UTC (the last trial's end)" if pd.notna(end) else "not recorded"),
+        ("trials", f"{len(df)} in {df['cell_key'].nunique()} {'points' if is_search(run) else 'cells'}"),
+        ("falls", f"{fell} ({fell / len(df):.0%})"),
+        ("errors", ", ".join(f"{k} {n}" for k, n in errors.items()) or "none"),
+        (
+            "wall time",
+            f"{(end - start.min()).total_seconds():.1f} s from first start to last end; "
+            f"{df['wall_s'].sum():.1f} s of trials summed over workers",
+        ),
+    ]
+
+
+def grid_tables(run: Run) -> dict[str, pd.DataFrame]:
+    """The heatmap tables of :data:`GRID_METRICS` (:func:`analysis.heatmap.heatmap_table`); survival from its
+    ``up``/``seeds`` counts, |yaw| from ``yaw_rad``."""
+    df = run.results.assign(abs_yaw_rad=run.results["yaw_rad"].abs())
+    tables = {m: heatmap_table(df, m, run.axis_keys) for m in ("speed_bls", "cost_of_transport", "abs_yaw_rad")}
+    survival = tables["speed_bls"].copy()
+    survival["mean"] = survival["up"] / survival["seeds"]
+    survival["std"] = float("nan")
+    survival["metric"] = "survival"
+    tables["survival"] = survival
+    return tables
+
+
+def seed_table(run: Run) -> pd.DataFrame:
+    """Every trial of the grid: its cell (gait, axis values) and what it did, sorted by cell and seed."""
+    keys = ["gait", *run.axis_keys]
+    return run.results[[*keys, *SEED_COLUMNS]].sort_values([*keys, "seed_index"])
+
+
+def best_choice(run: Run) -> Choice:
+    """The best cell as ``make best`` picks it (fastest stable mean speed, the run's stability limits)."""
+    try:
+        return select_best(run.results, run.axis_keys, stability_limits(run.config))
+    except (NoStableCell, ConfigError) as exc:
+        raise RunError(str(exc)) from None
+
+
+def paper_reference(robot: str) -> tuple[float, str]:
+    """(BL/s, what it is) of the paper's figure to compare a run of ``robot`` with."""
+    if robot == "bittle":
+        return PAPER_PHYSICAL_BLS, "the paper's trot on the real Bittle"
+    return PAPER_SIM_BLS, "the paper's best simulated trot (Laikago)"
+
+
+def best_yaml_cell(run: Run) -> str | None:
+    """The cell key of the run's best.yaml (which the gait plots and the GIF were made from), or None."""
+    path = run.path / BEST_NAME
+    if not path.is_file():
+        return None
+    cfg = OmegaConf.load(path)
+    for key in ("defaults", "hydra"):
+        cfg.pop(key, None)
+    return cell_key(trial_config(cfg))
+
+
+# ---- draw --------------------------------------------------------------------------------------------------------
+
+
+def header_section(run: Run, damaged: list[tuple[Path, str]]) -> str:
+    warn = "".join(
+        f'<p class="warn">skipped results file <code>{esc(p.name)}</code>, which cannot be read ({esc(why)}): the '
+        "tables and figures below do not count its trials (a resume of the run sets it aside and reruns them)</p>"
+        for p, why in damaged
+    )
+    return warn + facts_html(header_facts(run), code=("command", "git commit"))
+
+
+def grid_section(run: Run) -> Section:
+    title = "Grid"
+    if is_search(run):
+        return Section("grid", title, why="a search run: its points lie on no grid (the search section shows them)")
+    if not run.axis_keys:
+        return Section("grid", title, why="a single cell (grid=none): no grid to draw; the best cell's card shows it")
+    tables = grid_tables(run)
+    parts = []
+    for gait in sorted(run.results["gait"].unique()):
+        figs = [
+            img(figure_uri(draw_heatmap(tables[m], gait, run.axis_keys, title_for(run, gait, m))), heading)
+            for m, heading in GRID_METRICS
+        ]
+        parts.append(f'<h3>{esc(gait)}</h3><div class="figs">{"".join(figs)}</div>')
+    seeds = seed_table(run)
+    parts.append(
+        f"<details open><summary>each cell's seeds ({len(seeds)} trials)</summary>{frame_html(seeds)}</details>"
+    )
+    return Section("grid", title, "".join(parts))
+
+
+def best_section(run: Run, render: bool = False, say: Callable[[str], None] = print) -> Section:
+    title = "Best cell"
+    try:
+        choice = best_choice(run)
+    except RunError as exc:
+        return Section("best", title, why=f"no best cell: {exc}")
+    first = run.results.iloc[0]
+    paper, which = paper_reference(str(first["robot"]))
+    where = ", ".join(f"{k}={fmt(v)}" for k, v in choice.values.items()) or "the single cell"
+    facts = [
+        ("cell", where),
+        ("speed", f"{choice.speed_bls:.3f} BL/s = {choice.speed_mps:.3f} m/s ({choice.distance_m:.2f} m)"),
+        ("against the paper", f"{choice.speed_bls / paper:.0%} of {paper} BL/s, {which}"),
+        ("seeds", f"mean of {choice.seeds}, none fell"),
+        ("stable cells", f"{choice.stable_cells} of {choice.cells}"),
+    ]
+    if choice.excluded:
+        facts.append(("excluded", "; ".join(f"{n} cells: {r}" for r, n in choice.excluded.items())))
+    if choice.on_edge:
+        facts.append(("note", f"at the edge of the grid in {', '.join(choice.on_edge)}: the optimum may lie beyond"))
+    made_from = best_yaml_cell(run)
+    facts.append(
+        (
+            "rerun",
+            f"python -m sweep --config-dir {run.path} --config-name best"
+            if made_from is not None
+            else f"make best RUN={run.path} writes best.yaml, which reruns it",
+        )
+    )
+    body = facts_html(facts, code=("rerun",))
+    if render:
+        body += _render_missing(run, say)
+        made_from = best_yaml_cell(run)
+    present = [run.path / name for name in BEST_FIGURES if (run.path / name).is_file()]
+    if not present:
+        body += (
+            '<p class="why">no gait plots or GIF in the run: <code>make plots video RUN=...</code> or '
+            "<code>python -m analysis.report &lt;run&gt; --render</code> makes them</p>"
+        )
+    else:
+        if made_from is not None and made_from != choice.cell_key:
+            body += (
+                "<p class=\"warn\">the plots below are of best.yaml's cell, another cell than this card's (chosen "
+                "by another objective or other limits)</p>"
+            )
+        body += f'<div class="figs">{"".join(file_img(p) for p in present)}</div>'
+    return Section("best", title, body)
+
+
+def _render_missing(run: Run, say: Callable[[str], None]) -> str:
+    """Make the best cell's missing gait plots and GIF (reruns its first seed); a line saying what was made."""
+    from .plots import write_plots
+    from .video import render_best
+
+    made: list[Path] = []
+    if not all((run.path / n).is_file() for n in BEST_FIGURES[:3]):
+        made += write_plots(run.path)
+    if not (run.path / "best.gif").is_file():
+        made += list(render_best(run.path))
+    for p in made:
+        say(f"wrote {p}")
+    return f'<p class="why">made by --render: {esc(", ".join(p.name for p in made))}</p>' if made else ""
+
+
+def search_section(run: Run) -> Section:
+    title = "Search"
+    if not (run.path / JOURNAL_NAME).is_file():
+        return Section("search", title, why=f"not a search run (no {JOURNAL_NAME})")
+    try:
+        study = load_study(run.path)
+        df = trials_table(study)
+    except (FileNotFoundError, RunError) as exc:
+        return Section("search", title, why=f"the study cannot be read: {exc}")
+    identity = study.user_attrs.get("identity", {})
+    objective = identity.get("objective", "speed")
+    space = list(identity.get("space") or [c for c in df.columns if c not in ("number", "value", "result")])
+    text = study_title(run, df, identity)
+    any_stable = bool((df["result"] == "stable").any())
+    figs = [img(figure_uri(draw_progress(df, objective, None, text)), "best so far against trials")]
+    axes = point_axes(space)
+    if axes is not None:
+        maximize = study.direction.name == "MAXIMIZE"
+        figs.append(img(figure_uri(draw_points(df, None, text, axes, maximize)), "the sampled points"))
+    importance, _ = draw_importance(study, text, any_stable)
+    figs.append(img(figure_uri(importance), "parameter importances"))
+    notes = [
+        '<p class="why">no grid run to compare with: <code>make optimize-report RUN=... ARGS="--grid &lt;grid '
+        'run&gt;"</code> draws its best as a line</p>'
+    ]
+    if axes is None:
+        notes.append(f'<p class="why">the sampled points are left out: the study searches one key ({esc(space)})</p>')
+    ranked = df.sort_values(["result", "value"], ascending=[True, objective != "speed"], key=_stable_first)
+    return Section(
+        "search",
+        title,
+        f'<div class="figs">{"".join(figs)}</div>{"".join(notes)}'
+        f"<details open><summary>trials, stable ones first, best first ({len(df)})</summary>"
+        f"{frame_html(ranked)}</details>",
+    )
+
+
+def _stable_first(col: pd.Series) -> pd.Series:
+    return col.ne("stable") if col.name == "result" else col
+
+
+def robust_section(run: Run) -> Section:
+    title = "Robustness"
+    suites = sorted(run.path.glob(f"robust/*/{ROBUST_CSV}"))
+    if not suites:
+        return Section("robust", title, why=f"no robustness suite in the run (no robust/*/{ROBUST_CSV}): make robust")
+    first = run.results.iloc[0]
+    parts = []
+    for csv in suites:
+        table = pd.read_csv(csv)
+        name, _, key = csv.parent.name.rpartition("-")
+        seeds = int(table["seeds"].max()) if len(table) else 0
+        text = f"{name or csv.parent.name} suite on {first['robot']}'s tested cell (key {key}), {seeds} seed(s)"
+        met = int(table["meets"].sum())
+        parts.append(
+            f"<h3>{esc(csv.parent.name)}</h3><p>{met} of {len(table)} conditions keep &ge; {SURVIVAL_TARGET:.0%} of "
+            f"seeds up at &ge; {SPEED_TARGET:.0%} of the nominal speed</p>"
+            f"{frame_html(table[[c for c in ROBUST_SHOWN if c in table.columns]])}"
+            f'<div class="figs">{img(figure_uri(draw_suite(table, text)), "survival and speed retained")}</div>'
+        )
+    return Section("robust", title, "".join(parts))
+
+
+def bittle_section(run: Run) -> Section:
+    title = "Bittle"
+    robot = str(run.results.iloc[0]["robot"])
+    if robot != "bittle":
+        return Section("bittle", title, why=f"a run of the {robot}, not the Bittle: nothing to replay on a board")
+    config = run.path / BEST_NAME
+    lines = [
+        f"python -m bittle replay {config} --dry-run frames.txt   # no robot: the plan, every frame with its time",
+        f"python -m bittle replay {config} --port /dev/ttyUSB0",
+    ]
+    return Section(
+        "bittle",
+        title,
+        "<p>replay the best cell on a Bittle"
+        + ("" if config.is_file() else " (after <code>make best</code> writes best.yaml)")
+        + f":</p><pre>{esc(chr(10).join(lines))}</pre>"
+        '<p class="why">the predicted frame pace per board is left out: it is computed by bittle.pace, which the '
+        "analysis package may not import (the layers contract); the dry run above prints it</p>",
+    )
+
+
+def section_html(s: Section) -> str:
+    inner = s.body or f'<p class="why">left out: {esc(s.why)}</p>'
+    return f'<section id="{s.anchor}"><h2>{esc(s.title)}</h2>{inner}</section>'
+
+
+def build_report(run: Run, damaged: list[tuple[Path, str]], render: bool = False, say=print) -> str:
+    """The page of ``run`` as one HTML string."""
+    first = run.results.iloc[0]
+    kind = "search" if is_search(run) else "grid" if run.axis_keys else "single-cell"
+    name = "/".join(run.path.parts[-2:])
+    heading = f"{first['robot']}, {first['controller']}, {', '.join(sorted(run.results['gait'].unique()))}"
+    sections = [
+        grid_section(run),
+        best_section(run, render, say),
+        search_section(run),
+        robust_section(run),
+        bittle_section(run),
+    ]
+    nav = "".join(f'<a href="#{s.anchor}">{esc(s.title)}</a>' for s in sections if s.body)
+    made = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    return (
+        f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>{esc(heading)}: {kind} run '
+        f"{esc(name)}</title><style>{CSS}</style></head><body>"
+        f"<h1>{esc(heading)}: {kind} run {esc(name)}</h1><nav>{nav}</nav>"
+        f'<section id="header"><h2>Run</h2>{header_section(run, damaged)}</section>'
+        + "".join(section_html(s) for s in sections)
+        + f"<footer>python -m analysis.report, {made}, from {esc(run.path)}</footer></body></html>\n"
+    )
+
+
+def write_report(run_dir: Path | str, render: bool = False, say=print) -> Path:
+    """Build the page and write ``<run>/report.html`` atomically; RunError (nothing written) for a bad run."""
+    from sweep.run.store import atomic_write
+
+    run, damaged = load_checked(run_dir)
+    for p, why in damaged:
+        say(f"warning: skipped {p}, which cannot be read ({why}); the report says so")
+    page = build_report(run, damaged, render, say)
+    return atomic_write(run.path / REPORT_NAME, lambda tmp: tmp.write_text(page, encoding="utf-8"))
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m analysis.report", description=__doc__.splitlines()[0])
+    ap.add_argument("run", nargs="?", default=str(DEFAULT_RUN), help="run directory (default outputs/latest)")
+    ap.add_argument("--render", action="store_true", help="rerun the best cell to make its missing plots and GIF")
+    args = ap.parse_args(argv)
+    say = lambda m: print(m, file=sys.stderr)  # noqa: E731 - stdout says only what was written
+    return write_and_report(lambda: [write_report(args.run, args.render, say)], error_status=EXIT_REFUSED)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
