@@ -13,7 +13,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 import yaml
-from support import TINY, sweep
+from support import BITTLE, TINY, sweep
 
 from analysis import report, robust
 from sweep.config.identity import HARNESS_VERSION
@@ -82,6 +82,7 @@ def test_grid_report_holds_every_section_with_images_that_decode(grid_run, capsy
         assert heading in grid
     for seed, speed in zip(df["seed"], df["speed_bls"], strict=True):  # every trial in the seeds' table
         assert f"<td>{seed}</td>" in grid and f"<td>{speed:.3f}</td>" in grid
+    best = section(text, "best")
     best = section(text, "best")
     stance = float(re.search(r"cpg\.omega_stance=([0-9.]+)", best).group(1))
     cell = df[df["cpg.omega_stance"] == stance]
@@ -168,6 +169,7 @@ def test_render_makes_and_embeds_the_best_cells_plots_and_gif(grid_run, tmp_path
     text = page(run, capsys, "--render")
     assert_self_contained(text)
     best = section(text, "best")
+    best = section(text, "best")
     kinds = [mime for mime, _ in images(best)]
     assert kinds.count("image/png") == 4 and kinds.count("image/gif") == 1  # footfall, path, joints, limit cycle
     assert (run / "best_footfall.png").is_file() and (run / "best.gif").is_file()
@@ -203,3 +205,15 @@ def test_report_renders_in_headless_chromium(grid_run, tmp_path, capsys):
     )
     pixels = imread(shot)
     assert len(np.unique(pixels.reshape(-1, pixels.shape[-1]), axis=0)) > 1
+
+
+def test_bittle_single_cell_report_compares_with_the_real_bittle_and_says_how_to_replay(tmp_path, capsys):
+    run = tmp_path / "bittle"
+    sweep(run, *BITTLE, "seeds=1", *TINY[3:])
+    text = page(run, capsys)
+    assert_self_contained(text)
+    assert "left out: a single cell (grid=none)" in section(text, "grid")
+    bittle = section(text, "bittle")
+    assert f"python -m bittle replay {run.resolve() / 'best.yaml'} --port" in bittle
+    assert "bittle.pace" in bittle and "left out" in bittle  # the pace per board, said why it is missing
+    assert "of 0.68 BL/s, the paper&#x27;s trot on the real Bittle" in section(text, "best")
