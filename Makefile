@@ -7,6 +7,7 @@
 # make robust [RUN=...] the robustness suite on a run's best config (conf/robust/<robot>.yaml)
 # make bench           speed of the harness against bare PyBullet
 # make optimize-report [RUN=...] [ARGS="--grid <grid run>"]    what a search run found (python -m sweep search=tpe)
+# make report [RUN=...] [ARGS=--render]                       one self-contained HTML page of a run: <run>/report.html
 # make bench-search    trials TPE, CMA-ES and random need to reach 95 % of the grid's best (30–60 minutes on 2 cores)
 # make docs            the documentation site into docs/_build/html (Sphinx, MyST; warnings are errors)
 
@@ -18,7 +19,7 @@ RUN ?= outputs/latest
 GAIT ?= trot
 ARGS ?=
 
-.PHONY: install sweep test lint format heatmap best robust plots video cpg-plots replay bench optimize-report bench-search docs clean
+.PHONY: install sweep test lint format heatmap best robust plots video cpg-plots replay bench optimize-report report bench-search docs clean
 
 install: $(STAMP)
 
@@ -71,6 +72,9 @@ bench: $(STAMP)
 
 optimize-report: $(STAMP)
 	$(PY) -m analysis.optimize_report $(RUN) $(ARGS)
+
+report: $(STAMP)
+	$(PY) -m analysis.report $(RUN) $(ARGS)
 
 bench-search: $(STAMP)
 	$(PY) -m bench.search $(ARGS)
