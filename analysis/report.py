@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import base64
+import functools
 import html
 import io
 import shlex
@@ -39,7 +40,15 @@ from sweep.trial.spec import trial_config
 from .best import controller_line
 from .figures import headless_pyplot
 from .heatmap import draw_heatmap, heatmap_table, title_for
-from .optimize_report import draw_importance, draw_points, draw_progress, point_axes, study_title, trials_table
+from .optimize_report import (
+    TABLE_COLUMNS,
+    draw_importance,
+    draw_points,
+    draw_progress,
+    point_axes,
+    study_title,
+    trials_table,
+)
 from .robust import CSV_NAME as ROBUST_CSV
 from .robust import SHOWN as ROBUST_SHOWN
 from .robust import SPEED_TARGET, SURVIVAL_TARGET, draw_suite
@@ -217,7 +226,7 @@ def header_facts(run: Run) -> list[tuple[str, str]]:
         ("seeds", f"{run.config.seeds} per {'point' if is_search(run) else 'cell'}"),
         ("trial", f"{first['trial.duration_s']:g} s after {first['trial.settle_s']:g} s settling"),
         ("harness version", f"{HARNESS_VERSION} (project {', '.join(sorted(set(df['project_version'].astype(str))))})"),
-        ("git commit", ", ".join(commits) or "not recorded" + " (whether the tree was dirty is not recorded)"),
+        ("git commit", (", ".join(commits) or "not recorded") + " (whether the tree was dirty is not recorded)"),
         ("started", f"{start.min():%Y-%m-%d %H:%M:%S} UTC" if start.notna().any() else "not recorded"),
         ("ended", f"{end:%Y-%m-%d %H:%M:%S} UTC (the last trial's end)" if pd.notna(end) else "not recorded"),
         ("trials", f"{len(df)} in {df['cell_key'].nunique()} {'points' if is_search(run) else 'cells'}"),
@@ -384,7 +393,7 @@ def search_section(run: Run) -> Section:
         return Section("search", title, why=f"the study cannot be read: {exc}")
     identity = study.user_attrs.get("identity", {})
     objective = identity.get("objective", "speed")
-    space = list(identity.get("space") or [c for c in df.columns if c not in ("number", "value", "result")])
+    space = list(identity.get("space") or [c for c in df.columns if c not in TABLE_COLUMNS])
     text = study_title(run, df, identity)
     any_stable = bool((df["result"] == "stable").any())
     figs = [img(figure_uri(draw_progress(df, objective, None, text)), "best so far against trials")]
@@ -422,7 +431,14 @@ def robust_section(run: Run) -> Section:
     first = run.results.iloc[0]
     parts = []
     for csv in suites:
-        table = pd.read_csv(csv)
+        try:
+            table = pd.read_csv(csv)
+            table["meets"] = table["meets"].astype(bool)
+        except (OSError, ValueError, KeyError) as exc:  # a damaged or foreign CSV: said, the others still shown
+            parts.append(
+                f'<h3>{esc(csv.parent.name)}</h3><p class="warn">{esc(csv.name)} cannot be read: {esc(exc)}</p>'
+            )
+            continue
         name, _, key = csv.parent.name.rpartition("-")
         seeds = int(table["seeds"].max()) if len(table) else 0
         text = f"{name or csv.parent.name} suite on {first['robot']}'s tested cell (key {key}), {seeds} seed(s)"
@@ -503,7 +519,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("run", nargs="?", default=str(DEFAULT_RUN), help="run directory (default outputs/latest)")
     ap.add_argument("--render", action="store_true", help="rerun the best cell to make its missing plots and GIF")
     args = ap.parse_args(argv)
-    say = lambda m: print(m, file=sys.stderr)  # noqa: E731 - stdout says only what was written
+    say = functools.partial(print, file=sys.stderr)  # stdout says only what was written
     return write_and_report(lambda: [write_report(args.run, args.render, say)], error_status=EXIT_REFUSED)
 
 

@@ -111,9 +111,12 @@ def test_robustness_report_shows_the_suites_table_and_figure(grid_run, tmp_path,
     suite.write_text(yaml.safe_dump(MINI_SUITE))
     out, table = robust.run_suite(run, robust.load_suite(suite), say=lambda m: None)
     capsys.readouterr()
+    (run / "robust" / "old-00000000").mkdir()
+    (run / "robust" / "old-00000000" / robust.CSV_NAME).write_text("condition\nnominal\n")  # no 'meets' column
     text = page(run, capsys)
     assert_self_contained(text)
     part = section(text, "robust")
+    assert "robust.csv cannot be read" in part  # said in its place; the good suite is still shown
     assert out.name in part and len(images(part)) == 1
     for name, survival in zip(table["condition"], table["survival"], strict=True):
         assert f"<td>{name}</td>" in part and f"<td>{survival:.3f}</td>" in part
@@ -184,7 +187,7 @@ def test_report_renders_in_headless_chromium(grid_run, tmp_path, capsys):
     run = copy_run(grid_run, tmp_path / "browser")
     page(run, capsys)
     shot = tmp_path / "shot.png"
-    subprocess.run(
+    proc = subprocess.run(
         [
             str(CHROMIUM),
             "--headless",
@@ -197,12 +200,15 @@ def test_report_renders_in_headless_chromium(grid_run, tmp_path, capsys):
             f"--user-data-dir={tmp_path / 'profile'}",
             f"--screenshot={shot}",
             "--window-size=1200,2400",
+            "--enable-logging=stderr",
             (run / report.REPORT_NAME).as_uri(),
         ],
         capture_output=True,
+        text=True,
         timeout=60,
         check=True,
     )
+    assert ":CONSOLE(" not in proc.stderr, proc.stderr  # the page logs nothing: no script, no failed load
     pixels = imread(shot)
     assert len(np.unique(pixels.reshape(-1, pixels.shape[-1]), axis=0)) > 1
 
