@@ -30,7 +30,7 @@ import pandas as pd
 import yaml
 from omegaconf import OmegaConf
 
-from sweep.config.errors import ConfigError
+from sweep.config.errors import ConfigError, first_line
 from sweep.config.identity import HARNESS_VERSION, cell_key
 from sweep.run.checks import stability_limits
 from sweep.run.search import JOURNAL_NAME, load_study
@@ -435,8 +435,9 @@ def robust_section(run: Run) -> Section:
             table = pd.read_csv(csv)
             table["meets"] = table["meets"].astype(bool)
         except (OSError, ValueError, KeyError) as exc:  # a damaged or foreign CSV: said, the others still shown
+            why = f"no column {exc}" if isinstance(exc, KeyError) else first_line(exc)
             parts.append(
-                f'<h3>{esc(csv.parent.name)}</h3><p class="warn">{esc(csv.name)} cannot be read: {esc(exc)}</p>'
+                f'<h3>{esc(csv.parent.name)}</h3><p class="warn">{esc(csv.name)} cannot be read: {esc(why)}</p>'
             )
             continue
         name, _, key = csv.parent.name.rpartition("-")
