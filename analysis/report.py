@@ -336,7 +336,7 @@ def best_section(run: Run, render: bool = False, say: Callable[[str], None] = pr
     ]
     if choice.excluded:
         facts.append(("excluded", "; ".join(f"{n} cells: {r}" for r, n in choice.excluded.items())))
-    if choice.on_edge:
+    if choice.on_edge and not is_search(run):  # a search's points have no grid edge: its bounds are the header's
         facts.append(("note", f"at the edge of the grid in {', '.join(choice.on_edge)}: the optimum may lie beyond"))
     made_from = best_yaml_cell(run)
     facts.append(

@@ -103,6 +103,7 @@ def test_search_report_draws_progress_points_and_importances(tmp_path, capsys):
     assert search.count("</tr>") == 1 + 3  # the header and the three trials
     assert "left out: a search run" in section(text, "grid")
     assert "search=random: cpg.omega_stance 2..4.5" in section(text, "header")
+    assert "edge of the grid" not in section(text, "best")  # a search's points lie on no grid
 
 
 def test_robustness_report_shows_the_suites_table_and_figure(grid_run, tmp_path, capsys):
