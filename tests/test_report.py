@@ -224,3 +224,18 @@ def test_bittle_single_cell_report_compares_with_the_real_bittle_and_says_how_to
     assert f"python -m bittle replay {run.resolve() / 'best.yaml'} --port" in bittle
     assert "bittle.pace" in bittle and "left out" in bittle  # the pace per board, said why it is missing
     assert "of 0.68 BL/s, the paper&#x27;s trot on the real Bittle" in section(text, "best")
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        '<img src="https://example.org/a.png">',
+        "<script>alert(1)</script>",
+        '<link rel="stylesheet" href="s.css">',
+        f'<img src="data:image/png;base64,{base64.b64encode(b"GIF89a").decode()}">',
+    ],
+)
+def test_the_self_contained_check_can_fail(bad):
+    """The check the report tests rely on catches a fetch, a script, a linked stylesheet, an image that lies."""
+    with pytest.raises(AssertionError):
+        assert_self_contained(f"<html><body>{bad}</body></html>")
