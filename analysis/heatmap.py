@@ -90,7 +90,7 @@ def draw_heatmap(table: pd.DataFrame, gait: str, axis_keys: list[str], title: st
     xs = sorted(t[x].unique()) if x else [None]
     ys = sorted(t[y].unique()) if y else [None]
     size = (1.0 + 0.75 * len(xs) * ncols + 1.2, 1.2 + 0.6 * len(ys) * nrows + 1.0)
-    fig, axes = plt.subplots(nrows, ncols, figsize=size, squeeze=False)
+    fig, axes = plt.subplots(nrows, ncols, figsize=size, squeeze=False, layout="constrained")
     scale = _colour_scale(t["mean"], plt.get_cmap("Blues").with_extremes(bad="lightgrey"))
     image = None
     metric = t["metric"].iloc[0] if len(t) else ""
@@ -103,6 +103,12 @@ def draw_heatmap(table: pd.DataFrame, gait: str, axis_keys: list[str], title: st
             ax.set_title(_facet_title(facets, combo), fontsize=8)
     for ax in list(axes.flat)[len(combos) :]:
         ax.axis("off")
+    if len(combos) > 1:  # small multiples: one label per axis for the figure, none to run into the next title
+        for ax in axes.flat:
+            ax.set_xlabel("")
+            ax.set_ylabel("")
+        fig.supxlabel(x.split(".")[-1] if x else "", fontsize=9)
+        fig.supylabel(y.split(".")[-1] if y else "", fontsize=9)
     if image is not None:
         unit = UNITS.get(metric, "")
         fig.colorbar(image, ax=axes, shrink=0.8, label=f"mean {metric}" + (f" ({unit})" if unit else ""))

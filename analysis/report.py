@@ -51,7 +51,7 @@ from .optimize_report import (
 )
 from .robust import CSV_NAME as ROBUST_CSV
 from .robust import SHOWN as ROBUST_SHOWN
-from .robust import SPEED_TARGET, SURVIVAL_TARGET, draw_suite
+from .robust import SPEED_TARGET, SURVIVAL_TARGET, draw_suite, suite_title
 from .run import BEST_NAME, DEFAULT_RUN, PAPER_PHYSICAL_BLS, PAPER_SIM_BLS, Run, RunError, load_run, write_and_report
 
 REPORT_NAME = "report.html"
@@ -442,7 +442,7 @@ def robust_section(run: Run) -> Section:
             continue
         name, _, key = csv.parent.name.rpartition("-")
         seeds = int(table["seeds"].max()) if len(table) else 0
-        text = f"{name or csv.parent.name} suite on {first['robot']}'s tested cell (key {key}), {seeds} seed(s)"
+        text = suite_title(name or csv.parent.name, str(first["robot"]), key, seeds, str(first.get("controller", "")))
         met = int(table["meets"].sum())
         parts.append(
             f"<h3>{esc(csv.parent.name)}</h3><p>{met} of {len(table)} conditions keep &ge; {SURVIVAL_TARGET:.0%} of "

@@ -186,7 +186,8 @@ def run_suite(
     ran = [NOMINAL, *(n for n in suite.conditions if n != NOMINAL and (out / n / "results").is_dir())]
     table = suite_table(out, ran, seeds)  # every condition run so far (--only adds to the table, never shrinks it)
     table.to_csv(out / CSV_NAME, index=False)
-    draw_suite(table, f"{suite.name} suite, {seeds} seeds: {target}").savefig(out / PNG_NAME, dpi=110)
+    title = suite_title(suite.name, robot, out.name.rpartition("-")[2], seeds, str(base.controller.name))
+    draw_suite(table, title).savefig(out / PNG_NAME, dpi=110)
     return out, table
 
 
@@ -274,6 +275,12 @@ def suite_table(out: Path, names: list[str], seeds: int) -> pd.DataFrame:
     table = pd.DataFrame(rows)
     table["meets"] = (table["survival"] >= SURVIVAL_TARGET) & (table["speed_retained"] >= SPEED_TARGET)
     return table
+
+
+def suite_title(suite: str, robot: str, cell_key: str, seeds: int, controller: str = "") -> str:
+    """What a suite's figure is of, by what it is (robot, controller, cell), never by the folder it lay in."""
+    by = f", controller {controller}" if controller else ""
+    return f"{suite} suite on the {robot}'s tested cell (key {cell_key}{by}), {seeds} seed(s)"
 
 
 def draw_suite(table: pd.DataFrame, title: str):
