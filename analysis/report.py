@@ -20,7 +20,9 @@ import functools
 import html
 import io
 import shlex
+import subprocess
 import sys
+import tempfile
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -469,9 +471,35 @@ def bittle_section(run: Run) -> Section:
         "<p>replay the best cell on a Bittle"
         + ("" if config.is_file() else " (after <code>make best</code> writes best.yaml)")
         + f":</p><pre>{esc(chr(10).join(lines))}</pre>"
-        '<p class="why">the predicted frame pace per board is left out: it is computed by bittle.pace, which the '
-        "analysis package may not import (the layers contract); the dry run above prints it</p>",
+        + predicted_pace(config),
     )
+
+
+DRY_RUN_TIMEOUT_S = 120.0
+"""s: the replay's dry run plans the frames (about a second for 10 s at 50 Hz); bounded all the same."""
+
+
+def predicted_pace(config: Path) -> str:
+    """The frame pace per board that the replay's dry run predicts for ``config``, as it prints it.
+
+    The replay's command is run (its frames go to a temporary folder, nothing to a robot), not imported: the
+    analysis package does not import ``bittle`` (the layers contract), and the numbers are then the replay's own.
+    """
+    if not config.is_file():
+        return '<p class="why">the predicted frame pace per board needs best.yaml (<code>make best</code>)</p>'
+    with tempfile.TemporaryDirectory(prefix="report-dry-run-") as tmp:
+        cmd = [sys.executable, "-m", "bittle", "replay", str(config), "--dry-run", str(Path(tmp) / "frames.txt")]
+        try:
+            done = subprocess.run(cmd, capture_output=True, text=True, timeout=DRY_RUN_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            return f'<p class="why">the predicted pace is left out: the dry run took over {DRY_RUN_TIMEOUT_S:g} s</p>'
+    out = done.stdout.splitlines()
+    start = next((i for i, line in enumerate(out) if line.startswith("predicted pace")), None)
+    if done.returncode != 0 or start is None:
+        why = (done.stderr.strip().splitlines() or ["no pace in its output"])[-1]
+        return f'<p class="why">the predicted pace is left out: the dry run said {esc(why)}</p>'
+    pace = [line for line in out[start:] if not line.startswith("dry run:")]
+    return f"<p>predicted frame pace per board (the replay's dry run):</p><pre>{esc(chr(10).join(pace))}</pre>"
 
 
 def section_html(s: Section) -> str:

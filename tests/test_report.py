@@ -222,8 +222,15 @@ def test_bittle_single_cell_report_compares_with_the_real_bittle_and_says_how_to
     assert "left out: a single cell (grid=none)" in section(text, "grid")
     bittle = section(text, "bittle")
     assert f"python -m bittle replay {run.resolve() / 'best.yaml'} --port" in bittle
-    assert "bittle.pace" in bittle and "left out" in bittle  # the pace per board, said why it is missing
+    assert "the predicted frame pace per board needs best.yaml" in bittle
     assert "of 0.68 BL/s, the paper&#x27;s trot on the real Bittle" in section(text, "best")
+    from analysis.best import main as best_main
+
+    assert best_main([str(run)]) == 0
+    capsys.readouterr()
+    paced = section(page(run, capsys), "bittle")  # the replay's own dry run, its numbers as it prints them
+    assert re.search(r"NyBoard: sustains about [\d.]+ Hz of the planned 50 Hz", paced), paced
+    assert re.search(r"BiBoard: sustains about [\d.]+ Hz of the planned 50 Hz", paced), paced
 
 
 @pytest.mark.parametrize(
