@@ -241,13 +241,6 @@ class ResultStore:
             if s != "error" or not (retry_errors or e in RETRIED_KINDS)
         }
 
-    def harness_versions(self) -> set[int]:
-        """The harness versions of the rows stored so far (a run should hold one)."""
-        versions: set[int] = set()
-        for path in self.dir.glob("*.parquet"):
-            versions.update(_read(path, ["harness_version"]).column("harness_version").to_pylist())
-        return versions
-
     def append(self, rows: list[dict[str, Any]]) -> Path:
         """Write ``rows`` as one new part file, atomically; return its path.
 

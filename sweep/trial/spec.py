@@ -32,10 +32,6 @@ class TrialSpec:
     perturb: PerturbSpec  # the perturb group, checked, with what it needs of the trial
     control_dt: float  # s, sim.dt * sim.control_every
 
-    @property
-    def controller_name(self) -> str:
-        return self.controller.name
-
 
 def trial_config(cfg: DictConfig | dict) -> dict[str, Any]:
     """The part of a resolved config that defines a trial, as plain data (the groups in TRIAL_GROUPS)."""
