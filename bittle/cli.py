@@ -18,9 +18,9 @@ import serial
 
 from sweep.commands import python_command
 from sweep.config.errors import ConfigError
+from sweep.trial.joint_map import FirmwareMap
 
 from .config_file import load_config, project_bittle
-from .convert import FirmwareMap
 from .dry_run import describe_plan, write_dry_run
 from .link import (
     ACCEPTED_MODELS,

@@ -2,9 +2,10 @@
 
 Frame ``i`` is due at ``t_i = i / rate`` (s since the controller started); the controller is asked for its
 targets at that time (:class:`sweep.trial.controllers.Sensed` with the clock only), and the model angles are
-converted to firmware degrees by the robot description (:mod:`bittle.convert`). At 50 Hz with ``cpg.dt = 1/300 s``
-frame ``i`` is the simulation's control step ``i`` of a Bittle trial with the same seed. The whole sequence is
-cheap (about 50 us per frame), so it is computed once before the port opens to check clamping, and again when streaming.
+converted to firmware degrees by the robot description (:mod:`sweep.trial.joint_map`). At 50 Hz with
+``cpg.dt = 1/300 s`` frame ``i`` is the simulation's control step ``i`` of a Bittle trial with the same seed. The
+whole sequence is cheap (about 50 us per frame), so it is computed once before the port opens to check clamping,
+and again when streaming.
 """
 
 from __future__ import annotations
@@ -20,10 +21,10 @@ from sweep.config.errors import ConfigError
 from sweep.config.identity import cell_key, trial_seed
 from sweep.config.schema import RobotConfig
 from sweep.trial.controllers import CpgSpec, Sensed, build_controller
+from sweep.trial.joint_map import ClampTracker, FirmwareMap, JointClamp
 from sweep.trial.spec import TrialSpec, trial_spec
 
 from .config_file import project_bittle
-from .convert import ClampTracker, FirmwareMap, JointClamp
 
 OPEN_LOOP = ("cpg",)
 """Controllers the replay can stream: they sense only the clock."""

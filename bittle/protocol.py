@@ -24,12 +24,10 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from sweep.trial.firmware import MAX_BINARY_ANGLE, N_JOINTS
+
 BAUD = 115200
 """NyBoard V1 and BiBoard (8N1); the old NyBoard V0 used 57600 and is not supported."""
-N_JOINTS = 16
-"""Joints of an ``L`` frame: 0 head pan, 1 head tilt, 2 tail, 3-7 unused on a Bittle, 8-11 shoulders, 12-15 knees."""
-MAX_BINARY_ANGLE = 125
-"""deg; the largest |angle| in a binary frame: 126 is the terminator ``~`` and would cut the frame short."""
 TERMINATOR = b"~"
 LINE_END = b"\n"
 FRAME_LENGTH = 1 + N_JOINTS + 1

@@ -40,8 +40,9 @@ def test_a_wheel_install_runs_a_sweep_in_an_empty_directory(tmp_path):
     ).stdout.split()
     assert len(where) == 2 and all(Path(p).is_relative_to(target) for p in where), where  # the package, its conf/
     data = (
-        "from sweep.trial.controllers.skill import SKILLS_FILE; from sweep.config.compose import CONF_DIR; "
-        "assert SKILLS_FILE.is_file(), SKILLS_FILE; assert (CONF_DIR / 'robust' / 'bittle.yaml').is_file()"
+        "from sweep.trial.controllers.skill import SKILLS_FILES; from sweep.config.compose import CONF_DIR; "
+        "assert all(f.is_file() for f in SKILLS_FILES.values()), SKILLS_FILES; "
+        "assert (CONF_DIR / 'robust' / 'bittle.yaml').is_file()"
     )
     subprocess.run([sys.executable, "-c", data], cwd=work, env=env, check=True)  # the data files came along
     run = subprocess.run(

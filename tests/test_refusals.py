@@ -18,7 +18,8 @@ from sweep.overrides import check_overrides
     [
         (  # a group of keys given a scalar: Hydra's answer was a multi-line structured-config error
             ["robot=bittle", "robot.board=immediate"],
-            "robot.board holds the keys name, pass_s, got 'immediate': set one of them, e.g. "
+            "robot.board holds the keys name, pass_s, loop_ms, skill_pass_ms, run_delay_ms, balance, got 'immediate': "
+            "set one of them, e.g. "
             "robot.board.name=immediate",
         ),
         (  # a key of another controller: name the controllers that have it, not the key itself as a suggestion
@@ -113,7 +114,7 @@ def test_a_grid_over_keys_the_controller_does_not_read_is_refused_naming_the_con
     with pytest.raises(ConfigError, match=r"controller=skill does not read the mapping group \(it reads none of"):
         cells(compose_config(mapping))
     _, skill_cells = cells(compose_config(["robot=bittle", "controller=skill", "grid=skills"]))
-    assert len(skill_cells) == 9
+    assert len(skill_cells) == 12  # six gaits x two boards
 
 
 def test_the_replay_does_not_call_a_skill_closed_loop(tmp_path):
@@ -145,7 +146,10 @@ def test_closed_loop_gains_are_the_robots_own(option):
     assert (bittle.heading_gain, bittle.roll_rate_gain) == (1.0, 0.0)
     assert (laikago.heading_gain, laikago.roll_rate_gain) == (0.0, 0.15)
     assert bittle.contact_gain == laikago.contact_gain == 0.0
-    tuned = {"cpg_feedback": ("laikago", "f9168ffac1d3d667"), "cpg_imu": ("bittle", "2b831685313608bc")}
+    tuned = {
+        "cpg_feedback": ("laikago", "f9168ffac1d3d667"),
+        "cpg_imu": ("bittle", "63d2975aa34b4774"),
+    }  # Bittle: robot.board grew its skill keys (issue 20)
     robot, key = tuned[option]
     assert cell_key(trial_config(compose_config([f"controller={option}", f"robot={robot}"]))) == key
 

@@ -1,7 +1,10 @@
-# Petoi's gaits on the Bittle model (issue 12; docs/results/bittle.md): with controller=skill, each skill at the default
-# frame rate (conf/controller/skill.yaml: 20 Hz) and at -30 % and +30 % of it. 9 cells.
+# Petoi's gaits on the Bittle model (docs/results/bittle.md, "Petoi's gaits played on the board"): each of the six
+# gaits on each board, with that board's own table, played as its firmware plays it. 12 cells.
+# python -m sweep robot=bittle controller=skill grid=skills seeds=5
 name: skills
 axes:
   controller:
-    skill: [wkF, trF, crF]
-    frame_rate_hz: [14.0, 20.0, 26.0]
+    skill: [wkF, trF, crF, bk, trL, wkL]
+  robot:
+    board:
+      name: [biboard, nyboard]

@@ -57,13 +57,23 @@ motor:
   latency_s: 0.02
   resolution_rad: 0.017453292519943295   # whole degrees: the serial protocol and the firmware carry integers
 
-# The firmware's motion path (sweep/trial/firmware.py): each command is an L frame, eased in passes of 2 deg, one frame
-# in flight. biboard: the Bittle X that bittlejuice measured; 8 ms a pass from the source (OpenCatEsp32
-# src/motion.h). nyboard: pass time not in the source (sweep.trial.firmware.NYBOARD_PASS_S, an estimate; set pass_s).
-# immediate: patched firmware, frames written at once.
+# The firmware board. A streamed gait (robot.delivery=stream): each command is an L frame, eased in passes of 2 deg,
+# one frame in flight (sweep/trial/firmware.py). biboard: the Bittle X that bittlejuice measured; 8 ms a pass from
+# the source (OpenCatEsp32 src/motion.h). nyboard: pass time not in the source (sweep.trial.firmware.NYBOARD_PASS_S,
+# an estimate; set pass_s). immediate: patched firmware, frames written at once.
+# A skill played on the board (robot.delivery=skill, and controller=skill): no easing inside the gait; BiBoard one
+# frame a loop, then delay(3 + runDelay) ms; NyBoard one joint a loop pass, 12 passes a frame (sweep/trial/onboard.py).
 board:
   name: biboard
-  pass_s: null               # s per pass; null = the board's figure in sweep/trial/firmware.py
+  pass_s: null               # s per pass of an L move; null = the board's figure in sweep/trial/firmware.py
+  loop_ms: null              # BiBoard, ms of the loop per gait frame besides the delay; null = 1 (range 0-5)
+  skill_pass_ms: null        # NyBoard, ms of one loop pass while a gait plays; null = 2.5 (range 1-6)
+  run_delay_ms: 8.0          # BiBoard runDelay (OpenCatEsp32 src/OpenCat.h delayMid); `.`/`,` move it in 0..20
+  balance: false             # the firmware's gyro balance (adjust()) while a skill plays; see docs/results/bittle.md
+
+# How the gait reaches the board: stream (L frames from the host) | skill (a table the board plays, uploaded with K);
+# null = the controller's own way: controller=skill plays on the board, the CPGs are streamed.
+delivery: null
 
 self_collision: false
 foot_friction: 1.0           # x the floor's sim.ground_friction (conf/sim/bittle.yaml) = the contact's friction

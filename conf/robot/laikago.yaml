@@ -56,3 +56,4 @@ foot_damping: null
 foot_sensors: true           # the paper's simulated robot: contacts read from the simulation (Unitree's legged
                              # robots carry foot force sensors; a closed-loop study on hardware must check its own)
 firmware: null
+delivery: null               # no board: the targets go to the motors each control step (robot.delivery)

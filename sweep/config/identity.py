@@ -12,12 +12,14 @@ from typing import Any
 
 import numpy as np
 
-HARNESS_VERSION = 4
+HARNESS_VERSION = 5
 """Bumped whenever a trial's result changes meaning (the loop, a metric, a model default). History:
 1 the first sweeps (December); 2 one trial loop with actuator, controller and perturbation seams (issue 11);
 3 rows say why a trial failed (column ``error_kind``, issue 17), so a resume reruns those the infrastructure lost;
 4 the Bittle as measured (issue 12): servo lag, slew and dead time from bittlejuice, the BiBoard's eased motion
-path (robot.board), fabric floor, crawl-height fall rule; saturation and the board's pace in every row."""
+path (robot.board), fabric floor, crawl-height fall rule; saturation and the board's pace in every row; 5 gaits
+played on the board as the firmware plays them (issue 20): controller=skill with each board's own table at that
+board's pace, no easing (sweep/trial/onboard.py), and robot.delivery (the CPG as a skill table)."""
 
 NOT_IN_KEYS = ("trial.record", "robot.firmware", "robot.body_length.definition", "robot.foot_sensors")
 """Trial parameters that do not change what is simulated (what is kept, the replay's firmware map, a label, what a
@@ -28,7 +30,7 @@ READ_BY_CONTROLLER = {"skill": ("hip_sign", "knee_sign", "hip_offset_deg", "knee
 """Parts of ``robot.firmware`` (in NOT_IN_KEYS) that a controller reads, by ``controller.name``: controller=skill
 maps Petoi's frames through the firmware's joint map, so for it they decide the simulation and are in the keys."""
 
-ABSENT_IF_NULL = ("robot.board",)
+ABSENT_IF_NULL = ("robot.board", "robot.delivery")
 """Keys added after results existed whose null means what their absence meant (no firmware board): hashed as
 absent when null, so the keys and seeds of older configs (the Laikago's) stay as they were."""
 

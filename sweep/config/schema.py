@@ -96,7 +96,11 @@ class BoardConfig:
     """The firmware board between the host and the servos (:class:`sweep.trial.actuator.BoardPlant`)."""
 
     name: str = MISSING  # one of sweep.trial.firmware.BOARDS: nyboard | biboard | immediate
-    pass_s: float | None = MISSING  # s per eased pass; null = the board's figure (sweep.trial.firmware)
+    pass_s: float | None = MISSING  # s per eased pass of an L move; null = the board's figure (sweep.trial.firmware)
+    loop_ms: float | None = MISSING  # BiBoard: ms of the loop per gait frame besides its delay; null = onboard.py's
+    skill_pass_ms: float | None = MISSING  # NyBoard: ms of a loop pass while a gait plays; null = onboard.py's
+    run_delay_ms: float = MISSING  # BiBoard: the firmware's runDelay, 0..20 ms (the `.` and `,` tokens move it)
+    balance: bool = MISSING  # the firmware's gyro balance while a skill plays (its adjust() corrections)
 
 
 @dataclass
@@ -148,6 +152,7 @@ class RobotConfig:
     foot_damping: float | None = MISSING  # N*s/m, contact damping of the feet, with foot_stiffness
     foot_sensors: bool = MISSING  # the real robot senses foot contact (a controller may use contacts only then)
     firmware: FirmwareConfig | None = MISSING  # null: a robot without a serial replay
+    delivery: str | None = MISSING  # stream | skill: how the gait reaches the board; null = the controller's own
 
 
 @dataclass

@@ -11,7 +11,9 @@ engine.
 A robot with a board (``robot.board``, the OpenCat firmware) puts the board's motion path between the latency and
 the servo (:class:`BoardPlant`): each command is an ``L`` frame, eased pass by pass by :mod:`sweep.trial.firmware`,
 one frame in flight; a frame that arrives while a move runs waits, and a newer one replaces it (the host sends the
-frame due when the board is ready, as the replay does).
+frame due when the board is ready, as the replay does). Or the board plays a skill itself
+(:meth:`BoardPlant.play`, :mod:`sweep.trial.onboard`): its writes go straight to the servos, with no host traffic
+and no link latency.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import numpy as np
 
 from sweep.config.schema import BoardConfig, MotorConfig
 from sweep.trial import firmware
+from sweep.trial.onboard import SkillPace, SkillPlayer
 
 
 def quantize(angles: np.ndarray, resolution_rad: float) -> np.ndarray:
@@ -63,6 +66,12 @@ class Actuator:
         self.applied, self.applied_tag = self._new, tag
         if self.board is not None:
             self.board.reset(self._new, tag)
+
+    def play(self, skill: OnboardPlay, step: int) -> None:
+        """The board plays ``skill`` from physics step ``step`` on (commands are not sent meanwhile)."""
+        if self.board is None:
+            raise ValueError("a skill plays on a firmware board: this actuator has none (robot.board is null)")
+        self.board.play(skill, step)
 
     def command(self, targets: np.ndarray, step: int, tag: Any = None) -> None:
         """A new command, given after ``step`` physics steps; it takes effect ``latency_steps`` later."""
@@ -112,6 +121,7 @@ class BoardPlant:
 
     def __init__(self, model: firmware.BoardModel, dt: float, n_joints: int) -> None:
         self.model, self.dt = model, dt
+        self.attitude = None  # () -> the IMU's (roll, pitch) deg, set by the world, read when balance needs it
         self._wire_steps = math.ceil(firmware.FRAME_BYTES * 10 / model.baud / dt - 1e-9)
         self.reset(np.zeros(n_joints))
 
@@ -125,6 +135,8 @@ class BoardPlant:
         self._free_at = 0  # step from which the board takes a new frame
         self.started: list[int] = []  # steps at which moves to a new frame started (the board's pace)
         self.skipped = 0
+        self.skill: OnboardPlay | None = None  # a skill the board plays itself (no host frames)
+        self._skill_step = 0
 
     def send(self, step: int, q: np.ndarray, tag: Any) -> None:
         """A frame that reaches the board's port at ``step``; there it replaces a frame still waiting (skipped)."""
@@ -149,6 +161,8 @@ class BoardPlant:
 
     def due(self, step: int) -> np.ndarray | None:
         """The servo target to write before physics step ``step``, or None if the board writes nothing new."""
+        if self.skill is not None:
+            return self._play_due(step)
         while self._link and self._link[0][0] <= step:
             new = self._link.popleft()
             if self._waiting is not None and not np.array_equal(self._waiting[1], new[1]):
@@ -165,4 +179,40 @@ class BoardPlant:
 
     @property
     def busy(self) -> bool:
-        return bool(self._passes)
+        return bool(self._passes) or self.skill is not None
+
+    def play(self, skill: OnboardPlay, step: int) -> None:
+        """From physics step ``step`` the board plays ``skill`` (eased into its first frame from what it holds)."""
+        self.skill, self._skill_step = skill, step
+        skill.start(self.written)
+        self._link.clear()
+        self._waiting, self._passes = None, []
+
+    def _play_due(self, step: int) -> np.ndarray | None:
+        sk = self.skill
+        before = sk.player.frames_written
+        deg = sk.player.advance((step - self._skill_step) * self.dt, self.attitude)
+        if deg is None:
+            return None
+        if sk.player.frames_written != before:
+            self.started.append(step)  # a gait frame written: the board's pace
+        q = self.written.copy()
+        q[:8] = sk.to_model(np.trunc(deg))  # calibratedPWM: the pulse is an int (the angle truncated)
+        self.written = self.frame = q
+        self.frame_tag = {"skill_frame": np.array([sk.player.frame], dtype=float)}
+        return q
+
+
+class OnboardPlay:
+    """A skill for :meth:`BoardPlant.play`: the table (firmware deg of joints 8-15), its pace, and the conversions
+    between those degrees and the model's eight leg targets (rad)."""
+
+    def __init__(self, frames_deg: np.ndarray, pace: SkillPace, expected_rp, to_model, to_firmware) -> None:
+        self.frames_deg, self.pace, self.expected_rp = frames_deg, pace, expected_rp
+        self.to_model, self.to_firmware = to_model, to_firmware
+        self.player: SkillPlayer | None = None
+
+    def start(self, written_rad: np.ndarray) -> None:
+        """The board starts from the angles it last wrote (rad, driven joints; the first eight are the legs)."""
+        start_deg = np.rint(self.to_firmware(written_rad[:8]))
+        self.player = SkillPlayer(self.frames_deg, self.pace, start_deg, self.expected_rp)

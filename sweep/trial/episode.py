@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sweep.trial.controllers import STANCE_SIGNAL, Controller, Sensed, build_controller
+from sweep.trial.controllers.on_board import OnBoard
 from sweep.trial.falls import FallLimits, fall_cause
 from sweep.trial.metrics import Episode, episode_metrics
 from sweep.trial.perturb import Perturbations
@@ -142,7 +143,10 @@ def _episode(
 ) -> Recording | None:
     """One episode into ``row``: set up, settle, run, then the run's arrays, its metrics and outcome."""
     _inject_fault(spec.trial.fault)
-    controller = build_controller(spec.controller, spec.robot)
+    if spec.onboard is not None:
+        controller = OnBoard(spec.onboard, spec.robot)
+    else:
+        controller = build_controller(spec.controller, spec.robot)
     controller.reset(seed)
     perturb = Perturbations(spec.perturb, seed)
     limits = _fall_limits(spec)
@@ -197,11 +201,14 @@ def _run(
     energy = 0.0
     no_signal = np.full(4, math.nan)
     world.count_saturation()  # the servos' limits and the board's pace are counted over the run phase
+    hosted = not isinstance(controller, OnBoard)  # the host sends each step's targets (else the board plays)
+    if not hosted and cause is None:
+        world.play(controller.play())
     for k in range(n_run if cause is None else 0):
         t = k * control_dt
         for event in perturb.due(t):
             event(world)
-        q = controller.targets(_sensed(t, pos, rpy, feet, angles))
+        q = controller.targets(_sensed(t, pos, rpy, feet, angles)) if hosted else world.applied_targets[:8]
         if k == nan_at:
             q = np.full_like(q, np.nan)
         if not math.isfinite(float(q.sum())):
@@ -209,7 +216,8 @@ def _run(
                 f"non-finite joint targets from controller {spec.controller.name!r} at t={t:.3f} s"
             )
         state = controller.state()
-        world.command(q, state)
+        if hosted:
+            world.command(q, state)
         work, angles = world.advance(every)
         energy += work
         pos, rpy, feet, body_touching = world.sense()

@@ -39,6 +39,10 @@ READ_DELAY_S = 0.001
 """s: ``delay(1)`` after a command's token in ``read_serial()`` (OpenCat src/io.h, OpenCatEsp32 src/moduleManager.h)."""
 BAUD = 115200
 """Serial rate of both boards, 8N1: 10 bits on the wire per byte."""
+N_JOINTS = 16
+"""Joints of an ``L`` frame: 0 head pan, 1 head tilt, 2 tail, 3-7 unused on a Bittle, 8-11 shoulders, 12-15 knees."""
+MAX_BINARY_ANGLE = 125
+"""deg; the largest |angle| in a binary frame: 126 is the terminator ``~`` and would cut the frame short."""
 FRAME_BYTES = 18
 """An ``L`` frame: token, 16 int8 angles, ``~``."""
 ECHO_BYTES = 3

@@ -14,10 +14,27 @@ from omegaconf import DictConfig, OmegaConf
 
 import cpg
 from sweep.config.errors import ConfigError
-from sweep.config.schema import FAULTS, TRIAL_GROUPS, PerturbConfig, RobotConfig, SimConfig, TrialConfig
+from sweep.config.schema import (
+    FAULTS,
+    TRIAL_GROUPS,
+    BoardConfig,
+    PerturbConfig,
+    RobotConfig,
+    SimConfig,
+    TrialConfig,
+)
 from sweep.config.typed import CONTROL_PERIOD, fail, positive, steps_per, typed
 from sweep.trial.controllers import ControllerSpec, check_controller
+from sweep.trial.controllers.on_board import board_skill
+from sweep.trial.delivery import SKILL, STREAM, BoardSkill, check_delivery
 from sweep.trial.firmware import BOARDS
+from sweep.trial.onboard import (
+    BIBOARD_LOOP_MS,
+    BIBOARD_LOOP_RANGE_MS,
+    NYBOARD_PASS_MS,
+    NYBOARD_PASS_RANGE_MS,
+    RUN_DELAY_RANGE_MS,
+)
 from sweep.trial.perturb import PerturbSpec, check_perturb
 
 
@@ -31,6 +48,8 @@ class TrialSpec:
     trial: TrialConfig
     perturb: PerturbSpec  # the perturb group, checked, with what it needs of the trial
     control_dt: float  # s, sim.dt * sim.control_every
+    delivery: str = STREAM  # how the gait reaches the board: stream | skill (robot.delivery, resolved)
+    onboard: BoardSkill | None = None  # the table the board plays (delivery skill)
 
 
 def trial_config(cfg: DictConfig | dict) -> dict[str, Any]:
@@ -79,12 +98,38 @@ def trial_spec(cfg: DictConfig | dict) -> TrialSpec:
         )
     control_dt = sim.dt * sim.control_every
     controller = check_controller(groups, control_dt)
+    delivery = check_delivery(robot, controller.name)
+    onboard = board_skill(controller.name, controller.spec, robot) if delivery == SKILL else None
     if trial.settle_s > 0:
         steps_per("trial.settle_s", trial.settle_s, CONTROL_PERIOD, control_dt)
     steps_per("trial.duration_s", trial.duration_s, CONTROL_PERIOD, control_dt)
     if robot.motor.latency_s > 0:
         steps_per("robot.motor.latency_s", robot.motor.latency_s, "sim.dt", sim.dt)
-    return TrialSpec(controller, robot, sim, trial, perturb, control_dt)
+    return TrialSpec(controller, robot, sim, trial, perturb, control_dt, delivery, onboard)
+
+
+def check_board(board: BoardConfig) -> None:
+    """Range checks of ``robot.board``: the board, its L-move pass time and its skill loop (sweep.trial.onboard)."""
+    if board.pass_s is not None:
+        positive("robot.board.pass_s", board.pass_s)
+    for key, default, (lo, hi) in (
+        ("loop_ms", BIBOARD_LOOP_MS, BIBOARD_LOOP_RANGE_MS),
+        ("skill_pass_ms", NYBOARD_PASS_MS, NYBOARD_PASS_RANGE_MS),
+    ):
+        value = getattr(board, key)
+        if value is not None and not (_real(value) and value >= 0):
+            fail(
+                f"robot.board.{key}",
+                f"null (= {default:g}) or a finite number of ms >= 0 (plausible {lo:g}-{hi:g})",
+                value,
+            )
+    lo, hi = RUN_DELAY_RANGE_MS
+    if not (_real(board.run_delay_ms) and lo <= board.run_delay_ms <= hi):
+        fail("robot.board.run_delay_ms", f"ms within {lo:g}..{hi:g} (the firmware's runDelay)", board.run_delay_ms)
+
+
+def _real(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
 def check_robot(robot: RobotConfig) -> None:
@@ -109,8 +154,7 @@ def check_robot(robot: RobotConfig) -> None:
     if robot.board is not None:
         if robot.board.name not in BOARDS:
             fail("robot.board.name", f"one of {', '.join(BOARDS)}", robot.board.name)
-        if robot.board.pass_s is not None:
-            positive("robot.board.pass_s", robot.board.pass_s)
+        check_board(robot.board)
     if robot.body_length.axis not in ("x", "y", "z"):
         fail("robot.body_length.axis", "x, y or z", robot.body_length.axis)
     for name in ("foot_friction", "foot_spinning_friction", "foot_stiffness", "foot_damping"):

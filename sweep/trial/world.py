@@ -27,9 +27,10 @@ import pybullet_data
 from cpg import LEGS
 from sweep.config.errors import ConfigError
 from sweep.config.schema import RobotConfig, SimConfig
-from sweep.trial.actuator import Actuator
+from sweep.trial.actuator import Actuator, OnboardPlay
 from sweep.trial.metrics import actuator_metrics
 from sweep.trial.model import Heightfield, Physics, resolve_urdf, world_key
+from sweep.trial.onboard import imu_deg
 
 _AXES = {"x": 0, "y": 1, "z": 2}
 SATURATED = 0.98
@@ -149,6 +150,8 @@ class World:
         motor = self.robot_cfg.motor
         self.driven = self.hip_joints + self.knee_joints + self.fixed_joints
         self.actuator = Actuator(motor, self.sim_cfg.dt, len(self.driven), self.robot_cfg.board)
+        if self.actuator.board is not None:
+            self.actuator.board.attitude = self.imu_deg  # what the board's IMU reads, when its balance needs it
         speed = motor.max_speed_rad_s
         self._slew_at = SATURATED * speed if speed is not None else math.inf  # rad/s: a joint at its speed limit
         self._torque_at = SATURATED * motor.force_nm  # N*m: a joint at its torque limit
@@ -304,6 +307,16 @@ class World:
     def applied_targets(self) -> np.ndarray:
         """The targets the motors track now (after resolution and latency), driven joints, rad."""
         return self.actuator.applied
+
+    def play(self, skill: OnboardPlay) -> None:
+        """The board plays ``skill`` from now on, by itself (:meth:`sweep.trial.actuator.BoardPlant.play`)."""
+        self.actuator.play(skill, self.steps)
+
+    def imu_deg(self) -> tuple[float, float]:
+        """(roll, pitch) deg as the board's IMU reports them (:func:`sweep.trial.onboard.imu_deg`)."""
+        _, quat = pb.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
+        roll, pitch, _ = pb.getEulerFromQuaternion(quat)
+        return imu_deg(roll, pitch)
 
     def push(self, impulse_n_s: np.ndarray) -> None:
         """An impulse (N*s, world frame) on the base's centre of mass, delivered over the next physics step."""

@@ -1,13 +1,16 @@
-"""Petoi's skills as a controller (``controller=skill``): an OpenCat gait's frame table played at a set frame rate.
+"""Petoi's skills as a controller (``controller=skill``): an OpenCat gait's frame table, the chosen board's own.
 
 A gait (``period > 1`` in OpenCat's skill format ``{period, roll, pitch, angleRatio, frames...}``) is a cycle of
 frames of 8 angles, joints 8-15 (shoulders LF, RF, RB, LB, then knees LF, RF, RB, LB), degrees x angleRatio.
-Frame ``k`` is due at ``k / frame_rate_hz`` s; the controller returns it until the next one, and the robot's
-actuator (with its firmware board, as the replay would stream it in ``L`` frames) turns it into servo targets.
-A posture (``period == 1``: 16 angles) is held. The skills come from the shipped data file (Petoi's gaits, MIT,
-``sweep/trial/skills/InstinctBittle_gaits.h``) or a user's ``Instinct*.h`` file or Skill Composer array
-(``controller.instinct``). The seed shifts the first frame by a small noise (``controller.posture_noise_deg``), so
-seeds differ in the posture the gait starts from.
+The two boards ship different tables for the same gait, each for its own pace (NyBoard trF 21 frames, BiBoard 48):
+the table is the one of ``robot.board.name`` (``sweep/trial/skills/InstinctBittle_gaits.h`` from OpenCat,
+``InstinctBittleESP_gaits.h`` from OpenCatEsp32, both MIT), or a user's ``Instinct*.h`` file or Skill Composer
+array (``controller.instinct``).
+
+By default the board plays the table itself (``robot.delivery`` null or ``skill``: :mod:`sweep.trial.onboard`,
+as ``k<name>`` does on the robot). With ``robot.delivery=stream`` :class:`SkillPlayer` streams its frames instead,
+frame ``k`` due at ``k`` times the board's frame time, through the board's ``L`` easing: what a host streaming
+Petoi's table would get.
 """
 
 from __future__ import annotations
@@ -25,12 +28,17 @@ from omegaconf import MISSING
 
 from cpg import LEGS
 from sweep.config.errors import ConfigError
-from sweep.config.schema import RobotConfig
-from sweep.config.typed import fail, positive
+from sweep.config.schema import BoardConfig, RobotConfig
+from sweep.config.typed import typed
 from sweep.trial.controllers.base import Sensed
+from sweep.trial.delivery import skill_pace
 
-SKILLS_FILE = Path(__file__).resolve().parent.parent / "skills" / "InstinctBittle_gaits.h"
-"""Petoi's wkF, trF and crF, copied from OpenCat src/InstinctBittle.h (MIT licence, in the file's header)."""
+SKILLS_DIR = Path(__file__).resolve().parent.parent / "skills"
+SKILLS_FILES = {"nyboard": SKILLS_DIR / "InstinctBittle_gaits.h", "biboard": SKILLS_DIR / "InstinctBittleESP_gaits.h"}
+"""Petoi's wkF, trF, crF, bk, trL and wkL per board: OpenCat src/InstinctBittle.h (NyBoard) and OpenCatEsp32
+src/InstinctBittleESP.h (BiBoard), copied unchanged (MIT licence, in each file's header)."""
+ALIASES = {"biboard": {"bk": "bkF"}}
+"""Names a board plays as another skill: the BiBoard runs ``kbk`` as bkF (OpenCatEsp32 src/reaction.h)."""
 FIRST_JOINT = 8
 """A gait frame starts at firmware joint 8 (OpenCat: ``firstMotionJoint = DOF - WALKING_DOF``)."""
 GAIT_JOINTS = 8
@@ -56,9 +64,7 @@ class SkillConfig:
 
     name: str = MISSING
     skill: str = MISSING  # a skill's name in the file
-    instinct: str | None = MISSING  # path of an Instinct*.h (or Skill Composer export); null = the shipped gaits
-    frame_rate_hz: float = MISSING  # frames per second the gait is played at
-    posture_noise_deg: float = MISSING  # deg, the first frame shifted by a uniform draw in +-this, per joint
+    instinct: str | None = MISSING  # path of an Instinct*.h (or Skill Composer export); null = the board's gaits
 
 
 @dataclass(frozen=True)
@@ -69,6 +75,7 @@ class Skill:
     frames: np.ndarray
     source: str
     shipped: bool = True  # from the shipped gaits (their bytes are the harness's); False: a user's file
+    expected_rp: tuple[int, int] = (0, 0)  # the header's expected (roll, pitch), deg: the posture balance keeps
 
     @property
     def period(self) -> int:
@@ -82,8 +89,7 @@ class Skill:
 @dataclass(frozen=True)
 class SkillSpec:
     skill: Skill
-    frame_rate_hz: float
-    posture_noise_deg: float
+    frame_rate_hz: float  # frames per second a stream of the table runs at: the board's own frame pace
 
 
 def read_skills(text: str) -> dict[str, list[int]]:
@@ -133,36 +139,45 @@ def parse_skill(name: str, data: list[int], source: str) -> Skill:
         )
     if width == POSTURE_JOINTS:
         frames = frames[:, FIRST_JOINT:]
-    return Skill(name, frames, source)
+    return Skill(name, frames, source, expected_rp=(int(data[1]), int(data[2])))
 
 
-def load_skill(name: str, instinct: str | None) -> Skill:
-    """The skill ``name`` of the shipped gaits (``instinct`` null) or of the file ``instinct``."""
-    path = SKILLS_FILE if instinct is None else Path(instinct).expanduser()
+def load_skill(name: str, instinct: str | None, board: str = "biboard") -> Skill:
+    """The skill ``name`` of ``board``'s shipped gaits (``instinct`` null) or of the file ``instinct``."""
+    if instinct is None and board not in SKILLS_FILES:
+        raise ConfigError(
+            f"robot.board.name must be one of {', '.join(SKILLS_FILES)} for controller=skill's shipped tables (each "
+            f"board has its own), got {board!r}: or give a table with controller.instinct"
+        )
+    path = SKILLS_FILES[board] if instinct is None else Path(instinct).expanduser()
     key = "controller.instinct" if instinct is not None else "controller.skill"
     if not path.is_file():
         raise ConfigError(f"controller.instinct must name a readable Instinct*.h file, got {instinct!r}")
     skills = read_skills(path.read_text(errors="replace"))
-    if name not in skills:
+    played = ALIASES.get(board, {}).get(name, name) if instinct is None else name
+    if played not in skills:
         known = ", ".join(skills) or "none"
-        raise ConfigError(f"{key}: no skill {name!r} in {path.name} (skills: {known})")
-    return dataclasses.replace(parse_skill(name, skills[name], path.name), shipped=instinct is None)
+        where = f"{path.name}, the {board}'s gaits" if instinct is None else path.name
+        raise ConfigError(f"{key}: no skill {name!r} in {where} (skills: {known})")
+    return dataclasses.replace(parse_skill(played, skills[played], path.name), shipped=instinct is None)
 
 
 def check_skill(own: SkillConfig, groups: dict[str, Any], control_dt: float) -> SkillSpec:
     """The ``controller`` group of controller=skill, checked; the robot must have the firmware's joint map."""
-    if groups["robot"].get("firmware") is None:
-        raise ConfigError("controller=skill needs a robot with robot.firmware (an OpenCat robot, e.g. robot=bittle)")
-    skill = load_skill(own.skill, own.instinct)
-    physics_hz = 1.0 / groups["sim"]["dt"]
-    if not (math.isfinite(own.frame_rate_hz) and 0 < own.frame_rate_hz <= physics_hz):
-        fail("controller.frame_rate_hz", f"> 0 and at most the physics rate {physics_hz:g} Hz", own.frame_rate_hz)
-    positive("controller.posture_noise_deg", own.posture_noise_deg, allow_zero=True)
-    return SkillSpec(skill, own.frame_rate_hz, own.posture_noise_deg)
+    robot = groups["robot"]
+    if robot.get("firmware") is None or robot.get("board") is None:
+        raise ConfigError(
+            "controller=skill needs a robot with an OpenCat board (robot.firmware and robot.board, e.g. robot=bittle)"
+        )
+    board = typed(robot["board"], BoardConfig, "robot.board")
+    skill = load_skill(own.skill, own.instinct, board.name)
+    if board.name not in SKILLS_FILES:  # a user's table on patched firmware: streamed at the BiBoard's pace
+        board = dataclasses.replace(board, name="biboard")
+    return SkillSpec(skill, 1.0 / skill_pace(board).frame_s)
 
 
 class SkillPlayer:
-    """Plays a skill's frames in a loop at ``frame_rate_hz``, as the robot model's joint angles (rad)."""
+    """Streams a skill's frames in a loop at ``frame_rate_hz``, as the robot model's joint angles (rad)."""
 
     def __init__(self, spec: SkillSpec, robot: RobotConfig) -> None:
         fw = robot.firmware
@@ -177,18 +192,15 @@ class SkillPlayer:
         offset = np.repeat([fw.hip_offset_deg, fw.knee_offset_deg], 4)
         self.frames = np.radians((deg - offset) / sign)  # model angles: firmware deg = sign * deg(model) + offset
         self.transient_s = spec.skill.period / spec.frame_rate_hz  # one cycle from the start
-        self._noise = np.zeros(8)
         self._frame = 0
 
     def reset(self, seed: int) -> None:
-        rng = np.random.default_rng(seed)
-        self._noise = np.radians(rng.uniform(-1.0, 1.0, 8) * self.spec.posture_noise_deg)
         self._frame = 0
 
     def targets(self, sensed: Sensed) -> np.ndarray:
         k = math.floor(sensed.t_s * self.spec.frame_rate_hz + 1e-9)
         self._frame = k % len(self.frames)
-        return self.frames[self._frame] + self._noise if k == 0 else self.frames[self._frame].copy()
+        return self.frames[self._frame].copy()
 
     def state(self) -> dict[str, np.ndarray]:
         return {"skill_frame": np.array([self._frame], dtype=float)}

@@ -5,7 +5,8 @@ are the hip (shoulder, 8-11) and the knee (12-15), and how a model angle becomes
 ``deg = sign * degrees(model angle) + offset``, rounded to whole degrees (the serial protocol carries integers),
 then clamped to the description's safe limits, which lie well inside the firmware's own clamps. Joints 0-7
 (head pan, head tilt, tail, unused) are held at their calibrated zero, as in the firmware's ``balance`` posture.
-Pure numpy, no I/O.
+Pure numpy, no I/O. Used by the Bittle replay (:mod:`bittle.plan`) and by the skill tables a board plays
+(:mod:`sweep.trial.delivery`).
 """
 
 from __future__ import annotations
@@ -18,8 +19,7 @@ import numpy as np
 from cpg import LEGS
 from sweep.config.errors import ConfigError
 from sweep.config.schema import FirmwareConfig
-
-from .protocol import MAX_BINARY_ANGLE, N_JOINTS
+from sweep.trial.firmware import MAX_BINARY_ANGLE, N_JOINTS
 
 SHOULDERS = (8, 9, 10, 11)
 """Firmware shoulder (hip pitch) joints: 8 left front, 9 right front, 10 right back, 11 left back."""
@@ -116,6 +116,27 @@ class FirmwareMap:
         out[..., self.hip_index] = self.hip_sign * np.degrees(model_hip) + self.hip_offset_deg
         out[..., self.knee_index] = self.knee_sign * np.degrees(model_knee) + self.knee_offset_deg
         return np.round(out).astype(int)
+
+    @property
+    def gait_columns(self) -> np.ndarray:
+        """(8,) int: the column of a gait frame (joints 8-15) holding each model target, hips LF, RF, LH, RH, knees."""
+        return np.concatenate((self.hip_index, self.knee_index)) - 8
+
+    def gait_model_rad(self, frames_deg: np.ndarray) -> np.ndarray:
+        """Model targets (..., 8) rad, hips then knees in leg order, from gait frames (..., 8) deg of joints 8-15."""
+        deg = np.asarray(frames_deg, dtype=float)[..., self.gait_columns]
+        sign = np.repeat([self.hip_sign, self.knee_sign], 4)
+        offset = np.repeat([self.hip_offset_deg, self.knee_offset_deg], 4)
+        return np.radians((deg - offset) / sign)
+
+    def gait_degrees(self, model_rad: np.ndarray) -> np.ndarray:
+        """Gait-frame degrees (..., 8) of joints 8-15, not rounded, from model targets (..., 8) rad (hips, knees)."""
+        q = np.asarray(model_rad, dtype=float)
+        sign = np.repeat([self.hip_sign, self.knee_sign], 4)
+        offset = np.repeat([self.hip_offset_deg, self.knee_offset_deg], 4)
+        out = np.empty(q.shape)
+        out[..., self.gait_columns] = sign * np.degrees(q) + offset
+        return out
 
     def clamp(self, degrees: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(clamped angles, excess): excess = angle - clamped, deg, signed (> 0 above the upper limit)."""

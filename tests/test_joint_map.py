@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from bittle.config_file import project_bittle
-from bittle.convert import ClampTracker, FirmwareMap
 from bittle.plan import balance_degrees
 from sweep.config.errors import ConfigError
 from sweep.config.schema import FirmwareConfig, FirmwareLegConfig
+from sweep.trial.joint_map import ClampTracker, FirmwareMap
 
 HIPS = (8, 9, 10, 11)
 KNEES = (12, 13, 14, 15)

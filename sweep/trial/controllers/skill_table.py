@@ -1,0 +1,90 @@
+"""A CPG's gait as a skill table a board plays (``robot.delivery=skill``): its limit cycle, sampled at the board's pace.
+
+The open-loop CPG runs past its transient; its period is measured from the first oscillator's upward zero
+crossings; the table holds one cycle, or the whole number of cycles (up to :data:`MAX_CYCLES`, within the board's
+command buffer) whose frames, played at the board's pace, come closest to their time. Each frame is the CPG's
+targets at its time, converted to whole firmware degrees and clamped to ``robot.firmware``'s safe limits, as the
+stream's frames are (:class:`sweep.trial.joint_map.FirmwareMap`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sweep.config.errors import ConfigError
+from sweep.config.schema import RobotConfig
+from sweep.trial.controllers.base import Sensed
+from sweep.trial.controllers.open_loop_cpg import CpgSpec, OpenLoopCpg
+from sweep.trial.delivery import BoardSkill, skill_pace
+from sweep.trial.joint_map import FirmwareMap
+from sweep.trial.onboard import FIRST_JOINT, GAIT_JOINTS, HEADER, SkillPace, check_fits, skill_array
+
+MAX_CYCLES = 8
+"""At most this many CPG cycles in one table (a longer table repeats the same cycle with other rounding)."""
+
+
+def _limit_cycle(net: CpgSpec, robot: RobotConfig) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """(times s, model targets (n, 8) rad, period s, phase-0 time s) of an open-loop CPG after its transient."""
+    controller = OpenLoopCpg(net, robot)
+    controller.reset(0)
+    h = net.hopf
+    guess = math.pi / (h.omega_stance * h.omega_scale) + math.pi / (h.omega_swing * h.omega_scale)
+    t_end = controller.transient_s + (MAX_CYCLES + 3) * guess
+    times = np.arange(0.0, t_end, net.cpg_dt)
+    targets, x0 = np.empty((len(times), 8)), np.empty(len(times))
+    for i, t in enumerate(times):
+        targets[i] = controller.targets(Sensed.blind(float(t)))
+        x0[i] = controller.state()["cpg_x"][0]
+    after = times >= controller.transient_s
+    x = x0 - np.mean(x0[after])
+    up = np.flatnonzero(after[1:] & (x[:-1] < 0) & (x[1:] >= 0))
+    if len(up) < 3:
+        raise ConfigError(
+            "robot.delivery=skill: the CPG does not oscillate after its transient (fewer than 3 cycles in "
+            f"{t_end - controller.transient_s:.1f} s), so it has no limit cycle to play as a skill"
+        )
+    crossings = times[up] + net.cpg_dt * (-x[up]) / (x[up + 1] - x[up])  # interpolated upward zero crossings
+    return times, targets, float(np.mean(np.diff(crossings))), float(crossings[0])
+
+
+def _frames_for(period_s: float, pace: SkillPace) -> tuple[int, int]:
+    """(cycles, frames): the whole number of CPG cycles whose table, played at ``pace``, is closest to their time."""
+    limit = (pace.buffer_bytes - 1 - HEADER) // GAIT_JOINTS
+    best = None
+    for cycles in range(1, MAX_CYCLES + 1):
+        n = max(2, round(cycles * period_s / pace.frame_s))
+        if n > limit:
+            break
+        error = abs(n * pace.frame_s - cycles * period_s) / (cycles * period_s)
+        if best is None or error < best[0] - 1e-12:
+            best = (error, cycles, n)
+    if best is None:
+        n = round(period_s / pace.frame_s)
+        raise ConfigError(
+            f"robot.delivery=skill: one CPG cycle of {period_s:.3f} s is {n} frames at the {pace.board}'s "
+            f"{pace.frame_s * 1000:.1f} ms a frame, {4 + 8 * n + 1} bytes with its header and terminator, over the "
+            f"board's command buffer of {pace.buffer_bytes} bytes (at most {limit} gait frames): a faster gait, "
+            "or another board"
+        )
+    return best[1], best[2]
+
+
+def cpg_skill(net: CpgSpec, robot: RobotConfig) -> BoardSkill:
+    """The open-loop CPG's limit cycle as a skill table for ``robot.board``; ConfigError if it cannot be one."""
+    pace = skill_pace(robot.board)
+    fw = FirmwareMap.of(robot.firmware)
+    times, targets, period, phase0 = _limit_cycle(net, robot)
+    cycles, n = _frames_for(period, pace)
+    at = phase0 + np.arange(n) * (cycles * period / n)
+    sampled = np.stack([np.interp(at, times, targets[:, j]) for j in range(8)], axis=1)
+    deg, excess = fw.clamp(fw.degrees(sampled[:, :4], sampled[:, 4:]))
+    frames = deg[:, FIRST_JOINT : FIRST_JOINT + GAIT_JOINTS]
+    array = skill_array(frames)[0]
+    try:
+        check_fits(array, pace.board)
+    except ValueError as exc:
+        raise ConfigError(f"robot.delivery=skill: {exc}") from None
+    clamped = int(np.count_nonzero(excess[:, FIRST_JOINT:]))
+    return BoardSkill("cpg", frames, pace, (0, 0), cycles, period, clamped)
