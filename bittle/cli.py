@@ -1,4 +1,5 @@
-"""Command line of ``python -m bittle``: ``replay <best.yaml> --port P`` and ``pose balance|rest --port P``.
+"""Command line of ``python -m bittle``: ``replay <best.yaml> --port P [--as-skill]``, ``export <best.yaml>`` and
+``pose balance|rest --port P``.
 
 Exit status: 0 done, 1 a fault of the link or the board (one-line message, robot sent to rest if it had moved),
 2 a bad command line or config (nothing sent), 130 interrupted (Ctrl-C; robot sent to rest if it had moved).
@@ -32,8 +33,9 @@ from .link import (
     list_ports_text,
 )
 from .pace import forecasts, pace_lines
-from .plan import ClampRefused, balance_degrees, check_plan, make_plan, refuse_clamping
-from .replay import POSES, PoseSession, ReplaySession, Session
+from .plan import CLAMP_TOLERANCE_DEG, ClampRefused, balance_degrees, check_plan, make_plan, refuse_clamping
+from .replay import POSES, PoseSession, ReplaySession, Session, SkillRefused, SkillSession
+from .skill import DEFAULT_NAME, SkillPlan, c_array, skill_plan
 from .stream import TickHook
 
 EXIT_OK = 0
@@ -45,6 +47,8 @@ MAX_DURATION_S = 3600.0
 of it at 50 Hz is 180 000 frames. Longer is a typo (1e9 s is 31 years of frames), refused before any work."""
 
 PROG = "bittle"
+SKILL_BOARD_NAMES = ("biboard", "nyboard")
+DEFAULT_RATE_HZ = 50.0
 ALLOW_MODEL = dict(
     action="append",
     default=[],
@@ -57,11 +61,27 @@ ALLOW_MODEL = dict(
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=f"python -m {PROG}", description="Replay a CPG gait on a Petoi Bittle.")
     sub = parser.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("replay", help="stream a config's CPG gait to the robot in real time")
+    r = sub.add_parser("replay", help="stream a config's CPG gait to the robot, or upload it as a skill (--as-skill)")
     r.add_argument("config", nargs="?", type=Path, help="resolved config, e.g. outputs/<run>/best.yaml")
     r.add_argument("--port", help="serial port of the robot, e.g. /dev/ttyUSB0, /dev/cu.usbserial-110, COM3")
     r.add_argument("--duration", type=float, default=10.0, metavar="S", help="seconds of gait (default 10)")
-    r.add_argument("--rate", type=float, default=50.0, metavar="HZ", help="frames per second (default 50)")
+    how = r.add_mutually_exclusive_group()
+    how.add_argument(
+        "--as-skill",
+        action="store_true",
+        help="upload the gait once as a skill the board plays at its own pace (K), instead of streaming frames "
+        "(the default for a config swept with robot.delivery=skill)",
+    )
+    how.add_argument(
+        "--stream", action="store_true", help="stream L frames even if the config was swept with robot.delivery=skill"
+    )
+    r.add_argument(
+        "--board",
+        choices=SKILL_BOARD_NAMES,
+        help="with --as-skill --dry-run: the board to plan for (default: the config's robot.board.name); a live "
+        "replay takes the board that answers",
+    )
+    r.add_argument("--rate", type=float, default=None, metavar="HZ", help="frames per second (default 50)")
     r.add_argument(
         "--ramp",
         type=float,
@@ -69,7 +89,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="S",
         help="amplitude ramp-in from the stand, s (default: the config's cpg.ramp_s if set, else 2)",
     )
-    r.add_argument("--dry-run", type=Path, metavar="FILE", help="no robot: write every frame with its time to FILE")
+    r.add_argument(
+        "--dry-run",
+        type=Path,
+        metavar="FILE",
+        help="no robot: write every frame with its time to FILE (with --as-skill: the skill as a C array)",
+    )
     r.add_argument("--list-ports", action="store_true", help="list serial ports, with a hint for this OS")
     r.add_argument(
         "--seed",
@@ -80,6 +105,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--allow-clamp", action="store_true", help="send angles clamped by more than 3 deg to the limits")
     r.add_argument("--allow-model", **ALLOW_MODEL)
+    e = sub.add_parser("export", help="write the gait as a skill (C array) for a board's firmware or Skill Composer")
+    e.add_argument("config", type=Path, help="resolved config, e.g. outputs/<run>/best.yaml")
+    e.add_argument(
+        "--board", choices=SKILL_BOARD_NAMES, help="the board whose pace the table is for (default: the config's)"
+    )
+    e.add_argument("-o", "--output", type=Path, metavar="FILE", help="write to FILE (default: standard output)")
+    e.add_argument(
+        "--name", help=f"the skill's name in the C array (default: a Petoi skill's own name, else {DEFAULT_NAME})"
+    )
+    e.add_argument("--allow-clamp", action="store_true", help="export angles clamped by more than 3 deg")
     p = sub.add_parser("pose", help="send one posture after the handshake (checks the link)")
     p.add_argument("name", choices=POSES)
     p.add_argument("--port", required=True, help="serial port of the robot")
@@ -113,6 +148,9 @@ def _run(session: Session, sent: Callable[[], int | None] = lambda: None) -> int
     """Run a session; map what ended it to a message and an exit status. The link has sent ``d`` already."""
     try:
         session.run()
+    except SkillRefused as exc:
+        _err(f"error: {exc}")
+        return EXIT_USAGE
     except KeyboardInterrupt:
         n = sent()
         _err(f"interrupted{f' after {n} frames' if n else ''}; {session.rest_note}")
@@ -147,8 +185,14 @@ def replay(args: argparse.Namespace, timing: LinkTiming, on_tick: TickHook | Non
             f"got {args.duration:g}"
         )
         return EXIT_USAGE
+    if args.as_skill or (not args.stream and _config_delivery(args.config) == "skill"):
+        return replay_skill(args, timing)
+    if args.board is not None:
+        _err("error: --board applies to --as-skill (a stream's frames do not depend on the board)")
+        return EXIT_USAGE
+    rate = DEFAULT_RATE_HZ if args.rate is None else args.rate
     try:
-        plan = make_plan(load_config(args.config), args.rate, args.duration, args.ramp, args.seed)
+        plan = make_plan(load_config(args.config), rate, args.duration, args.ramp, args.seed)
     except ConfigError as exc:
         _err(f"error: {exc}")
         return EXIT_USAGE
@@ -182,6 +226,107 @@ def replay(args: argparse.Namespace, timing: LinkTiming, on_tick: TickHook | Non
     return _run(session, lambda: session.report.frames_sent)
 
 
+def _config_delivery(path: Path) -> str | None:
+    """The config's ``robot.delivery`` (None if unset or unreadable: the stream path reports a bad file)."""
+    try:
+        robot = load_config(path).get("robot") or {}
+    except ConfigError:
+        return None
+    return robot.get("delivery") if isinstance(robot, dict) else None
+
+
+def _config_board(config: dict) -> str:
+    board = (config.get("robot") or {}).get("board") or {}
+    name = board.get("name") if isinstance(board, dict) else None
+    return name if name in SKILL_BOARD_NAMES else "biboard"
+
+
+def _clamp_refusal(plan: SkillPlan, allow_clamp: bool) -> str | None:
+    sk = plan.skill
+    if allow_clamp or sk.worst_clamp_deg <= CLAMP_TOLERANCE_DEG:
+        return None
+    return (
+        f"refused: {sk.clamped} angle(s) of the {plan.board}'s skill would need clamping, by up to "
+        f"{sk.worst_clamp_deg} deg (more than {CLAMP_TOLERANCE_DEG}; pass --allow-clamp to send them clamped)"
+    )
+
+
+def _skill_plans(config: dict, boards: Sequence[str], allow_clamp: bool) -> dict[str, SkillPlan | str]:
+    """The skill of each board, or why there is none (one line)."""
+    plans: dict[str, SkillPlan | str] = {}
+    for board in boards:
+        try:
+            plan = skill_plan(config, board)
+        except ConfigError as exc:
+            plans[board] = _one_line(exc)
+            continue
+        plans[board] = _clamp_refusal(plan, allow_clamp) or plan
+    return plans
+
+
+def replay_skill(args: argparse.Namespace, timing: LinkTiming) -> int:
+    """``replay --as-skill``: the sweep's skill table for the board, uploaded with K, played for ``--duration``."""
+    for flag, value in (("--rate", args.rate), ("--ramp", args.ramp), ("--seed", args.seed)):
+        if value is not None:
+            _err(f"error: {flag} does not apply to --as-skill: the board plays the table at its own pace")
+            return EXIT_USAGE
+    if not (args.duration > 0):
+        _err(f"error: --duration must be > 0 s, got {args.duration:g}")
+        return EXIT_USAGE
+    try:
+        config = load_config(args.config)
+    except ConfigError as exc:
+        _err(f"error: {exc}")
+        return EXIT_USAGE
+    dry = args.dry_run is not None
+    boards = [args.board or _config_board(config)] if dry or args.board else list(SKILL_BOARD_NAMES)
+    plans = _skill_plans(config, boards, args.allow_clamp)
+    good = {b: p for b, p in plans.items() if isinstance(p, SkillPlan)}
+    if not good:
+        _err(f"error: {next(iter(plans.values()))}")
+        return EXIT_USAGE
+    for board, plan in plans.items():
+        for line in plan.describe() if isinstance(plan, SkillPlan) else [f"no skill for the {board}: {plan}"]:
+            print(line)
+    if dry:
+        plan = good[boards[0]]
+        try:
+            Path(args.dry_run).write_text(c_array(plan, source=str(args.config)))
+        except OSError as exc:
+            _err(f"error: cannot write the dry run to {args.dry_run}: {exc.strerror or exc}")
+            return EXIT_FAULT
+        print(f"dry run: wrote the {plan.board}'s skill ({plan.skill.period} frames) to {args.dry_run}; no robot")
+        return EXIT_OK
+    if is_bluetooth_port(args.port):
+        _err(bluetooth_warning(args.port))
+    return _run(SkillSession(plans, args.port, args.duration, timing=timing, allow_models=args.allow_model))
+
+
+def export(args: argparse.Namespace) -> int:
+    """``export``: the skill as a C array, to ``-o FILE`` or standard output."""
+    try:
+        config = load_config(args.config)
+        plan = skill_plan(config, args.board or _config_board(config))
+        refusal = _clamp_refusal(plan, args.allow_clamp)
+        if refusal:
+            raise ConfigError(refusal)
+        name = args.name or (plan.skill.name if plan.controller == "skill" else DEFAULT_NAME)
+        text = c_array(plan, name, source=str(args.config))
+    except ConfigError as exc:
+        _err(f"error: {exc}")
+        return EXIT_USAGE
+    if args.output is None:
+        sys.stdout.write(text)
+        return EXIT_OK
+    try:
+        args.output.write_text(text)
+    except OSError as exc:
+        _err(f"error: cannot write {args.output}: {exc.strerror or exc}")
+        return EXIT_FAULT
+    print(f"wrote {name} ({plan.skill.period} frames for the {plan.board}) to {args.output}", file=sys.stderr)
+    return EXIT_OK
+
+
 def pose(args: argparse.Namespace, timing: LinkTiming) -> int:
     fw = FirmwareMap.of(project_bittle().firmware)
     balance, _ = fw.clamp(balance_degrees(fw))
@@ -203,4 +348,6 @@ def main(
                 signal.signal(getattr(signal, name), _terminate_as_interrupt)
     if args.command == "replay":
         return replay(args, timing, on_tick)
+    if args.command == "export":
+        return export(args)
     return pose(args, timing)

@@ -238,9 +238,10 @@ class BoardLink:
                 return seen, None
             self.poll()
 
-    def command(self, data: bytes, timeout_s: float, what: str) -> list[str]:
-        """Send one command and wait for its echo; the lines printed before it. LinkError if none comes."""
-        token = P.echo_token(data)
+    def command(self, data: bytes, timeout_s: float, what: str, echo: str | None = None) -> list[str]:
+        """Send one command and wait for its echo (``echo``, default its token); the lines printed before it.
+        LinkError if none comes."""
+        token = P.echo_token(data) if echo is None else echo
         self.write(data)
         seen, echo = self.wait_for(lambda line: line == token, timeout_s)
         if echo is None:

@@ -114,8 +114,9 @@ def make_plan(
     spec = trial_spec(config)  # every key from the file, checked: nothing sent to a robot is filled in
     if spec.controller.name == "skill":  # open loop, but a table the firmware plays itself, not a CPG to stream
         raise ConfigError(
-            "controller 'skill' plays one of Petoi's frame tables: the robot's firmware plays those itself (send "
-            f"k{spec.controller.spec.skill.name} over serial); the replay streams the CPG ({', '.join(OPEN_LOOP)})"
+            "controller 'skill' plays one of Petoi's frame tables, which the board plays itself: replay it with "
+            f"--as-skill (uploaded with K), or send k{spec.controller.spec.skill.name}; the stream is for the CPG "
+            f"({', '.join(OPEN_LOOP)})"
         )
     if spec.controller.name not in OPEN_LOOP:
         raise ConfigError(

@@ -1,4 +1,5 @@
-"""The sessions with a board: a replay (the safe sequence around :func:`bittle.stream.stream`) and a single pose.
+"""The sessions with a board: a replay (the safe sequence around :func:`bittle.stream.stream`), a skill the board
+plays (one ``K`` upload, :class:`SkillSession`) and a single pose.
 
 Safe sequence (OpenCat): open 115200 8N1, wait for a board that resets on open, flush; ``?`` and refuse without a
 plain Bittle's reply; refuse firmware on which gyro balance cannot be turned off and confirmed; ``kbalance``; gyro
@@ -15,11 +16,14 @@ import numpy as np
 
 from sweep.commands import python_command
 from sweep.trial.firmware import StreamForecast
+from sweep.trial.onboard import upload_s
 
 from . import protocol as P
 from .link import DEFAULT_TIMING, BoardInfo, BoardLink, GyroError, LinkError, LinkTiming, gyro_unsupported, open_port
 from .pace import describe_forecast, forecast
 from .plan import ReplayPlan, frames
+from .skill import BOARDS as SKILL_BOARDS
+from .skill import SKILL_ECHO, SkillPlan
 from .stream import StreamReport, TickHook, stream
 
 Out = Callable[[str], None]
@@ -97,6 +101,67 @@ class ReplaySession(Session):
         return self.report
 
 
+class SkillSession(Session):
+    """A gait played by the board itself: the safe sequence, then one ``K`` upload and no traffic for ``duration``.
+
+    ``plans`` holds the skill for each board (its pace decides the table), or the reason there is none; the one of
+    the board that answers ``?`` is sent. Gyro balance is turned off (and confirmed) when the skill's
+    ``robot.board.balance`` is false, as for a stream; left on (the firmware's state after ``kbalance``) when true.
+    """
+
+    def __init__(
+        self,
+        plans: dict[str, SkillPlan | str],
+        port: str,
+        duration_s: float,
+        timing: LinkTiming = DEFAULT_TIMING,
+        out: Out = print,
+        allow_models: Sequence[str] = (),
+    ) -> None:
+        self.plans, self.port_name, self.duration_s, self.timing, self.out = plans, port, duration_s, timing, out
+        self.allow_models = tuple(allow_models)
+        self.played_s = 0.0
+        self.plan: SkillPlan | None = None
+
+    def run(self) -> float:
+        out, timing = self.out, self.timing
+        self.link = BoardLink(open_port(self.port_name, timing), timing)
+        with self.link as link:
+            out(f"opened {self.port_name} at {P.BAUD} 8N1; waiting up to {timing.boot_timeout_s:g} s for a boot banner")
+            out("board booted (Ready!)" if link.boot() else "no boot banner (a board that does not reset on open)")
+            info = _greet(link, self.allow_models, out)
+            board = SKILL_BOARDS[info.board]
+            plan = self.plans.get(board)
+            if not isinstance(plan, SkillPlan):
+                raise SkillRefused(f"no skill for the {board}: {plan or 'not planned'}; robot untouched")
+            self.plan = plan
+            for line in plan.describe():
+                out(line)
+            link.stand()
+            out("standing (kbalance)")
+            if not plan.skill.pace.balance:
+                out(f"gyro balance off ({link.gyro_off(info)})")
+            upload = upload_s(plan.array) + plan.skill.cycle_s + timing.skill_timeout_s
+            echo = SKILL_ECHO[board]
+            link.command(plan.message, upload, f"K (the skill, {len(plan.message)} bytes)", echo=echo)
+            if link.overflows:
+                raise LinkError(f"the {board} printed OVF: its command buffer overflowed on the skill upload")
+            out(f"skill uploaded and confirmed (echo {echo!r}); the board plays it for {self.duration_s:g} s")
+            start = time.monotonic()
+            while (elapsed := time.monotonic() - start) < self.duration_s:
+                link.poll()
+                link.forget_lines()
+                if link.board_reset or link.late_boots or link.reboots_before_stream:
+                    raise LinkError(f"the {board} reset while playing the skill (boot banner after {elapsed:.1f} s)")
+            self.played_s = time.monotonic() - start
+            out(f"played {self.played_s:.1f} s: about {self.played_s / plan.skill.gait_cycle_s:.0f} gait cycles")
+        return self.played_s
+
+
+class SkillRefused(LinkError):
+    """The board that answered has no skill of this config (e.g. its buffer is too small); nothing was sent."""
+
+
 class PoseSession(Session):
     """Send one posture to check the link, after the handshake; the robot is left in it.
 
@@ -152,4 +217,14 @@ class PoseSession(Session):
 POSES = ("balance", "rest")
 """Postures ``python -m bittle pose`` sends."""
 
-__all__ = ["POSES", "POSTURE_SHIFT_DEG", "PoseSession", "ReplaySession", "Session", "StreamReport", "stream"]
+__all__ = [
+    "POSES",
+    "POSTURE_SHIFT_DEG",
+    "PoseSession",
+    "ReplaySession",
+    "Session",
+    "SkillRefused",
+    "SkillSession",
+    "StreamReport",
+    "stream",
+]

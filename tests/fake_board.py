@@ -10,6 +10,10 @@ What it does, as the firmware does (OpenCat for the NyBoard ``N...``, OpenCatEsp
 - ``L``: the first 16 bytes are the angles (a merged command runs its oldest frame). A blocking eased move from the
   current angles: round(maxDiff / 2) + 1 passes of ``pass_s``; nothing is read meanwhile; the echo ``L`` comes after
   the move.
+- ``K`` + a skill array + ``~``: read with the long gap of 200 ms (``SERIAL_TIMEOUT_LONG``); over the command buffer
+  (467 bytes NyBoard, 2507 BiBoard) it prints ``OVF`` and runs ``kup``; else an eased move into frame 0, then the
+  echo: ``k`` on the NyBoard (the token becomes T_SKILL first), ``K`` on the BiBoard. The board plays it until the
+  next command (``skill`` holds the array).
 - ``k<name>``: a posture, the same kind of move, with a random shift on every joint (-5..+4 deg NyBoard, -3..+2
   BiBoard); echo ``k``. ``?``: model, version, echo. ``d``: rest, balance off; the next command turns balance back
   on and prints ``G``. Any other token is echoed.
@@ -48,6 +52,7 @@ class Message:
     args: bytes  # without the terminator
     gyro_on: bool  # gyro balance state when it was read
     frames: int = 0  # L commands: how many 18-byte frames were read together as this one
+    skill: list[int] | None = None  # K commands: the skill array as int8 values
 
 
 @dataclass(frozen=True)
@@ -85,6 +90,7 @@ class FakeBoard:
         nyboard = self.fw.board == "N"
         self.uart_capacity = 64 if nyboard else 256
         self.gap_s = 0.005 if nyboard else 0.010
+        self.buffer_bytes = 467 if nyboard else 2507  # BUFF_LEN
         self.shift_range = (-5, 4) if nyboard else (-3, 2)
         self.gyro_on, self.fine = gyro_on, True
         self.echo_frames, self.pass_s = echo_frames, pass_s
@@ -107,6 +113,7 @@ class FakeBoard:
         self._outbox: list[tuple[float, str]] = []
         self._busy_until = 0.0
         self._n_frames = 0
+        self.playing: list[int] | None = None  # the skill array the board plays since a K
         self._stop = threading.Event()
         self._closed = False
         self._thread = threading.Thread(target=self._serve, daemon=True)
@@ -177,8 +184,9 @@ class FakeBoard:
         for _, text in sorted(due, key=lambda item: item[0]):
             os.write(self.master, text.encode() + b"\r\n")
 
-    def _receive(self, timeout_s: float) -> bool:
-        """Move bytes from the wire into the UART buffer (those past its capacity are lost); False if closed."""
+    def _receive(self, timeout_s: float, reading: bool = False) -> bool:
+        """Move bytes from the wire into the UART buffer (those past its capacity are lost, unless the board is
+        ``reading`` a command: then it drains the buffer as fast as the wire fills it); False if closed."""
         try:
             ready, _, _ = select.select([self.master], [], [], timeout_s)
             if not ready:
@@ -186,7 +194,7 @@ class FakeBoard:
             data = os.read(self.master, 4096)
         except OSError:
             return False
-        room = self.uart_capacity - len(self._uart)
+        room = self.uart_capacity - len(self._uart) if not reading else len(data)
         self._uart += data[: max(room, 0)]
         self.lost_bytes += max(len(data) - max(room, 0), 0)
         return True
@@ -201,7 +209,8 @@ class FakeBoard:
         booting = self.banner_after_s is not None
         while not self._stop.is_set() and not self._closed:
             self._flush()
-            if not self._receive(0.0005):
+            idle = not booting and time.monotonic() >= self._busy_until  # its loop reads the port as bytes come
+            if not self._receive(0.0005, reading=idle and not self._uart):
                 return
             now = time.monotonic()
             if booting and self.boot_from_first_byte:
@@ -227,6 +236,7 @@ class FakeBoard:
             if not self._receive(0.0002):
                 return None
         terminator = ord("~") if chr(token[0]).isupper() else ord("\n")
+        gap_s = 0.2 if token == b"K" else self.gap_s  # SERIAL_TIMEOUT_LONG for skill data
         command = bytearray(token)
         last_byte = time.monotonic()
         while True:
@@ -236,9 +246,9 @@ class FakeBoard:
                 last_byte = time.monotonic()
             if len(command) > 1 and command[-1] == terminator:
                 return bytes(command)
-            if time.monotonic() - last_byte > self.gap_s:
+            if time.monotonic() - last_byte > gap_s:
                 return bytes(command)
-            if not self._receive(0.0005):
+            if not self._receive(0.0005, reading=True):
                 return None
 
     def _move(self, target: np.ndarray) -> float:
@@ -310,7 +320,21 @@ class FakeBoard:
             done = self._move(BALANCE_POSE + shift)
             self._say("k", at=time.monotonic() + done)
             return
+        elif token == "K":
+            values = [b - 256 if b > 127 else b for b in args]
+            if len(args) + 1 > self.buffer_bytes:  # the array and its terminator past BUFF_LEN
+                self._say("OVF")
+                done = self._move(BALANCE_POSE)  # kup
+                self._say("k", at=time.monotonic() + done)
+                return
+            message.skill = values
+            self.playing = values
+            first = np.concatenate((self.current[:8], np.array(values[4:12]) * values[3]))
+            done = self._move(first)
+            self._say("k" if self.fw.board == "N" else "K", at=time.monotonic() + done)
+            return
         elif token == "d":
+            self.playing = None
             self.current = REST_POSE.copy()
             self.gyro_on = False
             self.after_rest = True

@@ -58,7 +58,7 @@ def test_bad_deliveries_and_board_timings_are_refused_naming_the_key():
         (["robot.board.skill_pass_ms=nan"], r"robot\.board\.skill_pass_ms must be a finite number, got nan"),
         (  # a CPG too slow for the NyBoard's buffer: one cycle of 1.8 s is 59 frames of 30 ms
             ["robot.delivery=skill", "robot.board.name=nyboard", "cpg.omega_scale=1", "cpg.gamma=0.5"],
-            r"one CPG cycle of 1\.\d+ s is \d+ frames .* over the board's command buffer of 467 bytes \(at most 57",
+            r"one CPG cycle of 1\.\d+ s is \d+ frames .* over the board's command buffer of 467 bytes .* \(at most 57",
         ),
         (["controller=skill", "controller.skill=balance"], r"no skill 'balance'"),
     ]

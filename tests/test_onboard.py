@@ -14,6 +14,7 @@ from sweep.trial.onboard import (
     adjust,
     check_fits,
     deviation,
+    max_frames,
     posture_shift,
     skill_array,
     transform_path,
@@ -121,9 +122,10 @@ def test_skill_arrays_take_angle_ratio_two_past_125_and_must_fit_the_boards_buff
     check_fits(skill_array(np.zeros((57, 8)))[0], "nyboard")  # 4 + 456 + '~' = 461 <= 467
     with pytest.raises(ValueError, match=r"58 frames takes 469 bytes .* nyboard's command buffer of 467 bytes"):
         check_fits(skill_array(np.zeros((58, 8)))[0], "nyboard")
-    check_fits(skill_array(np.zeros((300, 8)))[0], "biboard")
-    with pytest.raises(ValueError, match=r"at most 312 gait frames"):
-        check_fits(skill_array(np.zeros((313, 8)))[0], "biboard")
+    check_fits(skill_array(np.zeros((125, 8)))[0], "biboard")  # the BiBoard's buffer holds 312, but:
+    with pytest.raises(ValueError, match=r"126 frames is over the firmware's 125 \(its period is an int8"):
+        check_fits(skill_array(np.zeros((126, 8)))[0], "biboard")
+    assert max_frames("nyboard") == 57 and max_frames("biboard") == 125
 
 
 def test_postures_get_each_boards_random_shift():

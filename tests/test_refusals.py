@@ -128,7 +128,7 @@ def test_the_replay_does_not_call_a_skill_closed_loop(tmp_path):
     path = resolved_config(tmp_path / "best.yaml", ["robot=bittle", "grid=none", "controller=skill"])
     with pytest.raises(ConfigError) as err:
         make_plan(load_config(path))
-    assert "the robot's firmware plays those itself (send ktrF" in str(err.value)
+    assert "which the board plays itself: replay it with --as-skill (uploaded with K), or send ktrF" in str(err.value)
     assert "closes its loop" not in str(err.value)
 
 

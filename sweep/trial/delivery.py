@@ -38,6 +38,7 @@ class BoardSkill:
     cycles: int = 1  # CPG cycles the table holds (Petoi's: 1)
     source_period_s: float | None = None  # the CPG's own period, s (None for Petoi's)
     clamped: int = 0  # angles clamped to robot.firmware's safe limits when sampled
+    worst_clamp_deg: int = 0  # the largest of those clamps, deg
 
     @property
     def period(self) -> int:

@@ -75,6 +75,9 @@ TRANSFORM_SPEED = {"biboard": 1.0, "nyboard": 2.0}
 """deg of maxDiff per pass into a gait: ``formatSkill()`` (BiBoard), ``loadFrame()`` (NyBoard)."""
 BUFFER_BYTES = {"nyboard": 467, "biboard": 2507}
 """``BUFF_LEN``, the command buffer a ``K`` array must fit (OpenCat src/OpenCat.h; OpenCatEsp32 src/OpenCat.h)."""
+MAX_GAIT_FRAMES = 125
+"""Frames of a gait at most: the period is an int8 (``period = (int8_t)newCmd[0]``, src/skill.h: 128 and more read
+as a behaviour) and 126 is the terminator ``~``. Petoi's longest Bittle gait, the BiBoard's wkF, has 116."""
 K_GAP_MS = 200.0
 """``SERIAL_TIMEOUT_LONG``: the gap between bytes that closes a ``K`` message (both boards' src/OpenCat.h)."""
 
@@ -193,8 +196,18 @@ def message_bytes(array: list[int]) -> int:
     return len(array) + 1
 
 
+def max_frames(board: str) -> int:
+    """The most gait frames a ``K`` table may hold on ``board``: its command buffer, and the int8 period."""
+    return min((BUFFER_BYTES[board] - 1 - HEADER) // GAIT_JOINTS, MAX_GAIT_FRAMES)
+
+
 def check_fits(array: list[int], board: str) -> None:
     """ValueError naming the board's buffer and the table's size when a ``K`` array does not fit."""
+    if array[0] > MAX_GAIT_FRAMES:
+        raise ValueError(
+            f"a skill of {array[0]} frames is over the firmware's {MAX_GAIT_FRAMES} (its period is an int8, and 126 "
+            "would read as the terminator ~)"
+        )
     need, limit = message_bytes(array), BUFFER_BYTES[board]
     if need > limit:
         frames = (limit - 1 - HEADER) // GAIT_JOINTS
@@ -356,6 +369,7 @@ __all__ = [
     "check_fits",
     "deviation",
     "imu_deg",
+    "max_frames",
     "message_bytes",
     "posture_shift",
     "skill_array",

@@ -19,10 +19,13 @@ from sweep.trial.controllers.base import Sensed
 from sweep.trial.controllers.open_loop_cpg import CpgSpec, OpenLoopCpg
 from sweep.trial.delivery import BoardSkill, skill_pace
 from sweep.trial.joint_map import FirmwareMap
-from sweep.trial.onboard import FIRST_JOINT, GAIT_JOINTS, HEADER, SkillPace, check_fits, skill_array
+from sweep.trial.onboard import FIRST_JOINT, GAIT_JOINTS, HEADER, SkillPace, check_fits, max_frames, skill_array
 
 MAX_CYCLES = 8
 """At most this many CPG cycles in one table (a longer table repeats the same cycle with other rounding)."""
+SAMPLED_CYCLES = 12
+"""Cycles (of the period's first guess) sampled after the transient, whatever the table's length: the zero line and
+the phase of the first frame come from the same window, so the table does not depend on MAX_CYCLES."""
 
 
 def _limit_cycle(net: CpgSpec, robot: RobotConfig) -> tuple[np.ndarray, np.ndarray, float, float]:
@@ -31,7 +34,7 @@ def _limit_cycle(net: CpgSpec, robot: RobotConfig) -> tuple[np.ndarray, np.ndarr
     controller.reset(0)
     h = net.hopf
     guess = math.pi / (h.omega_stance * h.omega_scale) + math.pi / (h.omega_swing * h.omega_scale)
-    t_end = controller.transient_s + (MAX_CYCLES + 3) * guess
+    t_end = controller.transient_s + SAMPLED_CYCLES * guess
     times = np.arange(0.0, t_end, net.cpg_dt)
     targets, x0 = np.empty((len(times), 8)), np.empty(len(times))
     for i, t in enumerate(times):
@@ -51,7 +54,7 @@ def _limit_cycle(net: CpgSpec, robot: RobotConfig) -> tuple[np.ndarray, np.ndarr
 
 def _frames_for(period_s: float, pace: SkillPace) -> tuple[int, int]:
     """(cycles, frames): the whole number of CPG cycles whose table, played at ``pace``, is closest to their time."""
-    limit = (pace.buffer_bytes - 1 - HEADER) // GAIT_JOINTS
+    limit = max_frames(pace.board)
     best = None
     for cycles in range(1, MAX_CYCLES + 1):
         n = max(2, round(cycles * period_s / pace.frame_s))
@@ -64,9 +67,9 @@ def _frames_for(period_s: float, pace: SkillPace) -> tuple[int, int]:
         n = round(period_s / pace.frame_s)
         raise ConfigError(
             f"robot.delivery=skill: one CPG cycle of {period_s:.3f} s is {n} frames at the {pace.board}'s "
-            f"{pace.frame_s * 1000:.1f} ms a frame, {4 + 8 * n + 1} bytes with its header and terminator, over the "
-            f"board's command buffer of {pace.buffer_bytes} bytes (at most {limit} gait frames): a faster gait, "
-            "or another board"
+            f"{pace.frame_s * 1000:.1f} ms a frame, {HEADER + GAIT_JOINTS * n + 1} bytes with its header and "
+            f"terminator: over the board's command buffer of {pace.buffer_bytes} bytes or the firmware's int8 period "
+            f"(at most {limit} gait frames): a faster gait, or another board"
         )
     return best[1], best[2]
 
@@ -86,5 +89,6 @@ def cpg_skill(net: CpgSpec, robot: RobotConfig) -> BoardSkill:
         check_fits(array, pace.board)
     except ValueError as exc:
         raise ConfigError(f"robot.delivery=skill: {exc}") from None
-    clamped = int(np.count_nonzero(excess[:, FIRST_JOINT:]))
-    return BoardSkill("cpg", frames, pace, (0, 0), cycles, period, clamped)
+    legs = excess[:, FIRST_JOINT : FIRST_JOINT + GAIT_JOINTS]
+    worst = int(np.max(np.abs(legs))) if legs.size else 0
+    return BoardSkill("cpg", frames, pace, (0, 0), cycles, period, int(np.count_nonzero(legs)), worst)
