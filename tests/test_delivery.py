@@ -92,3 +92,14 @@ def test_a_table_over_the_buffer_exits_2_before_any_trial_and_leaves_no_run(tmp_
     assert out.returncode == 2, out.stderr[-1500:]
     assert "command buffer of 467 bytes" in out.stderr and len(out.stderr.strip().splitlines()) <= 2
     assert not (tmp_path / "run" / "results").exists()
+
+
+def test_a_gait_delivered_another_way_starts_from_the_same_seed_and_a_stream_keeps_its_harness_4_seed():
+    from sweep.config.identity import cell_key, trial_seed
+    from sweep.trial.spec import trial_config
+
+    stream = trial_config(compose_config(BITTLE))
+    skill = trial_config(compose_config([*BITTLE, "robot.delivery=skill", "robot.board.balance=true"]))
+    assert cell_key(stream) != cell_key(skill)  # another trial ...
+    assert trial_seed(stream, 0) == trial_seed(skill, 0)  # ... from the same draw (common random numbers)
+    assert trial_seed(stream, 0) == 1338014922  # the seed at harness 4 (bfd5927): streamed figures stand

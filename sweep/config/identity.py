@@ -98,6 +98,16 @@ def trial_key(trial_cfg: dict[str, Any], seed: int, model: str = "") -> str:
 SEED_FREE_GROUPS = ("controller", "perturb")
 """Groups a trial's seed does not depend on: a gait under a push, or under another controller, starts from the
 same initial states as without (common random numbers: differences come from the change, not the draw)."""
+SEED_FREE_KEYS = (
+    "robot.delivery",
+    "robot.board.loop_ms",
+    "robot.board.skill_pass_ms",
+    "robot.board.run_delay_ms",
+    "robot.board.balance",
+)
+"""Keys a trial's seed does not depend on either: how the gait reaches the board (streamed or as a skill, and the
+board's skill loop). A gait delivered another way starts from the same initial state, and a streamed trial keeps
+the seed it had before these keys existed (harness 4)."""
 
 
 def trial_seed(trial_cfg: dict[str, Any], seed_index: int) -> int:
@@ -106,6 +116,21 @@ def trial_seed(trial_cfg: dict[str, Any], seed_index: int) -> int:
     The one definition used by the sweep, the reruns of analysis, the GUI viewer and the replay: the replay's
     frame k is then the sweep's control step k of that trial.
     """
-    basis = config_hash(physical_config({g: v for g, v in trial_cfg.items() if g not in SEED_FREE_GROUPS}))
+    cfg = {g: v for g, v in trial_cfg.items() if g not in SEED_FREE_GROUPS}
+    for dotted in SEED_FREE_KEYS:
+        group, *path, leaf = dotted.split(".")
+        node = cfg.get(group)
+        if not isinstance(node, dict):
+            continue
+        cfg[group] = node = dict(node)  # copies along the path: the caller's dicts stay as they are
+        for part in path:
+            if not isinstance(node.get(part), dict):
+                node = None
+                break
+            node[part] = dict(node[part])
+            node = node[part]
+        if isinstance(node, dict):
+            node.pop(leaf, None)
+    basis = config_hash(physical_config(cfg))
     digest = hashlib.sha256(f"{basis}/{int(seed_index)}".encode()).digest()
     return int.from_bytes(digest[:4], "big") & 0x7FFFFFFF
