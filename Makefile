@@ -8,6 +8,7 @@
 # make bench           speed of the harness against bare PyBullet
 # make optimize-report [RUN=...] [ARGS="--grid <grid run>"]    what a search run found (python -m sweep search=tpe)
 # make report [RUN=...] [ARGS=--render]                       one self-contained HTML page of a run: <run>/report.html
+# make bench-delivery  the Bittle's CPG streamed vs played on the board as a skill, each board, next to Petoi's trF
 # make bench-search    trials TPE, CMA-ES and random need to reach 95 % of the grid's best (30–60 minutes on 2 cores)
 # make docs            the documentation site into docs/_build/html (Sphinx, MyST; warnings are errors)
 
@@ -19,7 +20,7 @@ RUN ?= outputs/latest
 GAIT ?= trot
 ARGS ?=
 
-.PHONY: install sweep test lint format heatmap best robust plots video cpg-plots replay bench optimize-report report bench-search docs clean
+.PHONY: install sweep test lint format heatmap best robust plots video cpg-plots replay bench optimize-report report bench-search bench-delivery docs clean
 
 install: $(STAMP)
 
@@ -78,6 +79,9 @@ report: $(STAMP)
 
 bench-search: $(STAMP)
 	$(PY) -m bench.search $(ARGS)
+
+bench-delivery: $(STAMP)
+	$(PY) -m bench.delivery $(ARGS)
 
 docs: $(STAMP)
 	$(VENV)/bin/sphinx-build -W --keep-going -q -b html docs docs/_build/html

@@ -21,7 +21,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from sweep import compose_config, simulate, trial_spec
-from sweep.config.identity import HARNESS_VERSION
+from sweep.config.identity import HARNESS_VERSION, trial_seed
+from sweep.trial import firmware
+from sweep.trial.spec import trial_config
 
 BOARDS = ("biboard", "nyboard")
 STREAM_BEST = ["robot=bittle"]
@@ -37,7 +39,8 @@ ROWS = (
     ("Petoi trF, streamed", ["robot=bittle", "controller=skill", "controller.skill=trF", "robot.delivery=stream"]),
 )
 STREAM_SLEW_DEG_S = 200.0
-"""deg/s a stream moves a joint through the BiBoard's eased L moves at most (docs/guide/bittle-model.md)."""
+"""deg/s a stream moves a joint through the BiBoard's eased L moves at most (10 deg frames at 20 Hz, 8 ms passes:
+docs/guide/bittle-model.md); another board's scales with its pass time (the NyBoard's 5 ms estimate: 320 deg/s)."""
 HIP_SWING_RAD = 0.5
 SHOULDER_TO_FOOT_M = 0.081
 
@@ -50,12 +53,16 @@ def kinematic_limit_bls(slew_rad_s: float, body_length_m: float = 0.20) -> float
 
 
 def measure(overrides: Sequence[str], seeds: int, duration_s: float) -> dict[str, float]:
-    spec = trial_spec(compose_config([*overrides, f"trial.duration_s={duration_s:g}"]))
-    rows = [simulate(spec, s)[0] for s in range(seeds)]
+    """The trials of seed indices 0..seeds-1, with the sweep's own seeds (those of ``python -m sweep ... seeds=N``)."""
+    cfg = compose_config([*overrides, f"trial.duration_s={duration_s:g}"])
+    spec = trial_spec(cfg)
+    rows = [simulate(spec, trial_seed(trial_config(cfg), i))[0] for i in range(seeds)]
     speed = np.array([r["speed_bls"] for r in rows])
     yaw = np.abs([r["yaw_rad"] for r in rows])
     servo = spec.robot.motor.max_speed_rad_s
-    limit = kinematic_limit_bls(servo if spec.delivery == "skill" else math.radians(STREAM_SLEW_DEG_S))
+    board = firmware.board_model(spec.robot.board.name)
+    stream_slew = math.radians(STREAM_SLEW_DEG_S * firmware.BIBOARD_PASS_S / board.pass_s)
+    limit = kinematic_limit_bls(servo if spec.delivery == "skill" else min(servo, stream_slew))
     return {
         "speed": float(speed.mean()),
         "lo": float(speed.min()),

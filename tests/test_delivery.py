@@ -91,7 +91,7 @@ def test_a_table_over_the_buffer_exits_2_before_any_trial_and_leaves_no_run(tmp_
     )
     assert out.returncode == 2, out.stderr[-1500:]
     assert "command buffer of 467 bytes" in out.stderr and len(out.stderr.strip().splitlines()) <= 2
-    assert not (tmp_path / "run" / "results").exists()
+    assert not (tmp_path / "run").exists()  # no run folder
 
 
 def test_a_gait_delivered_another_way_starts_from_the_same_seed_and_a_stream_keeps_its_harness_4_seed():
