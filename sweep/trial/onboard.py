@@ -166,9 +166,9 @@ class SkillPace:
 
 
 def posture_shift(board: str, rng: np.random.Generator) -> float:
-    """deg added to every joint of a posture from ``k<name>`` (``protectiveShift``): NyBoard ``random() % 100 / 10.0
-    - 5`` (OpenCat src/skill.h ``loadFrame``), BiBoard ``int8_t(esp_random() % 60 / 10.0 - 3)`` (OpenCatEsp32
-    src/skill.h ``loadBySkillName``): -5.0..+4.9 in tenths, or a whole -3..+2."""
+    """deg added to every joint of a posture from ``k<name>`` (``protectiveShift``): on a NyBoard
+    ``random() % 100 / 10.0 - 5`` (OpenCat src/skill.h ``loadFrame``), -5.0..+4.9 in tenths; on a BiBoard
+    ``int8_t(esp_random() % 60 / 10.0 - 3)`` (OpenCatEsp32 src/skill.h ``loadBySkillName``), a whole -3..+2."""
     if board == "nyboard":
         return int(rng.integers(0, 100)) / 10.0 - 5.0
     return float(math.trunc(int(rng.integers(0, 60)) / 10.0 - 3.0))
