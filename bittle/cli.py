@@ -78,8 +78,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument(
         "--board",
         choices=SKILL_BOARD_NAMES,
-        help="with --as-skill --dry-run: the board to plan for (default: the config's robot.board.name); a live "
-        "replay takes the board that answers",
+        help="with --as-skill: the board to plan for (a dry run: default the config's robot.board.name; a live "
+        "replay: default both, and the board that answers gets its own table; with --board only that board)",
     )
     r.add_argument("--rate", type=float, default=None, metavar="HZ", help="frames per second (default 50)")
     r.add_argument(

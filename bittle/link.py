@@ -296,6 +296,30 @@ class BoardLink:
         self.engaged = True
         self.command(P.BALANCE, self.timing.skill_timeout_s, "kbalance")
 
+    def gyro_on(self, info: BoardInfo) -> str:
+        """Turn the firmware's gyro balance on, confirmed from what it prints (a skill played with balance, as
+        Petoi's run); what confirmed it. GyroError if it cannot be confirmed on."""
+        method = P.gyro_method(info.version)
+        if method is None:
+            raise GyroError(gyro_unsupported(info))
+        self.engaged = True
+        if method == P.GYRO_SET_METHOD:
+            seen = self.command(P.GYRO_ON_QUERY_BIBOARD, self.timing.echo_timeout_s, "gB? (gyro balance on)")
+            states = [s for s in map(P.gyro_balance_state, seen) if s is not None]
+            if not states or not states[-1]:
+                raise GyroError(f"gyro balance not confirmed on after gB? on {info.firmware}")
+            return "gB?: Gyro state Balance-1"
+        states = []
+        for _ in range(2):
+            self.write(P.GYRO_TOGGLE)
+            _, echo = self.wait_for(lambda line: line in (P.GYRO_ON_ECHO, P.GYRO_OFF_ECHO), self.timing.echo_timeout_s)
+            if echo is None:
+                raise GyroError(f"gyro balance not confirmed on: no echo 'G' or 'g' to G from {self.name}")
+            states.append(echo)
+            if echo == P.GYRO_ON_ECHO:
+                return "G: echo " + " ".join(states)
+        raise GyroError(f"gyro balance still off after two G toggles on {info.firmware} (echoes {' '.join(states)})")
+
     def gyro_off(self, info: BoardInfo) -> str:
         """Turn the firmware's gyro balance off, confirmed from what it prints; what confirmed it, for the log.
 

@@ -106,6 +106,8 @@ QUERY = ascii_command(QUERY_TOKEN)
 BALANCE = ascii_command(SKILL_TOKEN, "balance")
 REST = ascii_command(REST_TOKEN)
 GYRO_TOGGLE = binary_command(GYRO_TOGGLE_TOKEN)
+GYRO_ON_QUERY_BIBOARD = ascii_command(GYRO_BIBOARD_TOKEN, "B?")
+"""``gB?``: balance on, then print the state (the skill replay with ``robot.board.balance: true``)."""
 GYRO_OFF_QUERY_BIBOARD = ascii_command(GYRO_BIBOARD_TOKEN, "b?")
 """``gb?``: balance off, then print the state. From 241105 the state line needs the ``?``; 241101-241104 print it
 after every ``g`` sub-command and ignore the ``?`` (OpenCatEsp32 src/reaction.h history)."""

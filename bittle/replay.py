@@ -105,8 +105,8 @@ class SkillSession(Session):
     """A gait played by the board itself: the safe sequence, then one ``K`` upload and no traffic for ``duration``.
 
     ``plans`` holds the skill for each board (its pace decides the table), or the reason there is none; the one of
-    the board that answers ``?`` is sent. Gyro balance is turned off (and confirmed) when the skill's
-    ``robot.board.balance`` is false, as for a stream; left on (the firmware's state after ``kbalance``) when true.
+    the board that answers ``?`` is sent. Gyro balance is turned off when the skill's ``robot.board.balance`` is
+    false, as for a stream, on when true; either way confirmed from what the firmware prints.
     """
 
     def __init__(
@@ -139,8 +139,15 @@ class SkillSession(Session):
                 out(line)
             link.stand()
             out("standing (kbalance)")
-            if not plan.skill.pace.balance:
+            if plan.skill.pace.balance:
+                out(f"gyro balance on, as robot.board.balance says ({link.gyro_on(info)})")
+            else:
                 out(f"gyro balance off ({link.gyro_off(info)})")
+            if link.reboots_before_stream:
+                raise GyroError(
+                    "the board rebooted after kbalance (its boot banner came before the upload): the gyro state is "
+                    "not the one confirmed and the skill was not sent; a brown-out? check the battery"
+                )
             upload = upload_s(plan.array) + plan.skill.cycle_s + timing.skill_timeout_s
             echo = SKILL_ECHO[board]
             link.command(plan.message, upload, f"K (the skill, {len(plan.message)} bytes)", echo=echo)

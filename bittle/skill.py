@@ -34,7 +34,9 @@ SKILL_ECHO = {"nyboard": "k", "biboard": "K"}
 echoes the token it read (OpenCatEsp32 src/reaction.h)."""
 DEFAULT_NAME = "cpgF"
 """The C array's name: Petoi's names end in F for a forward gait (wkF, trF)."""
-_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,15}")
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,8}")
+"""A skill's name: a C identifier that ``k<name>`` can call on a NyBoard, whose commands hold 10 characters with
+the token (``CMD_LEN``, OpenCat src/OpenCat.h): at most 9."""
 
 
 @dataclass(frozen=True)
@@ -110,7 +112,7 @@ def c_array(plan: SkillPlan, name: str = DEFAULT_NAME, source: str = "") -> str:
     """The skill as OpenCat's C source: ``const int8_t <name>[] PROGMEM = {period, roll, pitch, ratio, frames};``
     with a comment saying where it came from; 8 angles a line, as in ``InstinctBittle*.h``."""
     if not _NAME.fullmatch(name):
-        raise ConfigError(f"--name must be a C identifier of at most 16 characters, got {name!r}")
+        raise ConfigError(f"--name must be a C identifier of at most 9 characters (k<name> on a NyBoard), got {name!r}")
     a = plan.array
     head = ", ".join(str(v) for v in a[:4])
     rows = [", ".join(f"{v:4d}" for v in a[4 + 8 * k : 12 + 8 * k]) for k in range(a[0])]
@@ -120,6 +122,8 @@ def c_array(plan: SkillPlan, name: str = DEFAULT_NAME, source: str = "") -> str:
         *(f"// {line}" for line in plan.describe()),
         "// {period, expected roll, expected pitch, angleRatio, frames...}; a frame is joints 8-15 (shoulders LF, RF,",
         "// RB, LB, then knees LF, RF, RB, LB), degrees x angleRatio. Read back with controller.instinct=<this file>.",
+        f"// To keep it in the firmware, add {name} to the Instinct file's skill list (skillNameWithType and",
+        "// progmemPointer, as Petoi's Skill Composer does); `python -m bittle replay --as-skill` uploads it with K.",
     ]
     body = ",\n".join(f"  {r}" for r in rows)
     return "\n".join([*comment, f"const int8_t {name}[] PROGMEM = {{", f"{head},", body, "};", ""])

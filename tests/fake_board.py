@@ -114,6 +114,7 @@ class FakeBoard:
         self._busy_until = 0.0
         self._n_frames = 0
         self.playing: list[int] | None = None  # the skill array the board plays since a K
+        self.reboot_on_token: str | None = None  # a brown-out: the board resets once it has run this token
         self._stop = threading.Event()
         self._closed = False
         self._thread = threading.Thread(target=self._serve, daemon=True)
@@ -319,6 +320,11 @@ class FakeBoard:
             shift = self.rng.integers(self.shift_range[0], self.shift_range[1] + 1, size=16)
             done = self._move(BALANCE_POSE + shift)
             self._say("k", at=time.monotonic() + done)
+            if self.reboot_on_token == "k":
+                self.reboot_on_token = None
+                self.gyro_on = True  # a reset: the firmware starts with balance on
+                for line in BANNER:
+                    self._say(line, at=time.monotonic() + done)
             return
         elif token == "K":
             values = [b - 256 if b > 127 else b for b in args]

@@ -82,7 +82,7 @@ def test_a_board_other_than_the_one_asked_for_gets_nothing(bittle_config_file, c
         (["controller=cpg_feedback"], (), "closes its loop through the robot's senses, but the board plays a fixed"),
         ([], ("--rate", "30"), "--rate does not apply to --as-skill: the board plays the table at its own pace"),
         ([], ("--seed", "3"), "--seed does not apply to --as-skill"),
-        (["robot.board.run_delay_ms=-1"], (), "robot.board.run_delay_ms must be ms within 0..20"),
+        (["robot.board.run_delay_ms=-1"], (), "robot.board.run_delay_ms must be a whole number of ms within 0..20"),
     ],
 )
 def test_bad_skill_replays_exit_2_with_nothing_sent(config_file, overrides, extra, message, capsys):
@@ -156,3 +156,21 @@ def test_a_config_swept_as_a_skill_replays_as_one_unless_told_to_stream(config_f
         assert replay(path, fake.port, "--stream", "--duration", "0.3") == 0
         wait_until(fake.settled, 5, "the board to have run the last command")
     assert "K" not in fake.tokens() and fake.frames()
+
+
+def test_with_balance_on_the_skill_goes_up_with_balance_confirmed_on(config_file, capsys):
+    path = config_file([*BITTLE, "robot.board.balance=true"])
+    with FakeBoard(model="Bittle X", version="B10_250712") as fake:
+        assert replay(path, fake.port, "--as-skill", "--duration", "0.3") == 0
+        wait_until(fake.settled, 5, "the board to have run the last command")
+    upload = next(m for m in fake.messages if m.token == "K")
+    assert upload.gyro_on and fake.messages[2].args == b"B?"  # gB?: balance on, its state line read
+    assert "gyro balance on, as robot.board.balance says (gB?: Gyro state Balance-1)" in capsys.readouterr().out
+
+
+def test_a_board_that_reboots_after_the_stand_gets_no_skill(bittle_config_file, capsys):
+    with FakeBoard(version="N_250224") as fake:
+        fake.reboot_on_token = "k"  # a brown-out as kbalance moves the robot
+        code = replay(bittle_config_file, fake.port, "--as-skill", "--duration", "0.3")
+    assert code == cli.EXIT_FAULT and "K" not in fake.tokens() and fake.tokens()[-1] == "d"
+    assert "rebooted after kbalance" in one_line(capsys.readouterr().err)

@@ -15,6 +15,7 @@ from sweep.trial.onboard import (
     check_fits,
     deviation,
     max_frames,
+    mirror,
     posture_shift,
     skill_array,
     transform_path,
@@ -148,3 +149,46 @@ def test_postures_get_each_boards_random_shift():
 def test_a_pace_that_cannot_be_is_refused(kwargs, message):
     with pytest.raises(ValueError, match=message):
         SkillPace(**kwargs)
+
+
+def test_the_nyboards_coefficients_are_its_eeprom_int8s_and_it_recomputes_every_third_frame():
+    # 0.5 x lPF = 22.5 is stored as (int8_t)round(22.5) = 23 (OpenCat src/skill.h); uRF 60, uPF 30, lRF -90
+    assert NYBOARD_BALANCE.coefficients[4] == (-90.0, 23.0) and NYBOARD_BALANCE.coefficients[6] == (-90.0, -23.0)
+    assert NYBOARD_BALANCE.coefficients[0] == (60.0, 30.0) and NYBOARD_BALANCE.imu_skip == 3
+    assert adjust(NYBOARD_BALANCE, 14, (0.0, 1.0), 0.0) == pytest.approx(math.radians(23.0))
+    tilt = {"pitch": 20.0}
+    player = SkillPlayer(TABLE, SkillPace("nyboard", pass_ms=2.5, balance=True), TABLE[0])
+    seen = []
+    for i in range(int((player.transform_s + 4 * 0.030) / 0.0005)):
+        player.advance(i * 0.0005, lambda: (0.0, tilt["pitch"]))
+        seen.append((player.frame, player.correction[0]))
+        tilt["pitch"] = -20.0 if player.frame >= 1 else 20.0  # the body tips the other way from frame 1 on
+    by_frame = {}
+    for frame, c in seen:
+        by_frame.setdefault(frame, set()).add(round(c, 6))
+    assert len(by_frame[1]) == 1 and len(by_frame[2]) == 1  # frames 1 and 2 keep frame 0's correction (no recompute)
+    assert by_frame[3] != by_frame[2]  # frame 3 (3 % 3 == 0) recomputes it from the new tilt
+
+
+def test_the_move_into_the_gait_writes_its_passes_at_their_times():
+    start = np.full(8, 30.0)
+    path = transform_path(start, TABLE[0], speed=1.0)
+    bi = SkillPlayer(TABLE, SkillPace("biboard"), start)
+    writes = play(bi, bi.transform_s - 1e-4)
+    assert len(writes) == len(path)
+    for s, (t, w) in enumerate(writes):
+        assert t == pytest.approx(s * 0.004, abs=2e-4)  # pass s at s x 4 ms
+        np.testing.assert_allclose(w, path[s])
+
+
+def test_with_balance_on_a_biboards_frame_is_11_ms_and_a_mirror_swaps_left_for_right():
+    assert SkillPace("biboard", balance=True).frame_s == pytest.approx(0.011)
+    assert SkillPace("biboard", balance=False).frame_s == pytest.approx(0.012)
+    assert SkillPace("nyboard", balance=True).frame_s == pytest.approx(0.030)
+    frames, rp = mirror(TABLE, (2, 3))
+    np.testing.assert_array_equal(frames[0], [1, 0, 3, 2, 5, 4, 7, 6])  # LF<->RF, RB<->LB, shoulders and knees
+    assert rp == (-2, 3)
+    with pytest.raises(ValueError, match=r"pass_ms must be > 0"):
+        SkillPace("nyboard", pass_ms=0.0)
+    with pytest.raises(ValueError, match=r"run_delay_ms must be a whole number"):
+        SkillPace("biboard", run_delay_ms=7.5)

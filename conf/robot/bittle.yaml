@@ -70,6 +70,10 @@ board:
   skill_pass_ms: null        # NyBoard, ms of one loop pass while a gait plays; null = 2.5 (range 1-6)
   run_delay_ms: 8.0          # BiBoard runDelay (OpenCatEsp32 src/OpenCat.h delayMid); `.`/`,` move it in 0..20
   balance: false             # the firmware's gyro balance (adjust()) while a skill plays; see docs/results/bittle.md
+  # s of motor.latency_s (20 ms) that is the host's USB link one way, which a skill the board plays skips: the
+  # BiBoard's echo round trip, 15-20 ms for a small move (bittlejuice), less its one-pass move (8 ms) and the wire
+  # (2 ms), halved: 2.5-5 ms. The rest, 16 ms, is the servo's own (PWM period, dead band) and applies to a skill.
+  link_latency_s: 0.004
 
 # How the gait reaches the board: stream (L frames from the host) | skill (a table the board plays, uploaded with K);
 # null = the controller's own way: controller=skill plays on the board, the CPGs are streamed.

@@ -104,6 +104,7 @@ SEED_FREE_KEYS = (
     "robot.board.skill_pass_ms",
     "robot.board.run_delay_ms",
     "robot.board.balance",
+    "robot.board.link_latency_s",
 )
 """Keys a trial's seed does not depend on either: how the gait reaches the board (streamed or as a skill, and the
 board's skill loop). A gait delivered another way starts from the same initial state, and a streamed trial keeps

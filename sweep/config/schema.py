@@ -100,6 +100,7 @@ class BoardConfig:
     loop_ms: float | None = MISSING  # BiBoard: ms of the loop per gait frame besides its delay; null = onboard.py's
     skill_pass_ms: float | None = MISSING  # NyBoard: ms of a loop pass while a gait plays; null = onboard.py's
     run_delay_ms: float = MISSING  # BiBoard: the firmware's runDelay, 0..20 ms (the `.` and `,` tokens move it)
+    link_latency_s: float = MISSING  # s of robot.motor.latency_s that is the host's link: a board-played skill skips it
     balance: bool = MISSING  # the firmware's gyro balance while a skill plays (its adjust() corrections)
 
 

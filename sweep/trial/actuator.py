@@ -67,11 +67,13 @@ class Actuator:
         if self.board is not None:
             self.board.reset(self._new, tag)
 
-    def play(self, skill: OnboardPlay, step: int) -> None:
-        """The board plays ``skill`` from physics step ``step`` on (commands are not sent meanwhile)."""
+    def play(self, skill: OnboardPlay, step: int, link_latency_s: float = 0.0) -> None:
+        """The board plays ``skill`` from physics step ``step`` on (commands are not sent meanwhile). Its writes
+        reach the joints after the dead time less ``link_latency_s``, the host link's share, which they skip."""
         if self.board is None:
             raise ValueError("a skill plays on a firmware board: this actuator has none (robot.board is null)")
-        self.board.play(skill, step)
+        link = latency_steps(link_latency_s, self.board.dt)
+        self.board.play(skill, step, max(0, self.latency_steps - link))
 
     def command(self, targets: np.ndarray, step: int, tag: Any = None) -> None:
         """A new command, given after ``step`` physics steps; it takes effect ``latency_steps`` later."""
@@ -181,26 +183,32 @@ class BoardPlant:
     def busy(self) -> bool:
         return bool(self._passes) or self.skill is not None
 
-    def play(self, skill: OnboardPlay, step: int) -> None:
-        """From physics step ``step`` the board plays ``skill`` (eased into its first frame from what it holds)."""
-        self.skill, self._skill_step = skill, step
+    def play(self, skill: OnboardPlay, step: int, servo_delay_steps: int = 0) -> None:
+        """From physics step ``step`` the board plays ``skill`` (eased into its first frame from what it holds);
+        each write reaches the servo ``servo_delay_steps`` later (the servo's own dead time)."""
+        self.skill, self._skill_step, self._servo_delay = skill, step, servo_delay_steps
         skill.start(self.written)
         self._link.clear()
         self._waiting, self._passes = None, []
+        self._to_servo: deque[tuple[int, np.ndarray, Any]] = deque()
 
     def _play_due(self, step: int) -> np.ndarray | None:
         sk = self.skill
         before = sk.player.frames_written
         deg = sk.player.advance((step - self._skill_step) * self.dt, self.attitude)
-        if deg is None:
-            return None
-        if sk.player.frames_written != before:
-            self.started.append(step)  # a gait frame written: the board's pace
-        q = self.written.copy()
-        q[:8] = sk.to_model(np.trunc(deg))  # calibratedPWM: the pulse is an int (the angle truncated)
-        self.written = self.frame = q
-        self.frame_tag = {"skill_frame": np.array([sk.player.frame], dtype=float)}
-        return q
+        if deg is not None:
+            if sk.player.frames_written != before:
+                self.started.append(step)  # a gait frame written: the board's pace
+            q = self.written.copy()
+            q[:8] = sk.to_model(np.trunc(deg))  # calibratedPWM: the pulse is an int (the angle truncated)
+            self.written = q
+            tag = {"skill_frame": np.array([sk.player.last_frame], dtype=float)}
+            self._to_servo.append((step + self._servo_delay, q, tag))
+        out = None
+        while self._to_servo and self._to_servo[0][0] <= step:
+            _, out, self.frame_tag = self._to_servo.popleft()
+            self.frame = out
+        return out
 
 
 class OnboardPlay:

@@ -39,6 +39,7 @@ class BoardSkill:
     source_period_s: float | None = None  # the CPG's own period, s (None for Petoi's)
     clamped: int = 0  # angles clamped to robot.firmware's safe limits when sampled
     worst_clamp_deg: int = 0  # the largest of those clamps, deg
+    by_name: bool = False  # played with k<name> (Petoi's shipped tables): the firmware may mirror it on load
 
     @property
     def period(self) -> int:

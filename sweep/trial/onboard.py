@@ -77,7 +77,8 @@ BUFFER_BYTES = {"nyboard": 467, "biboard": 2507}
 """``BUFF_LEN``, the command buffer a ``K`` array must fit (OpenCat src/OpenCat.h; OpenCatEsp32 src/OpenCat.h)."""
 MAX_GAIT_FRAMES = 125
 """Frames of a gait at most: the period is an int8 (``period = (int8_t)newCmd[0]``, src/skill.h: 128 and more read
-as a behaviour) and 126 is the terminator ``~``. Petoi's longest Bittle gait, the BiBoard's wkF, has 116."""
+as a behaviour), and a period of 126 would be the byte of the terminator ``~``; 125 keeps clear of both (127 would
+do too). Petoi's longest Bittle gait, the BiBoard's wkF, has 116."""
 K_GAP_MS = 200.0
 """``SERIAL_TIMEOUT_LONG``: the gap between bytes that closes a ``K`` message (both boards' src/OpenCat.h)."""
 
@@ -94,7 +95,7 @@ class BalanceRule:
     """One board's ``adjust()``: (roll, pitch) coefficients per joint 8-15 (x pi/180 deg per IMU deg) and limits."""
 
     coefficients: tuple[tuple[float, float], ...]  # joints 8..15
-    left_right_factor: float  # the side the body tilts towards gets this x more of the roll term
+    left_right_factor: float  # the higher side (left when roll > 0) gets this x more of the roll term
     roll_abs_from: int  # joints from this index take |roll| (the sign only picks the side)
     pitch_cutoff_deg: float | None  # gaits: the pitch deviation is clipped to +- this (BiBoard 15)
     front_max_deg: float | None  # BiBoard: front joints' correction at most this, the others 45, all >= -45
@@ -113,7 +114,7 @@ BIBOARD_BALANCE = BalanceRule(
     walking_factor_in_postures=True,  # `(i > 3 ? POSTURE_WALKING_FACTOR : 1)`
 )
 """OpenCatEsp32 src/motion.h, ``>>`` leg: uRF 50, uPF 50 (shoulders); lRF -75, +-0.5 x lPF -75 (knees)."""
-_NU, _NL = (60.0, 30.0), (-90.0, 22.0)
+_NU, _NL = (60.0, 30.0), (-90.0, 23.0)
 NYBOARD_BALANCE = BalanceRule(
     coefficients=(_NU, _NU, _NU, _NU, _NL, _NL, (_NL[0], -_NL[1]), (_NL[0], -_NL[1])),
     left_right_factor=1.2,  # LEFT_RIGHT_FACTOR 1.2
@@ -123,7 +124,8 @@ NYBOARD_BALANCE = BalanceRule(
     imu_skip=3,  # IMU_SKIP 3 (OpenCat src/imu.h)
     walking_factor_in_postures=False,  # postureOrWalkingFactor: 1 for a posture (src/skill.h)
 )
-"""OpenCat src/motion.h, ``>>`` leg: uRF 60, uPF 30, lRF -90, +-0.5 x lPF -45 stored as int8 in EEPROM (22)."""
+"""OpenCat src/motion.h, ``>>`` leg: uRF 60, uPF 30, lRF -90, +-0.5 x lPF -45; stored in EEPROM as
+``(int8_t)round(...)`` (src/skill.h), so +-22.5 is +-23."""
 BALANCE_RULES = {"biboard": BIBOARD_BALANCE, "nyboard": NYBOARD_BALANCE}
 
 
@@ -144,12 +146,20 @@ class SkillPace:
             value = getattr(self, key)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ValueError(f"SkillPace.{key} must be a finite number of ms >= 0, got {value!r}")
+        if self.pass_ms <= 0:
+            raise ValueError(f"SkillPace.pass_ms must be > 0 ms (a loop pass takes time), got {self.pass_ms!r}")
+        if self.run_delay_ms != int(self.run_delay_ms):
+            raise ValueError(
+                f"SkillPace.run_delay_ms must be a whole number of ms (runDelay is an int), got {self.run_delay_ms!r}"
+            )
 
     @property
     def frame_s(self) -> float:
-        """s per gait frame on level ground: BiBoard delayShort + runDelay + loop; NyBoard 12 passes."""
+        """s per gait frame: BiBoard delayShort + runDelay + loop (with balance on, runDelay less 1 ms: any tilt
+        below 20 deg truncates ``runDelay - tilt / 20`` to ``runDelay - 1``); NyBoard 12 passes."""
         if self.board == "biboard":
-            return (DELAY_SHORT_MS + math.floor(self.run_delay_ms) + self.loop_ms) / 1000.0
+            run = max(0, int(self.run_delay_ms) - (1 if self.balance and self.run_delay_ms >= 1 else 0))
+            return (DELAY_SHORT_MS + run + self.loop_ms) / 1000.0
         return NYBOARD_PASSES_PER_FRAME * self.pass_ms / 1000.0
 
     def cycle_s(self, n_frames: int) -> float:
@@ -172,6 +182,20 @@ def posture_shift(board: str, rng: np.random.Generator) -> float:
     if board == "nyboard":
         return int(rng.integers(0, 100)) / 10.0 - 5.0
     return float(math.trunc(int(rng.integers(0, 60)) / 10.0 - 3.0))
+
+
+MIRROR_COLUMNS = (1, 0, 3, 2, 5, 4, 7, 6)
+"""``Skill::mirror()`` on a gait frame: LF <-> RF and RB <-> LB, shoulders and knees (both boards' src/skill.h)."""
+MIRROR_P = {"nyboard": 0.5, "biboard": 0.08}
+"""Chance that ``k<name>`` of a gait not named ...L plays it mirrored: NyBoard ``random(100) % 2`` (src/skill.h
+``loadFrame``); BiBoard ``(random(10) > 7 && random(10) > 5) || coinFace``, with ``coinFace`` true at boot and
+flipped by every load (src/skill.h ``loadBySkillName``), so false for the first gait after boot and ``kbalance``:
+2/10 x 4/10. Names ending in R always mirror (their L table); ``K`` uploads never do."""
+
+
+def mirror(frames_deg: np.ndarray, expected_rp: tuple[float, float]) -> tuple[np.ndarray, tuple[float, float]]:
+    """A gait mirrored left for right, as ``Skill::mirror()`` does: columns swapped, the expected roll negated."""
+    return np.asarray(frames_deg)[:, list(MIRROR_COLUMNS)], (-expected_rp[0], expected_rp[1])
 
 
 def skill_array(frames_deg: np.ndarray, expected_rp: tuple[int, int] = (0, 0)) -> tuple[list[int], int]:
@@ -295,6 +319,7 @@ class SkillPlayer:
         self._transform = [(i * pace.transform_pass_s, row) for i, row in enumerate(path)]
         self.transform_s = len(path) * pace.transform_pass_s  # the last pass's delay (BiBoard) or write (NyBoard)
         self.frame = 0  # the frame being written
+        self.last_frame = 0  # the frame of the last write (what the servos were given)
         self.frames_written = 0  # whole frames written since the gait began
         self._pass = 0  # NyBoard: the loop pass within the frame
         self._next_s = self.transform_s  # when the next gait event is due
@@ -335,6 +360,7 @@ class SkillPlayer:
             self._dev = deviation(imu, self.expected)
         row = self.frames[self.frame]
         self.written = np.array([row[j] + self._correct(j, imu) for j in range(GAIT_JOINTS)])
+        self.last_frame = self.frame
         tilt = 0.0
         if self.pace.balance and imu is not None:
             tilt = max(abs(imu[1]) / 2.0, abs(imu[0])) / 20.0  # degrees; `int()` truncates toward zero
@@ -349,6 +375,7 @@ class SkillPlayer:
         if j >= 0:
             self.written = self.written.copy()
             self.written[j] = self.frames[self.frame][j] + self._correct(j, imu)
+            self.last_frame = self.frame
         self._pass += 1
         self._next_s += self.pace.pass_ms / 1000.0
         if self._pass == NYBOARD_PASSES_PER_FRAME:
@@ -371,6 +398,7 @@ __all__ = [
     "imu_deg",
     "max_frames",
     "message_bytes",
+    "mirror",
     "posture_shift",
     "skill_array",
     "transform_path",

@@ -105,6 +105,12 @@ def trial_spec(cfg: DictConfig | dict) -> TrialSpec:
     steps_per("trial.duration_s", trial.duration_s, CONTROL_PERIOD, control_dt)
     if robot.motor.latency_s > 0:
         steps_per("robot.motor.latency_s", robot.motor.latency_s, "sim.dt", sim.dt)
+    if robot.board is not None and robot.board.link_latency_s > robot.motor.latency_s:
+        fail(
+            "robot.board.link_latency_s",
+            f"at most robot.motor.latency_s ({robot.motor.latency_s:g} s: it is a share of that dead time)",
+            robot.board.link_latency_s,
+        )
     return TrialSpec(controller, robot, sim, trial, perturb, control_dt, delivery, onboard)
 
 
@@ -123,9 +129,18 @@ def check_board(board: BoardConfig) -> None:
                 f"null (= {default:g}) or a finite number of ms >= 0 (plausible {lo:g}-{hi:g})",
                 value,
             )
+    if board.skill_pass_ms is not None and board.skill_pass_ms == 0:
+        fail("robot.board.skill_pass_ms", "> 0 ms (a loop pass takes time)", board.skill_pass_ms)
     lo, hi = RUN_DELAY_RANGE_MS
-    if not (_real(board.run_delay_ms) and lo <= board.run_delay_ms <= hi):
-        fail("robot.board.run_delay_ms", f"ms within {lo:g}..{hi:g} (the firmware's runDelay)", board.run_delay_ms)
+    delay = board.run_delay_ms
+    if not (_real(delay) and lo <= delay <= hi and delay == int(delay)):
+        fail(
+            "robot.board.run_delay_ms",
+            f"a whole number of ms within {lo:g}..{hi:g} (the firmware's int runDelay)",
+            delay,
+        )
+    if not (_real(board.link_latency_s) and board.link_latency_s >= 0):
+        fail("robot.board.link_latency_s", "a finite number of s >= 0", board.link_latency_s)
 
 
 def _real(value: object) -> bool:

@@ -309,8 +309,10 @@ class World:
         return self.actuator.applied
 
     def play(self, skill: OnboardPlay) -> None:
-        """The board plays ``skill`` from now on, by itself (:meth:`sweep.trial.actuator.BoardPlant.play`)."""
-        self.actuator.play(skill, self.steps)
+        """The board plays ``skill`` from now on, by itself (:meth:`sweep.trial.actuator.BoardPlant.play`); its
+        writes skip the host link's share of the dead time (``robot.board.link_latency_s``)."""
+        board = self.robot_cfg.board
+        self.actuator.play(skill, self.steps, board.link_latency_s if board is not None else 0.0)
 
     def imu_deg(self) -> tuple[float, float]:
         """(roll, pitch) deg as the board's IMU reports them (:func:`sweep.trial.onboard.imu_deg`)."""

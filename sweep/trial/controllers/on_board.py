@@ -5,7 +5,9 @@ board a skill table; from then on the board's own loop (:mod:`sweep.trial.onboar
 (controller=skill) or the CPG's limit cycle sampled at the board's pace (controller=cpg,
 :mod:`sweep.trial.controllers.skill_table`). :class:`OnBoard` stands in the trial loop for the host's side: it holds
 the ``balance`` posture while the robot settles (``kbalance``, with the firmware's random shift), then
-:meth:`OnBoard.play` starts the board on the table, and the loop sends nothing more.
+:meth:`OnBoard.play` starts the board on the table (mirrored left for right when the firmware's ``k<name>`` would
+mirror it: Petoi's gaits not named ...L, at random, :data:`sweep.trial.onboard.MIRROR_P`), and the loop sends
+nothing more.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from sweep.trial.controllers.skill import SkillSpec
 from sweep.trial.controllers.skill_table import cpg_skill
 from sweep.trial.delivery import BoardSkill, skill_pace
 from sweep.trial.joint_map import FirmwareMap
-from sweep.trial.onboard import check_fits, posture_shift
+from sweep.trial.onboard import MIRROR_P, TRANSFORM_SPEED, check_fits, mirror, posture_shift, transform_path
 
 
 def board_skill(name: str, spec, robot: RobotConfig) -> BoardSkill:
@@ -35,7 +37,7 @@ def board_skill(name: str, spec, robot: RobotConfig) -> BoardSkill:
             raise ConfigError(
                 f"controller.skill {skill.name!r} is a posture (period 1): robot.delivery=skill plays gaits"
             )
-        out = BoardSkill(skill.name, np.rint(skill.frames).astype(int), pace, skill.expected_rp)
+        out = BoardSkill(skill.name, np.rint(skill.frames).astype(int), pace, skill.expected_rp, by_name=skill.shipped)
         if not skill.shipped:  # a user's table goes up with K: it must fit the command buffer
             try:
                 check_fits(out.array, pace.board)
@@ -54,13 +56,20 @@ class OnBoard:
         self.skill = skill
         self.fw = FirmwareMap.of(robot.firmware)
         self.balance_deg = float(robot.firmware.balance_deg)
-        self.transient_s = max(GAIT_SKIP_S, skill.cycle_s)  # the move into the gait and its first cycle
+        into = transform_path(np.full(8, self.balance_deg), skill.frames_deg[0], TRANSFORM_SPEED[skill.pace.board])
+        move_s = len(into) * skill.pace.transform_pass_s
+        self.transient_s = max(GAIT_SKIP_S, move_s + skill.cycle_s)  # the move into the gait and its first cycle
         self._hold = self.fw.gait_model_rad(np.full(8, self.balance_deg))
+        self.mirrored = False
 
     def reset(self, seed: int) -> None:
-        """``kbalance``: the posture with the board's random shift on every joint (int8, truncated)."""
-        shift = posture_shift(self.skill.pace.board, np.random.default_rng(seed))
+        """``kbalance``: the posture with the board's random shift on every joint (int8, truncated); then, for a
+        table played with ``k<name>`` whose name does not end in L, the firmware's random mirror (MIRROR_P)."""
+        rng = np.random.default_rng(seed)
+        shift = posture_shift(self.skill.pace.board, rng)
         self._hold = self.fw.gait_model_rad(np.full(8, float(math.trunc(self.balance_deg + shift))))
+        may_mirror = self.skill.by_name and not self.skill.name.endswith("L")
+        self.mirrored = bool(may_mirror and rng.random() < MIRROR_P[self.skill.pace.board])
 
     def targets(self, sensed: Sensed) -> np.ndarray:
         return self._hold.copy()
@@ -71,4 +80,5 @@ class OnBoard:
     def play(self) -> OnboardPlay:
         """The skill as the board plays it (``k<name>`` or ``K``), for :meth:`sweep.trial.world.World.play`."""
         sk = self.skill
-        return OnboardPlay(sk.frames_deg, sk.pace, sk.expected_rp, self.fw.gait_model_rad, self.fw.gait_degrees)
+        frames, expected = mirror(sk.frames_deg, sk.expected_rp) if self.mirrored else (sk.frames_deg, sk.expected_rp)
+        return OnboardPlay(frames, sk.pace, expected, self.fw.gait_model_rad, self.fw.gait_degrees)

@@ -52,11 +52,12 @@ def _limit_cycle(net: CpgSpec, robot: RobotConfig) -> tuple[np.ndarray, np.ndarr
     return times, targets, float(np.mean(np.diff(crossings))), float(crossings[0])
 
 
-def _frames_for(period_s: float, pace: SkillPace) -> tuple[int, int]:
-    """(cycles, frames): the whole number of CPG cycles whose table, played at ``pace``, is closest to their time."""
+def _frames_for(period_s: float, pace: SkillPace, max_cycles: int = MAX_CYCLES) -> tuple[int, int]:
+    """(cycles, frames): the whole number of CPG cycles (at most ``max_cycles``, the ones sampled) whose table,
+    played at ``pace``, is closest to their time."""
     limit = max_frames(pace.board)
     best = None
-    for cycles in range(1, MAX_CYCLES + 1):
+    for cycles in range(1, max(1, min(MAX_CYCLES, max_cycles)) + 1):
         n = max(2, round(cycles * period_s / pace.frame_s))
         if n > limit:
             break
@@ -79,7 +80,7 @@ def cpg_skill(net: CpgSpec, robot: RobotConfig) -> BoardSkill:
     pace = skill_pace(robot.board)
     fw = FirmwareMap.of(robot.firmware)
     times, targets, period, phase0 = _limit_cycle(net, robot)
-    cycles, n = _frames_for(period, pace)
+    cycles, n = _frames_for(period, pace, max_cycles=int((times[-1] - phase0) // period))
     at = phase0 + np.arange(n) * (cycles * period / n)
     sampled = np.stack([np.interp(at, times, targets[:, j]) for j in range(8)], axis=1)
     deg, excess = fw.clamp(fw.degrees(sampled[:, :4], sampled[:, 4:]))
