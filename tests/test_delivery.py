@@ -66,7 +66,6 @@ def test_bad_deliveries_and_board_timings_are_refused_naming_the_key():
         (["robot.board.skill_pass_ms=nan"], r"robot\.board\.skill_pass_ms must be a finite number, got nan"),
         (["robot.board.skill_pass_ms=0"], r"robot\.board\.skill_pass_ms must be > 0 ms"),
         (["robot.board.run_delay_ms=7.5"], r"robot\.board\.run_delay_ms must be a whole number of ms within 0\.\.20"),
-        (["robot.board.link_latency_s=0.05"], r"robot\.board\.link_latency_s must be at most robot\.motor\.latency_s"),
         (["robot.board.link_latency_s=-1"], r"robot\.board\.link_latency_s must be a finite number of s >= 0"),
         (  # a CPG too slow for the NyBoard's buffer: one cycle of 1.8 s is 59 frames of 30 ms
             ["robot.delivery=skill", "robot.board.name=nyboard", "cpg.omega_scale=1", "cpg.gamma=0.5"],

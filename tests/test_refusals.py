@@ -18,7 +18,8 @@ from sweep.overrides import check_overrides
     [
         (  # a group of keys given a scalar: Hydra's answer was a multi-line structured-config error
             ["robot=bittle", "robot.board=immediate"],
-            "robot.board holds the keys name, pass_s, loop_ms, skill_pass_ms, run_delay_ms, balance, got 'immediate': "
+            "robot.board holds the keys name, pass_s, loop_ms, skill_pass_ms, run_delay_ms, link_latency_s, balance, "
+            "got 'immediate': "
             "set one of them, e.g. "
             "robot.board.name=immediate",
         ),
@@ -148,7 +149,7 @@ def test_closed_loop_gains_are_the_robots_own(option):
     assert bittle.contact_gain == laikago.contact_gain == 0.0
     tuned = {
         "cpg_feedback": ("laikago", "f9168ffac1d3d667"),
-        "cpg_imu": ("bittle", "63d2975aa34b4774"),
+        "cpg_imu": ("bittle", "ff56c615a6dfb092"),
     }  # Bittle: robot.board grew its skill keys (issue 20)
     robot, key = tuned[option]
     assert cell_key(trial_config(compose_config([f"controller={option}", f"robot={robot}"]))) == key

@@ -69,7 +69,8 @@ class Actuator:
 
     def play(self, skill: OnboardPlay, step: int, link_latency_s: float = 0.0) -> None:
         """The board plays ``skill`` from physics step ``step`` on (commands are not sent meanwhile). Its writes
-        reach the joints after the dead time less ``link_latency_s``, the host link's share, which they skip."""
+        reach the joints after the dead time less ``link_latency_s``, the host link's share, which they skip (none
+        left if the dead time is shorter)."""
         if self.board is None:
             raise ValueError("a skill plays on a firmware board: this actuator has none (robot.board is null)")
         link = latency_steps(link_latency_s, self.board.dt)

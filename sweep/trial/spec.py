@@ -105,12 +105,6 @@ def trial_spec(cfg: DictConfig | dict) -> TrialSpec:
     steps_per("trial.duration_s", trial.duration_s, CONTROL_PERIOD, control_dt)
     if robot.motor.latency_s > 0:
         steps_per("robot.motor.latency_s", robot.motor.latency_s, "sim.dt", sim.dt)
-    if robot.board is not None and robot.board.link_latency_s > robot.motor.latency_s:
-        fail(
-            "robot.board.link_latency_s",
-            f"at most robot.motor.latency_s ({robot.motor.latency_s:g} s: it is a share of that dead time)",
-            robot.board.link_latency_s,
-        )
     return TrialSpec(controller, robot, sim, trial, perturb, control_dt, delivery, onboard)
 
 
