@@ -18,6 +18,7 @@ from bittle.dry_run import read_dry_run
 from bittle.link import BoardLink, is_bluetooth_port, open_port
 from bittle.plan import balance_degrees, make_plan
 from bittle.replay import ReplaySession
+from bittle.virtual.postures import posture
 from sweep.trial import firmware as F
 
 QUIET = lambda _s: None  # noqa: E731
@@ -133,8 +134,8 @@ def test_on_a_biboard_the_stream_runs_at_the_boards_pace_and_keeps_each_frame_at
 def test_the_fake_board_merges_queued_frames_and_loses_bytes_past_its_buffer():
     # the property the stream relies on, shown on the fake itself: frames sent while the board moves are merged,
     # the oldest runs, one echo; on a NyBoard bytes past 64 are lost
-    rest = [0] * 8 + [75] * 4 + [-55] * 4  # where the fake board starts
-    frames = [P.joint_frame([0] * 8 + [65 + k] * 4 + [-55] * 4) for k in range(6)]
+    rest = list(posture("rest"))  # where the fake board starts, as the firmware's rest posture
+    frames = [P.joint_frame(rest[:8] + [65 + k] * 4 + [-55] * 4) for k in range(6)]
     with FakeBoard(pass_s=0.05) as board, BoardLink(open_port(board.port, FAST), FAST) as link:
         link.send_frame(frames[0])  # 10 deg from rest: 6 passes of 50 ms
         wait_until(lambda: board.frames(), 5, "the board to start the first frame's move")
@@ -147,7 +148,7 @@ def test_the_fake_board_merges_queued_frames_and_loses_bytes_past_its_buffer():
     assert rest != angles_of(board.frames()[0])
     ran = board.frames()
     assert len(ran) == 2 and ran[1].frames == 3  # 54 of the 90 bytes: three frames, read as one
-    assert angles_of(ran[1]) == [0] * 8 + [66] * 4 + [-55] * 4  # the oldest queued frame ran
+    assert angles_of(ran[1]) == rest[:8] + [66] * 4 + [-55] * 4  # the oldest queued frame ran
     assert board.lost_bytes == 90 - 64 and echoes == 2
 
 
