@@ -61,6 +61,8 @@ INDEXED_SPEED = 4.0
 """``transform(targetFrame, 1, 4)`` after an indexed move (``i``, ``I``, ``m``, ``M``: src/reaction.h)."""
 OVERFLOW_WAIT_S = {"nyboard": 0.5, "biboard": 0.75}
 """s the board is busy after an overflow: NyBoard ``delay(500)``; BiBoard ``beep(5, 100, 50, 5)`` (5 x 150 ms)."""
+COMMAND_MOVES = ("L", "k", "d", "c")
+"""Commands whose move starts when the host wrote them (or when the board was free): see ``Board._transform``."""
 REPORT_TOKEN = "@"
 """Not an OpenCat token on either board (a real board echoes it): the virtual Bittle answers it with its report."""
 BOOT_LINES = ("k", "* Start *")
@@ -154,14 +156,15 @@ class Motion(Protocol):
     """What the board does to the servos, told in board time; the virtual Bittle's robot, or nothing (fake board).
 
     ``move`` is a blocking eased ``transform()`` of all 16 joints from the board's current angles to ``target``
-    starting at ``t`` (an ``L`` frame, a posture, an indexed move); the board has computed how long it takes.
+    starting at ``t``; ``kind`` says what asked for it (``L`` a frame, ``k`` a posture, ``d`` the rest, ``boot``,
+    ``i``/``m``/``I``/``M`` an indexed move, ``c``); the board has computed how long it takes.
     ``play`` starts a gait skill (period > 1) at ``t``: the motion plays it on (and eases into it) until the next
     command; it returns the s the move into the gait takes (the echo waits for it). ``rest`` is ``d``'s end:
     servos off. ``angles`` is what the servos were last given (a gait changes them without the board's help),
     ``attitude`` the IMU's (pitch, roll) in deg, None without a body.
     """
 
-    def move(self, t: float, target: np.ndarray, speed: float) -> None: ...
+    def move(self, t: float, target: np.ndarray, speed: float, kind: str) -> None: ...
 
     def play(self, t: float, skill: Skill) -> float: ...
 
@@ -186,6 +189,11 @@ class Skill:
     frames: np.ndarray
 
 
+def encode_lines(lines: list[str]) -> bytes:
+    """Lines as the firmware prints them (``PTL``): each ended by ``\\r\\n``."""
+    return b"".join(text.encode("latin-1", "replace") + b"\r\n" for text in lines)
+
+
 def skill_of_array(name: str, array: list[int] | bytes) -> Skill | str:
     """A gait skill from the firmware's skill array ``{period, roll, pitch, angleRatio, frames...}`` (int8), or
     why it is not one (a text for the board to print)."""
@@ -205,7 +213,7 @@ def skill_of_array(name: str, array: list[int] | bytes) -> Skill | str:
 class NoMotion:
     """A board with no servos behind it: the fake board's (the protocol without physics)."""
 
-    def move(self, t: float, target: np.ndarray, speed: float) -> None:
+    def move(self, t: float, target: np.ndarray, speed: float, kind: str) -> None:
         pass
 
     def play(self, t: float, skill: Skill) -> float:
@@ -256,6 +264,7 @@ class _Read:
     token: str
     started: float  # when the token was taken
     timeout: float
+    sent: float  # when the host wrote the token (its arrival less a byte's time on the wire)
     cmd: bytearray = field(default_factory=bytearray)
     last: float = 0.0  # lastSerialTime
     began: bool = False  # delay(1) is over and the first bytes were taken
@@ -306,6 +315,8 @@ class Board:
         self._wire_count = 0  # bytes carried (for the Bluetooth-like gaps)
         self._read: _Read | None = None
         self._busy_until = start_t
+        self._sent = start_t  # when the host wrote the command being run
+        self._move_began = start_t
         self._outbox: list[tuple[float, str]] = []
         self._frames = 0  # L commands read
         self._booting_until: float | None = None
@@ -349,13 +360,16 @@ class Board:
             return self._uart_t[0]
         return self._wire_t[0] if self._wire_t else None
 
+    def take_output(self, t: float) -> list[tuple[float, str]]:
+        """The lines printed by ``t``, in order, with the board time each was printed at."""
+        due = sorted((item for item in self._outbox if item[0] <= t), key=lambda item: item[0])
+        if due:
+            self._outbox = [item for item in self._outbox if item[0] > t]
+        return due
+
     def output(self, t: float) -> bytes:
         """The lines printed by ``t``, in order, each ended by ``\\r\\n``."""
-        due = sorted((item for item in self._outbox if item[0] <= t), key=lambda item: item[0])
-        if not due:
-            return b""
-        self._outbox = [item for item in self._outbox if item[0] > t]
-        return b"".join(text.encode("latin-1", "replace") + b"\r\n" for _, text in due)
+        return encode_lines([text for _, text in self.take_output(t)])
 
     def next_due(self) -> float | None:
         """The next board time at which something happens without a new byte (None: nothing pending)."""
@@ -397,7 +411,7 @@ class Board:
         self.playing = None
         self.counters.resets += 1
         rest = posture("rest")
-        self.motion.move(t, rest, L_SPEED)
+        self.motion.move(t, rest, L_SPEED, "boot")
         self.current = rest
         self._busy_until = t
         self._booting_until = t + boot_s
@@ -409,7 +423,8 @@ class Board:
     def rest_now(self, t: float) -> None:
         """What ``d`` does, without a host to answer: the rest posture and servos off (a client that left), once the
         board is free."""
-        self._rest(max(t, self._busy_until), echo=False)
+        self._sent = max(t, self._busy_until)
+        self._rest(self._sent, echo=False)
 
     # ------------------------------------------------------------------------------------------ the loop
     def run(self, t: float) -> None:
@@ -438,14 +453,16 @@ class Board:
                 if not self._uart:  # all lost
                     continue
                 token = chr(self._uart.pop(0))
-                self._uart_t.pop(0)
+                arrived = self._uart_t.pop(0)
                 long = token == "K" or token.lower() == "b"
-                self._read = _Read(token, start, self.rules.long_gap_s if long else self.rules.gap_s)
+                timeout = self.rules.long_gap_s if long else self.rules.gap_s
+                self._read = _Read(token, start, timeout, sent=arrived - BYTE_S)
             done = self._advance_read(t)
             if done is None:
                 return
             read, self._read = self._read, None
             if read is not None:
+                self._sent = read.sent
                 self._handle(read.token, bytes(read.cmd), done)
 
     def _take(self, until: float) -> bool:
@@ -506,6 +523,7 @@ class Board:
             self._say(f"Cmd Length: {size}OVF{token}", t + wait)
         self._busy_until = t + wait
         self._drop_waiting(t + wait)
+        self._sent = t + wait
         self._handle("k", b"up", t + wait)
 
     def _drop_waiting(self, t: float) -> None:
@@ -523,17 +541,31 @@ class Board:
             self._say(line, t)
         self.banner_t = t
 
-    def _transform(self, target: np.ndarray, t: float, speed: float = L_SPEED) -> float:
-        """A blocking eased move from the current angles to ``target`` starting at ``t``; when it is done."""
+    def _transform(self, target: np.ndarray, t: float, kind: str, speed: float = L_SPEED) -> float:
+        """A blocking eased move from the current angles to ``target``; when it is done.
+
+        A command's own move (an ``L`` frame, a posture, the rest: ``speed`` L_SPEED) takes what the sweep's firmware
+        model says a frame takes, :func:`sweep.trial.firmware.frame_time_s` (the wire, the read delay, the passes),
+        from when the host wrote it or, if the board was busy then, from when it was free: the rule the sweep's
+        board plant and the replay's dry run use, so the echo comes when the plant has finished the move. A move
+        inside a command (an indexed move, at ``speed`` 4) takes its passes from ``t``.
+        """
         now = self.motion.angles(t)
         start = self.current if now is None else now
-        model = self.model if speed == self.model.speed_ratio else dataclasses.replace(self.model, speed_ratio=speed)
-        duration = float(firmware.move_time_s(start, target, model))
-        self.motion.move(t, target, speed)
+        if speed == L_SPEED:
+            begin = max(self._sent, self._busy_until) if kind in COMMAND_MOVES else t
+            done = begin + float(firmware.frame_time_s(start, target, self.model))
+            done = max(done, t)
+        else:
+            begin = t
+            model = dataclasses.replace(self.model, speed_ratio=speed)
+            done = t + float(firmware.move_time_s(start, target, model))
+        self.motion.move(begin, target, speed, kind)
         self.playing = None
         self.current = np.asarray(target, dtype=int).copy()
-        self._busy_until = t + duration
-        return self._busy_until
+        self._busy_until = done
+        self._move_began = begin
+        return done
 
     def _args(self, token: str, raw: bytes) -> bytes:
         if "A" <= token <= "Z":
@@ -631,7 +663,7 @@ class Board:
             target = posture(name).astype(float)
             if name not in UNSHIFTED:
                 target = np.trunc(target + self.rules.protective_shift(self.rng))
-            done = self._transform(target.astype(int), t)
+            done = self._transform(target.astype(int), t, "k")
             self._say("k", done)
             return
         skill = self.gaits(name)
@@ -658,7 +690,7 @@ class Board:
 
     def _rest(self, t: float, echo: bool = True) -> None:
         target = np.trunc(posture("rest") + self.rules.protective_shift(self.rng)).astype(int)
-        done = self._transform(target, t)
+        done = self._transform(target, t, "d")
         self.motion.rest(done)
         self.gyro_on = False
         self.after_rest = True
@@ -677,8 +709,8 @@ class Board:
         if len(angles) < N_JOINTS:
             c.frames_cut_short += 1
         target = np.array(angles + list(self.current[len(angles) :]), dtype=int)
-        done = self._transform(target, t)
-        self.move_s.append(done - t)
+        done = self._transform(target, t, "L")
+        self.move_s.append(done - self._move_began)
         self._frames += 1
         n = self._frames
         if self.on_frame is not None:
@@ -706,9 +738,9 @@ class Board:
             if 0 <= joint < N_JOINTS:
                 target[joint] = angle
                 if token in "mM":  # sequential: one joint at a time
-                    done = self._transform(target.copy(), done)
+                    done = self._transform(target.copy(), done, token)
         if pairs:
-            done = self._transform(target, done, INDEXED_SPEED)
+            done = self._transform(target, done, token, INDEXED_SPEED)
         self._say(token, done)
 
     def _joints(self, args: bytes, t: float) -> None:
@@ -740,7 +772,7 @@ class Board:
         self.gyro_on = False
         self.after_rest = True
         numbers = [int(v) for v in re.findall(rb"-?\d+", args)]
-        done = self._transform(posture("calib"), t) if not numbers else t
+        done = self._transform(posture("calib"), t, "c") if not numbers else t
         self._say("c", done)
 
 

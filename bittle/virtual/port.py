@@ -16,7 +16,7 @@ import tty
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from .board import Board
+from .board import Board, encode_lines
 
 
 class PortError(Exception):
@@ -56,7 +56,8 @@ class Pty:
     def wait(self, timeout_s: float) -> None:
         """Until bytes wait to be read or ``timeout_s`` passed (returns at once while no client is there)."""
         if not self.closed:
-            self._poll.poll(max(0, int(timeout_s * 1000)))
+            with contextlib.suppress(OSError, ValueError):
+                select.select([self.master], [], [], max(0.0, timeout_s))
 
     def pending(self) -> bool:
         """Bytes from the client wait to be read."""
@@ -109,6 +110,9 @@ class LinkEvents:
     connects: int = 0
     disconnects: int = 0
     rests_on_disconnect: int = 0
+    lines_written: int = 0
+    worst_line_late_s: float = 0.0  # board s: a line written after the time the board printed it
+    total_line_late_s: float = 0.0
 
 
 class Link:
@@ -146,7 +150,12 @@ class Link:
             if data:
                 board.feed(data, t)
         board.run(t)
-        out = board.output(t)
-        if out and self.connected:
-            self.pty.write(out)
+        due = board.take_output(t)
+        if due and self.connected:
+            self.pty.write(encode_lines([text for _, text in due]))
+            ev = self.events
+            for at, _ in due:
+                ev.lines_written += 1
+                ev.worst_line_late_s = max(ev.worst_line_late_s, t - at)
+                ev.total_line_late_s += t - at
         return t

@@ -1,0 +1,213 @@
+"""The virtual Bittle: a board (:mod:`bittle.virtual.board`) on a pty (:mod:`bittle.virtual.port`) with the robot
+(:mod:`bittle.virtual.robot`) behind it, on one clock, and its report.
+
+Board time is the wall clock times the speed factor (``--speed 4``: four times real time; every board timing, the
+servos and the physics alike). One loop serves the port and steps the physics: it reads what came, lets the board
+run up to now, writes what the board printed, then steps the physics a few steps towards now and waits for the next
+thing due. The board keeps time by the clock whatever the physics does; the physics applies each command at its
+board time, so when it lags (a loaded machine) it lags, and catches up, without changing what it simulates. Waits
+are bounded: a wait for bytes is at most :data:`MAX_WAIT_S`, the catch-up at exit at most :data:`CATCH_UP_S`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from sweep.config.compose import compose_config
+from sweep.trial.actuator import board_of
+from sweep.trial.spec import TrialSpec, trial_spec
+
+from .board import REPORT_TOKEN, Board, Faults, Identity
+from .port import Link, Pty
+from .robot import Robot
+
+STALL_S = 0.005
+"""s of wall time between two passes of the loop beyond which the loop counts a stall (the machine kept it from
+running): it normally passes every MAX_WAIT_S or sooner."""
+STEPS_PER_PASS = 2
+"""Physics steps between two looks at the port (about 1 ms of work on this model): the board's replies are at most
+that late."""
+MAX_WAIT_S = 0.002
+"""s of wall time the loop waits at most for a byte before it looks at the board and the physics again."""
+CATCH_UP_S = 120.0
+"""s of wall time the physics may take, at exit, to reach the board's time (a run that lagged)."""
+DEFAULT_VERSIONS = {"nyboard": "N_250224", "biboard": "B10_250712"}
+"""Firmware each board reports unless told: the versions the protocol notes were checked against."""
+DEFAULT_MODELS = {"nyboard": "Bittle", "biboard": "Bittle X"}
+DEFAULT_BOOT_S = 1.5
+"""s from a NyBoard's reset (the port opening) to its ``Ready!``: "a few seconds" on a real one; the driver waits
+up to 5 s."""
+
+
+@dataclass(frozen=True)
+class Options:
+    """Everything a virtual Bittle is made of (the command line's options, checked by :func:`build`)."""
+
+    board: str = "biboard"
+    firmware: str | None = None  # None: DEFAULT_VERSIONS[board]
+    model: str | None = None  # None: DEFAULT_MODELS[board]
+    speed: float = 1.0
+    overrides: tuple[str, ...] = ()  # robot.* and sim.* keys of the sweep's config
+    boot_s: float = DEFAULT_BOOT_S
+    seed: int = 0
+    gyro_on: bool = True
+    faults: Faults = field(default_factory=Faults)
+    exit_after_s: float | None = None  # board s
+
+
+def robot_spec(options: Options) -> TrialSpec:
+    """The sweep's Bittle with the chosen board and the overrides (ConfigError naming a bad key)."""
+    config = compose_config(["robot=bittle", "grid=none", f"robot.board.name={options.board}", *options.overrides])
+    return trial_spec(config)
+
+
+class VirtualBittle:
+    """One virtual Bittle: ``path`` is its serial port."""
+
+    def __init__(self, options: Options, spec: TrialSpec, gaits=None, play=None) -> None:
+        self.options = options
+        version = options.firmware or DEFAULT_VERSIONS[options.board]
+        model = options.model or DEFAULT_MODELS[options.board]
+        self.identity = Identity.of(model, version)
+        if self.identity.rules.name != options.board:
+            raise ValueError(
+                f"firmware {version} is a {self.identity.rules.name} version, not a {options.board} one "
+                f"(N... NyBoard, B... BiBoard)"
+            )
+        self.spec = spec
+        self.speed = options.speed
+        self.robot = Robot(spec.robot, spec.sim, play=play)
+        self.board = Board(
+            self.identity,
+            motion=self.robot,
+            faults=options.faults,
+            gyro_on=options.gyro_on,
+            seed=options.seed,
+            motion_model=board_of(spec.robot.board),
+            gaits=gaits,
+            extra={REPORT_TOKEN: lambda t, args: [json.dumps(self.report(), separators=(",", ":"))]},
+        )
+        self.pty = Pty()
+        self.path = self.pty.path
+        self._t0 = time.monotonic()
+        boot_on_open = options.boot_s if self.identity.rules.resets_on_open else None
+        if options.faults.banner_after_s is not None:  # a late banner, asked of either board
+            boot_on_open = options.faults.banner_after_s
+        self.link = Link(self.board, self.pty, self.clock, boot_on_open)
+        self.board.boot(0.0, 0.0)  # powered on: the rest posture, balance on (nobody hears the banner)
+        self.max_lag_s = 0.0
+        self.stalls: list[tuple[float, float]] = []  # (board t, wall s) of each stall of the loop
+        self.stopped_by: str | None = None
+
+    def clock(self) -> float:
+        """Board time, s: wall time since the start times the speed factor."""
+        return (time.monotonic() - self._t0) * self.speed
+
+    def serve(self, stop: Callable[[], str | None]) -> None:
+        """Serve the port until ``stop()`` names a reason (or ``exit_after_s`` of board time has passed)."""
+        robot, board, link, dt = self.robot, self.board, self.link, self.robot.dt
+        limit = self.options.exit_after_s
+        last = time.monotonic()
+        while True:
+            now = time.monotonic()
+            if now - last > STALL_S:
+                self.stalls.append((self.clock(), now - last))
+            last = now
+            reason = stop()
+            t = link.service()
+            if reason is None and limit is not None and t >= limit:
+                reason = f"--exit-after {limit:g} s"
+            if reason is not None:
+                self.stopped_by = reason
+                break
+            robot.advance_to(t, STEPS_PER_PASS)
+            lag = t - robot.t
+            self.max_lag_s = max(self.max_lag_s, lag)
+            if lag > dt:
+                continue  # behind: step again after a look at the port
+            due = board.next_due()
+            wake = robot.t + dt if due is None else min(robot.t + dt, due)
+            wait = min(MAX_WAIT_S, max(0.0, (wake - t) / self.speed))
+            if link.connected:
+                self.pty.wait(wait)
+            else:
+                time.sleep(wait)
+
+    def finish(self) -> None:
+        """Let the physics reach the board's time (at most CATCH_UP_S of wall time), end the walk under way."""
+        t = self.clock()
+        deadline = time.monotonic() + CATCH_UP_S
+        while self.robot.t + self.robot.dt <= t and time.monotonic() < deadline:
+            self.robot.advance_to(t, 200)
+        self.robot.finish()
+
+    def report(self) -> dict[str, object]:
+        """What the robot did and what the board received, as plain data (the JSON report)."""
+        c = self.board.counters
+        tokens = Counter(m.token for m in self.board.messages)
+        return {
+            "board": {
+                "name": self.identity.rules.name,
+                "model": self.identity.model,
+                "firmware": self.identity.version,
+                "port": self.path,
+                "speed": self.speed,
+            },
+            "time": {
+                "board_s": round(self.clock(), 4),
+                "sim_s": round(self.robot.t, 4),
+                "max_physics_lag_s": round(self.max_lag_s, 4),
+                "worst_late_command_s": round(self.robot.late_s, 4),
+                "loop_stalls": len(self.stalls),
+                "loop_stall_s": round(sum(d for _, d in self.stalls), 4),
+                "longest_loop_stall_s": round(max((d for _, d in self.stalls), default=0.0), 4),
+            },
+            "robot": self.robot.summary(),
+            "frames": {
+                "received": c.frames_received,
+                "played": c.frames_played,
+                "merged": c.frames_merged,
+                "cut_short": c.frames_cut_short,
+                "echoes_dropped": c.echoes_dropped,
+            },
+            "serial": {
+                "bytes_received": c.bytes_received,
+                "bytes_lost": c.lost_bytes,
+                "bytes_not_delivered": self.pty.dropped_output,
+                "overflows": c.overflows,
+                "unknown_tokens": c.unknown_tokens,
+                "unknown_skills": c.unknown_skills,
+                "resets": c.resets,
+                "commands": dict(sorted(tokens.items())),
+                **asdict(self.link.events),
+            },
+            "state": {
+                "gyro_balance": self.board.gyro_on,
+                "resting": self.robot.resting,
+                "playing": self.board.playing.name if self.board.playing is not None else None,
+                "client_connected": self.link.connected,
+            },
+            "faults": {
+                k: (sorted(v) if isinstance(v, frozenset) else v) for k, v in asdict(self.options.faults).items()
+            },
+            "stopped_by": self.stopped_by,
+        }
+
+    def close(self) -> None:
+        self.pty.close()
+        with contextlib.suppress(Exception):
+            self.robot.close()
+
+
+def write_report(report: dict[str, object], path: Path) -> None:
+    """Write ``report`` as JSON to ``path`` atomically (a reader never sees half a file)."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(report, indent=2) + "\n")
+    os.replace(tmp, path)

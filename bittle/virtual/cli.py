@@ -1,0 +1,194 @@
+"""Command line of ``python -m bittle.virtual``: a virtual Bittle on a pseudo-terminal until Ctrl-C (or SIGTERM).
+
+It prints the port's path on its first line, then what it is; a client opens that path as it would a Bittle's USB
+port. At exit (Ctrl-C, SIGTERM, SIGHUP, ``--exit-after``) the port is closed and the report written (``--report``).
+Exit status: 0 stopped, 1 a fault (the pty, the report file), 2 a bad command line (nothing opened).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+import threading
+from collections.abc import Sequence
+from pathlib import Path
+
+from sweep.config.errors import ConfigError
+
+from .app import DEFAULT_BOOT_S, DEFAULT_MODELS, DEFAULT_VERSIONS, Options, VirtualBittle, robot_spec, write_report
+from .board import REPORT_TOKEN, Faults, Identity
+from .port import PortError
+from .skills import gait_source
+
+PROG = "bittle.virtual"
+EXIT_OK, EXIT_FAULT, EXIT_USAGE = 0, 1, 2
+OVERRIDE_GROUPS = ("robot.", "sim.")
+"""Config keys the virtual Bittle takes from the command line: the robot description and the physics."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog=f"python -m {PROG}",
+        description="A virtual Petoi Bittle on a pseudo-terminal: the OpenCat firmware's serial protocol with the "
+        "sweep's PyBullet Bittle behind it, in real time.",
+        epilog=f"The token {REPORT_TOKEN!r} (a line '{REPORT_TOKEN}') answers with the report as one JSON line.",
+    )
+    p.add_argument("overrides", nargs="*", metavar="KEY=VALUE", help="robot.* and sim.* keys of the sweep's config")
+    p.add_argument("--board", choices=sorted(DEFAULT_VERSIONS), default="biboard", help="default biboard")
+    p.add_argument(
+        "--firmware",
+        metavar="VERSION",
+        help=f"version it reports (default {DEFAULT_VERSIONS['nyboard']} NyBoard, {DEFAULT_VERSIONS['biboard']} "
+        "BiBoard); the gyro tokens follow it: a BiBoard before 241101 has the old G/g meanings",
+    )
+    p.add_argument(
+        "--model",
+        help=f"model it reports (default {DEFAULT_MODELS['nyboard']!r} NyBoard, {DEFAULT_MODELS['biboard']!r} BiBoard)",
+    )
+    p.add_argument("--speed", type=float, default=1.0, metavar="F", help="times real time, board timings alike")
+    p.add_argument("--report", type=Path, metavar="FILE", help="write the JSON report here at exit")
+    p.add_argument(
+        "--boot-s",
+        type=float,
+        default=DEFAULT_BOOT_S,
+        metavar="S",
+        help=f"NyBoard: s from the port opening (a reset) to its banner (default {DEFAULT_BOOT_S:g})",
+    )
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="the postures' random shift (default 0)")
+    p.add_argument("--exit-after", type=float, metavar="S", help="stop after S s of board time")
+    f = p.add_argument_group("faults")
+    f.add_argument("--drop-echo", type=int, action="append", default=[], metavar="N", help="lose the N-th L echo")
+    f.add_argument("--no-frame-echo", action="store_true", help="run L frames but never echo them")
+    f.add_argument("--silent-query", action="store_true", help="read '?' and answer nothing")
+    f.add_argument("--late-banner", type=float, metavar="S", help="the boot banner S s after the port opens")
+    f.add_argument("--reset-after", type=int, metavar="N", help="reset (brown-out) after the N-th L frame")
+    f.add_argument(
+        "--byte-gaps", metavar="N:MS", help="a pause of MS ms after every N bytes on the wire, as over Bluetooth"
+    )
+    f.add_argument("--uart-bytes", type=int, metavar="N", help="receive buffer of N bytes (NyBoard 64: a full one)")
+    f.add_argument("--gb-ignored", action="store_true", help="BiBoard from 241101: gb/gB leave balance unchanged")
+    f.add_argument("--gyro-off", action="store_true", help="boot with gyro balance off")
+    return p
+
+
+def _err(message: str) -> None:
+    sys.stderr.write(f"{PROG}: {' '.join(str(message).split())}\n")
+    sys.stderr.flush()
+
+
+def options_of(args: argparse.Namespace) -> Options:
+    """The checked options; ValueError (one line, naming the option) on a bad value."""
+    if not (math.isfinite(args.speed) and 0 < args.speed <= 100):
+        raise ValueError(f"--speed must be in (0, 100] times real time, got {args.speed!r}")
+    if not (math.isfinite(args.boot_s) and 0 <= args.boot_s <= 60):
+        raise ValueError(f"--boot-s must be within 0..60 s, got {args.boot_s!r}")
+    if args.exit_after is not None and not (math.isfinite(args.exit_after) and args.exit_after > 0):
+        raise ValueError(f"--exit-after must be > 0 s, got {args.exit_after!r}")
+    for o in args.overrides:
+        key = o.split("=", 1)[0].lstrip("+~")
+        if "=" not in o or not key.startswith(OVERRIDE_GROUPS):
+            raise ValueError(f"overrides must be robot.*=VALUE or sim.*=VALUE keys of the sweep's config, got {o!r}")
+    gap_every, gap_s = None, 0.0
+    if args.byte_gaps is not None:
+        try:
+            n, ms = args.byte_gaps.split(":")
+            gap_every, gap_s = int(n), float(ms) / 1000.0
+        except ValueError:
+            raise ValueError(f"--byte-gaps must be N:MS (bytes, then ms), got {args.byte_gaps!r}") from None
+    if any(n < 1 for n in args.drop_echo) or (args.reset_after is not None and args.reset_after < 1):
+        raise ValueError("--drop-echo and --reset-after count L frames from 1")
+    if args.late_banner is not None and not (math.isfinite(args.late_banner) and 0 <= args.late_banner <= 60):
+        raise ValueError(f"--late-banner must be within 0..60 s, got {args.late_banner!r}")
+    faults = Faults(
+        answer_query=not args.silent_query,
+        echo_frames=not args.no_frame_echo,
+        drop_echoes=frozenset(args.drop_echo),
+        banner_after_s=args.late_banner,
+        reset_after_frames=args.reset_after,
+        gb_ignored=args.gb_ignored,
+        uart_bytes=args.uart_bytes,
+        gap_every_bytes=gap_every,
+        gap_s=gap_s,
+    )
+    options = Options(
+        board=args.board,
+        firmware=args.firmware,
+        model=args.model,
+        speed=args.speed,
+        overrides=tuple(args.overrides),
+        boot_s=args.boot_s,
+        seed=args.seed,
+        gyro_on=not args.gyro_off,
+        faults=faults,
+        exit_after_s=args.exit_after,
+    )
+    Identity.of(options.model or DEFAULT_MODELS[options.board], options.firmware or DEFAULT_VERSIONS[options.board])
+    return options
+
+
+def _writable(path: Path) -> str | None:
+    """Why the report cannot be written to ``path``, or None."""
+    if path.is_dir():
+        return f"--report {path} is a directory"
+    if not path.parent.is_dir():
+        return f"--report {path}: folder {path.parent} does not exist"
+    try:
+        with open(path, "a"):
+            pass
+    except OSError as exc:
+        return f"--report {path} cannot be written: {exc.strerror or exc}"
+    return None
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        options = options_of(args)
+        if args.report is not None and (why := _writable(args.report)) is not None:
+            raise ValueError(why)
+        spec = robot_spec(options)
+    except (ValueError, ConfigError) as exc:
+        _err(f"error: {exc}")
+        return EXIT_USAGE
+    stop: list[str] = []
+    if threading.current_thread() is threading.main_thread():
+        for name in ("SIGINT", "SIGTERM", "SIGHUP"):
+            signal.signal(getattr(signal, name), lambda signum, _frame: stop.append(signal.Signals(signum).name))
+    try:
+        gaits, play = gait_source(options.board, spec)
+        virtual = VirtualBittle(options, spec, gaits=gaits, play=play)
+    except (PortError, ValueError) as exc:
+        _err(f"error: {exc}")
+        return EXIT_FAULT
+    ident = virtual.identity
+    print(virtual.path, flush=True)
+    print(
+        f"virtual {ident.model} ({ident.rules.name}, firmware {ident.version}) on {virtual.path} at "
+        f"{options.speed:g}x real time; open it as a 115200 8N1 serial port. Ctrl-C stops it"
+        + (f" and writes {args.report}" if args.report else ""),
+        flush=True,
+    )
+    try:
+        virtual.serve(lambda: stop[0] if stop else None)
+    finally:
+        virtual.pty.close()  # the client sees the line go
+        virtual.finish()
+        report = virtual.report()
+        virtual.close()
+    if args.report is not None:
+        try:
+            write_report(report, args.report)
+        except OSError as exc:
+            _err(f"error: cannot write the report to {args.report}: {exc.strerror or exc}")
+            return EXIT_FAULT
+    r = report["robot"]
+    print(
+        f"stopped ({virtual.stopped_by}): walked {r['distance_m']:.3f} m forward, {r['lateral_m']:+.3f} m sideways, "
+        f"heading {r['heading_rad']:+.2f} rad, falls {r['falls']}; frames received {report['frames']['received']}, "
+        f"played {report['frames']['played']}, merged {report['frames']['merged']}"
+        + (f"; report {args.report}" if args.report else ""),
+        flush=True,
+    )
+    return EXIT_OK

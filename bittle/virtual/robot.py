@@ -1,0 +1,264 @@
+"""The robot behind the virtual board: the sweep's PyBullet Bittle (:class:`sweep.trial.world.World`), in sim time.
+
+The board (:mod:`bittle.virtual.board`) tells it, in board time, what it does to the servos; the robot queues that
+and applies it when the physics reaches that time, so the physics may lag the board's clock a little (a loaded
+machine) without changing what it simulates. Every command goes the sweep's own way to the servos: the world's
+:class:`~sweep.trial.actuator.Actuator` (whole degrees, the servo's dead time, its lag, torque and speed limits)
+with the board's :class:`~sweep.trial.actuator.BoardPlant` (an ``L`` frame's or a posture's eased passes, from
+:mod:`sweep.trial.firmware`). One physics step is ``sim.dt``; the robot is sensed every ``sim.control_every`` steps,
+as a trial senses it: position, attitude, the fall check of :mod:`sweep.trial.falls`.
+
+What the robot did is kept for the report: the whole run (forward distance along its heading when the board
+started, sideways, heading change) and each walk (a stream of ``L`` frames, or a gait skill, from its first command
+to the next other one), with the falls.
+"""
+
+from __future__ import annotations
+
+import bisect
+import itertools
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cpg import LEGS
+from sweep.config.schema import RobotConfig, SimConfig
+from sweep.trial.falls import FallLimits, fall_cause
+from sweep.trial.world import World
+
+from .board import Skill
+
+WALK_KINDS = {"L": "stream"}
+"""Board commands that walk the robot, by the name of the walk they make (a gait skill is a walk too)."""
+
+
+def model_legs(deg: np.ndarray, robot: RobotConfig) -> np.ndarray:
+    """The 16 firmware angles (deg) as the model's 8 leg angles (rad): hips LF, RF, LH, RH, then knees; the robot
+    description's ``firmware`` section maps them (firmware deg = sign * deg(model angle) + offset)."""
+    fw = robot.firmware
+    hips = [fw.legs[leg].hip_index for leg in LEGS]
+    knees = [fw.legs[leg].knee_index for leg in LEGS]
+    deg = np.asarray(deg, dtype=float)
+    return np.radians(
+        np.concatenate(
+            ((deg[hips] - fw.hip_offset_deg) / fw.hip_sign, (deg[knees] - fw.knee_offset_deg) / fw.knee_sign)
+        )
+    )
+
+
+@dataclass
+class Pose:
+    t: float  # sim s
+    pos: tuple[float, float, float]
+    rpy: tuple[float, float, float]
+
+
+@dataclass
+class Walk:
+    """One walk: a stream of ``L`` frames, or a gait skill, from its first command to the next other command."""
+
+    kind: str  # "stream" | "skill"
+    name: str  # the skill's name ("tmp" for an upload); "" for a stream
+    start: Pose
+    end: Pose | None = None
+    frames: int = 0  # L frames started (a stream) or gait frames written (a skill)
+    falls: int = 0
+    yaw_path: list[float] = field(default_factory=list)
+
+    def summary(self) -> dict[str, object]:
+        end = self.end or self.start
+        forward, lateral = displacement(self.start, end)
+        span = end.t - self.start.t
+        rate = (self.frames - 1) / span if self.kind == "stream" and self.frames > 1 and span > 0 else None
+        yaw = float(np.unwrap(np.array([self.start.rpy[2], *self.yaw_path]))[-1] - self.start.rpy[2])
+        return {
+            "kind": self.kind,
+            "name": self.name,
+            "start_s": round(self.start.t, 4),
+            "end_s": round(end.t, 4),
+            "duration_s": round(span, 4),
+            "distance_m": forward,
+            "lateral_m": lateral,
+            "heading_rad": yaw,
+            "frames": self.frames,
+            "frame_rate_hz": rate,
+            "falls": self.falls,
+        }
+
+
+def displacement(start: Pose, end: Pose) -> tuple[float, float]:
+    """(forward, sideways) m from ``start`` to ``end`` in the frame of the heading at ``start``."""
+    yaw = start.rpy[2]
+    d = np.array(end.pos[:2]) - np.array(start.pos[:2])
+    heading = np.array([math.cos(yaw), math.sin(yaw)])
+    return float(d @ heading), float(d @ np.array([-heading[1], heading[0]]))
+
+
+class Robot:
+    """The Bittle in PyBullet, driven by board commands in time (see the module docstring). Implements the board's
+    :class:`~bittle.virtual.board.Motion`."""
+
+    def __init__(self, robot: RobotConfig, sim: SimConfig, play: Callable[..., object] | None = None) -> None:
+        """``play`` plays gait skills (None: the robot cannot; the board then knows no gait)."""
+        if robot.firmware is None:
+            raise ValueError(f"the virtual Bittle needs a robot with a firmware section, got robot {robot.name!r}")
+        self.robot_cfg, self.sim_cfg = robot, sim
+        self.world = World(robot, sim)
+        self.world.reset()
+        self.world.hold(self.world.standing_targets())
+        self.dt, self.every = sim.dt, sim.control_every
+        fall = sim.fall
+        self.limits = FallLimits(
+            h_min_m=fall.h_min_frac * robot.nominal_height_m,
+            roll_max_rad=fall.roll_max_rad,
+            pitch_max_rad=fall.pitch_max_rad,
+            body_contact=fall.body_contact,
+        )
+        self._queue: list[tuple[float, int, str, object]] = []  # (board t, order, what, payload)
+        self._order = itertools.count()
+        pos, rpy, _, _ = self.world.sense()
+        self.first = self.pose = Pose(0.0, pos, rpy)
+        self.yaw_path: list[float] = []
+        self.walks: list[Walk] = []
+        self.walk: Walk | None = None
+        self.fallen: str | None = None  # the cause while the robot is down
+        self.falls: list[dict[str, object]] = []
+        self.commands = 0
+        self.late_s = 0.0  # worst delay of a command applied after its time (the physics lagged the board)
+        self.resting = False
+        self.play_skill = play
+        self._gait = None  # a playing gait, from play_skill
+
+    # ------------------------------------------------------------------------------------------ the board's Motion
+    @property
+    def t(self) -> float:
+        """Sim time, s."""
+        return self.world.steps * self.dt
+
+    def _push(self, t: float, what: str, payload: object) -> None:
+        bisect.insort(self._queue, (t, next(self._order), what, payload))
+
+    def move(self, t: float, target: np.ndarray, speed: float, kind: str) -> None:
+        self._push(t, "move", (np.asarray(target, dtype=float).copy(), kind))
+
+    def play(self, t: float, skill: Skill) -> float:
+        if self.play_skill is None:
+            return 0.0
+        gait = self.play_skill(skill, self.world)
+        self._push(t, "play", (gait, skill))
+        return float(gait.transform_s)
+
+    def rest(self, t: float) -> None:
+        self._push(t, "rest", None)
+
+    def angles(self, t: float) -> np.ndarray | None:
+        return None
+
+    def attitude(self) -> tuple[float, float] | None:
+        """(pitch, roll) in deg, as the firmware's ``v`` prints them (the model's pitch and roll)."""
+        return math.degrees(self.pose.rpy[1]), math.degrees(self.pose.rpy[0])
+
+    # ------------------------------------------------------------------------------------------ the physics
+    def _apply(self, what: str, payload: object) -> None:
+        self.commands += 1
+        if what == "move":
+            target, kind = payload
+            self.resting = False
+            self._gait = None
+            self.world.command(model_legs(target, self.robot_cfg))
+            walk = WALK_KINDS.get(kind)
+            if walk is None:
+                self._end_walk()
+            else:
+                if self.walk is None or self.walk.kind != walk:
+                    self._end_walk()
+                    self.walk = Walk(walk, "", self.pose)
+                self.walk.frames += 1
+        elif what == "play":
+            gait, skill = payload
+            self._end_walk()
+            self._gait = gait
+            self.walk = Walk("skill", skill.name, self.pose)
+        elif what == "rest":
+            self.resting = True  # servos off: not modelled, the rest posture is held (see the guide)
+            self._end_walk()
+
+    def _end_walk(self) -> None:
+        if self.walk is not None:
+            self.walk.end = self.pose
+            if self._gait is not None and hasattr(self._gait, "frames_written"):
+                self.walk.frames = int(self._gait.frames_written)
+            self.walks.append(self.walk)
+            self.walk = None
+
+    def advance_to(self, t: float, max_steps: int) -> int:
+        """Step the physics towards board time ``t`` (never past it), at most ``max_steps`` steps; steps taken."""
+        taken = 0
+        dt = self.dt
+        while taken < max_steps and (self.world.steps + 1) * dt <= t + 1e-9:
+            now = self.world.steps * dt
+            while self._queue and self._queue[0][0] <= now + 1e-9:
+                at, _, what, payload = self._queue.pop(0)
+                self.late_s = max(self.late_s, now - at)
+                self._apply(what, payload)
+            n = self.every - self.world.steps % self.every  # to the next sensing
+            if self._queue:
+                n = min(n, max(1, math.ceil((self._queue[0][0] - now) / dt - 1e-9)))
+            n = min(n, max_steps - taken, max(1, math.floor((t - now) / dt + 1e-9)))
+            if self._gait is not None:
+                n = 1
+                self._gait_step(now)
+            self.world.advance(n)
+            taken += n
+            if self.world.steps % self.every == 0:
+                self._sense()
+        return taken
+
+    def _gait_step(self, now: float) -> None:
+        """A playing gait's servo targets for this step (the gait's own player decides what is written)."""
+        q = self._gait.step(now)
+        if q is not None:
+            self.world.command(q)
+
+    def _sense(self) -> None:
+        pos, rpy, _, body_touching = self.world.sense()
+        self.pose = Pose(self.t, pos, rpy)
+        self.yaw_path.append(rpy[2])
+        if self.walk is not None:
+            self.walk.yaw_path.append(rpy[2])
+        cause = fall_cause(pos[2], rpy[0], rpy[1], body_touching, self.limits)
+        if cause is not None and self.fallen is None and not self.resting:
+            self.falls.append({"t_s": round(self.t, 3), "cause": cause})
+            if self.walk is not None:
+                self.walk.falls += 1
+        self.fallen = cause if not self.resting else None
+
+    def finish(self) -> None:
+        """End the walk under way (the run is over)."""
+        self._end_walk()
+
+    # ------------------------------------------------------------------------------------------ the report
+    def summary(self) -> dict[str, object]:
+        forward, lateral = displacement(self.first, self.pose)
+        yaw = np.unwrap(np.array([self.first.rpy[2], *self.yaw_path]))
+        walks = [*self.walks, *([self.walk] if self.walk is not None else [])]
+        return {
+            "sim_time_s": round(self.t, 4),
+            "distance_m": forward,
+            "lateral_m": lateral,
+            "heading_rad": float(yaw[-1] - yaw[0]),
+            "position_m": [float(v) for v in self.pose.pos],
+            "attitude_rad": {"roll": float(self.pose.rpy[0]), "pitch": float(self.pose.rpy[1])},
+            "fallen": self.fallen is not None,
+            "falls": len(self.falls),
+            "fall_events": list(self.falls),
+            "walks": [w.summary() for w in walks],
+            "resting": self.resting,
+            "plant_frames_skipped": int(self.world.actuator.board.skipped) if self.world.actuator.board else 0,
+            "late_s": round(self.late_s, 4),
+        }
+
+    def close(self) -> None:
+        self.world.close()
