@@ -21,6 +21,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from sweep.config.compose import compose_config
+from sweep.overrides import check_overrides
 from sweep.trial.actuator import board_of
 from sweep.trial.spec import TrialSpec, trial_spec
 
@@ -63,8 +64,10 @@ class Options:
 
 
 def robot_spec(options: Options) -> TrialSpec:
-    """The sweep's Bittle with the chosen board and the overrides (ConfigError naming a bad key)."""
-    config = compose_config(["robot=bittle", "grid=none", f"robot.board.name={options.board}", *options.overrides])
+    """The sweep's Bittle with the chosen board and the overrides (ConfigError naming a bad key, with suggestions)."""
+    overrides = ["robot=bittle", "grid=none", f"robot.board.name={options.board}", *options.overrides]
+    check_overrides(overrides)
+    config = compose_config(overrides)
     return trial_spec(config)
 
 
@@ -101,7 +104,9 @@ class VirtualBittle:
         if options.faults.banner_after_s is not None:  # a late banner, asked of either board
             boot_on_open = options.faults.banner_after_s
         self.link = Link(self.board, self.pty, self.clock, boot_on_open)
-        self.board.boot(0.0, 0.0)  # powered on: the rest posture, balance on (nobody hears the banner)
+        self.board.boot(0.0, 0.0)  # powered on: the rest posture, balance on
+        self.board.run(0.0)
+        self.board.take_output(0.0)  # nobody hears the power-on banner: no client has the port open yet
         self.max_lag_s = 0.0
         self.stalls: list[tuple[float, float]] = []  # (board t, wall s) of each stall of the loop
         self.stopped_by: str | None = None

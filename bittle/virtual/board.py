@@ -330,11 +330,12 @@ class Board:
         and enter the UART buffer then; those that find it full are lost (see :meth:`_fill`)."""
         self.counters.bytes_received += len(data)
         at = max(t, self._wire_free)
+        every = self.faults.gap_every_bytes
         for b in data:
+            if every and self._wire_count and self._wire_count % every == 0:
+                at += self.faults.gap_s
             self._wire_count += 1
             at += BYTE_S
-            if self.faults.gap_every_bytes and self._wire_count % self.faults.gap_every_bytes == 0:
-                at += self.faults.gap_s
             self._wire.append(b)
             self._wire_t.append(at)
         self._wire_free = at
@@ -411,7 +412,8 @@ class Board:
         self.playing = None
         self.counters.resets += 1
         rest = posture("rest")
-        self.motion.move(t, rest, L_SPEED, "boot")
+        self.motion.move(t, rest, L_SPEED, "boot")  # setup() ends with T_REST: the rest posture, servos off
+        self.motion.rest(t)
         self.current = rest
         self._busy_until = t
         self._booting_until = t + boot_s

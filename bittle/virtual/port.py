@@ -132,6 +132,10 @@ class Link:
         """Read what came, let the board run, write what it printed; the board time it did so at."""
         t = self.clock()
         board = self.board
+        if self.connected:  # what the client wrote before it left is still there to read
+            data = self.pty.read()
+            if data:
+                board.feed(data, t)
         now_open = self.pty.client_open()
         if now_open != self.connected:
             self.connected = now_open
@@ -145,10 +149,6 @@ class Link:
                 if not board.after_rest:
                     self.events.rests_on_disconnect += 1
                     board.rest_now(t)
-        if self.connected:
-            data = self.pty.read()
-            if data:
-                board.feed(data, t)
         board.run(t)
         due = board.take_output(t)
         if due and self.connected:

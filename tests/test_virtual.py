@@ -1,0 +1,268 @@
+"""``python -m bittle.virtual`` end to end: the replay against the virtual Bittle walks as the sweep said and keeps the
+pace the dry run predicts; plain pyserial clients; a client that leaves; garbage, over-long lines, unknown tokens;
+signals; bad command lines; the faults it injects. Each virtual Bittle runs in its own process, as a user runs it."""
+
+import dataclasses
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import serial
+from support import BITTLE, resolved_config, stall_meter, wait_until
+from virtual_support import command, open_client, query, read_until, virtual
+
+from bittle import cli
+from bittle.config_file import load_config
+from bittle.link import LinkTiming
+from bittle.plan import make_plan
+from bittle.replay import ReplaySession
+from bittle.virtual.postures import posture
+from sweep import run_trial
+
+VIRTUAL_LINK = LinkTiming(
+    boot_timeout_s=3.0,  # the NyBoard's banner comes --boot-s 0.3 after the port opens
+    query_timeout_s=3.0,
+    skill_timeout_s=3.0,
+    echo_timeout_s=2.0,
+    silence_limit_s=4.0,
+    rest_timeout_s=2.0,
+)
+"""Timeouts for a virtual board on a loaded machine: a reply is waited for longer than a stall."""
+DISTANCE_TOLERANCE = 0.15
+"""The walked distance within +-15 % of the sweep's own trial of the config and seed (issue 21)."""
+RATE_TOLERANCE = 0.10
+"""The stream's achieved frame rate within +-10 % of the dry run's prediction (issue 21)."""
+QUIET = lambda _s: None  # noqa: E731
+
+
+def last_walk(report: dict, kind: str) -> dict:
+    walks = [w for w in report["robot"]["walks"] if w["kind"] == kind]
+    assert walks, report["robot"]["walks"]
+    return walks[-1]
+
+
+# ---------------------------------------------------------------------------------------------- the replay, streamed
+@pytest.mark.slow
+@pytest.mark.parametrize("board", ["biboard", "nyboard"])
+def test_the_streamed_replay_walks_as_the_sweep_said_at_the_pace_the_dry_run_predicts(board, tmp_path):
+    config_file = resolved_config(tmp_path / "best.yaml", [*BITTLE, f"robot.board.name={board}"])
+    config = load_config(config_file)
+    duration = config["trial"]["duration_s"]
+    plan = make_plan(config, rate_hz=50.0, duration_s=duration)
+    trial = run_trial(config, plan.seed)  # the sweep's own trial of this config and seed
+    assert trial["status"] == "ok", trial["error"]
+    with virtual(tmp_path, "--board", board, "--boot-s", "0.3") as v, stall_meter() as stalls:
+        stream = ReplaySession(plan, v.port, timing=VIRTUAL_LINK, out=QUIET).run()
+        report = v.stop()
+    walk = last_walk(report, "stream")
+    distance, expected = walk["distance_m"], trial["distance_m"]
+    predicted, achieved = stream.predicted_hz, stream.achieved_hz
+    # what the machine took from either process: the replay's measured stalls and the virtual loop's own
+    stalled = sum(stalls.durations) + report["time"]["loop_stall_s"]
+    span = stream.last_send_s - stream.first_send_s
+    print(
+        f"\n{board}: walked {distance:.3f} m, the sweep's trial {expected:.3f} m ({distance / expected - 1:+.1%}); "
+        f"frames at {achieved:.2f} Hz, the dry run predicts {predicted:.2f} Hz ({achieved / predicted - 1:+.1%}); "
+        f"{stream.frames_sent} sent, {stream.skipped} skipped; stalls {stalled:.3f} s"
+    )
+    assert abs(distance / expected - 1) <= DISTANCE_TOLERANCE, (distance, expected)
+    assert achieved <= (1 + RATE_TOLERANCE) * predicted, (achieved, predicted)
+    assert (stream.frames_sent - 1) / (span - stalled) >= (1 - RATE_TOLERANCE) * predicted, (achieved, stalled)
+    # every frame the host sent ran alone, as a move, and none fell
+    frames = report["frames"]
+    assert frames["received"] == frames["played"] == stream.frames_sent == walk["frames"]
+    assert frames["merged"] == 0 and stream.echo_misses == 0 and report["robot"]["falls"] == 0
+    assert report["state"]["resting"] and report["serial"]["commands"]["d"] == 1
+
+
+# ---------------------------------------------------------------------------------------------- plain pyserial clients
+def test_a_client_that_leaves_mid_walk_leaves_the_robot_resting(tmp_path):
+    with virtual(tmp_path, "--board", "biboard") as v:
+        client = open_client(v.port)
+        command(client, b"kbalance\n", "k")
+        command(client, b"gb\n", "g")  # gyro balance off (BiBoard from 241101)
+        start = posture("balance")
+        for k in range(30):  # a stream of frames swinging the shoulders, one in flight
+            angles = start.copy()
+            angles[8:12] = 30 + round(15 * np.sin(k / 3))
+            command(client, b"L" + bytes(a & 0xFF for a in angles) + b"~", "L")
+        client.close()  # gone, without a d
+        time.sleep(0.3)  # the board notices the hang-up within a pass of its loop (ms); the rest takes ~0.4 s
+        client = open_client(v.port)
+        first = wait_until(lambda: (r := query(client))["state"]["resting"] and r, 10, "the robot resting")
+        later = wait_until(
+            lambda: (r := query(client))["time"]["sim_s"] > first["time"]["sim_s"] + 0.5 and r,
+            10,
+            "half a second more of the robot",
+        )
+        client.close()
+        report = v.stop()
+    assert first["serial"]["rests_on_disconnect"] == 1 and first["serial"]["disconnects"] == 1
+    assert first["robot"]["walks"][-1]["frames"] == 30  # the stream ended when the client left
+    moved = np.linalg.norm(np.subtract(later["robot"]["position_m"], first["robot"]["position_m"]))
+    assert moved < 0.005, moved  # resting: it does not walk on with no one there
+    assert report["serial"]["commands"].get("d", 0) == 0  # the rest came from the hang-up, not from a client
+
+
+def test_garbage_over_long_lines_and_unknown_tokens_are_answered_as_the_firmware_does(tmp_path):
+    rng = np.random.default_rng(7)
+    with virtual(tmp_path, "--board", "nyboard", "--boot-s", "0.2") as v:
+        client = open_client(v.port)
+        read_until(client, lambda line: line == "Ready!", 10, "the NyBoard's banner after the port opened")
+        assert command(client, b"xq\n", "x") == ["x"]  # an unknown token: echoed as it came
+        assert command(client, b"kjump\n", "k") == ["?jump", "k"]  # an unknown skill
+        lines = command(client, b"m" + b"8 1 " * 200 + b"\n", "k", 15)  # 800 bytes: past the 467-byte buffer
+        assert lines[0] == "OVF" and lines[1] == "m"  # then kup's echo
+        client.write(bytes(rng.integers(0, 256, 300, dtype=np.uint8).tolist()))  # garbage
+        client.write(b"\n~\n")  # end whatever command the garbage began
+        time.sleep(0.5)  # a K or b in the garbage waits 200 ms for more bytes
+        client.reset_input_buffer()
+        # still there, and answering
+        seen = wait_until(lambda: _query_reply(client), 20, "a reply to '?' after the garbage")
+        assert seen[-3:] == ["Bittle", "N_250224", "?"]
+        report = query(client)
+        client.close()
+        v.stop()
+    assert report["serial"]["overflows"] >= 1 and report["serial"]["unknown_tokens"] >= 1
+    assert report["serial"]["unknown_skills"] >= 1
+
+
+def _query_reply(client) -> list[str] | None:
+    client.write(b"?\n")
+    try:
+        return read_until(client, lambda line: line == "?", 2, "the echo of '?'")
+    except AssertionError:
+        return None
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_closes_the_port_and_writes_the_report(tmp_path, sig):
+    with virtual(tmp_path, "--board", "biboard") as v:
+        client = open_client(v.port)
+        command(client, b"kbalance\n", "k")
+        report = v.stop(sig)
+        with pytest.raises(serial.SerialException):  # the line is gone
+            deadline = time.monotonic() + 5
+            while time.monotonic() < deadline:
+                client.read(1)
+                client.write(b"?\n")
+        client.close()
+    assert report["stopped_by"] == signal.Signals(sig).name
+    assert report["serial"]["commands"] == {"k": 1} and report["serial"]["connects"] == 1
+    assert "stopped (" in v.last_line and "walked" in v.last_line
+
+
+def test_the_speed_factor_scales_the_boards_timings(tmp_path):
+    with virtual(tmp_path, "--board", "biboard", "--speed", "4") as v:
+        client = open_client(v.port)
+        start = time.monotonic()
+        command(client, b"kbalance\n", "k")  # from rest: about 44 passes of 8 ms, 0.36 s at real time
+        took = time.monotonic() - start
+        first, t1 = query(client), time.monotonic()
+        wait_until(lambda: time.monotonic() > t1 + 1.0, 5, "a second of wall time")
+        second, t2 = query(client), time.monotonic()
+        client.close()
+        v.stop()
+    assert took < 0.25, took  # four times faster than real time (0.09 s), with room for a loaded machine
+    ratio = (second["time"]["board_s"] - first["time"]["board_s"]) / (t2 - t1)
+    assert 3.5 < ratio < 4.5, ratio  # board time runs at four times the wall clock (the queries' own time aside)
+
+
+# ---------------------------------------------------------------------------------------------- bad command lines
+@pytest.mark.parametrize(
+    ("args", "says"),
+    [
+        (["--report", "/no/such/folder/r.json"], "folder /no/such/folder does not exist"),
+        (["--speed", "0"], "--speed must be in (0, 100]"),
+        (["cpg.omega_swing=3"], "robot.*=VALUE or sim.*=VALUE"),
+        (["robot.motor.force_nmm=1"], "robot.motor.force_nmm"),
+        (["--firmware", "X_250101"], "firmware version must read as OpenCat's"),
+        (["--board", "nyboard", "--firmware", "B10_250712"], "is a biboard version"),
+    ],
+)
+def test_bad_command_lines_are_one_line_and_open_nothing(args, says):
+    proc = subprocess.run([sys.executable, "-m", "bittle.virtual", *args], capture_output=True, text=True, timeout=120)
+    assert proc.returncode in (1, 2), proc.stdout + proc.stderr
+    err = [line for line in proc.stderr.splitlines() if line and not line.startswith("pybullet build")]
+    assert len(err) == 1 and says in err[0] and "Traceback" not in proc.stderr, proc.stderr
+    assert proc.stdout == ""  # no port was opened
+
+
+# ---------------------------------------------------------------------------------------------- faults
+@pytest.fixture(scope="module")
+def short_plan(tmp_path_factory):
+    path = resolved_config(tmp_path_factory.mktemp("virtual") / "best.yaml", BITTLE)
+    return path, make_plan(load_config(path), rate_hz=50.0, duration_s=1.5)
+
+
+def test_a_dropped_echo_costs_the_replay_one_timeout(tmp_path, short_plan):
+    _, plan = short_plan
+    timing = dataclasses.replace(VIRTUAL_LINK, echo_timeout_s=0.3)
+    with virtual(tmp_path, "--drop-echo", "5") as v:
+        stream = ReplaySession(plan, v.port, timing=timing, out=QUIET).run()
+        report = v.stop()
+    assert stream.echo_misses == 1 and report["frames"]["echoes_dropped"] == 1
+
+
+def test_a_reset_mid_stream_stops_the_replay_and_rests_the_robot(tmp_path, short_plan, capsys):
+    config_file, _ = short_plan
+    with virtual(tmp_path, "--board", "nyboard", "--boot-s", "0.3", "--reset-after", "10") as v:
+        code = cli.main(["replay", str(config_file), "--port", v.port, "--duration", "3"], timing=VIRTUAL_LINK)
+        report = v.stop()
+    assert code == cli.EXIT_FAULT
+    assert "the board reset during the stream" in capsys.readouterr().err
+    assert report["frames"]["played"] == 10 and report["serial"]["resets"] >= 3  # power-on, open, brown-out
+    assert report["state"]["resting"]
+
+
+def test_old_biboard_gyro_semantics_are_handled_by_the_replay(tmp_path, short_plan, capsys):
+    config_file, _ = short_plan
+    with virtual(tmp_path, "--board", "biboard", "--firmware", "B10_241013") as v:
+        code = cli.main(["replay", str(config_file), "--port", v.port, "--duration", "0.5"], timing=VIRTUAL_LINK)
+        report = v.stop()
+    assert code == 0
+    assert "gyro balance off (G: echo g)" in capsys.readouterr().out
+    assert "g" not in report["serial"]["commands"]  # gb would only have toggled the fineness there
+
+
+def test_a_silent_board_is_refused_within_the_query_timeouts(tmp_path, short_plan, capsys):
+    config_file, _ = short_plan
+    timing = dataclasses.replace(VIRTUAL_LINK, boot_timeout_s=0.2, query_timeout_s=0.5)
+    with virtual(tmp_path, "--silent-query") as v:
+        start = time.monotonic()
+        code = cli.main(["replay", str(config_file), "--port", v.port], timing=timing)
+        took = time.monotonic() - start
+        v.stop()
+    assert code == cli.EXIT_FAULT and took < 5, took
+    assert "no reply to '?'" in capsys.readouterr().err
+
+
+def test_byte_gaps_as_over_bluetooth_cut_frames_short(tmp_path):
+    angles = posture("balance")
+    angles[8] = ord("G")  # 71 deg: after the cut, this angle byte is read as the token G (gyro balance toggled)
+    with virtual(tmp_path, "--board", "nyboard", "--boot-s", "0.2", "--byte-gaps", "9:30") as v:
+        client = open_client(v.port)
+        read_until(client, lambda line: line == "Ready!", 10, "the NyBoard's banner")
+        client.write(b"L" + bytes(angles.tolist()) + b"~")  # a pause after its 9th byte: token and 8 angles
+        lines = read_until(client, lambda line: line == "g", 5, "the frame's tail read as the command G")
+        report = query(client)
+        client.close()
+        v.stop()
+    assert lines[0] == "L" and report["frames"]["cut_short"] == 1 and not report["state"]["gyro_balance"]
+
+
+def test_a_full_nyboard_receive_buffer_loses_bytes(tmp_path):
+    with virtual(tmp_path, "--board", "nyboard", "--boot-s", "0.2", "--uart-bytes", "20") as v:
+        client = open_client(v.port)
+        read_until(client, lambda line: line == "Ready!", 10, "the NyBoard's banner")
+        client.write(b"kbalance\n")  # a long move from rest; meanwhile three frames arrive
+        time.sleep(0.05)
+        client.write(b"".join(b"L" + bytes(posture("balance").tolist()) + b"~" for _ in range(3)))
+        read_until(client, lambda line: line == "L", 5, "the echo of the frame that fit")
+        report = query(client)
+        client.close()
+        v.stop()
+    assert report["serial"]["bytes_lost"] == 3 * 18 - 20
