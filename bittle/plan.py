@@ -2,9 +2,10 @@
 
 Frame ``i`` is due at ``t_i = i / rate`` (s since the controller started); the controller is asked for its
 targets at that time (:class:`sweep.trial.controllers.Sensed` with the clock only), and the model angles are
-converted to firmware degrees by the robot description (:mod:`bittle.convert`). At 50 Hz with ``cpg.dt = 1/300 s``
-frame ``i`` is the simulation's control step ``i`` of a Bittle trial with the same seed. The whole sequence is
-cheap (about 50 us per frame), so it is computed once before the port opens to check clamping, and again when streaming.
+converted to firmware degrees by the robot description (:mod:`sweep.trial.joint_map`). At 50 Hz with
+``cpg.dt = 1/300 s`` frame ``i`` is the simulation's control step ``i`` of a Bittle trial with the same seed. The
+whole sequence is cheap (about 50 us per frame), so it is computed once before the port opens to check clamping,
+and again when streaming.
 """
 
 from __future__ import annotations
@@ -20,10 +21,10 @@ from sweep.config.errors import ConfigError
 from sweep.config.identity import cell_key, trial_seed
 from sweep.config.schema import RobotConfig
 from sweep.trial.controllers import CpgSpec, Sensed, build_controller
+from sweep.trial.joint_map import ClampTracker, FirmwareMap, JointClamp
 from sweep.trial.spec import TrialSpec, trial_spec
 
 from .config_file import project_bittle
-from .convert import ClampTracker, FirmwareMap, JointClamp
 
 OPEN_LOOP = ("cpg",)
 """Controllers the replay can stream: they sense only the clock."""
@@ -113,8 +114,9 @@ def make_plan(
     spec = trial_spec(config)  # every key from the file, checked: nothing sent to a robot is filled in
     if spec.controller.name == "skill":  # open loop, but a table the firmware plays itself, not a CPG to stream
         raise ConfigError(
-            "controller 'skill' plays one of Petoi's frame tables: the robot's firmware plays those itself (send "
-            f"k{spec.controller.spec.skill.name} over serial); the replay streams the CPG ({', '.join(OPEN_LOOP)})"
+            "controller 'skill' plays one of Petoi's frame tables, which the board plays itself: replay it with "
+            f"--as-skill (uploaded with K), or send k{spec.controller.spec.skill.name}; the stream is for the CPG "
+            f"({', '.join(OPEN_LOOP)})"
         )
     if spec.controller.name not in OPEN_LOOP:
         raise ConfigError(

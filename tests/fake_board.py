@@ -85,6 +85,11 @@ class FakeBoard:
         return self.board.move_s
 
     @property
+    def playing(self):
+        """The gait skill the board plays on its own (after a ``K`` or ``k<gait>``), None if none."""
+        return self.board.playing
+
+    @property
     def banner_t(self) -> float | None:
         return self.board.banner_t
 

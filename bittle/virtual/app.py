@@ -28,6 +28,7 @@ from sweep.trial.spec import TrialSpec, trial_spec
 from .board import REPORT_TOKEN, Board, Faults, Identity
 from .port import Link, Pty
 from .robot import Robot
+from .skills import gait_lookup
 
 STALL_S = 0.005
 """s of wall time between two passes of the loop beyond which the loop counts a stall (the machine kept it from
@@ -74,7 +75,7 @@ def robot_spec(options: Options) -> TrialSpec:
 class VirtualBittle:
     """One virtual Bittle: ``path`` is its serial port."""
 
-    def __init__(self, options: Options, spec: TrialSpec, gaits=None, play=None) -> None:
+    def __init__(self, options: Options, spec: TrialSpec) -> None:
         self.options = options
         version = options.firmware or DEFAULT_VERSIONS[options.board]
         model = options.model or DEFAULT_MODELS[options.board]
@@ -86,7 +87,7 @@ class VirtualBittle:
             )
         self.spec = spec
         self.speed = options.speed
-        self.robot = Robot(spec.robot, spec.sim, play=play)
+        self.robot = Robot(spec.robot, spec.sim)
         self.board = Board(
             self.identity,
             motion=self.robot,
@@ -94,7 +95,7 @@ class VirtualBittle:
             gyro_on=options.gyro_on,
             seed=options.seed,
             motion_model=board_of(spec.robot.board),
-            gaits=gaits,
+            gaits=gait_lookup(options.board),
             extra={REPORT_TOKEN: lambda t, args: [json.dumps(self.report(), separators=(",", ":"))]},
         )
         self.pty = Pty()

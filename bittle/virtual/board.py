@@ -48,6 +48,7 @@ from typing import Protocol
 import numpy as np
 
 from sweep.trial import firmware
+from sweep.trial.onboard import BUFFER_BYTES, K_GAP_MS, posture_shift
 
 from .postures import POSTURES, UNSHIFTED, posture
 
@@ -79,24 +80,16 @@ class BoardRules:
     gap_s: float  # SERIAL_TIMEOUT
     long_gap_s: float  # SERIAL_TIMEOUT_LONG (K, b)
     buffer_bytes: int  # BUFF_LEN
-    shift_tenths: tuple[int, int]  # protective shift = trunc(random(a..b) / 10 + offset): see protective_shift
     skill_data_echo: str  # the echo of a K upload
     strips_line_ends: bool  # BiBoard: \r, \n and leading spaces of a lower-case command are dropped
     resets_on_open: bool  # NyBoard: opening the port resets it (DTR), the banner comes after the boot
     motion: firmware.BoardModel  # the L move's timing (sweep.trial.firmware)
 
-    def protective_shift(self, rng: np.random.Generator) -> float:
-        """deg added to every joint of a posture: NyBoard ``random() % 100 / 10.0 - 5`` (a float, -5..4.9),
-        BiBoard ``int8_t(esp_random() % 60 / 10.0 - 3)`` (-3..2, truncated)."""
-        span, offset = self.shift_tenths
-        value = int(rng.integers(0, span)) / 10.0 + offset
-        return float(math.trunc(value)) if self.name == "biboard" else value
 
-
-NYBOARD = BoardRules(
-    "nyboard", 64, 0.005, 0.2, 467, (100, -5), "k", False, True, firmware.NYBOARD
-)  # K's echo: T_SKILL_DATA becomes T_SKILL before the echo (OpenCat src/reaction.h)
-BIBOARD = BoardRules("biboard", 256, 0.010, 0.2, 2507, (60, -3), "K", True, False, firmware.BIBOARD)
+# K's echo: T_SKILL_DATA becomes T_SKILL before the echo on the NyBoard (OpenCat src/reaction.h), not on the BiBoard
+LONG_GAP_S = K_GAP_MS / 1000.0
+NYBOARD = BoardRules("nyboard", 64, 0.005, LONG_GAP_S, BUFFER_BYTES["nyboard"], "k", False, True, firmware.NYBOARD)
+BIBOARD = BoardRules("biboard", 256, 0.010, LONG_GAP_S, BUFFER_BYTES["biboard"], "K", True, False, firmware.BIBOARD)
 RULES = {"N": NYBOARD, "B": BIBOARD}
 
 _VERSION = re.compile(r"([NB])[A-Z0-9]*?_?(\d{6})")
@@ -158,15 +151,16 @@ class Motion(Protocol):
     ``move`` is a blocking eased ``transform()`` of all 16 joints from the board's current angles to ``target``
     starting at ``t``; ``kind`` says what asked for it (``L`` a frame, ``k`` a posture, ``d`` the rest, ``boot``,
     ``i``/``m``/``I``/``M`` an indexed move, ``c``); the board has computed how long it takes.
-    ``play`` starts a gait skill (period > 1) at ``t``: the motion plays it on (and eases into it) until the next
-    command; it returns the s the move into the gait takes (the echo waits for it). ``rest`` is ``d``'s end:
+    ``play`` starts a gait skill (period > 1) at ``t``, with the gyro's balance as the board has it then: the
+    motion plays it on (and eases into it) until the next command; it returns the s the move into the gait takes
+    (the echo waits for it). ``rest`` is ``d``'s end:
     servos off. ``angles`` is what the servos were last given (a gait changes them without the board's help),
     ``attitude`` the IMU's (pitch, roll) in deg, None without a body.
     """
 
     def move(self, t: float, target: np.ndarray, speed: float, kind: str) -> None: ...
 
-    def play(self, t: float, skill: Skill) -> float: ...
+    def play(self, t: float, skill: Skill, balance: bool) -> float: ...
 
     def rest(self, t: float) -> None: ...
 
@@ -216,7 +210,7 @@ class NoMotion:
     def move(self, t: float, target: np.ndarray, speed: float, kind: str) -> None:
         pass
 
-    def play(self, t: float, skill: Skill) -> float:
+    def play(self, t: float, skill: Skill, balance: bool) -> float:
         return 0.0
 
     def rest(self, t: float) -> None:
@@ -238,6 +232,7 @@ class Message:
     args: bytes  # without the terminator
     gyro_on: bool  # gyro balance state when it was read
     frames: int = 0  # L commands: how many 18-byte frames were read together as this one
+    skill: list[int] | None = None  # K commands: the skill array as int8 values
 
 
 @dataclass
@@ -592,6 +587,8 @@ class Board:
         if echo is not None:
             self._say(echo, t)
             return
+        if token == "K":
+            message.skill = [b - 256 if b > 127 else b for b in args]
         handler = {
             "?": self._query,
             "k": self._skill,
@@ -664,7 +661,7 @@ class Board:
         if name in POSTURES:
             target = posture(name).astype(float)
             if name not in UNSHIFTED:
-                target = np.trunc(target + self.rules.protective_shift(self.rng))
+                target = np.trunc(target + posture_shift(self.rules.name, self.rng))
             done = self._transform(target.astype(int), t, "k")
             self._say("k", done)
             return
@@ -677,8 +674,11 @@ class Board:
         self._play(skill, t, "k")
 
     def _play(self, skill: Skill, t: float, echo: str) -> None:
-        into = self.motion.play(t, skill)
-        self.playing = skill
+        into = self.motion.play(max(t, self._busy_until), skill, self.gyro_on)
+        t = max(t, self._busy_until)
+        self.current = self.current.copy()
+        self.current[8:16] = np.rint(skill.frames[0]).astype(int)  # where the gait starts (its later frames are the
+        self.playing = skill  # motion's: the next move's time is reckoned from here)
         self._busy_until = t + into
         self._say(echo, t + into)
 
@@ -691,7 +691,7 @@ class Board:
         self._play(skill, t, self.rules.skill_data_echo)
 
     def _rest(self, t: float, echo: bool = True) -> None:
-        target = np.trunc(posture("rest") + self.rules.protective_shift(self.rng)).astype(int)
+        target = np.trunc(posture("rest") + posture_shift(self.rules.name, self.rng)).astype(int)
         done = self._transform(target, t, "d")
         self.motion.rest(done)
         self.gyro_on = False

@@ -20,7 +20,6 @@ from sweep.config.errors import ConfigError
 from .app import DEFAULT_BOOT_S, DEFAULT_MODELS, DEFAULT_VERSIONS, Options, VirtualBittle, robot_spec, write_report
 from .board import REPORT_TOKEN, Faults, Identity
 from .port import PortError
-from .skills import gait_source
 
 PROG = "bittle.virtual"
 EXIT_OK, EXIT_FAULT, EXIT_USAGE = 0, 1, 2
@@ -157,8 +156,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for name in ("SIGINT", "SIGTERM", "SIGHUP"):
             signal.signal(getattr(signal, name), lambda signum, _frame: stop.append(signal.Signals(signum).name))
     try:
-        gaits, play = gait_source(options.board, spec)
-        virtual = VirtualBittle(options, spec, gaits=gaits, play=play)
+        virtual = VirtualBittle(options, spec)
     except (PortError, ValueError) as exc:
         _err(f"error: {exc}")
         return EXIT_FAULT

@@ -16,16 +16,20 @@ to the next other one), with the falls.
 from __future__ import annotations
 
 import bisect
+import dataclasses
 import itertools
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from cpg import LEGS
 from sweep.config.schema import RobotConfig, SimConfig
+from sweep.trial.actuator import OnboardPlay
+from sweep.trial.delivery import skill_pace
 from sweep.trial.falls import FallLimits, fall_cause
+from sweep.trial.joint_map import FirmwareMap
+from sweep.trial.onboard import SkillPlayer
 from sweep.trial.world import World
 
 from .board import Skill
@@ -100,9 +104,8 @@ class Robot:
     """The Bittle in PyBullet, driven by board commands in time (see the module docstring). Implements the board's
     :class:`~bittle.virtual.board.Motion`."""
 
-    def __init__(self, robot: RobotConfig, sim: SimConfig, play: Callable[..., object] | None = None) -> None:
-        """``play`` plays gait skills (None: the robot cannot; the board then knows no gait)."""
-        if robot.firmware is None:
+    def __init__(self, robot: RobotConfig, sim: SimConfig) -> None:
+        if robot.firmware is None or robot.board is None:
             raise ValueError(f"the virtual Bittle needs a robot with a firmware section, got robot {robot.name!r}")
         self.robot_cfg, self.sim_cfg = robot, sim
         self.world = World(robot, sim)
@@ -128,8 +131,10 @@ class Robot:
         self.commands = 0
         self.late_s = 0.0  # worst delay of a command applied after its time (the physics lagged the board)
         self.resting = False
-        self.play_skill = play
-        self._gait = None  # a playing gait, from play_skill
+        self.fw = FirmwareMap.of(robot.firmware)
+        self.pace = skill_pace(robot.board)  # the board's skill loop (robot.board keys), as the sweep plays skills
+        self._gait: OnboardPlay | None = None  # the gait the board plays
+        self._legs_deg = np.full(8, float(robot.firmware.balance_deg))  # the last commanded joints 8-15, deg
 
     # ------------------------------------------------------------------------------------------ the board's Motion
     @property
@@ -141,14 +146,22 @@ class Robot:
         bisect.insort(self._queue, (t, next(self._order), what, payload))
 
     def move(self, t: float, target: np.ndarray, speed: float, kind: str) -> None:
-        self._push(t, "move", (np.asarray(target, dtype=float).copy(), kind))
+        target = np.asarray(target, dtype=float).copy()
+        self._legs_deg = target[8:16].copy()
+        self._push(t, "move", (target, kind))
 
-    def play(self, t: float, skill: Skill) -> float:
-        if self.play_skill is None:
-            return 0.0
-        gait = self.play_skill(skill, self.world)
+    def play(self, t: float, skill: Skill, balance: bool) -> float:
+        """The board plays ``skill`` from ``t`` through the sweep's own model of it (:class:`OnboardPlay` in the
+        board plant: :mod:`sweep.trial.onboard`), with the board's balance as it is then; the s the move into the
+        gait takes, from that model (:class:`sweep.trial.onboard.SkillPlayer`)."""
+        pace = dataclasses.replace(self.pace, balance=bool(balance))
+        expected = (skill.roll, skill.pitch)
+        frames = np.asarray(skill.frames, dtype=float)
+        into = SkillPlayer(frames, pace, np.rint(self._legs_deg), expected).transform_s
+        gait = OnboardPlay(frames, pace, expected, self.fw.gait_model_rad, self.fw.gait_degrees)
+        self._legs_deg = frames[-1].copy()
         self._push(t, "play", (gait, skill))
-        return float(gait.transform_s)
+        return float(into)
 
     def rest(self, t: float) -> None:
         self._push(t, "rest", None)
@@ -166,7 +179,7 @@ class Robot:
         if what == "move":
             target, kind = payload
             self.resting = False
-            self._gait = None
+            self._stop_gait()
             self.world.command(model_legs(target, self.robot_cfg))
             walk = WALK_KINDS.get(kind)
             if walk is None:
@@ -178,18 +191,30 @@ class Robot:
                 self.walk.frames += 1
         elif what == "play":
             gait, skill = payload
+            self._stop_gait()
             self._end_walk()
+            self.resting = False
+            self.world.play(gait)
             self._gait = gait
             self.walk = Walk("skill", skill.name, self.pose)
         elif what == "rest":
+            self._stop_gait()
             self.resting = True  # servos off: not modelled, the rest posture is held (see the guide)
             self._end_walk()
 
+    def _stop_gait(self) -> None:
+        """The board stops playing its gait (a new command came): the plant takes host frames again."""
+        if self._gait is not None:
+            if self.walk is not None and self._gait.player is not None:
+                self.walk.frames = int(self._gait.player.frames_written)
+            self.world.actuator.board.skill = None
+            self._gait = None
+
     def _end_walk(self) -> None:
         if self.walk is not None:
+            if self._gait is not None and self._gait.player is not None:
+                self.walk.frames = int(self._gait.player.frames_written)
             self.walk.end = self.pose
-            if self._gait is not None and hasattr(self._gait, "frames_written"):
-                self.walk.frames = int(self._gait.frames_written)
             self.walks.append(self.walk)
             self.walk = None
 
@@ -207,20 +232,11 @@ class Robot:
             if self._queue:
                 n = min(n, max(1, math.ceil((self._queue[0][0] - now) / dt - 1e-9)))
             n = min(n, max_steps - taken, max(1, math.floor((t - now) / dt + 1e-9)))
-            if self._gait is not None:
-                n = 1
-                self._gait_step(now)
             self.world.advance(n)
             taken += n
             if self.world.steps % self.every == 0:
                 self._sense()
         return taken
-
-    def _gait_step(self, now: float) -> None:
-        """A playing gait's servo targets for this step (the gait's own player decides what is written)."""
-        q = self._gait.step(now)
-        if q is not None:
-            self.world.command(q)
 
     def _sense(self) -> None:
         pos, rpy, _, body_touching = self.world.sense()

@@ -1,14 +1,37 @@
-"""The gait skills a virtual board plays (``k<gait>``, ``K``): its own board's tables and the firmware's playback.
-
-Until the on-board playback model exists (issue 20: ``sweep.trial.onboard``), the virtual board knows postures only
-and answers ``k<gait>`` as the firmware answers an unknown skill.
-"""
+"""The gait skills a virtual board plays by name (``k<gait>``): its own board's shipped tables, as the sweep reads
+them (:func:`sweep.trial.controllers.skill.load_skill`: OpenCat's ``InstinctBittle.h`` gaits for the NyBoard,
+OpenCatEsp32's ``InstinctBittleESP.h`` for the BiBoard, with the BiBoard's aliases). How the board plays them is the
+sweep's model too (:mod:`sweep.trial.onboard`, through the robot's board plant)."""
 
 from __future__ import annotations
 
-from sweep.trial.spec import TrialSpec
+from collections.abc import Callable
+
+import numpy as np
+
+from sweep.config.errors import ConfigError
+from sweep.trial.controllers.skill import load_skill
+
+from .board import Skill
 
 
-def gait_source(board: str, spec: TrialSpec):
-    """(look-up of a gait by name, player) for ``board``; (None, None) while no playback model is available."""
-    return None, None
+def gait_lookup(board: str) -> Callable[[str], Skill | None]:
+    """``name`` -> the board's shipped gait of that name (period > 1), or None (a posture or no such skill)."""
+    cache: dict[str, Skill | None] = {}
+
+    def find(name: str) -> Skill | None:
+        if name not in cache:
+            try:
+                found = load_skill(name, None, board)
+            except ConfigError:
+                cache[name] = None
+            else:
+                roll, pitch = found.expected_rp
+                cache[name] = (
+                    Skill(name, found.period, int(roll), int(pitch), 1, np.asarray(found.frames, dtype=float))
+                    if found.period > 1
+                    else None
+                )
+        return cache[name]
+
+    return find

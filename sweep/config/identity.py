@@ -12,12 +12,14 @@ from typing import Any
 
 import numpy as np
 
-HARNESS_VERSION = 4
+HARNESS_VERSION = 5
 """Bumped whenever a trial's result changes meaning (the loop, a metric, a model default). History:
 1 the first sweeps (December); 2 one trial loop with actuator, controller and perturbation seams (issue 11);
 3 rows say why a trial failed (column ``error_kind``, issue 17), so a resume reruns those the infrastructure lost;
 4 the Bittle as measured (issue 12): servo lag, slew and dead time from bittlejuice, the BiBoard's eased motion
-path (robot.board), fabric floor, crawl-height fall rule; saturation and the board's pace in every row."""
+path (robot.board), fabric floor, crawl-height fall rule; saturation and the board's pace in every row; 5 gaits
+played on the board as the firmware plays them (issue 20): controller=skill with each board's own table at that
+board's pace, no easing (sweep/trial/onboard.py), and robot.delivery (the CPG as a skill table)."""
 
 NOT_IN_KEYS = ("trial.record", "robot.firmware", "robot.body_length.definition", "robot.foot_sensors")
 """Trial parameters that do not change what is simulated (what is kept, the replay's firmware map, a label, what a
@@ -28,7 +30,7 @@ READ_BY_CONTROLLER = {"skill": ("hip_sign", "knee_sign", "hip_offset_deg", "knee
 """Parts of ``robot.firmware`` (in NOT_IN_KEYS) that a controller reads, by ``controller.name``: controller=skill
 maps Petoi's frames through the firmware's joint map, so for it they decide the simulation and are in the keys."""
 
-ABSENT_IF_NULL = ("robot.board",)
+ABSENT_IF_NULL = ("robot.board", "robot.delivery")
 """Keys added after results existed whose null means what their absence meant (no firmware board): hashed as
 absent when null, so the keys and seeds of older configs (the Laikago's) stay as they were."""
 
@@ -96,6 +98,16 @@ def trial_key(trial_cfg: dict[str, Any], seed: int, model: str = "") -> str:
 SEED_FREE_GROUPS = ("controller", "perturb")
 """Groups a trial's seed does not depend on: a gait under a push, or under another controller, starts from the
 same initial states as without (common random numbers: differences come from the change, not the draw)."""
+SEED_FREE_KEYS = (
+    "robot.delivery",
+    "robot.board.loop_ms",
+    "robot.board.skill_pass_ms",
+    "robot.board.run_delay_ms",
+    "robot.board.balance",
+)
+"""Keys a trial's seed does not depend on either: how the gait reaches the board (streamed or as a skill, and the
+board's skill loop). A gait delivered another way starts from the same initial state, and a streamed trial keeps
+the seed it had before these keys existed (harness 4)."""
 
 
 def trial_seed(trial_cfg: dict[str, Any], seed_index: int) -> int:
@@ -104,6 +116,21 @@ def trial_seed(trial_cfg: dict[str, Any], seed_index: int) -> int:
     The one definition used by the sweep, the reruns of analysis, the GUI viewer and the replay: the replay's
     frame k is then the sweep's control step k of that trial.
     """
-    basis = config_hash(physical_config({g: v for g, v in trial_cfg.items() if g not in SEED_FREE_GROUPS}))
+    cfg = {g: v for g, v in trial_cfg.items() if g not in SEED_FREE_GROUPS}
+    for dotted in SEED_FREE_KEYS:
+        group, *path, leaf = dotted.split(".")
+        node = cfg.get(group)
+        if not isinstance(node, dict):
+            continue
+        cfg[group] = node = dict(node)  # copies along the path: the caller's dicts stay as they are
+        for part in path:
+            if not isinstance(node.get(part), dict):
+                node = None
+                break
+            node[part] = dict(node[part])
+            node = node[part]
+        if isinstance(node, dict):
+            node.pop(leaf, None)
+    basis = config_hash(physical_config(cfg))
     digest = hashlib.sha256(f"{basis}/{int(seed_index)}".encode()).digest()
     return int.from_bytes(digest[:4], "big") & 0x7FFFFFFF
