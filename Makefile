@@ -4,6 +4,7 @@
 # make heatmap|best|plots|video [RUN=outputs/<date>/<time>]   analyse a run (default outputs/latest)
 # make cpg-plots [GAIT=trot]                                  oscillator time series and limit cycle
 # make replay PORT=/dev/ttyUSB0 [RUN=...]                     replay a run's best gait on a Bittle
+# make virtual [ARGS="--board nyboard --report r.json"]        a virtual Bittle on a pty (python -m bittle.virtual)
 # make robust [RUN=...] the robustness suite on a run's best config (conf/robust/<robot>.yaml)
 # make bench           speed of the harness against bare PyBullet
 # make optimize-report [RUN=...] [ARGS="--grid <grid run>"]    what a search run found (python -m sweep search=tpe)
@@ -19,7 +20,7 @@ RUN ?= outputs/latest
 GAIT ?= trot
 ARGS ?=
 
-.PHONY: install sweep test lint format heatmap best robust plots video cpg-plots replay bench optimize-report report bench-search docs clean
+.PHONY: install sweep test lint format heatmap best robust plots video cpg-plots replay virtual bench optimize-report report bench-search docs clean
 
 install: $(STAMP)
 
@@ -66,6 +67,9 @@ cpg-plots: $(STAMP)
 replay: $(STAMP)
 	@test -n "$(PORT)" || { echo "make replay needs PORT=<serial port>, e.g. PORT=/dev/ttyUSB0 ($(PY) -m bittle replay --list-ports lists them)"; exit 2; }
 	$(PY) -m bittle replay $(RUN)/best.yaml --port $(PORT) $(ARGS)
+
+virtual: $(STAMP)
+	$(PY) -m bittle.virtual $(ARGS)
 
 bench: $(STAMP)
 	$(PY) -m bench $(ARGS)

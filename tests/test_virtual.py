@@ -54,7 +54,8 @@ def test_the_streamed_replay_walks_as_the_sweep_said_at_the_pace_the_dry_run_pre
     plan = make_plan(config, rate_hz=50.0, duration_s=duration)
     trial = run_trial(config, plan.seed)  # the sweep's own trial of this config and seed
     assert trial["status"] == "ok", trial["error"]
-    with virtual(tmp_path, "--board", board, "--boot-s", "0.3") as v, stall_meter() as stalls:
+    args = ("--board", board, "--boot-s", "0.3", "--seed", str(plan.seed))  # the trial's seed draws kbalance's shift
+    with virtual(tmp_path, *args) as v, stall_meter() as stalls:
         stream = ReplaySession(plan, v.port, timing=VIRTUAL_LINK, out=QUIET).run()
         report = v.stop()
     walk = last_walk(report, "stream")
@@ -78,7 +79,66 @@ def test_the_streamed_replay_walks_as_the_sweep_said_at_the_pace_the_dry_run_pre
     assert report["state"]["resting"] and report["serial"]["commands"]["d"] == 1
 
 
+# ---------------------------------------------------------------------------------------------- the replay, as a skill
+SKILL_SPEED = 4.0
+"""The virtual board plays an uploaded skill on its own: at four times real time, the replay's wait of --duration
+s is four times that of the board's (the robot's) time."""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("board", ["biboard", "nyboard"])
+def test_the_replay_as_a_skill_walks_as_the_sweep_said(board, tmp_path, capsys):
+    overrides = [*BITTLE, f"robot.board.name={board}", "robot.delivery=skill"]
+    config_file = resolved_config(tmp_path / "best.yaml", overrides)
+    config = load_config(config_file)
+    duration = config["trial"]["duration_s"]
+    seed = make_plan(config, 50.0, duration).seed
+    trial = run_trial(config, seed)  # the sweep's own trial: played on the board
+    assert trial["status"] == "ok", trial["error"]
+    # the trial's seed draws the virtual kbalance's shift as it drew the trial's (the gait is that sensitive)
+    args = ("--board", board, "--boot-s", "0.3", "--speed", str(SKILL_SPEED), "--seed", str(seed))
+    with virtual(tmp_path, *args) as v:
+        wall = duration / SKILL_SPEED
+        code = cli.main(["replay", str(config_file), "--port", v.port, "--duration", f"{wall:g}"], timing=VIRTUAL_LINK)
+        report = v.stop()
+    out = capsys.readouterr().out
+    assert code == 0, out
+    walk = last_walk(report, "skill")
+    distance, expected = walk["distance_m"], trial["distance_m"]
+    print(
+        f"\n{board}, as a skill: walked {distance:.3f} m in {walk['duration_s']:.2f} s, "
+        f"the sweep's trial {expected:.3f} m "
+        f"({distance / expected - 1:+.1%}); {walk['frames']} gait frames"
+    )
+    assert abs(distance / expected - 1) <= DISTANCE_TOLERANCE, (distance, expected)
+    assert report["serial"]["commands"]["K"] == 1 and report["frames"]["received"] == 0  # one upload, no stream
+    assert report["robot"]["falls"] == 0 and report["state"]["resting"]
+
+
 # ---------------------------------------------------------------------------------------------- plain pyserial clients
+def test_a_petoi_style_client_walks_the_robot_forward_and_stops_it(tmp_path):
+    with virtual(tmp_path, "--board", "biboard", "--speed", "2") as v:
+        client = open_client(v.port)  # as Petoi's serial tool: open, send a token, read until its echo
+        command(client, b"kbalance\n", "k")
+        command(client, b"kwkF\n", "k")
+        walking = time.monotonic()
+        wait_until(lambda: time.monotonic() > walking + 1.5, 5, "1.5 s of walking (3 s of the robot's)")
+        command(client, b"d\n", "d")
+        rested = wait_until(lambda: (r := query(client))["state"]["resting"] and r, 10, "the robot resting")
+        later = wait_until(
+            lambda: (r := query(client))["time"]["sim_s"] > rested["time"]["sim_s"] + 1.0 and r,
+            10,
+            "a second more of the robot",
+        )
+        client.close()
+        v.stop()
+    walk = last_walk(later, "skill")
+    assert walk["name"] == "wkF" and walk["frames"] > 100  # 3 s of 12 ms frames
+    assert walk["distance_m"] > 0.1 and abs(walk["lateral_m"]) < 0.5 * walk["distance_m"], walk  # forward
+    moved = np.linalg.norm(np.subtract(later["robot"]["position_m"], rested["robot"]["position_m"]))
+    assert moved < 0.005 and later["robot"]["falls"] == 0, moved  # and stopped
+
+
 def test_a_client_that_leaves_mid_walk_leaves_the_robot_resting(tmp_path):
     with virtual(tmp_path, "--board", "biboard") as v:
         client = open_client(v.port)

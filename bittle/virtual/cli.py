@@ -55,7 +55,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="S",
         help=f"NyBoard: s from the port opening (a reset) to its banner (default {DEFAULT_BOOT_S:g})",
     )
-    p.add_argument("--seed", type=int, default=0, metavar="N", help="the postures' random shift (default 0)")
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        metavar="N",
+        help="draws the postures' random shift (default 0); a sweep trial's seed draws its kbalance as the trial did",
+    )
     p.add_argument("--exit-after", type=float, metavar="S", help="stop after S s of board time")
     f = p.add_argument_group("faults")
     f.add_argument("--drop-echo", type=int, action="append", default=[], metavar="N", help="lose the N-th L echo")
