@@ -4,5 +4,6 @@
 ``plan`` (the config's CPG as frames, checked before the port opens), ``link`` (pyserial: the safe sequence),
 ``stream`` (the real-time stream, one frame in flight), ``pace`` (the rate each board sustains, from
 ``sweep.trial.firmware``), ``replay`` (the sessions), ``dry_run`` (describe and write the frames), ``cli``
-(``python -m bittle``).
+(``python -m bittle``); ``virtual`` (``python -m bittle.virtual``: a virtual Bittle, the firmware's protocol on a
+pseudo-terminal with the sweep's robot behind it).
 """
