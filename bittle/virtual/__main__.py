@@ -8,13 +8,18 @@ port's path must be the first line a caller reads. So file descriptor 1 goes to 
 import os
 import sys
 
-sys.stdout.flush()
-_real = os.dup(1)
-_null = os.open(os.devnull, os.O_WRONLY)
-os.dup2(_null, 1)
-os.close(_null)
-sys.stdout = os.fdopen(_real, "w", buffering=1)
 
-from .cli import main  # noqa: E402
+def _stdout_for_python_only() -> None:
+    sys.stdout.flush()
+    real = os.dup(1)
+    null = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, 1)
+    os.close(null)
+    sys.stdout = os.fdopen(real, "w", buffering=1)
 
-raise SystemExit(main())
+
+if __name__ == "__main__":
+    _stdout_for_python_only()
+    from bittle.virtual.cli import main
+
+    raise SystemExit(main())
