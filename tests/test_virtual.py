@@ -39,6 +39,9 @@ STALL_SHARE = 0.05
 """A streamed gait is only as the sweep said when the stream ran at its own pace: with more than this share of it
 lost to the machine's stalls (another job on the cores), the frames sent differ and the walk is another gait (on the
 model, 0.1 ms more per eased pass moves the BiBoard trial by 17 %), so the distance is not compared."""
+STILL = 0.2
+"""A robot that stopped moves, in the second after its rest, less than this share of the distance it walked per
+second (it settles as it folds down)."""
 QUIET = lambda _s: None  # noqa: E731
 
 
@@ -145,7 +148,8 @@ def test_a_petoi_style_client_walks_the_robot_forward_and_stops_it(tmp_path):
     assert walk["name"] == "wkF" and walk["frames"] > 100  # 3 s of 12 ms frames
     assert walk["distance_m"] > 0.1 and abs(walk["lateral_m"]) < 0.5 * walk["distance_m"], walk  # forward
     moved = np.linalg.norm(np.subtract(later["robot"]["position_m"], rested["robot"]["position_m"]))
-    assert moved < 0.005 and later["robot"]["falls"] == 0, moved  # and stopped
+    speed = walk["distance_m"] / walk["duration_s"]  # m/s while it walked
+    assert moved < STILL * speed * 1.0 and later["robot"]["falls"] == 0, (moved, speed)  # and stopped
 
 
 def test_a_client_that_leaves_mid_walk_leaves_the_robot_resting(tmp_path):
@@ -172,7 +176,7 @@ def test_a_client_that_leaves_mid_walk_leaves_the_robot_resting(tmp_path):
     assert first["serial"]["rests_on_disconnect"] == 1 and first["serial"]["disconnects"] == 1
     assert first["robot"]["walks"][-1]["frames"] == 30  # the stream ended when the client left
     moved = np.linalg.norm(np.subtract(later["robot"]["position_m"], first["robot"]["position_m"]))
-    assert moved < 0.005, moved  # resting: it does not walk on with no one there
+    assert moved < 0.01, moved  # resting, folded down: it does not walk on with no one there (a stream walks ~9 cm/s)
     assert report["serial"]["commands"].get("d", 0) == 0  # the rest came from the hang-up, not from a client
 
 

@@ -147,8 +147,9 @@ class VirtualBittle:
                 time.sleep(wait)
 
     def finish(self) -> None:
-        """Let the physics reach the board's time (at most CATCH_UP_S of wall time), end the walk under way."""
-        t = self.clock()
+        """Let the physics reach the board's time and what the board has started (a rest that a client's leaving
+        began: its servos off come after the move), at most CATCH_UP_S of wall time; end the walk under way."""
+        t = max(self.clock(), self.robot.pending_until + self.robot.dt)
         deadline = time.monotonic() + CATCH_UP_S
         while self.robot.t + self.robot.dt <= t and time.monotonic() < deadline:
             self.robot.advance_to(t, 200)

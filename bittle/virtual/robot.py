@@ -251,6 +251,11 @@ class Robot:
                 self.walk.falls += 1
         self.fallen = cause if not self.resting else None
 
+    @property
+    def pending_until(self) -> float:
+        """Board time of the last command still waiting for the physics (0 if none)."""
+        return self._queue[-1][0] if self._queue else 0.0
+
     def finish(self) -> None:
         """End the walk under way (the run is over)."""
         self._end_walk()
