@@ -11,7 +11,7 @@ import time
 import numpy as np
 import pytest
 import serial
-from support import BITTLE, resolved_config, stall_meter, wait_until
+from support import BITTLE, resolved_config, wait_until
 from virtual_support import command, open_client, query, read_until, virtual
 
 from bittle import cli
@@ -35,10 +35,11 @@ DISTANCE_TOLERANCE = 0.15
 """The walked distance within +-15 % of the sweep's own trial of the config and seed (issue 21)."""
 RATE_TOLERANCE = 0.10
 """The stream's achieved frame rate within +-10 % of the dry run's prediction (issue 21)."""
-STALL_SHARE = 0.05
-"""A streamed gait is only as the sweep said when the stream ran at its own pace: with more than this share of it
-lost to the machine's stalls (another job on the cores), the frames sent differ and the walk is another gait (on the
-model, 0.1 ms more per eased pass moves the BiBoard trial by 17 %), so the distance is not compared."""
+HOST_SHARE = 0.05
+"""A streamed gait is only as the sweep said when the stream runs at the board's pace: with more than this share of
+it spent by the host between echoes and frames (another job on the cores), the frames sent differ and the walk is
+another gait (on the model, 0.1 ms more per eased pass moves the BiBoard trial by 17 %), so the achieved rate and the
+distance are not compared (the board's own pace still is)."""
 STILL = 0.2
 """A robot that stopped moves, in the second after its rest, less than this share of the distance it walked per
 second (it settles as it folds down)."""
@@ -62,32 +63,38 @@ def test_the_streamed_replay_walks_as_the_sweep_said_at_the_pace_the_dry_run_pre
     trial = run_trial(config, plan.seed)  # the sweep's own trial of this config and seed
     assert trial["status"] == "ok", trial["error"]
     args = ("--board", board, "--boot-s", "0.3", "--seed", str(plan.seed))  # the trial's seed draws kbalance's shift
-    with virtual(tmp_path, *args) as v, stall_meter() as stalls:
+    with virtual(tmp_path, *args) as v:
         stream = ReplaySession(plan, v.port, timing=VIRTUAL_LINK, out=QUIET).run()
         report = v.stop()
     walk = last_walk(report, "stream")
     distance, expected = walk["distance_m"], trial["distance_m"]
     predicted, achieved = stream.predicted_hz, stream.achieved_hz
-    # what the machine took from either process: the replay's measured stalls and the virtual loop's own
-    stalled = sum(stalls.durations) + report["time"]["loop_stall_s"]
     span = stream.last_send_s - stream.first_send_s
+    # the host's own time between an echo and its next frame (the dry run counts none): the replay's work, the pty,
+    # and whatever another job on the cores took from either process
+    host = report["frames"]["host_wait_s"]
+    paced = (stream.frames_sent - 1) / (span - host)  # the board's own pace
     print(
         f"\n{board}: walked {distance:.3f} m, the sweep's trial {expected:.3f} m ({distance / expected - 1:+.1%}); "
         f"frames at {achieved:.2f} Hz, the dry run predicts {predicted:.2f} Hz ({achieved / predicted - 1:+.1%}); "
-        f"{stream.frames_sent} sent, {stream.skipped} skipped; stalls {stalled:.3f} s"
+        f"the board's own pace {paced:.2f} Hz ({paced / predicted - 1:+.1%}); {stream.frames_sent} sent, "
+        f"{stream.skipped} skipped; the host's waits {host:.3f} s"
     )
+    assert abs(paced / predicted - 1) <= RATE_TOLERANCE, (paced, predicted)
     assert achieved <= (1 + RATE_TOLERANCE) * predicted, (achieved, predicted)
-    assert (stream.frames_sent - 1) / (span - stalled) >= (1 - RATE_TOLERANCE) * predicted, (achieved, stalled)
     # every frame the host sent ran alone, as a move, and none fell
     frames = report["frames"]
     assert frames["received"] == frames["played"] == stream.frames_sent == walk["frames"]
     assert frames["merged"] == 0 and stream.echo_misses == 0 and report["robot"]["falls"] == 0
-    assert report["state"]["resting"] and report["serial"]["commands"]["d"] == 1
-    if stalled > STALL_SHARE * span:  # which frames a stream sends depends on when each echo comes
+    assert report["serial"]["commands"]["d"] == 1, report["serial"]["commands"]
+    assert report["state"]["resting"], (report["state"], report["robot"]["walks"][-1], report["time"])
+    if host > HOST_SHARE * span:  # which frames a stream sends depends on when each echo comes back
         pytest.skip(
-            f"distance not compared: the machine stalled the stream {stalled:.2f} s of {span:.1f} s (walked "
-            f"{distance:.3f} m, the trial {expected:.3f} m); the rate was, allowing for the stalls"
+            f"rate and distance not compared: the host took {host:.2f} s of the {span:.1f} s stream between echoes "
+            f"and frames (a loaded machine); walked {distance:.3f} m, the trial {expected:.3f} m; "
+            f"{achieved:.2f} Hz, predicted {predicted:.2f} Hz, the board's own pace {paced:.2f} Hz"
         )
+    assert achieved >= (1 - RATE_TOLERANCE) * predicted, (achieved, predicted)
     assert abs(distance / expected - 1) <= DISTANCE_TOLERANCE, (distance, expected)
 
 

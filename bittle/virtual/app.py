@@ -33,9 +33,12 @@ from .skills import gait_lookup
 STALL_S = 0.005
 """s of wall time between two passes of the loop beyond which the loop counts a stall (the machine kept it from
 running): it normally passes every MAX_WAIT_S or sooner."""
-STEPS_PER_PASS = 2
-"""Physics steps between two looks at the port (about 1 ms of work on this model): the board's replies are at most
-that late."""
+STEPS_PER_PASS = 1
+"""Physics steps between two looks at the port (about 0.3 ms of work on this model): bytes that came meanwhile are
+read at most that late."""
+IO_FIRST_S = 0.001
+"""s of wall time: when the board has something due within this, the loop waits for it instead of stepping the
+physics (which catches up after), so a reply leaves when the board prints it."""
 MAX_WAIT_S = 0.002
 """s of wall time the loop waits at most for a byte before it looks at the board and the physics again."""
 CATCH_UP_S = 120.0
@@ -133,12 +136,13 @@ class VirtualBittle:
             if reason is not None:
                 self.stopped_by = reason
                 break
-            robot.advance_to(t, STEPS_PER_PASS)
+            due = board.next_due()
+            if due is None or due - t > IO_FIRST_S * self.speed:  # the port first: a reply due now is not kept waiting
+                robot.advance_to(t, STEPS_PER_PASS)
             lag = t - robot.t
             self.max_lag_s = max(self.max_lag_s, lag)
-            if lag > dt:
+            if lag > dt and (due is None or due - t > IO_FIRST_S * self.speed):
                 continue  # behind: step again after a look at the port
-            due = board.next_due()
             wake = robot.t + dt if due is None else min(robot.t + dt, due)
             wait = min(MAX_WAIT_S, max(0.0, (wake - t) / self.speed))
             if link.connected:
@@ -149,7 +153,7 @@ class VirtualBittle:
     def finish(self) -> None:
         """Let the physics reach the board's time and what the board has started (a rest that a client's leaving
         began: its servos off come after the move), at most CATCH_UP_S of wall time; end the walk under way."""
-        t = max(self.clock(), self.robot.pending_until + self.robot.dt)
+        t = max(self.clock(), self.robot.pending_until + 2 * self.robot.dt)  # the step that starts past it
         deadline = time.monotonic() + CATCH_UP_S
         while self.robot.t + self.robot.dt <= t and time.monotonic() < deadline:
             self.robot.advance_to(t, 200)
@@ -183,6 +187,7 @@ class VirtualBittle:
                 "merged": c.frames_merged,
                 "cut_short": c.frames_cut_short,
                 "echoes_dropped": c.echoes_dropped,
+                "host_wait_s": round(c.host_wait_s, 4),
             },
             "serial": {
                 "bytes_received": c.bytes_received,

@@ -245,6 +245,7 @@ class Counters:
     frames_played: int = 0  # L commands run as moves
     frames_merged: int = 0  # L frames read inside another's command, never run
     frames_cut_short: int = 0  # L commands with fewer than 16 angles (a gap or lost bytes cut them)
+    host_wait_s: float = 0.0  # board s between an L frame's echo and the host's next frame (the host's own time)
     echoes_dropped: int = 0
     overflows: int = 0
     unknown_tokens: int = 0
@@ -314,6 +315,7 @@ class Board:
         self._move_began = start_t
         self._outbox: list[tuple[float, str]] = []
         self._frames = 0  # L commands read
+        self._last_echo: float | None = None  # when the last L frame's echo was printed (None: the last was no L)
         self._booting_until: float | None = None
         self._boot_waits_first_byte = False
         if faults.banner_after_s is not None:
@@ -573,6 +575,8 @@ class Board:
         return args
 
     def _handle(self, token: str, raw: bytes, t: float) -> None:
+        if token != "L":
+            self._last_echo = None
         args = self._args(token, raw)
         message = Message(t, token, args, self.gyro_on)
         self.messages.append(message)
@@ -711,8 +715,11 @@ class Board:
         if len(angles) < N_JOINTS:
             c.frames_cut_short += 1
         target = np.array(angles + list(self.current[len(angles) :]), dtype=int)
+        if self._last_echo is not None:
+            c.host_wait_s += max(0.0, self._sent - self._last_echo)
         done = self._transform(target, t, "L")
         self.move_s.append(done - self._move_began)
+        self._last_echo = done
         self._frames += 1
         n = self._frames
         if self.on_frame is not None:

@@ -277,6 +277,8 @@ class Robot:
             "fall_events": list(self.falls),
             "walks": [w.summary() for w in walks],
             "resting": self.resting,
+            "commands_applied": self.commands,
+            "commands_pending": len(self._queue),
             "plant_frames_skipped": int(self.world.actuator.board.skipped) if self.world.actuator.board else 0,
             "late_s": round(self.late_s, 4),
         }
