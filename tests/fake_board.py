@@ -85,6 +85,15 @@ class FakeBoard:
         return self.board.move_s
 
     @property
+    def reboot_on_token(self) -> str | None:
+        """A brown-out: the board resets once it has run this token (a fault a test sets)."""
+        return self.board.reboot_on_token
+
+    @reboot_on_token.setter
+    def reboot_on_token(self, token: str | None) -> None:
+        self.board.reboot_on_token = token
+
+    @property
     def playing(self):
         """The gait skill the board plays on its own (after a ``K`` or ``k<gait>``), None if none."""
         return self.board.playing
