@@ -131,3 +131,15 @@ def test_bytes_wait_while_the_board_boots():
     assert lines(board, 0.4) == []
     assert lines(board, 0.6) == ["k", "* Start *", "Bittle", "N_250224", "Ready!", "Bittle", "N_250224", "?"]
     assert board.messages[0].t >= 0.5  # read once it had booted
+
+
+def test_a_right_turn_plays_the_left_table_mirrored_and_an_unknown_gait_is_named():
+    from bittle.virtual.skills import gait_lookup
+    from sweep.trial.onboard import mirror
+
+    board = Board(NYBOARD, gaits=gait_lookup("nyboard"))
+    assert after(board, b"kwkR\n") == ["k"]  # echoed once the (motionless) move into the gait is done
+    left = gait_lookup("nyboard")("wkL")
+    np.testing.assert_array_equal(board.playing.frames, mirror(left.frames, (0, 0))[0])
+    assert board.playing.name == "wkR"
+    assert after(board, b"kwkX\n", 5.0, 6.0) == ["?wkX", "k"] and board.counters.unknown_skills == 1
