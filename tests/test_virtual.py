@@ -99,6 +99,10 @@ def test_the_streamed_replay_walks_as_the_sweep_said_at_the_pace_the_dry_run_pre
 
 
 # ---------------------------------------------------------------------------------------------- the replay, as a skill
+START = ("--start", "balance")
+"""The robot found standing, as the sweep's trial spawns it (a BiBoard does not reset when the port opens; a NyBoard
+does, and rests): the gait played on the board depends on its start (the BiBoard's walks 2.6 m or 1.0 m by how it
+stood up), and this compares the board's play, not a stand-up the trial does not have."""
 SKILL_SPEED = 4.0
 """The virtual board plays an uploaded skill on its own: at four times real time, the replay's wait of --duration
 s is four times that of the board's (the robot's) time."""
@@ -115,7 +119,7 @@ def test_the_replay_as_a_skill_walks_as_the_sweep_said(board, tmp_path, capsys):
     trial = run_trial(config, seed)  # the sweep's own trial: played on the board
     assert trial["status"] == "ok", trial["error"]
     # the trial's seed draws the virtual kbalance's shift as it drew the trial's (the gait is that sensitive)
-    args = ("--board", board, "--boot-s", "0.3", "--speed", str(SKILL_SPEED), "--seed", str(seed))
+    args = ("--board", board, "--boot-s", "0.3", "--speed", str(SKILL_SPEED), "--seed", str(seed), *START)
     with virtual(tmp_path, *args) as v:
         wall = duration / SKILL_SPEED
         code = cli.main(["replay", str(config_file), "--port", v.port, "--duration", f"{wall:g}"], timing=VIRTUAL_LINK)
@@ -129,7 +133,7 @@ def test_the_replay_as_a_skill_walks_as_the_sweep_said(board, tmp_path, capsys):
         f"the sweep's trial {expected:.3f} m "
         f"({distance / expected - 1:+.1%}); {walk['frames']} gait frames"
     )
-    assert abs(distance / expected - 1) <= DISTANCE_TOLERANCE, (distance, expected)
+    assert abs(distance / expected - 1) <= DISTANCE_TOLERANCE, (distance, expected, walk)
     assert report["serial"]["commands"]["K"] == 1 and report["frames"]["received"] == 0  # one upload, no stream
     assert report["robot"]["falls"] == 0 and report["state"]["resting"]
 

@@ -65,6 +65,7 @@ class Options:
     gyro_on: bool = True
     faults: Faults = field(default_factory=Faults)
     exit_after_s: float | None = None  # board s
+    start: str = "rest"  # rest: powered on (the firmware's T_REST); balance: found standing, as a trial spawns it
 
 
 def robot_spec(options: Options) -> TrialSpec:
@@ -108,9 +109,12 @@ class VirtualBittle:
         if options.faults.banner_after_s is not None:  # a late banner, asked of either board
             boot_on_open = options.faults.banner_after_s
         self.link = Link(self.board, self.pty, self.clock, boot_on_open)
-        self.board.boot(0.0, 0.0)  # powered on: the rest posture, balance on
-        self.board.run(0.0)
-        self.board.take_output(0.0)  # nobody hears the power-on banner: no client has the port open yet
+        if options.start == "rest":
+            self.board.boot(0.0, 0.0)  # powered on: the rest posture, balance on
+            self.board.run(0.0)
+            self.board.take_output(0.0)  # nobody hears the power-on banner: no client has the port open yet
+        else:  # stood up before: the robot holds balance as a trial spawns it
+            self.board.standing("balance")
         self.max_lag_s = 0.0
         self.stalls: list[tuple[float, float]] = []  # (board t, wall s) of each stall of the loop
         self.stopped_by: str | None = None

@@ -420,6 +420,10 @@ class Board:
         if self.on_reset is not None:
             self.on_reset(t)
 
+    def standing(self, name: str = "balance") -> None:
+        """The board found holding a posture (set up before the host came: a BiBoard does not reset on open)."""
+        self.current = posture(name)
+
     def rest_now(self, t: float) -> None:
         """What ``d`` does, without a host to answer: the rest posture and servos off (a client that left), once the
         board is free."""

@@ -62,6 +62,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         help="draws the postures' random shift (default 0); a sweep trial's seed draws its kbalance as the trial did",
     )
+    p.add_argument(
+        "--start",
+        choices=("rest", "balance"),
+        default="rest",
+        help="the robot when it starts: rest (powered on: the firmware rests it) or balance (stood up before, as a "
+        "sweep's trial spawns it; a NyBoard still resets to rest when the port opens)",
+    )
     p.add_argument("--exit-after", type=float, metavar="S", help="stop after S s of board time")
     f = p.add_argument_group("faults")
     f.add_argument("--drop-echo", type=int, action="append", default=[], metavar="N", help="lose the N-th L echo")
@@ -128,6 +135,7 @@ def options_of(args: argparse.Namespace) -> Options:
         gyro_on=not args.gyro_off,
         faults=faults,
         exit_after_s=args.exit_after,
+        start=args.start,
     )
     Identity.of(options.model or DEFAULT_MODELS[options.board], options.firmware or DEFAULT_VERSIONS[options.board])
     return options
