@@ -48,7 +48,7 @@ from typing import Protocol
 import numpy as np
 
 from sweep.trial import firmware
-from sweep.trial.onboard import BUFFER_BYTES, K_GAP_MS, posture_shift
+from sweep.trial.onboard import BUFFER_BYTES, K_GAP_MS, MIRROR_P, mirror, posture_shift
 
 from .postures import POSTURES, UNSHIFTED, posture
 
@@ -303,6 +303,7 @@ class Board:
         self.banner_t: float | None = None  # when the boot banner was last printed
         self.on_frame: Callable[[int], None] | None = None  # called with the L frame's number once it is read
         self.on_reset: Callable[[float], None] | None = None
+        self.reboot_on_token: str | None = None  # a brown-out: the board resets once it has run this token (once)
         self._wire = bytearray()  # bytes on their way, not yet in the UART buffer
         self._wire_t: list[float] = []  # when each arrives
         self._uart = bytearray()
@@ -418,6 +419,10 @@ class Board:
         self._boot_s = boot_s
         if self.on_reset is not None:
             self.on_reset(t)
+
+    def standing(self, name: str = "balance") -> None:
+        """The board found holding a posture (set up before the host came: a BiBoard does not reset on open)."""
+        self.current = posture(name)
 
     def rest_now(self, t: float) -> None:
         """What ``d`` does, without a host to answer: the rest posture and servos off (a client that left), once the
@@ -575,6 +580,12 @@ class Board:
         return args
 
     def _handle(self, token: str, raw: bytes, t: float) -> None:
+        self._dispatch(token, raw, t)
+        if self.reboot_on_token == token:
+            self.reboot_on_token = None
+            self._reboot_after(max(t, self._busy_until))
+
+    def _dispatch(self, token: str, raw: bytes, t: float) -> None:
         if token != "L":
             self._last_echo = None
         args = self._args(token, raw)
@@ -619,6 +630,12 @@ class Board:
         else:
             self.counters.unknown_tokens += 1
             self._say(token, t)  # reaction(): the default case, then the echo of the token as it came
+
+    def _reboot_after(self, t: float) -> None:
+        """A reset once the command is done at ``t``: what it printed by then is printed, then the banner."""
+        said = [item for item in self._outbox if item[0] <= t]
+        self.boot(t, 0.0)
+        self._outbox = said + self._outbox
 
     def _gyro(self, token: str, args: bytes, t: float) -> str | None:
         """Gyro commands by firmware; the echo, or None if ``token`` is not a gyro command here."""
@@ -669,12 +686,16 @@ class Board:
             done = self._transform(target.astype(int), t, "k")
             self._say("k", done)
             return
-        skill = self.gaits(name)
+        right = name.endswith("R")  # a right turn is the left one mirrored (lookupAddressByName, mirror())
+        skill = self.gaits(name[:-1] + "L" if right else name)
         if skill is None:
             self.counters.unknown_skills += 1
             self._say(f"?{name}", t)  # lookupAddressByName(): key not found
             self._say("k", t)
             return
+        if right or (not name.endswith("L") and self.rng.random() < MIRROR_P[self.rules.name]):
+            frames, (roll, pitch) = mirror(skill.frames, (skill.roll, skill.pitch))
+            skill = dataclasses.replace(skill, name=name, frames=frames, roll=int(roll), pitch=int(pitch))
         self._play(skill, t, "k")
 
     def _play(self, skill: Skill, t: float, echo: str) -> None:
