@@ -13,10 +13,13 @@ defaults:
   - trial: default
   - perturb: none
   - randomize: none    # domain randomisation: randomize=<preset> fills perturb.randomize (conf/randomize/)
-  - override hydra/job_logging: stdout   # log to the terminal only: no empty <app>.log in every run
   - _self_
+  - experiment: null   # experiment=<name>: a result shipped as a file (conf/experiment/), after _self_ so it wins
+  - override hydra/job_logging: stdout   # log to the terminal only: no empty <app>.log in every run
 
 seeds: 3          # trials per grid cell, each with its own seed (seeds=1: the paper's single run per cell)
+seed_offset: 0    # index of each cell's first seed: seed_offset=100 runs seeds 100.. (a result checked on seeds it
+                  # was not chosen on); 0 = the seeds every run used before this key existed
 n_jobs: -1        # worker processes; -1 = all cores
 backend: loky     # loky (local processes) | dask (an existing cluster at dask.address)
 trial_timeout_s: 600   # s; a trial not back after this long becomes an error row (loky and dask)

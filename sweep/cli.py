@@ -26,10 +26,10 @@ from sweep.config.compose import CONF_DIR, GROUPS, HYDRA_VERSION_BASE, default_o
 from sweep.config.errors import ConfigError, StoreError
 from sweep.config.schema import register_schemas
 from sweep.overrides import check_overrides
+from sweep.run.checks import search_name
 from sweep.run.grid import parse_axes
 from sweep.run.grid_run import run_grid
 from sweep.run.runner import stop_workers
-from sweep.run.search import format_search, run_search, search_name
 from sweep.run.store import load_results
 from sweep.run.summary import format_summary
 
@@ -118,13 +118,20 @@ def run_sweep(
 ) -> dict:
     """Run ``cfg`` into ``run_dir`` as the command line does: its study if it sets ``search``
     (:func:`sweep.run.search.run_search`), else its grid (:func:`sweep.run.grid_run.run_grid`); return the summary."""
-    run = run_grid if search_name(cfg) == "none" else run_search
-    return run(cfg, run_dir, overrides, say)
+    if search_name(cfg) == "none":
+        return run_grid(cfg, run_dir, overrides, say)
+    from sweep.run.search import run_search  # Optuna is imported by a study only, not by a grid's run
+
+    return run_search(cfg, run_dir, overrides, say)
 
 
 def summary_text(summary: dict) -> str:
     """The summary's lines, the study's among them for a search."""
-    return format_summary(summary, format_search(summary["search"]) if summary.get("search") else "")
+    if not summary.get("search"):
+        return format_summary(summary, "")
+    from sweep.run.search import format_search
+
+    return format_summary(summary, format_search(summary["search"]))
 
 
 def report_single_cell(run_dir: Path) -> str:
@@ -157,7 +164,7 @@ def help_text(conf_dir: Path = CONF_DIR) -> str:
     for group in GROUPS:
         default = default_option(group, conf_dir)
         rest = [o for o in options(group, conf_dir) if o != default]
-        lines.append(f"  {group:<11} {', '.join([default, *rest])}")
+        lines.append(f"  {group:<11} {', '.join([default or '(none)', *rest])}")
     lines += ["", "grids (grid=<name>; an axis is swept, every other key keeps its value):"]
     for name in options("grid", conf_dir):
         axes = parse_axes(yaml.safe_load((conf_dir / "grid" / f"{name}.yaml").read_text()).get("axes") or {})

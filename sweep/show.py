@@ -37,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write(f"error: {exc}\n")
         return 2
     seeds = [int(a.split("=", 1)[1]) for a in argv if a.startswith("seed=")]
-    seed = seeds[-1] if seeds else trial_seed(trial_config(cfg), 0)
+    seed = seeds[-1] if seeds else trial_seed(trial_config(cfg), int(cfg.get("seed_offset") or 0))
     from sweep.trial.episode import simulate
     from sweep.trial.world import World
 

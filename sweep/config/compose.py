@@ -23,8 +23,22 @@ _WHEEL_CONF = _PACKAGE / "_conf"
 CONF_DIR = _CHECKOUT_CONF if (_CHECKOUT_CONF / "config.yaml").is_file() else _WHEEL_CONF
 """The Hydra config directory: the checkout's ``conf/``, else the copy installed with the package."""
 HYDRA_VERSION_BASE = "1.3"
-GROUPS = ("controller", "gait", "grid", "search", "cpg", "mapping", "sim", "robot", "trial", "perturb", "randomize")
-"""Config groups: a folder of ``conf/`` each, one option a file."""
+GROUPS = (
+    "controller",
+    "gait",
+    "grid",
+    "search",
+    "cpg",
+    "mapping",
+    "sim",
+    "robot",
+    "trial",
+    "perturb",
+    "randomize",
+    "experiment",
+)
+"""Config groups: a folder of ``conf/`` each, one option a file. ``experiment`` (none by default) is a global
+package: a named result, which sets the keys of the other groups it needs."""
 
 
 def compose_config(overrides: list[str] | tuple[str, ...] = (), config_dir: Path | str = CONF_DIR) -> DictConfig:
@@ -50,10 +64,10 @@ def hydra_run_settings(config_dir: Path = CONF_DIR) -> dict[str, Any]:
 
 
 def default_option(group: str, config_dir: Path = CONF_DIR) -> str:
-    """The option of ``group`` that ``config.yaml`` selects by default ("" if none)."""
+    """The option of ``group`` that ``config.yaml`` selects by default ("" if none, or null)."""
     for item in _primary(Path(config_dir))["defaults"]:
         if isinstance(item, dict) and group in item:
-            return str(item[group])
+            return "" if item[group] is None else str(item[group])
     return ""
 
 

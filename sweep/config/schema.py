@@ -251,6 +251,7 @@ class Config:
     grid: GridConfig = field(default_factory=GridConfig)
     search: SearchConfig = field(default_factory=SearchConfig)
     seeds: int = MISSING  # trials per grid cell
+    seed_offset: int = MISSING  # index of a cell's first seed: seeds seed_offset .. seed_offset + seeds - 1
     n_jobs: int = MISSING  # worker processes; -1 = all cores
     backend: str = MISSING  # one of BACKENDS
     trial_timeout_s: float = MISSING  # s; a trial not back after this long becomes an error row (any backend)

@@ -15,7 +15,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from sweep.config.errors import ConfigError
 from sweep.config.schema import BACKENDS, StabilityConfig
-from sweep.run.grid import Cell, parse_axes
+from sweep.run.grid import Cell, parse_axes, seed_offset
 from sweep.run.store import CONFIG_NAME, RESULTS_DIR, config_columns
 from sweep.trial.spec import trial_config
 
@@ -59,7 +59,8 @@ def check_run_kind(cfg: DictConfig, run_dir: Path | str) -> None:
 
 
 def check_run_keys(cfg: DictConfig) -> None:
-    """The keys of how a run runs (backend, n_jobs, trial_timeout_s, stability limits); ConfigError naming one."""
+    """The keys of how a run runs (backend, n_jobs, trial_timeout_s, seed_offset, stability limits); ConfigError
+    naming one."""
     if cfg.backend not in BACKENDS:
         raise ConfigError(f"backend must be one of {', '.join(BACKENDS)}, got {cfg.backend!r}")
     if cfg.n_jobs == 0 or cfg.n_jobs < -1:
@@ -68,6 +69,7 @@ def check_run_keys(cfg: DictConfig) -> None:
         isinstance(cfg.trial_timeout_s, (int, float)) and math.isfinite(cfg.trial_timeout_s) and cfg.trial_timeout_s > 0
     ):
         raise ConfigError(f"trial_timeout_s must be > 0 (s), got {cfg.trial_timeout_s!r}")
+    seed_offset(cfg)
     stability_limits(cfg)
 
 

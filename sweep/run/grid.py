@@ -210,19 +210,30 @@ def cells(cfg: DictConfig, seeds: int = 1) -> tuple[list[Axis], list[Cell]]:
     return axes, out
 
 
+def seed_offset(cfg: DictConfig) -> int:
+    """``seed_offset``, the index of each cell's first seed, checked: an integer >= 0 (0 for a config saved before
+    the key existed); ConfigError naming it otherwise."""
+    offset = OmegaConf.select(cfg, "seed_offset", default=0)
+    if isinstance(offset, bool) or not isinstance(offset, int) or offset < 0:
+        raise ConfigError(f"seed_offset must be an integer >= 0 (the index of each cell's first seed), got {offset!r}")
+    return offset
+
+
 def tasks(cfg: DictConfig, fingerprint: Callable[[RobotConfig], str]) -> tuple[list[Axis], list[Cell], list[Task]]:
-    """Axes, cells and the trials of the sweep: ``seeds`` per cell, each seed derived from the cell and its index.
+    """Axes, cells and the trials of the sweep: ``seeds`` per cell, each seed derived from the cell and its index
+    (``seed_offset`` .. ``seed_offset + seeds - 1``).
 
     ``fingerprint`` gives the model's part of a trial key (:func:`sweep.trial.model.model_fingerprint`).
     """
     seeds = cfg.seeds
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
         raise ConfigError(f"seeds must be an integer >= 1, got {seeds!r}")
+    first = seed_offset(cfg)
     axes, cell_list = cells(cfg, seeds)
     out = []
     for cell in cell_list:
         model = fingerprint(cell.spec.robot) + inputs_key(cell.spec.controller)  # ConfigError if no URDF
-        for s in range(seeds):
+        for s in range(first, first + seeds):
             seed = trial_seed(cell.config, s)
             out.append(Task(trial_key(cell.config, seed, model), cell.key, cell.index, s, seed, cell.spec))
     return axes, cell_list, out

@@ -44,6 +44,7 @@ class TrialRunner:
         wait_for_workers: bool = False,
         say: Callable[[str], None] = _say,
     ) -> None:
+        self._dask = client is not None
         self._on: LocalPool | DaskRunner = (
             LocalPool(n_jobs, timeout_s) if client is None else DaskRunner(client, timeout_s, wait_for_workers, say)
         )
@@ -69,7 +70,7 @@ class TrialRunner:
 
     def run(self, tasks: list[Task]) -> Iterator[dict]:
         """The rows of ``tasks``, in the order they finish."""
-        return self._on.run(tasks, worker_lost_errors())
+        return self._on.run(tasks, worker_lost_errors(dask=self._dask))
 
 
 __all__ = ["TrialRunner", "backend", "lost_row", "stop_workers", "trial_entry"]

@@ -25,8 +25,11 @@ PARENT_CHECK_S = 1.0
 """s between two checks, in a loky worker, that the sweep's process is still its parent."""
 
 
-def worker_lost_errors() -> tuple[type[BaseException], ...]:
-    """The exceptions by which loky, joblib or Dask say that a trial's worker died, hung or was cancelled."""
+def worker_lost_errors(dask: bool = False) -> tuple[type[BaseException], ...]:
+    """The exceptions by which loky, joblib or (``dask``) Dask say that a trial's worker died, hung or was cancelled.
+
+    Dask's are looked up only for a Dask run: importing ``distributed`` costs a local run most of a second.
+    """
     import multiprocessing
 
     errors: list[type[BaseException]] = [
@@ -36,6 +39,8 @@ def worker_lost_errors() -> tuple[type[BaseException], ...]:
         multiprocessing.TimeoutError,  # what joblib raises when a result is later than its timeout
         FutureCancelled,
     ]
+    if not dask:
+        return tuple(errors)
     try:
         from distributed.client import FutureCancelledError
         from distributed.comm.core import CommClosedError

@@ -179,7 +179,8 @@ class SearchLoop:
         key = cell_key(pcfg)
         model = model_fingerprint(spec.robot) + inputs_key(spec.controller)  # (the digest is cached by file)
         tasks = []
-        for s in range(self.settings.seeds):
+        first = self.settings.seed_offset
+        for s in range(first, first + self.settings.seeds):
             seed = trial_seed(pcfg, s)
             tasks.append(Task(trial_key(pcfg, seed, model), key, number, s, seed, spec))
         return Point(number, Cell(number, dict(values), pcfg, key, spec), tasks)

@@ -22,7 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 from sweep.config.errors import ConfigError
 from sweep.config.schema import OBJECTIVES, SAMPLERS
 from sweep.run.checks import fits_in_timeout
-from sweep.run.grid import Cell, set_value
+from sweep.run.grid import Cell, seed_offset, set_value
 from sweep.run.store import config_columns
 from sweep.trial.spec import TrialSpec, trial_spec
 
@@ -88,6 +88,7 @@ class Settings:
     objective: str
     speed_floor_bls: float  # BL/s
     seeds: int  # trials (seeds) of a point
+    seed_offset: int = 0  # index of a point's first seed
 
     @property
     def direction(self) -> str:
@@ -102,6 +103,8 @@ class Settings:
             "objective": self.objective,
             "speed_floor_bls": self.speed_floor_bls if self.objective == "cot" else None,
             "seeds": self.seeds,
+            # absent at 0, so that a study started before the key existed keeps its identity
+            "seed_offset": self.seed_offset or None,
         }
 
 
@@ -229,7 +232,8 @@ def check_settings(cfg: DictConfig, base: dict[str, Any]) -> Settings:
         check_cmaes(params)
     n_jobs = int(cfg.n_jobs)
     batch = int(s.batch) if s.batch is not None else (n_jobs if n_jobs > 0 else os.cpu_count() or 1)
-    return Settings(s.name, params, int(s.budget), int(s.seed), batch, s.objective, float(floor), int(seeds))
+    first = seed_offset(cfg)
+    return Settings(s.name, params, int(s.budget), int(s.seed), batch, s.objective, float(floor), int(seeds), first)
 
 
 def check_cmaes(params: list[Param]) -> None:

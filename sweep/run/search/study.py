@@ -50,7 +50,7 @@ SAMPLER_NAME = "search.sampler"
 STUDY_NAME = "search"
 TPE_STARTUP = 10
 """Random points before TPE builds its model (Optuna's default)."""
-IDENTITY = ("name", "space", "seed", "objective", "speed_floor_bls", "seeds")
+IDENTITY = ("name", "space", "seed", "objective", "speed_floor_bls", "seeds", "seed_offset")
 """What a study is: resuming it with another of these is refused (budget and batch may change)."""
 FINISHED = (TrialState.COMPLETE, TrialState.FAIL)
 
@@ -313,6 +313,7 @@ def identity_of(old_cfg: DictConfig, saved: dict) -> dict:
         "objective": saved.get("objective"),
         "speed_floor_bls": saved.get("speed_floor_bls") if saved.get("objective") == "cot" else None,
         "seeds": old_cfg.get("seeds"),
+        "seed_offset": old_cfg.get("seed_offset") or None,
     }
 
 
@@ -325,7 +326,7 @@ def differ(old: dict, new: dict, run_dir: Path) -> None:
     for key in IDENTITY:
         if old.get(key) == new.get(key):
             continue
-        name = "seeds" if key == "seeds" else f"search.{key}"
+        name = key if key in ("seeds", "seed_offset") else f"search.{key}"
         if key == "space":
             a, b = old.get(key) or {}, new.get(key) or {}
             keys = [k for k in [*a, *(k for k in b if k not in a)] if a.get(k) != b.get(k)]

@@ -1,0 +1,93 @@
+"""A plain grid run imports only what it uses, in the sweep's process and in its workers (issue 23).
+
+Dask's ``distributed``, Optuna, matplotlib and the video stack cost a one-cell run seconds of imports; a run that
+uses none of them must not load them. Every Python process of the run (the command line and each loky worker) is
+watched by an audit hook installed through ``sitecustomize``, which appends each watched import to a file the
+moment it happens: no process has to exit cleanly to be counted.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+UNUSED = ("distributed", "dask", "optuna", "matplotlib", "imageio", "imageio_ffmpeg", "PIL", "pyinstrument")
+"""Top-level packages a plain grid run on loky does not use."""
+USED = ("pybullet",)
+"""Imported by every process that runs a trial (and by the sweep's, which loads each robot once to check it):
+seen in more than one process, it proves that the workers are watched too."""
+
+HOOK = """
+import json, os, sys
+_LOG = os.environ["LEAN_RUN_LOG"]
+_WATCHED = set(json.loads(os.environ["LEAN_RUN_WATCHED"]))
+_SEEN = set()
+
+def _hook(event, args):
+    if event != "import":
+        return
+    top = str(args[0]).split(".", 1)[0]
+    if top in _WATCHED and top not in _SEEN:
+        _SEEN.add(top)
+        with open(_LOG, "a") as fh:
+            fh.write(json.dumps({"pid": os.getpid(), "module": top}) + "\\n")
+
+sys.addaudithook(_hook)
+"""
+
+
+def watched_run(tmp_path: Path, *args: str) -> dict[str, set[int]]:
+    """Run ``python -m sweep *args`` with every process watched; {module: pids that imported it}."""
+    hook_dir = tmp_path / "hook"
+    hook_dir.mkdir()
+    (hook_dir / "sitecustomize.py").write_text(HOOK)
+    log = tmp_path / "imports.jsonl"
+    repo = Path(__file__).resolve().parent.parent
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(hook_dir), str(repo), os.environ.get("PYTHONPATH", "")]),
+        "LEAN_RUN_LOG": str(log),
+        "LEAN_RUN_WATCHED": json.dumps([*UNUSED, *USED]),
+    }
+    proc = subprocess.run(
+        [sys.executable, "-m", "sweep", *args, f"hydra.run.dir={tmp_path / 'run'}", "progress=false"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=env,
+    )
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    seen: dict[str, set[int]] = {}
+    for line in log.read_text().splitlines() if log.is_file() else []:
+        entry = json.loads(line)
+        seen.setdefault(entry["module"], set()).add(entry["pid"])
+    return seen
+
+
+SHORT = ("trial.settle_s=0.1", "trial.duration_s=0.2")
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ("grid.axes.cpg.omega_stance=[3.5,4.5]", "grid.axes.cpg.omega_swing=[2.5]", "seeds=2", "n_jobs=2"),
+        ("grid=none", "seeds=1", "n_jobs=1"),
+    ],
+    ids=["grid-2-workers", "one-cell-1-worker"],
+)
+def test_a_plain_grid_run_imports_no_unused_package_in_any_process(tmp_path, args):
+    seen = watched_run(tmp_path, *args, *SHORT)
+    assert len(seen.get("pybullet", set())) >= 2, f"the workers' imports were not watched: {seen}"
+    unused = {m: sorted(p) for m, p in seen.items() if m in UNUSED}
+    assert not unused, f"a plain grid run imported {unused} (module: pids)"
+
+
+def test_the_watch_sees_an_unused_package_when_a_run_does_use_one(tmp_path):
+    """The check can fail: a search run does import Optuna, and the hook reports it."""
+    seen = watched_run(tmp_path, "search=random", "search.budget=1", "seeds=1", "n_jobs=1", *SHORT)
+    assert "optuna" in seen

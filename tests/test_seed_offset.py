@@ -1,0 +1,84 @@
+"""``seed_offset`` (issue 23): a cell's trials start at that seed index, so that a result can be checked on seeds it
+was not chosen on; 0 is the seeds every run used before the key existed."""
+
+from __future__ import annotations
+
+import pytest
+from omegaconf import OmegaConf
+
+from sweep import compose_config
+from sweep.config.errors import ConfigError
+from sweep.config.identity import trial_key, trial_seed
+from sweep.run.grid import tasks
+from sweep.run.search.space import check_settings
+from sweep.run.search.study import identity_of
+from sweep.trial.model import model_fingerprint
+from sweep.trial.spec import trial_config
+from tests.support import sweep
+
+ONE = ["grid=none", "progress=false"]
+
+
+def keys(*overrides: str) -> list[tuple[int, int, str]]:
+    """(seed index, seed, trial key) of every trial of the config."""
+    return [(t.seed_index, t.seed, t.key) for t in tasks(compose_config([*ONE, *overrides]), model_fingerprint)[2]]
+
+
+def test_seed_offset_zero_is_the_trials_of_a_config_without_the_key():
+    cfg = compose_config([*ONE, "seeds=3"])
+    assert cfg.seed_offset == 0
+    without = OmegaConf.to_container(cfg)
+    del without["seed_offset"]  # a config saved before the key existed
+    old = tasks(OmegaConf.create(without), model_fingerprint)[2]
+    assert [(t.seed_index, t.key) for t in old] == [(i, k) for i, _, k in keys("seeds=3")]
+    base = trial_config(cfg)
+    model = model_fingerprint(old[0].spec.robot)
+    # the definition of a key and a seed, as before: index i of the cell, its seed, the model
+    assert [t.key for t in old] == [trial_key(base, trial_seed(base, i), model) for i in range(3)]
+
+
+def test_an_offset_runs_the_later_seeds_of_the_same_cell():
+    five = keys("seeds=5")
+    assert keys("seeds=2", "seed_offset=3") == five[3:]
+    assert keys("seeds=2", "seed_offset=100")[0][0] == 100
+    assert not {k for *_, k in keys("seeds=3", "seed_offset=3")} & {k for *_, k in keys("seeds=3")}
+
+
+@pytest.mark.parametrize("value", [-1, 1.5, True, "x"])
+def test_a_bad_offset_is_refused_naming_the_key(value):
+    cfg = OmegaConf.create(OmegaConf.to_container(compose_config(ONE)))  # untyped: as a saved config.yaml reads
+    cfg.seed_offset = value
+    with pytest.raises(ConfigError, match=rf"^seed_offset must be an integer >= 0 .*got {value!r}$"):
+        tasks(cfg, model_fingerprint)
+
+
+def test_the_command_line_refuses_a_bad_offset_before_any_trial(tmp_path):
+    run = tmp_path / "run"
+    proc = sweep(run, *ONE, "seed_offset=-2", expect=2)
+    assert proc.stderr.strip() == (
+        "error: seed_offset must be an integer >= 0 (the index of each cell's first seed), got -2"
+    ), proc.stderr
+    assert not run.exists()
+    proc = sweep(run, *ONE, "seed_offset=abc", expect=2)
+    assert proc.stderr.strip() == "error: seed_offset must be an integer, got 'abc'", proc.stderr
+
+
+def test_a_run_stores_the_offset_seeds_and_the_study_knows_its_offset(tmp_path):
+    run = tmp_path / "run"
+    short = ("trial.settle_s=0.1", "trial.duration_s=0.1")
+    sweep(run, *ONE, "seeds=2", "seed_offset=7", *short, "n_jobs=1")
+    import pandas as pd
+
+    df = pd.read_parquet(run / "results")
+    assert sorted(df["seed_index"]) == [7, 8]
+    assert sorted(df["trial_key"]) == sorted(k for *_, k in keys("seeds=2", "seed_offset=7", *short))
+    # a study: the offset is part of what the study is, absent at 0 (studies started before the key resume)
+    study = compose_config(["search=random", "seeds=2", "seed_offset=7"])
+    settings = check_settings(study, trial_config(study))
+    assert settings.seed_offset == 7 and settings.identity()["seed_offset"] == 7
+    plain = compose_config(["search=random", "seeds=2"])
+    assert check_settings(plain, trial_config(plain)).identity()["seed_offset"] is None
+    old = OmegaConf.to_container(plain)
+    del old["seed_offset"]
+    assert identity_of(OmegaConf.create(old), old["search"])["seed_offset"] is None
+    assert identity_of(study, OmegaConf.to_container(study.search))["seed_offset"] == 7
