@@ -82,3 +82,24 @@ def test_a_run_stores_the_offset_seeds_and_the_study_knows_its_offset(tmp_path):
     del old["seed_offset"]
     assert identity_of(OmegaConf.create(old), old["search"])["seed_offset"] is None
     assert identity_of(study, OmegaConf.to_container(study.search))["seed_offset"] == 7
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [["grid=omega"], ["grid=gains", "seed_offset=5"], ["robot=bittle", "grid=none"], ["gait=walk", "grid=none"]],
+)
+def test_the_keys_a_grid_plans_are_those_of_the_definitions(overrides):
+    """tasks() derives each cell's keys and seeds in one pass (sweep.config.identity.cell_trials): they must be
+    those of cell_key, trial_seed and trial_key, one trial at a time."""
+    from sweep.config.identity import cell_key
+    from sweep.trial.controllers import inputs_key
+
+    cfg = compose_config([*overrides, "seeds=2"])
+    _, cells, planned = tasks(cfg, model_fingerprint)
+    by_cell = {c.key: c for c in cells}
+    for t in planned:
+        cell = by_cell[t.cell_key]
+        model = model_fingerprint(cell.spec.robot) + inputs_key(cell.spec.controller)
+        assert t.cell_key == cell_key(cell.config)
+        assert t.seed == trial_seed(cell.config, t.seed_index)
+        assert t.key == trial_key(cell.config, t.seed, model)

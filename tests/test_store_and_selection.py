@@ -124,3 +124,32 @@ def test_a_run_of_another_harness_version_is_not_resumed(tmp_path):
     assert f"holds results of harness version {older}, this is version {HARNESS_VERSION}" in proc.stderr
     errors = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
     assert len(errors) == 1 and "Traceback" not in proc.stderr
+
+
+def test_a_long_run_merges_its_parts_into_chunks_and_loses_or_doubles_no_row(tmp_path, monkeypatch):
+    """Issue 23: one part a trial would leave 10^5 files in results/; every PARTS_PER_CHUNK parts become a chunk."""
+    import sweep.run.store as store_module
+    from sweep.run.session import open_store
+    from sweep.run.store import load_results, run_lock
+
+    monkeypatch.setattr(store_module, "PARTS_PER_CHUNK", 3)
+    store = ResultStore(tmp_path, run_schema({}))
+    for i in range(7):
+        store.append([store_row(f"k{i}")])
+    names = sorted(p.name.split("-", 1)[0] for p in (tmp_path / "results").glob("*.parquet"))
+    assert names == ["chunk", "chunk", "part"]
+    assert sorted(load_results(tmp_path)["trial_key"]) == [f"k{i}" for i in range(7)]
+    again = ResultStore(tmp_path, run_schema({}))  # a resume reads the chunks and the part it finds
+    assert again.done_keys() == {f"k{i}" for i in range(7)}
+    again.append([store_row("k7")])
+    assert again.done_keys() == {f"k{i}" for i in range(8)}
+    with run_lock(tmp_path):  # the session's store knows its keys from the one scan at open, and its own appends
+        opened, _ = open_store(tmp_path, {}, lambda m: None)
+        (tmp_path / "results" / "stray.parquet").write_bytes(b"")  # not read again after the scan
+        assert opened.done_keys() == {f"k{i}" for i in range(8)}
+        opened.append([store_row("k8")])
+        assert opened.stored_keys() == {f"k{i}" for i in range(9)}
+        (tmp_path / "results" / "stray.parquet").unlink()
+    compacted = again.compact()
+    assert [p.name for p in (tmp_path / "results").glob("*.parquet")] == [compacted.name]
+    assert sorted(load_results(tmp_path)["trial_key"]) == [f"k{i}" for i in range(9)]

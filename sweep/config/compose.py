@@ -83,6 +83,12 @@ def gait_coupling(name: str, config_dir: Path = CONF_DIR) -> np.ndarray:
         raise ValueError(
             f"gait {name!r} not found: expected {path} (known gaits: {', '.join(options('gait', config_dir))})"
         )
+    stat = path.stat()  # read again once the file changes: a cell of a grid reads it, 10^4 cells read it once
+    return _coupling_of(path, stat.st_mtime_ns, stat.st_size).copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _coupling_of(path: Path, mtime_ns: int, size: int) -> np.ndarray:
     data = yaml.safe_load(path.read_text()) or {}
     if not isinstance(data, dict) or "coupling" not in data:
         raise ValueError(f"{path}: expected a key 'coupling' holding a 4x4 matrix, found keys {list(data)}")

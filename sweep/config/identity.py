@@ -98,6 +98,31 @@ SEED_FREE_GROUPS = ("controller", "perturb")
 same initial states as without (common random numbers: differences come from the change, not the draw)."""
 
 
+def cell_trials(trial_cfg: dict[str, Any], seed_indices: range, model: str = "") -> tuple[str, list[tuple[int, str]]]:
+    """(the cell's key, (seed, trial key) of each of its trials ``seed_indices``): the values of :func:`cell_key`,
+    :func:`trial_seed` and :func:`trial_key`, with the cell's config serialised twice instead of twice a trial.
+
+    A trial key hashes the canonical text of ``{"config", "harness", "model", "seed"}``, keys sorted: the
+    config's canonical text with the three others around it (tested equal to :func:`trial_key`).
+    """
+    physical = physical_config(trial_cfg)
+    config_text = _canonical(physical)
+    key = hashlib.sha256(config_text.encode()).hexdigest()[:16]
+    basis = config_hash(physical_config({g: v for g, v in trial_cfg.items() if g not in SEED_FREE_GROUPS}))
+    head = '{"config":' + config_text + ',"harness":' + _canonical(HARNESS_VERSION) + ',"model":' + _canonical(model)
+    out = []
+    for index in seed_indices:
+        seed = _seed_of(basis, index)
+        text = head + ',"seed":' + _canonical(seed) + "}"
+        out.append((seed, hashlib.sha256(text.encode()).hexdigest()[:16]))
+    return key, out
+
+
+def _seed_of(basis: str, seed_index: int) -> int:
+    digest = hashlib.sha256(f"{basis}/{int(seed_index)}".encode()).digest()
+    return int.from_bytes(digest[:4], "big") & 0x7FFFFFFF
+
+
 def trial_seed(trial_cfg: dict[str, Any], seed_index: int) -> int:
     """The seed of trial ``seed_index`` of the cell whose trial config is ``trial_cfg`` (0 <= seed < 2**31).
 
@@ -105,5 +130,4 @@ def trial_seed(trial_cfg: dict[str, Any], seed_index: int) -> int:
     frame k is then the sweep's control step k of that trial.
     """
     basis = config_hash(physical_config({g: v for g, v in trial_cfg.items() if g not in SEED_FREE_GROUPS}))
-    digest = hashlib.sha256(f"{basis}/{int(seed_index)}".encode()).digest()
-    return int.from_bytes(digest[:4], "big") & 0x7FFFFFFF
+    return _seed_of(basis, seed_index)

@@ -22,7 +22,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from sweep.config.compose import gait_coupling, options
 from sweep.config.errors import ConfigError, first_line
-from sweep.config.identity import cell_key, trial_key, trial_seed
+from sweep.config.identity import cell_key, cell_trials
 from sweep.config.schema import TRIAL_GROUPS, RobotConfig
 from sweep.trial.controllers import check_reaches, inputs_key
 from sweep.trial.spec import TrialSpec, trial_config, trial_spec
@@ -231,11 +231,14 @@ def tasks(cfg: DictConfig, fingerprint: Callable[[RobotConfig], str]) -> tuple[l
     first = seed_offset(cfg)
     axes, cell_list = cells(cfg, seeds)
     out = []
+    one_model = not any(a.key.split(".", 1)[0] in ("robot", "controller") for a in axes)  # the same in every cell
+    model = ""
     for cell in cell_list:
-        model = fingerprint(cell.spec.robot) + inputs_key(cell.spec.controller)  # ConfigError if no URDF
-        for s in range(first, first + seeds):
-            seed = trial_seed(cell.config, s)
-            out.append(Task(trial_key(cell.config, seed, model), cell.key, cell.index, s, seed, cell.spec))
+        if not one_model or not model:  # ConfigError if no URDF
+            model = fingerprint(cell.spec.robot) + inputs_key(cell.spec.controller)
+        _, trials = cell_trials(cell.config, range(first, first + seeds), model)
+        for s, (seed, key) in zip(range(first, first + seeds), trials, strict=True):
+            out.append(Task(key, cell.key, cell.index, s, seed, cell.spec))
     return axes, cell_list, out
 
 

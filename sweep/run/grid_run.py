@@ -40,8 +40,9 @@ def plan_sweep(cfg: DictConfig) -> SweepPlan:
     for cell in cells:
         fits_in_timeout(cell, float(cfg.trial_timeout_s))
     lengths: dict[str, float] = {}  # world key -> body length (m), measured from the model
+    one_world = not any(a.key.split(".", 1)[0] in ("robot", "sim") for a in axes)  # every cell: the base's world
     for cell in cells:
-        key = world_key(cell.spec.robot, cell.spec.sim)
+        key = "" if one_world else world_key(cell.spec.robot, cell.spec.sim)
         if key not in lengths:  # joint and link names, URDF path: checked by building the world once
             world = World(cell.spec.robot, cell.spec.sim)
             lengths[key] = world.body_length_m

@@ -37,8 +37,7 @@ from sweep.run.store import (
     run_lock,
     run_schema,
     save_config,
-    set_aside_damaged,
-    stored_harness_versions,
+    scan_store,
 )
 from sweep.run.summary import summarize
 
@@ -111,16 +110,16 @@ def open_store(run_dir: Path, types: dict, tell: Callable[[str], None]) -> tuple
 
     Returns the store and the (file, where, why) of each file set aside. Take :func:`sweep.run.store.run_lock` first.
     """
-    set_aside = set_aside_damaged(run_dir)
-    for path, dest, why in set_aside:
+    scan = scan_store(run_dir)  # each file read once: damaged ones set aside, versions and keys kept
+    for path, dest, why in scan.set_aside:
         tell(f"set aside {path} ({why}) as {dest}: its trials run again")
-    other = sorted(stored_harness_versions(run_dir) - {HARNESS_VERSION})
+    other = sorted(scan.harness_versions - {HARNESS_VERSION})
     if other:
         raise StoreError(
             f"{run_dir} holds results of harness version {other[0]}, this is version {HARNESS_VERSION}: their "
             "results mean different things (sweep/config/identity.py says what changed); start a new run"
         )
-    return ResultStore(run_dir, run_schema(types)), set_aside
+    return ResultStore(run_dir, run_schema(types), scanned=scan.keys), scan.set_aside
 
 
 def update_latest(run_dir: Path) -> None:

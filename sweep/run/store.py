@@ -2,7 +2,9 @@
 
 Each finished trial is written as its own part file: first to a hidden temporary file, then renamed, so a crash
 never leaves a broken file and readers (which skip hidden files) never see half a file. At the end of a sweep
-the parts are compacted into ``results/results.parquet``. Readers de-duplicate on ``trial_key`` (a row that ran
+the parts are compacted into ``results/results.parquet``; meanwhile every :data:`PARTS_PER_CHUNK` parts are merged
+into a chunk file the same way (written atomically, then the parts removed), so no directory grows past a few
+thousand files however long the run. Readers de-duplicate on ``trial_key`` (a row that ran
 wins over an error row, then the newest), so a crash between compaction and clean-up loses nothing and doubles
 nothing, and a retried trial's new row replaces its error row. A reader that finds a part gone (merged by a
 compaction meanwhile) lists the files again. A file that cannot be read is named and skipped by readers, and
@@ -26,6 +28,7 @@ from typing import Any
 
 import pandas as pd
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 from omegaconf import OmegaConf
 
@@ -43,9 +46,14 @@ DAMAGED_DIR = "damaged"
 post-mortem)."""
 LOCK_NAME = ".sweep.lock"
 """In the run directory while a sweep writes it: the writer's pid, under an flock (released when it dies)."""
+PARTS_PER_CHUNK = 1000
+"""Part files a run's ``results/`` holds at most while it runs: at this many the store merges them into one
+chunk file (``chunk-<id>.parquet``), so that a run of 10^5 trials keeps about a hundred files, not 10^5 (a
+directory of 10^5 files is slow to list, to back up and to resume from)."""
 READ_ATTEMPTS = 5
 """Times a reader lists the files again when a compaction removed a part it was about to read."""
 _ARROW = {bool: pa.bool_(), int: pa.int64(), float: pa.float64(), str: pa.string()}
+_KEY_SCHEMA = pa.schema([pa.field(name, pa.string()) for name in ("trial_key", "status", "error_kind", "started_at")])
 
 
 def _arrow_type(hint: Any, value: Any) -> pa.DataType:
@@ -114,17 +122,6 @@ def _read(path: Path, columns: list[str] | None = None) -> pa.Table:
         return pq.ParquetFile(fh).read(columns=columns)
 
 
-def _damage(path: Path) -> str | None:
-    """Why ``path`` cannot be read as a Parquet table (one line), or None if it can."""
-    try:
-        _read(path)
-    except FileNotFoundError:
-        raise
-    except (pa.ArrowException, OSError, ValueError) as exc:
-        return error_line(exc, empty="unreadable")
-    return None
-
-
 def _set_aside(path: Path, run_dir: Path) -> Path:
     """Move a damaged file of the run into ``<run>/damaged/`` under a name that overwrites nothing; return where
     it went. Outside the dataset folder: Parquet readers (pandas, pyarrow) descend into subfolders, and one
@@ -174,32 +171,74 @@ def run_lock(run_dir: Path | str) -> Iterator[Path]:
         os.close(fd)
 
 
+KEY_READ = ("trial_key", "status", "error_kind", "started_at")
+"""The columns that say which trials a run holds and which of them are done (:meth:`ResultStore.done_keys`)."""
+
+
+@dataclasses.dataclass
+class Scan:
+    """What opening a run's store reads, in one pass over its files: the files set aside as damaged, the harness
+    versions of its rows, and the :data:`KEY_READ` columns of every row."""
+
+    set_aside: list[tuple[Path, Path, str]]
+    harness_versions: set[int]
+    keys: pa.Table
+
+
+def scan_store(run_dir: Path | str) -> Scan:
+    """Read every results file of the run once: move each one that cannot be read into <run>/damaged/ (its trials
+    are then missing, so a resume runs them again); keep the harness versions and the key columns of the rest.
+
+    Take :func:`run_lock` first.
+    """
+    set_aside, versions, keys = [], set(), []
+    for path in sorted((Path(run_dir) / RESULTS_DIR).glob("*.parquet")):
+        try:
+            table = _read(path)
+        except FileNotFoundError:
+            raise
+        except (pa.ArrowException, OSError, ValueError) as exc:
+            set_aside.append((path, _set_aside(path, run_dir), error_line(exc, empty="unreadable")))
+            continue
+        if "harness_version" in table.column_names:
+            versions.update(pc.unique(table.column("harness_version")).to_pylist())
+        else:
+            versions.add(1)  # rows written before the harness had versions
+        if set(KEY_READ) <= set(table.column_names):
+            keys.append(table.select(list(KEY_READ)).cast(_KEY_SCHEMA))
+    old = Path(run_dir) / RESULTS_DIR / DAMAGED_DIR  # where files were set aside before: inside the dataset
+    for path in sorted(old.glob("*")) if old.is_dir() else []:
+        set_aside.append((path, _set_aside(path, run_dir), "set aside by an earlier version, inside the dataset"))
+    if old.is_dir() and not any(old.iterdir()):
+        old.rmdir()
+    table = pa.concat_tables(keys) if keys else _KEY_SCHEMA.empty_table()
+    return Scan(set_aside, versions, table)
+
+
 def set_aside_damaged(run_dir: Path | str) -> list[tuple[Path, Path, str]]:
     """Move every results file of the run that cannot be read into <run>/damaged/; (file, where, why) each.
 
     Their trials are then missing, so a resume runs them again. Take :func:`run_lock` first.
     """
-    out = []
-    for path in sorted((Path(run_dir) / RESULTS_DIR).glob("*.parquet")):
-        why = _damage(path)
-        if why is not None:
-            out.append((path, _set_aside(path, run_dir), why))
-    old = Path(run_dir) / RESULTS_DIR / DAMAGED_DIR  # where files were set aside before: inside the dataset
-    for path in sorted(old.glob("*")) if old.is_dir() else []:
-        out.append((path, _set_aside(path, run_dir), "set aside by an earlier version, inside the dataset"))
-    if old.is_dir() and not any(old.iterdir()):
-        old.rmdir()
-    return out
+    return scan_store(run_dir).set_aside
 
 
 class ResultStore:
-    """Appends rows of one run as atomic part files under ``<run>/results/`` with a fixed schema."""
+    """Appends rows of one run as atomic part files under ``<run>/results/`` with a fixed schema.
 
-    def __init__(self, run_dir: Path | str, schema: pa.Schema) -> None:
+    ``scanned``: the key columns of every row stored when the store was opened (:attr:`Scan.keys`, read under the
+    run's lock): then which trials are stored is known without reading the files again, the rows this store
+    appends being added as it writes them.
+    """
+
+    def __init__(self, run_dir: Path | str, schema: pa.Schema, scanned: pa.Table | None = None) -> None:
         self.run_dir = Path(run_dir)
         self.dir = self.run_dir / RESULTS_DIR
         self.dir.mkdir(parents=True, exist_ok=True)
         self.schema = schema
+        self._parts = len(list(self.dir.glob("part-*.parquet")))  # written since the last merge
+        self._keys = None if scanned is None else [scanned]  # key columns of every stored row, if known
+        self._written: dict[Path, pa.Table] = {}  # the parts this store wrote since the last merge: not read back
         existing = self._existing_schema()
         if existing is not None and not existing.equals(schema):
             new, old = set(schema.names), set(existing.names)
@@ -219,21 +258,24 @@ class ResultStore:
             return pq.read_schema(path)
         return None
 
+    def _key_tables(self) -> list[pa.Table]:
+        if self._keys is not None:
+            return self._keys
+        return [_read(p, list(KEY_READ)).cast(_KEY_SCHEMA) for p in sorted(self.dir.glob("*.parquet"))]
+
     def stored_keys(self) -> set[str]:
         """trial_key of every trial with a row stored, finished or not."""
-        return {k for p in self.dir.glob("*.parquet") for k in _read(p, ["trial_key"]).column("trial_key").to_pylist()}
+        return {k for t in self._key_tables() for k in t.column("trial_key").to_pylist()}
 
     def done_keys(self, retry_errors: bool = False) -> set[str]:
         """trial_key of every trial stored and finished: not an ``infrastructure`` error (retried by a resume).
 
         ``retry_errors``: no error row counts as finished, whatever its kind.
         """
-        paths = sorted(self.dir.glob("*.parquet"))
-        if not paths:
+        tables = self._key_tables()
+        if not tables:
             return set()
-        table = _dedupe(
-            pa.concat_tables([_read(p, ["trial_key", "status", "error_kind", "started_at"]) for p in paths])
-        )
+        table = _dedupe(pa.concat_tables(tables))
         keys, status, kind = (table.column(c).to_pylist() for c in ("trial_key", "status", "error_kind"))
         return {
             k
@@ -255,8 +297,28 @@ class ResultStore:
                     f"row of trial {row.get('trial_key')!r}"
                 )
         table = pa.Table.from_pylist([{name: row.get(name) for name in self.schema.names} for row in rows], self.schema)
-        name = f"part-{uuid.uuid4().hex}.parquet"
-        return _atomic_write(table, self.dir / name)
+        path = _atomic_write(table, self.dir / f"part-{uuid.uuid4().hex}.parquet")
+        if self._keys is not None:
+            self._keys.append(table.select(list(KEY_READ)).cast(_KEY_SCHEMA))
+        self._written[path] = table
+        self._parts += 1
+        if self._parts >= PARTS_PER_CHUNK:
+            self.merge_parts()
+        return path
+
+    def merge_parts(self) -> Path | None:
+        """Merge the part files into one new chunk file (atomically, then remove them); return it (None if no
+        part). A crash between the two leaves rows twice, which readers de-duplicate."""
+        parts = sorted(self.dir.glob("part-*.parquet"))
+        self._parts = 0
+        if not parts:
+            return None
+        table = _dedupe(pa.concat_tables([self._table(p) for p in parts]))
+        chunk = _atomic_write(table, self.dir / f"chunk-{uuid.uuid4().hex}.parquet")
+        for p in parts:
+            p.unlink(missing_ok=True)
+        self._written.clear()
+        return chunk
 
     def compact(self) -> Path:
         """Merge every part (and an earlier compacted file) into ``results.parquet``; remove merged parts."""
@@ -264,12 +326,20 @@ class ResultStore:
         target = self.dir / COMPACT_NAME
         if not parts:
             return target
-        table = _dedupe(pa.concat_tables([_read(p).cast(self.schema) for p in parts]))
+        table = _dedupe(pa.concat_tables([self._table(p) for p in parts]))
         _atomic_write(table, target)
         for p in parts:
             if p != target:
                 p.unlink(missing_ok=True)
+        self._parts = 0
+        self._written.clear()
         return target
+
+    def _table(self, path: Path) -> pa.Table:
+        """A part or chunk's rows in the run's schema: from memory if this store wrote it (reading a one-row part
+        back costs milliseconds: its footer describes every column), else from the file."""
+        written = self._written.get(path)
+        return written if written is not None else _read(path).cast(self.schema)
 
 
 def stored_harness_versions(run_dir: Path | str) -> set[int]:
