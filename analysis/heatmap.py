@@ -79,6 +79,13 @@ def heatmap_table(df: pd.DataFrame, metric: str, axis_keys: list[str]) -> pd.Dat
     return out
 
 
+ANNOTATED_CELLS = 400
+"""A panel of more cells than this (20 x 20) is drawn without its numbers and at a fixed size: 10^4 cells of text
+took minutes and gigabytes to draw and could not be read; the CSV beside the figure holds every number."""
+DENSE_PANEL_IN = 9.0  # inches, the longer side of a dense panel
+MAX_TICKS = 20
+
+
 def draw_heatmap(table: pd.DataFrame, gait: str, axis_keys: list[str], title: str):
     """Figure 6 for one gait: colour = mean metric, value in each cell, red cross where a seed fell."""
     plt = headless_pyplot()
@@ -89,7 +96,9 @@ def draw_heatmap(table: pd.DataFrame, gait: str, axis_keys: list[str], title: st
     nrows = math.ceil(len(combos) / ncols)
     xs = sorted(t[x].unique()) if x else [None]
     ys = sorted(t[y].unique()) if y else [None]
-    size = (1.0 + 0.75 * len(xs) * ncols + 1.2, 1.2 + 0.6 * len(ys) * nrows + 1.0)
+    dense = len(xs) * len(ys) > ANNOTATED_CELLS
+    cell_w, cell_h = (DENSE_PANEL_IN / max(len(xs), len(ys)),) * 2 if dense else (0.75, 0.6)
+    size = (1.0 + cell_w * len(xs) * ncols + 1.2, 1.2 + cell_h * len(ys) * nrows + 1.0)
     fig, axes = plt.subplots(nrows, ncols, figsize=size, squeeze=False, layout="constrained")
     scale = _colour_scale(t["mean"], plt.get_cmap("Blues").with_extremes(bad="lightgrey"))
     image = None
@@ -98,7 +107,7 @@ def draw_heatmap(table: pd.DataFrame, gait: str, axis_keys: list[str], title: st
         sel = t
         for f, v in zip(facets, combo, strict=True):
             sel = sel[sel[f] == v]
-        image = _draw_panel(ax, sel, (y, ys), (x, xs), scale)
+        image = _draw_panel(ax, sel, (y, ys), (x, xs), scale, annotate=not dense)
         if facets:
             ax.set_title(_facet_title(facets, combo), fontsize=8)
     for ax in list(axes.flat)[len(combos) :]:
@@ -132,19 +141,27 @@ def _tick(value) -> str:
     return f"{value:g}" if isinstance(value, (int, float)) and not isinstance(value, bool) else str(value)
 
 
-def _draw_panel(ax, sel: pd.DataFrame, y_axis: tuple, x_axis: tuple, scale: dict):
-    """One panel: the cells of ``sel`` on the (key, values) axes, annotated; the image (for the colour bar)."""
+def _draw_panel(ax, sel: pd.DataFrame, y_axis: tuple, x_axis: tuple, scale: dict, annotate: bool = True):
+    """One panel: the cells of ``sel`` on the (key, values) axes, annotated (or, not ``annotate``, with a small red
+    cross where a seed fell and no numbers); the image (for the colour bar)."""
     (y, ys), (x, xs) = y_axis, x_axis
     grid = np.full((len(ys), len(xs)), np.nan)
     mid = (scale["vmin"] + scale["vmax"]) / 2
-    for _, row in sel.iterrows():
-        i = ys.index(row[y]) if y else 0
-        j = xs.index(row[x]) if x else 0
-        grid[i, j] = row["mean"]
-        _annotate_cell(ax, i, j, row, mid)
+    row_of = {v: i for i, v in enumerate(ys)}
+    col_of = {v: j for j, v in enumerate(xs)}
+    ii = sel[y].map(row_of).to_numpy() if y else np.zeros(len(sel), dtype=int)
+    jj = sel[x].map(col_of).to_numpy() if x else np.zeros(len(sel), dtype=int)
+    grid[ii, jj] = sel["mean"].to_numpy()
+    if annotate:
+        for i, j, (_, row) in zip(ii, jj, sel.iterrows(), strict=True):
+            _annotate_cell(ax, i, j, row, mid)
+    else:
+        fell = (sel["fell"] > 0).to_numpy()
+        ax.scatter(jj[fell], ii[fell], marker="x", color="red", s=6, linewidths=0.6, alpha=0.7, zorder=2)
     image = ax.imshow(grid, origin="lower", aspect="auto", zorder=1, **scale)
-    ax.set_xticks(range(len(xs)), [_tick(v) for v in xs])
-    ax.set_yticks(range(len(ys)), [_tick(v) for v in ys])
+    every_x, every_y = (max(1, math.ceil(len(v) / MAX_TICKS)) for v in (xs, ys))
+    ax.set_xticks(range(0, len(xs), every_x), [_tick(v) for v in xs[::every_x]])
+    ax.set_yticks(range(0, len(ys), every_y), [_tick(v) for v in ys[::every_y]])
     ax.set_xlabel(x.split(".")[-1] if x else "")
     ax.set_ylabel(y.split(".")[-1] if y else "")
     return image

@@ -172,18 +172,19 @@ def phase_compact(run: Path, side: int, seeds: int) -> dict:
 
 
 def phase_analysis(run: Path, which: str) -> dict:
-    import contextlib
-    import io
-
-    if which == "best":
-        from analysis.best import main
-    else:
-        from analysis.heatmap import main
+    """``python -m analysis.best`` or ``analysis.heatmap`` on the run, as a user runs it (bench does not import
+    analysis: the layers contract); its time and its peak memory (the child's maximum resident set)."""
     args = [str(run)] if which == "best" else [str(run), "--metric", "speed_bls"]
     t0 = time.perf_counter()
-    with contextlib.redirect_stdout(io.StringIO()):
-        status = main(args)
-    return {"s": time.perf_counter() - t0, "status": status}
+    proc = subprocess.run([sys.executable, "-m", f"analysis.{which}", *args], capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise RuntimeError(f"analysis.{which} failed:\n{proc.stderr[-3000:]}")
+    return {
+        "s": wall,
+        "status": proc.returncode,
+        "own_rss_mb": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024,
+    }
 
 
 def child(phase: str, run: Path, side: int, seeds: int) -> None:
@@ -198,7 +199,7 @@ def child(phase: str, run: Path, side: int, seeds: int) -> None:
     else:
         out = phase_analysis(run, phase)
     bare1 = bare_rate()
-    out.update(bare=(bare0 + bare1) / 2, peak_rss_mb=peak_rss_mb())
+    out.update(bare=(bare0 + bare1) / 2, peak_rss_mb=out.pop("own_rss_mb", None) or peak_rss_mb())
     print(json.dumps(out))
 
 

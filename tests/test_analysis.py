@@ -202,3 +202,25 @@ def test_plots_and_video_are_files_of_the_right_size_and_not_blank(run_dir):
 def test_analysis_of_a_missing_run_says_so(tmp_path, capsys):
     assert heatmap.main([str(tmp_path / "nope")]) == 2
     assert "no run at" in capsys.readouterr().err
+
+
+def test_a_dense_grid_is_drawn_without_numbers_at_a_bounded_size_with_its_falls():
+    """Issue 23: a 100 x 100 grid drew 2 x 10^4 texts on a 77-inch figure (101 s, 4.4 GB); a panel of more than
+    ANNOTATED_CELLS cells is drawn without them, its falls as one set of crosses, the CSV keeping the numbers."""
+    side = 30
+    values = [round(2.0 + 0.1 * i, 3) for i in range(side)]
+    rows = [
+        (a, b, 0, "fell" if (i + j) % 7 == 0 else "ok", 1.0 + a, 0.5, 0.1)
+        for i, a in enumerate(values)
+        for j, b in enumerate(values)
+    ]
+    table = heatmap.heatmap_table(synthetic(rows), "distance_m", AXES)
+    fig = heatmap.draw_heatmap(table, "trot", AXES, "dense")
+    ax = fig.axes[0]
+    assert not ax.texts
+    (crosses,) = ax.collections
+    assert len(crosses.get_offsets()) == int(table["fell"].gt(0).sum()) > 0
+    assert max(fig.get_size_inches()) < 15
+    assert len(ax.get_xticks()) <= heatmap.MAX_TICKS
+    small = heatmap.heatmap_table(synthetic(rows[:3]), "distance_m", AXES)  # a paper-sized grid keeps its numbers
+    assert heatmap.draw_heatmap(small, "trot", AXES, "small").axes[0].texts

@@ -86,7 +86,13 @@ def test_a_run_stores_the_offset_seeds_and_the_study_knows_its_offset(tmp_path):
 
 @pytest.mark.parametrize(
     "overrides",
-    [["grid=omega"], ["grid=gains", "seed_offset=5"], ["robot=bittle", "grid=none"], ["gait=walk", "grid=none"]],
+    [
+        ["grid=omega"],
+        ["grid=gains", "seed_offset=5"],
+        ["robot=bittle", "grid=none"],
+        ["robot=bittle", "controller=skill", "grid=skills"],
+        ["gait=walk", "grid=none", "controller=cpg_feedback"],
+    ],
 )
 def test_the_keys_a_grid_plans_are_those_of_the_definitions(overrides):
     """tasks() derives each cell's keys and seeds in one pass (sweep.config.identity.cell_trials): they must be

@@ -100,15 +100,20 @@ same initial states as without (common random numbers: differences come from the
 
 def cell_trials(trial_cfg: dict[str, Any], seed_indices: range, model: str = "") -> tuple[str, list[tuple[int, str]]]:
     """(the cell's key, (seed, trial key) of each of its trials ``seed_indices``): the values of :func:`cell_key`,
-    :func:`trial_seed` and :func:`trial_key`, with the cell's config serialised twice instead of twice a trial.
+    :func:`trial_seed` and :func:`trial_key`, with each group of the cell's config serialised once instead of
+    three times a trial (a 10^4-cell grid is planned in seconds, not minutes).
 
-    A trial key hashes the canonical text of ``{"config", "harness", "model", "seed"}``, keys sorted: the
-    config's canonical text with the three others around it (tested equal to :func:`trial_key`).
+    Canonical text is built from the inside out: a mapping's text is its keys' texts in sorted order, so the
+    config's text is its groups' texts joined, and a trial key's the config's with the harness, model and seed
+    around it (tested equal to the definitions).
     """
     physical = physical_config(trial_cfg)
-    config_text = _canonical(physical)
+    texts = {g: _canonical(v) for g, v in physical.items()}
+    config_text = _joined(physical, texts)
     key = hashlib.sha256(config_text.encode()).hexdigest()[:16]
-    basis = config_hash(physical_config({g: v for g, v in trial_cfg.items() if g not in SEED_FREE_GROUPS}))
+    seeded = physical_config({g: v for g, v in trial_cfg.items() if g not in SEED_FREE_GROUPS})
+    seeded_texts = {g: texts[g] if v == physical[g] else _canonical(v) for g, v in seeded.items()}
+    basis = hashlib.sha256(_joined(seeded, seeded_texts).encode()).hexdigest()[:16]
     head = '{"config":' + config_text + ',"harness":' + _canonical(HARNESS_VERSION) + ',"model":' + _canonical(model)
     out = []
     for index in seed_indices:
@@ -116,6 +121,11 @@ def cell_trials(trial_cfg: dict[str, Any], seed_indices: range, model: str = "")
         text = head + ',"seed":' + _canonical(seed) + "}"
         out.append((seed, hashlib.sha256(text.encode()).hexdigest()[:16]))
     return key, out
+
+
+def _joined(groups: dict[str, Any], texts: dict[str, str]) -> str:
+    """The canonical text of the mapping ``groups`` from its values' canonical ``texts``."""
+    return "{" + ",".join(json.dumps(str(g)) + ":" + texts[g] for g in sorted(groups, key=str)) + "}"
 
 
 def _seed_of(basis: str, seed_index: int) -> int:

@@ -196,8 +196,9 @@ def cells(cfg: DictConfig, seeds: int = 1) -> tuple[list[Axis], list[Cell]]:
     if len(set(keys)) != len(keys):
         raise ConfigError(f"grid.axes must name each key once, got {keys}")
     out = []
+    moved = {k.split(".", 1)[0] for k in keys}  # groups an axis sets: copied for each cell, the others shared
     for i, combo in enumerate(itertools.product(*(a.values for a in axes))):
-        cell_cfg = copy.deepcopy(base)
+        cell_cfg = {g: copy.deepcopy(v) if g in moved else v for g, v in base.items()}
         values = dict(zip(keys, combo, strict=True))
         try:
             for key, value in values.items():

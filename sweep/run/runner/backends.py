@@ -9,7 +9,7 @@ from joblib import parallel_config
 
 from sweep.config.errors import ConfigError
 from sweep.config.schema import BACKENDS
-from sweep.run.runner.worker import exit_with_parent
+from sweep.run.warm import exit_with_parent
 
 
 @contextmanager

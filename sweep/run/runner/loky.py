@@ -14,7 +14,8 @@ from joblib import Parallel, delayed
 
 from sweep.config.errors import error_line
 from sweep.run.grid import Task
-from sweep.run.runner.worker import exit_with_parent, lost_row, trial_entry
+from sweep.run.runner.worker import lost_row, trial_entry
+from sweep.run.warm import one_worker_executor
 
 
 class LocalPool:
@@ -66,12 +67,7 @@ class LocalPool:
         joblib runs n_jobs=1 in the calling process, where a trial that kills its process would end the sweep,
         and every resume after it. Here such a trial is an error row and a fresh worker takes the next one.
         """
-        from joblib.executor import get_memmapping_executor  # joblib's own reusable executor, not a rival one
-
-        def executor():
-            return get_memmapping_executor(1, initializer=exit_with_parent)
-
-        ex = executor()
+        ex = one_worker_executor()  # the worker the command line started early, if it did
         try:
             for task in tasks:
                 try:
@@ -79,7 +75,7 @@ class LocalPool:
                 except lost as exc:
                     self.lost_workers += 1
                     yield lost_row(task, f"{type(exc).__name__} (one trial at a time, n_jobs=1)")
-                    ex = executor()  # the broken one is replaced by a fresh worker
+                    ex = one_worker_executor()  # the broken one is replaced by a fresh worker
         except (KeyboardInterrupt, GeneratorExit):  # stopped: the worker must not go on with a trial
             ex.shutdown(wait=False, kill_workers=True)
             raise

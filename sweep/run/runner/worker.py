@@ -5,10 +5,7 @@ came back. Workers import :func:`trial_entry` by this module's path: keep it a p
 from __future__ import annotations
 
 import datetime as dt
-import os
 import socket
-import threading
-import time
 import traceback
 from concurrent.futures import BrokenExecutor
 from concurrent.futures import CancelledError as FutureCancelled
@@ -20,10 +17,6 @@ try:  # the exception loky raises when a worker process dies
     from joblib.externals.loky.process_executor import TerminatedWorkerError
 except ImportError:  # pragma: no cover - joblib without loky
     TerminatedWorkerError = RuntimeError  # type: ignore[misc,assignment]
-
-PARENT_CHECK_S = 1.0
-"""s between two checks, in a loky worker, that the sweep's process is still its parent."""
-
 
 def worker_lost_errors(dask: bool = False) -> tuple[type[BaseException], ...]:
     """The exceptions by which loky, joblib or (``dask``) Dask say that a trial's worker died, hung or was cancelled.
@@ -50,21 +43,6 @@ def worker_lost_errors(dask: bool = False) -> tuple[type[BaseException], ...]:
     except ImportError:
         pass
     return tuple(errors)
-
-
-def exit_with_parent() -> None:
-    """loky worker initializer: exit as soon as the sweep's process dies, whatever killed it.
-
-    A loky worker otherwise outlives a SIGKILLed parent until its idle timeout (300 s), holding its memory.
-    """
-    parent = os.getppid()
-
-    def watch() -> None:
-        while os.getppid() == parent:
-            time.sleep(PARENT_CHECK_S)
-        os._exit(1)
-
-    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
 
 
 def _error_kind(error: str) -> str:

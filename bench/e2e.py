@@ -1,0 +1,184 @@
+"""``python -m bench.e2e`` (``make bench ARGS="--part e2e"``): what a user waits for, against bare PyBullet stepping
+measured beside it in the same run.
+
+1. Start-up: the one-cell command ``python -m sweep grid=none seeds=1 trial.settle_s=0 trial.duration_s=0.1
+   n_jobs=1``, whole (a new process, as typed), in wall time and as the bare Laikago steps this machine makes in
+   that time (goal: at most 6,000); beside it the floor of any such command: the interpreter alone and
+   ``import sweep.cli``.
+2. End to end: ``python -m sweep gait=trot grid=omega seeds=1`` and ``grid=gains`` (324 trials), whole, as physics
+   steps a second (the rows' ``sim_steps`` over the command's wall time), against ``n_jobs`` processes of bare
+   stepping run at the same time (their steps/s summed), measured just before and just after (goals 0.85 and
+   0.9). Where the time goes: the workers' share of the wall time spent in trials (the rows' ``wall_s``), and the
+   trials' own steps/s against bare stepping.
+
+Bare stepping is the standing Laikago of ``bench.harness`` (plane, the same dt, all driven joints holding their
+targets), timed in wall time here, since the user's wait is wall time.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+BARE_STEPS = 6000
+ONE_CELL = ["grid=none", "seeds=1", "trial.settle_s=0", "trial.duration_s=0.1", "n_jobs=1", "progress=false"]
+GRIDS = {
+    "omega": (["gait=trot", "grid=omega", "seeds=1"], 0.85),  # the paper's grid: 36 trials; issue 23's goal
+    "gains": (["gait=trot", "grid=gains", "seeds=1"], 0.9),  # 324 trials
+}
+STARTUP_GOAL_STEPS = 6000
+
+
+def bare_wall_rate(steps: int = BARE_STEPS) -> float:
+    """Bare stepping of the standing Laikago in this process, steps per wall second (world built first)."""
+    from sweep import compose_config, trial_spec
+    from sweep.trial.spec import trial_config
+    from sweep.trial.world import get_world
+
+    spec = trial_spec(trial_config(compose_config(["mapping.hip_range=0", "mapping.knee_range=0"])))
+    world = get_world(spec.robot, spec.sim)
+    world.reset()
+    world.hold(world.standing_targets())
+    world.advance(240)
+    t0 = time.perf_counter()
+    world.step_only(steps)
+    return steps / (time.perf_counter() - t0)
+
+
+def _bare_proc() -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "bench.e2e", "--bare", str(BARE_STEPS)], stdout=subprocess.PIPE, text=True
+    )
+
+
+def parallel_bare(n: int) -> float:
+    """``n`` processes stepping at once: their bare steps per wall second, summed."""
+    procs = [_bare_proc() for _ in range(n)]
+    return sum(float(p.communicate()[0].strip().splitlines()[-1]) for p in procs)
+
+
+def one_bare() -> float:
+    return parallel_bare(1)
+
+
+def wall_of(cmd: list[str]) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, capture_output=True, timeout=3600)
+    return time.perf_counter() - t0
+
+
+def sweep_cmd(args: list[str], run: Path) -> list[str]:
+    return [sys.executable, "-m", "sweep", *args, "progress=false", f"hydra.run.dir={run}"]
+
+
+def startup(root: Path, repeats: int) -> dict:
+    """Figure 1: the one-cell command, the interpreter and ``import sweep.cli``, each with bare stepping beside."""
+    out: dict[str, list[float]] = {"command_s": [], "python_s": [], "import_s": [], "bare": []}
+    for i in range(repeats):
+        before = one_bare()
+        out["python_s"].append(wall_of([sys.executable, "-c", "pass"]))
+        out["import_s"].append(wall_of([sys.executable, "-c", "import sweep.cli"]))
+        out["command_s"].append(wall_of(sweep_cmd(ONE_CELL, root / f"one-{i}")))
+        out["bare"].append((before + one_bare()) / 2)
+    return out
+
+
+def end_to_end(root: Path, grid: str, n_jobs: int) -> dict:
+    """Figure 2 for one grid: the whole command against ``n_jobs`` bare processes before and after."""
+    import pandas as pd
+
+    args, goal = GRIDS[grid]
+    run = root / f"grid-{grid}"
+    before = parallel_bare(n_jobs)
+    wall = wall_of(sweep_cmd([*args, f"n_jobs={n_jobs}"], run))
+    after = parallel_bare(n_jobs)
+    df = pd.read_parquet(run / "results")
+    steps = int(df["sim_steps"].sum())
+    bare = (before + after) / 2
+    return {
+        "grid": grid,
+        "trials": len(df),
+        "wall_s": wall,
+        "steps": steps,
+        "steps_per_s": steps / wall,
+        "bare_parallel": bare,
+        "bare_before": before,
+        "bare_after": after,
+        "ratio": steps / wall / bare,
+        "goal": goal,
+        "busy_share": float(df["wall_s"].sum()) / (n_jobs * wall),
+        "in_trial_ratio": steps / float(df["wall_s"].sum()) / (bare / n_jobs),
+    }
+
+
+def markdown(start: dict, grids: list[dict], n_jobs: int) -> str:
+    med = {k: statistics.median(v) for k, v in start.items()}
+    lines = [
+        "| figure | wall | bare steps/s beside | in bare steps | goal |",
+        "|---|---|---|---|---|",
+    ]
+    for name, key in (
+        ("the interpreter alone (`python -c pass`)", "python_s"),
+        ("`python -c 'import sweep.cli'`", "import_s"),
+        ("one-cell command, whole (`" + " ".join(["python -m sweep", *ONE_CELL[:-1]]) + "`)", "command_s"),
+    ):
+        steps = med[key] * med["bare"]
+        goal = ""
+        if key == "command_s":
+            goal = f"<= {STARTUP_GOAL_STEPS:,} ({'met' if steps <= STARTUP_GOAL_STEPS else 'missed'})"
+        spread = f" ({min(start[key]):.2f} – {max(start[key]):.2f})" if len(start[key]) > 1 else ""
+        lines.append(f"| {name} | {med[key]:.2f} s{spread} | {med['bare']:.0f} | {steps:,.0f} | {goal} |")
+    lines += [
+        "",
+        f"| grid (n_jobs={n_jobs}) | trials | wall | steps/s end to end | {n_jobs} x bare, beside (before – after) | "
+        "ratio | goal | workers busy in trials | trials' own steps/s / bare |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for g in grids:
+        met = "met" if g["ratio"] >= g["goal"] else "missed"
+        lines.append(
+            f"| {g['grid']} | {g['trials']} | {g['wall_s']:.1f} s | {g['steps_per_s']:.0f} | {g['bare_parallel']:.0f} "
+            f"({g['bare_before']:.0f} – {g['bare_after']:.0f}) | {g['ratio']:.3f} | >= {g['goal']} ({met}) | "
+            f"{g['busy_share']:.3f} | {g['in_trial_ratio']:.3f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def run(repeats: int = 3, grids: tuple[str, ...] = ("omega", "gains"), n_jobs: int | None = None) -> tuple[dict, str]:
+    import shutil
+
+    n = n_jobs or os.cpu_count() or 1
+    root = Path(tempfile.mkdtemp(prefix="cpg-e2e-"))
+    try:
+        start = startup(root, repeats)
+        results = [end_to_end(root, g, n) for g in grids]
+    finally:
+        shutil.rmtree(root, ignore_errors=True)
+    return {"startup": start, "grids": results}, markdown(start, results, n)
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m bench.e2e", description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3, help="repeats of the start-up figures (default 3)")
+    ap.add_argument("--grids", default="omega,gains", help="grids of figure 2 (default omega,gains; '' for none)")
+    ap.add_argument("--bare", type=int, default=None, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.bare:
+        print(bare_wall_rate(args.bare))
+        return 0
+    res, text = run(args.repeats, tuple(g for g in args.grids.split(",") if g))
+    print(json.dumps(res, indent=1))
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,63 @@
+"""The one local worker of an ``n_jobs=1`` run, started before the run is composed, so that its imports overlap
+the sweep's own start-up (issue 23: a one-cell look at a gait was mostly waiting).
+
+A loky worker is a fresh Python process: it imports the physics engine, numba and the trial's modules before its
+first trial, about a second, which the sweep's process used to wait for after composing and checking the run. The
+command line starts it first (:func:`start_early`) and :class:`sweep.run.runner.loky.LocalPool` then takes the
+same executor (:func:`one_worker_executor`: joblib reuses an executor asked for with the same arguments). This
+module imports nothing heavy, so that starting the worker costs the sweep's process almost nothing.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+
+PARENT_CHECK_S = 1.0
+"""s between two checks, in a loky worker, that the sweep's process is still its parent."""
+
+
+def exit_with_parent() -> None:
+    """loky worker initializer: exit as soon as the sweep's process dies, whatever killed it.
+
+    A loky worker otherwise outlives a SIGKILLed parent until its idle timeout (300 s), holding its memory.
+    """
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_CHECK_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
+def one_worker_executor():
+    """The executor of an ``n_jobs=1`` run: one loky worker (joblib's reusable executor, not a rival one)."""
+    from joblib.executor import get_memmapping_executor
+
+    return get_memmapping_executor(1, initializer=exit_with_parent)
+
+
+def import_trial_modules() -> None:
+    """Run in the worker: import what its first trial needs (the engine, numba's compiled CPG, the trial loop)."""
+    import sweep.run.grid  # noqa: F401 - the task's classes, to unpickle
+    import sweep.trial.episode  # noqa: F401 - the engine, numba's compiled CPG, the trial loop
+
+
+def _last(argv: list[str], key: str) -> str | None:
+    values = [a.split("=", 1)[1] for a in argv if a.startswith(f"{key}=")]
+    return values[-1] if values else None
+
+
+def start_early(argv: list[str]) -> bool:
+    """Start the worker of a command line that says ``n_jobs=1`` on this machine (not ``backend=dask``, not a
+    help page); True if started. A run that then turns out otherwise (refused, or another ``n_jobs`` from a file)
+    leaves it idle: it exits with this process."""
+    if any(a in ("-h", "--help", "--hydra-help") or a.startswith("--") for a in argv):
+        return False
+    if _last(argv, "n_jobs") != "1" or _last(argv, "backend") not in (None, "loky"):
+        return False
+    one_worker_executor().submit(import_trial_modules)
+    return True
