@@ -191,7 +191,7 @@ def cells(cfg: DictConfig, seeds: int = 1) -> tuple[list[Axis], list[Cell]]:
             f"grid must have at most {MAX_TRIALS} trials, got {n_cells * seeds} ({sizes} cells x {seeds} seeds)"
         )
     base = trial_config(cfg)
-    trial_spec(base)  # every fixed value is checked too, even one that an axis then replaces
+    base_spec = trial_spec(base)  # every fixed value is checked too, even one that an axis then replaces
     keys = [a.key for a in axes]
     if len(set(keys)) != len(keys):
         raise ConfigError(f"grid.axes must name each key once, got {keys}")
@@ -203,7 +203,7 @@ def cells(cfg: DictConfig, seeds: int = 1) -> tuple[list[Axis], list[Cell]]:
         try:
             for key, value in values.items():
                 set_value(cell_cfg, key, value)
-            spec = trial_spec(cell_cfg)
+            spec = trial_spec(cell_cfg, like=(base, base_spec))  # the groups it shares with base: checked above
             check_reaches(keys, spec.controller.name, "grid.axes")
         except ConfigError as exc:
             raise in_cell(exc, values) from None

@@ -43,35 +43,33 @@ def trial_config(cfg: DictConfig | dict) -> dict[str, Any]:
     return {g: OmegaConf.to_container(cfg[g], resolve=True) for g in TRIAL_GROUPS}
 
 
-def trial_spec(cfg: DictConfig | dict) -> TrialSpec:
-    """Check the trial part of a resolved config and return its typed form. Raises ConfigError naming the key."""
+def trial_spec(cfg: DictConfig | dict, like: tuple[dict[str, Any], TrialSpec] | None = None) -> TrialSpec:
+    """Check the trial part of a resolved config and return its typed form. Raises ConfigError naming the key.
+
+    ``like``: (the plain groups of a config already checked, its spec): a robot, sim, trial or perturb group that
+    is the very object it was there is taken from that spec rather than typed and checked again (a grid's cells
+    share the groups no axis sets: 10^4 cells are checked in seconds). The controller and the relations between
+    groups are checked every time.
+    """
     groups = trial_config(cfg) if isinstance(cfg, DictConfig) else cfg
     for group in TRIAL_GROUPS:
         if groups.get(group) is None:
             raise ConfigError(f"{group} must be a config group, got nothing")
-    robot = typed(groups["robot"], RobotConfig, "robot")
-    check_robot(robot)
-    sim = typed(groups["sim"], SimConfig, "sim")
-    positive("sim.dt", sim.dt)
-    if sim.control_every < 1:
-        fail("sim.control_every", "an integer >= 1", sim.control_every)
-    positive("sim.gravity", sim.gravity, allow_zero=True)
-    positive("sim.ground_friction", sim.ground_friction, allow_zero=True)
-    if sim.solver_iterations < 1:
-        fail("sim.solver_iterations", "an integer >= 1", sim.solver_iterations)
-    f = sim.fall
-    if not 0 < f.h_min_frac < 1:
-        fail("sim.fall.h_min_frac", "between 0 and 1 (a fraction of robot.nominal_height_m)", f.h_min_frac)
-    positive("sim.fall.roll_max_rad", f.roll_max_rad)
-    positive("sim.fall.pitch_max_rad", f.pitch_max_rad)
-    trial = typed(groups["trial"], TrialConfig, "trial")
-    positive("trial.settle_s", trial.settle_s, allow_zero=True)
-    positive("trial.duration_s", trial.duration_s)
-    if len(trial.spawn_rpy) != 3 or not all(math.isfinite(v) for v in trial.spawn_rpy):
-        fail("trial.spawn_rpy", "three finite angles [roll, pitch, yaw] in rad", list(trial.spawn_rpy))
-    if trial.fault not in FAULTS:
-        fail("trial.fault", f"one of {', '.join(FAULTS)}", trial.fault)
-    perturb = check_perturb(typed(groups["perturb"], PerturbConfig, "perturb"), robot, sim, trial)
+
+    def same(group: str) -> bool:
+        return like is not None and groups[group] is like[0].get(group)
+
+    if same("robot"):
+        robot = like[1].robot
+    else:
+        robot = typed(groups["robot"], RobotConfig, "robot")
+        check_robot(robot)
+    sim = like[1].sim if same("sim") else check_sim(typed(groups["sim"], SimConfig, "sim"))
+    trial = like[1].trial if same("trial") else check_trial(typed(groups["trial"], TrialConfig, "trial"))
+    if all(same(g) for g in ("robot", "sim", "trial", "perturb")):
+        perturb = like[1].perturb
+    else:
+        perturb = check_perturb(typed(groups["perturb"], PerturbConfig, "perturb"), robot, sim, trial)
     if robot.motor.time_constant_s < sim.dt:
         raise ConfigError(
             f"robot.motor.time_constant_s must be >= sim.dt ({sim.dt!r} s; the engine's gain dt/tau must be <= 1), "
@@ -85,6 +83,34 @@ def trial_spec(cfg: DictConfig | dict) -> TrialSpec:
     if robot.motor.latency_s > 0:
         steps_per("robot.motor.latency_s", robot.motor.latency_s, "sim.dt", sim.dt)
     return TrialSpec(controller, robot, sim, trial, perturb, control_dt)
+
+
+def check_sim(sim: SimConfig) -> SimConfig:
+    """Range checks of the physics group; returns it."""
+    positive("sim.dt", sim.dt)
+    if sim.control_every < 1:
+        fail("sim.control_every", "an integer >= 1", sim.control_every)
+    positive("sim.gravity", sim.gravity, allow_zero=True)
+    positive("sim.ground_friction", sim.ground_friction, allow_zero=True)
+    if sim.solver_iterations < 1:
+        fail("sim.solver_iterations", "an integer >= 1", sim.solver_iterations)
+    f = sim.fall
+    if not 0 < f.h_min_frac < 1:
+        fail("sim.fall.h_min_frac", "between 0 and 1 (a fraction of robot.nominal_height_m)", f.h_min_frac)
+    positive("sim.fall.roll_max_rad", f.roll_max_rad)
+    positive("sim.fall.pitch_max_rad", f.pitch_max_rad)
+    return sim
+
+
+def check_trial(trial: TrialConfig) -> TrialConfig:
+    """Range checks of the trial group; returns it."""
+    positive("trial.settle_s", trial.settle_s, allow_zero=True)
+    positive("trial.duration_s", trial.duration_s)
+    if len(trial.spawn_rpy) != 3 or not all(math.isfinite(v) for v in trial.spawn_rpy):
+        fail("trial.spawn_rpy", "three finite angles [roll, pitch, yaw] in rad", list(trial.spawn_rpy))
+    if trial.fault not in FAULTS:
+        fail("trial.fault", f"one of {', '.join(FAULTS)}", trial.fault)
+    return trial
 
 
 def check_robot(robot: RobotConfig) -> None:

@@ -18,6 +18,7 @@ try:  # the exception loky raises when a worker process dies
 except ImportError:  # pragma: no cover - joblib without loky
     TerminatedWorkerError = RuntimeError  # type: ignore[misc,assignment]
 
+
 def worker_lost_errors(dask: bool = False) -> tuple[type[BaseException], ...]:
     """The exceptions by which loky, joblib or (``dask``) Dask say that a trial's worker died, hung or was cancelled.
 
