@@ -51,15 +51,46 @@ def bare_wall_rate(steps: int = BARE_STEPS) -> float:
     return steps / (time.perf_counter() - t0)
 
 
-def _bare_proc() -> subprocess.Popen:
-    return subprocess.Popen(
-        [sys.executable, "-m", "bench.e2e", "--bare", str(BARE_STEPS)], stdout=subprocess.PIPE, text=True
-    )
+WALKING_CELL = ["grid=none", "cpg.omega_stance=3.5", "cpg.omega_swing=3.0"]
+"""A cell of the paper's grid that walks (bench.harness's): the motion the walking baseline replays."""
 
 
-def parallel_bare(n: int) -> float:
-    """``n`` processes stepping at once: their bare steps per wall second, summed."""
-    procs = [_bare_proc() for _ in range(n)]
+def bare_walking_rate() -> float:
+    """PyBullet's own pace on a walking trial: the commands a trial of WALKING_CELL sent (recorded first) replayed
+    open loop, one ``setJointMotorControlArray`` and ``sim.control_every`` bare steps a control step, nothing
+    else (no actuator model, no readings, no metrics); steps per wall second over settle and run, as a trial."""
+    import numpy as np
+
+    from sweep import compose_config, simulate, trial_spec
+    from sweep.config.identity import trial_seed
+    from sweep.trial.spec import trial_config
+    from sweep.trial.world import get_world
+
+    cfg = trial_config(compose_config(WALKING_CELL))
+    spec = trial_spec(cfg)
+    world = get_world(spec.robot, spec.sim)
+    _, rec = simulate(spec, trial_seed(cfg, 0), record=True, world=world)
+    settle = round(spec.trial.settle_s / spec.control_dt)
+    every = spec.sim.control_every
+    commands = [np.concatenate((q, world.fixed_angles)) for q in rec.targets]
+    world.reset()
+    world.hold(rec.targets[0])
+    t0 = time.perf_counter()
+    world._drive(commands[0])  # the motors' targets, as the actuator hands them to the engine
+    world.step_only(settle * every)
+    for q in commands:
+        world._drive(q)
+        world.step_only(every)
+    return (settle + len(commands)) * every / (time.perf_counter() - t0)
+
+
+def _bare_proc(kind: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "bench.e2e", f"--bare={kind}"], stdout=subprocess.PIPE, text=True)
+
+
+def parallel_bare(n: int, kind: str = "standing") -> float:
+    """``n`` processes stepping at once (``kind``: standing, or walking), their steps per wall second, summed."""
+    procs = [_bare_proc(kind) for _ in range(n)]
     return sum(float(p.communicate()[0].strip().splitlines()[-1]) for p in procs)
 
 
@@ -95,9 +126,9 @@ def end_to_end(root: Path, grid: str, n_jobs: int) -> dict:
 
     args, goal = GRIDS[grid]
     run = root / f"grid-{grid}"
-    before = parallel_bare(n_jobs)
+    before, walking_before = parallel_bare(n_jobs), parallel_bare(n_jobs, "walking")
     wall = wall_of(sweep_cmd([*args, f"n_jobs={n_jobs}"], run))
-    after = parallel_bare(n_jobs)
+    after, walking_after = parallel_bare(n_jobs), parallel_bare(n_jobs, "walking")
     df = pd.read_parquet(run / "results")
     steps = int(df["sim_steps"].sum())
     bare = (before + after) / 2
@@ -111,6 +142,8 @@ def end_to_end(root: Path, grid: str, n_jobs: int) -> dict:
         "bare_before": before,
         "bare_after": after,
         "ratio": steps / wall / bare,
+        "walking_parallel": (walking_before + walking_after) / 2,
+        "walking_ratio": steps / wall / ((walking_before + walking_after) / 2),
         "goal": goal,
         "busy_share": float(df["wall_s"].sum()) / (n_jobs * wall),
         "in_trial_ratio": steps / float(df["wall_s"].sum()) / (bare / n_jobs),
@@ -136,16 +169,19 @@ def markdown(start: dict, grids: list[dict], n_jobs: int) -> str:
         lines.append(f"| {name} | {med[key]:.2f} s{spread} | {med['bare']:.0f} | {steps:,.0f} | {goal} |")
     lines += [
         "",
-        f"| grid (n_jobs={n_jobs}) | trials | wall | steps/s end to end | {n_jobs} x bare, beside (before – after) | "
-        "ratio | goal | workers busy in trials | trials' own steps/s / bare |",
-        "|---|---|---|---|---|---|---|---|---|",
+        f"| grid (n_jobs={n_jobs}) | trials | wall | steps/s end to end | {n_jobs} x bare standing, beside (before – "
+        "after) | ratio | goal | {n} x bare walking replay | ratio to it | workers busy in trials | trials' own "
+        "steps/s / bare standing |".replace("{n}", str(n_jobs)),
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for g in grids:
         met = "met" if g["ratio"] >= g["goal"] else "missed"
+        walk = "met" if g["walking_ratio"] >= g["goal"] else "missed"
         lines.append(
             f"| {g['grid']} | {g['trials']} | {g['wall_s']:.1f} s | {g['steps_per_s']:.0f} | {g['bare_parallel']:.0f} "
             f"({g['bare_before']:.0f} – {g['bare_after']:.0f}) | {g['ratio']:.3f} | >= {g['goal']} ({met}) | "
-            f"{g['busy_share']:.3f} | {g['in_trial_ratio']:.3f} |"
+            f"{g['walking_parallel']:.0f} | {g['walking_ratio']:.3f} ({walk}) | {g['busy_share']:.3f} | "
+            f"{g['in_trial_ratio']:.3f} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -169,10 +205,10 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench.e2e", description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3, help="repeats of the start-up figures (default 3)")
     ap.add_argument("--grids", default="omega,gains", help="grids of figure 2 (default omega,gains; '' for none)")
-    ap.add_argument("--bare", type=int, default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--bare", choices=("standing", "walking"), default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.bare:
-        print(bare_wall_rate(args.bare))
+        print(bare_wall_rate() if args.bare == "standing" else bare_walking_rate())
         return 0
     res, text = run(args.repeats, tuple(g for g in args.grids.split(",") if g))
     print(json.dumps(res, indent=1))

@@ -7,7 +7,11 @@ from sweep.run.warm import start_early
 if __name__ == "__main__":
     start_early(sys.argv[1:])  # an n_jobs=1 run's worker imports the engine while this process composes the run
     from sweep.cli import main, precheck, resume_argv
+    from sweep.run.runner import stop_workers
 
-    precheck(sys.argv[1:])
-    sys.argv = [sys.argv[0], *resume_argv(sys.argv[1:])]
-    main()
+    try:
+        precheck(sys.argv[1:])
+        sys.argv = [sys.argv[0], *resume_argv(sys.argv[1:])]
+        main()
+    finally:
+        stop_workers()  # a refused run's early worker exits now, not once its imports are done
