@@ -73,16 +73,18 @@ SHORT = ("trial.settle_s=0.1", "trial.duration_s=0.2")
 
 
 @pytest.mark.parametrize(
-    "args",
+    ("args", "workers"),
     [
-        ("grid.axes.cpg.omega_stance=[3.5,4.5]", "grid.axes.cpg.omega_swing=[2.5]", "seeds=2", "n_jobs=2"),
-        ("grid=none", "seeds=1", "n_jobs=1"),
+        (("grid.axes.cpg.omega_stance=[3.5,4.5]", "grid.axes.cpg.omega_swing=[2.5]", "seeds=2", "n_jobs=2"), 2),
+        (("grid=none", "seeds=1", "n_jobs=1"), 1),
     ],
     ids=["grid-2-workers", "one-cell-1-worker"],
 )
-def test_a_plain_grid_run_imports_no_unused_package_in_any_process(tmp_path, args):
+def test_a_plain_grid_run_imports_no_unused_package_in_any_process(tmp_path, args, workers):
     seen = watched_run(tmp_path, *args, *SHORT)
-    assert len(seen.get("pybullet", set())) >= 2, f"the workers' imports were not watched: {seen}"
+    # the sweep's process (it loads the robot once to check it) and the workers: those the command line started
+    # before composing the run (sweep.run.warm) are the ones that ran the trials, none replaced them
+    assert len(seen.get("pybullet", set())) == 1 + workers, f"processes that loaded the engine: {seen}"
     unused = {m: sorted(p) for m, p in seen.items() if m in UNUSED}
     assert not unused, f"a plain grid run imported {unused} (module: pids)"
 
