@@ -336,6 +336,8 @@ def group_schema(group: str, yf: YamlFile, path: Path | None = None) -> tuple[An
             return None, ""
         cls = CONTROLLERS[name].schema
         return cls, f"{cls.__module__}.{cls.__qualname__}"
+    if yf.package == "_global_":  # an experiment: keys of any group, from the top
+        return Config, "sweep.config.schema.Config"
     target = yf.package or group
     hint, _ = lookup(Config, target.split("."))
     h = inner(hint) if hint is not None else None
@@ -389,7 +391,7 @@ def file_section(group: str, path: Path, default: str) -> list[str]:
                 tname = type_name(hint)
         else:
             tname, scomment = "", ""
-        prefix = yf.package or (group if group not in ("robust",) else "")
+        prefix = "" if yf.package == "_global_" else yf.package or (group if group not in ("robust",) else "")
         full = f"{prefix}.{dotted}" if prefix else dotted
         try:
             value = code(value_at(yf.data, k.path)) if k.leaf else ""

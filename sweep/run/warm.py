@@ -45,9 +45,23 @@ def one_worker_executor():
 
 
 def import_trial_modules() -> None:
-    """Run in the worker: import what its first trial needs (the engine, numba's compiled CPG, the trial loop)."""
-    import sweep.run.grid  # noqa: F401 - the task's classes, to unpickle
-    import sweep.trial.episode  # noqa: F401 - the engine, numba's compiled CPG, the trial loop
+    """Run in the worker: import what its first trial needs (the engine, numba's compiled CPG, the trial loop).
+
+    The engine's C code prints its build banner at import: silenced here, or a run refused meanwhile (a typo in a
+    key) would print a banner from each early worker above its one-line error.
+    """
+    quiet = os.open(os.devnull, os.O_WRONLY)
+    saved = os.dup(1), os.dup(2)
+    try:
+        os.dup2(quiet, 1)
+        os.dup2(quiet, 2)
+        import sweep.run.grid  # noqa: F401 - the task's classes, to unpickle
+        import sweep.trial.episode  # noqa: F401 - the engine, numba's compiled CPG, the trial loop
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (quiet, *saved):
+            os.close(fd)
 
 
 def _last(argv: list[str], key: str) -> str | None:
