@@ -82,8 +82,8 @@ SHORT = ("trial.settle_s=0.1", "trial.duration_s=0.2")
 )
 def test_a_plain_grid_run_imports_no_unused_package_in_any_process(tmp_path, args, workers):
     seen = watched_run(tmp_path, *args, *SHORT)
-    # the sweep's process (it loads the robot once to check it) and the workers: those the command line started
-    # before composing the run (sweep.run.warm) are the ones that ran the trials, none replaced them
+    # the sweep's process (it loads the robot once to check it) and the workers: with n_jobs=1 the one the command
+    # line started before composing the run (sweep.run.warm) is the one that ran the trial, none replaced it
     assert len(seen.get("pybullet", set())) == 1 + workers, f"processes that loaded the engine: {seen}"
     unused = {m: sorted(p) for m, p in seen.items() if m in UNUSED}
     assert not unused, f"a plain grid run imported {unused} (module: pids)"

@@ -1,13 +1,11 @@
-"""A local run's worker processes, started before the run is composed, so that their imports overlap the sweep's
-own start-up (issue 23: a one-cell look at a gait was mostly waiting, and a short grid lost a sixth of its time).
+"""The one local worker of an ``n_jobs=1`` run, started before the run is composed, so that its imports overlap
+the sweep's own start-up (issue 23: a one-cell look at a gait was mostly waiting).
 
 A loky worker is a fresh Python process: it imports the physics engine, numba and the trial's modules before its
 first trial, about a second, which the sweep's process used to wait for after composing and checking the run. The
-command line starts them first (:func:`start_early`): for ``n_jobs=1`` the one worker of
-:func:`one_worker_executor`, otherwise the pool joblib's ``Parallel`` will use, under the same ``parallel_config``
-as :func:`sweep.run.runner.backends.backend` (joblib reuses an executor asked for with the same arguments), in a
-thread that :class:`sweep.run.runner.loky.LocalPool` joins (:func:`pool_ready`) before its first trial. This module
-imports nothing heavy, so that starting the workers costs the sweep's process almost nothing.
+command line starts it first (:func:`start_early`) and :class:`sweep.run.runner.loky.LocalPool` then takes the
+same executor (:func:`one_worker_executor`: joblib reuses an executor asked for with the same arguments). This
+module imports nothing heavy, so that starting the worker costs the sweep's process almost nothing.
 """
 
 from __future__ import annotations
@@ -15,8 +13,6 @@ from __future__ import annotations
 import os
 import threading
 import time
-
-_warming: list[threading.Thread] = []  # the thread starting the pool, until LocalPool joins it
 
 PARENT_CHECK_S = 1.0
 """s between two checks, in a loky worker, that the sweep's process is still its parent."""
@@ -69,41 +65,13 @@ def _last(argv: list[str], key: str) -> str | None:
     return values[-1] if values else None
 
 
-def _start_pool(n_jobs: int) -> None:
-    """In a thread: joblib's loky pool of ``n_jobs`` workers, each having imported the trial's modules."""
-    try:
-        from joblib import Parallel, delayed, parallel_config
-
-        with parallel_config(backend="loky", n_jobs=n_jobs, initializer=exit_with_parent):
-            Parallel(n_jobs=n_jobs, batch_size=1)(delayed(import_trial_modules)() for _ in range(os.cpu_count() or 1))
-    except BaseException:  # noqa: BLE001 - a head start only: a pool stopped meanwhile (a refused run) is no error
-        pass
-
-
-def pool_ready() -> None:
-    """Wait for the pool :func:`start_early` is starting, if it is (before a ``Parallel`` call uses it)."""
-    while _warming:
-        _warming.pop().join()
-
-
 def start_early(argv: list[str]) -> bool:
-    """Start the workers of a command line on this machine (not ``backend=dask``, not a help page): ``n_jobs`` as
-    it says (absent: -1, conf/config.yaml's); True if started. A run that then turns out otherwise (refused, or
-    another ``n_jobs`` from a file) leaves them idle, or replaced, and they exit with this process."""
+    """Start the worker of a command line that says ``n_jobs=1`` on this machine (not ``backend=dask``, not a
+    help page); True if started. A run that then turns out otherwise (refused, or another ``n_jobs`` from a file)
+    leaves it idle: it exits with this process."""
     if any(a in ("-h", "--help", "--hydra-help") or a.startswith("--") for a in argv):
         return False
-    if _last(argv, "backend") not in (None, "loky"):
+    if _last(argv, "n_jobs") != "1" or _last(argv, "backend") not in (None, "loky"):
         return False
-    try:
-        n_jobs = int(_last(argv, "n_jobs") or -1)
-    except ValueError:
-        return False  # the command line's check says what is wrong with it
-    if n_jobs == 1:
-        one_worker_executor().submit(import_trial_modules)
-    elif n_jobs > 1 or n_jobs == -1:
-        thread = threading.Thread(target=_start_pool, args=(n_jobs,), name="start-pool", daemon=True)
-        thread.start()
-        _warming.append(thread)
-    else:
-        return False
+    one_worker_executor().submit(import_trial_modules)
     return True

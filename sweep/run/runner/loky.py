@@ -15,7 +15,7 @@ from joblib import Parallel, delayed
 from sweep.config.errors import error_line
 from sweep.run.grid import Task
 from sweep.run.runner.worker import lost_row, trial_entry
-from sweep.run.warm import one_worker_executor, pool_ready
+from sweep.run.warm import one_worker_executor
 
 
 class LocalPool:
@@ -56,7 +56,6 @@ class LocalPool:
                 dispatched.add(task.key)
                 yield delayed(trial_entry)(task)
 
-        pool_ready()  # the workers the command line started early, if it did
         par = Parallel(
             n_jobs=n_jobs or self.n_jobs, return_as="generator_unordered", timeout=self.timeout_s, batch_size=1
         )
