@@ -111,19 +111,60 @@ board's skill loop). A gait delivered another way starts from the same initial s
 the seed it had before these keys existed (harness 4)."""
 
 
+def cell_trials(trial_cfg: dict[str, Any], seed_indices: range, model: str = "") -> tuple[str, list[tuple[int, str]]]:
+    """(the cell's key, (seed, trial key) of each of its trials ``seed_indices``): the values of :func:`cell_key`,
+    :func:`trial_seed` and :func:`trial_key`, with each group of the cell's config serialised once instead of
+    three times a trial (a 10^4-cell grid is planned in seconds, not minutes).
+
+    Canonical text is built from the inside out: a mapping's text is its keys' texts in sorted order, so the
+    config's text is its groups' texts joined, and a trial key's the config's with the harness, model and seed
+    around it (tested equal to the definitions).
+    """
+    physical = physical_config(trial_cfg)
+    texts = {g: _canonical(v) for g, v in physical.items()}
+    config_text = _joined(physical, texts)
+    key = hashlib.sha256(config_text.encode()).hexdigest()[:16]
+    seeded = physical_config(_seed_config(trial_cfg))
+    seeded_texts = {g: texts[g] if v == physical[g] else _canonical(v) for g, v in seeded.items()}
+    basis = hashlib.sha256(_joined(seeded, seeded_texts).encode()).hexdigest()[:16]
+    head = '{"config":' + config_text + ',"harness":' + _canonical(HARNESS_VERSION) + ',"model":' + _canonical(model)
+    out = []
+    for index in seed_indices:
+        seed = _seed_of(basis, index)
+        text = head + ',"seed":' + _canonical(seed) + "}"
+        out.append((seed, hashlib.sha256(text.encode()).hexdigest()[:16]))
+    return key, out
+
+
+def _joined(groups: dict[str, Any], texts: dict[str, str]) -> str:
+    """The canonical text of the mapping ``groups`` from its values' canonical ``texts``."""
+    return "{" + ",".join(json.dumps(str(g)) + ":" + texts[g] for g in sorted(groups, key=str)) + "}"
+
+
+def _seed_of(basis: str, seed_index: int) -> int:
+    digest = hashlib.sha256(f"{basis}/{int(seed_index)}".encode()).digest()
+    return int.from_bytes(digest[:4], "big") & 0x7FFFFFFF
+
+
 def trial_seed(trial_cfg: dict[str, Any], seed_index: int) -> int:
     """The seed of trial ``seed_index`` of the cell whose trial config is ``trial_cfg`` (0 <= seed < 2**31).
 
     The one definition used by the sweep, the reruns of analysis, the GUI viewer and the replay: the replay's
     frame k is then the sweep's control step k of that trial.
     """
+    return _seed_of(config_hash(physical_config(_seed_config(trial_cfg))), seed_index)
+
+
+def _seed_config(trial_cfg: dict[str, Any]) -> dict[str, Any]:
+    """The part of a trial config its seeds derive from: without SEED_FREE_GROUPS and SEED_FREE_KEYS (copies
+    along the paths: the caller's dicts stay as they are)."""
     cfg = {g: v for g, v in trial_cfg.items() if g not in SEED_FREE_GROUPS}
     for dotted in SEED_FREE_KEYS:
         group, *path, leaf = dotted.split(".")
         node = cfg.get(group)
         if not isinstance(node, dict):
             continue
-        cfg[group] = node = dict(node)  # copies along the path: the caller's dicts stay as they are
+        cfg[group] = node = dict(node)
         for part in path:
             if not isinstance(node.get(part), dict):
                 node = None
@@ -132,6 +173,4 @@ def trial_seed(trial_cfg: dict[str, Any], seed_index: int) -> int:
             node = node[part]
         if isinstance(node, dict):
             node.pop(leaf, None)
-    basis = config_hash(physical_config(cfg))
-    digest = hashlib.sha256(f"{basis}/{int(seed_index)}".encode()).digest()
-    return int.from_bytes(digest[:4], "big") & 0x7FFFFFFF
+    return cfg

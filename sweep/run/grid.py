@@ -22,7 +22,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from sweep.config.compose import gait_coupling, options
 from sweep.config.errors import ConfigError, first_line
-from sweep.config.identity import cell_key, trial_key, trial_seed
+from sweep.config.identity import cell_key, cell_trials
 from sweep.config.schema import TRIAL_GROUPS, RobotConfig
 from sweep.trial.controllers import check_reaches, inputs_key
 from sweep.trial.spec import TrialSpec, trial_config, trial_spec
@@ -191,18 +191,19 @@ def cells(cfg: DictConfig, seeds: int = 1) -> tuple[list[Axis], list[Cell]]:
             f"grid must have at most {MAX_TRIALS} trials, got {n_cells * seeds} ({sizes} cells x {seeds} seeds)"
         )
     base = trial_config(cfg)
-    trial_spec(base)  # every fixed value is checked too, even one that an axis then replaces
+    base_spec = trial_spec(base)  # every fixed value is checked too, even one that an axis then replaces
     keys = [a.key for a in axes]
     if len(set(keys)) != len(keys):
         raise ConfigError(f"grid.axes must name each key once, got {keys}")
     out = []
+    moved = {k.split(".", 1)[0] for k in keys}  # groups an axis sets: copied for each cell, the others shared
     for i, combo in enumerate(itertools.product(*(a.values for a in axes))):
-        cell_cfg = copy.deepcopy(base)
+        cell_cfg = {g: copy.deepcopy(v) if g in moved else v for g, v in base.items()}
         values = dict(zip(keys, combo, strict=True))
         try:
             for key, value in values.items():
                 set_value(cell_cfg, key, value)
-            spec = trial_spec(cell_cfg)
+            spec = trial_spec(cell_cfg, like=(base, base_spec))  # the groups it shares with base: checked above
             check_reaches(keys, spec.controller.name, "grid.axes")
         except ConfigError as exc:
             raise in_cell(exc, values) from None
@@ -210,21 +211,35 @@ def cells(cfg: DictConfig, seeds: int = 1) -> tuple[list[Axis], list[Cell]]:
     return axes, out
 
 
+def seed_offset(cfg: DictConfig) -> int:
+    """``seed_offset``, the index of each cell's first seed, checked: an integer >= 0 (0 for a config saved before
+    the key existed); ConfigError naming it otherwise."""
+    offset = OmegaConf.select(cfg, "seed_offset", default=0)
+    if isinstance(offset, bool) or not isinstance(offset, int) or offset < 0:
+        raise ConfigError(f"seed_offset must be an integer >= 0 (the index of each cell's first seed), got {offset!r}")
+    return offset
+
+
 def tasks(cfg: DictConfig, fingerprint: Callable[[RobotConfig], str]) -> tuple[list[Axis], list[Cell], list[Task]]:
-    """Axes, cells and the trials of the sweep: ``seeds`` per cell, each seed derived from the cell and its index.
+    """Axes, cells and the trials of the sweep: ``seeds`` per cell, each seed derived from the cell and its index
+    (``seed_offset`` .. ``seed_offset + seeds - 1``).
 
     ``fingerprint`` gives the model's part of a trial key (:func:`sweep.trial.model.model_fingerprint`).
     """
     seeds = cfg.seeds
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
         raise ConfigError(f"seeds must be an integer >= 1, got {seeds!r}")
+    first = seed_offset(cfg)
     axes, cell_list = cells(cfg, seeds)
     out = []
+    one_model = not any(a.key.split(".", 1)[0] in ("robot", "controller") for a in axes)  # the same in every cell
+    model = ""
     for cell in cell_list:
-        model = fingerprint(cell.spec.robot) + inputs_key(cell.spec.controller)  # ConfigError if no URDF
-        for s in range(seeds):
-            seed = trial_seed(cell.config, s)
-            out.append(Task(trial_key(cell.config, seed, model), cell.key, cell.index, s, seed, cell.spec))
+        if not one_model or not model:  # ConfigError if no URDF
+            model = fingerprint(cell.spec.robot) + inputs_key(cell.spec.controller)
+        _, trials = cell_trials(cell.config, range(first, first + seeds), model)
+        for s, (seed, key) in zip(range(first, first + seeds), trials, strict=True):
+            out.append(Task(key, cell.key, cell.index, s, seed, cell.spec))
     return axes, cell_list, out
 
 

@@ -5,10 +5,7 @@ came back. Workers import :func:`trial_entry` by this module's path: keep it a p
 from __future__ import annotations
 
 import datetime as dt
-import os
 import socket
-import threading
-import time
 import traceback
 from concurrent.futures import BrokenExecutor
 from concurrent.futures import CancelledError as FutureCancelled
@@ -21,12 +18,12 @@ try:  # the exception loky raises when a worker process dies
 except ImportError:  # pragma: no cover - joblib without loky
     TerminatedWorkerError = RuntimeError  # type: ignore[misc,assignment]
 
-PARENT_CHECK_S = 1.0
-"""s between two checks, in a loky worker, that the sweep's process is still its parent."""
 
+def worker_lost_errors(dask: bool = False) -> tuple[type[BaseException], ...]:
+    """The exceptions by which loky, joblib or (``dask``) Dask say that a trial's worker died, hung or was cancelled.
 
-def worker_lost_errors() -> tuple[type[BaseException], ...]:
-    """The exceptions by which loky, joblib or Dask say that a trial's worker died, hung or was cancelled."""
+    Dask's are looked up only for a Dask run: importing ``distributed`` costs a local run most of a second.
+    """
     import multiprocessing
 
     errors: list[type[BaseException]] = [
@@ -36,6 +33,8 @@ def worker_lost_errors() -> tuple[type[BaseException], ...]:
         multiprocessing.TimeoutError,  # what joblib raises when a result is later than its timeout
         FutureCancelled,
     ]
+    if not dask:
+        return tuple(errors)
     try:
         from distributed.client import FutureCancelledError
         from distributed.comm.core import CommClosedError
@@ -45,21 +44,6 @@ def worker_lost_errors() -> tuple[type[BaseException], ...]:
     except ImportError:
         pass
     return tuple(errors)
-
-
-def exit_with_parent() -> None:
-    """loky worker initializer: exit as soon as the sweep's process dies, whatever killed it.
-
-    A loky worker otherwise outlives a SIGKILLed parent until its idle timeout (300 s), holding its memory.
-    """
-    parent = os.getppid()
-
-    def watch() -> None:
-        while os.getppid() == parent:
-            time.sleep(PARENT_CHECK_S)
-        os._exit(1)
-
-    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
 
 
 def _error_kind(error: str) -> str:
