@@ -111,7 +111,9 @@ s is four times that of the board's (the robot's) time."""
 @pytest.mark.slow
 @pytest.mark.parametrize("board", ["biboard", "nyboard"])
 def test_the_replay_as_a_skill_walks_as_the_sweep_said(board, tmp_path, capsys):
-    overrides = [*BITTLE, f"robot.board.name={board}", "robot.delivery=skill"]
+    # the skill sweep's best (experiment=bittle_skill: grid=bittle robot.delivery=skill's best cell), whose walk is
+    # steady across starts (1.86-1.87 BL/s over 5 seeds); the streamed best played as a skill is not (0.50-1.29)
+    overrides = ["experiment=bittle_skill", f"robot.board.name={board}"]
     config_file = resolved_config(tmp_path / "best.yaml", overrides)
     config = load_config(config_file)
     duration = config["trial"]["duration_s"]
