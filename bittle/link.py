@@ -309,16 +309,7 @@ class BoardLink:
             if not states or not states[-1]:
                 raise GyroError(f"gyro balance not confirmed on after gB? on {info.firmware}")
             return "gB?: Gyro state Balance-1"
-        states = []
-        for _ in range(2):
-            self.write(P.GYRO_TOGGLE)
-            _, echo = self.wait_for(lambda line: line in (P.GYRO_ON_ECHO, P.GYRO_OFF_ECHO), self.timing.echo_timeout_s)
-            if echo is None:
-                raise GyroError(f"gyro balance not confirmed on: no echo 'G' or 'g' to G from {self.name}")
-            states.append(echo)
-            if echo == P.GYRO_ON_ECHO:
-                return "G: echo " + " ".join(states)
-        raise GyroError(f"gyro balance still off after two G toggles on {info.firmware} (echoes {' '.join(states)})")
+        return self._toggle_gyro(P.GYRO_ON_ECHO, info)
 
     def gyro_off(self, info: BoardInfo) -> str:
         """Turn the firmware's gyro balance off, confirmed from what it prints; what confirmed it, for the log.
@@ -342,17 +333,24 @@ class BoardLink:
             if states[-1]:
                 raise GyroError(f"gyro balance still on after gb? on {info.firmware} (its state line says Balance-1)")
             return "gb?: Gyro state Balance-0"
+        return self._toggle_gyro(P.GYRO_OFF_ECHO, info)
+
+    def _toggle_gyro(self, want: str, info: BoardInfo) -> str:
+        """Send ``G`` (a toggle) until its echo is ``want`` (``G`` on, ``g`` off), at most twice: one extra send if
+        the first one turned it the other way. What confirmed it; GyroError if it could not be."""
+        state, other = ("on", "off") if want == P.GYRO_ON_ECHO else ("off", "on")
         states = []
-        for _ in range(2):  # a toggle: at most one extra send if it was off and the first one turned it on
+        for _ in range(2):
             self.write(P.GYRO_TOGGLE)
             _, echo = self.wait_for(lambda line: line in (P.GYRO_ON_ECHO, P.GYRO_OFF_ECHO), self.timing.echo_timeout_s)
             if echo is None:
-                raise GyroError(f"gyro balance not confirmed off: no echo 'G' or 'g' to G from {self.name}")
+                raise GyroError(f"gyro balance not confirmed {state}: no echo 'G' or 'g' to G from {self.name}")
             states.append(echo)
-            if echo == P.GYRO_OFF_ECHO:
+            if echo == want:
                 return "G: echo " + " ".join(states)
         raise GyroError(
-            f"gyro balance still on after two G toggles on {info.firmware} (echoes {' '.join(states)}, expected a 'g')"
+            f"gyro balance still {other} after two G toggles on {info.firmware} (echoes {' '.join(states)}, "
+            f"expected a '{want}')"
         )
 
     def send_frame(self, frame: bytes) -> None:

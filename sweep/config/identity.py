@@ -62,17 +62,7 @@ def physical_config(trial_cfg: dict[str, Any]) -> dict[str, Any]:
     read = READ_BY_CONTROLLER.get(controller.get("name", "") if isinstance(controller, dict) else "", ())
     firmware = robot.get("firmware") if isinstance(robot, dict) else None
     for dotted in NOT_IN_KEYS:
-        group, _, rest = dotted.partition(".")
-        node = out.get(group)
-        *path, leaf = rest.split(".")
-        for part in path:  # copy along the path so that the caller's dicts stay as they are
-            if not isinstance(node, dict) or not isinstance(node.get(part), dict):
-                node = None
-                break
-            node[part] = dict(node[part])
-            node = node[part]
-        if isinstance(node, dict):
-            node.pop(leaf, None)
+        _drop(out, dotted)
     if read and isinstance(firmware, dict):
         out["robot"]["firmware"] = {k: firmware[k] for k in read if k in firmware}
     for dotted in ABSENT_IF_NULL:
@@ -160,17 +150,18 @@ def _seed_config(trial_cfg: dict[str, Any]) -> dict[str, Any]:
     along the paths: the caller's dicts stay as they are)."""
     cfg = {g: v for g, v in trial_cfg.items() if g not in SEED_FREE_GROUPS}
     for dotted in SEED_FREE_KEYS:
-        group, *path, leaf = dotted.split(".")
-        node = cfg.get(group)
-        if not isinstance(node, dict):
-            continue
-        cfg[group] = node = dict(node)
-        for part in path:
-            if not isinstance(node.get(part), dict):
-                node = None
-                break
-            node[part] = dict(node[part])
-            node = node[part]
-        if isinstance(node, dict):
-            node.pop(leaf, None)
+        _drop(cfg, dotted)
     return cfg
+
+
+def _drop(cfg: dict[str, Any], dotted: str) -> None:
+    """Remove the key ``dotted`` (``group.a.b``) from ``cfg`` if it is there, copying the dicts along its path so
+    that the caller's dicts stay as they are."""
+    node: Any = cfg
+    *path, leaf = dotted.split(".")
+    for part in path:
+        if not isinstance(node.get(part), dict):
+            return
+        node[part] = dict(node[part])
+        node = node[part]
+    node.pop(leaf, None)
