@@ -27,6 +27,8 @@ GIF_MAX_FPS = 15  # GIFs get every n-th frame: smaller files, still smooth enoug
 class FrameGrabber:
     """An observer for :func:`sweep.simulate`: renders a frame every ``every`` control steps, camera on the base."""
 
+    renders = True  # its trial's world is built with its visual shapes
+
     def __init__(self, width: int, height: int, every: int, distance_m: float) -> None:
         self.width, self.height, self.every, self.distance_m = width, height, every, distance_m
         self.frames: list[np.ndarray] = []
@@ -89,7 +91,7 @@ def render_best(
 def _body_length(spec) -> float:
     from sweep.trial.world import get_world
 
-    return get_world(spec.robot, spec.sim).body_length_m
+    return get_world(spec.robot, spec.sim, visual=True).body_length_m  # the world the video's trial renders
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -2,9 +2,11 @@
 
 State is two arrays ``x, y`` of shape (4,) in leg order LF, RF, LH, RH; every operation is vectorised over legs.
 
-The integrator is compiled with numba from the same numpy source as :func:`hopf_derivative`: on (4,) arrays
-numpy spends ~75 us per RK4 step in call overhead, a quarter of one PyBullet step of the Laikago, while the
-compiled step costs ~2 us. No fast-math: results are IEEE-exact and repeat bit for bit.
+The integrator is compiled with numba from the same numpy source as :func:`hopf_derivative` (:mod:`cpg.kernels`):
+on (4,) arrays numpy spends ~75 us per RK4 step in call overhead, a quarter of one PyBullet step of the Laikago,
+while the compiled step costs ~2 us. No fast-math: results are IEEE-exact and repeat bit for bit. numba is imported
+by the first network that integrates, not by ``import cpg`` (0.2 s of a sweep's start-up, in a process that only
+checks configs), and :func:`warm_up` loads the compiled code from numba's cache ahead of a first trial.
 
 Step size (measured with ``tests/test_cpg_network.py::test_rk4_step_size_is_converged``): with b = 100 the
 stance/swing switch is sharp in y, but y crosses zero at a finite speed, so RK4 is not stiff here. For the trot at
@@ -19,63 +21,28 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from .hopf import hopf_derivative
 from .params import LEGS, HopfParams
 
 N_LEGS = len(LEGS)
 INTEGRATORS = ("rk4", "euler")
 
 
-def hopf_derivative(x, y, alpha, beta, b, mu, w_stance, w_swing, gK):
-    """Right-hand side of equations (1)-(3) for all legs at once.
+def _kernels():
+    """:mod:`cpg.kernels`, the compiled integrator (numba), imported on first use."""
+    from cpg import kernels
 
-    ``w_stance``/``w_swing`` in rad/s (already scaled); ``gK`` is gamma times the coupling matrix, so that
-    row i holds gamma*k_ij. Returns (dx/dt, dy/dt), arrays of shape (4,), 1/s.
-    """
-    m = mu - (x * x + y * y)
-    omega = w_stance / (1.0 + np.exp(-b * y)) + w_swing / (1.0 + np.exp(b * y))
-    dx = alpha * m * x - omega * y
-    dy = beta * m * y + omega * x + (gK * y).sum(axis=1)
-    return dx, dy
+    return kernels
 
 
-_derivative = numba.njit(cache=True, error_model="numpy")(hopf_derivative)
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _step(x, y, dt, rk4, alpha, beta, b, mu, w_stance, w_swing, gK):
-    if not rk4:
-        dx, dy = _derivative(x, y, alpha, beta, b, mu, w_stance, w_swing, gK)
-        return x + dt * dx, y + dt * dy
-    h = 0.5 * dt
-    k1x, k1y = _derivative(x, y, alpha, beta, b, mu, w_stance, w_swing, gK)
-    k2x, k2y = _derivative(x + h * k1x, y + h * k1y, alpha, beta, b, mu, w_stance, w_swing, gK)
-    k3x, k3y = _derivative(x + h * k2x, y + h * k2y, alpha, beta, b, mu, w_stance, w_swing, gK)
-    k4x, k4y = _derivative(x + dt * k3x, y + dt * k3y, alpha, beta, b, mu, w_stance, w_swing, gK)
-    s = dt / 6.0
-    return (x + s * (k1x + 2.0 * k2x + 2.0 * k3x + k4x), y + s * (k1y + 2.0 * k2y + 2.0 * k3y + k4y))
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _advance(x, y, dt, steps, rk4, alpha, beta, b, mu, w_stance, w_swing, gK):
-    for _ in range(steps):
-        x, y = _step(x, y, dt, rk4, alpha, beta, b, mu, w_stance, w_swing, gK)
-    return x, y
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _rollout(x, y, dt, steps, rk4, alpha, beta, b, mu, w_stance, w_swing, gK):
-    xs = np.empty((steps + 1, x.shape[0]))
-    ys = np.empty((steps + 1, x.shape[0]))
-    xs[0] = x
-    ys[0] = y
-    for i in range(steps):
-        x, y = _step(x, y, dt, rk4, alpha, beta, b, mu, w_stance, w_swing, gK)
-        xs[i + 1] = x
-        ys[i + 1] = y
-    return xs, ys
+def warm_up() -> None:
+    """Load the compiled integrator ahead of a first trial: numba's cache is read, and its typing set up, on a
+    kernel's first call (0.2-0.3 s), which a worker can pay while it waits for its first task."""
+    params = HopfParams(5.0, 5.0, 100.0, 5.0, 1.0, 4.0, 2.0, 6.0, 0.0, False)  # any values: the types matter
+    x, y = initial_state(0)
+    HopfNetwork(params, np.zeros((N_LEGS, N_LEGS))).advance(x, y, 1.0 / 300.0, 1)
 
 
 def validate_coupling(K: object, source: str = "coupling matrix") -> np.ndarray:
@@ -141,11 +108,11 @@ class HopfNetwork:
     def step(self, x: np.ndarray, y: np.ndarray, dt: float, steps: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """State after ``steps`` fixed steps of ``dt`` seconds."""
         _check_step(dt, steps)
-        return _advance(_state("x", x), _state("y", y), float(dt), int(steps), *self._args)
+        return _kernels().advance(_state("x", x), _state("y", y), float(dt), int(steps), *self._args)
 
     def advance(self, x: np.ndarray, y: np.ndarray, dt: float, steps: int) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`step` without argument checks, for a control loop that passes float arrays of shape (4,)."""
-        return _advance(x, y, dt, steps, *self._args)
+        return _kernels().advance(x, y, dt, steps, *self._args)
 
     def advance_modulated(
         self, x: np.ndarray, y: np.ndarray, dt: float, steps: int, rate: np.ndarray
@@ -153,14 +120,14 @@ class HopfNetwork:
         """:meth:`advance` with each leg's frequency (both halves) scaled by ``rate`` (4,) >= 0: sensory feedback
         that slows or holds an oscillator. ``rate`` of ones gives :meth:`advance` exactly (it is called then)."""
         if np.all(rate == 1.0):
-            return _advance(x, y, dt, steps, *self._args)
+            return _kernels().advance(x, y, dt, steps, *self._args)
         rk4, alpha, beta, b, mu, ws, wsw, gK = self._args
-        return _advance(x, y, dt, steps, rk4, alpha, beta, b, mu, ws * rate, wsw * rate, gK)
+        return _kernels().advance(x, y, dt, steps, rk4, alpha, beta, b, mu, ws * rate, wsw * rate, gK)
 
     def rollout(self, x0: np.ndarray, y0: np.ndarray, dt: float, steps: int) -> tuple[np.ndarray, np.ndarray]:
         """Trajectory (x, y), each of shape (steps + 1, 4); row 0 is the initial state, row k time k*dt."""
         _check_step(dt, steps)
-        return _rollout(_state("x0", x0), _state("y0", y0), float(dt), int(steps), *self._args)
+        return _kernels().rollout(_state("x0", x0), _state("y0", y0), float(dt), int(steps), *self._args)
 
     def outputs(self, x: np.ndarray, y: np.ndarray, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Oscillator outputs handed to the mapping: normalised by sqrt(mu) if asked, scaled by the ramp at t (s).

@@ -214,6 +214,20 @@ def precheck(argv: list[str]) -> None:
         check_writable(Path(runs[-1]))
 
 
+def compose_once() -> None:
+    """Have Hydra compose the run's config once, not twice.
+
+    ``@hydra.main`` composes the whole config a first time only to read ``hydra.mode`` (``Hydra.get_mode``), then
+    again for the run: 0.25 s of a one-cell run's start-up. :func:`precheck` refuses every multirun form (``-m``,
+    ``hydra.mode=``) and ``conf/`` sets no mode (a test checks both), so the mode is Hydra's default, RUN: answered
+    here without composing. Hydra's other paths (``--cfg``, ``--info``, errors in the config) are unchanged.
+    """
+    from hydra._internal.hydra import Hydra
+    from hydra.types import RunMode
+
+    Hydra.get_mode = lambda self, config_name, overrides: RunMode.RUN
+
+
 def check_writable(run: Path) -> None:
     """An existing run directory must take writes (Hydra's ``.hydra/``, the results, config.yaml) before Hydra
     writes into it: exit 1 with one line (a read-only folder gave Hydra's traceback)."""

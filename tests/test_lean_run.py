@@ -18,9 +18,10 @@ import pytest
 
 UNUSED = ("distributed", "dask", "optuna", "matplotlib", "imageio", "imageio_ffmpeg", "PIL", "pyinstrument")
 """Top-level packages a plain grid run on loky does not use."""
-USED = ("pybullet",)
-"""Imported by every process that runs a trial (and by the sweep's, which loads each robot once to check it):
-seen in more than one process, it proves that the workers are watched too."""
+USED = ("pybullet", "numba")
+"""Imported by every process that runs a trial: seen in the workers, it proves that they are watched too. The
+sweep's process loads the engine only to check a robot when several workers run (an ``n_jobs=1`` run's worker
+builds the world and keeps it for its trials), and numba never (it integrates no CPG)."""
 
 HOOK = """
 import json, os, sys
@@ -73,18 +74,22 @@ SHORT = ("trial.settle_s=0.1", "trial.duration_s=0.2")
 
 
 @pytest.mark.parametrize(
-    ("args", "workers"),
+    ("args", "workers", "engines"),
     [
-        (("grid.axes.cpg.omega_stance=[3.5,4.5]", "grid.axes.cpg.omega_swing=[2.5]", "seeds=2", "n_jobs=2"), 2),
-        (("grid=none", "seeds=1", "n_jobs=1"), 1),
+        (("grid.axes.cpg.omega_stance=[3.5,4.5]", "grid.axes.cpg.omega_swing=[2.5]", "seeds=2", "n_jobs=2"), 2, 3),
+        (("grid=none", "seeds=1", "n_jobs=1"), 1, 1),
     ],
     ids=["grid-2-workers", "one-cell-1-worker"],
 )
-def test_a_plain_grid_run_imports_no_unused_package_in_any_process(tmp_path, args, workers):
+def test_a_plain_grid_run_imports_no_unused_package_in_any_process(tmp_path, args, workers, engines):
     seen = watched_run(tmp_path, *args, *SHORT)
-    # the sweep's process (it loads the robot once to check it) and the workers: with n_jobs=1 the one the command
-    # line started before composing the run (sweep.run.warm) is the one that ran the trial, none replaced it
-    assert len(seen.get("pybullet", set())) == 1 + workers, f"processes that loaded the engine: {seen}"
+    # with n_jobs=2 the sweep's process loads the robot once to check it, and each worker; with n_jobs=1 the worker
+    # the command line started before composing the run (sweep.run.warm) checked the robot and ran the trial, and
+    # none replaced it
+    assert len(seen.get("pybullet", set())) == engines, f"processes that loaded the engine: {seen}"
+    assert len(seen.get("numba", set())) == workers, f"processes that loaded numba (the workers only): {seen}"
+    if workers == 1:
+        assert seen["pybullet"] == seen["numba"], f"the one worker, not the sweep's process, loads the engine: {seen}"
     unused = {m: sorted(p) for m, p in seen.items() if m in UNUSED}
     assert not unused, f"a plain grid run imported {unused} (module: pids)"
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
 TRIAL_GROUPS = ("controller", "gait", "cpg", "mapping", "robot", "sim", "trial", "perturb")
@@ -270,5 +269,10 @@ class Config:
 
 
 def register_schemas() -> None:
-    """Register :class:`Config` as ``base_config``, which ``conf/config.yaml`` extends. Idempotent."""
+    """Register :class:`Config` as ``base_config``, which ``conf/config.yaml`` extends. Idempotent.
+
+    Hydra is imported here, by the process that composes, not by a worker that only reads the schema's classes.
+    """
+    from hydra.core.config_store import ConfigStore
+
     ConfigStore.instance().store(name="base_config", node=Config)

@@ -16,6 +16,7 @@ from omegaconf import DictConfig, OmegaConf
 from sweep.config.errors import ConfigError
 from sweep.run.checks import check_same_config, fits_in_timeout, search_name
 from sweep.run.grid import Axis, Cell, Task, axis_conflicts, in_cell, nested_axes, parse_axes, tasks
+from sweep.run.runner.loky import measure_in_worker
 from sweep.run.session import RunSession
 from sweep.run.store import CONFIG_NAME, config_columns
 from sweep.trial.perturb import check_terrain
@@ -31,10 +32,21 @@ class SweepPlan:
     tasks: list[Task]
 
 
-def plan_sweep(cfg: DictConfig) -> SweepPlan:
-    """Validate every cell before the first trial; load each robot once to check its joints."""
-    from sweep.trial.model import model_fingerprint, world_key
+def measure_here(robot, sim) -> float:
+    """The body length (m) of a robot's world, built in this process to check its joints and URDF."""
     from sweep.trial.world import World
+
+    world = World(robot, sim)
+    try:
+        return world.body_length_m
+    finally:
+        world.close()
+
+
+def plan_sweep(cfg: DictConfig, measure: Callable[..., float] = measure_here) -> SweepPlan:
+    """Validate every cell before the first trial; build each robot's world once (``measure(robot, sim)``, its
+    body length in m) to check its joints and the floor's size."""
+    from sweep.trial.model import model_fingerprint, world_key
 
     axes, cells, task_list = tasks(cfg, model_fingerprint)
     for cell in cells:
@@ -44,14 +56,17 @@ def plan_sweep(cfg: DictConfig) -> SweepPlan:
     for cell in cells:
         key = "" if one_world else world_key(cell.spec.robot, cell.spec.sim)
         if key not in lengths:  # joint and link names, URDF path: checked by building the world once
-            world = World(cell.spec.robot, cell.spec.sim)
-            lengths[key] = world.body_length_m
-            world.close()
+            lengths[key] = measure(cell.spec.robot, cell.spec.sim)
         try:
             check_terrain(cell.spec.perturb, lengths[key])  # the floor's size needs the body length
         except ConfigError as exc:
             raise in_cell(exc, cell.values) from None
     return SweepPlan(axes, cells, task_list)
+
+
+def _one_local_worker(cfg: DictConfig) -> bool:
+    """An ``n_jobs=1`` run on this machine: its one worker, started early, can build the world it will use."""
+    return int(cfg.n_jobs) == 1 and str(cfg.get("backend", "loky")) == "loky"
 
 
 def check_same_experiment(cfg: DictConfig, plan: SweepPlan, run_dir: Path) -> dict:
@@ -96,7 +111,7 @@ def run_grid(
     if search_name(cfg) != "none":
         raise ConfigError(f"search={search_name(cfg)}: run_grid runs a grid; run the study with run_search")
     session = RunSession(cfg, run_dir, say)
-    plan = plan_sweep(cfg)
+    plan = plan_sweep(cfg, measure_in_worker if _one_local_worker(cfg) else measure_here)
     axis_conflicts(list(overrides), [a.key for a in plan.axes])
     saved = session.run_dir / CONFIG_NAME
     resumed = saved.is_file()

@@ -41,7 +41,7 @@ def one_worker_executor():
 
 
 def import_trial_modules() -> None:
-    """Run in the worker: import what its first trial needs (the engine, numba's compiled CPG, the trial loop).
+    """Run in the worker: import what its first trial needs (the engine, the trial loop) and load numba's compiled CPG.
 
     The engine's C code prints its build banner at import: silenced here, or a run refused meanwhile (a typo in a
     key) would print a banner from each early worker above its one-line error.
@@ -52,7 +52,10 @@ def import_trial_modules() -> None:
         os.dup2(quiet, 1)
         os.dup2(quiet, 2)
         import sweep.run.grid  # noqa: F401 - the task's classes, to unpickle
-        import sweep.trial.episode  # noqa: F401 - the engine, numba's compiled CPG, the trial loop
+        import sweep.trial.episode  # noqa: F401 - the engine, the trial loop
+        from cpg.network import warm_up
+
+        warm_up()  # numba's compiled CPG, read from its cache: the first trial's 0.2-0.3 s
     finally:
         os.dup2(saved[0], 1)
         os.dup2(saved[1], 2)

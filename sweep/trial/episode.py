@@ -33,7 +33,8 @@ ROW_COLUMNS = tuple(OUTCOME_COLUMNS)
 """Columns of the row a trial returns (the sweep adds keys, config columns and provenance)."""
 
 Observer = Callable[[World, float], None]
-"""Called after every control step of the run phase with the world and the time since the controller started (s)."""
+"""Called after every control step of the run phase with the world and the time since the controller started (s).
+An observer with a true ``renders`` attribute draws the world: its trial's world has its visual shapes."""
 
 
 @dataclass
@@ -78,8 +79,8 @@ def simulate(
     """
     wall0 = time.perf_counter()
     record = spec.trial.record if record is None else record
-    if world is None:
-        world = get_world(spec.robot, spec.sim)  # ConfigError (joint names, URDF) before any step
+    if world is None:  # ConfigError (joint names, URDF) before any step
+        world = get_world(spec.robot, spec.sim, visual=bool(getattr(observer, "renders", False)))
     row = empty_row()
     row.update(body_length_m=world.body_length_m, mass_kg=world.mass_kg)
     try:

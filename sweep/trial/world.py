@@ -46,11 +46,12 @@ def connect(gui: bool = False) -> int:
 class World:
     """A DIRECT (or GUI) PyBullet client holding a plane and the robot, with name-checked joint indices."""
 
-    def __init__(self, robot: RobotConfig, sim: SimConfig, gui: bool = False) -> None:
+    def __init__(self, robot: RobotConfig, sim: SimConfig, gui: bool = False, visual: bool = False) -> None:
         self.urdf = resolve_urdf(robot)
         self.robot_cfg = robot
         self.sim_cfg = sim
         self.gui = gui
+        self.visual = visual or gui  # the model's meshes for a camera: 0.2 s of its load, no effect on the physics
         self.com_offset_m = (0.0, 0.0, 0.0)
         self.heightfield: Heightfield | None = None
         self._connect_and_build()
@@ -99,6 +100,8 @@ class World:
             self.plane = _load_heightfield(self.heightfield, c)
         pb.changeDynamics(self.plane, -1, lateralFriction=sim.ground_friction, physicsClientId=c)
         flags = pb.URDF_USE_SELF_COLLISION if robot.self_collision else 0
+        if not self.visual:  # nothing draws it: its visual meshes are most of the load (Laikago 0.2 s of 0.25 s)
+            flags |= pb.URDF_IGNORE_VISUAL_SHAPES
         with _model_file(urdf, self.com_offset_m) as model:
             self.body = pb.loadURDF(
                 str(model), [0.0, 0.0, robot.spawn_height_m], [0, 0, 0, 1], flags=flags, physicsClientId=c
@@ -432,7 +435,12 @@ class World:
         yaw_deg: float = 45.0,
         pitch_deg: float = -20.0,
     ) -> np.ndarray:
-        """An RGB frame (height, width, 3) uint8 from the TinyRenderer (works headless), camera aimed at target."""
+        """An RGB frame (height, width, 3) uint8 from the TinyRenderer (works headless), camera aimed at target.
+
+        The world must have been built with ``visual=True`` (its meshes loaded).
+        """
+        if not self.visual:
+            raise RuntimeError("this world was built without its visual shapes: build it with World(..., visual=True)")
         c = self.client
         view = pb.computeViewMatrixFromYawPitchRoll(list(target), distance, yaw_deg, pitch_deg, 0, 2, physicsClientId=c)
         proj = pb.computeProjectionMatrixFOV(60, width / height, 0.01, 50, physicsClientId=c)
@@ -497,15 +505,16 @@ def _model_file(urdf: Path, com_offset_m: tuple[float, float, float]):
 _WORLDS: dict[str, World] = {}
 
 
-def get_world(robot: RobotConfig, sim: SimConfig) -> World:
-    """This process's world for this robot and physics, built on first use; a different one replaces it."""
-    key = world_key(robot, sim)
+def get_world(robot: RobotConfig, sim: SimConfig, visual: bool = False) -> World:
+    """This process's world for this robot and physics (with its visual shapes if ``visual``, for a camera), built
+    on first use; a different one replaces it."""
+    key = f"{world_key(robot, sim)}|visual={visual}"
     world = _WORLDS.get(key)
     if world is None:
         for old in _WORLDS.values():
             old.close()
         _WORLDS.clear()
-        world = _WORLDS[key] = World(robot, sim)
+        world = _WORLDS[key] = World(robot, sim, visual=visual)
     return world
 
 

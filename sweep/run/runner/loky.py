@@ -14,7 +14,7 @@ from joblib import Parallel, delayed
 
 from sweep.config.errors import error_line
 from sweep.run.grid import Task
-from sweep.run.runner.worker import lost_row, trial_entry
+from sweep.run.runner.worker import lost_row, trial_entry, worker_lost_errors, world_body_length
 from sweep.run.warm import one_worker_executor
 
 
@@ -87,6 +87,23 @@ class LocalPool:
         except lost as exc:
             self.lost_workers += 1
             return lost_row(task, f"{type(exc).__name__} ({reason})")
+
+
+def measure_in_worker(robot, sim) -> float:
+    """The body length (m) of a robot's world, built by the one worker of an ``n_jobs=1`` run, which keeps the
+    world for its trials: the sweep's process never loads the robot (0.3 s of a one-cell run's start-up, on the
+    critical path, while the worker is idle). A robot that cannot be built raises its error here as in-process
+    planning would; a worker that is lost meanwhile leaves the check to this process."""
+    try:
+        return one_worker_executor().submit(world_body_length, robot, sim).result()
+    except worker_lost_errors():
+        from sweep.trial.world import World
+
+        world = World(robot, sim)
+        try:
+            return world.body_length_m
+        finally:
+            world.close()
 
 
 def stop_workers() -> None:

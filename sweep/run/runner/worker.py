@@ -79,6 +79,14 @@ def trial_entry(task: Task) -> dict:
     return row
 
 
+def world_body_length(robot, sim) -> float:
+    """Run in a worker: build this robot's world (its joints and URDF checked as the trial will use them) and keep
+    it for the worker's trials; the body length it measured, m."""
+    from sweep.trial.world import get_world
+
+    return get_world(robot, sim).body_length_m
+
+
 def lost_row(task: Task, reason: str, what: str = "worker lost") -> dict:
     """The row of a trial that the infrastructure failed: its worker died or hung, or no worker was left."""
     row = empty_row()
