@@ -32,22 +32,14 @@ class SweepPlan:
     tasks: list[Task]
 
 
-def measure_here(robot, sim) -> float:
-    """The body length (m) of a robot's world, built in this process to check its joints and URDF."""
-    from sweep.trial.world import World
-
-    world = World(robot, sim)
-    try:
-        return world.body_length_m
-    finally:
-        world.close()
-
-
-def plan_sweep(cfg: DictConfig, measure: Callable[..., float] = measure_here) -> SweepPlan:
+def plan_sweep(cfg: DictConfig, measure: Callable[..., float] | None = None) -> SweepPlan:
     """Validate every cell before the first trial; build each robot's world once (``measure(robot, sim)``, its
-    body length in m) to check its joints and the floor's size."""
+    body length in m; by default :func:`sweep.trial.world.measure_body`, here) to check its joints and the floor's
+    size."""
     from sweep.trial.model import model_fingerprint, world_key
 
+    if measure is None:
+        from sweep.trial.world import measure_body as measure  # the engine, in this process
     axes, cells, task_list = tasks(cfg, model_fingerprint)
     for cell in cells:
         fits_in_timeout(cell, float(cfg.trial_timeout_s))
@@ -111,7 +103,7 @@ def run_grid(
     if search_name(cfg) != "none":
         raise ConfigError(f"search={search_name(cfg)}: run_grid runs a grid; run the study with run_search")
     session = RunSession(cfg, run_dir, say)
-    plan = plan_sweep(cfg, measure_in_worker if _one_local_worker(cfg) else measure_here)
+    plan = plan_sweep(cfg, measure_in_worker if _one_local_worker(cfg) else None)
     axis_conflicts(list(overrides), [a.key for a in plan.axes])
     saved = session.run_dir / CONFIG_NAME
     resumed = saved.is_file()

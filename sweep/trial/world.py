@@ -501,6 +501,16 @@ def _model_file(urdf: Path, com_offset_m: tuple[float, float, float]):
         yield path
 
 
+def measure_body(robot: RobotConfig, sim: SimConfig) -> float:
+    """Build this robot's world once, checking its joints, links and URDF (ConfigError naming the key), and close
+    it; its body length, m (what a floor's size is checked against)."""
+    world = World(robot, sim)
+    try:
+        return world.body_length_m
+    finally:
+        world.close()
+
+
 # ---------------------------------------------------------------------------------------------- per process
 _WORLDS: dict[str, World] = {}
 

@@ -97,13 +97,9 @@ def measure_in_worker(robot, sim) -> float:
     try:
         return one_worker_executor().submit(world_body_length, robot, sim).result()
     except worker_lost_errors():
-        from sweep.trial.world import World
+        from sweep.trial.world import measure_body
 
-        world = World(robot, sim)
-        try:
-            return world.body_length_m
-        finally:
-            world.close()
+        return measure_body(robot, sim)
 
 
 def stop_workers() -> None:

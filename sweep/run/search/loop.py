@@ -53,16 +53,14 @@ class Point:
 
 def plan_search(cfg: DictConfig, run_dir: Path, overrides: list[str]) -> tuple[dict[str, Any], Settings]:
     """(the plain trial config the points start from, the checked settings); ConfigError naming the key."""
-    from sweep.trial.world import World
+    from sweep.trial.world import measure_body
 
     base = trial_config(cfg)
     spec = trial_spec(base)  # every fixed value is checked, even one that the search then replaces
     settings = check_settings(cfg, base)
     check_reaches([p.key for p in settings.params], spec.controller.name, "search.space")
     check_conflicts(list(overrides), settings.params)
-    world = World(spec.robot, spec.sim)  # joint and link names, URDF path: checked once
-    body_length_m = world.body_length_m
-    world.close()
+    body_length_m = measure_body(spec.robot, spec.sim)  # joint and link names, URDF path: checked once
     check_terrain(spec.perturb, body_length_m)  # the floor's size needs the body length
 
     def floor(point: TrialSpec) -> None:
