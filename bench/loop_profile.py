@@ -20,15 +20,15 @@ import sys
 import tempfile
 from pathlib import Path
 
-CALLS = (
-    "stepSimulation",
-    "getJointStates",
-    "getContactPoints",
-    "getBasePositionAndOrientation",
-    "setJointMotorControlArray",
-    "restoreState",
-)
-"""The PyBullet calls of a trial that are counted on their own (pybullet.c's ``pybullet_<name>``)."""
+CALLS = {
+    "stepSimulation": "stepSimulation",
+    "getJointStates": "getJointStates",
+    "getContactPoints": "getContactPointData",
+    "getBasePositionAndOrientation": "getBasePositionAndOrientation",
+    "setJointMotorControlArray": "setJointMotorControlArray",
+    "restoreState": "restoreState",
+}
+"""The PyBullet calls of a trial that are counted on their own: the API's name, pybullet.c's ``pybullet_<name>``."""
 
 TRIALS = 2
 SCRIPT = """
@@ -57,8 +57,8 @@ def counts(out_file: Path) -> dict[str, int]:
         check=True,
     ).stdout
     found = {"total": int(re.search(r"([\d,]+) \(100\.0%\)\s+PROGRAM TOTALS", text).group(1).replace(",", ""))}
-    for name in CALLS:
-        m = re.search(rf"^\s*([\d,]+) \([^)]*\)\s+\S*pybullet\.c:pybullet_{name}\b", text, re.M)
+    for name, c_name in CALLS.items():
+        m = re.search(rf"^\s*([\d,]+) \([^)]*\)\s+\S*pybullet\.c:pybullet_{c_name}\b", text, re.M)
         found[name] = int(m.group(1).replace(",", "")) if m else 0
     return found
 
