@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import select
 import shlex
 import sys
 import time
@@ -52,7 +53,7 @@ class LinkTiming:
     echo_timeout_s: float = 1.0  # Petoi's own tool waits about 1 s for the echo of an L frame
     silence_limit_s: float = 1.5  # no echo for this long while streaming: the board is not listening, stop
     rest_timeout_s: float = 1.0  # wait for the echo of the final "d" before closing the port
-    poll_s: float = 0.002  # read timeout of one poll; well under a 20 ms tick
+    poll_s: float = 0.002  # the port's read timeout: a read that waits for its first byte gives up after this
     write_timeout_s: float = 1.0  # a write blocked this long (e.g. a stalled Bluetooth link) is a fault
 
 
@@ -199,8 +200,12 @@ class BoardLink:
     def write(self, data: bytes) -> None:
         self.port.write(data)
 
-    def poll(self) -> None:
-        """Read what is waiting (at most one short timeout), count echoes, queue lines for :meth:`wait_for`."""
+    def poll(self, timeout_s: float | None = None) -> None:
+        """Read what is waiting, count echoes, queue lines for :meth:`wait_for`. With nothing waiting: block up to
+        ``timeout_s`` s until bytes come (on the port's file descriptor: woken by the first byte, not by a poll
+        interval), or, with None or a port without one, at most the port's own short read timeout (poll_s)."""
+        if timeout_s is not None and not self.port.in_waiting and not self._readable(timeout_s):
+            return
         waiting = self.port.in_waiting
         data = self.port.read(waiting or 1)
         if not data:
@@ -214,6 +219,14 @@ class BoardLink:
                 self.echoes[line] = self.echoes.get(line, 0) + 1
                 self.last_echo_s = time.monotonic()
             self._queue.append(line)
+
+    def _readable(self, timeout_s: float) -> bool:
+        """Bytes (or a hang-up, which the read then reports) came within ``timeout_s`` s; True at once for a port
+        without a file descriptor (its read waits its own timeout)."""
+        fileno = getattr(self.port, "fileno", None)
+        if fileno is None:
+            return True
+        return bool(select.select([fileno()], [], [], max(0.0, timeout_s))[0])
 
     def _banner(self) -> None:
         """Classify a boot banner by when it came: late boot, reboot before the stream, or reset mid-stream."""
@@ -234,9 +247,10 @@ class BoardLink:
                 if accept(line):
                     return seen, line
                 seen.append(line)
-            if time.monotonic() >= deadline:
+            left = deadline - time.monotonic()
+            if left <= 0:
                 return seen, None
-            self.poll()
+            self.poll(left)
 
     def command(self, data: bytes, timeout_s: float, what: str, echo: str | None = None) -> list[str]:
         """Send one command and wait for its echo (``echo``, default its token); the lines printed before it.
@@ -365,13 +379,14 @@ class BoardLink:
         return self.echoes.get(P.FRAME_TOKEN, 0)
 
     def wait_new_frame_echo(self, before: int, timeout_s: float) -> bool:
-        """Poll until an ``L`` echo beyond the ``before`` already counted comes (True), or ``timeout_s`` passes or
+        """Wait until an ``L`` echo beyond the ``before`` already counted comes (True), or ``timeout_s`` passes or
         the board has been silent for silence_limit_s (False); a reset banner also ends the wait."""
         deadline = min(time.monotonic() + timeout_s, self.last_echo_s + self.timing.silence_limit_s)
         while self.frame_echoes() <= before:
-            if time.monotonic() >= deadline or self.board_reset:
+            left = deadline - time.monotonic()
+            if left <= 0 or self.board_reset:
                 return False
-            self.poll()
+            self.poll(left)
         return True
 
     def forget_lines(self) -> None:

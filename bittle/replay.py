@@ -156,7 +156,7 @@ class SkillSession(Session):
             out(f"skill uploaded and confirmed (echo {echo!r}); the board plays it for {self.duration_s:g} s")
             start = time.monotonic()
             while (elapsed := time.monotonic() - start) < self.duration_s:
-                link.poll()
+                link.poll(self.duration_s - elapsed)  # woken by what the board prints, else at the end
                 link.forget_lines()
                 if link.board_reset or link.late_boots or link.reboots_before_stream:
                     raise LinkError(f"the {board} reset while playing the skill (boot banner after {elapsed:.1f} s)")
