@@ -6,11 +6,16 @@ So the stream keeps one frame in flight: it sends a frame, waits for one new ech
 (frame ``k`` is due ``k / rate`` s after the first), skipping the frames that fell due while the board was moving.
 Frame ``k`` therefore always moves the robot to the gait's pose at simulated time ``k / rate``; a board slower than
 the rate runs fewer frames, which the report counts and says. A lost echo costs one echo timeout, not the stream.
+
+Between an echo and the next frame the host does as little as it can: the frames are computed (the CPG) and encoded
+ahead, while the board moves, and the wait for the echo blocks on the port, so the frame due is written as soon as
+the echo is read.
 """
 
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
@@ -90,32 +95,36 @@ def stream(
     reset) during the stream.
     """
     timing = link.timing
-    pending = iter(frame_iter)
-    f = next(pending, None)  # set-up costs (the CPG's integrator) before the clock starts
-    if f is None:
+    ahead = _Ahead(frame_iter)
+    ahead.fill(0.0)  # set-up costs (the CPG's integrator) before the clock starts
+    if not ahead:
         return report
     start = time.monotonic()
     link.last_echo_s = start
-    while f is not None:
+    while ahead:
+        f, data = ahead.pop()
         due = start + f.t_s
         now = time.monotonic()
         if now < due:
             time.sleep(due - now)
             now = time.monotonic()
-        nxt = next(pending, None)
-        while nxt is not None and start + nxt.t_s <= now:  # the board was busy: send the frame due now
+        ahead.fill(now - start)  # the frames due by now (computed already, unless the echo came late)
+        while ahead and start + ahead.first_t_s <= now:  # the board was busy: send the frame due now
             report.skipped += 1
-            f, nxt = nxt, next(pending, None)
+            f, data = ahead.pop()
         if on_tick is not None:
             on_tick(f.index)
         before = link.frame_echoes()
-        link.send_frame(P.joint_frame(f.angles.tolist()))
+        link.send_frame(data)
         sent = time.monotonic()
         if report.frames_sent == 0:
             report.first_send_s = sent
         report.frames_sent += 1
         report.last_send_s, report.last_t_s = sent, f.t_s
         report.max_lag_s = max(report.max_lag_s, sent - (start + f.t_s))
+        # while the board moves: the frames that will be due when its echo comes (the last round trip), and one more
+        last_trip = report.round_trip_s[-1] if report.round_trip_s else 0.0
+        ahead.fill(sent - start + last_trip + 1.0 / report.rate_hz)
         if link.wait_new_frame_echo(before, timing.echo_timeout_s):
             report.echoes += 1
             report.round_trip_s.append(time.monotonic() - sent)
@@ -131,5 +140,33 @@ def stream(
                 f"no echo from {link.name} for {silent:.1f} s (silence limit {timing.silence_limit_s:g} s, "
                 f"{report.echo_misses} frames without echo): the board is not listening"
             )
-        f = nxt
     return report
+
+
+class _Ahead:
+    """The plan's frames, computed and encoded ahead of the clock: a queue of (frame, ``L`` message)."""
+
+    def __init__(self, frame_iter: Iterable[Frame]) -> None:
+        self._pending = iter(frame_iter)
+        self._queue: deque[tuple[Frame, bytes]] = deque()
+        self._done = False
+
+    def __bool__(self) -> bool:
+        return bool(self._queue)
+
+    @property
+    def first_t_s(self) -> float:
+        """Plan time of the next frame, s."""
+        return self._queue[0][0].t_s
+
+    def pop(self) -> tuple[Frame, bytes]:
+        return self._queue.popleft()
+
+    def fill(self, t_s: float) -> None:
+        """Compute frames until one is due after plan time ``t_s`` s (or the plan ends)."""
+        while not self._done and (not self._queue or self._queue[-1][0].t_s <= t_s):
+            f = next(self._pending, None)
+            if f is None:
+                self._done = True
+                return
+            self._queue.append((f, P.joint_frame(f.angles.tolist())))
