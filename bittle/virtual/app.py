@@ -3,8 +3,9 @@
 
 Board time is the wall clock times the speed factor (``--speed 4``: four times real time; every board timing, the
 servos and the physics alike). One loop serves the port and steps the physics: it reads what came, lets the board
-run up to now, writes what the board printed, then steps the physics a few steps towards now and waits for the next
-thing due. The board keeps time by the clock whatever the physics does; the physics applies each command at its
+run up to now, writes what the board printed, then steps the physics a step towards now and waits for the next
+thing due; after the board printed, it keeps to the port for the client's reply (:data:`REPLY_WAIT_S`) before it
+steps again. The board keeps time by the clock whatever the physics does; the physics applies each command at its
 board time, so when it lags (a loaded machine) it lags, and catches up, without changing what it simulates. Waits
 are bounded: a wait for bytes is at most :data:`MAX_WAIT_S`, the catch-up at exit at most :data:`CATCH_UP_S`.
 """
@@ -39,6 +40,14 @@ read at most that late."""
 IO_FIRST_S = 0.001
 """s of wall time: when the board has something due within this, the loop waits for it instead of stepping the
 physics (which catches up after), so a reply leaves when the board prints it."""
+REPLY_WAIT_S = 0.0015
+"""s of wall time the loop keeps to the port after the board printed, for the client's reply, before it steps the
+physics again (which catches up after): the firmware, idle after an echo, reads the serial port on every pass of
+its loop, so a streaming host's next frame is read when it comes, not after a physics step (0.2-0.7 ms here). The
+replay answers an echo within about 0.3 ms on this machine (median); a longer wait makes the catch-up that follows
+a longer burst of CPU, which a loaded scheduler makes the next echo pay for (measured with other jobs on the cores,
+two 6 s NyBoard streams each: the host's waits 11-12 % of the stream with 1.5 ms, 12 % with 5 ms, 13-14 % with
+none)."""
 MAX_WAIT_S = 0.002
 """s of wall time the loop waits at most for a byte before it looks at the board and the physics again."""
 CATCH_UP_S = 120.0
@@ -128,31 +137,43 @@ class VirtualBittle:
         robot, board, link, dt = self.robot, self.board, self.link, self.robot.dt
         limit = self.options.exit_after_s
         last = time.monotonic()
+        reply_until = 0.0  # wall time until which the loop waits for the client's reply instead of stepping
         while True:
             now = time.monotonic()
             if now - last > STALL_S:
                 self.stalls.append((self.clock(), now - last))
             last = now
             reason = stop()
+            written, received = link.events.lines_written, board.counters.bytes_received
             t = link.service()
             if reason is None and limit is not None and t >= limit:
                 reason = f"--exit-after {limit:g} s"
             if reason is not None:
                 self.stopped_by = reason
                 break
+            if board.counters.bytes_received > received:
+                reply_until = 0.0
+            elif link.events.lines_written > written and link.connected:
+                reply_until = time.monotonic() + REPLY_WAIT_S
             due = board.next_due()
-            if due is None or due - t > IO_FIRST_S * self.speed:  # the port first: a reply due now is not kept waiting
+            replying = time.monotonic() < reply_until
+            port_first = replying or (due is not None and due - t <= IO_FIRST_S * self.speed)
+            if not port_first:  # a reply due now, or the client's to what was printed, is not kept waiting
                 robot.advance_to(t, STEPS_PER_PASS)
             lag = t - robot.t
             self.max_lag_s = max(self.max_lag_s, lag)
-            if lag > dt and (due is None or due - t > IO_FIRST_S * self.speed):
+            if lag > dt and not port_first:
                 continue  # behind: step again after a look at the port
             wake = robot.t + dt if due is None else min(robot.t + dt, due)
+            if port_first:
+                wake = t + MAX_WAIT_S * self.speed if due is None else due
             wait = min(MAX_WAIT_S, max(0.0, (wake - t) / self.speed))
+            if replying:
+                wait = min(wait, reply_until - time.monotonic())
             if link.connected:
                 self.pty.wait(wait)
             else:
-                time.sleep(wait)
+                time.sleep(max(0.0, wait))
 
     def finish(self) -> None:
         """Let the physics reach the board's time and what the board has started (a rest that a client's leaving
