@@ -2,8 +2,8 @@
 
 ``python -m analysis.video [RUN] [--duration S --width 480 --height 360 --fps 25]`` (``make video``) reruns the
 best cell's first seed, renders frames from a camera that follows the robot, and writes ``best.gif`` and
-``best.mp4`` into the run directory. No display is needed. Frames are written with imageio (its ffmpeg plugin
-brings its own ffmpeg binary).
+``best.mp4`` into the run directory. No display is needed. The camera and the writing are
+:mod:`sweep.trial.video`'s, which the virtual Bittle's ``--gif`` uses too.
 """
 
 from __future__ import annotations
@@ -13,65 +13,18 @@ from pathlib import Path
 
 import numpy as np
 
-from sweep.trial.world import World
+from sweep.trial import video
+from sweep.trial.video import CAMERA_DISTANCE_BL, FrameGrabber
 
 from .rerun import best_spec, record_trial
 from .run import DEFAULT_RUN, RunError, write_and_report
 
-CAMERA_YAW_DEG = 50.0  # from the front left, looking at the robot's side and front
-CAMERA_PITCH_DEG = -20.0
-CAMERA_DISTANCE_BL = 2.2  # camera distance in body lengths
-GIF_MAX_FPS = 15  # GIFs get every n-th frame: smaller files, still smooth enough
-
-
-class FrameGrabber:
-    """An observer for :func:`sweep.simulate`: renders a frame every ``every`` control steps, camera on the base."""
-
-    def __init__(self, width: int, height: int, every: int, distance_m: float) -> None:
-        self.width, self.height, self.every, self.distance_m = width, height, every, distance_m
-        self.frames: list[np.ndarray] = []
-        self._calls = 0
-        self._target: np.ndarray | None = None
-
-    def __call__(self, world: World, t: float) -> None:
-        self._calls += 1
-        if (self._calls - 1) % self.every:
-            return
-        pos = np.array(world.sense()[0])
-        # follow smoothly in the plane, at a fixed height: the picture does not bob with every step
-        target = np.array([pos[0], pos[1], world.robot_cfg.nominal_height_m])
-        self._target = target if self._target is None else 0.7 * self._target + 0.3 * target
-        self.frames.append(
-            world.render(
-                self.width,
-                self.height,
-                tuple(self._target),
-                distance=self.distance_m,
-                yaw_deg=CAMERA_YAW_DEG,
-                pitch_deg=CAMERA_PITCH_DEG,
-            )
-        )
-
 
 def write_video(frames: list[np.ndarray], fps: float, gif: Path, mp4: Path) -> tuple[Path, Path]:
-    """Write the frames as an MP4 (H.264, ``fps``) and a GIF (at most GIF_MAX_FPS)."""
-    import imageio.v3 as iio
-
+    """Write the frames as an MP4 (H.264, ``fps``) and a GIF (:func:`sweep.trial.video.write_video`)."""
     if not frames:
         raise RunError("no frames were rendered (the trial ended at once?)")
-    stack = np.stack(frames)
-    _write_mp4(stack, fps, mp4)
-    step = max(1, round(fps / GIF_MAX_FPS))
-    iio.imwrite(gif, stack[::step], duration=1000.0 * step / fps, loop=0)
-    return gif, mp4
-
-
-def _write_mp4(stack: np.ndarray, fps: float, path: Path) -> None:
-    import imageio.v2 as imageio  # the v2 writer streams frames to imageio-ffmpeg
-
-    with imageio.get_writer(path, fps=fps, codec="libx264", quality=7, macro_block_size=8) as writer:
-        for frame in stack:
-            writer.append_data(frame)
+    return video.write_video(frames, fps, gif, mp4)
 
 
 def render_best(

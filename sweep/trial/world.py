@@ -18,6 +18,7 @@ import contextlib
 import math
 import tempfile
 import xml.etree.ElementTree as ET
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +37,16 @@ _AXES = {"x": 0, "y": 1, "z": 2}
 SATURATED = 0.98
 """A joint counts as at its speed (torque) limit at this share of robot.motor.max_speed_rad_s (force_nm) or more:
 the engine's servo reaches the limit only to within its solver's tolerance."""
+
+
+@dataclass(frozen=True)
+class BodyPose:
+    """Where the robot is, to draw it: base position (m), orientation (quaternion x, y, z, w), joint angles (rad,
+    every joint of the model in its order)."""
+
+    pos: tuple[float, float, float]
+    quat: tuple[float, float, float, float]
+    joints: tuple[float, ...]
 
 
 def connect(gui: bool = False) -> int:
@@ -417,6 +428,22 @@ class World:
         links = {cp[3] for cp in pb.getContactPoints(bodyA=self.body, bodyB=self.plane, physicsClientId=self.client)}
         feet = [not links.isdisjoint(group) for group in self.foot_links]
         return pos, pb.getEulerFromQuaternion(quat), feet, not links.isdisjoint(self.body_link_ids)
+
+    def pose(self) -> BodyPose:
+        """The robot as a camera sees it: base position and orientation and every joint's angle (a read of the
+        engine, no step; :meth:`place` puts it back to draw it)."""
+        c, body = self.client, self.body
+        pos, quat = pb.getBasePositionAndOrientation(body, physicsClientId=c)
+        joints = pb.getJointStates(body, range(pb.getNumJoints(body, physicsClientId=c)), physicsClientId=c)
+        return BodyPose(tuple(pos), tuple(quat), tuple(s[0] for s in joints))
+
+    def place(self, pose: BodyPose) -> None:
+        """Put the robot in ``pose`` (at rest) to draw it: this overwrites the physics' state, so only once the run
+        is over (:func:`sweep.trial.video.render_poses`)."""
+        c, body = self.client, self.body
+        pb.resetBasePositionAndOrientation(body, list(pose.pos), list(pose.quat), physicsClientId=c)
+        for j, q in enumerate(pose.joints):
+            pb.resetJointState(body, j, q, physicsClientId=c)
 
     def base_velocity(self) -> tuple[np.ndarray, np.ndarray]:
         """Linear (m/s) and angular (rad/s) velocity of the base, world frame."""

@@ -1,0 +1,106 @@
+"""Video of a world: frames from a camera that follows the robot (PyBullet's TinyRenderer, headless), written as GIF
+and MP4 with imageio (its ffmpeg plugin brings its own ffmpeg binary).
+
+Two ways to get the frames: :class:`FrameGrabber`, an observer of :func:`sweep.simulate` that draws while the trial
+runs (``python -m analysis.video``: a run's best trial), and :class:`PoseRecorder`, which keeps only the robot's pose
+(a read of the engine, a few microseconds) and draws afterwards with :func:`render_poses` (the virtual Bittle's
+``--gif``: a frame takes milliseconds to draw, which a real-time board cannot spare while it runs). imageio is
+imported only when a file is written.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+
+from .world import BodyPose, World
+
+CAMERA_YAW_DEG = 50.0  # from the front left, looking at the robot's side and front
+CAMERA_PITCH_DEG = -20.0
+CAMERA_DISTANCE_BL = 2.2  # camera distance in body lengths
+GIF_MAX_FPS = 15  # GIFs get every n-th frame: smaller files, still smooth enough
+
+
+class FrameGrabber:
+    """An observer for :func:`sweep.simulate`: renders a frame every ``every`` control steps, camera on the base."""
+
+    def __init__(self, width: int, height: int, every: int, distance_m: float) -> None:
+        self.width, self.height, self.every, self.distance_m = width, height, every, distance_m
+        self.frames: list[np.ndarray] = []
+        self._calls = 0
+        self._target: np.ndarray | None = None
+
+    def __call__(self, world: World, t: float) -> None:
+        self._calls += 1
+        if (self._calls - 1) % self.every:
+            return
+        pos = np.array(world.sense()[0])
+        # follow smoothly in the plane, at a fixed height: the picture does not bob with every step
+        target = np.array([pos[0], pos[1], world.robot_cfg.nominal_height_m])
+        self._target = target if self._target is None else 0.7 * self._target + 0.3 * target
+        self.frames.append(
+            world.render(
+                self.width,
+                self.height,
+                tuple(self._target),
+                distance=self.distance_m,
+                yaw_deg=CAMERA_YAW_DEG,
+                pitch_deg=CAMERA_PITCH_DEG,
+            )
+        )
+
+
+class PoseRecorder:
+    """The robot's pose every ``every`` calls (one per control step, as :class:`FrameGrabber` is called), the last
+    ``keep`` of them, to draw after the run (:func:`render_poses`)."""
+
+    def __init__(self, every: int, keep: int) -> None:
+        self.every = every
+        self.poses: deque[tuple[float, BodyPose]] = deque(maxlen=keep)
+        self._calls = 0
+
+    def __call__(self, world: World, t: float) -> None:
+        self._calls += 1
+        if (self._calls - 1) % self.every == 0:
+            self.poses.append((t, world.pose()))
+
+
+def render_poses(world: World, poses: list[tuple[float, BodyPose]], width: int, height: int) -> list[np.ndarray]:
+    """Draw each (t, pose) with :class:`FrameGrabber`'s camera; the world is left in the last pose (its physics
+    state is overwritten: call it once the run is over)."""
+    grabber = FrameGrabber(width, height, 1, CAMERA_DISTANCE_BL * world.body_length_m)
+    for t, pose in poses:
+        world.place(pose)
+        grabber(world, t)
+    return grabber.frames
+
+
+def write_gif(frames: list[np.ndarray], fps: float, gif: Path) -> Path:
+    """Write the frames as a looping GIF at ``fps`` (at most GIF_MAX_FPS: every n-th frame); ValueError without
+    frames."""
+    import imageio.v3 as iio
+
+    if not frames:
+        raise ValueError("no frames to write")
+    step = max(1, round(fps / GIF_MAX_FPS))
+    iio.imwrite(gif, np.stack(frames[::step]), duration=1000.0 * step / fps, loop=0)
+    return gif
+
+
+def write_video(frames: list[np.ndarray], fps: float, gif: Path, mp4: Path) -> tuple[Path, Path]:
+    """Write the frames as an MP4 (H.264, ``fps``) and a GIF (at most GIF_MAX_FPS); ValueError without frames."""
+    if not frames:
+        raise ValueError("no frames to write")
+    _write_mp4(np.stack(frames), fps, mp4)
+    write_gif(frames, fps, gif)
+    return gif, mp4
+
+
+def _write_mp4(stack: np.ndarray, fps: float, path: Path) -> None:
+    import imageio.v2 as imageio  # the v2 writer streams frames to imageio-ffmpeg
+
+    with imageio.get_writer(path, fps=fps, codec="libx264", quality=7, macro_block_size=8) as writer:
+        for frame in stack:
+            writer.append_data(frame)
