@@ -3,11 +3,13 @@ pace the dry run predicts; plain pyserial clients; a client that leaves; garbage
 signals; bad command lines; the faults it injects. Each virtual Bittle runs in its own process, as a user runs it."""
 
 import dataclasses
+import re
 import signal
 import subprocess
 import sys
 import time
 
+import imageio.v3 as iio
 import numpy as np
 import pytest
 import serial
@@ -255,6 +257,26 @@ def test_the_speed_factor_scales_the_boards_timings(tmp_path):
     assert took < 0.25, took  # four times faster than real time (0.09 s), with room for a loaded machine
     ratio = (second["time"]["board_s"] - first["time"]["board_s"]) / (t2 - t1)
     assert 3.5 < ratio < 4.5, ratio  # board time runs at four times the wall clock (the queries' own time aside)
+
+
+# ---------------------------------------------------------------------------------------------- the GIF
+def test_the_gif_shows_what_the_robot_did_at_the_robots_pace(tmp_path):
+    gif = tmp_path / "walk.gif"
+    with virtual(tmp_path, "--board", "biboard", "--speed", "4", "--start", "balance", "--gif", str(gif)) as v:
+        client = open_client(v.port)
+        command(client, b"kwkF\n", "k")
+        walking = time.monotonic()
+        wait_until(lambda: time.monotonic() > walking + 0.5, 5, "half a second of walking (2 s of the robot's)")
+        client.close()
+        report = v.stop()
+    fps = 12.5  # the robot is sensed at 50 Hz (sim.dt 1 ms, control_every 20): every 4th pose, under GIF_MAX_FPS
+    drawn = int(re.search(rf"wrote {re.escape(str(gif))}: (\d+) frames at 12.5 fps", v.proc_out)[1])
+    assert abs(drawn - report["time"]["sim_s"] * fps) <= 2, (drawn, report["time"])  # the whole run, at that rate
+    frames = iio.imread(gif, index=None)  # the GIF writer merges a frame that repeats the one before into it
+    assert iio.immeta(gif)["duration"] == 1000 / fps  # ms a frame: the GIF plays at the robot's pace
+    assert frames.shape[1:] == (240, 320, 3) and report["robot"]["walks"][-1]["distance_m"] > 0.05
+    changes = [np.abs(a.astype(int) - b).mean() for a, b in zip(frames[:-1], frames[1:], strict=True)]
+    assert len(frames) >= drawn // 2 and min(changes) > 0.1, (len(frames), drawn, changes)  # it walked
 
 
 # ---------------------------------------------------------------------------------------------- bad command lines

@@ -39,7 +39,8 @@ class Virtual:
             self.proc.kill()
             raise AssertionError(f"the virtual Bittle did not stop within {STOP_S:g} s of {sig!r}") from None
         assert self.proc.returncode == 0, err.decode()
-        self.last_line = out.decode().strip().splitlines()[-1]
+        self.proc_out = out.decode()
+        self.last_line = self.proc_out.strip().splitlines()[-1]
         return json.loads(self.report_path.read_text())
 
 

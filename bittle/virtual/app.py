@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import time
 from collections import Counter
@@ -25,6 +26,7 @@ from sweep.config.compose import compose_config
 from sweep.overrides import check_overrides
 from sweep.trial.actuator import board_of
 from sweep.trial.spec import TrialSpec, trial_spec
+from sweep.trial.video import GIF_MAX_FPS, PoseRecorder, render_poses, write_gif
 
 from .board import REPORT_TOKEN, Board, Faults, Identity
 from .port import Link, Pty
@@ -55,6 +57,10 @@ CATCH_UP_S = 120.0
 DEFAULT_VERSIONS = {"nyboard": "N_250224", "biboard": "B10_250712"}
 """Firmware each board reports unless told: the versions the protocol notes were checked against."""
 DEFAULT_MODELS = {"nyboard": "Bittle", "biboard": "Bittle X"}
+GIF_SIZE = (320, 240)
+"""px, width and height of the ``--gif`` frames."""
+GIF_KEEP_S = 60.0
+"""s of the robot's time the ``--gif`` holds at most: the last minute of a longer run."""
 DEFAULT_BOOT_S = 1.5
 """s from a NyBoard's reset (the port opening) to its ``Ready!``: "a few seconds" on a real one; the driver waits
 up to 5 s."""
@@ -75,6 +81,7 @@ class Options:
     faults: Faults = field(default_factory=Faults)
     exit_after_s: float | None = None  # board s
     start: str = "rest"  # rest: powered on (the firmware's T_REST); balance: found standing, as a trial spawns it
+    record_video: bool = False  # keep the robot's poses for a GIF (drawn at exit: write_gif)
 
 
 def robot_spec(options: Options) -> TrialSpec:
@@ -100,7 +107,11 @@ class VirtualBittle:
             )
         self.spec = spec
         self.speed = options.speed
-        self.robot = Robot(spec.robot, spec.sim)
+        control_hz = 1.0 / (spec.sim.dt * spec.sim.control_every)  # the robot is sensed at this rate
+        every = math.ceil(control_hz / GIF_MAX_FPS)
+        self.gif_fps = control_hz / every
+        recorder = PoseRecorder(every, keep=math.ceil(GIF_KEEP_S * self.gif_fps)) if options.record_video else None
+        self.robot = Robot(spec.robot, spec.sim, recorder)
         self.board = Board(
             self.identity,
             motion=self.robot,
@@ -236,6 +247,16 @@ class VirtualBittle:
             },
             "stopped_by": self.stopped_by,
         }
+
+    def write_gif(self, path: Path) -> int:
+        """Draw the poses kept (at ``gif_fps``) and write them to ``path`` as a GIF, once the run is over (it moves
+        the robot to each pose); the number of frames. ValueError if none were kept or the video was not asked for."""
+        recorder = self.robot.recorder
+        if recorder is None or not recorder.poses:
+            raise ValueError("no poses were kept for a GIF (the robot was never sensed, or --gif was not given)")
+        frames = render_poses(self.robot.world, list(recorder.poses), *GIF_SIZE)
+        write_gif(frames, self.gif_fps, path)
+        return len(frames)
 
     def close(self) -> None:
         self.pty.close()

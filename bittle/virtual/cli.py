@@ -1,8 +1,9 @@
 """Command line of ``python -m bittle.virtual``: a virtual Bittle on a pseudo-terminal until Ctrl-C (or SIGTERM).
 
 It prints the port's path on its first line, then what it is; a client opens that path as it would a Bittle's USB
-port. At exit (Ctrl-C, SIGTERM, SIGHUP, ``--exit-after``) the port is closed and the report written (``--report``).
-Exit status: 0 stopped, 1 a fault (the pty, the report file), 2 a bad command line (nothing opened).
+port. At exit (Ctrl-C, SIGTERM, SIGHUP, ``--exit-after``) the port is closed, the report written (``--report``) and
+the GIF of what the robot did drawn and written (``--gif``).
+Exit status: 0 stopped, 1 a fault (the pty, the report file, the GIF), 2 a bad command line (nothing opened).
 """
 
 from __future__ import annotations
@@ -17,7 +18,17 @@ from pathlib import Path
 
 from sweep.config.errors import ConfigError
 
-from .app import DEFAULT_BOOT_S, DEFAULT_MODELS, DEFAULT_VERSIONS, Options, VirtualBittle, robot_spec, write_report
+from .app import (
+    DEFAULT_BOOT_S,
+    DEFAULT_MODELS,
+    DEFAULT_VERSIONS,
+    GIF_KEEP_S,
+    GIF_SIZE,
+    Options,
+    VirtualBittle,
+    robot_spec,
+    write_report,
+)
 from .board import REPORT_TOKEN, Faults, Identity
 from .port import PortError
 
@@ -48,6 +59,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--speed", type=float, default=1.0, metavar="F", help="times real time, board timings alike")
     p.add_argument("--report", type=Path, metavar="FILE", help="write the JSON report here at exit")
+    p.add_argument(
+        "--gif",
+        type=Path,
+        metavar="FILE",
+        help=f"write a GIF of what the robot did here at exit ({GIF_SIZE[0]}x{GIF_SIZE[1]}, the last "
+        f"{GIF_KEEP_S:g} s; drawn after the run, so the board keeps real time)",
+    )
     p.add_argument(
         "--boot-s",
         type=float,
@@ -136,22 +154,23 @@ def options_of(args: argparse.Namespace) -> Options:
         faults=faults,
         exit_after_s=args.exit_after,
         start=args.start,
+        record_video=args.gif is not None,
     )
     Identity.of(options.model or DEFAULT_MODELS[options.board], options.firmware or DEFAULT_VERSIONS[options.board])
     return options
 
 
-def _writable(path: Path) -> str | None:
-    """Why the report cannot be written to ``path``, or None."""
+def _writable(path: Path, option: str) -> str | None:
+    """Why ``option``'s file cannot be written to ``path``, or None."""
     if path.is_dir():
-        return f"--report {path} is a directory"
+        return f"{option} {path} is a directory"
     if not path.parent.is_dir():
-        return f"--report {path}: folder {path.parent} does not exist"
+        return f"{option} {path}: folder {path.parent} does not exist"
     try:
         with open(path, "a"):
             pass
     except OSError as exc:
-        return f"--report {path} cannot be written: {exc.strerror or exc}"
+        return f"{option} {path} cannot be written: {exc.strerror or exc}"
     return None
 
 
@@ -159,8 +178,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         options = options_of(args)
-        if args.report is not None and (why := _writable(args.report)) is not None:
-            raise ValueError(why)
+        for option, path in (("--report", args.report), ("--gif", args.gif)):
+            if path is not None and (why := _writable(path, option)) is not None:
+                raise ValueError(why)
         spec = robot_spec(options)
     except (ValueError, ConfigError) as exc:
         _err(f"error: {exc}")
@@ -188,7 +208,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         virtual.pty.close()  # the client sees the line go
         virtual.finish()
         report = virtual.report()
+        gif_error = gif_frames = None
+        if args.gif is not None:
+            try:
+                gif_frames = virtual.write_gif(args.gif)
+            except (OSError, ValueError) as exc:
+                gif_error = f"cannot write the GIF {args.gif}: {getattr(exc, 'strerror', None) or exc}"
         virtual.close()
+    if gif_error is not None:
+        _err(f"error: {gif_error}")
+    elif gif_frames is not None:
+        print(f"wrote {args.gif}: {gif_frames} frames at {virtual.gif_fps:g} fps", flush=True)
     if args.report is not None:
         try:
             write_report(report, args.report)
@@ -203,4 +233,4 @@ def main(argv: Sequence[str] | None = None) -> int:
         + (f"; report {args.report}" if args.report else ""),
         flush=True,
     )
-    return EXIT_OK
+    return EXIT_FAULT if gif_error is not None else EXIT_OK

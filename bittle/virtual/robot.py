@@ -30,6 +30,7 @@ from sweep.trial.delivery import skill_pace
 from sweep.trial.falls import FallLimits, fall_cause
 from sweep.trial.joint_map import FirmwareMap
 from sweep.trial.onboard import SkillPlayer
+from sweep.trial.video import PoseRecorder
 from sweep.trial.world import World
 
 from .board import Skill
@@ -104,7 +105,8 @@ class Robot:
     """The Bittle in PyBullet, driven by board commands in time (see the module docstring). Implements the board's
     :class:`~bittle.virtual.board.Motion`."""
 
-    def __init__(self, robot: RobotConfig, sim: SimConfig) -> None:
+    def __init__(self, robot: RobotConfig, sim: SimConfig, recorder: PoseRecorder | None = None) -> None:
+        """``recorder`` is called with the world at every sensing (the video's poses), if given."""
         if robot.firmware is None or robot.board is None:
             raise ValueError(f"the virtual Bittle needs a robot with a firmware section, got robot {robot.name!r}")
         self.robot_cfg, self.sim_cfg = robot, sim
@@ -135,6 +137,7 @@ class Robot:
         self.pace = skill_pace(robot.board)  # the board's skill loop (robot.board keys), as the sweep plays skills
         self._gait: OnboardPlay | None = None  # the gait the board plays
         self._legs_deg = np.full(8, float(robot.firmware.balance_deg))  # the last commanded joints 8-15, deg
+        self.recorder = recorder
 
     # ------------------------------------------------------------------------------------------ the board's Motion
     @property
@@ -250,6 +253,8 @@ class Robot:
             if self.walk is not None:
                 self.walk.falls += 1
         self.fallen = cause if not self.resting else None
+        if self.recorder is not None:
+            self.recorder(self.world, self.t)
 
     @property
     def pending_until(self) -> float:
