@@ -48,6 +48,7 @@ class StreamReport:
     echo_misses: int = 0  # frames whose echo did not come within the echo timeout
     overflows: int = 0  # "OVF" lines: the board's input buffer overflowed
     round_trip_s: list[float] = field(default_factory=list)  # send to echo, per echoed frame
+    early_s: float = 0.0  # s spent waiting for a frame to fall due: the board was ready before the plan's next frame
 
     @property
     def achieved_hz(self) -> float:
@@ -106,6 +107,8 @@ def stream(
         due = start + f.t_s
         now = time.monotonic()
         if now < due:
+            if report.frames_sent:
+                report.early_s += due - now
             time.sleep(due - now)
             now = time.monotonic()
         ahead.fill(now - start)  # the frames due by now (computed already, unless the echo came late)

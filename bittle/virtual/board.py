@@ -245,7 +245,8 @@ class Counters:
     frames_played: int = 0  # L commands run as moves
     frames_merged: int = 0  # L frames read inside another's command, never run
     frames_cut_short: int = 0  # L commands with fewer than 16 angles (a gap or lost bytes cut them)
-    host_wait_s: float = 0.0  # board s between an L frame's echo and the host's next frame (the host's own time)
+    host_wait_s: float = 0.0  # board s between an L frame's echo and the host's next frame: the host's latency,
+    # and its wait for a frame to fall due when the board was ready before the plan's next one
     echoes_dropped: int = 0
     overflows: int = 0
     unknown_tokens: int = 0
