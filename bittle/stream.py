@@ -27,6 +27,11 @@ from .plan import Frame
 
 TickHook = Callable[[int], None]
 """Called with each frame's index just before it is sent (tests use it to interrupt a stream)."""
+QUIET_S = 0.002
+"""s the stream stays off the CPU after it wrote a frame before it computes the next ones: the kernel's driver
+work that carries the bytes (a pty's, a USB adapter's) runs in a kernel thread that needs a CPU, and computing
+first delayed the frame's arrival by 0.5 ms (median) on a 2-core machine. No echo comes that soon: the frame's 18
+bytes take 1.6 ms on the wire, and the board waits 1 ms (``delay(1)``) after the token."""
 BEHIND_FRACTION = 0.95
 """The summary says the board could not hold the rate when it ran below this share of it."""
 
@@ -125,10 +130,14 @@ def stream(
         report.frames_sent += 1
         report.last_send_s, report.last_t_s = sent, f.t_s
         report.max_lag_s = max(report.max_lag_s, sent - (start + f.t_s))
-        # while the board moves: the frames that will be due when its echo comes (the last round trip), and one more
-        last_trip = report.round_trip_s[-1] if report.round_trip_s else 0.0
-        ahead.fill(sent - start + last_trip + 1.0 / report.rate_hz)
-        if link.wait_new_frame_echo(before, timing.echo_timeout_s):
+        # while the board moves: the frames that will be due when its echo comes (the last round trip), and one more;
+        # computed once the frame is on its way (the driver that carries it needs the CPU too)
+        echoed = link.wait_new_frame_echo(before, min(QUIET_S, timing.echo_timeout_s))
+        if not echoed:
+            last_trip = report.round_trip_s[-1] if report.round_trip_s else 0.0
+            ahead.fill(sent - start + last_trip + 1.0 / report.rate_hz)
+            echoed = link.wait_new_frame_echo(before, timing.echo_timeout_s - (time.monotonic() - sent))
+        if echoed:
             report.echoes += 1
             report.round_trip_s.append(time.monotonic() - sent)
         else:
