@@ -3,6 +3,7 @@ pace the dry run predicts; plain pyserial clients; a client that leaves; garbage
 signals; bad command lines; the faults it injects. Each virtual Bittle runs in its own process, as a user runs it."""
 
 import dataclasses
+import os
 import re
 import signal
 import subprocess
@@ -14,13 +15,14 @@ import numpy as np
 import pytest
 import serial
 from support import BITTLE, resolved_config, wait_until
-from virtual_support import command, open_client, query, read_until, virtual
+from virtual_support import command, cpu_wait_s, open_client, query, read_until, virtual
 
 from bittle import cli
 from bittle.config_file import load_config
 from bittle.link import LinkTiming
 from bittle.plan import make_plan
 from bittle.replay import ReplaySession
+from bittle.virtual import cli as virtual_cli
 from bittle.virtual.postures import posture
 from sweep import run_trial
 
@@ -33,15 +35,32 @@ VIRTUAL_LINK = LinkTiming(
     rest_timeout_s=2.0,
 )
 """Timeouts for a virtual board on a loaded machine: a reply is waited for longer than a stall."""
+BIBOARD_LINK = dataclasses.replace(VIRTUAL_LINK, boot_timeout_s=0.5)
+"""A BiBoard does not reset when the port opens, so no banner comes and the replay waits its boot timeout out
+before it sends '?': half a second of that is enough to show it waits (the NyBoard's 3 s are for its banner)."""
+
+
+def link_for(board: str) -> LinkTiming:
+    return BIBOARD_LINK if board == "biboard" else VIRTUAL_LINK
+
+
 DISTANCE_TOLERANCE = 0.15
 """The walked distance within +-15 % of the sweep's own trial of the config and seed (issue 21)."""
 RATE_TOLERANCE = 0.10
 """The stream's achieved frame rate within +-10 % of the dry run's prediction (issue 21)."""
-HOST_SHARE = 0.05
-"""A streamed gait is only as the sweep said when the stream runs at the board's pace: with more than this share of
-it spent by the host between echoes and frames (another job on the cores), the frames sent differ and the walk is
-another gait (on the model, 0.1 ms more per eased pass moves the BiBoard trial by 17 %), so the achieved rate and the
-distance are not compared (the board's own pace still is)."""
+HOST_SHARE = 0.03
+"""A streamed gait is only as the sweep said when each frame leaves as its echo comes: later, and the stream sends
+other frames, bigger moves, and the walk is another gait (on the model, 0.1 ms more per eased pass moves the BiBoard
+trial by 17 %; measured here, a host's latency of 2.1-3.1 % of a NyBoard stream walked within 3.3 % of the trial,
+one of 3.5 % 29 % further). So the rate and the distance are compared when the host's latency between an echo and
+the next frame stays under this share of the stream (the replay's own work there is 0.06 ms a frame, the pty and
+two wake-ups 0.5 ms: about 2 %). The board's own count of that time (``frames.host_wait_s``) holds the stream's
+waits for a frame to fall due too (the board was ready before the plan's next frame), which the dry run counts and
+the stream reports (``early_s``)."""
+CPU_WAIT_SHARE = 0.02
+"""A host's latency over HOST_SHARE is the machine's, and skips the comparisons, when the replay and the virtual
+board waited, runnable, for a CPU that other jobs held (the kernel's run-queue waits of the two processes over the
+session) for more than this share of the stream; without such waits it fails."""
 STILL = 0.2
 """A robot that stopped moves, in the second after its rest, less than this share of the distance it walked per
 second (it settles as it folds down)."""
@@ -66,37 +85,53 @@ def test_the_streamed_replay_walks_as_the_sweep_said_at_the_pace_the_dry_run_pre
     assert trial["status"] == "ok", trial["error"]
     args = ("--board", board, "--boot-s", "0.3", "--seed", str(plan.seed))  # the trial's seed draws kbalance's shift
     with virtual(tmp_path, *args) as v:
-        stream = ReplaySession(plan, v.port, timing=VIRTUAL_LINK, out=QUIET).run()
+        waited = cpu_wait_s(), cpu_wait_s(v.proc.pid)
+        stream = ReplaySession(plan, v.port, timing=link_for(board), out=QUIET).run()
+        waits = [
+            now - before if None not in (now, before) else None
+            for now, before in zip((cpu_wait_s(), cpu_wait_s(v.proc.pid)), waited, strict=True)
+        ]
         report = v.stop()
     walk = last_walk(report, "stream")
     distance, expected = walk["distance_m"], trial["distance_m"]
     predicted, achieved = stream.predicted_hz, stream.achieved_hz
     span = stream.last_send_s - stream.first_send_s
-    # the host's own time between an echo and its next frame (the dry run counts none): the replay's work, the pty,
-    # and whatever another job on the cores took from either process
+    # the time between an echo and its next frame: the stream's waits for a frame to fall due, and the host's latency
+    # (the replay's work, the pty, and whatever another job on the cores took from either process)
     host = report["frames"]["host_wait_s"]
-    paced = (stream.frames_sent - 1) / (span - host)  # the board's own pace
+    latency = host - stream.early_s
+    paced = (stream.frames_sent - 1) / (span - host)  # the board's own pace: its moves only
+    cpu = "an unknown time" if None in waits else f"{waits[0]:.3f} s the replay, {waits[1]:.3f} s the virtual board"
     print(
         f"\n{board}: walked {distance:.3f} m, the sweep's trial {expected:.3f} m ({distance / expected - 1:+.1%}); "
         f"frames at {achieved:.2f} Hz, the dry run predicts {predicted:.2f} Hz ({achieved / predicted - 1:+.1%}); "
         f"the board's own pace {paced:.2f} Hz ({paced / predicted - 1:+.1%}); {stream.frames_sent} sent, "
-        f"{stream.skipped} skipped; the host's waits {host:.3f} s"
+        f"{stream.skipped} skipped; the host's latency {latency:.3f} s ({latency / span:.1%}), waits for frames due "
+        f"{stream.early_s:.3f} s; waited for a CPU: {cpu}; "
+        f"load average {os.getloadavg()[0]:.2f}"
     )
-    assert abs(paced / predicted - 1) <= RATE_TOLERANCE, (paced, predicted)
-    assert achieved <= (1 + RATE_TOLERANCE) * predicted, (achieved, predicted)
+    assert achieved <= (1 + RATE_TOLERANCE) * predicted, (achieved, predicted)  # a host only slows a stream down
     # every frame the host sent ran alone, as a move, and none fell
     frames = report["frames"]
     assert frames["received"] == frames["played"] == stream.frames_sent == walk["frames"]
     assert frames["merged"] == 0 and stream.echo_misses == 0 and report["robot"]["falls"] == 0
     assert report["serial"]["commands"]["d"] == 1, report["serial"]["commands"]
     assert report["state"]["resting"], (report["state"], report["robot"]["walks"][-1], report["time"])
-    if host > HOST_SHARE * span:  # which frames a stream sends depends on when each echo comes back
-        pytest.skip(
-            f"rate and distance not compared: the host took {host:.2f} s of the {span:.1f} s stream between echoes "
-            f"and frames (a loaded machine); walked {distance:.3f} m, the trial {expected:.3f} m; "
-            f"{achieved:.2f} Hz, predicted {predicted:.2f} Hz, the board's own pace {paced:.2f} Hz"
+    waited = sum(waits) if None not in waits else None
+    if latency > HOST_SHARE * span:  # which frames a stream sends depends on when each echo comes back
+        assert waited is None or waited > CPU_WAIT_SHARE * span, (
+            f"the host's latency took {latency:.3f} s of the {span:.1f} s stream, and the two processes did not wait "
+            f"for a CPU ({cpu})"
         )
-    assert achieved >= (1 - RATE_TOLERANCE) * predicted, (achieved, predicted)
+        pytest.skip(
+            f"rate, pace and distance not compared: the host's frames came {latency:.2f} s after their echoes in "
+            f"all ({latency / span:.1%} of the {span:.1f} s stream), and the replay and the virtual board waited "
+            f"{cpu} for a CPU that other jobs held (load average {os.getloadavg()[0]:.1f}); walked {distance:.3f} m, "
+            f"the trial {expected:.3f} m; {achieved:.2f} Hz, predicted {predicted:.2f} Hz, the board's own pace "
+            f"{paced:.2f} Hz"
+        )
+    assert abs(paced / predicted - 1) <= RATE_TOLERANCE, (paced, predicted)
+    assert abs(achieved / predicted - 1) <= RATE_TOLERANCE, (achieved, predicted)
     assert abs(distance / expected - 1) <= DISTANCE_TOLERANCE, (distance, expected)
 
 
@@ -126,7 +161,8 @@ def test_the_replay_as_a_skill_walks_as_the_sweep_said(board, tmp_path, capsys):
     args = ("--board", board, "--boot-s", "0.3", "--speed", str(SKILL_SPEED), "--seed", str(seed), *START)
     with virtual(tmp_path, *args) as v:
         wall = duration / SKILL_SPEED
-        code = cli.main(["replay", str(config_file), "--port", v.port, "--duration", f"{wall:g}"], timing=VIRTUAL_LINK)
+        replay = ["replay", str(config_file), "--port", v.port, "--duration", f"{wall:g}"]
+        code = cli.main(replay, timing=link_for(board))
         report = v.stop()
     out = capsys.readouterr().out
     assert code == 0, out
@@ -284,19 +320,27 @@ def test_the_gif_shows_what_the_robot_did_at_the_robots_pace(tmp_path):
     ("args", "says"),
     [
         (["--report", "/no/such/folder/r.json"], "folder /no/such/folder does not exist"),
+        (["--gif", "/no/such/folder/v.gif"], "folder /no/such/folder does not exist"),
         (["--speed", "0"], "--speed must be in (0, 100]"),
         (["cpg.omega_swing=3"], "robot.*=VALUE or sim.*=VALUE"),
         (["robot.motor.force_nmm=1"], "robot.motor.force_nmm"),
         (["--firmware", "X_250101"], "firmware version must read as OpenCat's"),
-        (["--board", "nyboard", "--firmware", "B10_250712"], "is a biboard version"),
     ],
 )
-def test_bad_command_lines_are_one_line_and_open_nothing(args, says):
+def test_bad_command_lines_are_one_line_and_open_nothing(args, says, capsys):
+    # refused before any port or signal handler (in this process: no interpreter's start to wait for)
+    assert virtual_cli.main(args) == virtual_cli.EXIT_USAGE
+    out, err = capsys.readouterr()
+    assert len(err.splitlines()) == 1 and says in err and out == "", (out, err)  # no port was opened
+
+
+def test_a_firmware_of_the_other_board_is_one_line_from_the_process_and_opens_nothing():
+    args = ["--board", "nyboard", "--firmware", "B10_250712"]
     proc = subprocess.run([sys.executable, "-m", "bittle.virtual", *args], capture_output=True, text=True, timeout=120)
-    assert proc.returncode in (1, 2), proc.stdout + proc.stderr
+    assert proc.returncode == 1, proc.stdout + proc.stderr
     err = [line for line in proc.stderr.splitlines() if line and not line.startswith("pybullet build")]
-    assert len(err) == 1 and says in err[0] and "Traceback" not in proc.stderr, proc.stderr
-    assert proc.stdout == ""  # no port was opened
+    assert len(err) == 1 and "is a biboard version" in err[0] and "Traceback" not in proc.stderr, proc.stderr
+    assert proc.stdout == ""  # no port was opened, and PyBullet's own prints stay off the port's line
 
 
 # ---------------------------------------------------------------------------------------------- faults
@@ -308,7 +352,7 @@ def short_plan(tmp_path_factory):
 
 def test_a_dropped_echo_costs_the_replay_one_timeout(tmp_path, short_plan):
     _, plan = short_plan
-    timing = dataclasses.replace(VIRTUAL_LINK, echo_timeout_s=0.3)
+    timing = dataclasses.replace(BIBOARD_LINK, echo_timeout_s=0.3)
     with virtual(tmp_path, "--drop-echo", "5") as v:
         stream = ReplaySession(plan, v.port, timing=timing, out=QUIET).run()
         report = v.stop()
@@ -329,7 +373,7 @@ def test_a_reset_mid_stream_stops_the_replay_and_rests_the_robot(tmp_path, short
 def test_old_biboard_gyro_semantics_are_handled_by_the_replay(tmp_path, short_plan, capsys):
     config_file, _ = short_plan
     with virtual(tmp_path, "--board", "biboard", "--firmware", "B10_241013") as v:
-        code = cli.main(["replay", str(config_file), "--port", v.port, "--duration", "0.5"], timing=VIRTUAL_LINK)
+        code = cli.main(["replay", str(config_file), "--port", v.port, "--duration", "0.5"], timing=BIBOARD_LINK)
         report = v.stop()
     assert code == 0
     assert "gyro balance off (G: echo g)" in capsys.readouterr().out

@@ -44,6 +44,15 @@ class Virtual:
         return json.loads(self.report_path.read_text())
 
 
+def cpu_wait_s(pid: int | str = "self") -> float | None:
+    """s the process has waited, runnable, for a CPU (another job on the cores): the second field of Linux's
+    ``/proc/<pid>/schedstat`` (ns); None where there is none."""
+    try:
+        return int(Path(f"/proc/{pid}/schedstat").read_text().split()[1]) / 1e9
+    except (OSError, IndexError, ValueError):
+        return None
+
+
 def read_line(proc: subprocess.Popen, timeout_s: float, what: str) -> str:
     """One line of the process's stdout (a binary pipe, read a byte at a time: nothing is buffered unseen)."""
     deadline = time.monotonic() + timeout_s
