@@ -92,6 +92,7 @@ class World:
         self._saved = pb.saveState(physicsClientId=self.client)
         self.steps = 0
         self._push: list[float] | None = None
+        self.powered = True  # the servos hold their targets (False after servos_off, until the next command)
         self.count_saturation()
 
     def _load(self, urdf: Path) -> None:
@@ -218,6 +219,7 @@ class World:
         )
         self.steps = 0  # physics steps since the reset
         self._push = None
+        self.powered = True
         self.count_saturation()
 
     def count_saturation(self) -> None:
@@ -301,6 +303,7 @@ class World:
 
     def hold(self, legs: np.ndarray, tag: object = None) -> None:
         """Hold leg targets (8,) from now on, at once (no latency): the start of a trial."""
+        self.powered = True
         self.actuator.reset(np.concatenate((legs, self.fixed_angles)), tag)
 
     def command(self, legs: np.ndarray, tag: object = None) -> None:
@@ -308,6 +311,7 @@ class World:
 
         ``tag`` travels with the command: :attr:`applied_tag` is the tag of the command the motors track.
         """
+        self.powered = True
         self.actuator.command(np.concatenate((legs, self.fixed_angles)), self.steps, tag)
 
     @property
@@ -323,7 +327,23 @@ class World:
         """The board plays ``skill`` from now on, by itself (:meth:`sweep.trial.actuator.BoardPlant.play`); its
         writes skip the host link's share of the dead time (``robot.board.link_latency_s``)."""
         board = self.robot_cfg.board
+        self.powered = True
         self.actuator.play(skill, self.steps, board.link_latency_s if board is not None else 0.0)
+
+    def servos_off(self) -> None:
+        """The servos unpowered, as the firmware's ``shutServos()`` leaves them: every driven joint turns freely
+        (the model's joint damping only; an unpowered servo's gear friction is not modelled) until the next
+        :meth:`command`, :meth:`play` or :meth:`hold` powers them; targets still on their way are dropped."""
+        self.powered = False
+        n = len(self.driven)
+        pb.setJointMotorControlArray(
+            self.body,
+            self.driven,
+            pb.VELOCITY_CONTROL,
+            targetVelocities=[0.0] * n,
+            forces=[0.0] * n,
+            physicsClientId=self.client,
+        )
 
     def imu_deg(self) -> tuple[float, float]:
         """(roll, pitch) deg as the board's IMU reports them (:func:`sweep.trial.onboard.imu_deg`)."""
@@ -351,7 +371,7 @@ class World:
         slew, torque = self.saturation["slew"], self.saturation["torque"]
         for _ in range(n):
             q = due(self.steps)
-            if q is not None:
+            if q is not None and self.powered:
                 self._drive(q)
             if self._push is not None:
                 pos, _ = pb.getBasePositionAndOrientation(body, physicsClientId=c)
