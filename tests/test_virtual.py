@@ -23,7 +23,10 @@ from bittle.link import LinkTiming
 from bittle.plan import make_plan
 from bittle.replay import ReplaySession
 from bittle.virtual import cli as virtual_cli
+from bittle.virtual.app import Options, robot_spec
+from bittle.virtual.board import Board, Identity
 from bittle.virtual.postures import posture
+from bittle.virtual.robot import Robot
 from sweep import run_trial
 
 VIRTUAL_LINK = LinkTiming(
@@ -226,8 +229,9 @@ def test_a_client_that_leaves_mid_walk_leaves_the_robot_resting(tmp_path):
         report = v.stop()
     assert first["serial"]["rests_on_disconnect"] == 1 and first["serial"]["disconnects"] == 1
     assert first["robot"]["walks"][-1]["frames"] == 30  # the stream ended when the client left
-    moved = np.linalg.norm(np.subtract(later["robot"]["position_m"], first["robot"]["position_m"]))
+    moved = np.linalg.norm(np.subtract(later["robot"]["position_m"], first["robot"]["position_m"])[:2])
     assert moved < 0.01, moved  # resting, folded down: it does not walk on with no one there (a stream walks ~9 cm/s)
+    assert not later["robot"]["servos_on"]  # and its servos are off, as shutServos() leaves them
     assert report["serial"]["commands"].get("d", 0) == 0  # the rest came from the hang-up, not from a client
 
 
@@ -293,6 +297,40 @@ def test_the_speed_factor_scales_the_boards_timings(tmp_path):
     assert took < 0.25, took  # four times faster than real time (0.09 s), with room for a loaded machine
     ratio = (second["time"]["board_s"] - first["time"]["board_s"]) / (t2 - t1)
     assert 3.5 < ratio < 4.5, ratio  # board time runs at four times the wall clock (the queries' own time aside)
+
+
+# ---------------------------------------------------------------------------------------------- servos off
+def test_the_servos_go_limp_after_a_rest_and_the_next_command_powers_them():
+    # d and krest make the same move (the same seed draws the same shift); d then shuts the servos (src/reaction.h,
+    # case T_REST: loadFrame("rest"), shutServos()), krest holds the posture
+    spec = robot_spec(Options(board="biboard"))
+    robots = {token: Robot(spec.robot, spec.sim) for token in (b"d\n", b"krest\n")}
+    try:
+        boards = {}
+        for token, robot in robots.items():
+            board = boards[token] = Board(Identity.of("Bittle X", "B10_250712"), motion=robot, seed=3)
+            board.feed(b"kbalance\n", 0.0)
+            board.run(1.0)
+            robot.advance_to(2.0, 10**6)
+            board.feed(token, 2.0)
+            board.run(2.1)  # read: the move to rest under way
+        done = [max(at for at, _ in board.take_output(5.0)) for board in boards.values()]
+        assert done[0] == done[1]  # one move
+        limp, held = robots.values()
+        for robot in robots.values():
+            robot.advance_to(done[0] - 0.02, 10**6)
+        assert limp.world.powered and not limp.resting  # not before the move is done
+        for robot in robots.values():
+            robot.advance_to(done[0] + 1.0, 10**6)
+        assert not limp.world.powered and limp.resting and held.world.powered
+        assert limp.pose.pos[2] < held.pose.pos[2] - 0.005, (limp.pose.pos, held.pose.pos)  # it sank, limp
+        boards[b"d\n"].feed(b"kbalance\n", done[0] + 1.0)  # any command drives the servos again
+        boards[b"d\n"].run(done[0] + 3.0)
+        limp.advance_to(done[0] + 3.0, 10**6)
+        assert limp.world.powered and limp.pose.pos[2] > held.pose.pos[2] + 0.03  # standing
+    finally:
+        for robot in robots.values():
+            robot.close()
 
 
 # ---------------------------------------------------------------------------------------------- the GIF

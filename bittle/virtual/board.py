@@ -411,8 +411,10 @@ class Board:
         self.playing = None
         self.counters.resets += 1
         rest = posture("rest")
-        self.motion.move(t, rest, L_SPEED, "boot")  # setup() ends with T_REST: the rest posture, servos off
-        self.motion.rest(t)
+        # initRobot() (OpenCat src/OpenCat.h) leaves T_REST as the first token: reaction() moves to the rest
+        # posture, then shutServos() (src/reaction.h, case T_REST)
+        self.motion.move(t, rest, L_SPEED, "boot")
+        self.motion.rest(t + float(firmware.frame_time_s(self.current, rest, self.model)))
         self.current = rest
         self._busy_until = t
         self._booting_until = t + boot_s

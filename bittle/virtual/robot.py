@@ -128,7 +128,8 @@ class Robot:
         self.yaw_path: list[float] = []
         self.walks: list[Walk] = []
         self.walk: Walk | None = None
-        self.fallen: str | None = None  # the cause while the robot is down
+        self.fallen: str | None = None  # the cause while the robot is down (and not resting)
+        self._down = False  # down at the last sensing, resting or not
         self.falls: list[dict[str, object]] = []
         self.commands = 0
         self.late_s = 0.0  # worst delay of a command applied after its time (the physics lagged the board)
@@ -181,7 +182,7 @@ class Robot:
         self.commands += 1
         if what == "move":
             target, kind = payload
-            self.resting = False
+            self.resting = kind == "boot"  # lying down at power-on (the firmware's T_REST) is not a fall
             self._stop_gait()
             self.world.command(model_legs(target, self.robot_cfg))
             walk = WALK_KINDS.get(kind)
@@ -202,7 +203,8 @@ class Robot:
             self.walk = Walk("skill", skill.name, self.pose)
         elif what == "rest":
             self._stop_gait()
-            self.resting = True  # servos off: not modelled, the rest posture is held (see the guide)
+            self.resting = True
+            self.world.servos_off()  # shutServos(): the joints go limp until the next command
             self._end_walk()
 
     def _stop_gait(self) -> None:
@@ -248,10 +250,11 @@ class Robot:
         if self.walk is not None:
             self.walk.yaw_path.append(rpy[2])
         cause = fall_cause(pos[2], rpy[0], rpy[1], body_touching, self.limits)
-        if cause is not None and self.fallen is None and not self.resting:
+        if cause is not None and not self._down and not self.resting:  # down from up: lying after a rest is none
             self.falls.append({"t_s": round(self.t, 3), "cause": cause})
             if self.walk is not None:
                 self.walk.falls += 1
+        self._down = cause is not None
         self.fallen = cause if not self.resting else None
         if self.recorder is not None:
             self.recorder(self.world, self.t)
@@ -282,6 +285,7 @@ class Robot:
             "fall_events": list(self.falls),
             "walks": [w.summary() for w in walks],
             "resting": self.resting,
+            "servos_on": self.world.powered,
             "commands_applied": self.commands,
             "commands_pending": len(self._queue),
             "plant_frames_skipped": int(self.world.actuator.board.skipped) if self.world.actuator.board else 0,
