@@ -39,8 +39,18 @@ class Virtual:
             self.proc.kill()
             raise AssertionError(f"the virtual Bittle did not stop within {STOP_S:g} s of {sig!r}") from None
         assert self.proc.returncode == 0, err.decode()
-        self.last_line = out.decode().strip().splitlines()[-1]
+        self.proc_out = out.decode()
+        self.last_line = self.proc_out.strip().splitlines()[-1]
         return json.loads(self.report_path.read_text())
+
+
+def cpu_wait_s(pid: int | str = "self") -> float | None:
+    """s the process has waited, runnable, for a CPU (another job on the cores): the second field of Linux's
+    ``/proc/<pid>/schedstat`` (ns); None where there is none."""
+    try:
+        return int(Path(f"/proc/{pid}/schedstat").read_text().split()[1]) / 1e9
+    except (OSError, IndexError, ValueError):
+        return None
 
 
 def read_line(proc: subprocess.Popen, timeout_s: float, what: str) -> str:

@@ -245,7 +245,8 @@ class Counters:
     frames_played: int = 0  # L commands run as moves
     frames_merged: int = 0  # L frames read inside another's command, never run
     frames_cut_short: int = 0  # L commands with fewer than 16 angles (a gap or lost bytes cut them)
-    host_wait_s: float = 0.0  # board s between an L frame's echo and the host's next frame (the host's own time)
+    host_wait_s: float = 0.0  # board s between an L frame's echo and the host's next frame: the host's latency,
+    # and its wait for a frame to fall due when the board was ready before the plan's next one
     echoes_dropped: int = 0
     overflows: int = 0
     unknown_tokens: int = 0
@@ -410,8 +411,10 @@ class Board:
         self.playing = None
         self.counters.resets += 1
         rest = posture("rest")
-        self.motion.move(t, rest, L_SPEED, "boot")  # setup() ends with T_REST: the rest posture, servos off
-        self.motion.rest(t)
+        # initRobot() (OpenCat src/OpenCat.h) leaves T_REST as the first token: reaction() moves to the rest
+        # posture, then shutServos() (src/reaction.h, case T_REST)
+        self.motion.move(t, rest, L_SPEED, "boot")
+        self.motion.rest(t + float(firmware.frame_time_s(self.current, rest, self.model)))
         self.current = rest
         self._busy_until = t
         self._booting_until = t + boot_s

@@ -18,6 +18,7 @@ import contextlib
 import math
 import tempfile
 import xml.etree.ElementTree as ET
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +37,16 @@ _AXES = {"x": 0, "y": 1, "z": 2}
 SATURATED = 0.98
 """A joint counts as at its speed (torque) limit at this share of robot.motor.max_speed_rad_s (force_nm) or more:
 the engine's servo reaches the limit only to within its solver's tolerance."""
+
+
+@dataclass(frozen=True)
+class BodyPose:
+    """Where the robot is, to draw it: base position (m), orientation (quaternion x, y, z, w), joint angles (rad,
+    every joint of the model in its order)."""
+
+    pos: tuple[float, float, float]
+    quat: tuple[float, float, float, float]
+    joints: tuple[float, ...]
 
 
 def connect(gui: bool = False) -> int:
@@ -82,6 +93,7 @@ class World:
         self._saved = pb.saveState(physicsClientId=self.client)
         self.steps = 0
         self._push: list[float] | None = None
+        self.powered = True  # the servos hold their targets (False after servos_off, until the next command)
         self.count_saturation()
 
     def _load(self, urdf: Path) -> None:
@@ -210,6 +222,7 @@ class World:
         )
         self.steps = 0  # physics steps since the reset
         self._push = None
+        self.powered = True
         self.count_saturation()
 
     def count_saturation(self) -> None:
@@ -293,6 +306,7 @@ class World:
 
     def hold(self, legs: np.ndarray, tag: object = None) -> None:
         """Hold leg targets (8,) from now on, at once (no latency): the start of a trial."""
+        self.powered = True
         self.actuator.reset(np.concatenate((legs, self.fixed_angles)), tag)
 
     def command(self, legs: np.ndarray, tag: object = None) -> None:
@@ -300,6 +314,7 @@ class World:
 
         ``tag`` travels with the command: :attr:`applied_tag` is the tag of the command the motors track.
         """
+        self.powered = True
         self.actuator.command(np.concatenate((legs, self.fixed_angles)), self.steps, tag)
 
     @property
@@ -315,7 +330,23 @@ class World:
         """The board plays ``skill`` from now on, by itself (:meth:`sweep.trial.actuator.BoardPlant.play`); its
         writes skip the host link's share of the dead time (``robot.board.link_latency_s``)."""
         board = self.robot_cfg.board
+        self.powered = True
         self.actuator.play(skill, self.steps, board.link_latency_s if board is not None else 0.0)
+
+    def servos_off(self) -> None:
+        """The servos unpowered, as the firmware's ``shutServos()`` leaves them: every driven joint turns freely
+        (the model's joint damping only; an unpowered servo's gear friction is not modelled) until the next
+        :meth:`command`, :meth:`play` or :meth:`hold` powers them; targets still on their way are dropped."""
+        self.powered = False
+        n = len(self.driven)
+        pb.setJointMotorControlArray(
+            self.body,
+            self.driven,
+            pb.VELOCITY_CONTROL,
+            targetVelocities=[0.0] * n,
+            forces=[0.0] * n,
+            physicsClientId=self.client,
+        )
 
     def imu_deg(self) -> tuple[float, float]:
         """(roll, pitch) deg as the board's IMU reports them (:func:`sweep.trial.onboard.imu_deg`)."""
@@ -343,7 +374,7 @@ class World:
         slew, torque = self.saturation["slew"], self.saturation["torque"]
         for _ in range(n):
             q = due(self.steps)
-            if q is not None:
+            if q is not None and self.powered:
                 self._drive(q)
             if self._push is not None:
                 pos, _ = pb.getBasePositionAndOrientation(body, physicsClientId=c)
@@ -420,6 +451,22 @@ class World:
         links = {cp[3] for cp in pb.getContactPoints(bodyA=self.body, bodyB=self.plane, physicsClientId=self.client)}
         feet = [not links.isdisjoint(group) for group in self.foot_links]
         return pos, pb.getEulerFromQuaternion(quat), feet, not links.isdisjoint(self.body_link_ids)
+
+    def pose(self) -> BodyPose:
+        """The robot as a camera sees it: base position and orientation and every joint's angle (a read of the
+        engine, no step; :meth:`place` puts it back to draw it)."""
+        c, body = self.client, self.body
+        pos, quat = pb.getBasePositionAndOrientation(body, physicsClientId=c)
+        joints = pb.getJointStates(body, range(pb.getNumJoints(body, physicsClientId=c)), physicsClientId=c)
+        return BodyPose(tuple(pos), tuple(quat), tuple(s[0] for s in joints))
+
+    def place(self, pose: BodyPose) -> None:
+        """Put the robot in ``pose`` (at rest) to draw it: this overwrites the physics' state, so only once the run
+        is over (:func:`sweep.trial.video.render_poses`)."""
+        c, body = self.client, self.body
+        pb.resetBasePositionAndOrientation(body, list(pose.pos), list(pose.quat), physicsClientId=c)
+        for j, q in enumerate(pose.joints):
+            pb.resetJointState(body, j, q, physicsClientId=c)
 
     def base_velocity(self) -> tuple[np.ndarray, np.ndarray]:
         """Linear (m/s) and angular (rad/s) velocity of the base, world frame."""
