@@ -6,7 +6,7 @@ from sweep.run.warm import start_early
 
 if __name__ == "__main__":
     start_early(sys.argv[1:])  # an n_jobs=1 run's worker imports the engine while this process composes the run
-    from sweep.cli import compose_once, main, precheck, resume_argv
+    from sweep.cli import compose_once, exit_now, main, precheck, resume_argv
     from sweep.run.runner import stop_workers
 
     try:
@@ -14,5 +14,9 @@ if __name__ == "__main__":
         compose_once()  # precheck refused every multirun form: Hydra need not compose to learn the mode
         sys.argv = [sys.argv[0], *resume_argv(sys.argv[1:])]
         main()
+        status = 0
+    except SystemExit as exc:
+        status = exc.code
     finally:
         stop_workers()  # a refused run's early worker exits now, not once its imports are done
+    exit_now(status)

@@ -7,6 +7,7 @@ refused a write (one line: which file, why); 2 a bad command line or config (not
 
 from __future__ import annotations
 
+import atexit
 import errno
 import os
 import shlex
@@ -15,6 +16,7 @@ import sys
 import warnings
 from collections.abc import Callable
 from pathlib import Path
+from typing import NoReturn
 
 import hydra
 import yaml
@@ -226,6 +228,26 @@ def compose_once() -> None:
     from hydra.types import RunMode
 
     Hydra.get_mode = lambda self, config_name, overrides: RunMode.RUN
+
+
+def exit_now(status: int | str | None) -> NoReturn:
+    """End the process with ``status`` as ``SystemExit(status)`` would, without the interpreter's teardown.
+
+    Once the run is stored and its summary printed, tearing down every module and object the run imported (pandas,
+    pyarrow, Hydra) takes a quarter of a second of a one-cell run's 2 s; nothing of the run is left to it. The exit
+    handlers still run (logging's flush, joblib's temporary folders), standard output and error are flushed.
+    """
+    if isinstance(status, str):
+        sys.stderr.write(status + "\n")
+        status = 1
+    code = 0 if status is None else int(status)
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (OSError, ValueError):  # a closed or broken pipe: nothing more can be said
+        code = code or 1
+    atexit._run_exitfuncs()
+    os._exit(code)
 
 
 def check_writable(run: Path) -> None:
