@@ -69,6 +69,37 @@ def test_an_analysis_that_cannot_write_says_which_file_in_one_line(tmp_path, too
     assert err.startswith("error: cannot write ") and str(run) in err and len(err.strip().splitlines()) == 1, err
 
 
+def overwrite_pages(path: Path, column: str) -> None:
+    """Overwrite the pages of one column of a Parquet file with 0xff bytes, its footer kept whole."""
+    import pyarrow.parquet as pq
+
+    meta = pq.read_metadata(path)
+    index = [meta.schema.column(i).name for i in range(meta.num_columns)].index(column)
+    chunk = meta.row_group(0).column(index)
+    start = chunk.dictionary_page_offset or chunk.data_page_offset
+    data = bytearray(path.read_bytes())
+    data[start : start + chunk.total_compressed_size] = b"\xff" * chunk.total_compressed_size
+    path.write_bytes(bytes(data))
+
+
+def test_a_file_whose_other_pages_are_damaged_is_named_by_readers_and_set_aside_by_the_compaction(tmp_path, capsys):
+    """The resume's scan reads each file's footer and key columns only: a page of another column that no longer
+    decodes is found when the file is read whole, by the readers and by the store's compaction."""
+    from sweep.run.store import load_results
+
+    store = ResultStore(tmp_path, run_schema({}))
+    store.append([row("a")])
+    bad = store.append([row("b")])
+    overwrite_pages(bad, "speed_bls")
+    assert list(load_results(tmp_path)["trial_key"]) == ["a"] and f"skipped {bad}" in capsys.readouterr().err
+    said: list[str] = []
+    resumed = ResultStore(tmp_path, run_schema({}), tell=said.append)  # a later run's store: it reads the files
+    resumed.compact()
+    assert [(p, d.parent) for p, d, _ in resumed.set_aside] == [(bad, tmp_path / DAMAGED_DIR)]
+    assert len(said) == 1 and str(bad) in said[0] and "a resume runs its trials again" in said[0]
+    assert readable_keys(tmp_path) == {"a"} and ResultStore(tmp_path, run_schema({})).done_keys() == {"a"}
+
+
 def test_files_an_earlier_version_set_aside_inside_the_dataset_are_moved_out(tmp_path):
     """A run repaired before this change kept results/damaged/ inside the dataset, unreadable to pandas."""
     store = ResultStore(tmp_path, run_schema({}))

@@ -119,7 +119,7 @@ def open_store(run_dir: Path, types: dict, tell: Callable[[str], None]) -> tuple
             f"{run_dir} holds results of harness version {other[0]}, this is version {HARNESS_VERSION}: their "
             "results mean different things (sweep/config/identity.py says what changed); start a new run"
         )
-    return ResultStore(run_dir, run_schema(types), scanned=scan.keys), scan.set_aside
+    return ResultStore(run_dir, run_schema(types), scanned=scan.keys, tell=tell), scan.set_aside
 
 
 def update_latest(run_dir: Path) -> None:
@@ -229,6 +229,6 @@ class RunSession:
             results=str(self.results),
             lost_workers=self.runner.lost_workers if self.runner else 0,
             stranded=self.runner.stranded if self.runner else 0,
-            set_aside=[str(dest) for _, dest, _ in self.set_aside],
+            set_aside=[str(dest) for _, dest, _ in [*self.set_aside, *(self.store.set_aside if self.store else [])]],
         )
         return out

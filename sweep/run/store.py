@@ -189,12 +189,15 @@ def scan_store(run_dir: Path | str) -> Scan:
     """Read every results file of the run once: move each one that cannot be read into <run>/damaged/ (its trials
     are then missing, so a resume runs them again); keep the harness versions and the key columns of the rest.
 
-    Take :func:`run_lock` first.
+    Only what a resume needs is read (:func:`_read_keys`): each file's footer (a file cut short, overwritten or not
+    Parquet at all fails there) and its key and version columns. A page of another column that no longer decodes
+    is found when the file is read whole: by the readers (:func:`load_results` names and skips it) and by the
+    store's merges and compaction, which set it aside (:meth:`ResultStore._table`). Take :func:`run_lock` first.
     """
     set_aside, versions, keys = [], set(), []
     for path in sorted((Path(run_dir) / RESULTS_DIR).glob("*.parquet")):
         try:
-            table = _read(path)
+            table = _read_keys(path)
         except FileNotFoundError:
             raise
         except (pa.ArrowException, OSError, ValueError) as exc:
@@ -215,6 +218,22 @@ def scan_store(run_dir: Path | str) -> Scan:
     return Scan(set_aside, versions, table)
 
 
+SCAN_COLUMNS = (*KEY_READ, "harness_version")
+"""The columns :func:`scan_store` reads of each file."""
+
+
+def _read_keys(path: Path) -> pa.Table:
+    """The :data:`SCAN_COLUMNS` of a results file that has them, through one open file (:func:`_read`).
+
+    Reading a one-row part whole costs ~4 ms (its footer describes every column, and each is decoded), its
+    footer and these columns less than half of it: a resume of a 10^5-trial run opens ~1,100 such files.
+    """
+    with open(path, "rb") as fh:
+        parquet = pq.ParquetFile(fh)
+        names = set(parquet.schema_arrow.names)
+        return parquet.read(columns=[c for c in SCAN_COLUMNS if c in names])
+
+
 def set_aside_damaged(run_dir: Path | str) -> list[tuple[Path, Path, str]]:
     """Move every results file of the run that cannot be read into <run>/damaged/; (file, where, why) each.
 
@@ -228,11 +247,19 @@ class ResultStore:
 
     ``scanned``: the key columns of every row stored when the store was opened (:attr:`Scan.keys`, read under the
     run's lock): then which trials are stored is known without reading the files again, the rows this store
-    appends being added as it writes them.
+    appends being added as it writes them. ``tell`` says a line for the user (a file set aside; stderr by default).
     """
 
-    def __init__(self, run_dir: Path | str, schema: pa.Schema, scanned: pa.Table | None = None) -> None:
+    def __init__(
+        self,
+        run_dir: Path | str,
+        schema: pa.Schema,
+        scanned: pa.Table | None = None,
+        tell: Callable[[str], None] | None = None,
+    ) -> None:
         self.run_dir = Path(run_dir)
+        self.tell = tell or _tell_stderr
+        self.set_aside: list[tuple[Path, Path, str]] = []  # (file, where, why) of files set aside by a merge
         self.dir = self.run_dir / RESULTS_DIR
         self.dir.mkdir(parents=True, exist_ok=True)
         self.schema = schema
@@ -337,9 +364,22 @@ class ResultStore:
 
     def _table(self, path: Path) -> pa.Table:
         """A part or chunk's rows in the run's schema: from memory if this store wrote it (reading a one-row part
-        back costs milliseconds: its footer describes every column), else from the file."""
+        back costs milliseconds: its footer describes every column), else from the file. A file that cannot be
+        read whole (a page that :func:`scan_store` did not read) is set aside into ``<run>/damaged/``, said with
+        ``tell`` and kept in :attr:`set_aside`: no rows from it, and a resume runs its trials again."""
         written = self._written.get(path)
-        return written if written is not None else _read(path).cast(self.schema)
+        if written is not None:
+            return written
+        try:
+            return _read(path).cast(self.schema)
+        except FileNotFoundError:
+            raise
+        except (pa.ArrowException, OSError, ValueError) as exc:
+            why = error_line(exc, empty="unreadable")
+            dest = _set_aside(path, self.run_dir)
+            self.set_aside.append((path, dest, why))
+            self.tell(f"set aside {path} ({why}) as {dest}: a resume runs its trials again")
+            return self.schema.empty_table()
 
 
 def stored_harness_versions(run_dir: Path | str) -> set[int]:
@@ -387,6 +427,10 @@ def _dedupe(table: pa.Table) -> pa.Table:
         if j is None or (status[i] != "error", started[i] or "", i) > (status[j] != "error", started[j] or "", j):
             best[k] = i
     return table.take(sorted(best.values()))
+
+
+def _tell_stderr(message: str) -> None:
+    sys.stderr.write(f"{message}\n")
 
 
 def _warn_damaged(path: Path, why: str) -> None:
