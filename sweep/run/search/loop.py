@@ -117,9 +117,11 @@ class SearchLoop:
         """
         try:
             stranded = False
+            seen = 0  # points of the history already given to ``until``
             while self.finished < self.settings.budget and not stranded:
                 stranded = self.run_batch(self.next_batch(), bar)
-                if until is not None and any(until(v) for _, v, r in self.progress.history if r == "stable"):
+                told, seen = self.progress.history[seen:], len(self.progress.history)
+                if until is not None and any(until(v) for _, v, r in told if r == "stable"):
                     break
         finally:
             self.study.flush()  # a stop keeps what was told (a SIGKILL loses at most the batch's told values)
@@ -137,7 +139,7 @@ class SearchLoop:
         batch = []
         # batches start at multiples of search.batch, as in a run never stopped: a budget that cut one short moves
         # none of the later ones (a batch's points are asked with its earlier ones in flight, which TPE counts)
-        asked = len(self.study.trials())
+        asked = self.study.size
         for _ in range(min(self.settings.batch - asked % self.settings.batch, self.settings.budget - self.finished)):
             t0 = time.perf_counter()
             number, values = self.study.ask(self.dists)

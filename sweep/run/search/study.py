@@ -205,11 +205,15 @@ class SearchStudy:
         self._study_id = storage.get_study_id_from_name(STUDY_NAME)
         self._settings = settings
         self._sampler_path = run_dir / SAMPLER_NAME
-        self._saved_at = len(self.trials())  # trials when the sampler state on disk was saved (or restored)
+        # trials in the study, counted as asked (the run's lock makes this the only writer): listing them at every
+        # batch would cost time in proportion to the trials
+        self.size = len(self.trials())
+        self._saved_at = self.size  # trials when the sampler state on disk was saved (or restored)
 
     def ask(self, distributions: dict[str, Any]) -> tuple[int, dict[str, Any]]:
         """A new point: (its trial number, its values)."""
         trial = self.study.ask(distributions)
+        self.size += 1
         return trial.number, trial.params
 
     def tell(self, number: int, value: float, result: dict[str, Any]) -> None:
@@ -223,10 +227,9 @@ class SearchStudy:
         """Make what was asked and told durable in the journal file, then, if points were asked since it was last
         saved, the sampler's state (:data:`SAMPLER_NAME`: a resume continues from it)."""
         self._journal.flush()
-        trials = len(self.trials())
-        if trials != self._saved_at:
-            save_sampler(self.study.sampler, self._sampler_path, sampler_identity(self._settings, trials))
-            self._saved_at = trials
+        if self.size != self._saved_at:
+            save_sampler(self.study.sampler, self._sampler_path, sampler_identity(self._settings, self.size))
+            self._saved_at = self.size
 
     def trials(self) -> list[FrozenTrial]:
         return self.study.get_trials(deepcopy=False)
