@@ -13,7 +13,7 @@ from sweep.run.grid import tasks
 from sweep.run.search.space import check_settings
 from sweep.run.search.study import identity_of
 from sweep.trial.model import model_fingerprint
-from sweep.trial.spec import trial_config
+from sweep.trial.spec import trial_config, trial_spec
 from tests.support import sweep
 
 ONE = ["grid=none", "progress=false"]
@@ -93,6 +93,9 @@ def test_a_run_stores_the_offset_seeds_and_the_study_knows_its_offset(tmp_path):
         ["robot=bittle", "controller=skill", "grid=skills"],
         ["robot=bittle", "robot.delivery=skill", "robot.board.balance=true", "grid=none"],
         ["gait=walk", "grid=none", "controller=cpg_feedback"],
+        ["gait=walk", "grid=omega", "controller=cpg_feedback", "+grid.axes.gait.name=[walk,trot]"],
+        ["grid=omega", "+grid.axes.mapping.hip_range=[0.2,0.3]", "+grid.axes.sim.solver_iterations=[50,60]"],
+        ["robot=bittle", "controller=skill", "grid=none", "+grid.axes.robot.board.run_delay_ms=[4,8]"],
     ],
 )
 def test_the_keys_a_grid_plans_are_those_of_the_definitions(overrides):
@@ -110,3 +113,5 @@ def test_the_keys_a_grid_plans_are_those_of_the_definitions(overrides):
         assert t.cell_key == cell_key(cell.config)
         assert t.seed == trial_seed(cell.config, t.seed_index)
         assert t.key == trial_key(cell.config, t.seed, model)
+    for cell in cells:  # checked with the groups it shares with the fixed config taken from its spec: the same spec
+        assert repr(cell.spec) == repr(trial_spec(cell.config))

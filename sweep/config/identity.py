@@ -6,6 +6,7 @@ and :data:`HARNESS_VERSION`, so a resumed run never mixes results that mean diff
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 from typing import Any
@@ -58,8 +59,8 @@ def config_hash(data: Any, length: int = 16) -> str:
 def physical_config(trial_cfg: dict[str, Any]) -> dict[str, Any]:
     """The trial config without NOT_IN_KEYS: what decides the simulation."""
     out = {g: dict(v) if isinstance(v, dict) else v for g, v in trial_cfg.items()}
-    controller, robot = out.get("controller"), out.get("robot")
-    read = READ_BY_CONTROLLER.get(controller.get("name", "") if isinstance(controller, dict) else "", ())
+    robot = out.get("robot")
+    read = _read_by(trial_cfg)
     firmware = robot.get("firmware") if isinstance(robot, dict) else None
     for dotted in NOT_IN_KEYS:
         _drop(out, dotted)
@@ -73,9 +74,14 @@ def physical_config(trial_cfg: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def cell_key(trial_cfg: dict[str, Any]) -> str:
-    """Stable key of a grid cell: the hash of its physical config (its seeds derive from it)."""
-    return config_hash(physical_config(trial_cfg))
+def cell_key(trial_cfg: dict[str, Any], shared: SharedTexts | None = None) -> str:
+    """Stable key of a grid cell: the hash of its physical config (its seeds derive from it); ``shared``: the
+    texts of the groups it shares with a grid's fixed config (:class:`SharedTexts`), the same key made faster."""
+    if shared is None:
+        return config_hash(physical_config(trial_cfg))
+    physical = physical_config(trial_cfg)
+    texts = {g: shared.physical(trial_cfg, g, v) for g, v in physical.items()}
+    return hashlib.sha256(_joined(physical, texts).encode()).hexdigest()[:16]
 
 
 def trial_key(trial_cfg: dict[str, Any], seed: int, model: str = "") -> str:
@@ -101,34 +107,93 @@ board's skill loop). A gait delivered another way starts from the same initial s
 the seed it had before these keys existed (harness 4)."""
 
 
-def cell_trials(trial_cfg: dict[str, Any], seed_indices: range, model: str = "") -> tuple[str, list[tuple[int, str]]]:
+class SharedTexts:
+    """The canonical texts of the groups a grid's cells share with its fixed config, each made once.
+
+    The cells of a grid differ only in the groups an axis sets; the others are the very objects of the fixed
+    config (``base``), whose texts, once made, serve every cell (a group of a cell is the base's when it ``is``
+    it). The physical text of ``robot`` also depends on the controller (:data:`READ_BY_CONTROLLER`): it is shared
+    only with a cell whose controller reads what the base's reads.
+    """
+
+    def __init__(self, base: dict[str, Any]) -> None:
+        self.base = base
+        self._read = _read_by(base)
+        self._physical: dict[str, str] = {}
+        self._seeded: dict[str, str] = {}
+
+    def physical(self, trial_cfg: dict[str, Any], group: str, value: Any) -> str:
+        """The text of ``value``, the physical form of ``trial_cfg[group]``."""
+        if trial_cfg[group] is not self.base.get(group) or _read_by(trial_cfg) != self._read:
+            return _canonical(value)
+        if group not in self._physical:
+            self._physical[group] = _canonical(value)
+        return self._physical[group]
+
+    def seeded(self, trial_cfg: dict[str, Any], group: str, value: Any) -> str:
+        """The text of ``value``, the form of ``trial_cfg[group]`` that seeds derive from."""
+        if trial_cfg[group] is not self.base.get(group):
+            return _canonical(value)
+        if group not in self._seeded:
+            self._seeded[group] = _canonical(value)
+        return self._seeded[group]
+
+
+def _read_by(trial_cfg: dict[str, Any]) -> tuple[str, ...]:
+    controller = trial_cfg.get("controller")
+    return READ_BY_CONTROLLER.get(controller.get("name", "") if isinstance(controller, dict) else "", ())
+
+
+def cell_trials(
+    trial_cfg: dict[str, Any], seed_indices: range, model: str = "", shared: SharedTexts | None = None
+) -> tuple[str, list[tuple[int, str]]]:
     """(the cell's key, (seed, trial key) of each of its trials ``seed_indices``): the values of :func:`cell_key`,
     :func:`trial_seed` and :func:`trial_key`, with each group of the cell's config serialised once instead of
-    three times a trial (a 10^4-cell grid is planned in seconds, not minutes).
+    three times a trial (a 10^4-cell grid is planned in seconds, not minutes), and not at all if ``shared`` holds
+    its text.
 
     Canonical text is built from the inside out: a mapping's text is its keys' texts in sorted order, so the
     config's text is its groups' texts joined, and a trial key's the config's with the harness, model and seed
-    around it (tested equal to the definitions).
+    around it (tested equal to the definitions); the hash of that common head is taken once for all the seeds.
     """
     physical = physical_config(trial_cfg)
-    texts = {g: _canonical(v) for g, v in physical.items()}
+    if shared is None:
+        texts = {g: _canonical(v) for g, v in physical.items()}
+    else:
+        texts = {g: shared.physical(trial_cfg, g, v) for g, v in physical.items()}
     config_text = _joined(physical, texts)
     key = hashlib.sha256(config_text.encode()).hexdigest()[:16]
     seeded = physical_config(_seed_config(trial_cfg))
-    seeded_texts = {g: texts[g] if v == physical[g] else _canonical(v) for g, v in seeded.items()}
+    if shared is None:
+        seeded_texts = {g: texts[g] if v == physical[g] else _canonical(v) for g, v in seeded.items()}
+    else:
+        seeded_texts = {g: shared.seeded(trial_cfg, g, v) for g, v in seeded.items()}
     basis = hashlib.sha256(_joined(seeded, seeded_texts).encode()).hexdigest()[:16]
     head = '{"config":' + config_text + ',"harness":' + _canonical(HARNESS_VERSION) + ',"model":' + _canonical(model)
+    hashed_head = hashlib.sha256(head.encode())
     out = []
     for index in seed_indices:
         seed = _seed_of(basis, index)
-        text = head + ',"seed":' + _canonical(seed) + "}"
-        out.append((seed, hashlib.sha256(text.encode()).hexdigest()[:16]))
+        digest = hashed_head.copy()
+        digest.update((',"seed":' + _seed_text(seed) + "}").encode())
+        out.append((seed, digest.hexdigest()[:16]))
     return key, out
 
 
 def _joined(groups: dict[str, Any], texts: dict[str, str]) -> str:
     """The canonical text of the mapping ``groups`` from its values' canonical ``texts``."""
-    return "{" + ",".join(json.dumps(str(g)) + ":" + texts[g] for g in sorted(groups, key=str)) + "}"
+    return "{" + ",".join(_quoted(str(g)) + ":" + texts[g] for g in sorted(groups, key=str)) + "}"
+
+
+@functools.lru_cache(maxsize=256)
+def _quoted(name: str) -> str:
+    """A mapping key's canonical text (a JSON string), made once per name."""
+    return json.dumps(name)
+
+
+def _seed_text(seed: int) -> str:
+    """A seed's canonical text, ``_canonical(seed)`` (a number's text is its float's repr, as JSON writes it)."""
+    return repr(float(seed))
 
 
 def _seed_of(basis: str, seed_index: int) -> int:

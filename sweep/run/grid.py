@@ -22,7 +22,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from sweep.config.compose import gait_coupling, options
 from sweep.config.errors import ConfigError, first_line
-from sweep.config.identity import cell_key, cell_trials
+from sweep.config.identity import SharedTexts, cell_key, cell_trials
 from sweep.config.schema import TRIAL_GROUPS, RobotConfig
 from sweep.trial.controllers import check_reaches, inputs_key
 from sweep.trial.spec import TrialSpec, trial_config, trial_spec
@@ -183,6 +183,17 @@ def cells(cfg: DictConfig, seeds: int = 1) -> tuple[list[Axis], list[Cell]]:
 
     A grid of more than MAX_TRIALS trials (``seeds`` per cell) is refused before any cell is built.
     """
+    axes, out, _ = _cells(cfg, seeds)
+    return axes, out
+
+
+def _cells(cfg: DictConfig, seeds: int) -> tuple[list[Axis], list[Cell], SharedTexts]:
+    """:func:`cells`, and the texts of the groups its cells share with the fixed config (for their trial keys).
+
+    A cell's groups that no axis sets are the fixed config's own objects: they are typed and range-checked once,
+    with the fixed config, and only the groups an axis sets are checked again with each cell, with every relation
+    between groups (:func:`sweep.trial.spec.trial_spec` ``like=``).
+    """
     axes = parse_axes(cfg.grid.axes)
     n_cells = count_cells(axes)
     if n_cells * seeds > MAX_TRIALS:
@@ -196,6 +207,7 @@ def cells(cfg: DictConfig, seeds: int = 1) -> tuple[list[Axis], list[Cell]]:
     if len(set(keys)) != len(keys):
         raise ConfigError(f"grid.axes must name each key once, got {keys}")
     out = []
+    shared = SharedTexts(base)
     moved = {k.split(".", 1)[0] for k in keys}  # groups an axis sets: copied for each cell, the others shared
     for i, combo in enumerate(itertools.product(*(a.values for a in axes))):
         cell_cfg = {g: copy.deepcopy(v) if g in moved else v for g, v in base.items()}
@@ -207,8 +219,8 @@ def cells(cfg: DictConfig, seeds: int = 1) -> tuple[list[Axis], list[Cell]]:
             check_reaches(keys, spec.controller.name, "grid.axes")
         except ConfigError as exc:
             raise in_cell(exc, values) from None
-        out.append(Cell(i, values, cell_cfg, cell_key(cell_cfg), spec))
-    return axes, out
+        out.append(Cell(i, values, cell_cfg, cell_key(cell_cfg, shared), spec))
+    return axes, out, shared
 
 
 def seed_offset(cfg: DictConfig) -> int:
@@ -230,14 +242,14 @@ def tasks(cfg: DictConfig, fingerprint: Callable[[RobotConfig], str]) -> tuple[l
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
         raise ConfigError(f"seeds must be an integer >= 1, got {seeds!r}")
     first = seed_offset(cfg)
-    axes, cell_list = cells(cfg, seeds)
+    axes, cell_list, shared = _cells(cfg, seeds)
     out = []
     one_model = not any(a.key.split(".", 1)[0] in ("robot", "controller") for a in axes)  # the same in every cell
     model = ""
     for cell in cell_list:
         if not one_model or not model:  # ConfigError if no URDF
             model = fingerprint(cell.spec.robot) + inputs_key(cell.spec.controller)
-        _, trials = cell_trials(cell.config, range(first, first + seeds), model)
+        _, trials = cell_trials(cell.config, range(first, first + seeds), model, shared)
         for s, (seed, key) in zip(range(first, first + seeds), trials, strict=True):
             out.append(Task(key, cell.key, cell.index, s, seed, cell.spec))
     return axes, cell_list, out

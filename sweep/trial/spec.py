@@ -67,8 +67,8 @@ def trial_spec(cfg: DictConfig | dict, like: tuple[dict[str, Any], TrialSpec] | 
 
     ``like``: (the plain groups of a config already checked, its spec): a robot, sim, trial or perturb group that
     is the very object it was there is taken from that spec rather than typed and checked again (a grid's cells
-    share the groups no axis sets: 10^4 cells are checked in seconds). The controller and the relations between
-    groups are checked every time.
+    share the groups no axis sets: 10^4 cells are checked in seconds), and so are the controller's groups it
+    shares (:func:`sweep.trial.controllers.check_controller`). The relations between groups are checked every time.
     """
     groups = trial_config(cfg) if isinstance(cfg, DictConfig) else cfg
     for group in TRIAL_GROUPS:
@@ -95,7 +95,9 @@ def trial_spec(cfg: DictConfig | dict, like: tuple[dict[str, Any], TrialSpec] | 
             f"got {robot.motor.time_constant_s!r}"
         )
     control_dt = sim.dt * sim.control_every
-    controller = check_controller(groups, control_dt)
+    controller = check_controller(
+        groups, control_dt, None if like is None else (like[0], like[1].controller, like[1].control_dt)
+    )
     delivery = check_delivery(robot, controller.name)
     onboard = board_skill(controller.name, controller.spec, robot) if delivery == SKILL else None
     if trial.settle_s > 0:

@@ -29,12 +29,13 @@ class ControllerType:
     check: Callable[[Any, dict[str, Any], float], Any]  # (typed group, plain trial config, control dt s) -> spec
     build: Callable[[Any, RobotConfig], Controller]  # (spec, robot) -> a controller, in the worker
     reads: tuple[str, ...]  # which of CONTROLLER_GROUPS it reads: a grid or search over another one changes nothing
+    like: bool = False  # check takes like=(groups checked before, their spec, control dt s) and reuses what it shares
 
 
 CONTROLLERS: dict[str, ControllerType] = {
-    "cpg": ControllerType(OpenLoopCpgConfig, check_cpg, OpenLoopCpg, CONTROLLER_GROUPS),
+    "cpg": ControllerType(OpenLoopCpgConfig, check_cpg, OpenLoopCpg, CONTROLLER_GROUPS, like=True),
     "skill": ControllerType(SkillConfig, check_skill, SkillPlayer, ()),
-    "cpg_feedback": ControllerType(FeedbackCpgConfig, check_feedback_cpg, FeedbackCpg, CONTROLLER_GROUPS),
+    "cpg_feedback": ControllerType(FeedbackCpgConfig, check_feedback_cpg, FeedbackCpg, CONTROLLER_GROUPS, like=True),
 }
 
 
@@ -73,10 +74,18 @@ def controller_type(group: Any, key: str = "controller") -> ControllerType:
     return CONTROLLERS[name]
 
 
-def check_controller(groups: dict[str, Any], control_dt: float) -> ControllerSpec:
-    """Check the ``controller`` group (and the groups it reads) of a plain trial config, for a control period (s)."""
+def check_controller(
+    groups: dict[str, Any], control_dt: float, like: tuple[dict[str, Any], ControllerSpec, float] | None = None
+) -> ControllerSpec:
+    """Check the ``controller`` group (and the groups it reads) of a plain trial config, for a control period (s).
+
+    ``like``: (the plain groups of a config checked before, its controller spec, its control period in s): a
+    controller of the same name that can (:attr:`ControllerType.like`) takes from it the groups it shares.
+    """
     kind = controller_type(groups["controller"])
     own = typed(groups["controller"], kind.schema, "controller")
+    if kind.like and like is not None and like[1].name == own.name:
+        return ControllerSpec(own.name, kind.check(own, groups, control_dt, like=(like[0], like[1].spec, like[2])))
     return ControllerSpec(own.name, kind.check(own, groups, control_dt))
 
 

@@ -84,9 +84,15 @@ class FeedbackCpgSpec:
     control_dt: float  # s
 
 
-def check_feedback_cpg(own: FeedbackCpgConfig, groups: dict[str, Any], control_dt: float) -> FeedbackCpgSpec:
-    """The network as for ``controller=cpg``, and the feedback keys; ConfigError naming the key."""
-    net = check_cpg(OpenLoopCpgConfig(name="cpg"), groups, control_dt)
+def check_feedback_cpg(
+    own: FeedbackCpgConfig,
+    groups: dict[str, Any],
+    control_dt: float,
+    like: tuple[dict[str, Any], FeedbackCpgSpec, float] | None = None,
+) -> FeedbackCpgSpec:
+    """The network as for ``controller=cpg`` (``like`` as there), and the feedback keys; ConfigError naming the key."""
+    net_like = None if like is None else (like[0], like[1].cpg, like[2])
+    net = check_cpg(OpenLoopCpgConfig(name="cpg"), groups, control_dt, net_like)
     for key in ("contact_gain", "imu_noise_rad"):
         positive(f"controller.{key}", getattr(own, key), allow_zero=True)
     for key, unit in (

@@ -43,10 +43,56 @@ class CpgSpec:
     mapping: cpg.MappingParams
 
 
-def check_cpg(own: OpenLoopCpgConfig, groups: dict[str, Any], control_dt: float) -> CpgSpec:
+CpgLike = tuple[dict[str, Any], CpgSpec, float]
+"""(plain trial groups already checked, their :class:`CpgSpec`, their control period in s): ``check_cpg(like=)``."""
+
+
+def check_cpg(
+    own: OpenLoopCpgConfig, groups: dict[str, Any], control_dt: float, like: CpgLike | None = None
+) -> CpgSpec:
     """The ``gait``, ``cpg`` and ``mapping`` groups of a plain trial config, checked for a control period of
-    ``control_dt`` s (a whole number of CPG steps); ConfigError naming the key."""
-    gait = typed(groups["gait"], GaitConfig, "gait")
+    ``control_dt`` s (a whole number of CPG steps); ConfigError naming the key.
+
+    ``like``: (the plain groups of a config checked before, its spec, its control period in s): a gait or mapping
+    group that is the very object it was there is taken from that spec, as is the cpg group at the same control
+    period (a grid's cells share the groups no axis sets).
+    """
+
+    def same(group: str) -> bool:
+        return like is not None and groups[group] is like[0].get(group)
+
+    if same("gait"):
+        name, K = like[1].gait, like[1].coupling
+    else:
+        name, K = check_gait(groups["gait"])
+    if same("cpg") and control_dt == like[2]:
+        hopf, cpg_dt, integrator, init_scale = like[1].hopf, like[1].cpg_dt, like[1].integrator, like[1].init_scale
+    else:
+        c = typed(groups["cpg"], CpgConfig, "cpg")
+        try:
+            hopf = cpg.HopfParams(**{f.name: getattr(c, f.name) for f in dataclasses.fields(cpg.HopfParams)})
+        except ValueError as exc:
+            raise ConfigError(f"cpg.{exc}") from None
+        if c.integrator not in cpg.INTEGRATORS:
+            fail("cpg.integrator", f"one of {', '.join(cpg.INTEGRATORS)}", c.integrator)
+        positive("cpg.dt", c.dt)
+        positive("cpg.init_scale", c.init_scale)
+        steps_per(CONTROL_PERIOD, control_dt, "cpg.dt", c.dt)
+        cpg_dt, integrator, init_scale = c.dt, c.integrator, c.init_scale
+    if same("mapping"):
+        mapping = like[1].mapping
+    else:
+        m = typed(groups["mapping"], MappingConfig, "mapping")
+        try:
+            mapping = cpg.MappingParams(**dataclasses.asdict(m))
+        except ValueError as exc:
+            raise ConfigError(f"mapping.{exc}") from None
+    return CpgSpec(name, K, hopf, cpg_dt, integrator, init_scale, mapping)
+
+
+def check_gait(group: dict[str, Any]) -> tuple[str, np.ndarray]:
+    """The ``gait`` group: its name and its (4, 4) coupling, which a shipped gait's name must match."""
+    gait = typed(group, GaitConfig, "gait")
     try:
         K = cpg.validate_coupling(gait.coupling, source=f"gait.coupling (gait {gait.name!r})")
     except ValueError as exc:
@@ -56,22 +102,7 @@ def check_cpg(own: OpenLoopCpgConfig, groups: dict[str, Any], control_dt: float)
             f"gait.name must match gait.coupling: {gait.name!r} names conf/gait/{gait.name}.yaml, whose matrix "
             "differs (choose the gait with gait=<name>, or give a new gait its own name)"
         )
-    c = typed(groups["cpg"], CpgConfig, "cpg")
-    try:
-        hopf = cpg.HopfParams(**{f.name: getattr(c, f.name) for f in dataclasses.fields(cpg.HopfParams)})
-    except ValueError as exc:
-        raise ConfigError(f"cpg.{exc}") from None
-    if c.integrator not in cpg.INTEGRATORS:
-        fail("cpg.integrator", f"one of {', '.join(cpg.INTEGRATORS)}", c.integrator)
-    positive("cpg.dt", c.dt)
-    positive("cpg.init_scale", c.init_scale)
-    steps_per(CONTROL_PERIOD, control_dt, "cpg.dt", c.dt)
-    m = typed(groups["mapping"], MappingConfig, "mapping")
-    try:
-        mapping = cpg.MappingParams(**dataclasses.asdict(m))
-    except ValueError as exc:
-        raise ConfigError(f"mapping.{exc}") from None
-    return CpgSpec(gait.name, K, hopf, c.dt, c.integrator, c.init_scale, mapping)
+    return gait.name, K
 
 
 class OpenLoopCpg:
