@@ -9,6 +9,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -74,14 +75,9 @@ def physical_config(trial_cfg: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def cell_key(trial_cfg: dict[str, Any], shared: SharedTexts | None = None) -> str:
-    """Stable key of a grid cell: the hash of its physical config (its seeds derive from it); ``shared``: the
-    texts of the groups it shares with a grid's fixed config (:class:`SharedTexts`), the same key made faster."""
-    if shared is None:
-        return config_hash(physical_config(trial_cfg))
-    physical = physical_config(trial_cfg)
-    texts = {g: shared.physical(trial_cfg, g, v) for g, v in physical.items()}
-    return hashlib.sha256(_joined(physical, texts).encode()).hexdigest()[:16]
+def cell_key(trial_cfg: dict[str, Any]) -> str:
+    """Stable key of a grid cell: the hash of its physical config (its seeds derive from it)."""
+    return config_hash(physical_config(trial_cfg))
 
 
 def trial_key(trial_cfg: dict[str, Any], seed: int, model: str = "") -> str:
@@ -144,17 +140,22 @@ def _read_by(trial_cfg: dict[str, Any]) -> tuple[str, ...]:
     return READ_BY_CONTROLLER.get(controller.get("name", "") if isinstance(controller, dict) else "", ())
 
 
-def cell_trials(
-    trial_cfg: dict[str, Any], seed_indices: range, model: str = "", shared: SharedTexts | None = None
-) -> tuple[str, list[tuple[int, str]]]:
-    """(the cell's key, (seed, trial key) of each of its trials ``seed_indices``): the values of :func:`cell_key`,
-    :func:`trial_seed` and :func:`trial_key`, with each group of the cell's config serialised once instead of
-    three times a trial (a 10^4-cell grid is planned in seconds, not minutes), and not at all if ``shared`` holds
-    its text.
+@dataclass(frozen=True)
+class CellText:
+    """What a cell's keys are made from (:func:`cell_text`): its key, its config's canonical text and the basis
+    of its seeds."""
+
+    key: str
+    config: str
+    basis: str
+
+
+def cell_text(trial_cfg: dict[str, Any], shared: SharedTexts | None = None) -> CellText:
+    """The cell's key and the texts its trials' keys and seeds are made from, each group of its config serialised
+    once (not at all if ``shared`` holds its text).
 
     Canonical text is built from the inside out: a mapping's text is its keys' texts in sorted order, so the
-    config's text is its groups' texts joined, and a trial key's the config's with the harness, model and seed
-    around it (tested equal to the definitions); the hash of that common head is taken once for all the seeds.
+    config's text is its groups' texts joined (tested equal to the definitions).
     """
     physical = physical_config(trial_cfg)
     if shared is None:
@@ -162,22 +163,36 @@ def cell_trials(
     else:
         texts = {g: shared.physical(trial_cfg, g, v) for g, v in physical.items()}
     config_text = _joined(physical, texts)
-    key = hashlib.sha256(config_text.encode()).hexdigest()[:16]
     seeded = physical_config(_seed_config(trial_cfg))
     if shared is None:
         seeded_texts = {g: texts[g] if v == physical[g] else _canonical(v) for g, v in seeded.items()}
     else:
         seeded_texts = {g: shared.seeded(trial_cfg, g, v) for g, v in seeded.items()}
-    basis = hashlib.sha256(_joined(seeded, seeded_texts).encode()).hexdigest()[:16]
-    head = '{"config":' + config_text + ',"harness":' + _canonical(HARNESS_VERSION) + ',"model":' + _canonical(model)
+    return CellText(
+        hashlib.sha256(config_text.encode()).hexdigest()[:16],
+        config_text,
+        hashlib.sha256(_joined(seeded, seeded_texts).encode()).hexdigest()[:16],
+    )
+
+
+def cell_trials(
+    trial_cfg: dict[str, Any] | CellText, seed_indices: range, model: str = "", shared: SharedTexts | None = None
+) -> tuple[str, list[tuple[int, str]]]:
+    """(the cell's key, (seed, trial key) of each of its trials ``seed_indices``): the values of :func:`cell_key`,
+    :func:`trial_seed` and :func:`trial_key`, from the cell's config or its :func:`cell_text` (a 10^4-cell grid is
+    planned in seconds, not minutes). A trial key's text is the config's with the harness, model and seed around
+    it: the hash of that common head is taken once for all the seeds.
+    """
+    text = trial_cfg if isinstance(trial_cfg, CellText) else cell_text(trial_cfg, shared)
+    head = '{"config":' + text.config + ',"harness":' + _canonical(HARNESS_VERSION) + ',"model":' + _canonical(model)
     hashed_head = hashlib.sha256(head.encode())
     out = []
     for index in seed_indices:
-        seed = _seed_of(basis, index)
+        seed = _seed_of(text.basis, index)
         digest = hashed_head.copy()
         digest.update((',"seed":' + _seed_text(seed) + "}").encode())
         out.append((seed, digest.hexdigest()[:16]))
-    return key, out
+    return text.key, out
 
 
 def _joined(groups: dict[str, Any], texts: dict[str, str]) -> str:

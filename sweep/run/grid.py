@@ -10,7 +10,6 @@ trial; the workers receive the checked spec. The number of cells is counted from
 
 from __future__ import annotations
 
-import copy
 import itertools
 import math
 from collections.abc import Callable
@@ -22,7 +21,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from sweep.config.compose import gait_coupling, options
 from sweep.config.errors import ConfigError, first_line
-from sweep.config.identity import SharedTexts, cell_key, cell_trials
+from sweep.config.identity import CellText, SharedTexts, cell_text, cell_trials
 from sweep.config.schema import TRIAL_GROUPS, RobotConfig
 from sweep.trial.controllers import check_reaches, inputs_key
 from sweep.trial.spec import TrialSpec, trial_config, trial_spec
@@ -187,8 +186,8 @@ def cells(cfg: DictConfig, seeds: int = 1) -> tuple[list[Axis], list[Cell]]:
     return axes, out
 
 
-def _cells(cfg: DictConfig, seeds: int) -> tuple[list[Axis], list[Cell], SharedTexts]:
-    """:func:`cells`, and the texts of the groups its cells share with the fixed config (for their trial keys).
+def _cells(cfg: DictConfig, seeds: int) -> tuple[list[Axis], list[Cell], list[CellText]]:
+    """:func:`cells`, and the texts each cell's trial keys are made from (:func:`sweep.config.identity.cell_text`).
 
     A cell's groups that no axis sets are the fixed config's own objects: they are typed and range-checked once,
     with the fixed config, and only the groups an axis sets are checked again with each cell, with every relation
@@ -206,11 +205,11 @@ def _cells(cfg: DictConfig, seeds: int) -> tuple[list[Axis], list[Cell], SharedT
     keys = [a.key for a in axes]
     if len(set(keys)) != len(keys):
         raise ConfigError(f"grid.axes must name each key once, got {keys}")
-    out = []
+    out, texts = [], []
     shared = SharedTexts(base)
     moved = {k.split(".", 1)[0] for k in keys}  # groups an axis sets: copied for each cell, the others shared
     for i, combo in enumerate(itertools.product(*(a.values for a in axes))):
-        cell_cfg = {g: copy.deepcopy(v) if g in moved else v for g, v in base.items()}
+        cell_cfg = {g: _copied(v) if g in moved else v for g, v in base.items()}
         values = dict(zip(keys, combo, strict=True))
         try:
             for key, value in values.items():
@@ -219,8 +218,18 @@ def _cells(cfg: DictConfig, seeds: int) -> tuple[list[Axis], list[Cell], SharedT
             check_reaches(keys, spec.controller.name, "grid.axes")
         except ConfigError as exc:
             raise in_cell(exc, values) from None
-        out.append(Cell(i, values, cell_cfg, cell_key(cell_cfg, shared), spec))
-    return axes, out, shared
+        texts.append(cell_text(cell_cfg, shared))
+        out.append(Cell(i, values, cell_cfg, texts[-1].key, spec))
+    return axes, out, texts
+
+
+def _copied(data: Any) -> Any:
+    """A copy of plain config data (mappings, lists, scalars): ``copy.deepcopy`` without its memo, for 10^4 cells."""
+    if isinstance(data, dict):
+        return {k: _copied(v) for k, v in data.items()}
+    if isinstance(data, list):
+        return [_copied(v) for v in data]
+    return data
 
 
 def seed_offset(cfg: DictConfig) -> int:
@@ -242,14 +251,14 @@ def tasks(cfg: DictConfig, fingerprint: Callable[[RobotConfig], str]) -> tuple[l
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
         raise ConfigError(f"seeds must be an integer >= 1, got {seeds!r}")
     first = seed_offset(cfg)
-    axes, cell_list, shared = _cells(cfg, seeds)
+    axes, cell_list, texts = _cells(cfg, seeds)
     out = []
     one_model = not any(a.key.split(".", 1)[0] in ("robot", "controller") for a in axes)  # the same in every cell
     model = ""
-    for cell in cell_list:
+    for cell, text in zip(cell_list, texts, strict=True):
         if not one_model or not model:  # ConfigError if no URDF
             model = fingerprint(cell.spec.robot) + inputs_key(cell.spec.controller)
-        _, trials = cell_trials(cell.config, range(first, first + seeds), model, shared)
+        _, trials = cell_trials(text, range(first, first + seeds), model)
         for s, (seed, key) in zip(range(first, first + seeds), trials, strict=True):
             out.append(Task(key, cell.key, cell.index, s, seed, cell.spec))
     return axes, cell_list, out
