@@ -153,3 +153,26 @@ def test_a_long_run_merges_its_parts_into_chunks_and_loses_or_doubles_no_row(tmp
     compacted = again.compact()
     assert [p.name for p in (tmp_path / "results").glob("*.parquet")] == [compacted.name]
     assert sorted(load_results(tmp_path)["trial_key"]) == [f"k{i}" for i in range(9)]
+
+
+def test_a_cells_mean_drift_and_yaw_are_the_per_cell_means_of_their_magnitudes_bit_for_bit():
+    """selection.abs_means replaces a pandas call per cell (seconds at 10^4 cells): each cell's value must be
+    that of the definition, NaN skipped, for cells of one seed or many, in any row order."""
+    import numpy as np
+    import pandas as pd
+
+    from sweep.run.selection import abs_means
+
+    rng = np.random.default_rng(3)
+    sizes = [1, 2, 3, 7, 10, 17, 100]
+    by = pd.Series(np.repeat([f"c{i:03d}" for i in range(len(sizes) * 20)], sizes * 20), name="cell_key")
+    values = pd.Series(rng.normal(0, 0.3, len(by)) * 10.0 ** rng.integers(-3, 3, len(by)))
+    values[rng.random(len(by)) < 0.2] = np.nan
+    values[by == "c005"] = np.nan  # a cell whose values are all missing
+    order = rng.permutation(len(by))
+    by, values = by.iloc[order].reset_index(drop=True), values.iloc[order].reset_index(drop=True)
+    expected = values.groupby(by, sort=True).agg(lambda s: s.abs().mean())
+    found = abs_means(values, by)
+    assert list(found.index) == list(expected.index)
+    assert np.array_equal(found.to_numpy(), expected.to_numpy(), equal_nan=True)
+    assert np.isnan(found["c005"]) and abs_means(values[:0], by[:0]).empty

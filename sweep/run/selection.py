@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import pandas as pd
 
 from sweep.config.schema import StabilityConfig
@@ -53,23 +54,44 @@ def cell_summary(df: pd.DataFrame, axis_keys: list[str], survivors: bool = False
         speed_bls=("speed_bls", "mean"),
         speed_mps=("speed_mps", "mean"),
         distance_m=("distance_m", "mean"),
-        lateral_m=("lateral_m", lambda s: s.abs().mean()),
-        yaw_rad=("yaw_rad", lambda s: s.abs().mean()),
         roll_rms_rad=("roll_rms_rad", "mean"),
         pitch_rms_rad=("pitch_rms_rad", "mean"),
     )
+    out.insert(3, "lateral_m", abs_means(rows["lateral_m"], rows["cell_key"]))
+    out.insert(4, "yaw_rad", abs_means(rows["yaw_rad"], rows["cell_key"]))
     out = out.reindex(g["trial_key"].count().index)
     if {"slew_saturation", "torque_saturation"} <= set(rows.columns):  # rows of a harness that counts them
         busiest = rows[["slew_saturation", "torque_saturation"]].max(axis=1, skipna=True)
         out["saturation"] = busiest.groupby(rows["cell_key"], sort=True).mean()
     out["seeds"] = g["trial_key"].count()
-    out["survival"] = g["status"].agg(lambda s: float((s == "ok").mean()))
-    ok = (lambda s: bool((s != "error").all())) if survivors else (lambda s: bool((s == "ok").all()))
-    out["all_ok"] = g["status"].agg(ok)
+    up = (df["status"] == "ok").astype(bool)
+    out["survival"] = up.groupby(df["cell_key"], sort=True).mean().astype(float)
+    kept = (df["status"] != "error").astype(bool) if survivors else up
+    out["all_ok"] = kept.groupby(df["cell_key"], sort=True).all()
     out["score"] = out["survival"] * out["speed_bls"] if survivors else out["speed_bls"]
     for key in axis_keys:
         out[key] = g[key].first()
     return out.reset_index()
+
+
+def abs_means(values: pd.Series, by: pd.Series) -> pd.Series:
+    """Per value of ``by`` (sorted), the mean of ``|values|`` over its rows, NaN skipped (NaN if none): the value
+    of ``values.groupby(by).agg(lambda s: s.abs().mean())`` bit for bit (each group summed as ``Series.mean``
+    sums it, numpy's sum over the group's rows in their order), without calling pandas once per group (seconds
+    at 10^4 cells)."""
+    codes, groups = pd.factorize(by, sort=True)
+    means = np.full(len(groups), np.nan)
+    if len(groups):
+        order = np.argsort(codes, kind="stable")
+        magnitude = np.abs(values.to_numpy(dtype=float)[order])
+        missing = np.isnan(magnitude)
+        magnitude[missing] = 0.0
+        starts = np.flatnonzero(np.r_[True, np.diff(codes[order]) != 0])
+        ends = np.r_[starts[1:], len(order)]
+        sums = np.array([magnitude[a:b].sum() for a, b in zip(starts, ends, strict=True)])
+        counts = (ends - starts) - np.add.reduceat(missing, starts)
+        np.divide(sums, counts, out=means, where=counts > 0)
+    return pd.Series(means, index=pd.Index(groups, name=by.name))
 
 
 def limit_checks(summary: pd.DataFrame, limits: StabilityConfig, robust: bool = False) -> dict[str, pd.Series]:
