@@ -101,6 +101,31 @@ def test_bad_input_is_one_line_naming_the_key_before_any_trial(tmp_path, overrid
     assert not (run / "results").exists() and not (run / JOURNAL_NAME).exists()
 
 
+class Said(Exception):
+    """Raised by a ``say`` that stops the run at its first line."""
+
+
+def test_a_tpe_study_longer_than_tpe_stays_cheap_is_told_so_before_its_first_trial(tmp_path):
+    from dataclasses import replace
+
+    from sweep.run.search.study import TPE_CHEAP_POINTS, sampler_cost
+
+    said: list[str] = []
+
+    def say(message: str) -> None:
+        said.append(message)
+        raise Said
+
+    run = tmp_path / "run"
+    overrides = ["search=tpe", f"search.budget={TPE_CHEAP_POINTS + 1}", *SHORT]
+    with pytest.raises(Said):
+        run_sweep(compose_config(overrides), run, overrides=overrides, say=say)
+    assert said[0].startswith(f"search.budget={TPE_CHEAP_POINTS + 1}: TPE") and "search=cmaes" in said[0]
+    assert not (run / "results").exists() and not (run / JOURNAL_NAME).exists()  # said before anything ran
+    assert sampler_cost(replace(SETTINGS, budget=TPE_CHEAP_POINTS)) is None
+    assert sampler_cost(replace(SETTINGS, name="cmaes", budget=10 * TPE_CHEAP_POINTS)) is None
+
+
 @pytest.mark.parametrize(
     ("argv", "message"),
     [

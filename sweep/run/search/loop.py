@@ -32,7 +32,14 @@ from sweep.run.grid import Axis, Cell, Task, nested_axes
 from sweep.run.search.objective import FAILED_COT, FAILED_SPEED_BLS, objective
 from sweep.run.search.report import Progress, study_summary
 from sweep.run.search.space import Settings, check_conflicts, check_extremes, check_settings, point_config, where
-from sweep.run.search.study import FINISHED, SearchStudy, check_budget, check_same_study, open_study
+from sweep.run.search.study import (
+    FINISHED,
+    SearchStudy,
+    check_budget,
+    check_same_study,
+    open_study,
+    sampler_cost,
+)
 from sweep.run.session import RunSession
 from sweep.run.store import config_columns, load_results
 from sweep.trial.controllers import check_reaches, inputs_key
@@ -243,6 +250,9 @@ def run_search(
         raise ConfigError("search=none: run_search runs a study; run the grid with sweep.run.grid_run.run_grid")
     session = RunSession(cfg, run_dir, say)
     base, settings = plan_search(cfg, session.run_dir, list(overrides))
+    cost = sampler_cost(settings)
+    if cost is not None:
+        session.say(cost)
     _, types_ = config_columns(base)
     with session.open(types_, search_config(cfg, settings)):
         loop = SearchLoop(session, settings, base, open_study(settings, session.run_dir, session.say))

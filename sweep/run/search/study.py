@@ -50,6 +50,11 @@ SAMPLER_NAME = "search.sampler"
 STUDY_NAME = "search"
 TPE_STARTUP = 10
 """Random points before TPE builds its model (Optuna's default)."""
+TPE_CHEAP_POINTS = 1000
+"""Study trials up to which TPE's own time a point stays within 5 % of a study trial (3 seeds of
+experiment=laikago_fast, 0.87 s on an idle 2-core machine): Optuna rebuilds its Parzen estimators over every
+finished trial at each ask, so its time grows with the trials (``python -m bench.journal``, docs/results/bench.md
+section 4), and Optuna has no setting that bounds it. CMA-ES and random stay within 5 % at 10^4 trials."""
 IDENTITY = ("name", "space", "seed", "objective", "speed_floor_bls", "seeds", "seed_offset")
 """What a study is: resuming it with another of these is refused (budget and batch may change)."""
 FINISHED = (TrialState.COMPLETE, TrialState.FAIL)
@@ -158,6 +163,19 @@ def make_sampler(name: str, seed: int) -> optuna.samplers.BaseSampler:
     if name == "cmaes":
         return optuna.samplers.CmaEsSampler(seed=seed, warn_independent_sampling=False)
     return optuna.samplers.RandomSampler(seed=seed)
+
+
+def sampler_cost(settings: Settings) -> str | None:
+    """A line for the user, before the first trial, when the study's sampler will cost more than 5 % of a trial
+    (TPE beyond :data:`TPE_CHEAP_POINTS` points); None otherwise."""
+    if settings.name != "tpe" or settings.budget <= TPE_CHEAP_POINTS:
+        return None
+    return (
+        f"search.budget={settings.budget}: TPE's own time a point grows with the points it has seen (Optuna "
+        f"models every finished trial at each ask): beyond about {TPE_CHEAP_POINTS:,} points it costs more than "
+        "5 % of a study trial, and more with every point; for a long study search=cmaes (or search=random) "
+        "stays within 5 % at 10^4 points"
+    )
 
 
 def sampler_identity(settings: Settings, trials: int) -> dict[str, Any]:
