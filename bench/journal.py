@@ -10,7 +10,7 @@ of the study's best point, ``run_trial`` in this process, over the machine's cor
 Goal: at most 5 % of a trial at 10^4 trials. Bare Laikago stepping is measured before and after (as
 ``bench.scale`` does): the times are also given scaled to 4,000 bare steps/s, and a trial's share is against the
 trial measured beside, so that a busy machine slows both sides of the ratio. TPE, whose own time grows with the
-trials, is grown in windows of 250 to 2,000 trials: the first window past 5 % is said beside the harness's
+trials, is grown in windows of 250 to 3,000 trials: the first window past 5 % is said beside the harness's
 warning (:data:`sweep.run.search.study.TPE_CHEAP_POINTS`).
 """
 
@@ -86,9 +86,10 @@ def trial_wall_s(n_jobs: int) -> float:
     return (time.perf_counter() - t0) / min(n_jobs, 3)
 
 
-SAMPLER_TRIALS = {"random": TRIALS, "cmaes": TRIALS, "tpe": 2000}
+SAMPLER_TRIALS = {"random": TRIALS, "cmaes": TRIALS, "tpe": 3000}
 """Trials grown for each sampler: TPE's own time grows with the trials (its Parzen estimators are built over all
-of them at every ask), so its 10^4 would take this benchmark hours; its growth is measured to 2,000."""
+of them at every ask), so its 10^4 would take this benchmark hours; its growth is measured to 3,000, past the
+TPE_CHEAP_POINTS beyond which the harness warns."""
 SAMPLER_WINDOW = {"tpe": 250}
 """Trials a window, where not :data:`WINDOW`: TPE's in quarters of a thousand, to see where it passes 5 %."""
 REFERENCE_STEPS_PER_S = 4000.0

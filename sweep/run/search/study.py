@@ -50,7 +50,7 @@ SAMPLER_NAME = "search.sampler"
 STUDY_NAME = "search"
 TPE_STARTUP = 10
 """Random points before TPE builds its model (Optuna's default)."""
-TPE_CHEAP_POINTS = 1000
+TPE_CHEAP_POINTS = 1500
 """Study trials up to which TPE's own time a point stays within 5 % of a study trial (3 seeds of
 experiment=laikago_fast, 0.87 s on an idle 2-core machine): Optuna rebuilds its Parzen estimators over every
 finished trial at each ask, so its time grows with the trials (``python -m bench.journal``, docs/results/bench.md
