@@ -32,7 +32,14 @@ from sweep.run.grid import Axis, Cell, Task, nested_axes
 from sweep.run.search.objective import FAILED_COT, FAILED_SPEED_BLS, objective
 from sweep.run.search.report import Progress, study_summary
 from sweep.run.search.space import Settings, check_conflicts, check_extremes, check_settings, point_config, where
-from sweep.run.search.study import FINISHED, SearchStudy, check_budget, check_same_study, open_study
+from sweep.run.search.study import (
+    FINISHED,
+    SearchStudy,
+    check_budget,
+    check_same_study,
+    open_study,
+    sampler_cost,
+)
 from sweep.run.session import RunSession
 from sweep.run.store import config_columns, load_results
 from sweep.trial.controllers import check_reaches, inputs_key
@@ -115,9 +122,11 @@ class SearchLoop:
         """
         try:
             stranded = False
+            seen = 0  # points of the history already given to ``until``
             while self.finished < self.settings.budget and not stranded:
                 stranded = self.run_batch(self.next_batch(), bar)
-                if until is not None and any(until(v) for _, v, r in self.progress.history if r == "stable"):
+                told, seen = self.progress.history[seen:], len(self.progress.history)
+                if until is not None and any(until(v) for _, v, r in told if r == "stable"):
                     break
         finally:
             self.study.flush()  # a stop keeps what was told (a SIGKILL loses at most the batch's told values)
@@ -135,7 +144,7 @@ class SearchLoop:
         batch = []
         # batches start at multiples of search.batch, as in a run never stopped: a budget that cut one short moves
         # none of the later ones (a batch's points are asked with its earlier ones in flight, which TPE counts)
-        asked = len(self.study.trials())
+        asked = self.study.size
         for _ in range(min(self.settings.batch - asked % self.settings.batch, self.settings.budget - self.finished)):
             t0 = time.perf_counter()
             number, values = self.study.ask(self.dists)
@@ -239,6 +248,9 @@ def run_search(
         raise ConfigError("search=none: run_search runs a study; run the grid with sweep.run.grid_run.run_grid")
     session = RunSession(cfg, run_dir, say)
     base, settings = plan_search(cfg, session.run_dir, list(overrides))
+    cost = sampler_cost(settings)
+    if cost is not None:
+        session.say(cost)
     _, types_ = config_columns(base)
     with session.open(types_, search_config(cfg, settings)):
         loop = SearchLoop(session, settings, base, open_study(settings, session.run_dir, session.say))

@@ -50,6 +50,12 @@ SAMPLER_NAME = "search.sampler"
 STUDY_NAME = "search"
 TPE_STARTUP = 10
 """Random points before TPE builds its model (Optuna's default)."""
+TPE_CHEAP_POINTS = 1500
+"""Study trials up to which TPE's own time a point stayed within 5 % of a study trial (3 seeds of
+experiment=laikago_fast, 0.87 s on an idle 2-core machine) in every run of ``python -m bench.journal``: Optuna
+rebuilds its Parzen estimators over every finished trial at each ask, so its time grows with the trials (past 5 %
+from 1,500 to beyond 3,000 points, by the machine's load: docs/results/bench.md section 4), and Optuna has no
+setting that bounds it. CMA-ES and random stay within 5 % at 10^4 trials."""
 IDENTITY = ("name", "space", "seed", "objective", "speed_floor_bls", "seeds", "seed_offset")
 """What a study is: resuming it with another of these is refused (budget and batch may change)."""
 FINISHED = (TrialState.COMPLETE, TrialState.FAIL)
@@ -160,6 +166,19 @@ def make_sampler(name: str, seed: int) -> optuna.samplers.BaseSampler:
     return optuna.samplers.RandomSampler(seed=seed)
 
 
+def sampler_cost(settings: Settings) -> str | None:
+    """A line for the user, before the first trial, when the study's sampler will cost more than 5 % of a trial
+    (TPE beyond :data:`TPE_CHEAP_POINTS` points); None otherwise."""
+    if settings.name != "tpe" or settings.budget <= TPE_CHEAP_POINTS:
+        return None
+    return (
+        f"search.budget={settings.budget}: TPE's own time a point grows with the points it has seen (Optuna "
+        f"models every finished trial at each ask): beyond about {TPE_CHEAP_POINTS:,} points it can cost more than "
+        "5 % of a study trial, and more with every point; for a long study search=cmaes (or search=random) "
+        "stays within 5 % at 10^4 points"
+    )
+
+
 def sampler_identity(settings: Settings, trials: int) -> dict[str, Any]:
     """What a saved sampler state must say to be restored: the sampler, the seed, the trials it has seen, Optuna."""
     return {"sampler": settings.name, "seed": settings.seed, "trials": trials, "optuna": optuna.__version__}
@@ -205,11 +224,15 @@ class SearchStudy:
         self._study_id = storage.get_study_id_from_name(STUDY_NAME)
         self._settings = settings
         self._sampler_path = run_dir / SAMPLER_NAME
-        self._saved_at = len(self.trials())  # trials when the sampler state on disk was saved (or restored)
+        # trials in the study, counted as asked (the run's lock makes this the only writer): listing them at every
+        # batch would cost time in proportion to the trials
+        self.size = len(self.trials())
+        self._saved_at = self.size  # trials when the sampler state on disk was saved (or restored)
 
     def ask(self, distributions: dict[str, Any]) -> tuple[int, dict[str, Any]]:
         """A new point: (its trial number, its values)."""
         trial = self.study.ask(distributions)
+        self.size += 1
         return trial.number, trial.params
 
     def tell(self, number: int, value: float, result: dict[str, Any]) -> None:
@@ -223,10 +246,9 @@ class SearchStudy:
         """Make what was asked and told durable in the journal file, then, if points were asked since it was last
         saved, the sampler's state (:data:`SAMPLER_NAME`: a resume continues from it)."""
         self._journal.flush()
-        trials = len(self.trials())
-        if trials != self._saved_at:
-            save_sampler(self.study.sampler, self._sampler_path, sampler_identity(self._settings, trials))
-            self._saved_at = trials
+        if self.size != self._saved_at:
+            save_sampler(self.study.sampler, self._sampler_path, sampler_identity(self._settings, self.size))
+            self._saved_at = self.size
 
     def trials(self) -> list[FrozenTrial]:
         return self.study.get_trials(deepcopy=False)
