@@ -55,10 +55,11 @@ WALKING_CELL = ["grid=none", "cpg.omega_stance=3.5", "cpg.omega_swing=3.0"]
 """A cell of the paper's grid that walks (bench.harness's): the motion the walking baseline replays."""
 
 
-def bare_walking_rate() -> float:
-    """PyBullet's own pace on a walking trial: the commands a trial of WALKING_CELL sent (recorded first) replayed
-    open loop, one ``setJointMotorControlArray`` and ``sim.control_every`` bare steps a control step, nothing
-    else (no actuator model, no readings, no metrics); steps per wall second over settle and run, as a trial."""
+def replay_rates(overrides: list[str], seed_index: int = 0) -> tuple[float, float]:
+    """A trial of the cell ``overrides`` and PyBullet's own pace on its motion, steps per wall second each: the
+    trial as the sweep runs it, then the commands it sent (recorded in a second run) replayed open loop, one
+    ``setJointMotorControlArray`` and ``sim.control_every`` bare steps a control step, nothing else (no actuator
+    model, no readings, no metrics), over settle and run as the trial (to its fall, if it fell)."""
     import numpy as np
 
     from sweep import compose_config, simulate, trial_spec
@@ -66,22 +67,59 @@ def bare_walking_rate() -> float:
     from sweep.trial.spec import trial_config
     from sweep.trial.world import get_world
 
-    cfg = trial_config(compose_config(WALKING_CELL))
+    cfg = trial_config(compose_config(["grid=none", *overrides]))
     spec = trial_spec(cfg)
     world = get_world(spec.robot, spec.sim)
-    _, rec = simulate(spec, trial_seed(cfg, 0), record=True, world=world)
+    seed = trial_seed(cfg, seed_index)
+    row, _ = simulate(spec, seed, world=world)
+    _, rec = simulate(spec, seed, record=True, world=world)
     settle = round(spec.trial.settle_s / spec.control_dt)
     every = spec.sim.control_every
     commands = [np.concatenate((q, world.fixed_angles)) for q in rec.targets]
     world.reset()
-    world.hold(rec.targets[0])
+    world.hold(rec.targets[0] if len(rec.targets) else world.standing_targets())
     t0 = time.perf_counter()
-    world._drive(commands[0])  # the motors' targets, as the actuator hands them to the engine
+    world._drive(
+        commands[0] if commands else world.standing_targets()
+    )  # the motors' targets, as the actuator hands them
     world.step_only(settle * every)
     for q in commands:
         world._drive(q)
         world.step_only(every)
-    return (settle + len(commands)) * every / (time.perf_counter() - t0)
+    replay = (settle + len(commands)) * every / (time.perf_counter() - t0)
+    return float(row["sim_steps"]) / float(row["wall_s"]), replay
+
+
+def bare_walking_rate() -> float:
+    """PyBullet's own pace on a walking trial: :func:`replay_rates` of WALKING_CELL, the replay's."""
+    return replay_rates(WALKING_CELL[1:])[1]
+
+
+SAMPLED_CELLS = 8
+"""Cells of a grid whose trials are each run against the bare replay of their own motion (:func:`own_replays`)."""
+
+
+def own_replays(grid: str, n: int = SAMPLED_CELLS) -> dict:
+    """``n`` cells spread over ``grid``, each trial against the bare replay of its own commands (one process):
+    the median of trial / replay (the harness's own share of a trial, whatever the motion) and the replays'
+    rates against WALKING_CELL's (how much PyBullet's step costs move across the grid's motions)."""
+    from sweep import compose_config
+    from sweep.run.grid_run import plan_sweep
+
+    args, _ = GRIDS[grid]
+    cells = plan_sweep(compose_config([*args, "seeds=1"])).cells
+    picked = [cells[round(i * (len(cells) - 1) / max(1, n - 1))] for i in range(min(n, len(cells)))]
+    walking = replay_rates(WALKING_CELL[1:])[1]
+    fixed = [a for a in args if not a.startswith(("grid=", "seeds="))]
+    pairs = [replay_rates([*fixed, *(f"{k}={v}" for k, v in c.values.items())]) for c in picked]
+    shares = [trial / replay for trial, replay in pairs]
+    costs = [walking / replay for _, replay in pairs]  # a step of this motion over a step of the walking cell's
+    return {
+        "cells": len(picked),
+        "trial_over_own_replay": statistics.median(shares),
+        "trial_over_own_replay_range": (min(shares), max(shares)),
+        "step_cost_vs_walking_cell": (min(costs), statistics.median(costs), max(costs)),
+    }
 
 
 def _bare_proc(kind: str) -> subprocess.Popen:
@@ -147,6 +185,7 @@ def end_to_end(root: Path, grid: str, n_jobs: int) -> dict:
         "goal": goal,
         "busy_share": float(df["wall_s"].sum()) / (n_jobs * wall),
         "in_trial_ratio": steps / float(df["wall_s"].sum()) / (bare / n_jobs),
+        **own_replays(grid),
     }
 
 
@@ -171,8 +210,11 @@ def markdown(start: dict, grids: list[dict], n_jobs: int) -> str:
         "",
         f"| grid (n_jobs={n_jobs}) | trials | wall | steps/s end to end | {n_jobs} x bare standing, beside (before – "
         "after) | ratio | goal | {n} x bare walking replay | ratio to it | workers busy in trials | trials' own "
-        "steps/s / bare standing |".replace("{n}", str(n_jobs)),
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "steps/s / bare standing | a trial / the bare replay of its own motion, median of {c} cells (min – max) | "
+        "a step of their motions / a step of the walking cell's (min, median, max) |".replace(
+            "{n}", str(n_jobs)
+        ).replace("{c}", str(SAMPLED_CELLS)),
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for g in grids:
         met = "met" if g["ratio"] >= g["goal"] else "missed"
@@ -181,7 +223,10 @@ def markdown(start: dict, grids: list[dict], n_jobs: int) -> str:
             f"| {g['grid']} | {g['trials']} | {g['wall_s']:.1f} s | {g['steps_per_s']:.0f} | {g['bare_parallel']:.0f} "
             f"({g['bare_before']:.0f} – {g['bare_after']:.0f}) | {g['ratio']:.3f} | >= {g['goal']} ({met}) | "
             f"{g['walking_parallel']:.0f} | {g['walking_ratio']:.3f} ({walk}) | {g['busy_share']:.3f} | "
-            f"{g['in_trial_ratio']:.3f} |"
+            f"{g['in_trial_ratio']:.3f} | {g['trial_over_own_replay']:.3f} ({g['trial_over_own_replay_range'][0]:.3f} "
+            f"– {g['trial_over_own_replay_range'][1]:.3f}) | "
+            + ", ".join(f"{c:.2f}" for c in g["step_cost_vs_walking_cell"])
+            + " |"
         )
     return "\n".join(lines) + "\n"
 
