@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import os
 import select
 import shlex
 import sys
@@ -221,12 +222,15 @@ class BoardLink:
             self._queue.append(line)
 
     def _readable(self, timeout_s: float) -> bool:
-        """Bytes (or a hang-up, which the read then reports) came within ``timeout_s`` s; True at once for a port
-        without a file descriptor (its read waits its own timeout)."""
-        fileno = getattr(self.port, "fileno", None)
-        if fileno is None:
+        """Bytes (or a hang-up, which the read then reports) came within ``timeout_s`` s; True at once where the port
+        has no file descriptor to wait on (Windows, pyserial's URL ports: the read waits its own timeout)."""
+        if os.name != "posix":
             return True
-        return bool(select.select([fileno()], [], [], max(0.0, timeout_s))[0])
+        try:
+            fd = self.port.fileno()
+        except (AttributeError, OSError, ValueError):  # io.UnsupportedOperation is an OSError and a ValueError
+            return True
+        return bool(select.select([fd], [], [], max(0.0, timeout_s))[0])
 
     def _banner(self) -> None:
         """Classify a boot banner by when it came: late boot, reboot before the stream, or reset mid-stream."""

@@ -8,6 +8,7 @@ refused a write (one line: which file, why); 2 a bad command line or config (not
 from __future__ import annotations
 
 import atexit
+import contextlib
 import errno
 import os
 import shlex
@@ -191,6 +192,14 @@ def help_text(conf_dir: Path = CONF_DIR) -> str:
     return "\n".join(lines)
 
 
+def _asks_multirun(arg: str) -> bool:
+    """``-m``, ``--multirun`` or a prefix argparse takes for it (``--mu``), or any override of ``hydra.mode``
+    (``+hydra.mode=``, ``++hydra.mode=``, ``~hydra.mode``)."""
+    if arg in MULTIRUN or (arg.startswith("--mu") and "--multirun".startswith(arg)):
+        return True
+    return arg.lstrip("+~").split("=", 1)[0] == "hydra.mode"
+
+
 def precheck(argv: list[str]) -> None:
     """Check the command line before Hydra runs (and before it makes a run directory); exit 2 with the reason.
 
@@ -199,7 +208,7 @@ def precheck(argv: list[str]) -> None:
     if "--help" in argv or "-h" in argv:
         print(help_text())
         raise SystemExit(0)
-    if any(a in MULTIRUN or a.startswith("hydra.mode=") for a in argv):
+    if any(_asks_multirun(a) for a in argv):
         sys.stderr.write(
             "error: python -m sweep runs one grid per run, so Hydra's multirun (-m) is not supported: sweep a key "
             "with a grid axis (grid.axes.cpg.omega_swing=[2,3], +grid.axes.mapping.hip_range=[0.3,0.4]) and "
@@ -221,13 +230,14 @@ def compose_once() -> None:
 
     ``@hydra.main`` composes the whole config a first time only to read ``hydra.mode`` (``Hydra.get_mode``), then
     again for the run: 0.25 s of a one-cell run's start-up. :func:`precheck` refuses every multirun form (``-m``,
-    ``hydra.mode=``) and ``conf/`` sets no mode (a test checks both), so the mode is Hydra's default, RUN: answered
-    here without composing. Hydra's other paths (``--cfg``, ``--info``, errors in the config) are unchanged.
+    any override of ``hydra.mode``), so the mode is RUN: ``get_mode`` answers "not set" without composing, and Hydra
+    then runs with ``hydra.mode=RUN`` added to the overrides, as it does for a config that sets no mode (a config
+    file that set another is overridden). Hydra's other paths (``--cfg``, ``--info``, errors in the config) are
+    unchanged.
     """
     from hydra._internal.hydra import Hydra
-    from hydra.types import RunMode
 
-    Hydra.get_mode = lambda self, config_name, overrides: RunMode.RUN
+    Hydra.get_mode = lambda self, config_name, overrides: None
 
 
 def exit_now(status: int | str | None) -> NoReturn:
@@ -235,19 +245,29 @@ def exit_now(status: int | str | None) -> NoReturn:
 
     Once the run is stored and its summary printed, tearing down every module and object the run imported (pandas,
     pyarrow, Hydra) takes a quarter of a second of a one-cell run's 2 s; nothing of the run is left to it. The exit
-    handlers still run (logging's flush, joblib's temporary folders), standard output and error are flushed.
+    handlers still run (logging's flush, joblib's temporary folders), then standard output and error are flushed,
+    Python's and the C library's.
     """
     if isinstance(status, str):
         sys.stderr.write(status + "\n")
         status = 1
     code = 0 if status is None else int(status)
+    atexit._run_exitfuncs()
     try:
         sys.stdout.flush()
         sys.stderr.flush()
     except (OSError, ValueError):  # a closed or broken pipe: nothing more can be said
         code = code or 1
-    atexit._run_exitfuncs()
+    _flush_c_stdio()
     os._exit(code)
+
+
+def _flush_c_stdio() -> None:
+    """Flush the C library's output buffers (PyBullet prints through them), which ``os._exit`` does not."""
+    import ctypes
+
+    with contextlib.suppress(OSError, AttributeError, TypeError):  # no C library to look up by None (Windows)
+        ctypes.CDLL(None).fflush(None)
 
 
 def check_writable(run: Path) -> None:
@@ -304,6 +324,12 @@ def main(cfg: DictConfig) -> None:
     if single:
         print(single)
     print(summary_text(summary))
+    if summary.get("damaged_in_run"):
+        sys.stderr.write(
+            f"error: {summary['damaged_in_run']} results files could not be read whole when they were merged and "
+            f"were set aside (listed above): their trials are missing; {resume} runs them again\n"
+        )
+        raise SystemExit(EXIT_NOT_FINISHED)
     if summary.get("stranded"):
         sys.stderr.write(
             f"error: {summary['stranded']} trials were not run: no Dask worker was left for trial_timeout_s; they "

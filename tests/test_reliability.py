@@ -394,6 +394,8 @@ def test_replay_refuses_a_duration_beyond_the_bound(tmp_path, capsys):
         (["-m"], 2, "multirun (-m) is not supported: sweep a key with a grid axis"),
         (["--multirun", "gait=trot,pace"], 2, "multirun"),
         (["hydra.mode=MULTIRUN"], 2, "multirun"),
+        (["++hydra.mode=MULTIRUN"], 2, "multirun"),
+        (["--mu", "gait=trot,pace"], 2, "multirun"),
         (["seeds=1.5"], 2, "seeds must be an integer, got '1.5'"),
         (["progress=maybe"], 2, "progress must be true or false"),
     ],
@@ -405,19 +407,16 @@ def test_bad_command_lines_are_one_line_and_exit_2_writing_nothing(tmp_path, arg
 
 
 def test_the_run_mode_is_known_without_composing_since_no_multirun_gets_through(monkeypatch):
-    """compose_once answers Hydra's mode (RUN) without a first composition: sound only because precheck refuses
-    every multirun form (above) and conf/ sets no hydra.mode."""
+    """compose_once answers Hydra's mode without a first composition ("not set": Hydra then runs with
+    hydra.mode=RUN added): sound because precheck refuses every multirun form (above)."""
     from hydra._internal.hydra import Hydra
-    from hydra.types import RunMode
 
     from sweep.cli import compose_once
-    from sweep.config.compose import hydra_run_settings
 
-    assert "mode" not in hydra_run_settings()
     monkeypatch.setattr(Hydra, "get_mode", Hydra.get_mode)  # undone after the test
     monkeypatch.setattr(Hydra, "compose_config", lambda *a, **k: pytest.fail("composed to learn the mode"))
     compose_once()
-    assert Hydra.get_mode(object(), config_name="config", overrides=["gait=trot"]) == RunMode.RUN
+    assert Hydra.get_mode(object(), config_name="config", overrides=["gait=trot"]) is None
 
 
 def test_help_is_ours_with_groups_grids_and_examples(tmp_path):

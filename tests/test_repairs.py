@@ -100,6 +100,20 @@ def test_a_file_whose_other_pages_are_damaged_is_named_by_readers_and_set_aside_
     assert readable_keys(tmp_path) == {"a"} and ResultStore(tmp_path, run_schema({})).done_keys() == {"a"}
 
 
+def test_a_file_set_aside_by_a_merge_is_no_longer_counted_as_done(tmp_path):
+    """A store opened with a resume's scan (footers and key columns) learns, when its compaction sets a file aside,
+    that the file's trials are not stored: a run that then ends says so (it ends unfinished, sweep.cli)."""
+    from sweep.run.store import scan_store
+
+    first = ResultStore(tmp_path, run_schema({}))
+    first.append([row("a")])
+    overwrite_pages(first.append([row("b")]), "speed_bls")
+    resumed = ResultStore(tmp_path, run_schema({}), scanned=scan_store(tmp_path).keys, tell=lambda _s: None)
+    assert resumed.done_keys() == {"a", "b"}  # the scan reads no page of speed_bls
+    resumed.compact()
+    assert len(resumed.set_aside) == 1 and resumed.done_keys() == {"a"}
+
+
 def test_files_an_earlier_version_set_aside_inside_the_dataset_are_moved_out(tmp_path):
     """A run repaired before this change kept results/damaged/ inside the dataset, unreadable to pandas."""
     store = ResultStore(tmp_path, run_schema({}))

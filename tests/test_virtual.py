@@ -91,11 +91,17 @@ def test_the_streamed_replay_walks_as_the_sweep_said_at_the_pace_the_dry_run_pre
     plan = make_plan(config, rate_hz=50.0, duration_s=duration)
     trial = run_trial(config, plan.seed)  # the sweep's own trial of this config and seed
     assert trial["status"] == "ok", trial["error"]
+    walked: list[float] = []  # the distances of the replays so far, m
     for attempt in range(STREAM_ATTEMPTS[board]):
-        distance = _streamed_replay(board, plan, trial, tmp_path / f"attempt-{attempt}")
-        if abs(distance / trial["distance_m"] - 1) <= DISTANCE_TOLERANCE:
+        try:
+            walked.append(_streamed_replay(board, plan, trial, tmp_path / f"attempt-{attempt}"))
+        except pytest.skip.Exception as exc:
+            if not walked:
+                raise
+            pytest.skip(f"the replays before walked {walked} m against the trial's {trial['distance_m']:.3f} m; {exc}")
+        if abs(walked[-1] / trial["distance_m"] - 1) <= DISTANCE_TOLERANCE:
             return
-    assert abs(distance / trial["distance_m"] - 1) <= DISTANCE_TOLERANCE, (distance, trial["distance_m"])
+    pytest.fail(f"every replay walked more than 15 % off the trial's {trial['distance_m']:.3f} m: {walked} m")
 
 
 def _streamed_replay(board: str, plan, trial: dict, tmp_path) -> float:

@@ -7,6 +7,7 @@ as its config's grid, the union of the axes of every sweep into the directory, s
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -103,7 +104,8 @@ def run_grid(
     if search_name(cfg) != "none":
         raise ConfigError(f"search={search_name(cfg)}: run_grid runs a grid; run the study with run_search")
     session = RunSession(cfg, run_dir, say)
-    plan = plan_sweep(cfg, measure_in_worker if _one_local_worker(cfg) else None)
+    in_worker = functools.partial(measure_in_worker, timeout_s=float(cfg.trial_timeout_s))
+    plan = plan_sweep(cfg, in_worker if _one_local_worker(cfg) else None)
     axis_conflicts(list(overrides), [a.key for a in plan.axes])
     saved = session.run_dir / CONFIG_NAME
     resumed = saved.is_file()

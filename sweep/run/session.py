@@ -230,5 +230,6 @@ class RunSession:
             lost_workers=self.runner.lost_workers if self.runner else 0,
             stranded=self.runner.stranded if self.runner else 0,
             set_aside=[str(dest) for _, dest, _ in [*self.set_aside, *(self.store.set_aside if self.store else [])]],
+            damaged_in_run=len(self.store.set_aside) if self.store else 0,  # their trials were counted as stored
         )
         return out

@@ -378,6 +378,7 @@ class ResultStore:
             why = error_line(exc, empty="unreadable")
             dest = _set_aside(path, self.run_dir)
             self.set_aside.append((path, dest, why))
+            self._keys = None  # its trials are no longer stored: the next look at the keys reads the files again
             self.tell(f"set aside {path} ({why}) as {dest}: a resume runs its trials again")
             return self.schema.empty_table()
 

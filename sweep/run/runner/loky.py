@@ -89,14 +89,17 @@ class LocalPool:
             return lost_row(task, f"{type(exc).__name__} ({reason})")
 
 
-def measure_in_worker(robot, sim) -> float:
+def measure_in_worker(robot, sim, timeout_s: float | None = None) -> float:
     """The body length (m) of a robot's world, built by the one worker of an ``n_jobs=1`` run, which keeps the
     world for its trials: the sweep's process never loads the robot (0.3 s of a one-cell run's start-up, on the
     critical path, while the worker is idle). A robot that cannot be built raises its error here as in-process
-    planning would; a worker that is lost meanwhile leaves the check to this process."""
+    planning would; a worker that is lost, or takes longer than ``timeout_s`` (a trial's timeout), is stopped and
+    the check is made in this process."""
+    ex = one_worker_executor()
     try:
-        return one_worker_executor().submit(world_body_length, robot, sim).result()
+        return ex.submit(world_body_length, robot, sim).result(timeout=timeout_s)
     except worker_lost_errors():
+        ex.shutdown(wait=False, kill_workers=True)  # the trials get a fresh worker, not this one
         from sweep.trial.world import measure_body
 
         return measure_body(robot, sim)
