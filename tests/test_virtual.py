@@ -65,8 +65,9 @@ STREAM_ATTEMPTS = {"biboard": 3, "nyboard": 3}
 back, to a fraction of a millisecond, and the streamed walk is a draw among the gaits those frames make: the dry
 run's own model with the host 0.2 ms late keeps only 81 of the BiBoard's 156 frames (the NyBoard's 312 of 345). On
 a quiet host 1 BiBoard replay in 8 walked 15-17 % off the trial (the others -11 % to +10 %), and 2 NyBoard replays
-in 14 walked +29 % and +31 % (the others -3.4 % to +6.7 %, 2026-12-21: a second mode of the gait, not a fault of
-the replay). Up to three replays keep the +-15 % check and fail only a replay that is off every time."""
+in 14 walked +29 % and +31 % (the others -3.4 % to +6.7 %, 2026-12-21). The sweep's own trial draws alike: with
+the NyBoard's pass time at 4.7-5.3 ms instead of 5 ms it walks 1.145-1.420 m against 1.187 m. Up to three
+replays keep the +-15 % check and fail only a replay that is off every time."""
 CPU_WAIT_SHARE = 0.02
 """A host's latency over HOST_SHARE is the machine's, and skips the comparisons, when the replay and the virtual
 board waited, runnable, for a CPU that other jobs held (the kernel's run-queue waits of the two processes over the
