@@ -98,3 +98,28 @@ def test_the_watch_sees_an_unused_package_when_a_run_does_use_one(tmp_path):
     """The check can fail: a search run does import Optuna, and the hook reports it."""
     seen = watched_run(tmp_path, "search=random", "search.budget=1", "seeds=1", "n_jobs=1", *SHORT)
     assert "optuna" in seen
+
+
+TABLE_LIBRARIES = ("pandas", "pyarrow.compute", "pyarrow.parquet")
+
+
+def test_the_command_line_loads_the_table_libraries_only_when_a_table_is_touched():
+    """``import sweep.cli`` leaves pandas and pyarrow's compute and Parquet modules unloaded (0.3 s of a one-cell
+    run's start-up, sweep.run.tables); the prefetch loads them all, and the store's names then work."""
+    code = f"""
+import json, sys
+import sweep.cli
+before = [m for m in {TABLE_LIBRARIES!r} if m in sys.modules]
+from sweep.run import tables
+tables.prefetch()
+frame = tables.pd.DataFrame({{"a": [1, 2]}})  # waits for the prefetch's import if it is still going
+tables._prefetcher.join()
+print(json.dumps([before, [m for m in {TABLE_LIBRARIES!r} if m in sys.modules], int(frame["a"].sum())]))
+"""
+    repo = Path(__file__).resolve().parent.parent
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(repo), os.environ.get("PYTHONPATH", "")])}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
+    assert out.returncode == 0, out.stderr
+    before, after, total = json.loads(out.stdout.splitlines()[-1])
+    assert before == [], f"import sweep.cli loaded {before}"
+    assert after == list(TABLE_LIBRARIES) and total == 3

@@ -20,6 +20,7 @@ from sweep.run.grid import Axis, Cell, Task, axis_conflicts, in_cell, nested_axe
 from sweep.run.runner.loky import measure_in_worker
 from sweep.run.session import RunSession
 from sweep.run.store import CONFIG_NAME, config_columns
+from sweep.run.tables import prefetch
 from sweep.trial.perturb import check_terrain
 from sweep.trial.spec import trial_config
 
@@ -105,7 +106,10 @@ def run_grid(
         raise ConfigError(f"search={search_name(cfg)}: run_grid runs a grid; run the study with run_search")
     session = RunSession(cfg, run_dir, say)
     in_worker = functools.partial(measure_in_worker, timeout_s=float(cfg.trial_timeout_s))
-    plan = plan_sweep(cfg, in_worker if _one_local_worker(cfg) else None)
+    one_worker = _one_local_worker(cfg)
+    if one_worker:
+        prefetch()  # the store's and the summary's libraries load while this process waits for its worker's world
+    plan = plan_sweep(cfg, in_worker if one_worker else None)
     axis_conflicts(list(overrides), [a.key for a in plan.axes])
     saved = session.run_dir / CONFIG_NAME
     resumed = saved.is_file()

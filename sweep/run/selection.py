@@ -11,9 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pandas as pd
 
 from sweep.config.schema import StabilityConfig
+from sweep.run.tables import pd
 
 OBJECTIVES = ("speed", "robust")
 """How cells are ranked: ``speed`` the fastest of the cells that kept every seed up; ``robust`` the highest

@@ -20,7 +20,6 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
-import pandas as pd
 from omegaconf import DictConfig
 
 from sweep.config.errors import StoreError
@@ -40,6 +39,7 @@ from sweep.run.store import (
     scan_store,
 )
 from sweep.run.summary import summarize
+from sweep.run.tables import pd
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent.parent
 

@@ -26,15 +26,13 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-import pandas as pd
 import pyarrow as pa
-import pyarrow.compute as pc
-import pyarrow.parquet as pq
 from omegaconf import OmegaConf
 
 from sweep.config.errors import StoreError, error_line
 from sweep.config.schema import TRIAL_GROUPS, Config
 from sweep.config.typed import optional_inner, schema_hints
+from sweep.run.tables import pc, pd, pq
 from sweep.trial.row import KEY_COLUMNS, OUTCOME_COLUMNS, PROVENANCE_COLUMNS, RETRIED_KINDS
 
 CONFIG_NAME = "config.yaml"

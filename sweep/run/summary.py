@@ -6,10 +6,9 @@ import math
 from collections.abc import Collection
 from pathlib import Path
 
-import pandas as pd
-
 from sweep.config.schema import StabilityConfig
 from sweep.run.selection import NoStableCell, select_best
+from sweep.run.tables import pd
 
 
 def best_cell(mine: pd.DataFrame, axis_keys: list[str], limits: StabilityConfig) -> tuple[dict | None, str]:

@@ -10,6 +10,7 @@ module imports nothing heavy, so that starting the worker costs the sweep's proc
 
 from __future__ import annotations
 
+import contextlib
 import os
 import threading
 import time
@@ -77,4 +78,27 @@ def start_early(argv: list[str]) -> bool:
     if _last(argv, "n_jobs") != "1" or _last(argv, "backend") not in (None, "loky"):
         return False
     one_worker_executor().submit(import_trial_modules)
+    _yield_to_the_worker()
     return True
+
+
+TRACKER_NICE = 19
+"""Niceness of loky's resource tracker once the command line started the worker early (the lowest priority)."""
+
+
+def _yield_to_the_worker() -> None:
+    """Lower the priority of loky's resource tracker, the process that loky starts beside its first worker to clean
+    up shared memory at exit.
+
+    It imports joblib at start (0.3 s of a CPU) while the worker imports the engine and this process composes the
+    run: three processes on two cores, with the worker's start on a one-cell run's critical path (0.17 s of its
+    1.8-2.0 s, medians of 10 interleaved runs on 2 cores). The tracker only waits for messages after that, so at
+    the lowest priority it loses nothing. Best effort: a tracker not started yet, or a system that refuses, is left
+    as it is.
+    """
+    from joblib.externals.loky.backend.resource_tracker import _resource_tracker
+
+    pid = getattr(_resource_tracker, "_pid", None)  # loky's (and multiprocessing's) tracker keeps its pid here
+    if pid:
+        with contextlib.suppress(OSError):
+            os.setpriority(os.PRIO_PROCESS, pid, TRACKER_NICE)
