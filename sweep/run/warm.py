@@ -99,6 +99,6 @@ def _yield_to_the_worker() -> None:
     from joblib.externals.loky.backend.resource_tracker import _resource_tracker
 
     pid = getattr(_resource_tracker, "_pid", None)  # loky's (and multiprocessing's) tracker keeps its pid here
-    if pid:
+    if pid and hasattr(os, "setpriority"):  # POSIX
         with contextlib.suppress(OSError):
             os.setpriority(os.PRIO_PROCESS, pid, TRACKER_NICE)
