@@ -123,3 +123,26 @@ print(json.dumps([before, [m for m in {TABLE_LIBRARIES!r} if m in sys.modules], 
     before, after, total = json.loads(out.stdout.splitlines()[-1])
     assert before == [], f"import sweep.cli loaded {before}"
     assert after == list(TABLE_LIBRARIES) and total == 3
+
+
+@pytest.mark.skipif(not Path("/proc/self/fd").is_dir(), reason="reads a process's descriptors in /proc (Linux)")
+def test_the_early_workers_resource_tracker_holds_no_output_of_the_command_and_yields_the_cpu():
+    """loky's resource tracker, started aside for the early worker, writes to /dev/null (a caller that reads the
+    command's output to its end is not kept waiting by it) at the lowest priority; the worker keeps the output."""
+    code = """
+import json, os, sys
+from sweep.run.warm import start_early
+from joblib.externals.loky.backend.resource_tracker import _resource_tracker
+assert start_early(["grid=none", "n_jobs=1"])
+pid = _resource_tracker._pid
+fds = [os.readlink(f"/proc/{pid}/fd/{fd}") for fd in (1, 2)]
+print(json.dumps([*fds, os.getpriority(os.PRIO_PROCESS, pid), os.readlink("/proc/self/fd/1")]))
+"""
+    repo = Path(__file__).resolve().parent.parent
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(repo), os.environ.get("PYTHONPATH", "")])}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
+    assert out.returncode == 0, out.stderr
+    tracker_out, tracker_err, nice, own_out = json.loads(out.stdout.splitlines()[-1])
+    assert tracker_out == tracker_err == os.devnull
+    assert own_out.startswith("pipe:")  # this process's output is as it was
+    assert nice == 19 or nice == os.getpriority(os.PRIO_PROCESS, 0)  # lowered, unless the system refused

@@ -54,9 +54,10 @@ RATE_TOLERANCE = 0.10
 HOST_SHARE = 0.03
 """A streamed gait is only as the sweep said when each frame leaves as its echo comes: later, and the stream sends
 other frames, bigger moves, and the walk is another gait (on the model, 0.1 ms more per eased pass moves the BiBoard
-trial by 17 %; measured here, a host's latency of 2.1-3.1 % of a NyBoard stream walked within 3.3 % of the trial,
-one of 3.5 % 29 % further). So the rate and the distance are compared when the host's latency between an echo and
-the next frame stays under this share of the stream (the replay's own work there is 0.06 ms a frame, the pty and
+trial by 17 %; measured here, NyBoard streams with a host's latency of 1.8-3.1 % walked within -3.4 % .. +6.7 % of
+the trial in 12 runs of 14, and 29-31 % further in two, at 2.1 % and 3.5 %: see STREAM_ATTEMPTS). So the rate and
+the distance are compared when the host's latency between an echo and the next frame stays under this share of
+the stream (the replay's own work there is 0.06 ms a frame, the pty and
 two wake-ups 0.5 ms: about 2 %). The board's own count of that time (``frames.host_wait_s``) holds the stream's
 waits for a frame to fall due too (the board was ready before the plan's next frame), which the dry run counts and
 the stream reports (``early_s``)."""

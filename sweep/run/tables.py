@@ -28,10 +28,15 @@ class LazyModule:
         self._module: ModuleType | None = None
 
     def __getattr__(self, attr: str) -> Any:
+        if attr.startswith("__") or attr in ("_name", "_module"):  # not the module's: copy and pickle ask these
+            raise AttributeError(attr)
         module = self._module
         if module is None:
             module = self._module = importlib.import_module(self._name)
         return getattr(module, attr)
+
+    def __reduce__(self) -> tuple:
+        return (LazyModule, (self._name,))
 
     def __repr__(self) -> str:
         state = "imported" if self._module is not None else "not imported yet"
@@ -54,8 +59,9 @@ def _import_all() -> None:
 def prefetch() -> None:
     """Import the table libraries in a background thread, once per process; returns at once.
 
-    Not a daemon thread: an interpreter that exits meanwhile waits for the import to end rather than tear it down
-    half done. A reader that needs a module before then waits on the import's lock.
+    Not a daemon thread: a process that ends normally meanwhile (a test, a notebook) waits for the import to end
+    rather than tear it down half done; the command line's :func:`sweep.cli.exit_now` does not wait, and needs
+    not (the run is stored by then). A reader that needs a module before the import ends waits on its lock.
     """
     global _prefetcher
     with _prefetch_lock:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
 import threading
 import time
 
@@ -77,27 +78,42 @@ def start_early(argv: list[str]) -> bool:
         return False
     if _last(argv, "n_jobs") != "1" or _last(argv, "backend") not in (None, "loky"):
         return False
+    _start_tracker_aside()
     one_worker_executor().submit(import_trial_modules)
-    _yield_to_the_worker()
     return True
 
 
 TRACKER_NICE = 19
-"""Niceness of loky's resource tracker once the command line started the worker early (the lowest priority)."""
+"""Niceness of loky's resource tracker when the command line starts the worker early (the lowest priority)."""
 
 
-def _yield_to_the_worker() -> None:
-    """Lower the priority of loky's resource tracker, the process that loky starts beside its first worker to clean
-    up shared memory at exit.
+def _start_tracker_aside() -> None:
+    """Start loky's resource tracker (the process that cleans up shared memory a crash leaves) before the worker,
+    with no terminal and at the lowest priority.
 
-    It imports joblib at start (0.3 s of a CPU) while the worker imports the engine and this process composes the
-    run: three processes on two cores, with the worker's start on a one-cell run's critical path (0.17 s of its
-    1.8-2.0 s, medians of 10 interleaved runs on 2 cores). The tracker only waits for messages after that, so at
-    the lowest priority it loses nothing. Best effort: a tracker not started yet, or a system that refuses, is left
-    as it is.
+    loky starts it beside its first worker, and it imports joblib (0.3 s of a CPU) while the worker imports the
+    engine and this process composes the run: three processes on two cores, with the worker's start on a one-cell
+    run's critical path (0.09-0.17 s of its 1.8-2.0 s, medians of 10 interleaved runs). After its start it only waits
+    for messages. Its standard output and error are /dev/null: it would otherwise hold the command's own (a pipe
+    that a caller reads to its end) open until it exits, which a tracker at the lowest priority on a busy machine
+    does late. It exits, as before, when this process's end closes its pipe. Best effort: a system that refuses
+    the priority leaves it as it is.
     """
     from joblib.externals.loky.backend.resource_tracker import _resource_tracker
 
+    for stream in (sys.stdout, sys.stderr):
+        stream.flush()
+    null = os.open(os.devnull, os.O_WRONLY)
+    saved = os.dup(1), os.dup(2)
+    try:
+        os.dup2(null, 1)
+        os.dup2(null, 2)
+        _resource_tracker.ensure_running()  # inherits 1 and 2 as they are now
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (null, *saved):
+            os.close(fd)
     pid = getattr(_resource_tracker, "_pid", None)  # loky's (and multiprocessing's) tracker keeps its pid here
     if pid and hasattr(os, "setpriority"):  # POSIX
         with contextlib.suppress(OSError):
