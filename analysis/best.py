@@ -94,7 +94,9 @@ def report(choice: Choice, run: Run, path: Path) -> str:
         f"{PAPER_PHYSICAL_BLS} BL/s on the real Bittle",
     ]
     if choice.excluded:
-        lines.append("excluded   " + "; ".join(f"{n} cells: {r}" for r, n in choice.excluded.items()))
+        out = choice.cells - choice.stable_cells  # a cell that fails several limits is counted under each
+        several = ", by limit (a cell may fail several)" if sum(choice.excluded.values()) > out else ""
+        lines.append(f"excluded   {out} cells{several}: " + "; ".join(f"{n}: {r}" for r, n in choice.excluded.items()))
     if choice.on_edge:
         lines.append(
             f"note       the best cell is at the edge of the grid in {', '.join(choice.on_edge)}: "

@@ -29,6 +29,10 @@ def project_bittle() -> RobotConfig:
 def load_config(path: Path | str) -> dict:
     """The trial groups of a resolved config file, as plain data; ConfigError (one line) naming what is wrong."""
     path = Path(path)
+    if path.is_dir():  # a run directory given for its best config
+        best = path / "best.yaml"
+        there = "it holds one" if best.is_file() else f"`make best RUN={path}` writes it"
+        raise ConfigError(f"{path} is a directory: expected a resolved config file such as {best} ({there})")
     if not path.is_file():
         raise ConfigError(f"config file {path} not found: expected a resolved config such as <run>/best.yaml")
     try:

@@ -145,7 +145,14 @@ def list_ports_text(platform: str = sys.platform) -> str:
 
 
 def open_port(name: str, timing: LinkTiming = DEFAULT_TIMING) -> serial.Serial:
-    """Open ``name`` at 115200 8N1; PortNotFound (listing the ports found) if there is no such port."""
+    """Open ``name`` at 115200 8N1; PortNotFound (listing the ports found) if there is no such port, LinkError if
+    ``name`` is a file or a directory, not a device."""
+    if os.path.isfile(name) or os.path.isdir(name):  # pyserial's own error says only that it cannot configure it
+        kind = "a directory" if os.path.isdir(name) else "a regular file"
+        raise LinkError(
+            f"{name} is {kind}, not a serial port: give the robot's port "
+            f"({python_command()} -m bittle replay --list-ports), or a virtual Bittle's (python -m bittle.virtual)"
+        )
     try:
         return serial.Serial(
             port=name,

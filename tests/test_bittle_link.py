@@ -223,6 +223,14 @@ def test_missing_port_names_it_and_lists_the_ports_found(bittle_config_file, cap
     assert "ports found: /dev/ttyS0, /dev/ttyUSB7" in line and "robot untouched" in line
 
 
+def test_a_file_given_as_the_port_is_named_as_not_a_serial_port(bittle_config_file, tmp_path, capsys):
+    log = tmp_path / "virtual.out"  # say, the virtual Bittle's output file instead of the port it printed
+    log.write_text("/dev/pts/3\n")
+    assert replay(bittle_config_file, str(log)) == cli.EXIT_FAULT
+    line = one_line(capsys.readouterr().err)
+    assert f"{log} is a regular file, not a serial port" in line and "robot untouched" in line
+
+
 def test_list_ports_gives_a_hint(capsys, monkeypatch):
     monkeypatch.setattr("bittle.link.list_ports.comports", lambda: [])
     assert cli.main(["replay", "--list-ports"]) == 0

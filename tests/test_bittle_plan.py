@@ -187,6 +187,12 @@ def test_bad_config_files_are_named(bittle_config_file, tmp_path, capsys):
     missing = tmp_path / "nope.yaml"
     assert cli.main(["replay", str(missing), "--dry-run", str(tmp_path / "o.txt")]) == cli.EXIT_USAGE
     assert f"config file {missing} not found" in capsys.readouterr().err
+    run = tmp_path / "run"  # a run directory given for its best config: the file it needs is named
+    run.mkdir()
+    assert cli.main(["replay", str(run), "--dry-run", str(tmp_path / "o.txt")]) == cli.EXIT_USAGE
+    assert f"{run} is a directory: expected a resolved config file such as {run / 'best.yaml'}" in (
+        capsys.readouterr().err
+    )
     partial = tmp_path / "partial.yaml"
     partial.write_text(yaml.safe_dump({"gait": {"name": "trot"}}))
     assert cli.main(["replay", str(partial), "--dry-run", str(tmp_path / "o.txt")]) == cli.EXIT_USAGE
