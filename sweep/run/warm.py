@@ -15,6 +15,7 @@ import os
 import sys
 import threading
 import time
+from collections.abc import Iterator
 
 PARENT_CHECK_S = 1.0
 """s between two checks, in a loky worker, that the sweep's process is still its parent."""
@@ -48,20 +49,30 @@ def import_trial_modules() -> None:
     The engine's C code prints its build banner at import: silenced here, or a run refused meanwhile (a typo in a
     key) would print a banner from each early worker above its one-line error.
     """
-    quiet = os.open(os.devnull, os.O_WRONLY)
-    saved = os.dup(1), os.dup(2)
-    try:
-        os.dup2(quiet, 1)
-        os.dup2(quiet, 2)
+    with _output_to_devnull():
         import sweep.run.grid  # noqa: F401 - the task's classes, to unpickle
         import sweep.trial.episode  # noqa: F401 - the engine, the trial loop
         from cpg.network import warm_up
 
         warm_up()  # numba's compiled CPG, read from its cache: the first trial's 0.2-0.3 s
+
+
+@contextlib.contextmanager
+def _output_to_devnull() -> Iterator[None]:
+    """File descriptors 1 and 2 on /dev/null meanwhile (C code's output, and what a child process inherits), then
+    back as they were."""
+    for stream in (sys.stdout, sys.stderr):
+        stream.flush()
+    null = os.open(os.devnull, os.O_WRONLY)
+    saved = os.dup(1), os.dup(2)
+    try:
+        os.dup2(null, 1)
+        os.dup2(null, 2)
+        yield
     finally:
         os.dup2(saved[0], 1)
         os.dup2(saved[1], 2)
-        for fd in (quiet, *saved):
+        for fd in (null, *saved):
             os.close(fd)
 
 
@@ -101,19 +112,8 @@ def _start_tracker_aside() -> None:
     """
     from joblib.externals.loky.backend.resource_tracker import _resource_tracker
 
-    for stream in (sys.stdout, sys.stderr):
-        stream.flush()
-    null = os.open(os.devnull, os.O_WRONLY)
-    saved = os.dup(1), os.dup(2)
-    try:
-        os.dup2(null, 1)
-        os.dup2(null, 2)
+    with _output_to_devnull():
         _resource_tracker.ensure_running()  # inherits 1 and 2 as they are now
-    finally:
-        os.dup2(saved[0], 1)
-        os.dup2(saved[1], 2)
-        for fd in (null, *saved):
-            os.close(fd)
     pid = getattr(_resource_tracker, "_pid", None)  # loky's (and multiprocessing's) tracker keeps its pid here
     if pid and hasattr(os, "setpriority"):  # POSIX
         with contextlib.suppress(OSError):
