@@ -20,9 +20,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from opencat import motion as firmware
 from sweep import compose_config, simulate, trial_spec
 from sweep.config.identity import HARNESS_VERSION, trial_seed
-from sweep.trial import firmware
 from sweep.trial.spec import trial_config
 
 BOARDS = ("biboard", "nyboard")

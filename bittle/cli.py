@@ -17,6 +17,7 @@ from pathlib import Path
 
 import serial
 
+from opencat.boards import BIBOARD, BOARD_NAMES
 from sweep.commands import python_command
 from sweep.config.errors import ConfigError
 from sweep.trial.joint_map import FirmwareMap
@@ -35,7 +36,7 @@ from .link import (
 from .pace import forecasts, pace_lines
 from .plan import CLAMP_TOLERANCE_DEG, ClampRefused, balance_degrees, check_plan, make_plan, refuse_clamping
 from .replay import POSES, PoseSession, ReplaySession, Session, SkillRefused, SkillSession
-from .skill import DEFAULT_NAME, SkillPlan, c_array, skill_plan
+from .skill_plan import DEFAULT_NAME, SkillPlan, c_array, skill_plan
 from .stream import TickHook
 
 EXIT_OK = 0
@@ -47,7 +48,7 @@ MAX_DURATION_S = 3600.0
 of it at 50 Hz is 180 000 frames. Longer is a typo (1e9 s is 31 years of frames), refused before any work."""
 
 PROG = "bittle"
-SKILL_BOARD_NAMES = ("biboard", "nyboard")
+SKILL_BOARD_NAMES = BOARD_NAMES
 DEFAULT_RATE_HZ = 50.0
 ALLOW_MODEL = dict(
     action="append",
@@ -238,7 +239,7 @@ def _config_delivery(path: Path) -> str | None:
 def _config_board(config: dict) -> str:
     board = (config.get("robot") or {}).get("board") or {}
     name = board.get("name") if isinstance(board, dict) else None
-    return name if name in SKILL_BOARD_NAMES else "biboard"
+    return name if name in SKILL_BOARD_NAMES else BIBOARD
 
 
 def _clamp_refusal(plan: SkillPlan, allow_clamp: bool) -> str | None:

@@ -11,7 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import protocol as P
+from opencat import protocol
+from opencat.boards import N_JOINTS
+
 from .plan import PlanCheck, ReplayPlan, frames
 
 
@@ -60,7 +62,8 @@ def write_dry_run(plan: ReplayPlan, path: Path | str) -> int:
         )
         for f in frames(plan):
             fh.write(
-                f"{f.t_s:.6f} {' '.join(str(a) for a in f.angles.tolist())} {P.joint_frame(f.angles.tolist()).hex()}\n"
+                f"{f.t_s:.6f} {' '.join(str(a) for a in f.angles.tolist())} "
+                f"{protocol.joint_frame(f.angles.tolist()).hex()}\n"
             )
             n += 1
     return n
@@ -70,5 +73,5 @@ def read_dry_run(path: Path | str) -> tuple[np.ndarray, np.ndarray]:
     """(t (n,) s, angles (n, 16) int) from a dry-run file."""
     rows = [line.split() for line in Path(path).read_text().splitlines() if line and not line.startswith("#")]
     t = np.array([float(r[0]) for r in rows])
-    angles = np.array([[int(v) for v in r[1 : 1 + P.N_JOINTS]] for r in rows], dtype=int)
+    angles = np.array([[int(v) for v in r[1 : 1 + N_JOINTS]] for r in rows], dtype=int)
     return t, angles

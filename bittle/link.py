@@ -26,9 +26,9 @@ from dataclasses import dataclass
 import serial
 from serial.tools import list_ports
 
+from opencat import protocol, versions
+from opencat.boards import BAUD, DISPLAY_NAMES
 from sweep.commands import python_command
-
-from . import protocol as P
 
 
 class LinkError(Exception):
@@ -68,7 +68,7 @@ class GyroError(LinkError):
 @dataclass(frozen=True)
 class BoardInfo:
     model: str  # e.g. "Bittle", "Bittle X"
-    version: P.FirmwareVersion  # e.g. N_250224: board and date
+    version: versions.FirmwareVersion  # e.g. N_250224: board and date
 
     @property
     def firmware(self) -> str:
@@ -76,7 +76,7 @@ class BoardInfo:
 
     @property
     def board(self) -> str:
-        """protocol.NYBOARD or protocol.BIBOARD."""
+        """``nyboard`` or ``biboard`` (opencat.boards)."""
         return self.version.board
 
 
@@ -104,9 +104,10 @@ def bluetooth_warning(name: str) -> str:
 
 
 def gyro_unsupported(info: BoardInfo) -> str:
-    """Why gyro balance cannot be turned off and confirmed on this firmware (protocol.gyro_method gave None)."""
+    """Why gyro balance cannot be turned off and confirmed on this firmware (versions.gyro_method gave None)."""
     return (
-        f"{info.board} firmware {info.firmware} predates the G gyro-balance toggle (NyBoard {P.NYBOARD_G_SINCE}): "
+        f"{DISPLAY_NAMES[info.board]} firmware {info.firmware} predates the G gyro-balance toggle "
+        f"(NyBoard {versions.NYBOARD_G_SINCE}): "
         "gyro balance cannot be turned off and confirmed; update the firmware (Petoi Desktop App)"
     )
 
@@ -145,8 +146,8 @@ def list_ports_text(platform: str = sys.platform) -> str:
 
 
 def open_port(name: str, timing: LinkTiming = DEFAULT_TIMING) -> serial.Serial:
-    """Open ``name`` at 115200 8N1; PortNotFound (listing the ports found) if there is no such port, LinkError if
-    ``name`` is a file or a directory, not a device."""
+    """Open ``name`` at the boards' baud, 8N1; PortNotFound (listing the ports found) if there is no such port,
+    LinkError if ``name`` is a file or a directory, not a device."""
     if os.path.isfile(name) or os.path.isdir(name):  # pyserial's own error says only that it cannot configure it
         kind = "a directory" if os.path.isdir(name) else "a regular file"
         raise LinkError(
@@ -156,7 +157,7 @@ def open_port(name: str, timing: LinkTiming = DEFAULT_TIMING) -> serial.Serial:
     try:
         return serial.Serial(
             port=name,
-            baudrate=P.BAUD,
+            baudrate=BAUD,
             bytesize=serial.EIGHTBITS,
             parity=serial.PARITY_NONE,
             stopbits=serial.STOPBITS_ONE,
@@ -201,7 +202,7 @@ class BoardLink:
         self.reboots_before_stream = 0  # banners after the stand, before the first frame: gyro state lost
         self.board_reset = False  # a banner after the first frame: the board reset mid-stream
         self.overflows = 0
-        self._lines = P.LineBuffer()
+        self._lines = protocol.LineBuffer()
         self._queue: list[str] = []
 
     # ------------------------------------------------------------------------------------------ low level
@@ -219,9 +220,9 @@ class BoardLink:
         if not data:
             return
         for line in self._lines.feed(data):
-            if line.startswith(P.READY_BANNER):
+            if line.startswith(protocol.READY_BANNER):
                 self._banner()
-            if P.OVERFLOW in line:  # NyBoard "OVF"; BiBoard "Cmd Length: <n>OVF<token>"
+            if protocol.OVERFLOW in line:  # NyBoard "OVF"; BiBoard "Cmd Length: <n>OVF<token>"
                 self.overflows += 1
             if len(line) == 1:
                 self.echoes[line] = self.echoes.get(line, 0) + 1
@@ -266,7 +267,7 @@ class BoardLink:
     def command(self, data: bytes, timeout_s: float, what: str, echo: str | None = None) -> list[str]:
         """Send one command and wait for its echo (``echo``, default its token); the lines printed before it.
         LinkError if none comes."""
-        token = P.echo_token(data) if echo is None else echo
+        token = protocol.echo_token(data) if echo is None else echo
         self.write(data)
         seen, echo = self.wait_for(lambda line: line == token, timeout_s)
         if echo is None:
@@ -277,10 +278,10 @@ class BoardLink:
     # ------------------------------------------------------------------------------------------ the safe sequence
     def boot(self) -> bool:
         """Wait for a board that resets on open ("Ready!") up to boot_timeout_s, then flush; True if it said so."""
-        _, ready = self.wait_for(lambda line: line.startswith(P.READY_BANNER), self.timing.boot_timeout_s)
+        _, ready = self.wait_for(lambda line: line.startswith(protocol.READY_BANNER), self.timing.boot_timeout_s)
         self.port.reset_input_buffer()
         self._queue.clear()
-        self._lines = P.LineBuffer()
+        self._lines = protocol.LineBuffer()
         self.late_boots = 0
         return ready is not None
 
@@ -292,17 +293,17 @@ class BoardLink:
         lines: list[str] = []
         reply = None
         for _ in range(self.timing.query_attempts):
-            self.write(P.QUERY)
-            seen, echo = self.wait_for(lambda line: line == P.QUERY_TOKEN, self.timing.query_timeout_s)
+            self.write(protocol.QUERY)
+            seen, echo = self.wait_for(lambda line: line == protocol.QUERY_TOKEN, self.timing.query_timeout_s)
             lines += seen
-            reply = P.parse_query_reply(seen)
+            reply = versions.parse_query_reply(seen)
             if reply is not None:
                 break
         if reply is None:
             got = f"got only {', '.join(repr(s) for s in lines[-3:])}" if lines else "got nothing"
             raise HandshakeError(
                 f"no reply to '?' from {self.name} after {self.timing.query_attempts} tries of "
-                f"{self.timing.query_timeout_s:g} s ({got}): is it a Bittle running OpenCat at {P.BAUD} baud, "
+                f"{self.timing.query_timeout_s:g} s ({got}): is it a Bittle running OpenCat at {BAUD} baud, "
                 "with the battery switched on?"
             )
         model, version = reply
@@ -312,62 +313,64 @@ class BoardLink:
                 f"{' or '.join(repr(m) for m in ACCEPTED_MODELS)}: conf/robot/bittle.yaml describes a plain Bittle's "
                 f"joints and balance (--allow-model {shlex.quote(model)} sends to it anyway)"
             )
-        parsed = P.parse_version(version)
+        parsed = versions.parse_version(version)
         assert parsed is not None  # parse_query_reply found it as a version
         return BoardInfo(model=model, version=parsed)
 
     def stand(self) -> None:
         """``kbalance``: the firmware's own stand, the CPG's starting posture."""
         self.engaged = True
-        self.command(P.BALANCE, self.timing.skill_timeout_s, "kbalance")
+        self.command(protocol.BALANCE, self.timing.skill_timeout_s, "kbalance")
 
     def gyro_on(self, info: BoardInfo) -> str:
         """Turn the firmware's gyro balance on, confirmed from what it prints (a skill played with balance, as
         Petoi's run); what confirmed it. GyroError if it cannot be confirmed on."""
-        method = P.gyro_method(info.version)
+        method = versions.gyro_method(info.version)
         if method is None:
             raise GyroError(gyro_unsupported(info))
         self.engaged = True
-        if method == P.GYRO_SET_METHOD:
-            seen = self.command(P.GYRO_ON_QUERY_BIBOARD, self.timing.echo_timeout_s, "gB? (gyro balance on)")
-            states = [s for s in map(P.gyro_balance_state, seen) if s is not None]
+        if method == versions.GYRO_SET_METHOD:
+            seen = self.command(protocol.GYRO_ON_QUERY_BIBOARD, self.timing.echo_timeout_s, "gB? (gyro balance on)")
+            states = [s for s in map(versions.gyro_balance_state, seen) if s is not None]
             if not states or not states[-1]:
                 raise GyroError(f"gyro balance not confirmed on after gB? on {info.firmware}")
             return "gB?: Gyro state Balance-1"
-        return self._toggle_gyro(P.GYRO_ON_ECHO, info)
+        return self._toggle_gyro(protocol.GYRO_ON_ECHO, info)
 
     def gyro_off(self, info: BoardInfo) -> str:
         """Turn the firmware's gyro balance off, confirmed from what it prints; what confirmed it, for the log.
 
-        The method depends on the board and firmware date (:func:`protocol.gyro_method`). GyroError, with the robot
-        standing, if the state cannot be confirmed off: the caller stops before the first frame.
+        The method depends on the board and firmware date (:func:`opencat.versions.gyro_method`). GyroError, with the
+        robot standing, if the state cannot be confirmed off: the caller stops before the first frame.
         """
-        method = P.gyro_method(info.version)
+        method = versions.gyro_method(info.version)
         if method is None:
             raise GyroError(gyro_unsupported(info))
         self.engaged = True
-        if method == P.GYRO_SET_METHOD:
-            seen = self.command(P.GYRO_OFF_QUERY_BIBOARD, self.timing.echo_timeout_s, "gb? (gyro balance off)")
-            states = [s for s in map(P.gyro_balance_state, seen) if s is not None]
+        if method == versions.GYRO_SET_METHOD:
+            seen = self.command(protocol.GYRO_OFF_QUERY_BIBOARD, self.timing.echo_timeout_s, "gb? (gyro balance off)")
+            states = [s for s in map(versions.gyro_balance_state, seen) if s is not None]
             if not states:
                 got = ", ".join(repr(s) for s in seen[-3:]) or "only the echo"
                 raise GyroError(
-                    f"gyro balance not confirmed off on {info.firmware}: no '{P.GYRO_STATE_PREFIX} Balance-0' line "
-                    f"after gb? (got {got})"
+                    f"gyro balance not confirmed off on {info.firmware}: no '{versions.GYRO_STATE_PREFIX} Balance-0' "
+                    f"line after gb? (got {got})"
                 )
             if states[-1]:
                 raise GyroError(f"gyro balance still on after gb? on {info.firmware} (its state line says Balance-1)")
             return "gb?: Gyro state Balance-0"
-        return self._toggle_gyro(P.GYRO_OFF_ECHO, info)
+        return self._toggle_gyro(protocol.GYRO_OFF_ECHO, info)
 
     def _toggle_gyro(self, want: str, info: BoardInfo) -> str:
         """Send ``G`` (a toggle) until its echo is ``want`` (``G`` on, ``g`` off), at most twice: one extra send if
         the first one turned it the other way. What confirmed it; GyroError if it could not be."""
-        state, other = ("on", "off") if want == P.GYRO_ON_ECHO else ("off", "on")
+        state, other = ("on", "off") if want == protocol.GYRO_ON_ECHO else ("off", "on")
         states = []
         for _ in range(2):
-            self.write(P.GYRO_TOGGLE)
-            _, echo = self.wait_for(lambda line: line in (P.GYRO_ON_ECHO, P.GYRO_OFF_ECHO), self.timing.echo_timeout_s)
+            self.write(protocol.GYRO_TOGGLE)
+            _, echo = self.wait_for(
+                lambda line: line in (protocol.GYRO_ON_ECHO, protocol.GYRO_OFF_ECHO), self.timing.echo_timeout_s
+            )
             if echo is None:
                 raise GyroError(f"gyro balance not confirmed {state}: no echo 'G' or 'g' to G from {self.name}")
             states.append(echo)
@@ -387,7 +390,7 @@ class BoardLink:
         self.frames_sent += 1
 
     def frame_echoes(self) -> int:
-        return self.echoes.get(P.FRAME_TOKEN, 0)
+        return self.echoes.get(protocol.FRAME_TOKEN, 0)
 
     def wait_new_frame_echo(self, before: int, timeout_s: float) -> bool:
         """Wait until an ``L`` echo beyond the ``before`` already counted comes (True), or ``timeout_s`` passes or
@@ -406,10 +409,10 @@ class BoardLink:
 
     def rest(self) -> None:
         """``d``: servos off, robot folded; wait briefly for the echo so the byte is out before the port closes."""
-        self.write(P.REST)
+        self.write(protocol.REST)
         self.port.flush()
         self.rest_sent = True
-        self.wait_for(lambda line: line == P.REST_TOKEN, self.timing.rest_timeout_s)
+        self.wait_for(lambda line: line == protocol.REST_TOKEN, self.timing.rest_timeout_s)
 
     def close(self, rest: bool) -> None:
         """Send ``d`` if asked and the robot was moved (errors kept in ``rest_error``), then close the port."""

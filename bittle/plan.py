@@ -34,7 +34,7 @@ on a NyBoard, -3..+2 on a BiBoard)."""
 MAX_RATE_HZ = 100.0
 """Hz, the highest planned frame rate accepted. The board's real pace is slower for most gaits: each L frame is a
 blocking eased move of (round(largest change / 2) + 1) passes (8 ms each on a BiBoard), see
-:mod:`sweep.trial.firmware`."""
+:mod:`opencat.motion`."""
 
 
 @dataclass(frozen=True)

@@ -1,9 +1,9 @@
 """The sessions with a board: a replay (the safe sequence around :func:`bittle.stream.stream`), a skill the board
 plays (one ``K`` upload, :class:`SkillSession`) and a single pose.
 
-Safe sequence (OpenCat): open 115200 8N1, wait for a board that resets on open, flush; ``?`` and refuse without a
-plain Bittle's reply; refuse firmware on which gyro balance cannot be turned off and confirmed; ``kbalance``; gyro
-balance off, confirmed from what the firmware prints; ``L`` frames, one in flight, each the frame due when the board
+Safe sequence (OpenCat): open the port at the boards' baud, 8N1, wait for a board that resets on open, flush; ``?``
+and refuse without a plain Bittle's reply; refuse firmware on which gyro balance cannot be turned off and confirmed;
+``kbalance``; gyro balance off, confirmed from what the firmware prints; ``L`` frames, one in flight, each the frame due when the board
 is ready; ``d`` (rest) at the end, on Ctrl-C and on any error, whenever the robot has been moved.
 """
 
@@ -14,16 +14,16 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from opencat import protocol, versions
+from opencat.boards import BAUD, DISPLAY_NAMES
+from opencat.motion import StreamForecast
+from opencat.skills import upload_s
 from sweep.commands import python_command
-from sweep.trial.firmware import StreamForecast
-from sweep.trial.onboard import upload_s
 
-from . import protocol as P
 from .link import DEFAULT_TIMING, BoardInfo, BoardLink, GyroError, LinkError, LinkTiming, gyro_unsupported, open_port
 from .pace import describe_forecast, forecast
 from .plan import ReplayPlan, frames
-from .skill import BOARDS as SKILL_BOARDS
-from .skill import SKILL_ECHO, SkillPlan
+from .skill_plan import SkillPlan
 from .stream import StreamReport, TickHook, stream
 
 Out = Callable[[str], None]
@@ -52,8 +52,8 @@ def _greet(link: BoardLink, allow_models: Sequence[str], out: Out) -> BoardInfo:
     """Handshake, report the board, and refuse firmware whose gyro balance cannot be confirmed off."""
     info = link.handshake(allow_models)
     late = f"; it was still booting (boot banner after {link.timing.boot_timeout_s:g} s)" if link.late_boots else ""
-    out(f"board: {info.model}, firmware {info.firmware} ({info.board}){late}")
-    if P.gyro_method(info.version) is None:
+    out(f"board: {info.model}, firmware {info.firmware} ({DISPLAY_NAMES[info.board]}){late}")
+    if versions.gyro_method(info.version) is None:
         raise GyroError(gyro_unsupported(info))
     return info
 
@@ -80,7 +80,7 @@ class ReplaySession(Session):
         out, timing, p = self.out, self.timing, self.plan
         self.link = BoardLink(open_port(self.port_name, timing), timing)
         with self.link as link:
-            out(f"opened {self.port_name} at {P.BAUD} 8N1; waiting up to {timing.boot_timeout_s:g} s for a boot banner")
+            out(f"opened {self.port_name} at {BAUD} 8N1; waiting up to {timing.boot_timeout_s:g} s for a boot banner")
             out("board booted (Ready!)" if link.boot() else "no boot banner (a board that does not reset on open)")
             self.info = info = _greet(link, self.allow_models, out)
             fc = (self.forecasts or {}).get(info.board) or forecast(p, info.board)
@@ -127,10 +127,10 @@ class SkillSession(Session):
         out, timing = self.out, self.timing
         self.link = BoardLink(open_port(self.port_name, timing), timing)
         with self.link as link:
-            out(f"opened {self.port_name} at {P.BAUD} 8N1; waiting up to {timing.boot_timeout_s:g} s for a boot banner")
+            out(f"opened {self.port_name} at {BAUD} 8N1; waiting up to {timing.boot_timeout_s:g} s for a boot banner")
             out("board booted (Ready!)" if link.boot() else "no boot banner (a board that does not reset on open)")
             info = _greet(link, self.allow_models, out)
-            board = SKILL_BOARDS[info.board]
+            board = info.board
             plan = self.plans.get(board)
             if not isinstance(plan, SkillPlan):
                 raise SkillRefused(f"no skill for the {board}: {plan or 'not planned'}; robot untouched")
@@ -149,7 +149,7 @@ class SkillSession(Session):
                     "not the one confirmed and the skill was not sent; a brown-out? check the battery"
                 )
             upload = upload_s(plan.array) + plan.skill.cycle_s + timing.skill_timeout_s
-            echo = SKILL_ECHO[board]
+            echo = protocol.SKILL_DATA_ECHO[board]
             link.command(plan.message, upload, f"K (the skill, {len(plan.message)} bytes)", echo=echo)
             if link.overflows:
                 raise LinkError(f"the {board} printed OVF: its command buffer overflowed on the skill upload")
@@ -198,17 +198,17 @@ class PoseSession(Session):
         with self.link as link:
             link.boot()
             info = link.handshake(self.allow_models)
-            out(f"board: {info.model}, firmware {info.firmware} ({info.board})")
+            out(f"board: {info.model}, firmware {info.firmware} ({DISPLAY_NAMES[info.board]})")
             if self.name == "rest":
                 link.engaged = True
-                link.command(P.REST, timing.echo_timeout_s, "d (rest)")
+                link.command(protocol.REST, timing.echo_timeout_s, "d (rest)")
                 link.rest_sent = link.hold = True
                 out("resting (d): servos off")
                 return
             link.stand()
             start = time.monotonic()
             before = link.frame_echoes()
-            link.send_frame(P.joint_frame(self.fw_balance.tolist()))
+            link.send_frame(protocol.joint_frame(self.fw_balance.tolist()))
             if not link.wait_new_frame_echo(before, timing.echo_timeout_s):
                 raise LinkError(f"no echo 'L' to the balance frame from {link.name} within {timing.echo_timeout_s:g} s")
             link.hold = True

@@ -1,6 +1,6 @@
 """The real-time stream of ``L`` frames: one frame in flight, each frame sent at (or after) the time it was planned for.
 
-The board runs an ``L`` frame as a blocking eased move and echoes ``L`` when it is done (:mod:`sweep.trial.firmware`);
+The board runs an ``L`` frame as a blocking eased move and echoes ``L`` when it is done (:mod:`opencat.motion`);
 frames sent meanwhile queue in its UART buffer and are merged, the oldest runs, and a NyBoard loses bytes past 64.
 So the stream keeps one frame in flight: it sends a frame, waits for one new echo, then sends the frame due *now*
 (frame ``k`` is due ``k / rate`` s after the first), skipping the frames that fell due while the board was moving.
@@ -21,7 +21,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import protocol as P
+from opencat import protocol
+
 from .link import BoardLink, LinkError
 from .plan import Frame
 
@@ -42,7 +43,7 @@ class StreamReport:
 
     rate_hz: float  # planned
     frames_due: int
-    predicted_hz: float | None = None  # from sweep.trial.firmware for this board, if known
+    predicted_hz: float | None = None  # from opencat.motion for this board, if known
     frames_sent: int = 0
     skipped: int = 0  # frames not sent: a newer frame was due when the board was ready
     max_lag_s: float = 0.0  # worst delay of a sent frame after its planned time
@@ -181,4 +182,4 @@ class _Ahead:
             if f is None:
                 self._done = True
                 return
-            self._queue.append((f, P.joint_frame(f.angles.tolist())))
+            self._queue.append((f, protocol.joint_frame(f.angles.tolist())))

@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
+from opencat.motion import BOARDS
 from sweep.config.compose import compose_config, options
 from sweep.config.errors import ConfigError
-from sweep.trial.firmware import BOARDS
 from sweep.trial.model import resolve_urdf
 from sweep.trial.spec import trial_spec
 

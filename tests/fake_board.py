@@ -2,7 +2,7 @@
 it, run in a thread on the monotonic clock.
 
 The protocol (reading with the board's gaps and buffers, tokens, echoes, gyro by firmware, faults) is the virtual
-Bittle's, written from the firmware sources and not from the driver (``bittle.link``, ``bittle.protocol``); this file
+Bittle's, written from the firmware sources and not from the driver (``bittle.link``); this file
 only runs it on a pty and keeps the names the driver's tests read (``messages``, ``summary()``, ``settled()``...).
 It holds the client's end of the pty itself, so a test opens and closes the port freely; ``close_after_frames``
 pulls the cable (closes the board's end).
@@ -14,8 +14,9 @@ import dataclasses
 import threading
 import time
 
-from bittle.virtual.board import Board, Faults, Identity, Message
+from bittle.virtual.board import Board
 from bittle.virtual.port import Link, Pty
+from bittle.virtual.rules import Faults, Identity, Message
 
 DRAIN_S = 5.0
 """s the board may take, when the test ends it, to read and run what the host has sent (see ``__exit__``)."""

@@ -6,11 +6,13 @@ import math
 import numpy as np
 import pytest
 
+from opencat.motion import BIBOARD_MOVE as BIBOARD
+from opencat.motion import IMMEDIATE, commanded_deg, frame_time_s
+from opencat.motion import NYBOARD_MOVE as NYBOARD
 from sweep import ConfigError, compose_config, trial_spec
 from sweep.config.schema import BoardConfig, MotorConfig
 from sweep.step_response import analyse, main, step_response
 from sweep.trial.actuator import Actuator, BoardPlant, board_of
-from sweep.trial.firmware import BIBOARD, IMMEDIATE, NYBOARD, commanded_deg, frame_time_s
 from sweep.trial.metrics import actuator_metrics
 
 DEG = math.pi / 180

@@ -13,7 +13,7 @@ from support import FAST_LINK, replay, wait_until
 
 from bittle import cli
 from bittle.config_file import load_config
-from bittle.skill import skill_plan
+from bittle.skill_plan import skill_plan
 from sweep import compose_config, trial_spec
 
 BITTLE = ["robot=bittle"]

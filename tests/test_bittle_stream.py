@@ -18,7 +18,7 @@ from bittle.dry_run import read_dry_run
 from bittle.link import BoardLink, is_bluetooth_port, open_port
 from bittle.plan import balance_degrees, make_plan
 from bittle.replay import ReplaySession
-from bittle.virtual.postures import posture
+from opencat.postures import posture
 from sweep.trial import firmware as F
 
 QUIET = lambda _s: None  # noqa: E731

@@ -117,8 +117,8 @@ def test_a_gait_delivered_another_way_starts_from_the_same_seed_and_a_stream_kee
 
 
 def test_the_table_holds_the_whole_number_of_cycles_closest_to_the_cpgs_period_within_the_buffer():
+    from opencat.gait import SkillPace
     from sweep.trial.controllers.skill_table import _frames_for
-    from sweep.trial.onboard import SkillPace
 
     bi, ny = SkillPace("biboard"), SkillPace("nyboard")
     assert _frames_for(0.3, bi) == (1, 25)  # 25 frames of 12 ms are 0.300 s exactly: one cycle (ties: fewer)
@@ -130,10 +130,10 @@ def test_the_table_holds_the_whole_number_of_cycles_closest_to_the_cpgs_period_w
 
 
 def test_the_boards_balance_corrections_level_the_model(tmp_path):
-    """onboard.imu_deg's convention (pitch > 0 nose up, roll > 0 left up) makes the firmware's corrections restoring
+    """opencat.imu.imu_deg's convention (pitch > 0 nose up, roll > 0 left up) makes the firmware's corrections restoring
     on the model: the correction for a nose-up reading pitches it nose down, for a left-up reading rolls it left
     down."""
-    from sweep.trial.onboard import BIBOARD_BALANCE, adjust, deviation
+    from opencat.balance import BIBOARD_BALANCE, adjust, deviation
     from sweep.trial.world import get_world
 
     spec = spec_of()

@@ -40,7 +40,7 @@ def test_a_wheel_install_runs_a_sweep_in_an_empty_directory(tmp_path):
     ).stdout.split()
     assert len(where) == 2 and all(Path(p).is_relative_to(target) for p in where), where  # the package, its conf/
     data = (
-        "from sweep.trial.controllers.skill import SKILLS_FILES; from sweep.config.compose import CONF_DIR; "
+        "from sweep.trial.controllers.petoi_skill import SKILLS_FILES; from sweep.config.compose import CONF_DIR; "
         "assert all(f.is_file() for f in SKILLS_FILES.values()), SKILLS_FILES; "
         "assert (CONF_DIR / 'robust' / 'bittle.yaml').is_file()"
     )

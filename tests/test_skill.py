@@ -1,5 +1,5 @@
 """controller=skill: Petoi's gaits, each board's own table, read from OpenCat's skill format and played on the Bittle
-model as the board plays them (sweep/trial/onboard.py), or streamed (robot.delivery=stream)."""
+model as the board plays them (opencat/gait.py), or streamed (robot.delivery=stream)."""
 
 import math
 import subprocess
@@ -10,7 +10,7 @@ import pytest
 
 from sweep import ConfigError, compose_config, simulate, trial_spec
 from sweep.trial.controllers.base import Sensed
-from sweep.trial.controllers.skill import SKILLS_FILES, SkillPlayer, load_skill, parse_skill, read_skills
+from sweep.trial.controllers.petoi_skill import SKILLS_FILES, SkillPlayer, load_skill, parse_skill, read_skills
 
 BITTLE_SKILL = ["robot=bittle", "controller=skill"]
 CUSTOM = """// a user's skill, as Petoi's Skill Composer exports it

@@ -24,9 +24,10 @@ from bittle.plan import make_plan
 from bittle.replay import ReplaySession
 from bittle.virtual import cli as virtual_cli
 from bittle.virtual.app import Options, robot_spec
-from bittle.virtual.board import Board, Identity
-from bittle.virtual.postures import posture
+from bittle.virtual.board import Board
 from bittle.virtual.robot import Robot
+from bittle.virtual.rules import Identity
+from opencat.postures import posture
 from sweep import run_trial
 
 VIRTUAL_LINK = LinkTiming(

@@ -5,8 +5,10 @@ OpenCatEsp32 src/moduleManager.h, src/reaction.h), not against the driver."""
 import numpy as np
 import pytest
 
-from bittle.virtual.board import BYTE_S, Board, Faults, Identity
-from bittle.virtual.postures import posture
+from bittle.virtual.board import Board
+from bittle.virtual.rules import Faults, Identity
+from opencat.boards import BYTE_S
+from opencat.postures import posture
 from sweep.trial import firmware as F
 
 NYBOARD = Identity.of("Bittle", "N_250224")
@@ -134,8 +136,8 @@ def test_bytes_wait_while_the_board_boots():
 
 
 def test_a_right_turn_plays_the_left_table_mirrored_and_an_unknown_gait_is_named():
-    from bittle.virtual.skills import gait_lookup
-    from sweep.trial.onboard import mirror
+    from bittle.virtual.gaits import gait_lookup
+    from opencat.skills import mirror
 
     board = Board(NYBOARD, gaits=gait_lookup("nyboard"))
     assert after(board, b"kwkR\n") == ["k"]  # echoed once the (motionless) move into the gait is done

@@ -28,10 +28,11 @@ from sweep.trial.actuator import board_of
 from sweep.trial.spec import TrialSpec, trial_spec
 from sweep.trial.video import GIF_MAX_FPS, PoseRecorder, render_poses, write_gif
 
-from .board import REPORT_TOKEN, Board, Faults, Identity
+from .board import Board
+from .gaits import gait_lookup
 from .port import Link, Pty
 from .robot import Robot
-from .skills import gait_lookup
+from .rules import REPORT_TOKEN, Faults, Identity
 
 STALL_S = 0.005
 """s of wall time between two passes of the loop beyond which the loop counts a stall (the machine kept it from

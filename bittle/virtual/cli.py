@@ -16,6 +16,7 @@ import threading
 from collections.abc import Sequence
 from pathlib import Path
 
+from opencat.boards import BAUD
 from sweep.config.errors import ConfigError
 
 from .app import (
@@ -29,8 +30,8 @@ from .app import (
     robot_spec,
     write_report,
 )
-from .board import REPORT_TOKEN, Faults, Identity
 from .port import PortError
+from .rules import REPORT_TOKEN, Faults, Identity
 
 PROG = "bittle.virtual"
 EXIT_OK, EXIT_FAULT, EXIT_USAGE = 0, 1, 2
@@ -198,7 +199,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(virtual.path, flush=True)
     print(
         f"virtual {ident.model} ({ident.rules.name}, firmware {ident.version}) on {virtual.path} at "
-        f"{options.speed:g}x real time; open it as a 115200 8N1 serial port. Ctrl-C stops it"
+        f"{options.speed:g}x real time; open it as a {BAUD} 8N1 serial port. Ctrl-C stops it"
         + (f" and writes {args.report}" if args.report else ""),
         flush=True,
     )

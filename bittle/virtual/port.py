@@ -16,7 +16,9 @@ import tty
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from .board import Board, encode_lines
+from opencat.protocol import print_lines
+
+from .board import Board
 
 
 class PortError(Exception):
@@ -152,7 +154,7 @@ class Link:
         board.run(t)
         due = board.take_output(t)
         if due and self.connected:
-            self.pty.write(encode_lines([text for _, text in due]))
+            self.pty.write(print_lines([text for _, text in due]))
             ev = self.events
             for at, _ in due:
                 ev.lines_written += 1

@@ -5,7 +5,7 @@ and applies it when the physics reaches that time, so the physics may lag the bo
 machine) without changing what it simulates. Every command goes the sweep's own way to the servos: the world's
 :class:`~sweep.trial.actuator.Actuator` (whole degrees, the servo's dead time, its lag, torque and speed limits)
 with the board's :class:`~sweep.trial.actuator.BoardPlant` (an ``L`` frame's or a posture's eased passes, from
-:mod:`sweep.trial.firmware`). One physics step is ``sim.dt``; the robot is sensed every ``sim.control_every`` steps,
+:mod:`opencat.motion`). One physics step is ``sim.dt``; the robot is sensed every ``sim.control_every`` steps,
 as a trial senses it: position, attitude, the fall check of :mod:`sweep.trial.falls`.
 
 What the robot did is kept for the report: the whole run (forward distance along its heading when the board
@@ -24,16 +24,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cpg import LEGS
+from opencat.gait import SkillPlayer
 from sweep.config.schema import RobotConfig, SimConfig
 from sweep.trial.actuator import OnboardPlay
 from sweep.trial.delivery import skill_pace
 from sweep.trial.falls import FallLimits, fall_cause
 from sweep.trial.joint_map import FirmwareMap
-from sweep.trial.onboard import SkillPlayer
 from sweep.trial.video import PoseRecorder
 from sweep.trial.world import World
 
-from .board import Skill
+from .rules import Skill
 
 WALK_KINDS = {"L": "stream"}
 """Board commands that walk the robot, by the name of the walk they make (a gait skill is a walk too)."""
@@ -156,8 +156,8 @@ class Robot:
 
     def play(self, t: float, skill: Skill, balance: bool) -> float:
         """The board plays ``skill`` from ``t`` through the sweep's own model of it (:class:`OnboardPlay` in the
-        board plant: :mod:`sweep.trial.onboard`), with the board's balance as it is then; the s the move into the
-        gait takes, from that model (:class:`sweep.trial.onboard.SkillPlayer`)."""
+        board plant: :mod:`opencat.gait`), with the board's balance as it is then; the s the move into the
+        gait takes, from that model (:class:`opencat.gait.SkillPlayer`)."""
         pace = dataclasses.replace(self.pace, balance=bool(balance))
         expected = (skill.roll, skill.pitch)
         frames = np.asarray(skill.frames, dtype=float)

@@ -25,9 +25,9 @@ from typing import Any
 
 import numpy as np
 
+from opencat import motion as firmware
+from opencat.gait import SkillPace, SkillPlayer
 from sweep.config.schema import BoardConfig, MotorConfig
-from sweep.trial import firmware
-from sweep.trial.onboard import SkillPace, SkillPlayer
 
 
 def quantize(angles: np.ndarray, resolution_rad: float) -> np.ndarray:

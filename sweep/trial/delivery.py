@@ -1,13 +1,13 @@
 """How a gait reaches an OpenCat board (``robot.delivery``): streamed frame by frame, or as a skill the board plays.
 
 - ``stream``: the host sends an ``L`` frame per control step; the board eases to each one
-  (:mod:`sweep.trial.firmware`, :class:`sweep.trial.actuator.BoardPlant`). The CPG controllers' way.
+  (:mod:`opencat.motion`, :class:`sweep.trial.actuator.BoardPlant`). The CPG controllers' way.
 - ``skill``: the gait goes to the board once, as a skill table, and the board plays it at its own pace with no
-  further traffic (:mod:`sweep.trial.onboard`): Petoi's gaits (``k<name>``, controller=skill) and the CPG's
+  further traffic (:mod:`opencat.gait`): Petoi's gaits (``k<name>``, controller=skill) and the CPG's
   limit cycle sampled into a table (uploaded with ``K``). ``null`` (the default): each controller's own way.
 
 :class:`BoardSkill` is the table a board plays (:func:`sweep.trial.controllers.skill_table.cpg_skill` samples a
-CPG into one; :mod:`sweep.trial.controllers.skill` reads Petoi's).
+CPG into one; :mod:`sweep.trial.controllers.petoi_skill` reads Petoi's).
 """
 
 from __future__ import annotations
@@ -17,13 +17,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from opencat.boards import BOARD_NAMES
+from opencat.gait import BIBOARD_LOOP_MS, NYBOARD_PASS_MS, SkillPace
+from opencat.skills import skill_array
 from sweep.config.errors import ConfigError
 from sweep.config.schema import BoardConfig, RobotConfig
-from sweep.trial.onboard import BIBOARD_LOOP_MS, NYBOARD_PASS_MS, SkillPace, skill_array
 
 STREAM, SKILL = "stream", "skill"
 DELIVERIES = (STREAM, SKILL)
-SKILL_BOARDS = ("biboard", "nyboard")
+SKILL_BOARDS = BOARD_NAMES
 """Boards whose skill playback is modelled (``immediate`` stands for patched firmware: it has no skill loop)."""
 
 

@@ -1,4 +1,4 @@
-"""Model joint angles (rad) to the OpenCat firmware's joint array (16 whole degrees), clamped to safe limits.
+"""Model joint angles (rad) to the OpenCat firmware's joint array (whole degrees), clamped to safe limits.
 
 The robot description's ``firmware:`` section (``conf/robot/bittle.yaml``) says, per leg, which firmware joints
 are the hip (shoulder, 8-11) and the knee (12-15), and how a model angle becomes firmware degrees:
@@ -17,18 +17,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from cpg import LEGS
+from opencat.boards import FIRST_JOINT, JOINT_LIMITS_DEG, KNEE_SHIFT, N_JOINTS, SHOULDERS
+from opencat.protocol import MAX_BINARY_ANGLE
 from sweep.config.errors import ConfigError
 from sweep.config.schema import FirmwareConfig
-from sweep.trial.firmware import MAX_BINARY_ANGLE, N_JOINTS
 
-SHOULDERS = (8, 9, 10, 11)
-"""Firmware shoulder (hip pitch) joints: 8 left front, 9 right front, 10 right back, 11 left back."""
-KNEE_SHIFT = 4
-"""A leg's knee is its shoulder's index + 4 (12 left front ... 15 left back)."""
-FIRMWARE_LIMITS_DEG = {8: (-200, 80), 9: (-200, 80), 10: (-80, 200), 11: (-80, 200)} | {
-    k: (-80, 200) for k in (12, 13, 14, 15)
-}
-"""The firmware's own clamps per joint (deg); safe limits must lie inside them and inside +-125 (frame bytes)."""
 IDLE_DEG = 0
 """deg sent to joints 0-7 (head, tail, unused on a Bittle): their calibrated zero, as in ``balance``."""
 
@@ -78,7 +71,7 @@ class FirmwareMap:
                 raise ConfigError(f"{name} must be [lower, upper] in deg with lower < upper, got {list(limits)}")
             lo, hi = math.ceil(limits[0]), math.floor(limits[1])
             for j in indices:
-                fw_lo, fw_hi = FIRMWARE_LIMITS_DEG[int(j)]
+                fw_lo, fw_hi = JOINT_LIMITS_DEG[int(j)]
                 ok_lo, ok_hi = max(fw_lo, -MAX_BINARY_ANGLE), min(fw_hi, MAX_BINARY_ANGLE)
                 if lo < ok_lo or hi > ok_hi:
                     raise ConfigError(
@@ -120,7 +113,7 @@ class FirmwareMap:
     @property
     def gait_columns(self) -> np.ndarray:
         """(8,) int: the column of a gait frame (joints 8-15) holding each model target, hips LF, RF, LH, RH, knees."""
-        return np.concatenate((self.hip_index, self.knee_index)) - 8
+        return np.concatenate((self.hip_index, self.knee_index)) - FIRST_JOINT
 
     def gait_model_rad(self, frames_deg: np.ndarray) -> np.ndarray:
         """Model targets (..., 8) rad, hips then knees in leg order, from gait frames (..., 8) deg of joints 8-15."""

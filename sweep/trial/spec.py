@@ -13,6 +13,14 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 import cpg
+from opencat.gait import (
+    BIBOARD_LOOP_MS,
+    BIBOARD_LOOP_RANGE_MS,
+    NYBOARD_PASS_MS,
+    NYBOARD_PASS_RANGE_MS,
+    RUN_DELAY_RANGE_MS,
+)
+from opencat.motion import BOARDS
 from sweep.config.errors import ConfigError
 from sweep.config.schema import (
     FAULTS,
@@ -27,14 +35,6 @@ from sweep.config.typed import CONTROL_PERIOD, fail, positive, steps_per, typed
 from sweep.trial.controllers import ControllerSpec, check_controller
 from sweep.trial.controllers.on_board import board_skill
 from sweep.trial.delivery import SKILL, STREAM, BoardSkill, check_delivery
-from sweep.trial.firmware import BOARDS
-from sweep.trial.onboard import (
-    BIBOARD_LOOP_MS,
-    BIBOARD_LOOP_RANGE_MS,
-    NYBOARD_PASS_MS,
-    NYBOARD_PASS_RANGE_MS,
-    RUN_DELAY_RANGE_MS,
-)
 from sweep.trial.perturb import PerturbSpec, check_perturb
 
 

@@ -26,12 +26,12 @@ import pybullet as pb
 import pybullet_data
 
 from cpg import LEGS
+from opencat.imu import imu_deg
 from sweep.config.errors import ConfigError
 from sweep.config.schema import RobotConfig, SimConfig
 from sweep.trial.actuator import Actuator, OnboardPlay
 from sweep.trial.metrics import actuator_metrics
 from sweep.trial.model import Heightfield, Physics, resolve_urdf, world_key
-from sweep.trial.onboard import imu_deg
 
 _AXES = {"x": 0, "y": 1, "z": 2}
 SATURATED = 0.98

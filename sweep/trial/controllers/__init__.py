@@ -17,7 +17,7 @@ from sweep.config.typed import typed
 from sweep.trial.controllers.base import STANCE_SIGNAL, Controller, Sensed
 from sweep.trial.controllers.feedback_cpg import FeedbackCpg, FeedbackCpgConfig, check_feedback_cpg
 from sweep.trial.controllers.open_loop_cpg import CpgSpec, OpenLoopCpg, OpenLoopCpgConfig, check_cpg
-from sweep.trial.controllers.skill import Skill, SkillConfig, SkillPlayer, check_skill
+from sweep.trial.controllers.petoi_skill import Skill, SkillConfig, SkillPlayer, check_skill
 
 CONTROLLER_GROUPS = ("gait", "cpg", "mapping")
 """Trial groups that only some controllers read (every trial reads robot, sim, trial and perturb)."""

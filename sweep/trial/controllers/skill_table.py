@@ -13,13 +13,15 @@ import math
 
 import numpy as np
 
+from opencat.boards import FIRST_JOINT, GAIT_JOINTS
+from opencat.gait import SkillPace
+from opencat.skills import HEADER, check_fits, max_frames, skill_array
 from sweep.config.errors import ConfigError
 from sweep.config.schema import RobotConfig
 from sweep.trial.controllers.base import Sensed
 from sweep.trial.controllers.open_loop_cpg import CpgSpec, OpenLoopCpg
 from sweep.trial.delivery import BoardSkill, skill_pace
 from sweep.trial.joint_map import FirmwareMap
-from sweep.trial.onboard import FIRST_JOINT, GAIT_JOINTS, HEADER, SkillPace, check_fits, max_frames, skill_array
 
 MAX_CYCLES = 8
 """At most this many CPG cycles in one table (a longer table repeats the same cycle with other rounding)."""

@@ -12,31 +12,24 @@ further traffic until the next command. :func:`c_array` writes it in the format 
 from __future__ import annotations
 
 import copy
-import re
 from dataclasses import dataclass
 
+from opencat import protocol
+from opencat.boards import BIBOARD, BOARD_NAMES, BUFFER_BYTES
+from opencat.gait import DELAY_SHORT_MS, NYBOARD_PASSES_PER_FRAME
+from opencat.skills import NAME, c_source, message_bytes, upload_s
 from sweep.config.compose import compose_config
 from sweep.config.errors import ConfigError
 from sweep.config.identity import HARNESS_VERSION, cell_key
 from sweep.trial.delivery import SKILL, BoardSkill
-from sweep.trial.onboard import BUFFER_BYTES, message_bytes, upload_s
 from sweep.trial.spec import trial_config, trial_spec
 
-from . import protocol as P
 from .config_file import BITTLE_OVERRIDES
 
-BOARDS = {P.BIBOARD: "biboard", P.NYBOARD: "nyboard"}
-"""The protocol's board names (from ``?``) to the sweep's ``robot.board.name``."""
 OPEN_LOOP = ("cpg", "skill")
 """Controllers whose gait is a fixed table: the CPG's limit cycle, or Petoi's skill."""
-SKILL_ECHO = {"nyboard": "k", "biboard": "K"}
-"""The echo of ``K``: the NyBoard turns the token into T_SKILL before echoing (OpenCat src/reaction.h), the BiBoard
-echoes the token it read (OpenCatEsp32 src/reaction.h)."""
 DEFAULT_NAME = "cpgF"
 """The C array's name: Petoi's names end in F for a forward gait (wkF, trF)."""
-_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]{0,8}")
-"""A skill's name: a C identifier that ``k<name>`` can call on a NyBoard, whose commands hold 10 characters with
-the token (``CMD_LEN``, OpenCat src/OpenCat.h): at most 9."""
 
 
 @dataclass(frozen=True)
@@ -56,7 +49,7 @@ class SkillPlan:
     @property
     def message(self) -> bytes:
         """What goes over the wire: ``K``, the array as int8 bytes, ``~``."""
-        return P.binary_command("K", self.array)
+        return protocol.binary_command(protocol.SKILL_DATA_TOKEN, self.array)
 
     def describe(self) -> list[str]:
         """Lines saying what the board will play and how long it takes."""
@@ -68,9 +61,10 @@ class SkillPlan:
         )
         pace = sk.pace
         step = (
-            f"{pace.frame_s * 1e3:.1f} ms a frame (3 + {pace.run_delay_ms:g} ms delay + {pace.loop_ms:g} ms loop)"
-            if board == "biboard"
-            else f"{pace.frame_s * 1e3:.1f} ms a frame (12 loop passes of {pace.pass_ms:g} ms)"
+            f"{pace.frame_s * 1e3:.1f} ms a frame ({DELAY_SHORT_MS:g} + {pace.run_delay_ms:g} ms delay + "
+            f"{pace.loop_ms:g} ms loop)"
+            if board == BIBOARD
+            else f"{pace.frame_s * 1e3:.1f} ms a frame ({NYBOARD_PASSES_PER_FRAME} loop passes of {pace.pass_ms:g} ms)"
         )
         return [
             f"skill for the {board}: {sk.period} frames, {source}; {sk.clamped} angle(s) clamped to the safe limits",
@@ -84,8 +78,8 @@ class SkillPlan:
 
 def skill_plan(config: dict, board: str) -> SkillPlan:
     """The skill a board plays for ``config`` (trial groups as plain data); ConfigError naming what is wrong."""
-    if board not in SKILL_ECHO:
-        raise ConfigError(f"--board must be one of {', '.join(SKILL_ECHO)}, got {board!r}")
+    if board not in BOARD_NAMES:
+        raise ConfigError(f"--board must be one of {', '.join(BOARD_NAMES)}, got {board!r}")
     cfg = copy.deepcopy(config)
     controller = cfg.get("controller", {}).get("name")
     if controller not in OPEN_LOOP:
@@ -109,24 +103,19 @@ def skill_plan(config: dict, board: str) -> SkillPlan:
 
 
 def c_array(plan: SkillPlan, name: str = DEFAULT_NAME, source: str = "") -> str:
-    """The skill as OpenCat's C source: ``const int8_t <name>[] PROGMEM = {period, roll, pitch, ratio, frames};``
-    with a comment saying where it came from; 8 angles a line, as in ``InstinctBittle*.h``."""
-    if not _NAME.fullmatch(name):
+    """The skill as OpenCat's C source (:func:`opencat.skills.c_source`), with a comment saying where it came from."""
+    if not NAME.fullmatch(name):
         raise ConfigError(f"--name must be a C identifier of at most 9 characters (k<name> on a NyBoard), got {name!r}")
-    a = plan.array
-    head = ", ".join(str(v) for v in a[:4])
-    rows = [", ".join(f"{v:4d}" for v in a[4 + 8 * k : 12 + 8 * k]) for k in range(a[0])]
     comment = [
-        f"// {name}: exported by `python -m bittle export` (harness {HARNESS_VERSION}) from "
+        f"{name}: exported by `python -m bittle export` (harness {HARNESS_VERSION}) from "
         f"{source or 'a config'} (config {plan.config_key}), controller {plan.controller}",
-        *(f"// {line}" for line in plan.describe()),
-        "// {period, expected roll, expected pitch, angleRatio, frames...}; a frame is joints 8-15 (shoulders LF, RF,",
-        "// RB, LB, then knees LF, RF, RB, LB), degrees x angleRatio. Read back with controller.instinct=<this file>.",
-        f"// To keep it in the firmware, add {name} to the Instinct file's skill list (skillNameWithType and",
-        "// progmemPointer, as Petoi's Skill Composer does); `python -m bittle replay --as-skill` uploads it with K.",
+        *plan.describe(),
+        "{period, expected roll, expected pitch, angleRatio, frames...}; a frame is joints 8-15 (shoulders LF, RF,",
+        "RB, LB, then knees LF, RF, RB, LB), degrees x angleRatio. Read back with controller.instinct=<this file>.",
+        f"To keep it in the firmware, add {name} to the Instinct file's skill list (skillNameWithType and",
+        "progmemPointer, as Petoi's Skill Composer does); `python -m bittle replay --as-skill` uploads it with K.",
     ]
-    body = ",\n".join(f"  {r}" for r in rows)
-    return "\n".join([*comment, f"const int8_t {name}[] PROGMEM = {{", f"{head},", body, "};", ""])
+    return c_source(name, plan.array, comment)
 
 
-__all__ = ["BOARDS", "DEFAULT_NAME", "SKILL_ECHO", "SkillPlan", "c_array", "skill_plan"]
+__all__ = ["DEFAULT_NAME", "SkillPlan", "c_array", "skill_plan"]

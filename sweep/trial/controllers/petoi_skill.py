@@ -2,12 +2,12 @@
 
 A gait (``period > 1`` in OpenCat's skill format ``{period, roll, pitch, angleRatio, frames...}``) is a cycle of
 frames of 8 angles, joints 8-15 (shoulders LF, RF, RB, LB, then knees LF, RF, RB, LB), degrees x angleRatio.
-The two boards ship different tables for the same gait, each for its own pace (NyBoard trF 21 frames, BiBoard 48):
+The two boards ship different tables for the same gait, each for its own pace:
 the table is the one of ``robot.board.name`` (``sweep/trial/skills/InstinctBittle_gaits.h`` from OpenCat,
 ``InstinctBittleESP_gaits.h`` from OpenCatEsp32, both MIT), or a user's ``Instinct*.h`` file or Skill Composer
 array (``controller.instinct``).
 
-By default the board plays the table itself (``robot.delivery`` null or ``skill``: :mod:`sweep.trial.onboard`,
+By default the board plays the table itself (``robot.delivery`` null or ``skill``: :mod:`opencat.gait`,
 as ``k<name>`` does on the robot). With ``robot.delivery=stream`` :class:`SkillPlayer` streams its frames instead,
 frame ``k`` due at ``k`` times the board's frame time, through the board's ``L`` easing: what a host streaming
 Petoi's table would get.
@@ -18,7 +18,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import math
-import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,6 +26,8 @@ import numpy as np
 from omegaconf import MISSING
 
 from cpg import LEGS
+from opencat.boards import BIBOARD, FIRST_JOINT, NYBOARD
+from opencat.skills import SkillFormatError, read_arrays, read_table
 from sweep.config.errors import ConfigError
 from sweep.config.schema import BoardConfig, RobotConfig
 from sweep.config.typed import typed
@@ -34,28 +35,15 @@ from sweep.trial.controllers.base import Sensed
 from sweep.trial.delivery import skill_pace
 
 SKILLS_DIR = Path(__file__).resolve().parent.parent / "skills"
-SKILLS_FILES = {"nyboard": SKILLS_DIR / "InstinctBittle_gaits.h", "biboard": SKILLS_DIR / "InstinctBittleESP_gaits.h"}
+SKILLS_FILES = {NYBOARD: SKILLS_DIR / "InstinctBittle_gaits.h", BIBOARD: SKILLS_DIR / "InstinctBittleESP_gaits.h"}
 """Petoi's wkF, trF, crF, bk, trL and wkL per board: OpenCat src/InstinctBittle.h (NyBoard) and OpenCatEsp32
 src/InstinctBittleESP.h (BiBoard), copied unchanged (MIT licence, in each file's header)."""
-ALIASES = {"biboard": {"bk": "bkF"}}
+ALIASES = {BIBOARD: {"bk": "bkF"}}
 """Names a board plays as another skill: the BiBoard runs ``kbk`` as bkF (OpenCatEsp32 src/reaction.h)."""
-FIRST_JOINT = 8
-"""A gait frame starts at firmware joint 8 (OpenCat: ``firstMotionJoint = DOF - WALKING_DOF``)."""
-GAIT_JOINTS = 8
-POSTURE_JOINTS = 16
-HEADER = 4
-"""{period, expected roll, expected pitch, angleRatio} before the frames of a gait or posture (OpenCat skill.h)."""
-INT8 = (-128, 127)
-"""A skill's angles are int8 in the firmware (``const int8_t``, OpenCat src/InstinctBittle.h); x angleRatio after.
-The firmware's ``angleLimit`` table (src/OpenCat.h) is not a bound on skill angles: Petoi's crF puts the LF
-shoulder at 89 deg, past that table's 80."""
 SERVO_REACH_DEG = 135.0
 """deg either side of a servo's zero: the Bittle's P1S and P1L servos travel about 270-290 deg (datasheet, 500-2500 us
 pulses), so an angle past +-135 (x angleRatio: int8 x 2 reaches +-254) is one the robot cannot take. Petoi's gaits
 stay within -50..110."""
-_ARRAY = re.compile(r"(?:const\s+)?int8_t\s+(\w+)\s*\[\s*\]\s*(?:PROGMEM\s*)?=\s*\{([^}]*)\}", re.S)
-_COMMENTS = re.compile(r"//[^\n]*|/\*.*?\*/", re.S)
-_INTEGER = re.compile(r"[+-]?\d+")
 
 
 @dataclass
@@ -94,55 +82,30 @@ class SkillSpec:
 
 def read_skills(text: str) -> dict[str, list[int]]:
     """Every ``int8_t name[] = {...}`` array of a C source (an Instinct*.h, a Skill Composer export), by name."""
-    out: dict[str, list[int]] = {}
-    for name, body in _ARRAY.findall(_COMMENTS.sub("", text)):
-        if name in out:  # the C compiler refuses a second definition; silently taking the last would hide it
-            raise ConfigError(f"skill {name!r} is defined twice in the file: keep one")
-        values = [v.strip() for v in body.split(",") if v.strip()]
-        for i, v in enumerate(values):
-            if not _INTEGER.fullmatch(v):
-                raise ConfigError(f"skill {name!r}: value {i} must be an integer, got {v!r}")
-        out[name] = [int(v) for v in values]
-    return out
+    try:
+        return read_arrays(text)
+    except SkillFormatError as exc:
+        raise ConfigError(str(exc)) from None
 
 
 def parse_skill(name: str, data: list[int], source: str) -> Skill:
     """A gait or posture from its flat OpenCat array; ConfigError naming the frame and joint of a bad angle."""
-    key = f"skill {name!r} ({source})"
-    if len(data) < HEADER:
-        raise ConfigError(f"{key} must start with {{period, roll, pitch, angleRatio}}, got {len(data)} values")
-    period, ratio = data[0], data[3]
-    if period < 1:
-        raise ConfigError(
-            f"{key} has period {period}: controller=skill plays gaits (period > 1) and postures (period 1)"
-            + (", not behaviours (period < 0)" if period < 0 else "")
-        )
-    if ratio not in (1, 2):
-        raise ConfigError(f"{key}: angleRatio must be 1 or 2, got {ratio}")
-    width = GAIT_JOINTS if period > 1 else POSTURE_JOINTS
-    expected = HEADER + period * width
-    if len(data) != expected:
-        raise ConfigError(f"{key} must hold {expected} values (4 + period {period} x {width} angles), got {len(data)}")
-    raw = np.array(data[HEADER:], dtype=float).reshape(period, width)
-    for k, j in zip(*np.nonzero((raw < INT8[0]) | (raw > INT8[1])), strict=True):
-        joint = j + (FIRST_JOINT if width == GAIT_JOINTS else 0)
-        raise ConfigError(
-            f"{key}: frame {k}, joint {joint} is {raw[k, j]:g}, outside the firmware's int8 angles "
-            f"{INT8[0]}..{INT8[1]} (x angleRatio {ratio})"
-        )
-    frames = raw * ratio
+    try:
+        table = read_table(data, f"skill {name!r} ({source})")
+    except SkillFormatError as exc:
+        raise ConfigError(str(exc)) from None
+    frames = table.frames
     for k, j in zip(*np.nonzero(np.abs(frames) > SERVO_REACH_DEG), strict=True):
-        joint = j + (FIRST_JOINT if width == GAIT_JOINTS else 0)
         raise ConfigError(
-            f"{key}: frame {k}, joint {joint} is {frames[k, j]:g} deg (x angleRatio {ratio}), past the servos' "
-            f"reach of +-{SERVO_REACH_DEG:g} deg from their zero"
+            f"skill {name!r} ({source}): frame {k}, joint {j + table.first_joint} is {frames[k, j]:g} deg "
+            f"(x angleRatio {table.angle_ratio}), past the servos' reach of +-{SERVO_REACH_DEG:g} deg from their zero"
         )
-    if width == POSTURE_JOINTS:
+    if table.first_joint == 0:  # a posture: its leg joints
         frames = frames[:, FIRST_JOINT:]
-    return Skill(name, frames, source, expected_rp=(int(data[1]), int(data[2])))
+    return Skill(name, frames, source, expected_rp=table.expected_rp)
 
 
-def load_skill(name: str, instinct: str | None, board: str = "biboard") -> Skill:
+def load_skill(name: str, instinct: str | None, board: str = BIBOARD) -> Skill:
     """The skill ``name`` of ``board``'s shipped gaits (``instinct`` null) or of the file ``instinct``."""
     if instinct is None and board not in SKILLS_FILES:
         raise ConfigError(
@@ -172,7 +135,7 @@ def check_skill(own: SkillConfig, groups: dict[str, Any], control_dt: float) -> 
     board = typed(robot["board"], BoardConfig, "robot.board")
     skill = load_skill(own.skill, own.instinct, board.name)
     if board.name not in SKILLS_FILES:  # a user's table on patched firmware: streamed at the BiBoard's pace
-        board = dataclasses.replace(board, name="biboard")
+        board = dataclasses.replace(board, name=BIBOARD)
     return SkillSpec(skill, 1.0 / skill_pace(board).frame_s)
 
 

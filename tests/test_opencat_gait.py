@@ -1,25 +1,16 @@
-"""How a board plays a gait skill (sweep/trial/onboard.py), each rule checked against the firmware source it comes
-from (OpenCatEsp32 9cac32e for the BiBoard, OpenCat 54da7b7 for the NyBoard), with no physics."""
+"""How a board plays a gait skill (opencat.gait, opencat.balance, opencat.skills), each rule checked against the
+firmware source it comes from, with no physics."""
 
 import math
 
 import numpy as np
 import pytest
 
-from sweep.trial.onboard import (
-    BIBOARD_BALANCE,
-    NYBOARD_BALANCE,
-    SkillPace,
-    SkillPlayer,
-    adjust,
-    check_fits,
-    deviation,
-    max_frames,
-    mirror,
-    posture_shift,
-    skill_array,
-    transform_path,
-)
+from opencat.balance import BIBOARD_BALANCE, NYBOARD_BALANCE, adjust, deviation
+from opencat.gait import SkillPace, SkillPlayer
+from opencat.motion import eased_targets
+from opencat.postures import posture_shift
+from opencat.skills import check_fits, max_frames, mirror, skill_array
 
 TABLE = np.array([[10 * k + j for j in range(8)] for k in range(5)], dtype=float)  # 5 frames, all distinct
 
@@ -70,11 +61,11 @@ def test_a_nyboard_writes_one_joint_per_loop_pass_and_advances_after_the_last_wa
 
 def test_the_move_into_the_gait_is_eased_from_where_the_board_is():
     start = np.full(8, 30.0)
-    path = transform_path(start, TABLE[0], speed=1.0)
+    path = eased_targets(start, TABLE[0], 1.0)
     assert len(path) == 30 + 1  # BiBoard: round(maxDiff / 1) = 30 steps (maxDiff: 30 - 0 on joint 8), steps + 1
     np.testing.assert_array_equal(path[0], start)
     np.testing.assert_array_equal(path[-1], TABLE[0])
-    assert len(transform_path(start, TABLE[0], speed=2.0)) == 16  # NyBoard: loadFrame's transformSpeed 2
+    assert len(eased_targets(start, TABLE[0], 2.0)) == 16  # NyBoard: loadFrame's transformSpeed 2
     bi = SkillPlayer(TABLE, SkillPace("biboard"), start)
     assert bi.transform_s == pytest.approx(len(path) * 0.004)
     assert not bi.in_gait and play(bi, bi.transform_s)[-1][1].tolist() == TABLE[0].tolist()
@@ -172,7 +163,7 @@ def test_the_nyboards_coefficients_are_its_eeprom_int8s_and_it_recomputes_every_
 
 def test_the_move_into_the_gait_writes_its_passes_at_their_times():
     start = np.full(8, 30.0)
-    path = transform_path(start, TABLE[0], speed=1.0)
+    path = eased_targets(start, TABLE[0], 1.0)
     bi = SkillPlayer(TABLE, SkillPace("biboard"), start)
     writes = play(bi, bi.transform_s - 1e-4)
     assert len(writes) == len(path)

@@ -1,7 +1,7 @@
 """The gait skills a virtual board plays by name (``k<gait>``): its own board's shipped tables, as the sweep reads
-them (:func:`sweep.trial.controllers.skill.load_skill`: OpenCat's ``InstinctBittle.h`` gaits for the NyBoard,
+them (:func:`sweep.trial.controllers.petoi_skill.load_skill`: OpenCat's ``InstinctBittle.h`` gaits for the NyBoard,
 OpenCatEsp32's ``InstinctBittleESP.h`` for the BiBoard, with the BiBoard's aliases). How the board plays them is the
-sweep's model too (:mod:`sweep.trial.onboard`, through the robot's board plant)."""
+sweep's model too (:mod:`opencat.gait`, through the robot's board plant)."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ from collections.abc import Callable
 import numpy as np
 
 from sweep.config.errors import ConfigError
-from sweep.trial.controllers.skill import load_skill
+from sweep.trial.controllers.petoi_skill import load_skill
 
-from .board import Skill
+from .rules import Skill
 
 
 def gait_lookup(board: str) -> Callable[[str], Skill | None]:

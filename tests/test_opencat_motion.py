@@ -1,4 +1,4 @@
-"""sweep.trial.firmware: the OpenCat ``L`` move rule, checked against numbers worked out by hand from the firmware.
+"""opencat.motion: the OpenCat ``L`` move rule, checked against numbers worked out by hand from the firmware.
 
 ``transform()`` (OpenCat and OpenCatEsp32 src/motion.h): steps = round(maxDiff / 2) with Arduino rounding (halves
 away from zero), steps + 1 cosine-eased passes; 8 ms per pass on a BiBoard. So on a BiBoard a move of 0 deg takes

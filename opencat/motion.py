@@ -1,24 +1,19 @@
 """What an OpenCat board does with an ``L`` frame: a blocking, cosine-eased move of every joint (pure numpy).
 
-Read from the firmware sources (PetoiCamp/OpenCat ``N_250224`` for the NyBoard, PetoiCamp/OpenCatEsp32
-``B10_250712`` for the BiBoard); the file and function are named next to each number below.
-
-- The ``L`` handler (``src/reaction.h``, ``case T_LISTED_BIN``) calls ``transform(newCmd, 1, transformSpeed)`` with
-  ``transformSpeed = 2`` (``src/OpenCat.h``). ``transform()`` (``src/motion.h``) takes
-  ``maxDiff = max |current - target|`` over the joints (whole degrees), ``steps = round(maxDiff / 2)`` (Arduino
-  ``round``: halves away from zero), then makes ``steps + 1`` passes; pass ``s`` writes every joint at
+- The ``L`` handler (src/reaction.h ``case T_LISTED_BIN``) calls ``transform(newCmd, 1, transformSpeed)`` with
+  ``transformSpeed = 2`` (src/OpenCat.h). ``transform()`` (src/motion.h) takes ``maxDiff = max |current - target|``
+  over the joints (whole degrees), ``steps = round(maxDiff / 2)`` (Arduino ``round``: halves away from zero), then
+  makes ``steps + 1`` passes; pass ``s`` writes every joint at
   ``target + (1 + cos(pi s / steps)) / 2 * (current - target)``: pass 0 re-writes the current angles, the last pass
-  the target. The command's echo is printed after the last pass, so one frame blocks the board for the whole move.
-- BiBoard: ``delay((DOF - offset) / 2)`` after each pass, 8 ms with 16 joints (OpenCatEsp32 ``src/motion.h``).
+  the target. The echo is printed after the last pass, so one frame blocks the board for the whole move.
+- BiBoard: ``delay((DOF - offset) / 2)`` after each pass, 8 ms with 16 joints (src/motion.h ``transform()``).
 - NyBoard: no delay; a pass lasts as long as writing 16 servos through the PCA9685 (``PCA9685servo.h``, I2C at
   500 kHz from ``Wire.setClock(500000L)`` in ``OpenCat.ino``) plus the AVR's software-float ``cos`` per joint. The
-  source gives no number: NYBOARD_PASS_S is an estimate, and a parameter (measure it on a robot).
-- Both boards wait ``delay(1)`` after reading a command's token (``read_serial()``: NyBoard ``src/io.h``, BiBoard
-  ``src/moduleManager.h``) before the move starts.
+  source gives no number: NYBOARD_PASS_S is an estimate, and a parameter.
+- Both boards wait ``delay(1)`` after reading a command's token (:data:`opencat.boards.READ_DELAY_S`).
 - An ``immediate`` board stands for patched firmware that writes the frame at once: no passes, no wait.
 
-Angles are degrees, any number of joints on the last axis; functions broadcast over leading axes. No I/O, no
-imports from the rest of ``sweep`` (the simulator's actuator and the Bittle replay both use this module).
+Angles are degrees, any number of joints on the last axis; functions broadcast over leading axes.
 """
 
 from __future__ import annotations
@@ -28,25 +23,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from opencat.boards import BAUD, BIBOARD, BITS_PER_BYTE, NYBOARD, READ_DELAY_S
+from opencat.protocol import ECHO_BYTES, FRAME_BYTES
+
 TRANSFORM_SPEED = 2.0
 """``transformSpeed`` of both boards (``src/OpenCat.h``): an ``L`` move takes one pass per 2 deg of maxDiff."""
 BIBOARD_PASS_S = 0.008
-"""s per pass on a BiBoard: ``delay((DOF - offset) / 2)``, DOF = 16, in ``transform()`` (OpenCatEsp32 src/motion.h)."""
+"""s per pass on a BiBoard: ``delay((DOF - offset) / 2)``, DOF = 16 (src/motion.h ``transform()``)."""
 NYBOARD_PASS_S = 0.005
-"""s per pass on a NyBoard, an estimate: 16 x about 0.3 ms (one PCA9685 ``setPWM`` of 6 bytes over 500 kHz I2C,
-about 0.15 ms, plus the AVR's software-float ``cos`` and scaling, about 0.15 ms); OpenCat src/motion.h has no delay."""
-READ_DELAY_S = 0.001
-"""s: ``delay(1)`` after a command's token in ``read_serial()`` (OpenCat src/io.h, OpenCatEsp32 src/moduleManager.h)."""
-BAUD = 115200
-"""Serial rate of both boards, 8N1: 10 bits on the wire per byte."""
-N_JOINTS = 16
-"""Joints of an ``L`` frame: 0 head pan, 1 head tilt, 2 tail, 3-7 unused on a Bittle, 8-11 shoulders, 12-15 knees."""
-MAX_BINARY_ANGLE = 125
-"""deg; the largest |angle| in a binary frame: 126 is the terminator ``~`` and would cut the frame short."""
-FRAME_BYTES = 18
-"""An ``L`` frame: token, 16 int8 angles, ``~``."""
-ECHO_BYTES = 3
-"""The echo of a frame: ``L\\r\\n``."""
+"""s per pass on a NyBoard, an estimate: 16 servo writes, each a PCA9685 ``setPWM`` of 6 bytes over 500 kHz I2C
+plus the AVR's software-float ``cos`` and scaling; src/motion.h has no delay."""
 
 
 @dataclass(frozen=True)
@@ -73,13 +59,13 @@ class BoardModel:
     @property
     def wire_s(self) -> float:
         """s on the wire per frame and its echo at ``baud`` (8N1: 10 bits a byte)."""
-        return (FRAME_BYTES + ECHO_BYTES) * 10 / self.baud
+        return (FRAME_BYTES + ECHO_BYTES) * BITS_PER_BYTE / self.baud
 
 
-NYBOARD = BoardModel("nyboard", pass_s=NYBOARD_PASS_S)
-BIBOARD = BoardModel("biboard", pass_s=BIBOARD_PASS_S)
+NYBOARD_MOVE = BoardModel(NYBOARD, pass_s=NYBOARD_PASS_S)
+BIBOARD_MOVE = BoardModel(BIBOARD, pass_s=BIBOARD_PASS_S)
 IMMEDIATE = BoardModel("immediate", pass_s=0.0, read_s=0.0, immediate=True)
-BOARDS = {b.name: b for b in (NYBOARD, BIBOARD, IMMEDIATE)}
+BOARDS = {b.name: b for b in (NYBOARD_MOVE, BIBOARD_MOVE, IMMEDIATE)}
 
 
 def board_model(name: str) -> BoardModel:
@@ -117,8 +103,7 @@ def frame_time_s(prev_deg: np.ndarray, next_deg: np.ndarray, board: BoardModel, 
     """s from sending a frame to receiving its echo: wire time, the read delay, the move, and ``latency_s``.
 
     ``latency_s`` is the host's and the USB or Bluetooth adapter's share of a round trip, which the firmware does
-    not set (bittlejuice measured a 15-20 ms echo round trip on a BiBoard for small moves, of which a one-pass move
-    and the wire make about 10 ms).
+    not set.
     """
     return board.wire_s + board.read_s + latency_s + move_time_s(prev_deg, next_deg, board)
 
