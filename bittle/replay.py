@@ -3,8 +3,8 @@ plays (one ``K`` upload, :class:`SkillSession`) and a single pose.
 
 Safe sequence (OpenCat): open the port at the boards' baud, 8N1, wait for a board that resets on open, flush; ``?``
 and refuse without a plain Bittle's reply; refuse firmware on which gyro balance cannot be turned off and confirmed;
-``kbalance``; gyro balance off, confirmed from what the firmware prints; ``L`` frames, one in flight, each the frame due when the board
-is ready; ``d`` (rest) at the end, on Ctrl-C and on any error, whenever the robot has been moved.
+``kbalance``; gyro balance off, confirmed from what the firmware prints; ``L`` frames, one in flight, each the frame
+due when the board is ready; ``d`` (rest) at the end, on Ctrl-C and on any error, whenever the robot has been moved.
 """
 
 from __future__ import annotations

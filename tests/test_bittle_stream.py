@@ -12,14 +12,13 @@ from support import LOSSY_LINK as LOSSY
 from support import SKIP_ALLOWANCE, replay, stall_meter, wait_until
 
 from bittle import cli
-from bittle import protocol as P
 from bittle.config_file import load_config
 from bittle.dry_run import read_dry_run
 from bittle.link import BoardLink, is_bluetooth_port, open_port
 from bittle.plan import balance_degrees, make_plan
 from bittle.replay import ReplaySession
+from opencat import motion, protocol
 from opencat.postures import posture
-from sweep.trial import firmware as F
 
 QUIET = lambda _s: None  # noqa: E731
 
@@ -63,7 +62,7 @@ def test_the_old_bug_would_fail_this_check(bittle_config_file):
         BoardLink(open_port(board.port, FAST), FAST) as link,
     ):
         link.handshake()
-        assert link.command(P.ascii_command("g", "b"), FAST.echo_timeout_s, "gb") == []  # echo g came...
+        assert link.command(protocol.ascii_command("g", "b"), FAST.echo_timeout_s, "gb") == []  # echo g came...
         wait_until(board.settled, 5, "the board to have run gb")
         assert board.gyro_on  # ...and balance is still on
 
@@ -91,10 +90,12 @@ def test_dry_run_predicts_the_sustained_rate_of_each_board(bittle_config_file, d
     out = capsys.readouterr().out
     _, angles = dry
     start = balance_degrees(make_plan(load_config(bittle_config_file), 50.0, 2.0).firmware)
-    for name, model in (("NyBoard", F.NYBOARD), ("BiBoard", F.BIBOARD)):
-        rate = F.sustained_rate_hz(angles, model, 50.0, start_deg=start)
+    for name, model in (("NyBoard", motion.NYBOARD_MOVE), ("BiBoard", motion.BIBOARD_MOVE)):
+        rate = motion.sustained_rate_hz(angles, model, 50.0, start_deg=start)
         assert f"{name}: sustains about {rate:.1f} Hz of the planned 50 Hz" in out
-    assert F.sustained_rate_hz(angles, F.BIBOARD, 50.0, start_deg=start) < 40  # this gait cannot be held there
+    assert (
+        motion.sustained_rate_hz(angles, motion.BIBOARD_MOVE, 50.0, start_deg=start) < 40
+    )  # this gait cannot be held there
 
 
 def test_a_live_run_says_the_pace_before_opening_the_port(bittle_config_file, capsys):
@@ -108,7 +109,10 @@ def test_a_live_run_says_the_pace_before_opening_the_port(bittle_config_file, ca
 def test_on_a_biboard_the_stream_runs_at_the_boards_pace_and_keeps_each_frame_at_its_time(bittle_config_file, dry):
     plan = make_plan(load_config(bittle_config_file), rate_hz=50.0, duration_s=2.0)
     sent: list[int] = []
-    with FakeBoard(model="Bittle X", version="B10_250712", pass_s=F.BIBOARD_PASS_S) as board, stall_meter() as stalls:
+    with (
+        FakeBoard(model="Bittle X", version="B10_250712", pass_s=motion.BIBOARD_PASS_S) as board,
+        stall_meter() as stalls,
+    ):
         report = ReplaySession(plan, board.port, timing=FAST, out=QUIET, on_tick=sent.append).run()
     _, angles = dry
     # every frame that ran is the dry run's frame for the time it was sent at, and ran alone
@@ -135,7 +139,7 @@ def test_the_fake_board_merges_queued_frames_and_loses_bytes_past_its_buffer():
     # the property the stream relies on, shown on the fake itself: frames sent while the board moves are merged,
     # the oldest runs, one echo; on a NyBoard bytes past 64 are lost
     rest = list(posture("rest"))  # where the fake board starts, as the firmware's rest posture
-    frames = [P.joint_frame(rest[:8] + [65 + k] * 4 + [-55] * 4) for k in range(6)]
+    frames = [protocol.joint_frame(rest[:8] + [65 + k] * 4 + [-55] * 4) for k in range(6)]
     with FakeBoard(pass_s=0.05) as board, BoardLink(open_port(board.port, FAST), FAST) as link:
         link.send_frame(frames[0])  # 10 deg from rest: 6 passes of 50 ms
         wait_until(lambda: board.frames(), 5, "the board to start the first frame's move")
@@ -154,7 +158,7 @@ def test_the_fake_board_merges_queued_frames_and_loses_bytes_past_its_buffer():
 
 def test_a_nyboard_gets_one_frame_at_a_time(bittle_config_file):
     plan = make_plan(load_config(bittle_config_file), rate_hz=50.0, duration_s=1.0)
-    with FakeBoard(version="N_250224", pass_s=F.NYBOARD_PASS_S) as board:
+    with FakeBoard(version="N_250224", pass_s=motion.NYBOARD_PASS_S) as board:
         report = ReplaySession(plan, board.port, timing=FAST, out=QUIET).run()
     assert report.frames_sent + report.skipped == plan.n_frames and report.frames_sent >= 10, report.summary()
     assert all(m.frames == 1 for m in board.frames()) and board.lost_bytes == 0

@@ -7,9 +7,9 @@ import pytest
 
 from bittle.virtual.board import Board
 from bittle.virtual.rules import Faults, Identity
+from opencat import boards, motion
 from opencat.boards import BYTE_S
 from opencat.postures import posture
-from sweep.trial import firmware as F
 
 NYBOARD = Identity.of("Bittle", "N_250224")
 BIBOARD = Identity.of("Bittle X", "B10_250712")
@@ -39,8 +39,10 @@ def test_an_L_frame_is_read_at_the_baud_rate_and_echoed_after_the_models_frame_t
     assert board.messages == []  # the terminator is still on the wire
     board.run(18 * BYTE_S)
     assert [m.token for m in board.messages] == ["L"] and board.messages[0].t == pytest.approx(18 * BYTE_S)
-    done = float(F.frame_time_s(rest, target, F.NYBOARD))  # the dry run's own figure: wire, read delay, 6 passes
-    assert done == pytest.approx(F.NYBOARD.wire_s + F.READ_DELAY_S + 6 * F.NYBOARD_PASS_S)
+    done = float(
+        motion.frame_time_s(rest, target, motion.NYBOARD_MOVE)
+    )  # the dry run's own figure: wire, read delay, 6 passes
+    assert done == pytest.approx(motion.NYBOARD_MOVE.wire_s + boards.READ_DELAY_S + 6 * motion.NYBOARD_PASS_S)
     assert lines(board, done - 1e-6) == []
     assert lines(board, done) == ["L"]
     np.testing.assert_array_equal(board.current, target)

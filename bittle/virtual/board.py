@@ -19,12 +19,12 @@ boards' src/reaction.h, src/skill.h, src/OpenCat.h); the numbers are :mod:`openc
 - **Running** (``reaction()``, :mod:`bittle.virtual.reaction`): the command after ``d`` (or ``c``) turns gyro
   balance back on and prints ``G``; the command after a pause prints ``p``. ``?`` model and version; ``L`` a
   blocking eased ``transform()`` to the first 16 angles (:mod:`opencat.motion`: the same rule the sweep and the
-  replay's dry run use), echoed when done; ``k<posture>`` the same kind of move with one random protective shift on all joints (NyBoard -5..+4 deg,
-  BiBoard -3..+2), echoed ``k``; ``k<gait>`` and ``K`` (a skill array) are played by the board on its own (the
-  :class:`Motion` plays them); an unknown skill prints ``?<name>`` and ``k``; ``d`` the ``rest`` posture, servos
-  off, balance off, prints ``g`` then ``d``; ``i``/``I`` (simultaneous) and ``m``/``M`` (sequential) indexed
-  moves; ``j`` the commanded angles (a row of indices, then the angles); ``v`` pitch and roll; ``p`` pause
-  (``P``) and resume; any other token is echoed as it came.
+  replay's dry run use), echoed when done; ``k<posture>`` the same kind of move with one random protective shift on
+  all joints (NyBoard -5..+4 deg, BiBoard -3..+2), echoed ``k``; ``k<gait>`` and ``K`` (a skill array) are played by
+  the board on its own (the :class:`Motion` plays them); an unknown skill prints ``?<name>`` and ``k``; ``d`` the
+  ``rest`` posture, servos off, balance off, prints ``g`` then ``d``; ``i``/``I`` (simultaneous) and ``m``/``M``
+  (sequential) indexed moves; ``j`` the commanded angles (a row of indices, then the angles); ``v`` pitch and roll;
+  ``p`` pause (``P``) and resume; any other token is echoed as it came.
 - **Gyro balance, by firmware** (:mod:`opencat.versions`): ``G`` toggles balance where the firmware has it, else
   ``g`` toggles the gyro (an older NyBoard) or takes sub-commands and prints its state line (a later BiBoard).
 
