@@ -13,6 +13,7 @@ import numpy as np
 
 from opencat import protocol
 from opencat.boards import N_JOINTS
+from opencat.versions import BIBOARD_GB_SINCE
 
 from .plan import PlanCheck, ReplayPlan, frames
 
@@ -55,8 +56,8 @@ def write_dry_run(plan: ReplayPlan, path: Path | str) -> int:
         fh.write(
             f"# bittle replay dry run: gait {plan.gait}, robot {s.robot.name}, seed {plan.seed}, {plan.rate_hz:g} Hz, "
             f"{plan.duration_s:g} s, ramp {plan.ramp_s:g} s, config {plan.config_key}\n"
-            "# before the frames: ?, kbalance, gyro off (NyBoard and BiBoard before 241101: G~ until the echo is g; "
-            "BiBoard from 241101: gb?, state Balance-0);\n"
+            f"# before the frames: ?, kbalance, gyro off (NyBoard and BiBoard before {BIBOARD_GB_SINCE}: G~ until the "
+            f"echo is g; BiBoard from {BIBOARD_GB_SINCE}: gb?, state Balance-0);\n"
             "# one frame in flight, each the frame due when the board is ready (frames may be skipped); after: d\n"
             f"# {DRY_RUN_COLUMNS}\n"
         )

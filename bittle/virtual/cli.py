@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from opencat.boards import BAUD
+from opencat.versions import BIBOARD_GB_SINCE
 from sweep.config.errors import ConfigError
 
 from .app import (
@@ -52,7 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--firmware",
         metavar="VERSION",
         help=f"version it reports (default {DEFAULT_VERSIONS['nyboard']} NyBoard, {DEFAULT_VERSIONS['biboard']} "
-        "BiBoard); the gyro tokens follow it: a BiBoard before 241101 has the old G/g meanings",
+        f"BiBoard); the gyro tokens follow it: a BiBoard before {BIBOARD_GB_SINCE} has the old G/g meanings",
     )
     p.add_argument(
         "--model",
@@ -99,7 +100,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--byte-gaps", metavar="N:MS", help="a pause of MS ms after every N bytes on the wire, as over Bluetooth"
     )
     f.add_argument("--uart-bytes", type=int, metavar="N", help="receive buffer of N bytes (NyBoard 64: a full one)")
-    f.add_argument("--gb-ignored", action="store_true", help="BiBoard from 241101: gb/gB leave balance unchanged")
+    f.add_argument(
+        "--gb-ignored", action="store_true", help=f"BiBoard from {BIBOARD_GB_SINCE}: gb/gB leave balance unchanged"
+    )
     f.add_argument("--gyro-off", action="store_true", help="boot with gyro balance off")
     return p
 

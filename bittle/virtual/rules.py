@@ -102,7 +102,7 @@ class Faults:
     banner_after_s: float | None = None  # boot for this long (board s) before the banner; None: booted already
     boot_from_first_byte: bool = False  # the boot clock starts at the host's first byte (a boot late for the host)
     reset_after_frames: int | None = None  # the board resets after this many L frames (a brown-out)
-    gb_ignored: bool = False  # BiBoard from 241101: ``gb``/``gB`` leave balance as it was (a firmware bug)
+    gb_ignored: bool = False  # a BiBoard with gb/gB: ``gb``/``gB`` leave balance as it was (a firmware bug)
     uart_bytes: int | None = None  # a smaller receive buffer than the board's (one already partly full)
     gap_every_bytes: int | None = None  # a pause on the wire after every n bytes, as over Bluetooth
     gap_s: float = 0.0  # s of that pause
