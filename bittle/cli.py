@@ -62,6 +62,16 @@ ALLOW_MODEL = dict(
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=f"python -m {PROG}", description="Replay a CPG gait on a Petoi Bittle.")
     sub = parser.add_subparsers(dest="command", required=True)
+    _add_replay(sub)
+    _add_export(sub)
+    p = sub.add_parser("pose", help="send one posture after the handshake (checks the link)")
+    p.add_argument("name", choices=POSES)
+    p.add_argument("--port", required=True, help="serial port of the robot")
+    p.add_argument("--allow-model", **ALLOW_MODEL)
+    return parser
+
+
+def _add_replay(sub) -> None:
     r = sub.add_parser("replay", help="stream a config's CPG gait to the robot, or upload it as a skill (--as-skill)")
     r.add_argument("config", nargs="?", type=Path, help="resolved config, e.g. outputs/<run>/best.yaml")
     r.add_argument("--port", help="serial port of the robot, e.g. /dev/ttyUSB0, /dev/cu.usbserial-110, COM3")
@@ -106,6 +116,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--allow-clamp", action="store_true", help="send angles clamped by more than 3 deg to the limits")
     r.add_argument("--allow-model", **ALLOW_MODEL)
+
+
+def _add_export(sub) -> None:
     e = sub.add_parser("export", help="write the gait as a skill (C array) for a board's firmware or Skill Composer")
     e.add_argument("config", type=Path, help="resolved config, e.g. outputs/<run>/best.yaml")
     e.add_argument(
@@ -116,11 +129,6 @@ def build_parser() -> argparse.ArgumentParser:
         "--name", help=f"the skill's name in the C array (default: a Petoi skill's own name, else {DEFAULT_NAME})"
     )
     e.add_argument("--allow-clamp", action="store_true", help="export angles clamped by more than 3 deg")
-    p = sub.add_parser("pose", help="send one posture after the handshake (checks the link)")
-    p.add_argument("name", choices=POSES)
-    p.add_argument("--port", required=True, help="serial port of the robot")
-    p.add_argument("--allow-model", **ALLOW_MODEL)
-    return parser
 
 
 def _terminate_as_interrupt(signum: int, frame: object) -> None:

@@ -4,7 +4,7 @@ Frame ``i`` is due at ``t_i = i / rate`` (s since the controller started); the c
 targets at that time (:class:`sweep.trial.controllers.Sensed` with the clock only), and the model angles are
 converted to firmware degrees by the robot description (:mod:`sweep.trial.joint_map`). At 50 Hz with
 ``cpg.dt = 1/300 s`` frame ``i`` is the simulation's control step ``i`` of a Bittle trial with the same seed. The
-whole sequence is cheap (about 50 us per frame), so it is computed once before the port opens to check clamping,
+whole sequence is cheap, so it is computed once before the port opens to check clamping,
 and again when streaming.
 """
 

@@ -31,8 +31,8 @@ TickHook = Callable[[int], None]
 QUIET_S = 0.002
 """s the stream stays off the CPU after it wrote a frame before it computes the next ones: the kernel's driver
 work that carries the bytes (a pty's, a USB adapter's) runs in a kernel thread that needs a CPU, and computing
-first delayed the frame's arrival by 0.5 ms (median) on a 2-core machine. No echo comes that soon: the frame's 18
-bytes take 1.6 ms on the wire, and the board waits 1 ms (``delay(1)``) after the token."""
+first delays the frame's arrival. No echo comes that soon: the frame's bytes take longer on the wire, and the board
+waits ``delay(1)`` after the token."""
 BEHIND_FRACTION = 0.95
 """The summary says the board could not hold the rate when it ran below this share of it."""
 
@@ -101,7 +101,6 @@ def stream(
     LinkError if the board is silent for ``silence_limit_s`` (no echo of any kind) or prints its boot banner (a
     reset) during the stream.
     """
-    timing = link.timing
     ahead = _Ahead(frame_iter)
     ahead.fill(0.0)  # set-up costs (the CPG's integrator) before the clock starts
     if not ahead:
@@ -131,29 +130,37 @@ def stream(
         report.frames_sent += 1
         report.last_send_s, report.last_t_s = sent, f.t_s
         report.max_lag_s = max(report.max_lag_s, sent - (start + f.t_s))
-        # while the board moves: the frames that will be due when its echo comes (the last round trip), and one more;
-        # computed once the frame is on its way (the driver that carries it needs the CPU too)
-        echoed = link.wait_new_frame_echo(before, min(QUIET_S, timing.echo_timeout_s))
-        if not echoed:
-            last_trip = report.round_trip_s[-1] if report.round_trip_s else 0.0
-            ahead.fill(sent - start + last_trip + 1.0 / report.rate_hz)
-            echoed = link.wait_new_frame_echo(before, timing.echo_timeout_s - (time.monotonic() - sent))
-        if echoed:
-            report.echoes += 1
-            report.round_trip_s.append(time.monotonic() - sent)
-        else:
-            report.echo_misses += 1
-        report.overflows = link.overflows
-        link.forget_lines()
-        if link.board_reset:
-            raise LinkError("the board reset during the stream (its boot banner came): a brown-out? check the battery")
-        silent = time.monotonic() - link.last_echo_s
-        if silent >= timing.silence_limit_s:
-            raise LinkError(
-                f"no echo from {link.name} for {silent:.1f} s (silence limit {timing.silence_limit_s:g} s, "
-                f"{report.echo_misses} frames without echo): the board is not listening"
-            )
+        _await_echo(link, ahead, report, before, sent - start)
     return report
+
+
+def _await_echo(link: BoardLink, ahead: _Ahead, report: StreamReport, before: int, sent_s: float) -> None:
+    """Wait for the echo of the frame sent ``sent_s`` s into the stream, computing frames ahead meanwhile; LinkError
+    on a reset or a silent board."""
+    timing = link.timing
+    sent = report.last_send_s
+    # while the board moves: the frames that will be due when its echo comes (the last round trip), and one more;
+    # computed once the frame is on its way (the driver that carries it needs the CPU too)
+    echoed = link.wait_new_frame_echo(before, min(QUIET_S, timing.echo_timeout_s))
+    if not echoed:
+        last_trip = report.round_trip_s[-1] if report.round_trip_s else 0.0
+        ahead.fill(sent_s + last_trip + 1.0 / report.rate_hz)
+        echoed = link.wait_new_frame_echo(before, timing.echo_timeout_s - (time.monotonic() - sent))
+    if echoed:
+        report.echoes += 1
+        report.round_trip_s.append(time.monotonic() - sent)
+    else:
+        report.echo_misses += 1
+    report.overflows = link.overflows
+    link.forget_lines()
+    if link.board_reset:
+        raise LinkError("the board reset during the stream (its boot banner came): a brown-out? check the battery")
+    silent = time.monotonic() - link.last_echo_s
+    if silent >= timing.silence_limit_s:
+        raise LinkError(
+            f"no echo from {link.name} for {silent:.1f} s (silence limit {timing.silence_limit_s:g} s, "
+            f"{report.echo_misses} frames without echo): the board is not listening"
+        )
 
 
 class _Ahead:

@@ -1,6 +1,6 @@
 """The replay against a fake board that behaves as the OpenCat firmware does (tests/fake_board.py, from the notes).
 
-One test group per point of issue 13: gyro balance by firmware version, the board's pace, one frame in flight, a
+One test group per concern: gyro balance by firmware version, the board's pace, one frame in flight, a
 lost echo, a late boot banner, the model check, one write per frame, version strings without ``_``.
 """
 

@@ -49,27 +49,21 @@ def link_for(board: str) -> LinkTiming:
 
 
 DISTANCE_TOLERANCE = 0.15
-"""The walked distance within +-15 % of the sweep's own trial of the config and seed (issue 21)."""
+"""The walked distance within +-15 % of the sweep's own trial of the config and seed."""
 RATE_TOLERANCE = 0.10
-"""The stream's achieved frame rate within +-10 % of the dry run's prediction (issue 21)."""
+"""The stream's achieved frame rate within +-10 % of the dry run's prediction."""
 HOST_SHARE = 0.03
 """A streamed gait is only as the sweep said when each frame leaves as its echo comes: later, and the stream sends
-other frames, bigger moves, and the walk is another gait (on the model, 0.1 ms more per eased pass moves the BiBoard
-trial by 17 %; measured here, NyBoard streams with a host's latency of 1.8-3.1 % walked within -3.4 % .. +6.7 % of
-the trial in 12 runs of 14, and 29-31 % further in two, at 2.1 % and 3.5 %: see STREAM_ATTEMPTS). So the rate and
-the distance are compared when the host's latency between an echo and the next frame stays under this share of
-the stream (the replay's own work there is 0.06 ms a frame, the pty and
-two wake-ups 0.5 ms: about 2 %). The board's own count of that time (``frames.host_wait_s``) holds the stream's
+other frames, bigger moves, and the walk is another gait. So the rate and the distance are compared when the
+host's latency between an echo and the next frame stays under this share of the stream (docs/guide/virtual.md,
+"Timings behind the loop's constants"). The board's own count of that time (``frames.host_wait_s``) holds the stream's
 waits for a frame to fall due too (the board was ready before the plan's next frame), which the dry run counts and
 the stream reports (``early_s``)."""
 STREAM_ATTEMPTS = {"biboard": 3, "nyboard": 3}
 """Replays of the stream before its distance is judged. Which frames a stream sends depends on when each echo comes
-back, to a fraction of a millisecond, and the streamed walk is a draw among the gaits those frames make: the dry
-run's own model with the host 0.2 ms late keeps only 81 of the BiBoard's 156 frames (the NyBoard's 312 of 345). On
-a quiet host 1 BiBoard replay in 8 walked 15-17 % off the trial (the others -11 % to +10 %), and 2 NyBoard replays
-in 14 walked +29 % and +31 % (the others -3.4 % to +6.7 %, 2026-12-21). The sweep's own trial draws alike: with
-the NyBoard's pass time at 4.7-5.3 ms instead of 5 ms it walks 1.145-1.420 m against 1.187 m. Up to three
-replays keep the +-15 % check and fail only a replay that is off every time."""
+back, to a fraction of a millisecond, and the streamed walk is a draw among the gaits those frames make (the sweep's
+own trial draws alike when the pass time moves a little). Up to three replays keep the +-15 % check and fail only a
+replay that is off every time (docs/guide/virtual.md, "Timings behind the loop's constants")."""
 CPU_WAIT_SHARE = 0.02
 """A host's latency over HOST_SHARE is the machine's, and skips the comparisons, when the replay and the virtual
 board waited, runnable, for a CPU that other jobs held (the kernel's run-queue waits of the two processes over the

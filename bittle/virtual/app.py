@@ -38,19 +38,16 @@ STALL_S = 0.005
 """s of wall time between two passes of the loop beyond which the loop counts a stall (the machine kept it from
 running): it normally passes every MAX_WAIT_S or sooner."""
 STEPS_PER_PASS = 1
-"""Physics steps between two looks at the port (about 0.3 ms of work on this model): bytes that came meanwhile are
-read at most that late."""
+"""Physics steps between two looks at the port: bytes that came meanwhile are read at most that late."""
 IO_FIRST_S = 0.001
 """s of wall time: when the board has something due within this, the loop waits for it instead of stepping the
 physics (which catches up after), so a reply leaves when the board prints it."""
 REPLY_WAIT_S = 0.0015
 """s of wall time the loop keeps to the port after the board printed, for the client's reply, before it steps the
-physics again (which catches up after): the firmware, idle after an echo, reads the serial port on every pass of
-its loop, so a streaming host's next frame is read when it comes, not after a physics step (0.2-0.7 ms here). The
-replay answers an echo within about 0.3 ms on this machine (median); a longer wait makes the catch-up that follows
-a longer burst of CPU, which a loaded scheduler makes the next echo pay for (measured with other jobs on the cores,
-two 6 s NyBoard streams each: the host's waits 11-12 % of the stream with 1.5 ms, 12 % with 5 ms, 13-14 % with
-none)."""
+physics again (which catches up after): the firmware, idle after an echo, reads the port on every pass of its loop,
+so a streaming host's next frame is read when it comes, not after a physics step. A longer wait makes a longer
+burst of catch-up, which a loaded scheduler makes the next echo pay for (docs/guide/virtual.md, "Timings behind
+the loop's constants")."""
 MAX_WAIT_S = 0.002
 """s of wall time the loop waits at most for a byte before it looks at the board and the physics again."""
 CATCH_UP_S = 120.0

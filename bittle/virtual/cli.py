@@ -90,7 +90,12 @@ def build_parser() -> argparse.ArgumentParser:
         "sweep's trial spawns it; a NyBoard still resets to rest when the port opens)",
     )
     p.add_argument("--exit-after", type=float, metavar="S", help="stop after S s of board time")
-    f = p.add_argument_group("faults")
+    _add_faults(p.add_argument_group("faults"))
+    return p
+
+
+def _add_faults(f) -> None:
+    """The faults a virtual board can be told to show (:class:`bittle.virtual.rules.Faults`)."""
     f.add_argument("--drop-echo", type=int, action="append", default=[], metavar="N", help="lose the N-th L echo")
     f.add_argument("--no-frame-echo", action="store_true", help="run L frames but never echo them")
     f.add_argument("--silent-query", action="store_true", help="read '?' and answer nothing")
@@ -99,12 +104,16 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument(
         "--byte-gaps", metavar="N:MS", help="a pause of MS ms after every N bytes on the wire, as over Bluetooth"
     )
-    f.add_argument("--uart-bytes", type=int, metavar="N", help="receive buffer of N bytes (NyBoard 64: a full one)")
+    f.add_argument(
+        "--uart-bytes",
+        type=int,
+        metavar="N",
+        help="receive buffer of N bytes (smaller than the board's: one already partly full)",
+    )
     f.add_argument(
         "--gb-ignored", action="store_true", help=f"BiBoard from {BIBOARD_GB_SINCE}: gb/gB leave balance unchanged"
     )
     f.add_argument("--gyro-off", action="store_true", help="boot with gyro balance off")
-    return p
 
 
 def _err(message: str) -> None:
