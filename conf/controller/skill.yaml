@@ -1,5 +1,5 @@
 # Petoi's own gaits (OpenCat skills) on the Bittle model, played as the chosen board plays them:
-# sweep/trial/controllers/skill.py (the tables), sweep/trial/onboard.py (the board's pace, no easing, balance).
+# sweep/trial/controllers/petoi_skill.py (the tables), opencat/gait.py (the board's pace, no easing, balance).
 # python -m sweep robot=bittle controller=skill controller.skill=trF grid=none
 name: skill
 skill: trF           # wkF walk, trF trot, crF crawl, bk back, trL / wkL turn left: robot.board.name's own table

@@ -109,7 +109,7 @@ def trial_spec(cfg: DictConfig | dict, like: tuple[dict[str, Any], TrialSpec] | 
 
 
 def check_board(board: BoardConfig) -> None:
-    """Range checks of ``robot.board``: the board, its L-move pass time and its skill loop (sweep.trial.onboard)."""
+    """Range checks of ``robot.board``: the board, its L-move pass time and its skill loop (opencat.gait)."""
     if board.pass_s is not None:
         positive("robot.board.pass_s", board.pass_s)
     for key, default, (lo, hi) in (
