@@ -113,7 +113,7 @@ def test_a_board_that_resets_on_open_is_waited_for(bittle_config_file):
             assert link.boot() is True
             info = link.handshake()
         query_t = board.messages[0].t
-    assert (info.model, info.firmware, info.board) == ("Bittle", "N_250224", "NyBoard")
+    assert (info.model, info.firmware, info.board) == ("Bittle", "N_250224", "nyboard")
     assert board.banner_t is not None and board.banner_t < query_t  # asked only once the board had booted
     assert query_t - start < timing.boot_timeout_s / 2  # asked at the banner (0.3 s), not after the boot timeout
     assert board.tokens() == ["?"]  # banner lines were flushed, nothing else sent, robot untouched
