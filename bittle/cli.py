@@ -17,6 +17,7 @@ from pathlib import Path
 
 import serial
 
+from opencat.boards import BIBOARD, BOARD_NAMES
 from sweep.commands import python_command
 from sweep.config.errors import ConfigError
 from sweep.trial.joint_map import FirmwareMap
@@ -35,7 +36,7 @@ from .link import (
 from .pace import forecasts, pace_lines
 from .plan import CLAMP_TOLERANCE_DEG, ClampRefused, balance_degrees, check_plan, make_plan, refuse_clamping
 from .replay import POSES, PoseSession, ReplaySession, Session, SkillRefused, SkillSession
-from .skill import DEFAULT_NAME, SkillPlan, c_array, skill_plan
+from .skill_plan import DEFAULT_NAME, SkillPlan, c_array, skill_plan
 from .stream import TickHook
 
 EXIT_OK = 0
@@ -47,7 +48,7 @@ MAX_DURATION_S = 3600.0
 of it at 50 Hz is 180 000 frames. Longer is a typo (1e9 s is 31 years of frames), refused before any work."""
 
 PROG = "bittle"
-SKILL_BOARD_NAMES = ("biboard", "nyboard")
+SKILL_BOARD_NAMES = BOARD_NAMES
 DEFAULT_RATE_HZ = 50.0
 ALLOW_MODEL = dict(
     action="append",
@@ -61,6 +62,16 @@ ALLOW_MODEL = dict(
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=f"python -m {PROG}", description="Replay a CPG gait on a Petoi Bittle.")
     sub = parser.add_subparsers(dest="command", required=True)
+    _add_replay(sub)
+    _add_export(sub)
+    p = sub.add_parser("pose", help="send one posture after the handshake (checks the link)")
+    p.add_argument("name", choices=POSES)
+    p.add_argument("--port", required=True, help="serial port of the robot")
+    p.add_argument("--allow-model", **ALLOW_MODEL)
+    return parser
+
+
+def _add_replay(sub) -> None:
     r = sub.add_parser("replay", help="stream a config's CPG gait to the robot, or upload it as a skill (--as-skill)")
     r.add_argument("config", nargs="?", type=Path, help="resolved config, e.g. outputs/<run>/best.yaml")
     r.add_argument("--port", help="serial port of the robot, e.g. /dev/ttyUSB0, /dev/cu.usbserial-110, COM3")
@@ -105,6 +116,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--allow-clamp", action="store_true", help="send angles clamped by more than 3 deg to the limits")
     r.add_argument("--allow-model", **ALLOW_MODEL)
+
+
+def _add_export(sub) -> None:
     e = sub.add_parser("export", help="write the gait as a skill (C array) for a board's firmware or Skill Composer")
     e.add_argument("config", type=Path, help="resolved config, e.g. outputs/<run>/best.yaml")
     e.add_argument(
@@ -115,11 +129,6 @@ def build_parser() -> argparse.ArgumentParser:
         "--name", help=f"the skill's name in the C array (default: a Petoi skill's own name, else {DEFAULT_NAME})"
     )
     e.add_argument("--allow-clamp", action="store_true", help="export angles clamped by more than 3 deg")
-    p = sub.add_parser("pose", help="send one posture after the handshake (checks the link)")
-    p.add_argument("name", choices=POSES)
-    p.add_argument("--port", required=True, help="serial port of the robot")
-    p.add_argument("--allow-model", **ALLOW_MODEL)
-    return parser
 
 
 def _terminate_as_interrupt(signum: int, frame: object) -> None:
@@ -238,7 +247,7 @@ def _config_delivery(path: Path) -> str | None:
 def _config_board(config: dict) -> str:
     board = (config.get("robot") or {}).get("board") or {}
     name = board.get("name") if isinstance(board, dict) else None
-    return name if name in SKILL_BOARD_NAMES else "biboard"
+    return name if name in SKILL_BOARD_NAMES else BIBOARD
 
 
 def _clamp_refusal(plan: SkillPlan, allow_clamp: bool) -> str | None:

@@ -11,7 +11,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import protocol as P
+from opencat import protocol
+from opencat.boards import N_JOINTS
+from opencat.versions import BIBOARD_GB_SINCE
+
 from .plan import PlanCheck, ReplayPlan, frames
 
 
@@ -53,14 +56,15 @@ def write_dry_run(plan: ReplayPlan, path: Path | str) -> int:
         fh.write(
             f"# bittle replay dry run: gait {plan.gait}, robot {s.robot.name}, seed {plan.seed}, {plan.rate_hz:g} Hz, "
             f"{plan.duration_s:g} s, ramp {plan.ramp_s:g} s, config {plan.config_key}\n"
-            "# before the frames: ?, kbalance, gyro off (NyBoard and BiBoard before 241101: G~ until the echo is g; "
-            "BiBoard from 241101: gb?, state Balance-0);\n"
+            f"# before the frames: ?, kbalance, gyro off (NyBoard and BiBoard before {BIBOARD_GB_SINCE}: G~ until the "
+            f"echo is g; BiBoard from {BIBOARD_GB_SINCE}: gb?, state Balance-0);\n"
             "# one frame in flight, each the frame due when the board is ready (frames may be skipped); after: d\n"
             f"# {DRY_RUN_COLUMNS}\n"
         )
         for f in frames(plan):
             fh.write(
-                f"{f.t_s:.6f} {' '.join(str(a) for a in f.angles.tolist())} {P.joint_frame(f.angles.tolist()).hex()}\n"
+                f"{f.t_s:.6f} {' '.join(str(a) for a in f.angles.tolist())} "
+                f"{protocol.joint_frame(f.angles.tolist()).hex()}\n"
             )
             n += 1
     return n
@@ -70,5 +74,5 @@ def read_dry_run(path: Path | str) -> tuple[np.ndarray, np.ndarray]:
     """(t (n,) s, angles (n, 16) int) from a dry-run file."""
     rows = [line.split() for line in Path(path).read_text().splitlines() if line and not line.startswith("#")]
     t = np.array([float(r[0]) for r in rows])
-    angles = np.array([[int(v) for v in r[1 : 1 + P.N_JOINTS]] for r in rows], dtype=int)
+    angles = np.array([[int(v) for v in r[1 : 1 + N_JOINTS]] for r in rows], dtype=int)
     return t, angles

@@ -4,7 +4,7 @@ Frame ``i`` is due at ``t_i = i / rate`` (s since the controller started); the c
 targets at that time (:class:`sweep.trial.controllers.Sensed` with the clock only), and the model angles are
 converted to firmware degrees by the robot description (:mod:`sweep.trial.joint_map`). At 50 Hz with
 ``cpg.dt = 1/300 s`` frame ``i`` is the simulation's control step ``i`` of a Bittle trial with the same seed. The
-whole sequence is cheap (about 50 us per frame), so it is computed once before the port opens to check clamping,
+whole sequence is cheap, so it is computed once before the port opens to check clamping,
 and again when streaming.
 """
 
@@ -34,7 +34,7 @@ on a NyBoard, -3..+2 on a BiBoard)."""
 MAX_RATE_HZ = 100.0
 """Hz, the highest planned frame rate accepted. The board's real pace is slower for most gaits: each L frame is a
 blocking eased move of (round(largest change / 2) + 1) passes (8 ms each on a BiBoard), see
-:mod:`sweep.trial.firmware`."""
+:mod:`opencat.motion`."""
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,8 @@ import threading
 from collections.abc import Sequence
 from pathlib import Path
 
+from opencat.boards import BAUD
+from opencat.versions import BIBOARD_GB_SINCE
 from sweep.config.errors import ConfigError
 
 from .app import (
@@ -29,8 +31,8 @@ from .app import (
     robot_spec,
     write_report,
 )
-from .board import REPORT_TOKEN, Faults, Identity
 from .port import PortError
+from .rules import REPORT_TOKEN, Faults, Identity
 
 PROG = "bittle.virtual"
 EXIT_OK, EXIT_FAULT, EXIT_USAGE = 0, 1, 2
@@ -51,7 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--firmware",
         metavar="VERSION",
         help=f"version it reports (default {DEFAULT_VERSIONS['nyboard']} NyBoard, {DEFAULT_VERSIONS['biboard']} "
-        "BiBoard); the gyro tokens follow it: a BiBoard before 241101 has the old G/g meanings",
+        f"BiBoard); the gyro tokens follow it: a BiBoard before {BIBOARD_GB_SINCE} has the old G/g meanings",
     )
     p.add_argument(
         "--model",
@@ -88,7 +90,12 @@ def build_parser() -> argparse.ArgumentParser:
         "sweep's trial spawns it; a NyBoard still resets to rest when the port opens)",
     )
     p.add_argument("--exit-after", type=float, metavar="S", help="stop after S s of board time")
-    f = p.add_argument_group("faults")
+    _add_faults(p.add_argument_group("faults"))
+    return p
+
+
+def _add_faults(f) -> None:
+    """The faults a virtual board can be told to show (:class:`bittle.virtual.rules.Faults`)."""
     f.add_argument("--drop-echo", type=int, action="append", default=[], metavar="N", help="lose the N-th L echo")
     f.add_argument("--no-frame-echo", action="store_true", help="run L frames but never echo them")
     f.add_argument("--silent-query", action="store_true", help="read '?' and answer nothing")
@@ -97,10 +104,16 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument(
         "--byte-gaps", metavar="N:MS", help="a pause of MS ms after every N bytes on the wire, as over Bluetooth"
     )
-    f.add_argument("--uart-bytes", type=int, metavar="N", help="receive buffer of N bytes (NyBoard 64: a full one)")
-    f.add_argument("--gb-ignored", action="store_true", help="BiBoard from 241101: gb/gB leave balance unchanged")
+    f.add_argument(
+        "--uart-bytes",
+        type=int,
+        metavar="N",
+        help="receive buffer of N bytes (smaller than the board's: one already partly full)",
+    )
+    f.add_argument(
+        "--gb-ignored", action="store_true", help=f"BiBoard from {BIBOARD_GB_SINCE}: gb/gB leave balance unchanged"
+    )
     f.add_argument("--gyro-off", action="store_true", help="boot with gyro balance off")
-    return p
 
 
 def _err(message: str) -> None:
@@ -198,7 +211,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(virtual.path, flush=True)
     print(
         f"virtual {ident.model} ({ident.rules.name}, firmware {ident.version}) on {virtual.path} at "
-        f"{options.speed:g}x real time; open it as a 115200 8N1 serial port. Ctrl-C stops it"
+        f"{options.speed:g}x real time; open it as a {BAUD} 8N1 serial port. Ctrl-C stops it"
         + (f" and writes {args.report}" if args.report else ""),
         flush=True,
     )
