@@ -20,9 +20,11 @@ from omegaconf import OmegaConf
 import cpg
 from sweep import compose_config
 from sweep.config.compose import CONF_DIR, gait_coupling
+from sweep.config.identity import HARNESS_VERSION, config_hash, physical_config
 
 __all__ = [
     "BITTLE",
+    "defined_trial_key",
     "FAST_LINK",
     "LOSSY_LINK",
     "SKIP_ALLOWANCE",
@@ -266,3 +268,9 @@ def replay(config_file: Path, port: str, *extra: str, on_tick=None, timing=None)
     from bittle import cli
 
     return cli.main(["replay", str(config_file), "--port", port, *extra], timing=timing or FAST_LINK, on_tick=on_tick)
+
+
+def defined_trial_key(trial_cfg: dict, seed: int, model: str = "") -> str:
+    """A trial's key as its definition says, written out apart from the code's recipe (the stored runs' keys)."""
+    config = physical_config(trial_cfg)
+    return config_hash({"config": config, "seed": int(seed), "model": model, "harness": HARNESS_VERSION})

@@ -1,4 +1,5 @@
-"""What a trial reads is in its key (issue 25): a user's skill table by its contents, not only its path."""
+"""A trial's key: one recipe whichever way a trial is reached (a grid cell, a search point, a resume), made of what
+the trial reads (a user's skill table by its contents, not only its path)."""
 
 import subprocess
 import sys
@@ -7,11 +8,15 @@ import pandas as pd
 import pytest
 
 from sweep import compose_config
-from sweep.config.identity import trial_key
-from sweep.run.grid import tasks
+from sweep.config.identity import cell_key, trial_key
+from sweep.run.grid import model_key, tasks
+from sweep.run.search.loop import search_point
 from sweep.trial.model import model_fingerprint
 from sweep.trial.spec import trial_config
+from support import defined_trial_key
 
+CELL_KEY, TRIAL_KEY = "9f41ccdfc4a94d88", "111c73068e89499a"
+"""The default trial's cell key, and its trial key at seed 1 with the model "model" (harness 5)."""
 SKILL = ["robot=bittle", "controller=skill", "grid=none", "seeds=1"]
 
 
@@ -23,7 +28,37 @@ def step(a: int) -> str:
 
 def keys(path) -> list[str]:
     cfg = compose_config([*SKILL, "controller.skill=myStep", f"controller.instinct={path}"])
-    return [t.key for t in tasks(cfg, model_fingerprint)[2]]
+    return [t.key for t in tasks(cfg)[2]]
+
+
+@pytest.mark.parametrize(
+    "fixed, values",
+    [
+        (["gait=trot"], {"cpg.omega_swing": 3.0, "cpg.omega_stance": 4.5}),
+        (["robot=bittle", "seed_offset=3"], {"robot.board.run_delay_ms": 8}),
+        (["robot=bittle", "controller=skill", "robot.delivery=skill"], {"controller.skill": "wkF"}),
+    ],
+)
+def test_a_grid_cell_and_a_search_point_of_one_trial_have_one_key(fixed, values):
+    """``python -m sweep key=value`` plans a grid cell, a search asks a point: the same trial, the same key."""
+    cfg = compose_config([*fixed, "grid=none", "seeds=2", *(f"{k}={v}" for k, v in values.items())])
+    planned = tasks(cfg)[2]
+    base = compose_config([*fixed, "grid=none"])
+    point = search_point(trial_config(base), 7, values, range(cfg.seed_offset, cfg.seed_offset + 2))
+    assert [(t.cell_key, t.seed_index, t.seed, t.key) for t in planned] == [
+        (t.cell_key, t.seed_index, t.seed, t.key) for t in point.tasks
+    ]
+    config = trial_config(cfg)
+    assert point.cell.key == cell_key(config)
+    model = model_key(point.cell.spec)
+    assert [t.key for t in point.tasks] == [defined_trial_key(config, t.seed, model) for t in planned]
+
+
+def test_the_keys_of_stored_runs_stay_as_they_were():
+    """A resume finds an old run's rows by these keys: the default trial's cell and trial key, as stored."""
+    config = trial_config(compose_config(["grid=none"]))
+    assert cell_key(config) == CELL_KEY
+    assert trial_key(config, 1, "model") == TRIAL_KEY == defined_trial_key(config, 1, "model")
 
 
 def test_an_edited_skill_file_is_another_trial_and_the_shipped_tables_keep_their_keys(tmp_path):
@@ -35,7 +70,7 @@ def test_an_edited_skill_file_is_another_trial_and_the_shipped_tables_keep_their
     path.write_text(step(25))
     assert keys(path) != first
     shipped = compose_config(SKILL)  # Petoi's tables: the key is the config's, as before (old runs resume)
-    (task,) = tasks(shipped, model_fingerprint)[2]
+    (task,) = tasks(shipped)[2]
     assert task.key == trial_key(trial_config(shipped), task.seed, model_fingerprint(task.spec.robot))
 
 

@@ -8,20 +8,20 @@ from omegaconf import OmegaConf
 
 from sweep import compose_config
 from sweep.config.errors import ConfigError
-from sweep.config.identity import trial_key, trial_seed
+from sweep.config.identity import trial_seed
 from sweep.run.grid import tasks
 from sweep.run.search.space import check_settings
 from sweep.run.search.study import identity_of
 from sweep.trial.model import model_fingerprint
 from sweep.trial.spec import trial_config, trial_spec
-from tests.support import sweep
+from support import defined_trial_key, sweep
 
 ONE = ["grid=none", "progress=false"]
 
 
 def keys(*overrides: str) -> list[tuple[int, int, str]]:
     """(seed index, seed, trial key) of every trial of the config."""
-    return [(t.seed_index, t.seed, t.key) for t in tasks(compose_config([*ONE, *overrides]), model_fingerprint)[2]]
+    return [(t.seed_index, t.seed, t.key) for t in tasks(compose_config([*ONE, *overrides]))[2]]
 
 
 def test_seed_offset_zero_is_the_trials_of_a_config_without_the_key():
@@ -29,12 +29,12 @@ def test_seed_offset_zero_is_the_trials_of_a_config_without_the_key():
     assert cfg.seed_offset == 0
     without = OmegaConf.to_container(cfg)
     del without["seed_offset"]  # a config saved before the key existed
-    old = tasks(OmegaConf.create(without), model_fingerprint)[2]
+    old = tasks(OmegaConf.create(without))[2]
     assert [(t.seed_index, t.key) for t in old] == [(i, k) for i, _, k in keys("seeds=3")]
     base = trial_config(cfg)
     model = model_fingerprint(old[0].spec.robot)
     # the definition of a key and a seed, as before: index i of the cell, its seed, the model
-    assert [t.key for t in old] == [trial_key(base, trial_seed(base, i), model) for i in range(3)]
+    assert [t.key for t in old] == [defined_trial_key(base, trial_seed(base, i), model) for i in range(3)]
 
 
 def test_an_offset_runs_the_later_seeds_of_the_same_cell():
@@ -49,7 +49,7 @@ def test_a_bad_offset_is_refused_naming_the_key(value):
     cfg = OmegaConf.create(OmegaConf.to_container(compose_config(ONE)))  # untyped: as a saved config.yaml reads
     cfg.seed_offset = value
     with pytest.raises(ConfigError, match=rf"^seed_offset must be an integer >= 0 .*got {value!r}$"):
-        tasks(cfg, model_fingerprint)
+        tasks(cfg)
 
 
 def test_the_command_line_refuses_a_bad_offset_before_any_trial(tmp_path):
@@ -102,16 +102,16 @@ def test_the_keys_a_grid_plans_are_those_of_the_definitions(overrides):
     """tasks() derives each cell's keys and seeds in one pass (sweep.config.identity.cell_trials): they must be
     those of cell_key, trial_seed and trial_key, one trial at a time."""
     from sweep.config.identity import cell_key
-    from sweep.trial.controllers import inputs_key
+    from sweep.run.grid import model_key
 
     cfg = compose_config([*overrides, "seeds=2"])
-    _, cells, planned = tasks(cfg, model_fingerprint)
+    _, cells, planned = tasks(cfg)
     by_cell = {c.key: c for c in cells}
     for t in planned:
         cell = by_cell[t.cell_key]
-        model = model_fingerprint(cell.spec.robot) + inputs_key(cell.spec.controller)
+        model = model_key(cell.spec)
         assert t.cell_key == cell_key(cell.config)
         assert t.seed == trial_seed(cell.config, t.seed_index)
-        assert t.key == trial_key(cell.config, t.seed, model)
+        assert t.key == defined_trial_key(cell.config, t.seed, model)
     for cell in cells:  # checked with the groups it shares with the fixed config taken from its spec: the same spec
         assert repr(cell.spec) == repr(trial_spec(cell.config))

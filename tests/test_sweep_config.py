@@ -14,7 +14,7 @@ from sweep.trial.spec import trial_config, trial_spec
 
 
 def tasks(cfg):
-    return grid_tasks(cfg, model_fingerprint)
+    return grid_tasks(cfg)
 
 
 OMEGAS = (2.0, 2.5, 3.0, 3.5, 4.0, 4.5)

@@ -15,13 +15,8 @@ from typing import Any
 import numpy as np
 
 HARNESS_VERSION = 5
-"""Bumped whenever a trial's result changes meaning (the loop, a metric, a model default). History:
-1 the first sweeps (December); 2 one trial loop with actuator, controller and perturbation seams (issue 11);
-3 rows say why a trial failed (column ``error_kind``, issue 17), so a resume reruns those the infrastructure lost;
-4 the Bittle as measured (issue 12): servo lag, slew and dead time from bittlejuice, the BiBoard's eased motion
-path (robot.board), fabric floor, crawl-height fall rule; saturation and the board's pace in every row; 5 gaits
-played on the board as the firmware plays them (issue 20): controller=skill with each board's own table at that
-board's pace, no easing (sweep/trial/onboard.py), and robot.delivery (the CPG as a skill table)."""
+"""Bumped whenever a trial's result changes meaning (the loop, a metric, a model default); its history is in
+``docs/results/changelog.md``."""
 
 NOT_IN_KEYS = ("trial.record", "robot.firmware", "robot.body_length.definition", "robot.foot_sensors")
 """Trial parameters that do not change what is simulated (what is kept, the replay's firmware map, a label, what a
@@ -81,10 +76,14 @@ def cell_key(trial_cfg: dict[str, Any]) -> str:
 
 
 def trial_key(trial_cfg: dict[str, Any], seed: int, model: str = "") -> str:
-    """Stable key of one trial: physical config, seed, model fingerprint (URDF, engine) and harness version."""
-    return config_hash(
-        {"config": physical_config(trial_cfg), "seed": int(seed), "model": model, "harness": HARNESS_VERSION}
-    )
+    """Stable key of one trial: physical config, seed, model fingerprint (URDF, engine) and harness version.
+
+    The key is the hash of ``{"config": .., "harness": .., "model": .., "seed": ..}`` as canonical text, built
+    by :func:`cell_trials`'s recipe (:func:`_key_head`, :func:`_keyed`), the one every caller goes through.
+    """
+    physical = physical_config(trial_cfg)
+    config_text = _joined(physical, {g: _canonical(v) for g, v in physical.items()})
+    return _keyed(_key_head(config_text, model), int(seed))
 
 
 SEED_FREE_GROUPS = ("controller", "perturb")
@@ -179,20 +178,29 @@ def cell_trials(
     trial_cfg: dict[str, Any] | CellText, seed_indices: range, model: str = "", shared: SharedTexts | None = None
 ) -> tuple[str, list[tuple[int, str]]]:
     """(the cell's key, (seed, trial key) of each of its trials ``seed_indices``): the values of :func:`cell_key`,
-    :func:`trial_seed` and :func:`trial_key`, from the cell's config or its :func:`cell_text` (a 10^4-cell grid is
-    planned in seconds, not minutes). A trial key's text is the config's with the harness, model and seed around
-    it: the hash of that common head is taken once for all the seeds.
+    :func:`trial_seed` and :func:`trial_key`, from the cell's config or its :func:`cell_text`, each config group
+    serialised once and the hash of the keys' common head taken once for all the seeds (large grids plan fast).
     """
     text = trial_cfg if isinstance(trial_cfg, CellText) else cell_text(trial_cfg, shared)
-    head = '{"config":' + text.config + ',"harness":' + _canonical(HARNESS_VERSION) + ',"model":' + _canonical(model)
-    hashed_head = hashlib.sha256(head.encode())
+    head = _key_head(text.config, model)
     out = []
     for index in seed_indices:
         seed = _seed_of(text.basis, index)
-        digest = hashed_head.copy()
-        digest.update((',"seed":' + _seed_text(seed) + "}").encode())
-        out.append((seed, digest.hexdigest()[:16]))
+        out.append((seed, _keyed(head, seed)))
     return text.key, out
+
+
+def _key_head(config_text: str, model: str) -> Any:
+    """The running hash of a trial key's text up to its seed: the config's canonical text, harness and model."""
+    head = '{"config":' + config_text + ',"harness":' + _canonical(HARNESS_VERSION) + ',"model":' + _canonical(model)
+    return hashlib.sha256(head.encode())
+
+
+def _keyed(head: Any, seed: int) -> str:
+    """The trial key of ``seed`` from the hashed head of its text (:func:`_key_head`)."""
+    digest = head.copy()
+    digest.update((',"seed":' + _seed_text(seed) + "}").encode())
+    return digest.hexdigest()[:16]
 
 
 def _joined(groups: dict[str, Any], texts: dict[str, str]) -> str:

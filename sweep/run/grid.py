@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -22,8 +21,9 @@ from omegaconf.errors import OmegaConfBaseException
 from sweep.config.compose import gait_coupling, options
 from sweep.config.errors import ConfigError, first_line
 from sweep.config.identity import CellText, SharedTexts, cell_text, cell_trials
-from sweep.config.schema import TRIAL_GROUPS, RobotConfig
+from sweep.config.schema import TRIAL_GROUPS
 from sweep.trial.controllers import check_reaches, inputs_key
+from sweep.trial.model import model_fingerprint
 from sweep.trial.spec import TrialSpec, trial_config, trial_spec
 
 RANGE_KEYS = frozenset({"start", "stop", "step"})
@@ -241,12 +241,9 @@ def seed_offset(cfg: DictConfig) -> int:
     return offset
 
 
-def tasks(cfg: DictConfig, fingerprint: Callable[[RobotConfig], str]) -> tuple[list[Axis], list[Cell], list[Task]]:
+def tasks(cfg: DictConfig) -> tuple[list[Axis], list[Cell], list[Task]]:
     """Axes, cells and the trials of the sweep: ``seeds`` per cell, each seed derived from the cell and its index
-    (``seed_offset`` .. ``seed_offset + seeds - 1``).
-
-    ``fingerprint`` gives the model's part of a trial key (:func:`sweep.trial.model.model_fingerprint`).
-    """
+    (``seed_offset`` .. ``seed_offset + seeds - 1``)."""
     seeds = cfg.seeds
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
         raise ConfigError(f"seeds must be an integer >= 1, got {seeds!r}")
@@ -257,11 +254,29 @@ def tasks(cfg: DictConfig, fingerprint: Callable[[RobotConfig], str]) -> tuple[l
     model = ""
     for cell, text in zip(cell_list, texts, strict=True):
         if not one_model or not model:  # ConfigError if no URDF
-            model = fingerprint(cell.spec.robot) + inputs_key(cell.spec.controller)
-        _, trials = cell_trials(text, range(first, first + seeds), model)
-        for s, (seed, key) in zip(range(first, first + seeds), trials, strict=True):
-            out.append(Task(key, cell.key, cell.index, s, seed, cell.spec))
+            model = model_key(cell.spec)
+        out += cell_tasks(cell, range(first, first + seeds), model, text)
     return axes, cell_list, out
+
+
+def model_key(spec: TrialSpec) -> str:
+    """What a trial's key holds beyond its config: the model's fingerprint (URDF bytes, engine release) and what
+    its controller reads from files (:func:`sweep.trial.controllers.inputs_key`); ConfigError if no URDF."""
+    return model_fingerprint(spec.robot) + inputs_key(spec.controller)
+
+
+def cell_tasks(cell: Cell, seed_indices: range, model: str, text: CellText | None = None) -> list[Task]:
+    """The trials of ``cell``, one a seed index, each with its seed and trial key: the one recipe of a trial's
+    key (:func:`sweep.config.identity.cell_trials`) for grids, searches and resumes alike.
+
+    ``model`` is :func:`model_key` of the cell's spec; ``text``, the cell's :func:`sweep.config.identity.cell_text`
+    if already made.
+    """
+    _, trials = cell_trials(text if text is not None else cell.config, seed_indices, model)
+    return [
+        Task(key, cell.key, cell.index, s, seed, cell.spec)
+        for s, (seed, key) in zip(seed_indices, trials, strict=True)
+    ]
 
 
 def axis_conflicts(argv: list[str], axis_keys: list[str]) -> None:

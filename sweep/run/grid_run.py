@@ -38,11 +38,11 @@ def plan_sweep(cfg: DictConfig, measure: Callable[..., float] | None = None) -> 
     """Validate every cell before the first trial; build each robot's world once (``measure(robot, sim)``, its
     body length in m; by default :func:`sweep.trial.world.measure_body`, here) to check its joints and the floor's
     size."""
-    from sweep.trial.model import model_fingerprint, world_key
+    from sweep.trial.model import world_key
 
     if measure is None:
         from sweep.trial.world import measure_body as measure  # the engine, in this process
-    axes, cells, task_list = tasks(cfg, model_fingerprint)
+    axes, cells, task_list = tasks(cfg)
     for cell in cells:
         fits_in_timeout(cell, float(cfg.trial_timeout_s))
     lengths: dict[str, float] = {}  # world key -> body length (m), measured from the model

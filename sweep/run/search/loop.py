@@ -26,9 +26,9 @@ from omegaconf import DictConfig, OmegaConf
 from optuna.trial import TrialState
 
 from sweep.config.errors import ConfigError
-from sweep.config.identity import cell_key, trial_key, trial_seed
+from sweep.config.identity import cell_text
 from sweep.run.checks import search_name
-from sweep.run.grid import Axis, Cell, Task, nested_axes
+from sweep.run.grid import Axis, Cell, Task, cell_tasks, model_key, nested_axes
 from sweep.run.search.objective import FAILED_COT, FAILED_SPEED_BLS, objective
 from sweep.run.search.report import Progress, study_summary
 from sweep.run.search.space import Settings, check_conflicts, check_extremes, check_settings, point_config, where
@@ -42,7 +42,7 @@ from sweep.run.search.study import (
 )
 from sweep.run.session import RunSession
 from sweep.run.store import config_columns, load_results
-from sweep.trial.controllers import check_reaches, inputs_key
+from sweep.trial.controllers import check_reaches
 from sweep.trial.perturb import check_terrain
 from sweep.trial.spec import TrialSpec, trial_config, trial_spec
 
@@ -86,6 +86,19 @@ def search_config(cfg: DictConfig, settings: Settings) -> dict:
     axes = [Axis(p.key, tuple(p.axis_values())) for p in settings.params]
     to_save["grid"] = {"name": "search", "axes": nested_axes(axes)}
     return to_save
+
+
+def search_point(base: dict[str, Any], number: int, values: dict[str, Any], seed_indices: range) -> Point:
+    """Study trial ``number``: ``base`` with ``values`` set, as a cell and its trials (the grid's recipe of a trial's
+    key, :func:`sweep.run.grid.cell_tasks`); ConfigError naming the trial if its cell is bad."""
+    pcfg = point_config(base, values)
+    try:
+        spec = trial_spec(pcfg)
+    except ConfigError as exc:  # every choice and int were checked; a float between whole steps, or a
+        raise ConfigError(f"search trial {number} ({where(values)}): {exc}") from None  # relation, can fail
+    text = cell_text(pcfg)
+    cell = Cell(number, dict(values), pcfg, text.key, spec)
+    return Point(number, cell, cell_tasks(cell, seed_indices, model_key(spec), text))
 
 
 class SearchLoop:
@@ -176,21 +189,8 @@ class SearchLoop:
 
     def point(self, number: int, values: dict[str, Any]) -> Point:
         """Study trial ``number`` as a cell of its values and one trial a seed; ConfigError if its cell is bad."""
-        from sweep.trial.model import model_fingerprint
-
-        pcfg = point_config(self.base, values)
-        try:
-            spec = trial_spec(pcfg)
-        except ConfigError as exc:  # every choice and int were checked; a float between whole steps, or a
-            raise ConfigError(f"search trial {number} ({where(values)}): {exc}") from None  # relation, can fail
-        key = cell_key(pcfg)
-        model = model_fingerprint(spec.robot) + inputs_key(spec.controller)  # (the digest is cached by file)
-        tasks = []
         first = self.settings.seed_offset
-        for s in range(first, first + self.settings.seeds):
-            seed = trial_seed(pcfg, s)
-            tasks.append(Task(trial_key(pcfg, seed, model), key, number, s, seed, spec))
-        return Point(number, Cell(number, dict(values), pcfg, key, spec), tasks)
+        return search_point(self.base, number, values, range(first, first + self.settings.seeds))
 
     def run_batch(self, batch: list[Point], bar) -> bool:
         """Run the batch's missing trials (a trial two points share runs once) and tell each point when its seeds
