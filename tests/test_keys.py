@@ -6,6 +6,7 @@ import sys
 
 import pandas as pd
 import pytest
+from support import defined_trial_key
 
 from sweep import compose_config
 from sweep.config.identity import cell_key, trial_key
@@ -13,7 +14,6 @@ from sweep.run.grid import model_key, tasks
 from sweep.run.search.loop import search_point
 from sweep.trial.model import model_fingerprint
 from sweep.trial.spec import trial_config
-from support import defined_trial_key
 
 CELL_KEY, TRIAL_KEY = "9f41ccdfc4a94d88", "111c73068e89499a"
 """The default trial's cell key, and its trial key at seed 1 with the model "model" (harness 5)."""

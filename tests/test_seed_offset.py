@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import pytest
 from omegaconf import OmegaConf
+from support import defined_trial_key, sweep
 
 from sweep import compose_config
 from sweep.config.errors import ConfigError
@@ -14,7 +15,6 @@ from sweep.run.search.space import check_settings
 from sweep.run.search.study import identity_of
 from sweep.trial.model import model_fingerprint
 from sweep.trial.spec import trial_config, trial_spec
-from support import defined_trial_key, sweep
 
 ONE = ["grid=none", "progress=false"]
 

@@ -274,8 +274,7 @@ def cell_tasks(cell: Cell, seed_indices: range, model: str, text: CellText | Non
     """
     _, trials = cell_trials(text if text is not None else cell.config, seed_indices, model)
     return [
-        Task(key, cell.key, cell.index, s, seed, cell.spec)
-        for s, (seed, key) in zip(seed_indices, trials, strict=True)
+        Task(key, cell.key, cell.index, s, seed, cell.spec) for s, (seed, key) in zip(seed_indices, trials, strict=True)
     ]
 
 
