@@ -17,6 +17,7 @@ import time
 import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -99,8 +100,9 @@ def _sensed(t: float, pos: tuple, rpy: tuple, feet: list[bool], angles: list[flo
 
 
 @dataclass
-class _State:
-    """What the robot sensed after the last control step, and the fall it showed (None while up)."""
+class _Settled:
+    """What the robot sensed when the settle phase ended (the run starts from it), and the fall it showed (None
+    while up)."""
 
     pos: tuple
     rpy: tuple
@@ -109,16 +111,31 @@ class _State:
     cause: str | None = None
 
 
+class Sample(NamedTuple):
+    """What one control step of the run phase leaves, after the physics stepped."""
+
+    pos: tuple  # base position, m
+    rpy: tuple  # base roll, pitch, yaw, rad
+    feet: list[bool]  # foot contacts, legs in order
+    stance_signal: np.ndarray  # (4,) the controller's STANCE_SIGNAL of the command the motors track (NaN if none)
+    angles: list[float]  # measured angles of the driven joints, rad
+    applied: np.ndarray  # the targets the motors track, rad
+
+
 @dataclass
-class _Run:
+class _RunResult:
     """What the run phase leaves: one sample per control step and how the episode ended."""
 
-    samples: list[tuple]  # (pos, rpy, feet, stance signal of the applied command, angles, applied targets)
+    samples: list[Sample]
     commanded: list[np.ndarray]  # the controller's targets per step (with ``record``), rad
     states: list[dict[str, np.ndarray]]  # the controller's named state per step (with ``record``)
     energy_j: float  # the joints' work over the run phase, J
     cause: str | None  # the fall's cause, None if the robot stayed up
     fall_t: float  # s since the controller started when it fell (0 for a fall while settling), NaN if it did not
+
+
+Targets = Callable[[Sensed], np.ndarray]
+"""The joint targets (rad) of one control step of the run phase, from what the robot sensed."""
 
 
 def _inject_fault(fault: str) -> None:
@@ -127,6 +144,16 @@ def _inject_fault(fault: str) -> None:
         raise RuntimeError("fault injected by trial.fault=raise")
     if fault == "exit":
         os._exit(70)  # simulates a trial that kills its worker process
+
+
+def _non_finite_from(targets: Targets, t_s: float) -> Targets:
+    """``trial.fault=nan``: ``targets``, but non-finite from ``t_s`` (s since the controller started) on."""
+
+    def faulty(sensed: Sensed) -> np.ndarray:
+        q = targets(sensed)
+        return np.full_like(q, np.nan) if sensed.t_s >= t_s else q
+
+    return faulty
 
 
 def _fall_limits(spec: TrialSpec) -> FallLimits:
@@ -139,15 +166,20 @@ def _fall_limits(spec: TrialSpec) -> FallLimits:
     )
 
 
+def _controller(spec: TrialSpec) -> Controller:
+    """The trial's controller: the host's side of a gait the board plays (``robot.delivery=skill``) or the one
+    the host runs."""
+    if spec.onboard is not None:
+        return OnBoard(spec.onboard, spec.robot)
+    return build_controller(spec.controller, spec.robot)
+
+
 def _episode(
     spec: TrialSpec, seed: int, world: World, row: dict, observer: Observer | None, record: bool
 ) -> Recording | None:
     """One episode into ``row``: set up, settle, run, then the run's arrays, its metrics and outcome."""
     _inject_fault(spec.trial.fault)
-    if spec.onboard is not None:
-        controller = OnBoard(spec.onboard, spec.robot)
-    else:
-        controller = build_controller(spec.controller, spec.robot)
+    controller = _controller(spec)
     controller.reset(seed)
     perturb = Perturbations(spec.perturb, seed)
     limits = _fall_limits(spec)
@@ -155,14 +187,15 @@ def _episode(
     row.update(perturb.setup(world))  # the trial's mass with any payload, the push's impulse, drawn values
     pos, rpy, feet, _ = world.sense()
     world.hold(controller.targets(_sensed(0.0, pos, rpy, feet, [])), controller.state())
-    start = _settle(spec, world, limits, _State(pos, rpy, feet, []))
-    run = _run(spec, world, controller, perturb, limits, start, observer, record)
+    start = _settle(spec, world, limits, _Settled(pos, rpy, feet, []))
+    targets = _start_run(spec, world, controller, start)
+    run = _run(spec, world, controller, targets, perturb, limits, start, observer, record)
     ep, angles, applied = _arrays(run, start, spec.control_dt)
     row.update(_outcome(spec, world, controller.transient_s, ep, angles, applied, run))
     return _recording(ep, angles, run) if record else None
 
 
-def _settle(spec: TrialSpec, world: World, limits: FallLimits, state: _State) -> _State:
+def _settle(spec: TrialSpec, world: World, limits: FallLimits, state: _Settled) -> _Settled:
     """Settle for ``trial.settle_s`` holding the controller's first targets; a robot that falls here fell at t = 0."""
     every = spec.sim.control_every
     for _ in range(round(spec.trial.settle_s / spec.control_dt)):
@@ -175,43 +208,59 @@ def _settle(spec: TrialSpec, world: World, limits: FallLimits, state: _State) ->
     return state
 
 
+def _start_run(spec: TrialSpec, world: World, controller: Controller, start: _Settled) -> Targets:
+    """Start the run phase: a gait played on the board starts there (its targets are then the board's); the
+    servos' limits and the board's pace are counted from here. Returns where each step's targets come from."""
+    world.count_saturation()
+    if not controller.plays_on_board:
+        targets = controller.targets
+    else:
+        if start.cause is None:
+            world.play(controller.play())
+        targets = _board_targets(world)
+    if spec.trial.fault == "nan":  # non-finite targets half-way through the run
+        targets = _non_finite_from(targets, round(spec.trial.duration_s / spec.control_dt) // 2 * spec.control_dt)
+    return targets
+
+
+def _board_targets(world: World) -> Targets:
+    """The targets the board writes to the servos (a gait played on the board: the host sends none)."""
+    return lambda sensed: world.applied_targets[:8]
+
+
 def _run(
     spec: TrialSpec,
     world: World,
     controller: Controller,
+    targets: Targets,
     perturb: Perturbations,
     limits: FallLimits,
-    start: _State,
+    start: _Settled,
     observer: Observer | None,
     record: bool,
-) -> _Run:
+) -> _RunResult:
     """Run for ``trial.duration_s`` unless the robot fell while settling; stop at a fall.
 
-    Each control step: the perturbations due, the controller's targets from what was sensed, the command, the
-    physics (summing the joints' work), one sense and the fall check. A sample pairs the feet with the controller
-    state of the command the motors track. This loop runs once per control step: keep it free of extra calls.
+    Each control step: the perturbations due, the ``targets`` from what was sensed, the command (unless the board
+    plays the gait), the physics (summing the joints' work), one sense and the fall check. A sample pairs the feet
+    with the controller state of the command the motors track. This loop runs once per control step: keep it free
+    of extra calls.
     """
     control_dt, every = spec.control_dt, spec.sim.control_every
     n_run = round(spec.trial.duration_s / control_dt)
-    nan_at = n_run // 2 if spec.trial.fault == "nan" else -1  # trial.fault=nan: non-finite targets half-way
     pos, rpy, feet, angles, cause = start.pos, start.rpy, start.feet, start.angles, start.cause
     fall_t = 0.0 if cause is not None else math.nan
-    samples: list[tuple] = []
+    samples: list[Sample] = []
     commanded: list[np.ndarray] = []
     states: list[dict[str, np.ndarray]] = []
     energy = 0.0
     no_signal = np.full(4, math.nan)
-    world.count_saturation()  # the servos' limits and the board's pace are counted over the run phase
-    hosted = not isinstance(controller, OnBoard)  # the host sends each step's targets (else the board plays)
-    if not hosted and cause is None:
-        world.play(controller.play())
+    hosted = not controller.plays_on_board  # the host sends each step's targets
     for k in range(n_run if cause is None else 0):
         t = k * control_dt
         for event in perturb.due(t):
             event(world)
-        q = controller.targets(_sensed(t, pos, rpy, feet, angles)) if hosted else world.applied_targets[:8]
-        if k == nan_at:
-            q = np.full_like(q, np.nan)
+        q = targets(_sensed(t, pos, rpy, feet, angles))
         if not math.isfinite(float(q.sum())):
             raise FloatingPointError(
                 f"non-finite joint targets from controller {spec.controller.name!r} at t={t:.3f} s"
@@ -223,7 +272,8 @@ def _run(
         energy += work
         pos, rpy, feet, body_touching = world.sense()
         _check_finite(pos, rpy, world.steps)
-        samples.append((pos, rpy, feet, world.applied_tag.get(STANCE_SIGNAL, no_signal), angles, world.applied_targets))
+        stance = world.applied_tag.get(STANCE_SIGNAL, no_signal)
+        samples.append(Sample(pos, rpy, feet, stance, angles, world.applied_targets))
         if record:
             commanded.append(q)
             states.append(state)
@@ -233,25 +283,25 @@ def _run(
         if cause is not None:
             fall_t = t + control_dt
             break
-    return _Run(samples, commanded, states, energy, cause, fall_t)
+    return _RunResult(samples, commanded, states, energy, cause, fall_t)
 
 
-def _arrays(run: _Run, start: _State, control_dt: float) -> tuple[Episode, np.ndarray, np.ndarray]:
+def _arrays(run: _RunResult, start: _Settled, control_dt: float) -> tuple[Episode, np.ndarray, np.ndarray]:
     """(episode, measured angles (n, 8), applied targets (n, 8)) from the run's samples; rad for the angles."""
     n = len(run.samples)
-    cols = list(zip(*run.samples, strict=True)) if n else [()] * 6
+    cols = Sample(*zip(*run.samples, strict=True)) if n else Sample(*[()] * len(Sample._fields))
     ep = Episode(
         t=(np.arange(n) + 1) * control_dt,
-        pos=np.array(cols[0], dtype=float).reshape(n, 3),
-        rpy=np.array(cols[1], dtype=float).reshape(n, 3),
-        feet=np.array(cols[2], dtype=bool).reshape(n, 4),
-        stance_signal=np.array(cols[3], dtype=float).reshape(n, 4),
+        pos=np.array(cols.pos, dtype=float).reshape(n, 3),
+        rpy=np.array(cols.rpy, dtype=float).reshape(n, 3),
+        feet=np.array(cols.feet, dtype=bool).reshape(n, 4),
+        stance_signal=np.array(cols.stance_signal, dtype=float).reshape(n, 4),
         start_pos=np.array(start.pos),
         start_yaw=start.rpy[2],
         energy_j=run.energy_j,
     )
-    angles = np.array(cols[4], dtype=float).reshape(n, -1)[:, :8] if n else np.empty((0, 8))
-    applied = np.array(cols[5], dtype=float).reshape(n, -1)[:, :8] if n else np.empty((0, 8))
+    angles = np.array(cols.angles, dtype=float).reshape(n, -1)[:, :8] if n else np.empty((0, 8))
+    applied = np.array(cols.applied, dtype=float).reshape(n, -1)[:, :8] if n else np.empty((0, 8))
     return ep, angles, applied
 
 
@@ -262,7 +312,7 @@ def _outcome(
     ep: Episode,
     angles: np.ndarray,
     applied: np.ndarray,
-    run: _Run,
+    run: _RunResult,
 ) -> dict[str, object]:
     """The episode's part of the row: gait and actuator metrics, tracking error (rad), status and fall."""
     out = episode_metrics(
@@ -282,7 +332,7 @@ def _outcome(
     return out
 
 
-def _recording(ep: Episode, angles: np.ndarray, run: _Run) -> Recording:
+def _recording(ep: Episode, angles: np.ndarray, run: _RunResult) -> Recording:
     n = len(ep.t)
     names = run.states[0].keys() if run.states else ()
     return Recording(

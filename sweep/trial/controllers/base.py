@@ -38,6 +38,9 @@ class Controller(Protocol):
     """
 
     transient_s: float  # s after the start that gait statistics skip at least (start-up of the controller)
+    plays_on_board: bool = False
+    """Where the gait is played: False, the host sends each control step's ``targets``; True, ``targets`` holds the
+    settle posture and then ``play()`` hands the board its gait (an ``OnboardPlay``), which the board plays alone."""
 
     def reset(self, seed: int) -> None: ...
 

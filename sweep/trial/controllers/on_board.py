@@ -52,6 +52,8 @@ def board_skill(name: str, spec, robot: RobotConfig) -> BoardSkill:
 class OnBoard:
     """The host's side of a board-played skill: ``balance`` while settling, then the table is handed over."""
 
+    plays_on_board = True
+
     def __init__(self, skill: BoardSkill, robot: RobotConfig) -> None:
         self.skill = skill
         self.fw = FirmwareMap.of(robot.firmware)

@@ -16,7 +16,7 @@ from sweep.config.compose import gait_coupling, options
 from sweep.config.errors import ConfigError
 from sweep.config.schema import CpgConfig, GaitConfig, MappingConfig, RobotConfig
 from sweep.config.typed import CONTROL_PERIOD, fail, positive, steps_per, typed
-from sweep.trial.controllers.base import STANCE_SIGNAL, Sensed
+from sweep.trial.controllers.base import STANCE_SIGNAL, Controller, Sensed
 from sweep.trial.robot import JointConversion
 
 GAIT_SKIP_S = 1.0
@@ -105,7 +105,7 @@ def check_gait(group: dict[str, Any]) -> tuple[str, np.ndarray]:
     return gait.name, K
 
 
-class OpenLoopCpg:
+class OpenLoopCpg(Controller):
     """The CPG as a controller: its state advances by whole ``cpg.dt`` steps to the time it is asked for."""
 
     def __init__(self, spec: CpgSpec, robot: RobotConfig) -> None:

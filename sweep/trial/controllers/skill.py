@@ -30,7 +30,7 @@ from cpg import LEGS
 from sweep.config.errors import ConfigError
 from sweep.config.schema import BoardConfig, RobotConfig
 from sweep.config.typed import typed
-from sweep.trial.controllers.base import Sensed
+from sweep.trial.controllers.base import Controller, Sensed
 from sweep.trial.delivery import skill_pace
 
 SKILLS_DIR = Path(__file__).resolve().parent.parent / "skills"
@@ -176,7 +176,7 @@ def check_skill(own: SkillConfig, groups: dict[str, Any], control_dt: float) -> 
     return SkillSpec(skill, 1.0 / skill_pace(board).frame_s)
 
 
-class SkillPlayer:
+class SkillPlayer(Controller):
     """Streams a skill's frames in a loop at ``frame_rate_hz``, as the robot model's joint angles (rad)."""
 
     def __init__(self, spec: SkillSpec, robot: RobotConfig) -> None:
