@@ -20,11 +20,12 @@ from omegaconf import OmegaConf
 import cpg
 from sweep import compose_config
 from sweep.config.compose import CONF_DIR, gait_coupling
-from sweep.config.identity import HARNESS_VERSION, config_hash, physical_config
+from sweep.config.identity import HARNESS_VERSION, cell_trials, config_hash, physical_config
 
 __all__ = [
     "BITTLE",
     "defined_trial_key",
+    "key_of",
     "FAST_LINK",
     "LOSSY_LINK",
     "SKIP_ALLOWANCE",
@@ -274,3 +275,8 @@ def defined_trial_key(trial_cfg: dict, seed: int, model: str = "") -> str:
     """A trial's key as its definition says, written out apart from the code's recipe (the stored runs' keys)."""
     config = physical_config(trial_cfg)
     return config_hash({"config": config, "seed": int(seed), "model": model, "harness": HARNESS_VERSION})
+
+
+def key_of(trial_cfg: dict, seed_index: int = 0, model: str = "") -> str:
+    """The key of trial ``seed_index`` of the cell ``trial_cfg``, by the recipe grids and searches use."""
+    return cell_trials(trial_cfg, range(seed_index, seed_index + 1), model)[1][0][1]

@@ -6,17 +6,17 @@ import sys
 
 import pandas as pd
 import pytest
-from support import defined_trial_key
+from support import defined_trial_key, key_of
 
 from sweep import compose_config
-from sweep.config.identity import cell_key, trial_key
+from sweep.config.identity import cell_key, trial_seed
 from sweep.run.grid import model_key, tasks
 from sweep.run.search.loop import search_point
 from sweep.trial.model import model_fingerprint
 from sweep.trial.spec import trial_config
 
-CELL_KEY, TRIAL_KEY = "9f41ccdfc4a94d88", "111c73068e89499a"
-"""The default trial's cell key, and its trial key at seed 1 with the model "model" (harness 5)."""
+CELL_KEY, TRIAL_KEY = "9f41ccdfc4a94d88", "a3cd051c3b9ad9e6"
+"""The default trial's cell key, and the key of its first trial with the model "model" (harness 5)."""
 SKILL = ["robot=bittle", "controller=skill", "grid=none", "seeds=1"]
 
 
@@ -58,7 +58,7 @@ def test_the_keys_of_stored_runs_stay_as_they_were():
     """A resume finds an old run's rows by these keys: the default trial's cell and trial key, as stored."""
     config = trial_config(compose_config(["grid=none"]))
     assert cell_key(config) == CELL_KEY
-    assert trial_key(config, 1, "model") == TRIAL_KEY == defined_trial_key(config, 1, "model")
+    assert key_of(config, 0, "model") == TRIAL_KEY == defined_trial_key(config, trial_seed(config, 0), "model")
 
 
 def test_an_edited_skill_file_is_another_trial_and_the_shipped_tables_keep_their_keys(tmp_path):
@@ -71,7 +71,7 @@ def test_an_edited_skill_file_is_another_trial_and_the_shipped_tables_keep_their
     assert keys(path) != first
     shipped = compose_config(SKILL)  # Petoi's tables: the key is the config's, as before (old runs resume)
     (task,) = tasks(shipped)[2]
-    assert task.key == trial_key(trial_config(shipped), task.seed, model_fingerprint(task.spec.robot))
+    assert task.key == defined_trial_key(trial_config(shipped), task.seed, model_fingerprint(task.spec.robot))
 
 
 def test_a_resume_after_editing_the_skill_file_runs_the_new_table(tmp_path):

@@ -18,7 +18,7 @@ import yaml
 from support import TINY, local_cluster, store_row, sweep, wait_for_parts, wait_until
 
 from sweep.config.errors import ConfigError
-from sweep.run.store import DAMAGED_DIR, LOCK_NAME, ResultStore, load_results, run_lock, run_schema, set_aside_damaged
+from sweep.run.store import DAMAGED_DIR, LOCK_NAME, ResultStore, load_results, run_lock, run_schema, scan_store
 
 
 def run_cli(*args: str, timeout: float = 180, cwd: Path | None = None) -> subprocess.CompletedProcess:
@@ -209,7 +209,7 @@ def test_a_damaged_part_is_named_and_skipped_by_readers_and_set_aside_by_the_swe
     df = load_results(tmp_path)
     assert list(df["trial_key"]) == ["a"]
     assert f"skipped {bad}" in capsys.readouterr().err
-    moved = set_aside_damaged(tmp_path)
+    moved = scan_store(tmp_path).set_aside
     assert [(p, d.parent.name) for p, d, _ in moved] == [(bad, DAMAGED_DIR)] and moved[0][1].is_file()
     assert not bad.exists() and ResultStore(tmp_path, run_schema({})).done_keys() == {"a"}
 

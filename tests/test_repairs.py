@@ -7,7 +7,7 @@ import pyarrow.dataset as ds
 import pytest
 
 from sweep.config.identity import HARNESS_VERSION
-from sweep.run.store import DAMAGED_DIR, RESULTS_DIR, ResultStore, run_schema, set_aside_damaged
+from sweep.run.store import DAMAGED_DIR, RESULTS_DIR, ResultStore, run_schema, scan_store
 from sweep.trial.row import empty_row
 
 
@@ -42,7 +42,7 @@ def test_the_dataset_reads_with_pandas_and_pyarrow_after_a_damaged_file_is_set_a
         first = store.compact()  # results.parquet holds "a"
     store.append([row("b")])
     truncate(first)
-    moved = set_aside_damaged(tmp_path)
+    moved = scan_store(tmp_path).set_aside
     assert [(p, d.parent) for p, d, _ in moved] == [(first, tmp_path / DAMAGED_DIR)] and moved[0][1].is_file()
     assert readable_keys(tmp_path) == {"b"}  # the readers descend into results/: nothing unreadable is left there
     assert not (tmp_path / RESULTS_DIR / DAMAGED_DIR).exists()
@@ -93,7 +93,7 @@ def test_a_file_whose_other_pages_are_damaged_is_named_by_readers_and_set_aside_
     overwrite_pages(bad, "speed_bls")
     assert list(load_results(tmp_path)["trial_key"]) == ["a"] and f"skipped {bad}" in capsys.readouterr().err
     said: list[str] = []
-    resumed = ResultStore(tmp_path, run_schema({}), tell=said.append)  # a later run's store: it reads the files
+    resumed = ResultStore(tmp_path, run_schema({}), say=said.append)  # a later run's store: it reads the files
     resumed.compact()
     assert [(p, d.parent) for p, d, _ in resumed.set_aside] == [(bad, tmp_path / DAMAGED_DIR)]
     assert len(said) == 1 and str(bad) in said[0] and "a resume runs its trials again" in said[0]
@@ -103,12 +103,11 @@ def test_a_file_whose_other_pages_are_damaged_is_named_by_readers_and_set_aside_
 def test_a_file_set_aside_by_a_merge_is_no_longer_counted_as_done(tmp_path):
     """A store opened with a resume's scan (footers and key columns) learns, when its compaction sets a file aside,
     that the file's trials are not stored: a run that then ends says so (it ends unfinished, sweep.cli)."""
-    from sweep.run.store import scan_store
 
     first = ResultStore(tmp_path, run_schema({}))
     first.append([row("a")])
     overwrite_pages(first.append([row("b")]), "speed_bls")
-    resumed = ResultStore(tmp_path, run_schema({}), scanned=scan_store(tmp_path).keys, tell=lambda _s: None)
+    resumed = ResultStore(tmp_path, run_schema({}), scanned=scan_store(tmp_path).keys, say=lambda _s: None)
     assert resumed.done_keys() == {"a", "b"}  # the scan reads no page of speed_bls
     resumed.compact()
     assert len(resumed.set_aside) == 1 and resumed.done_keys() == {"a"}
@@ -121,7 +120,7 @@ def test_files_an_earlier_version_set_aside_inside_the_dataset_are_moved_out(tmp
     old = tmp_path / RESULTS_DIR / DAMAGED_DIR
     old.mkdir()
     (old / "part-broken.parquet").write_bytes(b"PAR1 not a parquet file")
-    moved = set_aside_damaged(tmp_path)
+    moved = scan_store(tmp_path).set_aside
     assert [d for _, d, _ in moved] == [tmp_path / DAMAGED_DIR / "part-broken.parquet"] and not old.exists()
     assert readable_keys(tmp_path) == {"a"}
 

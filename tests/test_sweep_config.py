@@ -3,10 +3,10 @@
 import pytest
 from hydra.errors import ConfigCompositionException, HydraException
 from omegaconf.errors import OmegaConfBaseException
-from support import BITTLE, sweep
+from support import BITTLE, defined_trial_key, key_of, sweep
 
 from sweep import ConfigError, compose_config
-from sweep.config.identity import HARNESS_VERSION, cell_key, trial_key, trial_seed
+from sweep.config.identity import HARNESS_VERSION, cell_key, trial_seed
 from sweep.run.grid import cells, expand_range
 from sweep.run.grid import tasks as grid_tasks
 from sweep.trial.model import model_fingerprint
@@ -72,12 +72,12 @@ def test_seeds_per_cell_are_derived_from_cell_and_index_and_repeat():
     tc = trial_config(cfg)
     assert t1[0].seed == trial_seed(tc, 0)
     model = model_fingerprint(t1[0].spec.robot)
-    assert t1[0].key == trial_key(tc, t1[0].seed, model)
+    assert t1[0].key == defined_trial_key(tc, t1[0].seed, model)
     # the key ignores int/float spelling and key order, and changes with any trial parameter
-    assert trial_key(tc, 1) == trial_key({k: tc[k] for k in reversed(list(tc))}, 1)
+    assert key_of(tc, 1) == key_of({k: tc[k] for k in reversed(list(tc))}, 1)
     other = trial_config(compose_config(["grid=none", "mapping.knee_range=0.9"]))
-    assert trial_key(tc, 1) != trial_key(other, 1)
-    assert trial_key(tc, 1, "urdf-a") != trial_key(tc, 1, "urdf-b")  # another model file or engine
+    assert key_of(tc, 1) != key_of(other, 1)
+    assert key_of(tc, 1, "urdf-a") != key_of(tc, 1, "urdf-b")  # another model file or engine
 
 
 @pytest.mark.parametrize(
@@ -88,7 +88,7 @@ def test_keys_ignore_what_does_not_change_the_simulation(override):
     base = trial_config(compose_config(["grid=none"]))
     changed = trial_config(compose_config(["grid=none", override]))
     assert changed != base
-    assert trial_key(base, 1) == trial_key(changed, 1) and cell_key(base) == cell_key(changed)
+    assert key_of(base, 1) == key_of(changed, 1) and cell_key(base) == cell_key(changed)
 
 
 def test_bittle_firmware_notes_do_not_change_the_keys():
@@ -277,9 +277,9 @@ def test_the_harness_version_is_part_of_the_trial_key(monkeypatch):
     import sweep.config.identity
 
     tc = trial_config(compose_config(["grid=none"]))
-    before = trial_key(tc, 1)
+    before = key_of(tc, 1)
     monkeypatch.setattr(sweep.config.identity, "HARNESS_VERSION", HARNESS_VERSION + 1)
-    assert trial_key(tc, 1) != before
+    assert key_of(tc, 1) != before
 
 
 def test_seeds_do_not_depend_on_the_perturbation_so_a_push_is_compared_on_the_same_starts():

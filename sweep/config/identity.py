@@ -75,17 +75,6 @@ def cell_key(trial_cfg: dict[str, Any]) -> str:
     return config_hash(physical_config(trial_cfg))
 
 
-def trial_key(trial_cfg: dict[str, Any], seed: int, model: str = "") -> str:
-    """Stable key of one trial: physical config, seed, model fingerprint (URDF, engine) and harness version.
-
-    The key is the hash of ``{"config": .., "harness": .., "model": .., "seed": ..}`` as canonical text, built
-    by :func:`cell_trials`'s recipe (:func:`_key_head`, :func:`_keyed`), the one every caller goes through.
-    """
-    physical = physical_config(trial_cfg)
-    config_text = _joined(physical, {g: _canonical(v) for g, v in physical.items()})
-    return _keyed(_key_head(config_text, model), int(seed))
-
-
 SEED_FREE_GROUPS = ("controller", "perturb")
 """Groups a trial's seed does not depend on: a gait under a push, or under another controller, starts from the
 same initial states as without (common random numbers: differences come from the change, not the draw)."""
@@ -177,9 +166,12 @@ def cell_text(trial_cfg: dict[str, Any], shared: SharedTexts | None = None) -> C
 def cell_trials(
     trial_cfg: dict[str, Any] | CellText, seed_indices: range, model: str = "", shared: SharedTexts | None = None
 ) -> tuple[str, list[tuple[int, str]]]:
-    """(the cell's key, (seed, trial key) of each of its trials ``seed_indices``): the values of :func:`cell_key`,
-    :func:`trial_seed` and :func:`trial_key`, from the cell's config or its :func:`cell_text`, each config group
-    serialised once and the hash of the keys' common head taken once for all the seeds (large grids plan fast).
+    """(the cell's key, (seed, trial key) of each of its trials ``seed_indices``), from the cell's config or its
+    :func:`cell_text`: the one recipe of a trial's key.
+
+    A trial key is the hash of ``{"config": .., "harness": .., "model": .., "seed": ..}`` as canonical text: the
+    physical config, :data:`HARNESS_VERSION`, the model's fingerprint and the seed (:func:`trial_seed`). Each
+    config group is serialised once and the hash of the keys' common head taken once for all the seeds.
     """
     text = trial_cfg if isinstance(trial_cfg, CellText) else cell_text(trial_cfg, shared)
     head = _key_head(text.config, model)

@@ -98,28 +98,28 @@ def progress_bar(total: int, enabled: bool):
     return tqdm(total=total, unit="trial", disable=not enabled, dynamic_ncols=True, file=sys.stderr)
 
 
-def tell_user(message: str) -> None:
+def say_above_bar(message: str) -> None:
     """A line for the user on stderr, above the progress bar."""
     from tqdm import tqdm
 
     tqdm.write(message, file=sys.stderr)
 
 
-def open_store(run_dir: Path, types: dict, tell: Callable[[str], None]) -> tuple[ResultStore, list]:
-    """The run's store, once unreadable files are set aside (said with ``tell``) and the harness version checked.
+def open_store(run_dir: Path, types: dict, say: Callable[[str], None]) -> tuple[ResultStore, list]:
+    """The run's store, once unreadable files are set aside (said with ``say``) and the harness version checked.
 
     Returns the store and the (file, where, why) of each file set aside. Take :func:`sweep.run.store.run_lock` first.
     """
     scan = scan_store(run_dir)  # each file read once: damaged ones set aside, versions and keys kept
     for path, dest, why in scan.set_aside:
-        tell(f"set aside {path} ({why}) as {dest}: its trials run again")
+        say(f"set aside {path} ({why}) as {dest}: its trials run again")
     other = sorted(scan.harness_versions - {HARNESS_VERSION})
     if other:
         raise StoreError(
             f"{run_dir} holds results of harness version {other[0]}, this is version {HARNESS_VERSION}: their "
             "results mean different things (sweep/config/identity.py says what changed); start a new run"
         )
-    return ResultStore(run_dir, run_schema(types), scanned=scan.keys, tell=tell), scan.set_aside
+    return ResultStore(run_dir, run_schema(types), scanned=scan.keys, say=say), scan.set_aside
 
 
 def update_latest(run_dir: Path) -> None:
@@ -151,7 +151,7 @@ class RunSession:
     def __init__(self, cfg: DictConfig, run_dir: Path | str, say: Callable[[str], None] | None = None) -> None:
         self.cfg = cfg
         self.run_dir = Path(run_dir)
-        self.say = say or tell_user
+        self.say = say or say_above_bar
         check_run_kind(cfg, self.run_dir)
         check_run_keys(cfg)
         self.limits = stability_limits(cfg)

@@ -232,20 +232,12 @@ def _read_keys(path: Path) -> pa.Table:
         return parquet.read(columns=[c for c in SCAN_COLUMNS if c in names])
 
 
-def set_aside_damaged(run_dir: Path | str) -> list[tuple[Path, Path, str]]:
-    """Move every results file of the run that cannot be read into <run>/damaged/; (file, where, why) each.
-
-    Their trials are then missing, so a resume runs them again. Take :func:`run_lock` first.
-    """
-    return scan_store(run_dir).set_aside
-
-
 class ResultStore:
     """Appends rows of one run as atomic part files under ``<run>/results/`` with a fixed schema.
 
     ``scanned``: the key columns of every row stored when the store was opened (:attr:`Scan.keys`, read under the
     run's lock): then which trials are stored is known without reading the files again, the rows this store
-    appends being added as it writes them. ``tell`` says a line for the user (a file set aside; stderr by default).
+    appends being added as it writes them. ``say`` prints a line for the user (a file set aside; stderr by default).
     """
 
     def __init__(
@@ -253,10 +245,10 @@ class ResultStore:
         run_dir: Path | str,
         schema: pa.Schema,
         scanned: pa.Table | None = None,
-        tell: Callable[[str], None] | None = None,
+        say: Callable[[str], None] | None = None,
     ) -> None:
         self.run_dir = Path(run_dir)
-        self.tell = tell or _tell_stderr
+        self.say = say or _say
         self.set_aside: list[tuple[Path, Path, str]] = []  # (file, where, why) of files set aside by a merge
         self.dir = self.run_dir / RESULTS_DIR
         self.dir.mkdir(parents=True, exist_ok=True)
@@ -364,7 +356,7 @@ class ResultStore:
         """A part or chunk's rows in the run's schema: from memory if this store wrote it (reading a one-row part
         back costs milliseconds: its footer describes every column), else from the file. A file that cannot be
         read whole (a page that :func:`scan_store` did not read) is set aside into ``<run>/damaged/``, said with
-        ``tell`` and kept in :attr:`set_aside`: no rows from it, and a resume runs its trials again."""
+        ``say`` and kept in :attr:`set_aside`: no rows from it, and a resume runs its trials again."""
         written = self._written.get(path)
         if written is not None:
             return written
@@ -377,19 +369,8 @@ class ResultStore:
             dest = _set_aside(path, self.run_dir)
             self.set_aside.append((path, dest, why))
             self._keys = None  # its trials are no longer stored: the next look at the keys reads the files again
-            self.tell(f"set aside {path} ({why}) as {dest}: a resume runs its trials again")
+            self.say(f"set aside {path} ({why}) as {dest}: a resume runs its trials again")
             return self.schema.empty_table()
-
-
-def stored_harness_versions(run_dir: Path | str) -> set[int]:
-    """The harness versions of the rows a run directory holds so far (a run should hold one)."""
-    versions: set[int] = set()
-    for path in (Path(run_dir) / RESULTS_DIR).glob("*.parquet"):
-        if "harness_version" in pq.read_schema(path).names:
-            versions.update(pq.read_table(path, columns=["harness_version"]).column("harness_version").to_pylist())
-        else:
-            versions.add(1)  # rows written before the harness had versions
-    return versions
 
 
 def atomic_write(path: Path, write: Callable[[Path], object]) -> Path:
@@ -428,7 +409,7 @@ def _dedupe(table: pa.Table) -> pa.Table:
     return table.take(sorted(best.values()))
 
 
-def _tell_stderr(message: str) -> None:
+def _say(message: str) -> None:
     sys.stderr.write(f"{message}\n")
 
 
