@@ -6,12 +6,11 @@ from sweep.run.warm import start_early
 
 if __name__ == "__main__":
     start_early(sys.argv[1:])  # an n_jobs=1 run's worker imports the engine while this process composes the run
-    from sweep.cli import compose_once, exit_now, main, precheck, resume_argv
+    from sweep.cli import exit_now, main, precheck, resume_argv
     from sweep.run.runner import stop_workers
 
     try:
         precheck(sys.argv[1:])
-        compose_once()  # precheck refused every multirun form: Hydra need not compose to learn the mode
         sys.argv = [sys.argv[0], *resume_argv(sys.argv[1:])]
         main()
         status = 0

@@ -225,26 +225,11 @@ def precheck(argv: list[str]) -> None:
         check_writable(Path(runs[-1]))
 
 
-def compose_once() -> None:
-    """Have Hydra compose the run's config once, not twice.
-
-    ``@hydra.main`` composes the whole config a first time only to read ``hydra.mode`` (``Hydra.get_mode``), then
-    again for the run: 0.25 s of a one-cell run's start-up. :func:`precheck` refuses every multirun form (``-m``,
-    any override of ``hydra.mode``), so the mode is RUN: ``get_mode`` answers "not set" without composing, and Hydra
-    then runs with ``hydra.mode=RUN`` added to the overrides, as it does for a config that sets no mode (a config
-    file that set another is overridden). Hydra's other paths (``--cfg``, ``--info``, errors in the config) are
-    unchanged.
-    """
-    from hydra._internal.hydra import Hydra
-
-    Hydra.get_mode = lambda self, config_name, overrides: None
-
-
 def exit_now(status: int | str | None) -> NoReturn:
     """End the process with ``status`` as ``SystemExit(status)`` would, without the interpreter's teardown.
 
     Once the run is stored and its summary printed, tearing down every module and object the run imported (pandas,
-    pyarrow, Hydra) takes a quarter of a second of a one-cell run's 2 s; nothing of the run is left to it. The exit
+    pyarrow, Hydra) is a noticeable share of a one-cell run; nothing of the run is left to it. The exit
     handlers still run (logging's flush, joblib's temporary folders), then standard output and error are flushed,
     Python's and the C library's.
     """

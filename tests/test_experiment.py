@@ -1,4 +1,4 @@
-"""``experiment=<name>`` (issue 23): a result shipped as a file of conf/experiment/, a global package that sets the
+"""``experiment=<name>``: a result shipped as a file of conf/experiment/, a global package that sets the
 keys of the groups it needs, after config.yaml's own values and before the command line's."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""A plain grid run imports only what it uses, in the sweep's process and in its workers (issue 23).
+"""A plain grid run imports only what it uses, in the sweep's process and in its workers.
 
 Dask's ``distributed``, Optuna, matplotlib and the video stack cost a one-cell run seconds of imports; a run that
 uses none of them must not load them. Every Python process of the run (the command line and each loky worker) is

@@ -1,4 +1,4 @@
-"""Command-line refusals that must be one line naming the key (issue 25): what the schema has, and where."""
+"""Command-line refusals that must be one line naming the key: what the schema has, and where."""
 
 import signal
 import subprocess
@@ -150,7 +150,7 @@ def test_closed_loop_gains_are_the_robots_own(option):
     tuned = {
         "cpg_feedback": ("laikago", "f9168ffac1d3d667"),
         "cpg_imu": ("bittle", "ff56c615a6dfb092"),
-    }  # Bittle: robot.board grew its skill keys (issue 20)
+    }  # Bittle: robot.board has its skill keys
     robot, key = tuned[option]
     assert cell_key(trial_config(compose_config([f"controller={option}", f"robot={robot}"]))) == key
 

@@ -1,4 +1,4 @@
-"""What the harness guarantees when things go wrong (issue 17): lost Dask workers, retries, damaged files, grids
+"""What the harness guarantees when things go wrong: lost Dask workers, retries, damaged files, grids
 that grow, concurrent resumes, signals and bad input. Each test fails if its guarantee is broken."""
 
 import os
@@ -63,8 +63,8 @@ def kill_every_worker(cluster) -> None:
 
 @pytest.mark.slow
 def test_a_dask_sweep_whose_workers_are_all_killed_ends_within_the_timeout_and_resume_reruns_them(tmp_path, cluster):
-    # 20 s, not 8: on a loaded 2-core machine a fresh worker's first 4 s trial (imports, world) took longer than 8 s
-    # and every trial became an infrastructure row (issue 25); the bound below stays relative to the timeout
+    # a timeout well above a fresh worker's first trial (imports, world) on a loaded machine, else every trial
+    # becomes an infrastructure row; the bound below stays relative to the timeout
     run, timeout_s = tmp_path / "run", 20
     args = [
         "grid.axes.cpg.omega_stance=2.0:4.5:0.5",
@@ -404,19 +404,6 @@ def test_bad_command_lines_are_one_line_and_exit_2_writing_nothing(tmp_path, arg
     proc = run_cli("sweep", *args, cwd=tmp_path)
     assert proc.returncode == status and says in one_line(proc.stderr)
     assert not list(tmp_path.iterdir()), "nothing written (no multirun/ or outputs/)"
-
-
-def test_the_run_mode_is_known_without_composing_since_no_multirun_gets_through(monkeypatch):
-    """compose_once answers Hydra's mode without a first composition ("not set": Hydra then runs with
-    hydra.mode=RUN added): sound because precheck refuses every multirun form (above)."""
-    from hydra._internal.hydra import Hydra
-
-    from sweep.cli import compose_once
-
-    monkeypatch.setattr(Hydra, "get_mode", Hydra.get_mode)  # undone after the test
-    monkeypatch.setattr(Hydra, "compose_config", lambda *a, **k: pytest.fail("composed to learn the mode"))
-    compose_once()
-    assert Hydra.get_mode(object(), config_name="config", overrides=["gait=trot"]) is None
 
 
 def test_help_is_ours_with_groups_grids_and_examples(tmp_path):

@@ -1,4 +1,4 @@
-"""After every kind of repair the dataset reads with the tools the docs name (issue 25): pandas and pyarrow."""
+"""After every kind of repair the dataset reads with the tools the docs name: pandas and pyarrow."""
 
 from pathlib import Path
 

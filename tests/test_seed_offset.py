@@ -1,4 +1,4 @@
-"""``seed_offset`` (issue 23): a cell's trials start at that seed index, so that a result can be checked on seeds it
+"""``seed_offset``: a cell's trials start at that seed index, so that a result can be checked on seeds it
 was not chosen on; 0 is the seeds every run used before the key existed."""
 
 from __future__ import annotations

@@ -127,7 +127,7 @@ def test_a_run_of_another_harness_version_is_not_resumed(tmp_path):
 
 
 def test_a_long_run_merges_its_parts_into_chunks_and_loses_or_doubles_no_row(tmp_path, monkeypatch):
-    """Issue 23: one part a trial would leave 10^5 files in results/; every PARTS_PER_CHUNK parts become a chunk."""
+    """One part a trial would leave 10^5 files in results/; every PARTS_PER_CHUNK parts become a chunk."""
     import sweep.run.store as store_module
     from sweep.run.session import open_store
     from sweep.run.store import load_results, run_lock

@@ -157,7 +157,7 @@ def test_a_trial_that_kills_its_dask_worker_becomes_an_error_row_without_hanging
     assert killers["error"].str.startswith("worker lost: ").all(), killers["error"].tolist()
     assert (df[df["trial.fault"] == "none"]["status"] != "error").all()  # none blamed for sharing a worker
     # without hanging: a sweep that waited out trial_timeout_s for each killer would take 4 x 60 s at least (its
-    # trials take seconds; about 50 s in all on a loaded 2-core machine)
+    # trials take seconds)
     assert took < len(killers) * timeout_s, f"{took:.0f} s"
 
 

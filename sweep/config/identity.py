@@ -88,7 +88,7 @@ SEED_FREE_KEYS = (
 )
 """Keys a trial's seed does not depend on either: how the gait reaches the board (streamed or as a skill, and the
 board's skill loop). A gait delivered another way starts from the same initial state, and a streamed trial keeps
-the seed it had before these keys existed (harness 4)."""
+the seed it had before these keys existed."""
 
 
 class SharedTexts:

@@ -1,6 +1,6 @@
 """Plain config data checked against a schema dataclass: unknown keys, missing values and wrong types are errors.
 
-A plain-Python walk over the schema's fields, about 100x faster than an OmegaConf merge; Hydra applies the same
+A plain-Python walk over the schema's fields, far cheaper than an OmegaConf merge; Hydra applies the same
 schemas when it composes a config. Every error names the dotted key, what was expected and what was found.
 """
 

@@ -21,8 +21,8 @@ from sweep.trial.spec import trial_config
 
 SLOWEST_STEPS_PER_S = 500.0
 """Physics steps a second that a trial is assumed to make at worst, to refuse trials that cannot finish within
-trial_timeout_s: a sixth of the slowest rate measured (3300 steps/s, the Laikago on one core of a 2-core
-laptop; the Bittle makes 10500), room for a loaded or slower machine."""
+trial_timeout_s: a sixth of the slowest rate measured (the Laikago on one core; the Bittle is faster), room for a
+loaded or slower machine."""
 
 
 def search_name(cfg: DictConfig) -> str:

@@ -223,8 +223,8 @@ SCAN_COLUMNS = (*KEY_READ, "harness_version")
 def _read_keys(path: Path) -> pa.Table:
     """The :data:`SCAN_COLUMNS` of a results file that has them, through one open file (:func:`_read`).
 
-    Reading a one-row part whole costs ~4 ms (its footer describes every column, and each is decoded), its
-    footer and these columns less than half of it: a resume of a 10^5-trial run opens ~1,100 such files.
+    Reading a part whole decodes every column its footer describes; its footer and these columns cost less than
+    half of that, and a resume of a large run opens every part.
     """
     with open(path, "rb") as fh:
         parquet = pq.ParquetFile(fh)

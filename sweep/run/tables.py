@@ -1,10 +1,10 @@
 """The table libraries of a run (pandas, pyarrow's compute and Parquet), imported when a table is first touched.
 
 A run needs them only once trials come back: to write and read the store and to summarise. Imported with
-``sweep.cli`` they cost a one-cell command 0.3 s before its worker could start its trial (issue 23's start-up). The
+``sweep.cli`` they would delay a one-cell command before its worker could start its trial. The
 store, the session, the summary and the selection name them through :data:`pd`, :data:`pc` and :data:`pq`, which
 import the module at the first attribute read; :func:`prefetch` imports them in a background thread, so that an
-``n_jobs=1`` run does it while it waits for its worker. pyarrow itself (0.04 s) is imported as usual: planning
+``n_jobs=1`` run does it while it waits for its worker. pyarrow itself (cheap) is imported as usual: planning
 types its columns.
 """
 

@@ -1,8 +1,8 @@
 """The one local worker of an ``n_jobs=1`` run, started before the run is composed, so that its imports overlap
-the sweep's own start-up (issue 23: a one-cell look at a gait was mostly waiting).
+the sweep's own start-up (a one-cell look at a gait is otherwise mostly waiting).
 
 A loky worker is a fresh Python process: it imports the physics engine, numba and the trial's modules before its
-first trial, about a second, which the sweep's process used to wait for after composing and checking the run. The
+first trial, which the sweep's process would otherwise wait for after composing and checking the run. The
 command line starts it first (:func:`start_early`) and :class:`sweep.run.runner.loky.LocalPool` then takes the
 same executor (:func:`one_worker_executor`: joblib reuses an executor asked for with the same arguments). This
 module imports nothing heavy, so that starting the worker costs the sweep's process almost nothing.
@@ -24,7 +24,7 @@ PARENT_CHECK_S = 1.0
 def exit_with_parent() -> None:
     """loky worker initializer: exit as soon as the sweep's process dies, whatever killed it.
 
-    A loky worker otherwise outlives a SIGKILLed parent until its idle timeout (300 s), holding its memory.
+    A loky worker otherwise outlives a SIGKILLed parent until its idle timeout, holding its memory.
     """
     parent = os.getppid()
 
@@ -54,7 +54,7 @@ def import_trial_modules() -> None:
         import sweep.trial.episode  # noqa: F401 - the engine, the trial loop
         from cpg.network import warm_up
 
-        warm_up()  # numba's compiled CPG, read from its cache: the first trial's 0.2-0.3 s
+        warm_up()  # numba's compiled CPG, read from its cache, not at the first trial
 
 
 @contextlib.contextmanager
@@ -82,7 +82,7 @@ def _last(argv: list[str], key: str) -> str | None:
 
 
 def start_early(argv: list[str]) -> bool:
-    """Start the worker of a command line that says ``n_jobs=1`` on this machine (not ``backend=dask``, not a
+    """Start the worker of a command line that says ``n_jobs=1`` locally (not ``backend=dask``, not a
     help page); True if started. A run that then turns out otherwise (refused, or another ``n_jobs`` from a file)
     leaves it idle: it exits with this process."""
     if any(a in ("-h", "--help", "--hydra-help") or a.startswith("--") for a in argv):
@@ -102,13 +102,12 @@ def _start_tracker_aside() -> None:
     """Start loky's resource tracker (the process that cleans up shared memory a crash leaves) before the worker,
     with no terminal and at the lowest priority.
 
-    loky starts it beside its first worker, and it imports joblib (0.3 s of a CPU) while the worker imports the
-    engine and this process composes the run: three processes on two cores, with the worker's start on a one-cell
-    run's critical path (0.09-0.17 s of its 1.8-2.0 s, medians of 10 interleaved runs). After its start it only waits
-    for messages. Its standard output and error are /dev/null: it would otherwise hold the command's own (a pipe
-    that a caller reads to its end) open until it exits, which a tracker at the lowest priority on a busy machine
-    does late. It exits, as before, when this process's end closes its pipe. Best effort: a system that refuses
-    the priority leaves it as it is.
+    loky starts it beside its first worker, and it imports joblib while the worker imports the engine and this
+    process composes the run: one process more than a small machine has cores, on a one-cell run's critical path
+    (docs/results/bench.md). After its start it only waits for messages. Its standard output and error are
+    /dev/null: it would otherwise hold the command's own (a pipe that a caller reads to its end) open until it
+    exits, which a tracker at the lowest priority on a busy machine does late. It exits when this process's end
+    closes its pipe. Best effort: a system that refuses the priority leaves it as it is.
     """
     from joblib.externals.loky.backend.resource_tracker import _resource_tracker
 

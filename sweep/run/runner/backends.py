@@ -1,4 +1,4 @@
-"""The backend a sweep runs on: joblib's loky pool on this machine, or a client of an existing Dask cluster."""
+"""The backend a sweep runs on: joblib's loky pool on local processes, or a client of an existing Dask cluster."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Trials on this machine's worker processes (joblib's loky), rows streamed back as they finish.
+"""Trials on local worker processes (joblib's loky), rows streamed back as they finish.
 
 A trial that kills its worker process (or runs past ``trial_timeout_s``) breaks joblib's call. The pool then
 reruns, one at a time in a fresh worker, only the trials that were dispatched but had not come back (at most a
@@ -91,8 +91,8 @@ class LocalPool:
 
 def measure_in_worker(robot, sim, timeout_s: float | None = None) -> float:
     """The body length (m) of a robot's world, built by the one worker of an ``n_jobs=1`` run, which keeps the
-    world for its trials: the sweep's process never loads the robot (0.3 s of a one-cell run's start-up, on the
-    critical path, while the worker is idle). A robot that cannot be built raises its error here as in-process
+    world for its trials: the sweep's process never loads the robot (on a one-cell run's critical path, while the
+    worker is idle). A robot that cannot be built raises its error here as in-process
     planning would; a worker that is lost, or takes longer than ``timeout_s`` (a trial's timeout), is stopped and
     the check is made in this process."""
     ex = one_worker_executor()

@@ -51,11 +51,10 @@ STUDY_NAME = "search"
 TPE_STARTUP = 10
 """Random points before TPE builds its model (Optuna's default)."""
 TPE_CHEAP_POINTS = 1500
-"""Study trials up to which TPE's own time a point stayed within 5 % of a study trial (3 seeds of
-experiment=laikago_fast, 0.87 s on an idle 2-core machine) in every run of ``python -m bench.journal``: Optuna
-rebuilds its Parzen estimators over every finished trial at each ask, so its time grows with the trials (past 5 %
-from 1,500 to beyond 3,000 points, by the machine's load: docs/results/bench.md section 4), and Optuna has no
-setting that bounds it. CMA-ES and random stay within 5 % at 10^4 trials."""
+"""Study trials up to which TPE's own time a point stays within 5 % of a study trial (the lowest crossing
+``python -m bench.journal`` found, docs/results/bench.md): Optuna rebuilds its Parzen estimators over every
+finished trial at each ask, so its time grows with the trials, and no setting bounds it (CMA-ES and random do not
+grow so)."""
 IDENTITY = ("name", "space", "seed", "objective", "speed_floor_bls", "seeds", "seed_offset")
 """What a study is: resuming it with another of these is refused (budget and batch may change)."""
 FINISHED = (TrialState.COMPLETE, TrialState.FAIL)

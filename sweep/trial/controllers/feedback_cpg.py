@@ -12,8 +12,8 @@ Equations, per leg i, on top of the paper's (1)-(5) (docs/results/closed-loop.md
 - **Heading correction** from the IMU yaw ψ (unwrapped, against the heading at the start), with
   ``a = clip(heading_gain * (ψ - ψ0), -heading_limit, heading_limit)`` and ``heading_via``:
   ``knee_offset`` (default): each knee's mapping angle moves by ``a * left_i`` (rad): the left legs stand longer,
-  the right shorter, and a robot that turned left turns back (measured: a constant 0.1 rad turns the measured
-  Bittle model by about 0.9 rad in 10 s at no loss of speed, docs/results/closed-loop.md); ``hip_amplitude``: the
+  the right shorter, and a robot that turned left turns back (docs/results/closed-loop.md measures how far);
+  ``hip_amplitude``: the
   hip amplitude of the left legs is scaled by ``1 + a`` and of the right legs by ``1 - a`` (longer strides on the
   side that lags).
 - **Attitude correction** from roll φ and pitch θ (PyBullet: θ > 0 nose down, φ > 0 right side down): each knee's
@@ -22,8 +22,7 @@ Equations, per leg i, on top of the paper's (1)-(5) (docs/results/closed-loop.md
   bend. The same form on the attitude's rates damps a roll or pitch as it starts: ``+roll_rate_gain * (-φ' * left_i)
   + pitch_rate_gain * θ' * front_i`` (s; φ', θ' in rad/s: the difference of two IMU samples over their interval),
   the legs on the side that is going down extend. The whole attitude correction is clipped to
-  ``±attitude_limit`` rad a knee. (Roll rate 0.15 s: the Laikago's fast trot survives the robustness suite's
-  pushes in 53 of 60 trials, open loop 42; docs/results/closed-loop.md.)
+  ``±attitude_limit`` rad a knee (the roll rate's effect on a pushed Laikago: docs/results/closed-loop.md).
 
 The IMU is sampled at ``imu_rate_hz`` (held between samples) with Gaussian noise ``imu_noise_rad`` drawn from the
 trial's seed; contacts only where the robot description has foot sensors (``robot.foot_sensors``). With all three
