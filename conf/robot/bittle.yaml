@@ -5,6 +5,7 @@
 #   +knee turns the shank the same way, towards pointing down. balance = +30 deg on all eight joints.
 # So replay converts by units alone (rad -> whole degrees); the firmware mirrors the right side itself.
 defaults:
+  - motor: servo             # robot/motor=servo (conf/robot/motor/servo.yaml), the only model it defines
   - override /sim@_global_.sim: bittle
   - override /mapping@_global_.mapping: bittle
   - override /cpg@_global_.cpg: bittle
@@ -34,28 +35,6 @@ body_length:
   definition: Bittle body box length along x (overall body length, 0.20 m)
 
 body_links: [body]
-
-# The servo (P1S / P1L) behind the actuator seam: whole degrees, dead time, first-order lag, slew and torque
-# limits. Defaults from measurements on a Bittle X (bittlejuice: measurements/reference, CAVEATS.md, the
-# constants of sim/mj_vec_env.py); each with the range it could plausibly take. Servo ALONE: the firmware's
-# ramp is the `board` below, so it is not counted twice (docs/results/bittle.md: "The servo and the board").
-motor:
-  # N*m torque limit: P1S stall torque 3 kg*cm = 0.29 N*m (spec); bittlejuice's model 0.18 (x 0.85-1.0).
-  # Range 0.15-0.29. 0.25: below stall, as a servo at the battery's sagging voltage.
-  force_nm: 0.25
-  # s, first-order lag: 0.033 identified from the IMU with the servo driven at 50 Hz (bittlejuice); their
-  # simulation randomises 0.020-0.090; a single step through the stock firmware's ramp gave 0.084 (ramp included).
-  time_constant_s: 0.033
-  velocity_gain: 1.0
-  # rad/s servo speed limit, servo alone: 8.73 = 500 deg/s. Range 2.4-15: the stock-firmware slew 110-166 deg/s
-  # (median 137, bittlejuice) bounds servo + firmware ramp, so the servo alone is faster; the P1S datasheet's
-  # no-load 0.07 s/60 deg = 857 deg/s (15 rad/s) is the top. 500: a loaded servo, and the slowest that keeps a
-  # 30 deg step on patched firmware near the measured 33 ms lag (python -m sweep.step_response step --board immediate).
-  max_speed_rad_s: 8.73
-  # s, dead time command -> joint motion: 22 ms measured on patched firmware (bittlejuice; their link round
-  # trip 15-20 ms): 20 ms here plus the frame's 1.6 ms on the wire (the board model). Range 0.015-0.030.
-  latency_s: 0.02
-  resolution_rad: 0.017453292519943295   # whole degrees: the serial protocol and the firmware carry integers
 
 # The firmware board. A streamed gait (robot.delivery=stream): each command is an L frame, eased in passes of 2 deg,
 # one frame in flight (sweep/trial/firmware.py). biboard: the Bittle X that bittlejuice measured; 8 ms a pass from
@@ -108,3 +87,29 @@ firmware:
   hip_limits_deg: [-40.0, 70.0]
   knee_limits_deg: [-45.0, 85.0]
   balance_deg: 30.0          # the `balance` posture: +30 deg on joints 8-15 (OpenCat InstinctBittle.h, "balance")
+
+motors: [servo]              # the motor models this robot defines (robot/motor=<name>)
+
+# The P1S servo's joints (both groups alike), the yardstick of every row. Torque: P1S stall torque 3 kg*cm =
+# 0.29 N*m at its rated voltage (Petoi's spec, a second-hand copy). Speed: the P1S datasheet's no-load 0.07 s per
+# 60 deg = 14.96 rad/s. No curve is published: a straight line between them. Range: the servo's travel, about
+# 270 deg of 500-2500 us pulses, centred on the calibrated zero (+-135 deg).
+envelope:
+  source: Petoi P1S servo specification (stall torque, no-load speed, travel)
+  abduction: null            # no abduction joints
+  hip:
+    peak_torque_nm: 0.29
+    no_load_speed_rad_s: 14.96
+    corner_speed_rad_s: 0.0
+    range_rad: [-2.356194490192345, 2.356194490192345]
+  knee:
+    peak_torque_nm: 0.29
+    no_load_speed_rad_s: 14.96
+    corner_speed_rad_s: 0.0
+    range_rad: [-2.356194490192345, 2.356194490192345]
+
+feasibility:
+  envelope_exceeded_max: 0.005   # joint samples above the torque-speed line or past the no-load speed
+  range_exceeded_max: 0.005      # joint samples outside the joint range
+  friction_cone_max: null        # stance contact samples at the friction limit: reported, not a limit
+  flight_max: null               # time with no foot down: reported, not a limit

@@ -14,14 +14,15 @@ from typing import Any
 
 import numpy as np
 
-HARNESS_VERSION = 5
+HARNESS_VERSION = 6
 """Bumped whenever a trial's result changes meaning (the loop, a metric, a model default). History:
 1 the first sweeps (December); 2 one trial loop with actuator, controller and perturbation seams (issue 11);
 3 rows say why a trial failed (column ``error_kind``, issue 17), so a resume reruns those the infrastructure lost;
 4 the Bittle as measured (issue 12): servo lag, slew and dead time from bittlejuice, the BiBoard's eased motion
 path (robot.board), fabric floor, crawl-height fall rule; saturation and the board's pace in every row; 5 gaits
 played on the board as the firmware plays them (issue 20): controller=skill with each board's own table at that
-board's pace, no easing (sweep/trial/onboard.py), and robot.delivery (the CPG as a skill table)."""
+board's pace, no easing (sweep/trial/onboard.py), and robot.delivery (the CPG as a skill table); 6 every row
+judged against the robot's real joints (robot.envelope: effort columns, feasible), robot/motor=unitree (issue 30)."""
 
 NOT_IN_KEYS = ("trial.record", "robot.firmware", "robot.body_length.definition", "robot.foot_sensors")
 """Trial parameters that do not change what is simulated (what is kept, the replay's firmware map, a label, what a
@@ -97,6 +98,13 @@ SEED_FREE_KEYS = (
     "robot.board.run_delay_ms",
     "robot.board.balance",
     "robot.board.link_latency_s",
+    "robot.motors",
+    "robot.motor.name",
+    "robot.motor.law",
+    "robot.motor.envelope_clip",
+    "robot.motor.pd",
+    "robot.envelope",
+    "robot.feasibility",
 )
 """Keys a trial's seed does not depend on either: how the gait reaches the board (streamed or as a skill, and the
 board's skill loop). A gait delivered another way starts from the same initial state, and a streamed trial keeps

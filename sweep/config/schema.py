@@ -22,6 +22,8 @@ SAMPLERS = ("tpe", "cmaes", "random")
 """search.name: the Optuna samplers of sweep/run/search/study.py (``none``: no search, the grid runs)."""
 OBJECTIVES = ("speed", "cot")
 """search.objective: mean speed_bls (maximised), or mean cost_of_transport at a speed floor (minimised)."""
+MOTOR_LAWS = ("position", "pd")
+"""robot.motor.law: the engine's position servo (the paper's), or an explicit PD torque (:mod:`sweep.trial.motor`)."""
 TERRAINS = ("bumps", "boxes")
 """perturb.terrain: a smooth seeded heightfield, or seeded boxes on the floor (:mod:`sweep.trial.perturb`)."""
 
@@ -88,6 +90,56 @@ class MotorConfig:
     max_speed_rad_s: float | None = MISSING  # servo speed limit, rad/s; null = only the torque limits speed
     latency_s: float = MISSING  # s between a command and its reaching the motor
     resolution_rad: float = MISSING  # targets rounded to this step (a Bittle takes whole degrees); 0 = exact
+    name: str = MISSING  # the model's name: one of robot.motors (conf/robot/motor/)
+    law: str = MISSING  # one of MOTOR_LAWS
+    envelope_clip: bool = MISSING  # torque limited by robot.envelope's torque-speed line every physics step
+    pd: PdConfig | None = MISSING  # gains of law pd; null for law position
+
+
+@dataclass
+class GroupGains:
+    abduction: float = MISSING
+    hip: float = MISSING
+    knee: float = MISSING
+
+
+@dataclass
+class PdConfig:
+    """An explicit PD torque law, computed every physics step (:mod:`sweep.trial.motor`)."""
+
+    kp: GroupGains = field(default_factory=GroupGains)  # N*m/rad, per joint group
+    kd: GroupGains = field(default_factory=GroupGains)  # N*m*s/rad, per joint group
+    torque_lag_s: float = MISSING  # s, first-order lag of the applied torque; 0 = none
+
+
+@dataclass
+class JointEnvelope:
+    """What one joint group of the real robot can do: a torque-speed line and a range."""
+
+    peak_torque_nm: float = MISSING  # N*m at standstill
+    no_load_speed_rad_s: float = MISSING  # rad/s at zero torque
+    corner_speed_rad_s: float = MISSING  # rad/s up to which the peak torque holds; 0 = a straight line
+    range_rad: list[float] = MISSING  # [low, high], the model's joint angles
+
+
+@dataclass
+class EnvelopeConfig:
+    """The real robot's joints, the yardstick of every row whatever motor model ran."""
+
+    abduction: JointEnvelope | None = MISSING  # null: a robot without abduction joints
+    hip: JointEnvelope = field(default_factory=JointEnvelope)
+    knee: JointEnvelope = field(default_factory=JointEnvelope)
+    source: str = MISSING
+
+
+@dataclass
+class FeasibilityConfig:
+    """Limits a trial must keep to be ``feasible``: shares of the run's samples (0..1); null = not checked."""
+
+    envelope_exceeded_max: float | None = MISSING  # joint samples outside the torque-speed envelope
+    range_exceeded_max: float | None = MISSING  # joint samples outside the joint range
+    friction_cone_max: float | None = MISSING  # stance contact samples at the friction limit
+    flight_max: float | None = MISSING  # time with no foot down
 
 
 @dataclass
@@ -153,6 +205,9 @@ class RobotConfig:
     foot_sensors: bool = MISSING  # the real robot senses foot contact (a controller may use contacts only then)
     firmware: FirmwareConfig | None = MISSING  # null: a robot without a serial replay
     delivery: str | None = MISSING  # stream | skill: how the gait reaches the board; null = the controller's own
+    motors: list[str] = MISSING  # the motor models this robot defines (robot/motor=<name>)
+    envelope: EnvelopeConfig = field(default_factory=EnvelopeConfig)
+    feasibility: FeasibilityConfig = field(default_factory=FeasibilityConfig)
 
 
 @dataclass

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+from sweep.trial.effort import EFFORT_COLUMNS, FEASIBILITY_COLUMNS
 from sweep.trial.metrics import METRIC_COLUMNS
 
 KEY_COLUMNS: dict[str, type] = {
@@ -29,6 +30,8 @@ OUTCOME_COLUMNS: dict[str, type] = {
     "fall_time_s": float,
     "fall_cause": str,
     **dict.fromkeys(METRIC_COLUMNS, float),
+    **dict.fromkeys(EFFORT_COLUMNS, float),  # every physics step of the run, against robot.envelope
+    **FEASIBILITY_COLUMNS,  # feasible: no robot.feasibility limit crossed (null without a run); the first crossed
     "sim_steps": int,
     "wall_s": float,
     "body_length_m": float,
@@ -56,6 +59,7 @@ def empty_row() -> dict[str, object]:
     """The outcome columns of a trial that produced nothing yet: an error with no text, no steps."""
     row: dict[str, object] = dict.fromkeys(OUTCOME_COLUMNS, math.nan)
     row.update(
-        status="error", error="", error_kind="", fell=False, fall_cause="", sim_steps=0, wall_s=0.0, randomized=""
+        status="error", error="", error_kind="", fell=False, fall_cause="", sim_steps=0, wall_s=0.0, randomized="",
+        feasible=None, infeasible_cause="",
     )
     return row

@@ -28,6 +28,7 @@ from sweep.trial.controllers import ControllerSpec, check_controller
 from sweep.trial.controllers.on_board import board_skill
 from sweep.trial.delivery import SKILL, STREAM, BoardSkill, check_delivery
 from sweep.trial.firmware import BOARDS
+from sweep.trial.motor import check_motor
 from sweep.trial.onboard import (
     BIBOARD_LOOP_MS,
     BIBOARD_LOOP_RANGE_MS,
@@ -188,6 +189,7 @@ def check_robot(robot: RobotConfig) -> None:
         positive("robot.motor.max_speed_rad_s", m.max_speed_rad_s)
     positive("robot.motor.latency_s", m.latency_s, allow_zero=True)
     positive("robot.motor.resolution_rad", m.resolution_rad, allow_zero=True)
+    check_motor(robot)  # the model, its gains, the envelope and the feasibility limits
     if robot.board is not None:
         if robot.board.name not in BOARDS:
             fail("robot.board.name", f"one of {', '.join(BOARDS)}", robot.board.name)

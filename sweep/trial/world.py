@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import tempfile
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,9 +27,12 @@ from cpg import LEGS
 from sweep.config.errors import ConfigError
 from sweep.config.schema import RobotConfig, SimConfig
 from sweep.trial.actuator import Actuator, OnboardPlay
+from sweep.trial.effort import EffortLog, Judge, effort_metrics
 from sweep.trial.metrics import actuator_metrics
 from sweep.trial.model import Heightfield, Physics, resolve_urdf, world_key
+from sweep.trial.motor import PdLaw, check_pd_step, envelope_of, group_of_driven
 from sweep.trial.onboard import imu_deg
+from sweep.trial.urdf_copy import model_file
 
 _AXES = {"x": 0, "y": 1, "z": 2}
 SATURATED = 0.98
@@ -87,6 +88,8 @@ class World:
         self._set_up_actuator()
         self._set_up_contacts(joints)
         self._stand_and_measure(length_link)
+        if self.pd is not None:  # ConfigError before the first trial if the step is too coarse for the gains
+            check_pd_step(self.robot_cfg.motor.pd, self.sim_cfg.dt, self.effective_inertia())
         self.physics = self.nominal_physics()
         self._gravity = (0, 0, -self.sim_cfg.gravity)
         self._spawn_rpy = (0.0, 0.0, 0.0)
@@ -94,7 +97,9 @@ class World:
         self.steps = 0
         self._push: list[float] | None = None
         self.powered = True  # the servos hold their targets (False after servos_off, until the next command)
+        self._st: tuple = ()  # the driven joints' states after the last step (empty: not read since the reset)
         self.count_saturation()
+        self._logging = False
 
     def _load(self, urdf: Path) -> None:
         """The engine's parameters and gravity, the floor (plane or heightfield) and the robot at its spawn height."""
@@ -114,7 +119,7 @@ class World:
         flags = pb.URDF_USE_SELF_COLLISION if robot.self_collision else 0
         if not self.visual:  # nothing draws it: its visual meshes are most of the load (Laikago 0.2 s of 0.25 s)
             flags |= pb.URDF_IGNORE_VISUAL_SHAPES
-        with _model_file(urdf, self.com_offset_m) as model:
+        with model_file(urdf, self.com_offset_m) as model:
             self.body = pb.loadURDF(
                 str(model), [0.0, 0.0, robot.spawn_height_m], [0, 0, 0, 1], flags=flags, physicsClientId=c
             )
@@ -158,6 +163,7 @@ class World:
             {link(f"robot.legs.{leg}.foot_links", name) for name in legs[leg].foot_links} for leg in LEGS
         ]
         self.body_link_ids = {link("robot.body_links", name) for name in robot.body_links}
+        self.feet_first = [links[legs[leg].foot_links[0]] for leg in LEGS]  # the foot itself: its speed is the slip
         return link("robot.body_length.link", robot.body_length.link)
 
     def _set_up_actuator(self) -> None:
@@ -170,6 +176,13 @@ class World:
         speed = motor.max_speed_rad_s
         self._slew_at = SATURATED * speed if speed is not None else math.inf  # rad/s: a joint at its speed limit
         self._torque_at = SATURATED * motor.force_nm  # N*m: a joint at its torque limit
+        self.groups = group_of_driven(len(self.hip_joints), len(self.knee_joints), len(self.fixed_joints))
+        self.envelope = envelope_of(self.robot_cfg.envelope, self.groups)
+        self.clip = self.envelope if motor.envelope_clip else None  # the engine servo's force limited to the line
+        self.pd = None if motor.law != "pd" else PdLaw(motor.pd, self.groups, self.envelope, self.sim_cfg.dt)
+        self.log = EffortLog()
+        self._target: np.ndarray | None = None  # the targets the motors track, rad
+        self._strength = np.ones(len(self.driven))  # the motors' torque limits x perturb.motor_strength
 
     def _set_up_contacts(self, joints: dict[str, tuple[int, int]]) -> None:
         """The feet's contact dynamics as configured; the engine's own motors off on every joint not driven."""
@@ -190,6 +203,24 @@ class World:
         for name, j in self.joint_index.items():
             if j not in self.driven and joints[name][1] == pb.JOINT_REVOLUTE:
                 pb.setJointMotorControl2(self.body, j, pb.VELOCITY_CONTROL, force=0, physicsClientId=c)
+        if self.pd is not None:  # the pd law drives by torque alone: the engine's motors off on every joint
+            n = len(self.driven)
+            pb.setJointMotorControlArray(self.body, self.driven, pb.VELOCITY_CONTROL, forces=[0.0] * n, physicsClientId=c)
+
+    def effective_inertia(self) -> dict[str, float]:
+        """kg*m^2, per joint group the smallest inertia one of its joints sees with every other degree of freedom
+        (the free base included) free: 1 / (M^-1)_jj of the mass matrix in the standing pose."""
+        c, body = self.client, self.body
+        info = [pb.getJointInfo(body, j, physicsClientId=c) for j in range(pb.getNumJoints(body, physicsClientId=c))]
+        moving = [i for i in info if i[2] == pb.JOINT_REVOLUTE]
+        pose = dict(zip(self.driven, np.concatenate((self.standing_targets(), self.fixed_angles)), strict=True))
+        m = np.array(pb.calculateMassMatrix(body, [float(pose.get(i[0], 0.0)) for i in moving], physicsClientId=c))
+        m_inv = np.linalg.inv(m)
+        u = {i[0]: i[4] for i in moving}  # joint index -> its velocity index (the base's six come first)
+        out: dict[str, float] = {}
+        for j, g in zip(self.driven, self.groups, strict=True):
+            out[g] = min(out.get(g, math.inf), 1.0 / m_inv[u[j], u[j]])
+        return out
 
     def _stand_and_measure(self, length_link: int) -> None:
         """Pose the robot standing; read its body length (m), link masses (kg) and restitutions as loaded."""
@@ -223,26 +254,56 @@ class World:
         self.steps = 0  # physics steps since the reset
         self._push = None
         self.powered = True
+        self._st = ()
+        if self.pd is not None:
+            self.pd.reset()
         self.count_saturation()
+        self._logging = False
 
     def count_saturation(self) -> None:
-        """Count from now on, per driven joint, the physics steps at the speed or torque limit (the run phase)."""
-        n, board = len(self.driven), self.actuator.board
+        """Log from now on, every physics step, the driven joints, the contacts and the feet (the run phase): the
+        steps at the speed or torque limit, the effort columns and the feasibility (:meth:`actuator_metrics`)."""
+        board = self.actuator.board
         skipped = board.skipped if board is not None else 0
-        self.saturation = {"from_step": self.steps, "slew": [0] * n, "torque": [0] * n, "skipped": skipped}
+        self.saturation = {"from_step": self.steps, "skipped": skipped}
+        self.log.reset()
+        self._logging = True
 
-    def actuator_metrics(self) -> dict[str, float]:
-        """Saturation shares and the board's pace since :meth:`count_saturation` (:func:`actuator_metrics`).
-
-        Only for a robot with a firmware board (the measured servo model, whose limits are the real robot's); NaN
-        for the others, whose motor limits are the engine's (the Laikago's 100 N*m is its URDF's effort)."""
-        sat, board = self.saturation, self.actuator.board
+    def actuator_metrics(self) -> dict[str, object]:
+        """Since :meth:`count_saturation`: the effort columns and feasibility (:func:`effort_metrics`), and for a
+        robot with a firmware board the saturation shares and the board's pace (:func:`actuator_metrics`; NaN for
+        the others, whose engine limits are not a measured servo's: the Laikago's 100 N*m is its URDF's effort)."""
+        out = effort_metrics(self.log, self._judge())
+        sat, board, dt = self.saturation, self.actuator.board, self.sim_cfg.dt
         if board is None:
-            return actuator_metrics([], [], 0, None, None, self.sim_cfg.dt)
+            out.update(actuator_metrics([], [], 0, None, None, dt))
+            return out
+        w, tau = self._speeds_torques()
+        slew = list((np.abs(w) >= self._slew_at).sum(axis=0)) if len(w) else []
+        torque = list((np.abs(tau) >= self._torque_at).sum(axis=0)) if len(tau) else []
         frames = [k for k in board.started if k >= sat["from_step"]]
         steps = self.steps - sat["from_step"]
-        skipped = board.skipped - sat["skipped"]
-        return actuator_metrics(sat["slew"], sat["torque"], steps, frames, skipped, self.sim_cfg.dt)
+        out.update(actuator_metrics(slew, torque, steps, frames, board.skipped - sat["skipped"], dt))
+        return out
+
+    def _speeds_torques(self) -> tuple[np.ndarray, np.ndarray]:
+        """(n, joints) rad/s and N*m of the logged steps."""
+        log = self.log
+        if not log.joints:
+            return np.empty((0, len(self.driven))), np.empty((0, len(self.driven)))
+        a = np.array([[(s[1], s[3]) for s in st] for st in log.joints], dtype=float)
+        return a[:, :, 0], (np.array(log.torques, dtype=float) if log.torques else a[:, :, 1])
+
+    def _judge(self) -> Judge:
+        """What the run is judged by, with the floor's friction and the robot's weight of this trial."""
+        c, n = self.client, max(self.link_index.values()) + 2
+        leg, mu = np.full(n, -1, dtype=np.int64), np.zeros(n)
+        for i, group in enumerate(self.foot_links):
+            for lk in group:
+                leg[lk + 1] = i
+                mu[lk + 1] = pb.getDynamicsInfo(self.body, lk, physicsClientId=c)[1] * self.physics.ground_friction
+        weight = self.mass_kg * self.sim_cfg.gravity
+        return Judge(self.groups, self.envelope, leg, mu, weight, self.robot_cfg.feasibility, self.sim_cfg.dt)
 
     def nominal_physics(self) -> Physics:
         """The world as configured (sim and robot groups): no perturbation."""
@@ -308,6 +369,9 @@ class World:
         """Hold leg targets (8,) from now on, at once (no latency): the start of a trial."""
         self.powered = True
         self.actuator.reset(np.concatenate((legs, self.fixed_angles)), tag)
+        self._strength = np.asarray(self.actuator.forces) / self.robot_cfg.motor.force_nm  # perturb.motor_strength
+        if self.pd is not None:
+            self.pd.scale = self._strength
 
     def command(self, legs: np.ndarray, tag: object = None) -> None:
         """Leg targets (8,) rad, hips LF, RF, LH, RH then knees, through the actuator (resolution, latency).
@@ -362,20 +426,24 @@ class World:
         """``n`` physics steps; the joints' mechanical work over them (sum |tau * omega| * dt, J) and the driven
         joints' angles after the last step (rad).
 
-        Before each step the actuator says whether a new motor target takes effect. Power is read after every
-        step: a servo that moves early in a control period and then holds would be missed by one reading per
-        control step (6x on the Bittle).
+        Before each step the actuator says whether a new motor target takes effect, and the pd law (or the
+        envelope's limit on the engine's servo) sets this step's torques. Power is read after every step: a servo
+        that moves early in a control period and then holds would be missed by one reading per control step.
+        While logging (:meth:`count_saturation`), each step's raw readings go to :attr:`log`.
         """
         step, states, c, body, driven = pb.stepSimulation, pb.getJointStates, self.client, self.body, self.driven
-        due = self.actuator.due
+        contacts, links = pb.getContactPoints, pb.getLinkStates
+        due, pd, log = self.actuator.due, self.pd, self.log if self._logging else None
+        feet = self.feet_first if log is not None else None
         power = 0.0
-        st: list = []
-        slew_at, torque_at = self._slew_at, self._torque_at
-        slew, torque = self.saturation["slew"], self.saturation["torque"]
+        st = self._st
         for _ in range(n):
             q = due(self.steps)
             if q is not None and self.powered:
                 self._drive(q)
+            tau = None
+            if self.powered and (pd is not None or self.clip is not None):
+                tau = self._limit(st)
             if self._push is not None:
                 pos, _ = pb.getBasePositionAndOrientation(body, physicsClientId=c)
                 pb.applyExternalForce(body, -1, self._push, pos, pb.WORLD_FRAME, physicsClientId=c)
@@ -383,13 +451,37 @@ class World:
             step(physicsClientId=c)
             self.steps += 1
             st = states(body, driven, physicsClientId=c)
-            power += sum([abs(s[1] * s[3]) for s in st])
-            for i, s in enumerate(st):
-                if abs(s[1]) >= slew_at:
-                    slew[i] += 1
-                if abs(s[3]) >= torque_at:
-                    torque[i] += 1
+            if pd is None:
+                power += sum([abs(s[1] * s[3]) for s in st])
+            else:
+                tau = tau if tau is not None else np.zeros(len(driven))
+                power += float(np.abs(tau * [s[1] for s in st]).sum())
+            if log is not None:
+                log.joints.append(st)
+                if pd is not None:
+                    log.torques.append(tau)
+                log.contacts.append(contacts(bodyA=body, bodyB=self.plane, physicsClientId=c))
+                log.feet.append(links(body, feet, computeLinkVelocity=1, physicsClientId=c))
+        self._st = st
         return power * self.sim_cfg.dt, [s[0] for s in st]
+
+    def _limit(self, st) -> np.ndarray | None:
+        """This step's torques (N*m) from the pd law, applied; or, with ``robot.motor.envelope_clip``, the engine
+        servo's force limit set to the torque-speed line at each joint's speed (None then)."""
+        c, body = self.client, self.body
+        if not st:
+            st = pb.getJointStates(body, self.driven, physicsClientId=c)
+        qv = np.array([s[:2] for s in st], dtype=float)
+        q, qd = qv[:, 0], qv[:, 1]
+        if self.pd is not None:
+            tau = self.pd.torque(self._target, q, qd)
+            pb.setJointMotorControlArray(body, self.driven, pb.TORQUE_CONTROL, forces=tau, physicsClientId=c)
+            return tau
+        a = self.actuator
+        sign = np.where(self._target >= q, 1.0, -1.0)  # the servo pushes towards its target
+        limit = np.minimum(a.forces, self.clip.available(qd, sign) * self._strength)
+        self._drive(self._target, limit)
+        return None
 
     def com_velocity(self) -> np.ndarray:
         """Velocity of the robot's centre of mass (m/s, world frame): its total momentum over its mass."""
@@ -415,23 +507,28 @@ class World:
             step(physicsClientId=c)
         self.steps += n
 
-    def _drive(self, targets: np.ndarray) -> None:
-        """Hand position targets (rad) for every driven joint to the engine's servo, as the actuator sets it."""
+    def _drive(self, targets: np.ndarray, forces: np.ndarray | None = None) -> None:
+        """Position targets (rad) for every driven joint: kept for the pd law, or handed to the engine's servo as
+        the actuator sets it (with ``forces``, N*m, instead of the actuator's)."""
+        self._target = targets
+        if self.pd is not None:
+            return
         c, body, a = self.client, self.body, self.actuator
+        forces = a.forces if forces is None else forces
         if a.max_speed_rad_s is None:
             pb.setJointMotorControlArray(
                 body,
                 self.driven,
                 pb.POSITION_CONTROL,
                 targetPositions=targets,
-                forces=a.forces,
+                forces=forces,
                 positionGains=a.position_gains,
                 velocityGains=a.velocity_gains,
                 physicsClientId=c,
             )
             return
         # setJointMotorControlArray has no speed limit; the per-joint call does (maxVelocity, rad/s).
-        for j, q, f, kp, kd in zip(self.driven, targets, a.forces, a.position_gains, a.velocity_gains, strict=True):
+        for j, q, f, kp, kd in zip(self.driven, targets, forces, a.position_gains, a.velocity_gains, strict=True):
             pb.setJointMotorControl2(
                 body,
                 j,
@@ -517,35 +614,6 @@ def _load_heightfield(field: Heightfield, client: int) -> int:
     centre = [field.x0 + (nx - 1) * field.cell_m / 2, field.y0 + (ny - 1) * field.cell_m / 2, (lo + hi) / 2]
     # PyBullet centres a heightfield on its origin, vertically at the middle of its range
     return pb.createMultiBody(0, shape, basePosition=centre, physicsClientId=client)
-
-
-@contextlib.contextmanager
-def _model_file(urdf: Path, com_offset_m: tuple[float, float, float]):
-    """The URDF to load: ``urdf`` itself, or a copy whose base link's centre of mass is moved by ``com_offset_m``
-    (mesh paths made absolute, so the copy loads from a temporary folder)."""
-    if not any(com_offset_m):
-        yield urdf
-        return
-    tree = ET.parse(urdf)
-    root = tree.getroot()
-    children = {j.find("child").get("link") for j in root.iter("joint") if j.find("child") is not None}
-    base = next(link for link in root.iter("link") if link.get("name") not in children)
-    inertial = base.find("inertial")
-    if inertial is None:
-        raise ConfigError(f"perturb.com_offset_m needs an <inertial> on the base link of {urdf.name}")
-    origin = inertial.find("origin")
-    if origin is None:
-        origin = ET.SubElement(inertial, "origin")
-    xyz = [float(v) for v in (origin.get("xyz") or "0 0 0").split()]
-    origin.set("xyz", " ".join(repr(a + b) for a, b in zip(xyz, com_offset_m, strict=True)))
-    for mesh in root.iter("mesh"):
-        name = mesh.get("filename", "")
-        if name and "://" not in name and not Path(name).is_absolute():
-            mesh.set("filename", str(urdf.parent / name))
-    with tempfile.TemporaryDirectory(prefix="cpg-model-") as tmp:
-        path = Path(tmp) / urdf.name
-        tree.write(path)
-        yield path
 
 
 def measure_body(robot: RobotConfig, sim: SimConfig) -> float:

@@ -1,0 +1,158 @@
+"""What the motors and the feet did over the run phase, every physics step, judged against the real robot.
+
+The world (:class:`sweep.trial.world.World`) keeps each physics step's raw readings in an :class:`EffortLog` (the
+engine's tuples, appended as they come: no per-step conversion); :func:`effort_metrics` turns them into the row's
+columns at the end, vectorised over every step, joint and contact at once. Pure numpy, no engine.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from itertools import chain
+from operator import itemgetter
+
+import numpy as np
+
+from sweep.config.schema import FeasibilityConfig
+from sweep.trial.motor import AT_LIMIT, GROUPS, Envelope
+
+EFFORT_COLUMNS = (
+    *(f"torque_peak_nm_{g}" for g in GROUPS),
+    *(f"torque_rms_nm_{g}" for g in GROUPS),
+    "joint_speed_peak_rad_s",
+    "envelope_exceeded_share",
+    "range_exceeded_share",
+    "power_mean_w",
+    "power_peak_w",
+    "friction_cone_share",
+    "slip_speed_median_mps",
+    "grf_peak_bw",
+    "flight_share",
+)
+"""Float columns of every row (:func:`effort_metrics`); NaN for a group the robot does not drive or an empty run."""
+FEASIBILITY_COLUMNS = {"feasible": bool, "infeasible_cause": str}
+CAUSES = {
+    "envelope_exceeded_max": "envelope",
+    "range_exceeded_max": "range",
+    "friction_cone_max": "friction_cone",
+    "flight_max": "flight",
+}
+"""``robot.feasibility`` limit -> the ``infeasible_cause`` it gives."""
+
+_JOINT = itemgetter(0, 1, 3)  # angle, speed, applied motor torque of a getJointStates entry
+_CONTACT = itemgetter(3, 9, 10, 12)  # link, normal force, the two lateral friction forces of a contact point
+_VELOCITY = itemgetter(6)  # world linear velocity of a getLinkStates entry
+
+
+@dataclass
+class EffortLog:
+    """Raw readings of each physics step since :meth:`reset`: the driven joints' states (and the torques applied,
+    when the engine does not report them), the robot's contacts with the floor, its feet's velocities."""
+
+    joints: list = field(default_factory=list)
+    torques: list = field(default_factory=list)  # per step (n_joints,) N*m; empty when joints carry them
+    contacts: list = field(default_factory=list)
+    feet: list = field(default_factory=list)
+
+    def reset(self) -> None:
+        self.joints, self.torques, self.contacts, self.feet = [], [], [], []
+
+
+@dataclass(frozen=True)
+class Judge:
+    """What a run is judged by: the driven joints' groups and envelope, each link's leg (-1: not a foot) and the
+    friction coefficient of its contact with the floor (floor x link), both indexed by link + 1, body weight (N),
+    the limits."""
+
+    groups: list[str]
+    envelope: Envelope
+    leg_of_link: np.ndarray
+    mu_of_link: np.ndarray
+    weight_n: float
+    limits: FeasibilityConfig
+    dt: float
+
+
+def effort_metrics(log: EffortLog, judge: Judge) -> dict[str, object]:
+    """The row's effort columns (:data:`EFFORT_COLUMNS`) and ``feasible`` / ``infeasible_cause`` (the limit of
+    ``robot.feasibility`` whose allowance ran out first; null without run samples)."""
+    out: dict[str, object] = dict.fromkeys(EFFORT_COLUMNS, math.nan)
+    out.update(feasible=None, infeasible_cause="")
+    n = len(log.joints)
+    if n == 0:
+        return out
+    qvt = _floats(map(_JOINT, chain.from_iterable(log.joints))).reshape(n, -1, 3)
+    q, w = qvt[:, :, 0], qvt[:, :, 1]
+    tau = np.array(log.torques, dtype=float) if log.torques else qvt[:, :, 2]
+    groups = np.array(judge.groups)
+    for g in GROUPS:
+        cols = groups == g
+        if cols.any():
+            out[f"torque_peak_nm_{g}"] = float(np.abs(tau[:, cols]).max())
+            out[f"torque_rms_nm_{g}"] = float(np.sqrt(np.mean(tau[:, cols] ** 2)))
+    out["joint_speed_peak_rad_s"] = float(np.abs(w).max())
+    outside = judge.envelope.outside(tau, w)
+    off_range = judge.envelope.out_of_range(q)
+    out["envelope_exceeded_share"] = float(outside.mean())
+    out["range_exceeded_share"] = float(off_range.mean())
+    power = np.maximum(tau * w, 0.0).sum(axis=1)  # W, positive mechanical power of all joints
+    out["power_mean_w"] = float(power.mean())
+    out["power_peak_w"] = float(power.max())
+    stance, at_cone, flight, contact = _contact_steps(log, judge, n, out)
+    out["flight_share"] = float(flight.mean())
+    per_step = {
+        "envelope_exceeded_max": (outside.sum(axis=1), outside.size),
+        "range_exceeded_max": (off_range.sum(axis=1), off_range.size),
+        "friction_cone_max": (at_cone, contact),
+        "flight_max": (flight.astype(float), n),
+    }
+    out.update(_feasibility(per_step, judge.limits))
+    return out
+
+
+def _contact_steps(log: EffortLog, judge: Judge, n: int, out: dict) -> tuple:
+    """Per step: feet down (n, 4), stance samples at the friction limit, no foot down; all stance samples. Fills
+    the contact columns of ``out``."""
+    counts = np.fromiter(map(len, log.contacts), dtype=np.int64, count=n)
+    step_of = np.repeat(np.arange(n), counts)
+    c = _floats(map(_CONTACT, chain.from_iterable(log.contacts))).reshape(-1, 4)
+    link = c[:, 0].astype(np.int64) + 1
+    leg = judge.leg_of_link[link]
+    foot = (leg >= 0) & (c[:, 1] > 0)
+    leg, step_of, c, link = leg[foot], step_of[foot], c[foot], link[foot]
+    down = np.zeros((n, 4), dtype=bool)
+    down[step_of, leg] = True
+    limit = judge.mu_of_link[link] * c[:, 1]
+    cone = np.maximum(np.abs(c[:, 2]), np.abs(c[:, 3])) >= AT_LIMIT * limit
+    at_cone = np.bincount(step_of, weights=cone, minlength=n)
+    flight = ~down.any(axis=1)
+    if len(c):
+        out["friction_cone_share"] = float(cone.mean())
+        grf = np.bincount(step_of, weights=c[:, 1], minlength=n)
+        out["grf_peak_bw"] = float(grf.max() / judge.weight_n)
+        v = _floats(map(_VELOCITY, chain.from_iterable(log.feet))).reshape(n, 4, 3)  # m/s
+        slip = np.hypot(v[:, :, 0], v[:, :, 1])[down]
+        out["slip_speed_median_mps"] = float(np.median(slip))
+    else:
+        out["grf_peak_bw"] = 0.0
+    return down, at_cone, flight, len(c)
+
+
+def _feasibility(per_step: dict[str, tuple[np.ndarray, int]], limits: FeasibilityConfig) -> dict[str, object]:
+    """``feasible`` and the cause whose allowance (its share of all its samples) ran out at the earliest step."""
+    first, cause = math.inf, ""
+    for key, name in CAUSES.items():
+        share = getattr(limits, key)
+        counts, total = per_step[key]
+        if share is None or total == 0:
+            continue
+        over = np.flatnonzero(np.cumsum(counts) > share * total)
+        if over.size and over[0] < first:
+            first, cause = over[0], name
+    return {"feasible": cause == "", "infeasible_cause": cause}
+
+
+def _floats(rows) -> np.ndarray:
+    """The numbers of an iterable of equal-length tuples, flat, as float64 (C-level iteration, no Python loop)."""
+    return np.fromiter(chain.from_iterable(rows), dtype=float)
