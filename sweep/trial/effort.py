@@ -92,7 +92,8 @@ def effort_metrics(log: EffortLog, judge: Judge) -> dict[str, object]:
             out[f"torque_peak_nm_{g}"] = float(np.abs(tau[:, cols]).max())
             out[f"torque_rms_nm_{g}"] = float(np.sqrt(np.mean(tau[:, cols] ** 2)))
     out["joint_speed_peak_rad_s"] = float(np.abs(w).max())
-    outside = judge.envelope.outside(tau, w)
+    w_start = np.vstack((w[:1], w[:-1]))  # the speed a step's torque was applied at: the previous step's end
+    outside = judge.envelope.outside(tau, w_start)
     off_range = judge.envelope.out_of_range(q)
     out["envelope_exceeded_share"] = float(outside.mean())
     out["range_exceeded_share"] = float(off_range.mean())
