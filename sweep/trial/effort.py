@@ -125,7 +125,7 @@ def _contact_steps(log: EffortLog, judge: Judge, n: int, out: dict) -> tuple:
     down = np.zeros((n, 4), dtype=bool)
     down[step_of, leg] = True
     limit = judge.mu_of_link[link] * c[:, 1]
-    cone = np.maximum(np.abs(c[:, 2]), np.abs(c[:, 3])) >= AT_LIMIT * limit
+    cone = np.hypot(c[:, 2], c[:, 3]) >= AT_LIMIT * limit  # the engine's friction cone (enableConeFriction)
     at_cone = np.bincount(step_of, weights=cone, minlength=n)
     flight = ~down.any(axis=1)
     if len(c):

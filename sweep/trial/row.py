@@ -59,7 +59,15 @@ def empty_row() -> dict[str, object]:
     """The outcome columns of a trial that produced nothing yet: an error with no text, no steps."""
     row: dict[str, object] = dict.fromkeys(OUTCOME_COLUMNS, math.nan)
     row.update(
-        status="error", error="", error_kind="", fell=False, fall_cause="", sim_steps=0, wall_s=0.0, randomized="",
-        feasible=None, infeasible_cause="",
+        status="error",
+        error="",
+        error_kind="",
+        fell=False,
+        fall_cause="",
+        sim_steps=0,
+        wall_s=0.0,
+        randomized="",
+        feasible=None,
+        infeasible_cause="",
     )
     return row

@@ -181,6 +181,7 @@ class World:
         self.clip = self.envelope if motor.envelope_clip else None  # the engine servo's force limited to the line
         self.pd = None if motor.law != "pd" else PdLaw(motor.pd, self.groups, self.envelope, self.sim_cfg.dt)
         self.log = EffortLog()
+        self.log_effort = True  # log every physics step of the run phase (False: the benchmark's baseline only)
         self._target: np.ndarray | None = None  # the targets the motors track, rad
         self._strength = np.ones(len(self.driven))  # the motors' torque limits x perturb.motor_strength
 
@@ -205,7 +206,9 @@ class World:
                 pb.setJointMotorControl2(self.body, j, pb.VELOCITY_CONTROL, force=0, physicsClientId=c)
         if self.pd is not None:  # the pd law drives by torque alone: the engine's motors off on every joint
             n = len(self.driven)
-            pb.setJointMotorControlArray(self.body, self.driven, pb.VELOCITY_CONTROL, forces=[0.0] * n, physicsClientId=c)
+            pb.setJointMotorControlArray(
+                self.body, self.driven, pb.VELOCITY_CONTROL, forces=[0.0] * n, physicsClientId=c
+            )
 
     def effective_inertia(self) -> dict[str, float]:
         """kg*m^2, per joint group the smallest inertia one of its joints sees with every other degree of freedom
@@ -267,7 +270,7 @@ class World:
         skipped = board.skipped if board is not None else 0
         self.saturation = {"from_step": self.steps, "skipped": skipped}
         self.log.reset()
-        self._logging = True
+        self._logging = self.log_effort
 
     def actuator_metrics(self) -> dict[str, object]:
         """Since :meth:`count_saturation`: the effort columns and feasibility (:func:`effort_metrics`), and for a
