@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pybullet as pb
 import pybullet_data
 import pytest
 
@@ -15,7 +14,7 @@ from sweep.trial.effort import _feasibility
 from sweep.trial.episode import run_trial
 from sweep.trial.motor import Envelope, pd_max_dt
 from sweep.trial.spec import trial_config, trial_spec
-from sweep.trial.world import World, close_worlds
+from sweep.trial.world import World, close_worlds, pb
 
 UNITREE_DEG = {"abduction": (-50.0, 60.0), "hip": (-30.0, 225.0), "knee": (-159.0, -35.0)}  # const.xacro
 SHORT = ["grid=none", "trial.duration_s=2.0", "trial.settle_s=0.5"]

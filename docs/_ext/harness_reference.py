@@ -108,13 +108,13 @@ COLUMN_NOTES = {
     "power_peak_w": "W, its largest value in a step",
     "friction_cone_share": "share of the feet's stance contact samples (contact points with normal force) at the "
     "friction limit: friction force ≥ 0.99 µN, µ the floor's times the foot's",
-    "slip_speed_median_mps": "m/s, median horizontal speed of a foot while it is down",
+    "slip_speed_median_mps": "m/s, median horizontal speed of a foot while it is down, read at each control step",
     "grf_peak_bw": "largest total normal force of the feet in a step over the robot's weight",
     "flight_share": "share of steps with no foot down",
-    "feasible": "no limit of `robot.feasibility` crossed over the run (null without a run phase); a fall is "
+    "feasible": "no limit of `robot.feasibility` crossed over the run (false without a run phase); a fall is "
     "separate (`fell`)",
     "infeasible_cause": "the `robot.feasibility` limit whose allowance ran out first: envelope, range, "
-    "friction_cone or flight; empty if feasible",
+    "friction_cone or flight; no_run without a run phase (fell while settling, or failed); empty if feasible",
 }
 
 

@@ -32,6 +32,8 @@ EFFORT_COLUMNS = (
 )
 """Float columns of every row (:func:`effort_metrics`); NaN for a group the robot does not drive or an empty run."""
 FEASIBILITY_COLUMNS = {"feasible": bool, "infeasible_cause": str}
+NO_RUN = "no_run"
+"""The cause of a trial with no run phase measured (it fell while settling, or failed): none is feasible."""
 CAUSES = {
     "envelope_exceeded_max": "envelope",
     "range_exceeded_max": "range",
@@ -53,10 +55,11 @@ class EffortLog:
     joints: list = field(default_factory=list)
     torques: list = field(default_factory=list)  # per step (n_joints,) N*m; empty when joints carry them
     contacts: list = field(default_factory=list)
-    feet: list = field(default_factory=list)
+    feet: list = field(default_factory=list)  # at the last physics step of each control step
+    feet_steps: list = field(default_factory=list)  # the logged step of each entry of ``feet``
 
     def reset(self) -> None:
-        self.joints, self.torques, self.contacts, self.feet = [], [], [], []
+        self.joints, self.torques, self.contacts, self.feet, self.feet_steps = [], [], [], [], []
 
 
 @dataclass(frozen=True)
@@ -76,9 +79,9 @@ class Judge:
 
 def effort_metrics(log: EffortLog, judge: Judge) -> dict[str, object]:
     """The row's effort columns (:data:`EFFORT_COLUMNS`) and ``feasible`` / ``infeasible_cause`` (the limit of
-    ``robot.feasibility`` whose allowance ran out first; null without run samples)."""
+    ``robot.feasibility`` whose allowance ran out first; :data:`NO_RUN` without run samples)."""
     out: dict[str, object] = dict.fromkeys(EFFORT_COLUMNS, math.nan)
-    out.update(feasible=None, infeasible_cause="")
+    out.update(feasible=False, infeasible_cause=NO_RUN)
     n = len(log.joints)
     if n == 0:
         return out
@@ -132,9 +135,10 @@ def _contact_steps(log: EffortLog, judge: Judge, n: int, out: dict) -> tuple:
         out["friction_cone_share"] = float(cone.mean())
         grf = np.bincount(step_of, weights=c[:, 1], minlength=n)
         out["grf_peak_bw"] = float(grf.max() / judge.weight_n)
-        v = _floats(map(_VELOCITY, chain.from_iterable(log.feet))).reshape(n, 4, 3)  # m/s
-        slip = np.hypot(v[:, :, 0], v[:, :, 1])[down]
-        out["slip_speed_median_mps"] = float(np.median(slip))
+        v = _floats(map(_VELOCITY, chain.from_iterable(log.feet))).reshape(-1, 4, 3)  # m/s
+        slip = np.hypot(v[:, :, 0], v[:, :, 1])[down[log.feet_steps]]
+        if slip.size:
+            out["slip_speed_median_mps"] = float(np.median(slip))
     else:
         out["grf_peak_bw"] = 0.0
     return down, at_cone, flight, len(c)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from sweep.config.errors import ConfigError
@@ -138,8 +139,9 @@ class PdLaw:
         self.kp = np.array([getattr(pd.kp, g) for g in groups], dtype=float)
         self.kd = np.array([getattr(pd.kd, g) for g in groups], dtype=float)
         self.envelope = envelope
+        self._span = envelope.no_load - envelope.corner
         self.alpha = 1.0 if pd.torque_lag_s <= 0 else 1.0 - math.exp(-dt / pd.torque_lag_s)
-        self.scale: np.ndarray | float = 1.0
+        self.scale = np.ones(len(groups))
         self.tau = np.zeros(len(groups))  # N*m, the torque applied in the last step
 
     def reset(self) -> None:
@@ -147,9 +149,27 @@ class PdLaw:
 
     def torque(self, target: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """N*m for the next step from the target and the joints' angle (rad) and speed (rad/s) now."""
-        want = self.envelope.clip(self.kp * (target - q) - self.kd * qd, qd, self.scale)
-        self.tau = want if self.alpha == 1.0 else self.tau + self.alpha * (want - self.tau)
+        e = self.envelope
+        self.tau = _pd_torque(
+            target, q, qd, self.kp, self.kd, e.peak * self.scale, e.no_load, self._span, self.tau, self.alpha
+        )
         return self.tau
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _pd_torque(target, q, qd, kp, kd, peak, no_load, span, last, alpha):  # pragma: no cover - compiled
+    """:meth:`PdLaw.torque` over the joints in one compiled loop (numpy on 12-element arrays costs more than the
+    step's other work): the same line as :meth:`Envelope.clip`."""
+    out = np.empty(q.shape[0])
+    for i in range(q.shape[0]):
+        want = kp[i] * (target[i] - q[i]) - kd[i] * qd[i]
+        w = qd[i] if want >= 0.0 else -qd[i]  # speed in the direction of the torque
+        w = w if w > 0.0 else 0.0
+        avail = peak[i] * min(1.0, max(0.0, (no_load[i] - w) / span[i]))
+        clipped = min(abs(want), avail)
+        want = clipped if want >= 0.0 else -clipped
+        out[i] = want if alpha == 1.0 else last[i] + alpha * (want - last[i])
+    return out
 
 
 def _real(value: object) -> bool:

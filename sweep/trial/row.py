@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from sweep.trial.effort import EFFORT_COLUMNS, FEASIBILITY_COLUMNS
+from sweep.trial.effort import EFFORT_COLUMNS, FEASIBILITY_COLUMNS, NO_RUN
 from sweep.trial.metrics import METRIC_COLUMNS
 
 KEY_COLUMNS: dict[str, type] = {
@@ -31,7 +31,7 @@ OUTCOME_COLUMNS: dict[str, type] = {
     "fall_cause": str,
     **dict.fromkeys(METRIC_COLUMNS, float),
     **dict.fromkeys(EFFORT_COLUMNS, float),  # every physics step of the run, against robot.envelope
-    **FEASIBILITY_COLUMNS,  # feasible: no robot.feasibility limit crossed (null without a run); the first crossed
+    **FEASIBILITY_COLUMNS,  # feasible: no robot.feasibility limit crossed; the first crossed, or no_run
     "sim_steps": int,
     "wall_s": float,
     "body_length_m": float,
@@ -67,7 +67,7 @@ def empty_row() -> dict[str, object]:
         sim_steps=0,
         wall_s=0.0,
         randomized="",
-        feasible=None,
-        infeasible_cause="",
+        feasible=False,
+        infeasible_cause=NO_RUN,
     )
     return row

@@ -17,6 +17,8 @@ from __future__ import annotations
 import contextlib
 import math
 from dataclasses import dataclass
+from itertools import chain
+from operator import itemgetter
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +37,8 @@ from sweep.trial.onboard import imu_deg
 from sweep.trial.urdf_copy import model_file
 
 _AXES = {"x": 0, "y": 1, "z": 2}
+_ANGLE_SPEED = itemgetter(0, 1)  # of a getJointStates entry
+_SPEED = itemgetter(1)
 SATURATED = 0.98
 """A joint counts as at its speed (torque) limit at this share of robot.motor.max_speed_rad_s (force_nm) or more:
 the engine's servo reaches the limit only to within its solver's tolerance."""
@@ -458,13 +462,15 @@ class World:
                 power += sum([abs(s[1] * s[3]) for s in st])
             else:
                 tau = tau if tau is not None else np.zeros(len(driven))
-                power += float(np.abs(tau * [s[1] for s in st]).sum())
+                power += float(np.abs(tau * np.fromiter(map(_SPEED, st), dtype=float, count=len(st))).sum())
             if log is not None:
                 log.joints.append(st)
                 if pd is not None:
                     log.torques.append(tau)
                 log.contacts.append(contacts(bodyA=body, bodyB=self.plane, physicsClientId=c))
-                log.feet.append(links(body, feet, computeLinkVelocity=1, physicsClientId=c))
+        if log is not None and n:  # the feet's speed once per call (a control step): the engine's costliest read
+            log.feet.append(links(body, feet, computeLinkVelocity=1, physicsClientId=c))
+            log.feet_steps.append(len(log.joints) - 1)
         self._st = st
         return power * self.sim_cfg.dt, [s[0] for s in st]
 
@@ -474,8 +480,8 @@ class World:
         c, body = self.client, self.body
         if not st:
             st = pb.getJointStates(body, self.driven, physicsClientId=c)
-        qv = np.array([s[:2] for s in st], dtype=float)
-        q, qd = qv[:, 0], qv[:, 1]
+        qv = np.fromiter(chain.from_iterable(map(_ANGLE_SPEED, st)), dtype=float, count=2 * len(st))
+        q, qd = qv[0::2], qv[1::2]
         if self.pd is not None:
             tau = self.pd.torque(self._target, q, qd)
             pb.setJointMotorControlArray(body, self.driven, pb.TORQUE_CONTROL, forces=tau, physicsClientId=c)
