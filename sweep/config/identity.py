@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-HARNESS_VERSION = 5
+HARNESS_VERSION = 6
 """Bumped whenever a trial's result changes meaning (the loop, a metric, a model default); its history is in
 ``docs/results/changelog.md``."""
 
@@ -85,6 +85,13 @@ SEED_FREE_KEYS = (
     "robot.board.run_delay_ms",
     "robot.board.balance",
     "robot.board.link_latency_s",
+    "robot.motors",
+    "robot.motor.name",
+    "robot.motor.law",
+    "robot.motor.envelope_clip",
+    "robot.motor.pd",
+    "robot.envelope",
+    "robot.feasibility",
 )
 """Keys a trial's seed does not depend on either: how the gait reaches the board (streamed or as a skill, and the
 board's skill loop). A gait delivered another way starts from the same initial state, and a streamed trial keeps

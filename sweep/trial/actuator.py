@@ -9,10 +9,10 @@ a fraction of the error corrected per step, so a fixed gain is a different servo
 engine.
 
 A robot with a board (``robot.board``, the OpenCat firmware) puts the board's motion path between the latency and
-the servo (:class:`BoardPlant`): each command is an ``L`` frame, eased pass by pass by :mod:`sweep.trial.firmware`,
+the servo (:class:`BoardPlant`): each command is an ``L`` frame, eased pass by pass by :mod:`opencat.motion`,
 one frame in flight; a frame that arrives while a move runs waits, and a newer one replaces it (the host sends the
 frame due when the board is ready, as the replay does). Or the board plays a skill itself
-(:meth:`BoardPlant.play`, :mod:`sweep.trial.onboard`): its writes go straight to the servos, with no host traffic
+(:meth:`BoardPlant.play`, :mod:`opencat.gait`): its writes go straight to the servos, with no host traffic
 and no link latency.
 """
 
@@ -116,8 +116,8 @@ class BoardPlant:
     """An OpenCat board between the host and the servos, in physics steps of ``dt`` s.
 
     A frame sent at step ``k`` (after the latency) is read once its bytes are on the wire and the board is free;
-    the move then writes the eased passes of :func:`sweep.trial.firmware.eased_targets`, the first ``read_s`` after the
-    read, one every ``pass_s``; the board is free again when :func:`sweep.trial.firmware.frame_time_s` has passed since
+    the move then writes the eased passes of :func:`opencat.motion.eased_targets`, the first ``read_s`` after the
+    read, one every ``pass_s``; the board is free again when :func:`opencat.motion.frame_time_s` has passed since
     the send. While it moves, a newer frame replaces a waiting one (the older is skipped, counted in ``skipped``
     unless the newer repeats it). An immediate board writes the frame once it is on the wire.
     """
