@@ -8,6 +8,7 @@ Exit status: 0 done, 1 a fault of the link or the board (one-line message, robot
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 import threading
@@ -35,6 +36,7 @@ from .link import (
 )
 from .pace import forecasts, pace_lines
 from .plan import CLAMP_TOLERANCE_DEG, ClampRefused, balance_degrees, check_plan, make_plan, refuse_clamping
+from .record import Recorder, default_dir, write_measured
 from .replay import POSES, PoseSession, ReplaySession, Session, SkillRefused, SkillSession
 from .skill_plan import DEFAULT_NAME, SkillPlan, c_array, skill_plan
 from .stream import TickHook
@@ -116,6 +118,22 @@ def _add_replay(sub) -> None:
     )
     r.add_argument("--allow-clamp", action="store_true", help="send angles clamped by more than 3 deg to the limits")
     r.add_argument("--allow-model", **ALLOW_MODEL)
+    _add_record_options(r)
+
+
+def _add_record_options(r) -> None:
+    """Where a live replay's record goes, and what the user measured (bittle/record.py)."""
+    r.add_argument(
+        "--record",
+        type=Path,
+        metavar="DIR",
+        help="write the replay's record here (default: <the config's run>/replays/<time>/): commands, echoes, IMU",
+    )
+    r.add_argument("--walked-m", type=float, metavar="M", help="distance the robot walked, m (measured.yaml)")
+    r.add_argument("--surface", metavar="TEXT", help="the floor it walked on, e.g. 'fabric mat' (measured.yaml)")
+    r.add_argument(
+        "--no-imu", action="store_true", help="do not turn the board's IMU print on (the record then has no samples)"
+    )
 
 
 def _add_export(sub) -> None:
@@ -175,6 +193,59 @@ def _run(session: Session, sent: Callable[[], int | None] = lambda: None) -> int
     return EXIT_OK
 
 
+def _record_refusal(args: argparse.Namespace) -> str | None:
+    """Why the record options cannot be used (one line), or None."""
+    w = getattr(args, "walked_m", None)
+    if w is not None and not math.isfinite(w):
+        return f"error: --walked-m must be a finite number of metres, got {w!r}"
+    d = getattr(args, "record", None)
+    if d is not None and d.exists() and not d.is_dir():
+        return f"error: --record {d} is a file, not a directory"
+    if d is not None and (d / "record.yaml").exists():
+        return f"error: --record {d} holds a record already; choose another directory"
+    return None
+
+
+def _recorder(args: argparse.Namespace, delivery: str, gait: str, duration_s: float, key: str) -> Recorder:
+    config = Path(args.config).resolve()
+    directory = args.record if args.record is not None else default_dir(config.parent)
+    return Recorder(
+        Path(directory),
+        meta={
+            "delivery": delivery,
+            "gait": gait,
+            "duration_s": float(duration_s),
+            "config": str(config),
+            "config_key": key,
+            "port": args.port,
+        },
+    )
+
+
+def _finish_record(recorder: Recorder, session: Session, args: argparse.Namespace) -> None:
+    """Write the record of a session that opened the port, and what the user measured; say where."""
+    if session.link is None:
+        return
+    try:
+        path = recorder.write()
+        if args.walked_m is not None or args.surface is not None:
+            write_measured(path, args.walked_m, args.surface)
+    except OSError as exc:
+        _err(f"error: cannot write the record to {recorder.directory}: {exc.strerror or exc}")
+        return
+    n = len(recorder.imu)
+    why = "" if n else f" ({recorder.meta.get('imu_reason') or 'the board printed no IMU line'})"
+    print(f"record: {path} ({len(recorder.commands)} commands, {n} IMU samples{why})")
+
+
+def _gait_name(config: dict) -> str:
+    """The gait a config plays: a skill's name, else the CPG's gait."""
+    controller = config.get("controller") or {}
+    if controller.get("name") == "skill":
+        return str((controller.get("skill") or {}).get("name", "skill"))
+    return str((config.get("gait") or {}).get("name", controller.get("name", "")))
+
+
 def replay(args: argparse.Namespace, timing: LinkTiming, on_tick: TickHook | None) -> int:
     if args.list_ports:
         print(list_ports_text())
@@ -187,6 +258,9 @@ def replay(args: argparse.Namespace, timing: LinkTiming, on_tick: TickHook | Non
             f"error: replay needs --port <serial port> ({python_command()} -m bittle replay --list-ports), "
             "or --dry-run FILE"
         )
+        return EXIT_USAGE
+    if (refusal := _record_refusal(args)) is not None:
+        _err(refusal)
         return EXIT_USAGE
     if args.duration > MAX_DURATION_S:
         _err(
@@ -229,10 +303,21 @@ def replay(args: argparse.Namespace, timing: LinkTiming, on_tick: TickHook | Non
         return EXIT_OK
     if is_bluetooth_port(args.port):
         _err(bluetooth_warning(args.port))
+    recorder = _recorder(args, "stream", plan.gait, plan.duration_s, plan.config_key)
     session = ReplaySession(
-        plan, args.port, timing=timing, on_tick=on_tick, allow_models=args.allow_model, forecasts=predicted
+        plan,
+        args.port,
+        timing=timing,
+        on_tick=on_tick,
+        allow_models=args.allow_model,
+        forecasts=predicted,
+        recorder=recorder,
+        imu=not args.no_imu,
     )
-    return _run(session, lambda: session.report.frames_sent)
+    try:
+        return _run(session, lambda: session.report.frames_sent)
+    finally:
+        _finish_record(recorder, session, args)
 
 
 def _config_delivery(path: Path) -> str | None:
@@ -308,7 +393,20 @@ def replay_skill(args: argparse.Namespace, timing: LinkTiming) -> int:
         return EXIT_OK
     if is_bluetooth_port(args.port):
         _err(bluetooth_warning(args.port))
-    return _run(SkillSession(plans, args.port, args.duration, timing=timing, allow_models=args.allow_model))
+    recorder = _recorder(args, "skill", _gait_name(config), args.duration, next(iter(good.values())).config_key)
+    session = SkillSession(
+        plans,
+        args.port,
+        args.duration,
+        timing=timing,
+        allow_models=args.allow_model,
+        recorder=recorder,
+        imu=not args.no_imu,
+    )
+    try:
+        return _run(session)
+    finally:
+        _finish_record(recorder, session, args)
 
 
 def export(args: argparse.Namespace) -> int:

@@ -204,9 +204,13 @@ class BoardLink:
         self.overflows = 0
         self._lines = protocol.LineBuffer()
         self._queue: list[str] = []
+        self.on_write: Callable[[bytes], None] | None = None  # told every command written (the replay's record)
+        self.on_line: Callable[[str], None] | None = None  # told every line read, as it is read
 
     # ------------------------------------------------------------------------------------------ low level
     def write(self, data: bytes) -> None:
+        if self.on_write is not None:
+            self.on_write(data)
         self.port.write(data)
 
     def poll(self, timeout_s: float | None = None) -> None:
@@ -220,6 +224,8 @@ class BoardLink:
         if not data:
             return
         for line in self._lines.feed(data):
+            if self.on_line is not None:
+                self.on_line(line)
             if line.startswith(protocol.READY_BANNER):
                 self._banner()
             if protocol.OVERFLOW in line:  # NyBoard "OVF"; BiBoard "Cmd Length: <n>OVF<token>"
@@ -384,6 +390,8 @@ class BoardLink:
     def send_frame(self, frame: bytes) -> None:
         """Write one ``L`` frame in one call: a frame split by a pause runs cut short (its tail is read as commands)."""
         self.engaged = True
+        if self.on_write is not None:
+            self.on_write(frame)
         written = self.port.write(frame)
         if written is not None and written != len(frame):
             raise LinkError(f"wrote {written} of the {len(frame)} bytes of an L frame to {self.name}")

@@ -9,13 +9,16 @@ due when the board is ready; ``d`` (rest) at the end, on Ctrl-C and on any error
 
 from __future__ import annotations
 
+import contextlib
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
+import serial
 
 from opencat import protocol, versions
 from opencat.boards import BAUD, DISPLAY_NAMES
+from opencat.imu import ImuPrint, imu_print, parse_imu_line
 from opencat.motion import StreamForecast
 from opencat.skills import upload_s
 from sweep.commands import python_command
@@ -23,6 +26,7 @@ from sweep.commands import python_command
 from .link import DEFAULT_TIMING, BoardInfo, BoardLink, GyroError, LinkError, LinkTiming, gyro_unsupported, open_port
 from .pace import describe_forecast, forecast
 from .plan import ReplayPlan, frames
+from .record import Recorder
 from .skill_plan import SkillPlan
 from .stream import StreamReport, TickHook, stream
 
@@ -58,6 +62,50 @@ def _greet(link: BoardLink, allow_models: Sequence[str], out: Out) -> BoardInfo:
     return info
 
 
+def _attach(link: BoardLink, recorder: Recorder | None) -> None:
+    """Tell the record every command written and every line read, on its clock (t_s = 0 now, the port open)."""
+    if recorder is not None:
+        recorder.t0 = time.monotonic()
+        link.on_write, link.on_line = recorder.command, recorder.line
+
+
+def _identify(recorder: Recorder | None, info: BoardInfo, **meta: object) -> None:
+    if recorder is not None:
+        recorder.board = info.board
+        recorder.meta.update(board=info.board, firmware=info.firmware, model=info.model, **meta)
+
+
+@contextlib.contextmanager
+def imu_printing(link: BoardLink, info: BoardInfo, out: Out, recorder: Recorder | None, wanted: bool) -> Iterator[None]:
+    """The board's continuous IMU print on for the block (:func:`opencat.imu.imu_print`), off again at its end
+    whatever ended it (Ctrl-C, a fault), before the link rests the robot. A firmware without the print still
+    replays: the record says why there are no samples."""
+    command: ImuPrint | str = imu_print(info.version) if wanted else "the IMU print was not asked for (--no-imu)"
+    on = False
+    if isinstance(command, str):
+        out(f"IMU print: none ({command})")
+    else:
+        link.write(command.on)
+        _, got = link.wait_for(
+            lambda line: line == command.echo or parse_imu_line(line, info.board) is not None,
+            link.timing.echo_timeout_s,
+        )
+        on = True
+        out(f"IMU print on ({command.on.decode('ascii', 'replace').strip()}" + ("" if got else ", no echo yet") + ")")
+    if recorder is not None and isinstance(command, str):
+        recorder.meta.update(imu_reason=command)
+    try:
+        yield
+    finally:
+        if on and isinstance(command, ImuPrint):
+            try:
+                link.write(command.off)
+                link.wait_for(lambda line: line == command.echo, link.timing.echo_timeout_s)
+                out(f"IMU print off ({command.off.decode('ascii', 'replace').strip()})")
+            except (LinkError, serial.SerialException, OSError) as exc:
+                out(f"IMU print could not be turned off: {exc}")
+
+
 class ReplaySession(Session):
     """One replay on a board: the safe sequence around :func:`stream`."""
 
@@ -70,19 +118,24 @@ class ReplaySession(Session):
         on_tick: TickHook | None = None,
         allow_models: Sequence[str] = (),
         forecasts: dict[str, StreamForecast] | None = None,
+        recorder: Recorder | None = None,
+        imu: bool = True,
     ) -> None:
         self.plan, self.port_name, self.timing, self.out, self.on_tick = plan, port, timing, out, on_tick
         self.allow_models, self.forecasts = tuple(allow_models), forecasts
+        self.recorder, self.imu = recorder, imu
         self.report = StreamReport(rate_hz=plan.rate_hz, frames_due=plan.n_frames)
         self.info: BoardInfo | None = None
 
     def run(self) -> StreamReport:
         out, timing, p = self.out, self.timing, self.plan
         self.link = BoardLink(open_port(self.port_name, timing), timing)
+        _attach(self.link, self.recorder)
         with self.link as link:
             out(f"opened {self.port_name} at {BAUD} 8N1; waiting up to {timing.boot_timeout_s:g} s for a boot banner")
             out("board booted (Ready!)" if link.boot() else "no boot banner (a board that does not reset on open)")
             self.info = info = _greet(link, self.allow_models, out)
+            _identify(self.recorder, info)
             fc = (self.forecasts or {}).get(info.board) or forecast(p, info.board)
             self.report.predicted_hz = fc.rate_hz
             out(f"predicted pace on this board: {describe_forecast(fc, info.board)}")
@@ -95,8 +148,9 @@ class ReplaySession(Session):
                     "is back on and the robot was not streamed to; a brown-out? check the battery"
                 )
             out(f"gyro balance off ({confirmed})")
-            out(f"streaming {p.n_frames} frames planned at {p.rate_hz:g} Hz for {p.duration_s:g} s, one in flight")
-            stream(link, frames(p), self.report, self.on_tick)
+            with imu_printing(link, info, out, self.recorder, self.imu):
+                out(f"streaming {p.n_frames} frames planned at {p.rate_hz:g} Hz for {p.duration_s:g} s, one in flight")
+                stream(link, frames(p), self.report, self.on_tick)
             out(self.report.summary())
         return self.report
 
@@ -117,19 +171,24 @@ class SkillSession(Session):
         timing: LinkTiming = DEFAULT_TIMING,
         out: Out = print,
         allow_models: Sequence[str] = (),
+        recorder: Recorder | None = None,
+        imu: bool = True,
     ) -> None:
         self.plans, self.port_name, self.duration_s, self.timing, self.out = plans, port, duration_s, timing, out
         self.allow_models = tuple(allow_models)
+        self.recorder, self.imu = recorder, imu
         self.played_s = 0.0
         self.plan: SkillPlan | None = None
 
     def run(self) -> float:
         out, timing = self.out, self.timing
         self.link = BoardLink(open_port(self.port_name, timing), timing)
+        _attach(self.link, self.recorder)
         with self.link as link:
             out(f"opened {self.port_name} at {BAUD} 8N1; waiting up to {timing.boot_timeout_s:g} s for a boot banner")
             out("board booted (Ready!)" if link.boot() else "no boot banner (a board that does not reset on open)")
             info = _greet(link, self.allow_models, out)
+            _identify(self.recorder, info)
             board = info.board
             plan = self.plans.get(board)
             if not isinstance(plan, SkillPlan):
@@ -148,21 +207,26 @@ class SkillSession(Session):
                     "the board rebooted after kbalance (its boot banner came before the upload): the gyro state is "
                     "not the one confirmed and the skill was not sent; a brown-out? check the battery"
                 )
-            upload = upload_s(plan.array) + plan.skill.cycle_s + timing.skill_timeout_s
-            echo = protocol.SKILL_DATA_ECHO[board]
-            link.command(plan.message, upload, f"K (the skill, {len(plan.message)} bytes)", echo=echo)
-            if link.overflows:
-                raise LinkError(f"the {board} printed OVF: its command buffer overflowed on the skill upload")
-            out(f"skill uploaded and confirmed (echo {echo!r}); the board plays it for {self.duration_s:g} s")
-            start = time.monotonic()
-            while (elapsed := time.monotonic() - start) < self.duration_s:
-                link.poll(self.duration_s - elapsed)  # woken by what the board prints, else at the end
-                link.forget_lines()
-                if link.board_reset or link.late_boots or link.reboots_before_stream:
-                    raise LinkError(f"the {board} reset while playing the skill (boot banner after {elapsed:.1f} s)")
-            self.played_s = time.monotonic() - start
+            with imu_printing(link, info, out, self.recorder, self.imu):
+                self._play(link, plan, board)
             out(f"played {self.played_s:.1f} s: about {self.played_s / plan.skill.gait_cycle_s:.0f} gait cycles")
         return self.played_s
+
+    def _play(self, link: BoardLink, plan: SkillPlan, board: str) -> None:
+        """Upload the skill and let the board play it for ``duration_s``, listening."""
+        upload = upload_s(plan.array) + plan.skill.cycle_s + self.timing.skill_timeout_s
+        echo = protocol.SKILL_DATA_ECHO[board]
+        link.command(plan.message, upload, f"K (the skill, {len(plan.message)} bytes)", echo=echo)
+        if link.overflows:
+            raise LinkError(f"the {board} printed OVF: its command buffer overflowed on the skill upload")
+        self.out(f"skill uploaded and confirmed (echo {echo!r}); the board plays it for {self.duration_s:g} s")
+        start = time.monotonic()
+        while (elapsed := time.monotonic() - start) < self.duration_s:
+            link.poll(self.duration_s - elapsed)  # woken by what the board prints, else at the end
+            link.forget_lines()
+            if link.board_reset or link.late_boots or link.reboots_before_stream:
+                raise LinkError(f"the {board} reset while playing the skill (boot banner after {elapsed:.1f} s)")
+        self.played_s = time.monotonic() - start
 
 
 class SkillRefused(LinkError):

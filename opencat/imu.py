@@ -14,6 +14,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from opencat.boards import BIBOARD, NYBOARD
+from opencat.protocol import ascii_command, binary_command
+from opencat.versions import GYRO_SET_METHOD, FirmwareVersion, gyro_method
+
 BIBOARD_PRINT_ON = "gP"
 BIBOARD_PRINT_ONCE = "gp"
 NYBOARD_PRINT_TOGGLE = "V"
@@ -23,6 +27,13 @@ BIBOARD_PREFIXES = ("ICM:", "MCU:")
 BIBOARD_WIDTHS = (6, 6, 6, 7, 7, 7)
 """Characters of each field of a BiBoard line: three accelerations, then yaw, pitch, roll."""
 NYBOARD_DECIMALS = 5
+PRINTS_YAW = {BIBOARD: True, NYBOARD: False}
+"""Whether a board's line has the yaw: the NyBoard's ``print6Axis()`` has it commented out."""
+PRINT_RATE = (
+    "one line per pass of the firmware's loop() in which the IMU was read (readEnvironment(), src/moduleManager.h "
+    "on the BiBoard; print6Axis() after each IMU read on the NyBoard): while a gait plays, about a line per gait frame"
+)
+"""When a board prints its IMU lines; no fixed rate is in the source, so a record keeps each line's host time."""
 
 
 @dataclass(frozen=True)
@@ -91,3 +102,60 @@ def parse_nyboard_line(line: str) -> ImuLine | None:
         return None
     accel = (values[2], values[3], values[4]) if len(values) == 5 else None
     return ImuLine(values[0], values[1], accel=accel)
+
+
+def parse_imu_line(line: str, board: str) -> ImuLine | None:
+    """The reading of a line as ``board`` (``biboard`` or ``nyboard``) prints it; None for any other line."""
+    if board == BIBOARD:
+        return parse_biboard_line(line)
+    if board == NYBOARD:
+        return parse_nyboard_line(line)
+    raise ValueError(f"board must be {BIBOARD} or {NYBOARD}, got {board!r}")
+
+
+@dataclass(frozen=True)
+class ImuPrint:
+    """How a firmware's continuous IMU print is turned on and off over serial."""
+
+    on: bytes
+    off: bytes
+    toggles: bool  # the same command turns it on and off (the NyBoard's V): the host keeps the state
+    echo: str  # the line the board prints once it has run the command
+
+
+def imu_print(version: FirmwareVersion) -> ImuPrint | str:
+    """The commands that turn the continuous IMU print on and off on this firmware, or why it has none (one line).
+
+    BiBoard with the ``g`` sub-commands (from :data:`opencat.versions.BIBOARD_GB_SINCE`): ``gP`` on, ``gp`` (print
+    once, ``C_PRINT_OFF``) off. An older BiBoard's ``g`` toggles the gyro's fineness whatever follows, so ``gP``
+    there would change the gait's balance: none. NyBoard: ``V`` toggles printing at every IMU read.
+    """
+    if version.board == BIBOARD:
+        if gyro_method(version) != GYRO_SET_METHOD:
+            return (
+                f"BiBoard firmware {version.text} predates the g sub-commands (gP): its g toggles the gyro's "
+                "fineness, so the IMU print is not asked for"
+            )
+        return ImuPrint(
+            ascii_command(BIBOARD_PRINT_ON[0], BIBOARD_PRINT_ON[1:]),
+            ascii_command(BIBOARD_PRINT_ONCE[0], BIBOARD_PRINT_ONCE[1:]),
+            toggles=False,
+            echo=BIBOARD_PRINT_ON[0],
+        )
+    return ImuPrint(
+        binary_command(NYBOARD_PRINT_TOGGLE), binary_command(NYBOARD_PRINT_TOGGLE), True, NYBOARD_PRINT_TOGGLE
+    )
+
+
+def imu_sample(
+    board: str, roll_rad: float, pitch_rad: float, yaw_rad: float, accel: tuple[float, float, float] | None = None
+) -> str:
+    """The line ``board`` prints for a body at (roll, pitch, yaw) rad in the model's frame (x forward, z up):
+    the attitude in the firmware's convention (:func:`imu_deg`; yaw as the model's), BiBoard with its accelerations
+    (0 where ``accel`` is None), NyBoard pitch and roll only."""
+    roll, pitch = imu_deg(roll_rad, pitch_rad)
+    if board == BIBOARD:
+        return biboard_line(accel or (0.0, 0.0, 0.0), (math.degrees(yaw_rad), pitch, roll))
+    if board == NYBOARD:
+        return nyboard_line(pitch, roll)
+    raise ValueError(f"board must be {BIBOARD} or {NYBOARD}, got {board!r}")

@@ -74,9 +74,9 @@ def gyro_method(version: FirmwareVersion) -> str | None:
     return GYRO_TOGGLE_METHOD if version.gyro_toggle else None
 
 
-def gyro_state_line(balance: bool, fine: bool) -> str:
-    """The BiBoard's state line: ``Gyro state: Balance-<0|1> Print-0 Frequency-<0|1>`` (src/reaction.h)."""
-    return f"{GYRO_STATE_PREFIX} Balance-{int(balance)} Print-0 Frequency-{int(fine)}"
+def gyro_state_line(balance: bool, fine: bool, printing: bool = False) -> str:
+    """The BiBoard's state line: ``Gyro state: Balance-<0|1> Print-<0|1> Frequency-<0|1>`` (src/reaction.h)."""
+    return f"{GYRO_STATE_PREFIX} Balance-{int(balance)} Print-{int(printing)} Frequency-{int(fine)}"
 
 
 def gyro_balance_state(line: str) -> bool | None:

@@ -80,6 +80,7 @@ class Options:
     exit_after_s: float | None = None  # board s
     start: str = "rest"  # rest: powered on (the firmware's T_REST); balance: found standing, as a trial spawns it
     record_video: bool = False  # keep the robot's poses for a GIF (drawn at exit: write_gif)
+    imu: bool = True  # False: the board prints no IMU (gyro absent or off)
 
 
 def robot_spec(options: Options) -> TrialSpec:
@@ -120,6 +121,8 @@ class VirtualBittle:
             gaits=gait_lookup(options.board),
             extra={REPORT_TOKEN: lambda t, args: [json.dumps(self.report(), separators=(",", ":"))]},
         )
+        self.board.has_imu = options.imu
+        self.robot.on_imu = self.board.imu_sample
         self.pty = Pty()
         self.path = self.pty.path
         self._t0 = time.monotonic()
@@ -228,6 +231,7 @@ class VirtualBittle:
                 "bytes_lost": c.lost_bytes,
                 "bytes_not_delivered": self.pty.dropped_output,
                 "overflows": c.overflows,
+                "imu_lines": self.board.imu_lines,
                 "unknown_tokens": c.unknown_tokens,
                 "unknown_skills": c.unknown_skills,
                 "resets": c.resets,

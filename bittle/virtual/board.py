@@ -40,6 +40,7 @@ from collections.abc import Callable
 import numpy as np
 
 from opencat.boards import BYTE_S, NYBOARD
+from opencat.imu import imu_sample
 from opencat.motion import TRANSFORM_SPEED, BoardModel, frame_time_s
 from opencat.postures import posture
 from opencat.protocol import BOOT_LINES, OVERFLOW, READY_BANNER, print_lines
@@ -85,6 +86,10 @@ class Board(Reactions):
         self.banner_t: float | None = None  # when the boot banner was last printed
         self.on_frame: Callable[[int], None] | None = None  # called with the L frame's number once it is read
         self.on_reset: Callable[[float], None] | None = None
+        self.imu_printing = False  # gP (BiBoard) or V (NyBoard) asked for the continuous IMU print
+        self.has_imu = True  # False: a board whose IMU prints nothing (absent, or its gyro off)
+        self.imu_lines = 0  # IMU lines printed
+        self.last_imu: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None  # the last read
         self.reboot_on_token: str | None = None  # a brown-out: the board resets once it has run this token (once)
         self._wire = bytearray()  # bytes on their way, not yet in the UART buffer
         self._wire_t: list[float] = []  # when each arrives
@@ -189,6 +194,7 @@ class Board(Reactions):
         self._read = None
         self._outbox.clear()
         self.gyro_on, self.fine, self.after_rest, self.paused = True, True, False, False
+        self.imu_printing = False
         self.playing = None
         self.counters.resets += 1
         rest = posture("rest")
@@ -203,6 +209,14 @@ class Board(Reactions):
         self._boot_s = boot_s
         if self.on_reset is not None:
             self.on_reset(t)
+
+    def imu_sample(self, t: float, rpy: tuple[float, float, float], accel: tuple[float, float, float]) -> None:
+        """The body was read at board time ``t`` (rad, the model's frame; accel m/s^2, body frame, gravity-free):
+        the line the firmware prints after an IMU read while its print is on (:func:`opencat.imu.imu_sample`)."""
+        self.last_imu = (rpy, accel)
+        if self.imu_printing and self.has_imu and self._booting_until is None:
+            self._say(imu_sample(self.rules.name, rpy[0], rpy[1], rpy[2], accel), t)
+            self.imu_lines += 1
 
     def standing(self, name: str = "balance") -> None:
         """The board found holding a posture (set up before the host came: a BiBoard does not reset on open)."""

@@ -114,6 +114,7 @@ def _add_faults(f) -> None:
         "--gb-ignored", action="store_true", help=f"BiBoard from {BIBOARD_GB_SINCE}: gb/gB leave balance unchanged"
     )
     f.add_argument("--gyro-off", action="store_true", help="boot with gyro balance off")
+    f.add_argument("--no-imu", action="store_true", help="a board whose IMU prints nothing (absent, or its gyro off)")
 
 
 def _err(message: str) -> None:
@@ -168,6 +169,7 @@ def options_of(args: argparse.Namespace) -> Options:
         exit_after_s=args.exit_after,
         start=args.start,
         record_video=args.gif is not None,
+        imu=not args.no_imu,
     )
     Identity.of(options.model or DEFAULT_MODELS[options.board], options.firmware or DEFAULT_VERSIONS[options.board])
     return options

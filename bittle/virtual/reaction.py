@@ -12,7 +12,7 @@ import re
 import numpy as np
 
 from opencat.boards import N_JOINTS, NYBOARD
-from opencat.imu import nyboard_line
+from opencat.imu import imu_sample, nyboard_line
 from opencat.motion import TRANSFORM_SPEED, frame_time_s, move_time_s
 from opencat.postures import POSTURES, UNSHIFTED, posture, posture_shift
 from opencat.protocol import FRAME_BYTES, int8_values
@@ -96,6 +96,7 @@ class Reactions:
             "M": lambda a, at: self._indexed_binary(token, a, at),
             "j": self._joints,
             "v": self._attitude,
+            "V": self._imu_toggle,
             "p": self._pause,
             "c": self._calibrate,
             "s": lambda a, at: self._say("saved", at) or self._say("s", at),
@@ -143,11 +144,16 @@ class Reactions:
         for c in text:
             if c in "bB" and not self.faults.gb_ignored:
                 self.gyro_on = c == "B"
+            elif c == "P":  # C_PRINT: print the 6-axis data continuously
+                self.imu_printing = True
+            elif c == "p":  # C_PRINT_OFF: print it once, then no more
+                self.imu_printing = False
+                self._attitude_line(t)
             elif c in "fF":
                 self.fine = c == "F"
                 echo = "G" if self.fine else "g"
         if "?" in text or ident.date < BIBOARD_GB_QUERY_SINCE:
-            self._say(gyro_state_line(self.gyro_on, self.fine), t)
+            self._say(gyro_state_line(self.gyro_on, self.fine, self.imu_printing), t)
         return echo
 
     def _query(self, args: bytes, t: float) -> None:
@@ -269,6 +275,20 @@ class Reactions:
         pitch, roll = imu if imu is not None else (0.0, 0.0)
         self._say(nyboard_line(pitch, roll), t)  # print6Axis(): ypr[1], ypr[2]
         self._say("v", t)
+
+    def _imu_toggle(self, args: bytes, t: float) -> None:
+        """NyBoard ``V`` (T_VERBOSELY_PRINT_GYRO): print at every IMU read, or stop; echoed ``V``."""
+        if self.rules.name == NYBOARD:
+            self.imu_printing = not self.imu_printing
+        else:
+            self.counters.unknown_tokens += 1
+        self._say("V", t)
+
+    def _attitude_line(self, t: float) -> None:
+        """One IMU line now, as the board's print6Axis() prints it (nothing without a body or an IMU)."""
+        if self.last_imu is not None and self.has_imu:
+            (roll, pitch, yaw), accel = self.last_imu
+            self._say(imu_sample(self.rules.name, roll, pitch, yaw, accel), t)
 
     def _pause(self, args: bytes, t: float) -> None:
         if self.paused:  # resumed (printed "p" above when it was paused)

@@ -19,6 +19,7 @@ import bisect
 import dataclasses
 import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -139,6 +140,8 @@ class Robot:
         self._gait: OnboardPlay | None = None  # the gait the board plays
         self._legs_deg = np.full(8, float(robot.firmware.balance_deg))  # the last commanded joints 8-15, deg
         self.recorder = recorder
+        self.on_imu: Callable[[float, tuple, tuple], None] | None = None  # the board's IMU read, at each sensing
+        self._velocity: np.ndarray | None = None  # m/s, world frame, at the last sensing
 
     # ------------------------------------------------------------------------------------------ the board's Motion
     @property
@@ -245,6 +248,8 @@ class Robot:
 
     def _sense(self) -> None:
         pos, rpy, _, body_touching = self.world.sense()
+        if self.on_imu is not None:
+            self.on_imu(self.t, rpy, self._acceleration(pos, rpy))
         self.pose = Pose(self.t, pos, rpy)
         self.yaw_path.append(rpy[2])
         if self.walk is not None:
@@ -258,6 +263,16 @@ class Robot:
         self.fallen = cause if not self.resting else None
         if self.recorder is not None:
             self.recorder(self.world, self.t)
+
+    def _acceleration(self, pos: tuple, rpy: tuple) -> tuple[float, float, float]:
+        """m/s^2, gravity-free, in the body's heading frame (x forward, y left, z up): the base's velocity change
+        since the last sensing (what the firmware's "real" acceleration is)."""
+        span = self.every * self.dt
+        v = (np.array(pos) - np.array(self.pose.pos)) / span
+        a = np.zeros(3) if self._velocity is None else (v - self._velocity) / span
+        self._velocity = v
+        c, s = math.cos(rpy[2]), math.sin(rpy[2])
+        return (float(c * a[0] + s * a[1]), float(-s * a[0] + c * a[1]), float(a[2]))
 
     @property
     def pending_until(self) -> float:
