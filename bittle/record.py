@@ -5,7 +5,8 @@ A record is a directory (by default ``<run>/replays/<YYYY-MM-DD_HH-MM-SS>/``) of
 - ``record.yaml``: ``format``, ``robot``, ``board``, ``firmware``, ``delivery``, ``gait``, ``duration_s``,
   ``started_at`` (ISO time of t_s = 0), ``config``, ``imu_available``, ``imu_reason``, ``port``, and
   ``motion_start_s`` (t_s of the first gait command), ``imu_samples``, ``config_key``;
-- ``commands.csv``: ``t_s``, ``token``, ``text`` (every command the host wrote, in order);
+- ``commands.csv``: ``t_s``, ``token``, ``text``, ``bytes`` (every command the host wrote, in order; ``bytes``: its
+  length on the wire);
 - ``echoes.csv``: ``t_s``, ``text`` (every line the board printed that is not an IMU sample);
 - ``imu.csv``: ``t_s``, ``ax``, ``ay``, ``az``, ``yaw_deg``, ``pitch_deg``, ``roll_deg`` (as the board printed them;
   NaN where it prints none: the NyBoard prints no yaw);
@@ -38,7 +39,9 @@ COMMANDS_FILE = "commands.csv"
 ECHOES_FILE = "echoes.csv"
 IMU_FILE = "imu.csv"
 MEASURED_FILE = "measured.yaml"
-COMMAND_COLUMNS = ("t_s", "token", "text")
+COMMAND_COLUMNS = ("t_s", "token", "text", "bytes")
+REQUIRED_COMMAND_COLUMNS = COMMAND_COLUMNS[:3]
+"""What a reader needs of commands.csv (``bytes`` is new since the first records)."""
 ECHO_COLUMNS = ("t_s", "text")
 IMU_COLUMNS = ("t_s", "ax", "ay", "az", "yaw_deg", "pitch_deg", "roll_deg")
 DELIVERIES = ("stream", "skill")
@@ -88,7 +91,7 @@ class Recorder:
     t0: float = field(default_factory=time.monotonic)
     started_at: str = field(default_factory=lambda: dt.datetime.now().astimezone().isoformat(timespec="milliseconds"))
     board: str | None = None
-    commands: list[tuple[float, str, str]] = field(default_factory=list)
+    commands: list[tuple[float, str, str, int]] = field(default_factory=list)
     echoes: list[tuple[float, str]] = field(default_factory=list)
     imu: list[tuple[float, ...]] = field(default_factory=list)
 
@@ -98,7 +101,7 @@ class Recorder:
     def command(self, data: bytes, now: float | None = None) -> None:
         """A command written to the board (``now``: its monotonic time, default now)."""
         if data:
-            self.commands.append((self.t(now), chr(data[0]), printable(data)))
+            self.commands.append((self.t(now), chr(data[0]), printable(data), len(data)))
 
     def line(self, text: str, now: float | None = None) -> None:
         """A line the board printed: an IMU sample if it parses as this board's, else an echo."""
@@ -111,7 +114,7 @@ class Recorder:
 
     @property
     def motion_start_s(self) -> float | None:
-        return next((t for t, token, text in self.commands if is_gait_command(token, text)), None)
+        return next((t for t, token, text, _ in self.commands if is_gait_command(token, text)), None)
 
     def write(self) -> Path:
         """Write the record's files (atomically each); the directory."""
@@ -254,7 +257,7 @@ def read_record(directory: Path | str) -> Record:
     if meta.get("delivery") not in DELIVERIES:
         raise RecordError(f"{meta_path}: delivery must be stream or skill, got {meta.get('delivery')!r}")
     tables = {}
-    for name, columns in ((COMMANDS_FILE, COMMAND_COLUMNS), (ECHOES_FILE, ECHO_COLUMNS), (IMU_FILE, IMU_COLUMNS)):
+    for name, columns in ((COMMANDS_FILE, REQUIRED_COMMAND_COLUMNS), (ECHOES_FILE, ECHO_COLUMNS), (IMU_FILE, IMU_COLUMNS)):
         path = d / name
         if not path.is_file():
             raise RecordError(f"{d} lacks {name}")

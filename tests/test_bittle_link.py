@@ -60,7 +60,7 @@ def test_full_run_safe_sequence_frames_rate_and_rest(bittle_config_file, limits,
     # a tick for each echo, say) would skip every other frame with no stall to explain it
     n = round(duration * rate)
     assert n - len(sent) <= stalls.frames_lost(rate) + SKIP_ALLOWANCE and sent[0] == 0, (n - len(sent), stalls)
-    assert board.summary() == ["?", "k", "G", f"L*{len(sent)}", "d"]
+    assert board.summary() == ["?", "k", "G", "V", f"L*{len(sent)}", "V", "d"]  # V: the IMU print on and off
     assert board.messages[1].args == b"balance"
     frames = board.frames()
     assert not any(m.gyro_on for m in frames)  # gyro balance was off before the first frame and stayed off
@@ -132,7 +132,7 @@ def test_interrupt_mid_stream_sends_rest(bittle_config_file, capsys):
         code = replay(bittle_config_file, board.port, "--duration", "5", on_tick=hook)
     assert code == cli.EXIT_INTERRUPTED
     n = len(calls) - 1  # the interrupted tick sent nothing
-    assert board.summary() == ["?", "k", "G", f"L*{n}", "d"]
+    assert board.summary() == ["?", "k", "G", "V", f"L*{n}", "V", "d"]
     line = one_line(capsys.readouterr().err)
     assert f"interrupted after {n} frames; robot sent to rest (d)" in line
 
@@ -300,7 +300,7 @@ def test_an_unexpected_error_still_rests_the_robot(bittle_config_file, capsys):
     with FakeBoard() as board:
         code = replay(bittle_config_file, board.port, "--duration", "2", on_tick=bug)
     assert code == cli.EXIT_FAULT
-    assert board.summary() == ["?", "k", "G", f"L*{len(calls) - 1}", "d"]
+    assert board.summary() == ["?", "k", "G", "V", f"L*{len(calls) - 1}", "V", "d"]
     err = capsys.readouterr().err
     assert err.strip().splitlines()[-1] == (
         "bittle: error: unexpected RuntimeError: a bug in the loop; robot sent to rest (d)"

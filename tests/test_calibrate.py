@@ -1,0 +1,225 @@
+"""From the robot back to the model: the replay's record, its refusals, and the calibration recovering a hidden model
+from the virtual Bittle's records (bittle/record.py, bittle/calibrate.py)."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+from support import BITTLE, FAST_LINK, resolved_config
+from virtual_support import open_client, query, virtual
+
+from bittle import cli
+from bittle.calibrate import features, observe, residual_terms, simulated, track_speed
+from bittle.record import Recorder, read_record, write_measured
+from opencat.imu import biboard_line, imu_sample, nyboard_line, parse_imu_line
+
+HIDDEN = {
+    "robot.motor.max_speed_rad_s": math.radians(180.0),
+    "robot.foot_friction": 0.35 / 0.44,  # contact friction 0.35 on the 0.44 floor
+    "robot.motor.latency_s": 0.030,
+}
+"""The virtual robot's model, unknown to the calibration: slew 180 deg/s, friction 0.35, dead time 30 ms."""
+FIT_GAITS = {
+    "cpg_skill": [*BITTLE, "robot.delivery=skill"],
+    "cpg_stream": [*BITTLE, "robot.delivery=stream"],
+    "walk_skill": [*BITTLE, "controller=skill", "controller.skill=wkF"],
+}
+HELD_OUT = {"trot_skill": [*BITTLE, "controller=skill", "controller.skill=trF"]}
+GAIT_S = 6.0
+"""s of each replay: a few seconds keep the real-time virtual Bittle's part short."""
+TRIALS = 40
+
+
+# ---------------------------------------------------------------------------------------------- quick: the files
+def test_a_record_written_reads_back_with_its_tables(tmp_path):
+    rec = Recorder(tmp_path / "r", meta={"delivery": "skill", "gait": "trot", "duration_s": 3.0, "config": "x"})
+    rec.t0 = 100.0
+    rec.command(b"kbalance\n", now=100.5)
+    rec.line("k", now=100.6)  # before the handshake named the board: an echo
+    rec.board = "biboard"
+    rec.command(b"K\x03\x00~", now=101.0)
+    rec.line(biboard_line((0.1, -0.2, 9.8), (12.5, -3.25, 4.0)), now=101.02)
+    rec.line("K", now=101.1)
+    path = rec.write()
+    write_measured(path, walked_m=0.42, surface="fabric mat")
+    r = read_record(path)
+    assert r.board == "biboard" and r.delivery == "skill" and r.imu_available and r.walked_m == 0.42
+    assert list(r.commands["token"]) == ["k", "K"] and r.commands["bytes"].tolist() == [9, 4]
+    assert r.motion_start_s == pytest.approx(1.0)  # the K upload, not the kbalance posture
+    assert list(r.echoes["text"]) == ["k", "K"]
+    s = r.imu.iloc[0]
+    assert (s["ax"], s["yaw_deg"], s["pitch_deg"], s["roll_deg"]) == pytest.approx((0.1, 12.5, -3.2, 4.0), abs=0.06)
+    assert r.measured["surface"] == "fabric mat"
+    assert pd.read_csv(path / "imu.csv").columns.tolist() == [
+        "t_s",
+        "ax",
+        "ay",
+        "az",
+        "yaw_deg",
+        "pitch_deg",
+        "roll_deg",
+    ]
+
+
+def test_nyboard_lines_have_no_yaw_and_other_lines_are_echoes(tmp_path):
+    rec = Recorder(tmp_path / "n", meta={"delivery": "stream", "duration_s": 1.0})
+    rec.board = "nyboard"
+    rec.line(nyboard_line(1.5, -2.25), now=rec.t0 + 0.1)
+    rec.line("L", now=rec.t0 + 0.2)
+    rec.line("Ready!", now=rec.t0 + 0.3)
+    r = read_record(rec.write())
+    assert len(r.imu) == 1 and math.isnan(r.imu["yaw_deg"].iloc[0]) and r.imu["roll_deg"].iloc[0] == -2.25
+    assert list(r.echoes["text"]) == ["L", "Ready!"]
+
+
+def test_a_record_without_imu_lines_says_so(tmp_path):
+    rec = Recorder(tmp_path / "e", meta={"delivery": "skill", "duration_s": 1.0})
+    rec.board = "biboard"
+    r = read_record(rec.write())
+    assert not r.imu_available and r.meta["imu_reason"]
+
+
+def test_the_virtual_line_is_the_firmware_convention():
+    line = imu_sample("biboard", math.radians(5), math.radians(10), math.radians(-20), (0.5, 0.0, -1.0))
+    got = parse_imu_line(line, "biboard")
+    assert got.roll_deg == 5.0 and got.pitch_deg == -10.0 and got.yaw_deg == -20.0  # nose up is pitch > 0 negated
+    ny = parse_imu_line(imu_sample("nyboard", 0.1, 0.0, 1.0), "nyboard")
+    assert ny.yaw_deg is None and ny.roll_deg == pytest.approx(math.degrees(0.1), abs=1e-5)
+
+
+def test_features_find_the_line_and_its_amplitude():
+    t = np.arange(1.0, 6.0, 0.02)
+    pitch = 3.0 * np.sin(2 * np.pi * 2.5 * t) + 0.5
+    roll = 1.0 * np.cos(2 * np.pi * 2.5 * t)
+    f = features(t, pitch, roll, None, 0.1)
+    assert f.cadence_hz == pytest.approx(2.5, rel=0.01) and abs(f.pitch) == pytest.approx(3.0, rel=0.02)
+    assert abs(f.roll) == pytest.approx(1.0, rel=0.02)
+    same = residual_terms(f, f)
+    assert all(abs(v) < 1e-9 for v in same.values()) and "speed" in same
+
+
+# ---------------------------------------------------------------------------------------------- quick: refusals
+def _record(tmp_path: Path, name: str, board: str = "biboard", firmware: str = "B10_250712", imu: bool = True) -> Path:
+    config = resolved_config(tmp_path / f"{name}.yaml", [*BITTLE, "robot.delivery=skill"])
+    rec = Recorder(
+        tmp_path / name,
+        meta={"delivery": "skill", "gait": "trot", "duration_s": 5.0, "config": str(config), "firmware": firmware},
+    )
+    rec.board = board
+    rec.t0 = 0.0
+    rec.command(b"K\x03~", now=1.0)
+    for t in np.arange(1.0, 6.0, 0.02) if imu else []:
+        rec.line(imu_sample(board, 0.05 * math.sin(15 * t), 0.02 * math.cos(15 * t), 0.0), now=float(t))
+    rec.command(b"d\n", now=6.0)
+    rec.meta.update(board=board)
+    return rec.write()
+
+
+def _calibrate(*argv: str) -> int:
+    return cli.main(["calibrate", *argv])
+
+
+def test_calibrate_refuses_a_record_without_imu(tmp_path, capsys):
+    out = tmp_path / "cal.yaml"
+    assert _calibrate(str(_record(tmp_path, "a", imu=False)), "-o", str(out)) == cli.EXIT_USAGE
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "has no IMU samples" in err[0] and not out.exists()
+
+
+def test_calibrate_refuses_records_of_two_boards(tmp_path, capsys):
+    a, b = _record(tmp_path, "a"), _record(tmp_path, "b", board="nyboard", firmware="N_250224")
+    out = tmp_path / "cal.yaml"
+    assert _calibrate(str(a), str(b), "-o", str(out)) == cli.EXIT_USAGE
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "one board and firmware" in err[0] and not out.exists()
+
+
+def test_calibrate_refuses_a_track_that_misses_the_record(tmp_path, capsys):
+    track = tmp_path / "track.csv"
+    pd.DataFrame(
+        {"t_s": [50.0, 51.0, 52.0], "x_m": [0, 0.1, 0.2], "y_m": [0, 0, 0], "heading_rad": 0, "visible": True}
+    ).to_csv(track, index=False)
+    out = tmp_path / "cal.yaml"
+    assert _calibrate(str(_record(tmp_path, "a")), "--track", str(track), "-o", str(out)) == cli.EXIT_USAGE
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "does not overlap" in err[0] and not out.exists()
+
+
+def test_track_speed_over_the_window():
+    t = np.arange(0, 10, 0.1)
+    track = pd.DataFrame({"t_s": t, "x_m": 0.05 * t, "y_m": 0.0, "heading_rad": 0.0, "visible": t % 1 > 0.2})
+    assert track_speed(track, 2.0, 8.0, Path("t")) == pytest.approx(0.05, rel=1e-6)
+
+
+def test_replay_refuses_a_record_dir_that_holds_one(tmp_path, capsys, bittle_config_file):
+    old = _record(tmp_path, "old")
+    code = cli.main(["replay", str(bittle_config_file), "--port", "/dev/null", "--record", str(old)])
+    assert code == cli.EXIT_USAGE and "holds a record already" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------------------------- slow: a hidden model
+def _replay_recorded(port: str, config: Path, record: Path, skill: bool) -> dict:
+    """Replay ``config`` for GAIT_S with a record; then the virtual robot's own walk (its report), which the record's
+    measured.yaml gets as a tape would measure it (the straight line from start to end)."""
+    argv = ["replay", str(config), "--port", port, "--duration", str(GAIT_S), "--record", str(record)]
+    argv += ["--as-skill"] if skill else ["--stream"]
+    assert cli.main(argv, timing=FAST_LINK) == 0
+    client = open_client(port)
+    try:
+        walk = query(client)["robot"]["walks"][-1]
+    finally:
+        client.close()
+    write_measured(record, walked_m=math.hypot(walk["distance_m"], walk["lateral_m"]), surface="virtual floor")
+    return walk
+
+
+@pytest.mark.slow
+def test_calibration_recovers_a_hidden_model(tmp_path):
+    overrides = [f"{k}={v}" for k, v in HIDDEN.items()]
+    records, walks = {}, {}
+    with virtual(tmp_path, *overrides) as v:
+        for name, ov in {**FIT_GAITS, **HELD_OUT}.items():
+            (tmp_path / name).mkdir()
+            config = resolved_config(tmp_path / name / "best.yaml", ov)
+            records[name] = tmp_path / name / "record"
+            walks[name] = _replay_recorded(v.port, config, records[name], skill="stream" not in name)
+        v.stop()
+    out = tmp_path / "calibration.yaml"
+    t0 = time.perf_counter()
+    fit = [str(records[n]) for n in FIT_GAITS]
+    assert cli.main(["calibrate", *fit, "-o", str(out), "--trials", str(TRIALS)]) == 0
+    wall = time.perf_counter() - t0
+    cal = yaml.safe_load(out.read_text())
+    got = {k: p["value"] for k, p in cal["parameters"].items()}
+    held = observe(records["trot_skill"])
+    predicted, _ = simulated(held, got)
+    walked = held.features.speed_m_s
+    figures = {
+        "hidden": HIDDEN,
+        "fitted": got,
+        "uncertainty": {k: p["uncertainty"] for k, p in cal["parameters"].items()},
+        "not_pinned_down": cal["not_pinned_down"],
+        "residual": cal["residual"],
+        "start_residual": cal["start_residual"],
+        "held_out_walked_m_s": walked,
+        "held_out_predicted_m_s": predicted.speed_m_s,
+        "calibration_wall_s": wall,
+        "walks": walks,
+    }
+    print("\n" + json.dumps(figures, indent=1, default=float))
+    if os.environ.get("CALIBRATION_FIGURES"):
+        Path(os.environ["CALIBRATION_FIGURES"]).write_text(json.dumps(figures, indent=1, default=float))
+    slew = got["robot.motor.max_speed_rad_s"]
+    assert abs(slew / HIDDEN["robot.motor.max_speed_rad_s"] - 1) <= 0.15, slew
+    mu, hidden_mu = got["robot.foot_friction"], HIDDEN["robot.foot_friction"]
+    assert abs(mu / hidden_mu - 1) <= 0.20, mu
+    assert abs(got["robot.motor.latency_s"] - HIDDEN["robot.motor.latency_s"]) <= 0.005, got["robot.motor.latency_s"]
+    assert abs(predicted.speed_m_s / walked - 1) <= 0.10, (predicted.speed_m_s, walked)
