@@ -70,12 +70,13 @@ class Parameter:
     high: float
     log: bool = False
     what: str = ""
+    step: float | None = None  # the value is a whole number of this (a delay of whole physics steps)
 
 
 PARAMETERS = (
     Parameter("robot.motor.max_speed_rad_s", 1.6, 15.0, True, "servo slew, rad/s"),
     Parameter("robot.motor.time_constant_s", 0.015, 0.09, True, "servo first-order lag, s"),
-    Parameter("robot.motor.latency_s", 0.005, 0.06, False, "dead time command -> joint motion, s"),
+    Parameter("robot.motor.latency_s", 0.005, 0.06, False, "dead time command -> joint motion, s", step=0.001),
     Parameter("robot.foot_friction", 0.11, 1.25, True, "foot friction, x sim.ground_friction"),
     Parameter("robot.motor.force_nm", 0.12, 0.35, False, "servo torque limit, N*m"),
 )
@@ -391,9 +392,10 @@ def _normalised(p: Parameter, v: float) -> float:
 
 def _value(p: Parameter, u: float) -> float:
     u = min(1.0, max(0.0, u))
-    if p.log:
-        return math.exp(math.log(p.low) + u * (math.log(p.high) - math.log(p.low)))
-    return p.low + u * (p.high - p.low)
+    lo, hi = (math.log(p.low), math.log(p.high)) if p.log else (p.low, p.high)
+    v = lo + u * (hi - lo)
+    v = math.exp(v) if p.log else v
+    return v if p.step is None else round(round(v / p.step) * p.step, 9)
 
 
 def fit(

@@ -257,7 +257,8 @@ def read_record(directory: Path | str) -> Record:
     if meta.get("delivery") not in DELIVERIES:
         raise RecordError(f"{meta_path}: delivery must be stream or skill, got {meta.get('delivery')!r}")
     tables = {}
-    for name, columns in ((COMMANDS_FILE, REQUIRED_COMMAND_COLUMNS), (ECHOES_FILE, ECHO_COLUMNS), (IMU_FILE, IMU_COLUMNS)):
+    files = ((COMMANDS_FILE, REQUIRED_COMMAND_COLUMNS), (ECHOES_FILE, ECHO_COLUMNS), (IMU_FILE, IMU_COLUMNS))
+    for name, columns in files:
         path = d / name
         if not path.is_file():
             raise RecordError(f"{d} lacks {name}")

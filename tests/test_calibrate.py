@@ -173,8 +173,12 @@ def _replay_recorded(port: str, config: Path, record: Path, skill: bool) -> dict
     argv += ["--as-skill"] if skill else ["--stream"]
     assert cli.main(argv, timing=FAST_LINK) == 0
     client = open_client(port)
-    try:
-        walk = query(client)["robot"]["walks"][-1]
+    try:  # the physics may lag the board's clock: wait until it has run the rest that ended the walk
+        deadline = time.monotonic() + 60
+        while (robot := query(client)["robot"])["commands_pending"] or not robot["resting"]:
+            assert time.monotonic() < deadline, "the virtual robot's physics did not catch up"
+            time.sleep(0.2)
+        walk = robot["walks"][-1]
     finally:
         client.close()
     write_measured(record, walked_m=math.hypot(walk["distance_m"], walk["lateral_m"]), surface="virtual floor")
