@@ -6,10 +6,17 @@ from sweep.run.warm import start_early
 
 if __name__ == "__main__":
     start_early(sys.argv[1:])  # an n_jobs=1 run's worker imports the engine while this process composes the run
+    from sweep.calibration import expand_calibration
     from sweep.cli import compose_once, exit_now, main, precheck, resume_argv
+    from sweep.config.errors import ConfigError
     from sweep.run.runner import stop_workers
 
     try:
+        try:  # robot.calibration=<file>: its fitted keys, before anything checks or composes the command line
+            sys.argv = [sys.argv[0], *expand_calibration(sys.argv[1:])]
+        except ConfigError as exc:
+            sys.stderr.write(f"error: {exc}\n")
+            raise SystemExit(2) from None
         precheck(sys.argv[1:])
         compose_once()  # precheck refused every multirun form: Hydra need not compose to learn the mode
         sys.argv = [sys.argv[0], *resume_argv(sys.argv[1:])]
