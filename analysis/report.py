@@ -55,6 +55,7 @@ from .robust import CSV_NAME as ROBUST_CSV
 from .robust import SHOWN as ROBUST_SHOWN
 from .robust import SPEED_TARGET, SURVIVAL_TARGET, draw_suite, suite_title
 from .run import BEST_NAME, DEFAULT_RUN, PAPER_PHYSICAL_BLS, PAPER_SIM_BLS, Run, RunError, load_run, write_and_report
+from .sim_vs_robot import sim_vs_robot
 
 REPORT_NAME = "report.html"
 EXIT_REFUSED = 2  # not a run, no rows, another harness version: nothing written
@@ -519,6 +520,7 @@ def build_report(run: Run, damaged: list[tuple[Path, str]], render: bool = False
         search_section(run),
         robust_section(run),
         bittle_section(run),
+        Section(*sim_vs_robot(run.path)),
     ]
     nav = "".join(f'<a href="#{s.anchor}">{esc(s.title)}</a>' for s in sections if s.body)
     made = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")

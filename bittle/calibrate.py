@@ -523,6 +523,45 @@ def write_calibration(data: dict, path: Path) -> None:
     path.write_text(yaml.safe_dump(data, sort_keys=False))
 
 
+TRACES_SUFFIX = ".traces.csv"
+TRACE_COLUMNS = ("record", "t_s", "robot_pitch_deg", "robot_roll_deg", "model_pitch_deg", "model_roll_deg")
+
+
+def write_traces(observed: Sequence[Observed], values: dict[str, float], calibration: Path) -> Path:
+    """``<calibration>.traces.csv``: each record's IMU pitch and roll beside the calibrated model's, on the grid (s
+    from the start of motion), and a row per record of speeds in ``<calibration>.speeds.csv``; the traces' path."""
+    rows, speeds = [], []
+    for o in observed:
+        model, trace = simulated(o, values)
+        rows.append(
+            pd.DataFrame(
+                {
+                    "record": str(o.record.path),
+                    "t_s": o.trace["t_s"],
+                    "robot_pitch_deg": o.trace["pitch_deg"],
+                    "robot_roll_deg": o.trace["roll_deg"],
+                    "model_pitch_deg": trace["pitch_deg"],
+                    "model_roll_deg": trace["roll_deg"],
+                }
+            )
+        )
+        speeds.append(
+            {
+                "record": str(o.record.path),
+                "gait": o.record.gait,
+                "delivery": o.record.delivery,
+                "robot_speed_m_s": o.features.speed_m_s,
+                "model_speed_m_s": model.speed_m_s,
+                "robot_cadence_hz": o.features.cadence_hz,
+                "model_cadence_hz": model.cadence_hz,
+            }
+        )
+    path = calibration.with_name(calibration.name + TRACES_SUFFIX)
+    pd.concat(rows).to_csv(path, index=False, float_format="%.4f")
+    pd.DataFrame(speeds).to_csv(calibration.with_name(calibration.name + ".speeds.csv"), index=False)
+    return path
+
+
 def describe(data: dict) -> list[str]:
     """The lines ``calibrate`` prints about a calibration."""
     r, r0, n = data["residual"], data["start_residual"], data["terms"]

@@ -487,9 +487,11 @@ def calibrate(args: argparse.Namespace) -> int:
         return EXIT_OK
     try:
         cal.write_calibration(data, args.output)
+        traces = cal.write_traces(observed, result.values, args.output)
     except OSError as exc:
         _err(f"error: cannot write {args.output}: {exc.strerror or exc}")
         return EXIT_FAULT
+    print(f"wrote {traces}: the robot's IMU beside the calibrated model's, per record")
     print(f"wrote {args.output}; sweep with it: python -m sweep robot=bittle robot.calibration={args.output}")
     return EXIT_OK
 
