@@ -6,6 +6,8 @@ from __future__ import annotations
 import json
 import math
 import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -227,3 +229,44 @@ def test_calibration_recovers_a_hidden_model(tmp_path):
     assert abs(mu / hidden_mu - 1) <= 0.20, mu
     assert abs(got["robot.motor.latency_s"] - HIDDEN["robot.motor.latency_s"]) <= 0.005, got["robot.motor.latency_s"]
     assert abs(predicted.speed_m_s / walked - 1) <= 0.10, (predicted.speed_m_s, walked)
+
+
+# ---------------------------------------------------------------------------------------------- quick: a sweep takes it
+def _calibration_file(tmp_path: Path, robot: str = "bittle", value: float = 3.2) -> Path:
+    path = tmp_path / f"cal-{robot}.yaml"
+    data = {
+        "format": 1,
+        "robot": robot,
+        "board": "biboard",
+        "parameters": {"robot.motor.max_speed_rad_s": {"value": value, "low": 1.6, "high": 15.0}},
+    }
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_a_sweep_takes_the_calibration_as_its_keys(tmp_path):
+    from sweep.calibration import expand_calibration
+
+    argv = expand_calibration(["robot=bittle", f"robot.calibration={_calibration_file(tmp_path)}", "grid=none"])
+    assert argv == ["robot=bittle", "grid=none", "robot.board.name=biboard", "robot.motor.max_speed_rad_s=3.2"]
+
+
+def test_a_sweep_refuses_a_calibration_from_another_robot(tmp_path):
+    run = tmp_path / "run"
+    cal = _calibration_file(tmp_path, robot="laikago")
+    proc = subprocess.run(
+        [sys.executable, "-m", "sweep", "robot=bittle", f"robot.calibration={cal}", f"hydra.run.dir={run}"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    err = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(err) == 1 and "fitted on robot 'laikago'" in err[0] and not run.exists()
+
+
+def test_a_sweep_refuses_a_calibrated_value_out_of_its_range(tmp_path):
+    from sweep.calibration import expand_calibration
+    from sweep.config.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="not a number within its range"):
+        expand_calibration(["robot=bittle", f"robot.calibration={_calibration_file(tmp_path, value=40.0)}"])
