@@ -188,6 +188,7 @@ def _replay_recorded(port: str, config: Path, record: Path, skill: bool) -> dict
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(3600)  # real-time replays, then the fit's simulations
 def test_calibration_recovers_a_hidden_model(tmp_path):
     overrides = [f"{k}={v}" for k, v in HIDDEN.items()]
     records, walks = {}, {}
