@@ -8,6 +8,7 @@ Exit status: 0 done, 1 a fault of the link or the board (one-line message, robot
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 import threading
@@ -16,6 +17,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import serial
+import yaml
 
 from opencat.boards import BIBOARD, BOARD_NAMES
 from sweep.commands import python_command
@@ -35,6 +37,7 @@ from .link import (
 )
 from .pace import forecasts, pace_lines
 from .plan import CLAMP_TOLERANCE_DEG, ClampRefused, balance_degrees, check_plan, make_plan, refuse_clamping
+from .record import Recorder, default_dir, write_measured
 from .replay import POSES, PoseSession, ReplaySession, Session, SkillRefused, SkillSession
 from .skill_plan import DEFAULT_NAME, SkillPlan, c_array, skill_plan
 from .stream import TickHook
@@ -64,6 +67,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     _add_replay(sub)
     _add_export(sub)
+    _add_calibrate(sub)
     p = sub.add_parser("pose", help="send one posture after the handshake (checks the link)")
     p.add_argument("name", choices=POSES)
     p.add_argument("--port", required=True, help="serial port of the robot")
@@ -116,6 +120,31 @@ def _add_replay(sub) -> None:
     )
     r.add_argument("--allow-clamp", action="store_true", help="send angles clamped by more than 3 deg to the limits")
     r.add_argument("--allow-model", **ALLOW_MODEL)
+    _add_record_options(r)
+
+
+def _add_record_options(r) -> None:
+    """Where a live replay's record goes, and what the user measured (bittle/record.py)."""
+    r.add_argument(
+        "--record",
+        type=Path,
+        metavar="DIR",
+        help="write the replay's record here (default: <the config's run>/replays/<time>/): commands, echoes, IMU",
+    )
+    r.add_argument("--walked-m", type=float, metavar="M", help="distance the robot walked, m (measured.yaml)")
+    r.add_argument("--surface", metavar="TEXT", help="the floor it walked on, e.g. 'fabric mat' (measured.yaml)")
+    r.add_argument(
+        "--no-imu", action="store_true", help="do not turn the board's IMU print on (the record then has no samples)"
+    )
+
+
+def _add_calibrate(sub) -> None:
+    c = sub.add_parser("calibrate", help="fit the model's servo and feet to replay records (their IMU and speed)")
+    c.add_argument("records", nargs="+", type=Path, metavar="RECORD", help="replay records (<run>/replays/<time>)")
+    c.add_argument("--track", type=Path, metavar="FILE", help="the walk's track CSV (bittle track -o), for the speed")
+    c.add_argument("-o", "--output", type=Path, metavar="FILE", help="write the calibration here (default: print it)")
+    c.add_argument("--trials", type=int, default=60, metavar="N", help="CMA-ES evaluations (default 60)")
+    c.add_argument("--seed", type=int, default=0, metavar="N", help="the search's seed (default 0)")
 
 
 def _add_export(sub) -> None:
@@ -175,6 +204,59 @@ def _run(session: Session, sent: Callable[[], int | None] = lambda: None) -> int
     return EXIT_OK
 
 
+def _record_refusal(args: argparse.Namespace) -> str | None:
+    """Why the record options cannot be used (one line), or None."""
+    w = getattr(args, "walked_m", None)
+    if w is not None and not math.isfinite(w):
+        return f"error: --walked-m must be a finite number of metres, got {w!r}"
+    d = getattr(args, "record", None)
+    if d is not None and d.exists() and not d.is_dir():
+        return f"error: --record {d} is a file, not a directory"
+    if d is not None and (d / "record.yaml").exists():
+        return f"error: --record {d} holds a record already; choose another directory"
+    return None
+
+
+def _recorder(args: argparse.Namespace, delivery: str, gait: str, duration_s: float, key: str) -> Recorder:
+    config = Path(args.config).resolve()
+    directory = args.record if args.record is not None else default_dir(config.parent)
+    return Recorder(
+        Path(directory),
+        meta={
+            "delivery": delivery,
+            "gait": gait,
+            "duration_s": float(duration_s),
+            "config": str(config),
+            "config_key": key,
+            "port": args.port,
+        },
+    )
+
+
+def _finish_record(recorder: Recorder, session: Session, args: argparse.Namespace) -> None:
+    """Write the record of a session that opened the port, and what the user measured; say where."""
+    if session.link is None:
+        return
+    try:
+        path = recorder.write()
+        if args.walked_m is not None or args.surface is not None:
+            write_measured(path, args.walked_m, args.surface)
+    except OSError as exc:
+        _err(f"error: cannot write the record to {recorder.directory}: {exc.strerror or exc}")
+        return
+    n = len(recorder.imu)
+    why = "" if n else f" ({recorder.meta.get('imu_reason') or 'the board printed no IMU line'})"
+    print(f"record: {path} ({len(recorder.commands)} commands, {n} IMU samples{why})")
+
+
+def _gait_name(config: dict) -> str:
+    """The gait a config plays: a skill's name, else the CPG's gait."""
+    controller = config.get("controller") or {}
+    if controller.get("name") == "skill":
+        return str(controller.get("skill") or "skill")
+    return str((config.get("gait") or {}).get("name", controller.get("name", "")))
+
+
 def replay(args: argparse.Namespace, timing: LinkTiming, on_tick: TickHook | None) -> int:
     if args.list_ports:
         print(list_ports_text())
@@ -187,6 +269,9 @@ def replay(args: argparse.Namespace, timing: LinkTiming, on_tick: TickHook | Non
             f"error: replay needs --port <serial port> ({python_command()} -m bittle replay --list-ports), "
             "or --dry-run FILE"
         )
+        return EXIT_USAGE
+    if (refusal := _record_refusal(args)) is not None:
+        _err(refusal)
         return EXIT_USAGE
     if args.duration > MAX_DURATION_S:
         _err(
@@ -229,10 +314,21 @@ def replay(args: argparse.Namespace, timing: LinkTiming, on_tick: TickHook | Non
         return EXIT_OK
     if is_bluetooth_port(args.port):
         _err(bluetooth_warning(args.port))
+    recorder = _recorder(args, "stream", plan.gait, plan.duration_s, plan.config_key)
     session = ReplaySession(
-        plan, args.port, timing=timing, on_tick=on_tick, allow_models=args.allow_model, forecasts=predicted
+        plan,
+        args.port,
+        timing=timing,
+        on_tick=on_tick,
+        allow_models=args.allow_model,
+        forecasts=predicted,
+        recorder=recorder,
+        imu=not args.no_imu,
     )
-    return _run(session, lambda: session.report.frames_sent)
+    try:
+        return _run(session, lambda: session.report.frames_sent)
+    finally:
+        _finish_record(recorder, session, args)
 
 
 def _config_delivery(path: Path) -> str | None:
@@ -308,7 +404,20 @@ def replay_skill(args: argparse.Namespace, timing: LinkTiming) -> int:
         return EXIT_OK
     if is_bluetooth_port(args.port):
         _err(bluetooth_warning(args.port))
-    return _run(SkillSession(plans, args.port, args.duration, timing=timing, allow_models=args.allow_model))
+    recorder = _recorder(args, "skill", _gait_name(config), args.duration, next(iter(good.values())).config_key)
+    session = SkillSession(
+        plans,
+        args.port,
+        args.duration,
+        timing=timing,
+        allow_models=args.allow_model,
+        recorder=recorder,
+        imu=not args.no_imu,
+    )
+    try:
+        return _run(session)
+    finally:
+        _finish_record(recorder, session, args)
 
 
 def export(args: argparse.Namespace) -> int:
@@ -336,6 +445,65 @@ def export(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def calibrate(args: argparse.Namespace) -> int:
+    """``calibrate``: the model fitted to the records, written to ``-o`` (bittle/calibrate.py)."""
+    from . import calibrate as cal  # numpy, Optuna and the simulation: only for this command
+
+    if args.trials < 1:
+        _err(f"error: --trials must be >= 1, got {args.trials}")
+        return EXIT_USAGE
+    if args.track is not None and len(args.records) != 1:
+        _err("error: --track is the track of one walk: give it with one record")
+        return EXIT_USAGE
+    if args.output is not None and (why := _unwritable(args.output)):
+        _err(f"error: -o {why}")
+        return EXIT_USAGE
+    try:
+        track = cal.read_track(args.track) if args.track is not None else None
+        observed = [cal.observe(r, track, args.track) for r in args.records]
+        board, firmware = cal.check_same_board(observed)
+    except cal.CalibrationError as exc:
+        _err(f"error: {exc}")
+        return EXIT_USAGE
+    for o in observed:
+        f = o.features
+        speed = "no speed (no walked_m, no track)" if f.speed_m_s is None else f"speed {f.speed_m_s:.3f} m/s"
+        print(
+            f"{o.record.path}: {o.record.delivery} {o.record.gait}, {o.gait_s:.1f} s of gait, "
+            f"{len(o.record.imu)} IMU samples; gait line {f.freq_hz:.2f} Hz, pitch {abs(f.pitch):.2f} deg, "
+            f"roll {abs(f.roll):.2f} deg; {speed}"
+        )
+    print(
+        f"fitting {len(cal.PARAMETERS)} parameters to {len(observed)} record(s) of a {board} ({firmware}), "
+        f"{args.trials} CMA-ES trials"
+    )
+    result = cal.fit(observed, trials=args.trials, seed=args.seed, progress=print)
+    data = cal.calibration_data(result, observed)
+    for line in cal.describe(data):
+        print(line)
+    print(f"took {result.wall_s:.0f} s")
+    if args.output is None:
+        sys.stdout.write(yaml.safe_dump(data, sort_keys=False))
+        return EXIT_OK
+    try:
+        cal.write_calibration(data, args.output)
+        traces = cal.write_traces(observed, result.values, args.output)
+    except OSError as exc:
+        _err(f"error: cannot write {args.output}: {exc.strerror or exc}")
+        return EXIT_FAULT
+    print(f"wrote {traces}: the robot's IMU beside the calibrated model's, per record")
+    print(f"wrote {args.output}; sweep with it: python -m sweep robot=bittle robot.calibration={args.output}")
+    return EXIT_OK
+
+
+def _unwritable(path: Path) -> str | None:
+    if path.is_dir():
+        return f"{path} is a directory"
+    if not path.parent.is_dir():
+        return f"{path}: folder {path.parent} does not exist"
+    return None
+
+
 def pose(args: argparse.Namespace, timing: LinkTiming) -> int:
     fw = FirmwareMap.of(project_bittle().firmware)
     balance, _ = fw.clamp(balance_degrees(fw))
@@ -359,4 +527,6 @@ def main(
         return replay(args, timing, on_tick)
     if args.command == "export":
         return export(args)
+    if args.command == "calibrate":
+        return calibrate(args)
     return pose(args, timing)
