@@ -38,6 +38,7 @@ from .plan import CLAMP_TOLERANCE_DEG, ClampRefused, balance_degrees, check_plan
 from .replay import POSES, PoseSession, ReplaySession, Session, SkillRefused, SkillSession
 from .skill_plan import DEFAULT_NAME, SkillPlan, c_array, skill_plan
 from .stream import TickHook
+from .vision import cli as vision
 
 EXIT_OK = 0
 EXIT_FAULT = 1
@@ -64,6 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     _add_replay(sub)
     _add_export(sub)
+    vision.add_parsers(sub)
     p = sub.add_parser("pose", help="send one posture after the handshake (checks the link)")
     p.add_argument("name", choices=POSES)
     p.add_argument("--port", required=True, help="serial port of the robot")
@@ -359,4 +361,6 @@ def main(
         return replay(args, timing, on_tick)
     if args.command == "export":
         return export(args)
+    if args.command in vision.COMMANDS:
+        return vision.run(args)
     return pose(args, timing)

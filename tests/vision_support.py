@@ -48,10 +48,10 @@ def arc_path(still_s=1.0, move_s=6.0, speed=0.15, radius=3.0, heading0=0.2, fps=
     return Path2D(t, x, y, heading, speed, still_s, still_s + move_s)
 
 
-def floor(seed: int = 1) -> np.ndarray:
+def floor(seed: int = 1, size: tuple[int, int] = SIZE) -> np.ndarray:
     """A wood-like floor: noise at several scales, stretched along the boards, tinted brown (BGR uint8)."""
     rng = np.random.default_rng(seed)
-    w, h = SIZE
+    w, h = size
     grain = np.zeros((h, w))
     for cells, weight in ((8, 1.0), (40, 0.6), (200, 0.4)):
         small = rng.normal(size=(max(2, cells * h // w), cells))
@@ -84,22 +84,32 @@ def draw_marker(frame: np.ndarray, centre_px: np.ndarray, heading: float, side_p
     frame[oy : oy + n, ox : ox + n] = (alpha * patch[..., None] + (1 - alpha) * region).astype(np.uint8)
 
 
-def make_video(path: Path, truth: Path2D, marker_m: float, hidden: set[int], seed: int = 0) -> Path:
+def make_video(
+    path: Path,
+    truth: Path2D,
+    marker_m: float,
+    hidden: set[int],
+    seed: int = 0,
+    size: tuple[int, int] = SIZE,
+    px_per_m: float = PX_PER_M,
+    marker: bool = True,
+) -> Path:
     """Write the video: frame i shows the marker at the truth's pose i, except the frames in ``hidden`` (a hand
-    over it); Gaussian blur, then noise, then H.264."""
+    over it; no marker at all if not ``marker``); Gaussian blur, then noise, then H.264."""
     rng = np.random.default_rng(seed)
-    base = floor(seed + 1)
+    base = floor(seed + 1, size)
     art = marker_image(32)
-    w, h = SIZE
+    w, h = size
     origin = np.array([0.15 * w, 0.7 * h])  # px of the path's start
-    side = marker_m * PX_PER_M
+    side = marker_m * px_per_m
     with imageio.get_writer(
         path, fps=FPS, codec="libx264", quality=8, macro_block_size=8, ffmpeg_params=["-preset", "ultrafast"]
     ) as out:
         for i in range(len(truth.t_s)):
             frame = base.copy()
-            c = origin + PX_PER_M * np.array([truth.x_m[i], -truth.y_m[i]])
-            draw_marker(frame, c, truth.heading_rad[i], side, art)
+            c = origin + px_per_m * np.array([truth.x_m[i], -truth.y_m[i]])
+            if marker:
+                draw_marker(frame, c, truth.heading_rad[i], side, art)
             if i in hidden:  # a hand over the marker
                 cv2.ellipse(
                     frame, tuple(int(v) for v in c), (int(side), int(0.8 * side)), 30, 0, 360, (120, 160, 210), -1

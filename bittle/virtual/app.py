@@ -16,18 +16,30 @@ import contextlib
 import json
 import math
 import os
+import tempfile
 import time
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+import imageio.v3 as iio
+
 from sweep.config.compose import compose_config
 from sweep.overrides import check_overrides
 from sweep.trial.actuator import board_of
 from sweep.trial.spec import TrialSpec, trial_spec
-from sweep.trial.video import GIF_MAX_FPS, PoseRecorder, render_poses, write_gif
+from sweep.trial.video import (
+    GIF_MAX_FPS,
+    PoseRecorder,
+    floor_texture,
+    render_poses,
+    render_top_down,
+    write_gif,
+    write_mp4,
+)
 
+from ..vision.marker import CELLS, DICTIONARY, MARKER_ID, QUIET_CELLS, marker_image
 from .board import Board
 from .gaits import gait_lookup
 from .port import Link, Pty
@@ -59,6 +71,12 @@ GIF_SIZE = (320, 240)
 """px, width and height of the ``--gif`` frames."""
 GIF_KEEP_S = 60.0
 """s of the robot's time the ``--gif`` holds at most: the last minute of a longer run."""
+VIDEO_SIZE = (960, 720)
+"""px, width and height of the ``--video`` frames: the marker a few tens of pixels wide, as a phone films it."""
+VIDEO_FPS = 25.0
+"""frames per second the ``--video`` films at most (the poses are kept at the sensing rate over this)."""
+VIDEO_MARKER_MM = 40.0
+"""mm, the side of the marker on the virtual Bittle's back (``python -m bittle marker``'s default)."""
 DEFAULT_BOOT_S = 1.5
 """s from a NyBoard's reset (the port opening) to its ``Ready!``: "a few seconds" on a real one; the driver waits
 up to 5 s."""
@@ -80,6 +98,7 @@ class Options:
     exit_after_s: float | None = None  # board s
     start: str = "rest"  # rest: powered on (the firmware's T_REST); balance: found standing, as a trial spawns it
     record_video: bool = False  # keep the robot's poses for a GIF (drawn at exit: write_gif)
+    film: bool = False  # keep them at VIDEO_FPS for a video from above (drawn at exit: write_video)
 
 
 def robot_spec(options: Options) -> TrialSpec:
@@ -106,9 +125,10 @@ class VirtualBittle:
         self.spec = spec
         self.speed = options.speed
         control_hz = 1.0 / (spec.sim.dt * spec.sim.control_every)  # the robot is sensed at this rate
-        every = math.ceil(control_hz / GIF_MAX_FPS)
-        self.gif_fps = control_hz / every
-        recorder = PoseRecorder(every, keep=math.ceil(GIF_KEEP_S * self.gif_fps)) if options.record_video else None
+        every = math.ceil(control_hz / (VIDEO_FPS if options.film else GIF_MAX_FPS))
+        self.gif_fps = control_hz / every  # the poses' rate (a GIF shows every n-th of them, at most GIF_MAX_FPS)
+        keep = math.ceil(GIF_KEEP_S * self.gif_fps)
+        recorder = PoseRecorder(every, keep) if options.record_video or options.film else None
         self.robot = Robot(spec.robot, spec.sim, recorder)
         self.board = Board(
             self.identity,
@@ -256,6 +276,29 @@ class VirtualBittle:
         frames = render_poses(world.robot_cfg, world.sim_cfg, list(recorder.poses), *GIF_SIZE)
         write_gif(frames, self.gif_fps, path)
         return len(frames)
+
+    def write_video(self, path: Path) -> int:
+        """Film the poses kept from straight above, the marker (:data:`VIDEO_MARKER_MM`) on the robot's back over a
+        textured floor, and write them to ``path`` as an MP4 at ``gif_fps``; the number of frames. ValueError if
+        none were kept or the video was not asked for."""
+        recorder = self.robot.recorder
+        if recorder is None or not recorder.poses or not self.options.film:
+            raise ValueError("no poses were kept for a video (the robot was never sensed, or --video was not given)")
+        world = self.robot.world
+        decal_m = VIDEO_MARKER_MM / 1000.0 * (CELLS + 2 * QUIET_CELLS) / CELLS  # the marker with its white margin
+        with tempfile.TemporaryDirectory() as tmp:
+            marker, floor = Path(tmp) / "marker.png", Path(tmp) / "floor.png"
+            iio.imwrite(marker, marker_image(32))
+            iio.imwrite(floor, floor_texture(self.options.seed))
+            frames = render_top_down(
+                world.robot_cfg, world.sim_cfg, list(recorder.poses), *VIDEO_SIZE, marker, decal_m, floor
+            )
+        write_mp4(frames, self.gif_fps, path)
+        return len(frames)
+
+    @staticmethod
+    def video_marker() -> str:
+        return f"ArUco {DICTIONARY} id {MARKER_ID}, {VIDEO_MARKER_MM:g} mm"
 
     def close(self) -> None:
         self.pty.close()

@@ -26,6 +26,9 @@ from .app import (
     DEFAULT_VERSIONS,
     GIF_KEEP_S,
     GIF_SIZE,
+    VIDEO_FPS,
+    VIDEO_MARKER_MM,
+    VIDEO_SIZE,
     Options,
     VirtualBittle,
     robot_spec,
@@ -67,6 +70,15 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="FILE",
         help=f"write a GIF of what the robot did here at exit ({GIF_SIZE[0]}x{GIF_SIZE[1]}, the last "
         f"{GIF_KEEP_S:g} s; drawn after the run, so the board keeps real time)",
+    )
+    p.add_argument(
+        "--video",
+        type=Path,
+        metavar="FILE",
+        help=f"write an MP4 filmed from straight above here at exit ({VIDEO_SIZE[0]}x{VIDEO_SIZE[1]}, "
+        f"{VIDEO_FPS:g} fps, the last {GIF_KEEP_S:g} s), the marker of `python -m bittle marker` "
+        f"({VIDEO_MARKER_MM:g} mm) on the robot's back: `python -m bittle track FILE --marker-mm "
+        f"{VIDEO_MARKER_MM:g}` follows it",
     )
     p.add_argument(
         "--boot-s",
@@ -168,6 +180,7 @@ def options_of(args: argparse.Namespace) -> Options:
         exit_after_s=args.exit_after,
         start=args.start,
         record_video=args.gif is not None,
+        film=args.video is not None,
     )
     Identity.of(options.model or DEFAULT_MODELS[options.board], options.firmware or DEFAULT_VERSIONS[options.board])
     return options
@@ -191,7 +204,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         options = options_of(args)
-        for option, path in (("--report", args.report), ("--gif", args.gif)):
+        for option, path in (("--report", args.report), ("--gif", args.gif), ("--video", args.video)):
             if path is not None and (why := _writable(path, option)) is not None:
                 raise ValueError(why)
         spec = robot_spec(options)
@@ -227,7 +240,21 @@ def main(argv: Sequence[str] | None = None) -> int:
                 gif_frames = virtual.write_gif(args.gif)
             except (OSError, ValueError) as exc:
                 gif_error = f"cannot write the GIF {args.gif}: {getattr(exc, 'strerror', None) or exc}"
+        video_error = video_frames = None
+        if args.video is not None:
+            try:
+                video_frames = virtual.write_video(args.video)
+            except (OSError, ValueError) as exc:
+                video_error = f"cannot write the video {args.video}: {getattr(exc, 'strerror', None) or exc}"
         virtual.close()
+    if video_error is not None:
+        _err(f"error: {video_error}")
+    elif video_frames is not None:
+        print(
+            f"wrote {args.video}: {video_frames} frames at {virtual.gif_fps:g} fps from above, marker "
+            f"{virtual.video_marker()} (python -m bittle track {args.video} --marker-mm {VIDEO_MARKER_MM:g})",
+            flush=True,
+        )
     if gif_error is not None:
         _err(f"error: {gif_error}")
     elif gif_frames is not None:
@@ -246,4 +273,4 @@ def main(argv: Sequence[str] | None = None) -> int:
         + (f"; report {args.report}" if args.report else ""),
         flush=True,
     )
-    return EXIT_FAULT if gif_error is not None else EXIT_OK
+    return EXIT_FAULT if gif_error is not None or video_error is not None else EXIT_OK

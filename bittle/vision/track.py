@@ -14,6 +14,7 @@ not found stays in the path with ``visible`` false and NaN position: nothing is 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -296,6 +297,15 @@ class Summary:
     threshold_mps: float
     body_length_m: float
 
+    def shifted(self, offset_s: float) -> Summary:
+        """The same summary with ``offset_s`` added to its times (another clock)."""
+
+        def move(t: float | None) -> float | None:
+            return None if t is None else t + offset_s
+
+        spans = [(a + offset_s, b + offset_s) for a, b in self.lost_spans]
+        return dataclasses.replace(self, lost_spans=spans, start_s=move(self.start_s), end_s=move(self.end_s))
+
     @property
     def duration_s(self) -> float:
         return 0.0 if self.start_s is None else self.end_s - self.start_s
@@ -305,24 +315,17 @@ class Summary:
         return self.speed_mps / self.body_length_m
 
     def lines(self) -> list[str]:
-        out = [
-            f"frames: {self.frames}, marker lost in {self.lost}"
-            + (
-                " ("
-                + ", ".join(f"{a:.2f}-{b:.2f} s" if b > a else f"{a:.2f} s" for a, b in self.lost_spans[:8])
-                + (", ..." if len(self.lost_spans) > 8 else "")
-                + ")"
-                if self.lost
-                else ""
-            )
-        ]
+        spans = ", ".join(f"{a:.2f}-{b:.2f} s" if b > a else f"{a:.2f} s" for a, b in self.lost_spans[:8])
+        spans += ", ..." if len(self.lost_spans) > 8 else ""
+        out = [f"frames: {self.frames}, marker lost in {self.lost}" + (f" ({spans})" if self.lost else "")]
         if self.start_s is None:
             out.append(f"no motion: the marker never moved faster than {self.threshold_mps:.3f} m/s")
             return out
         out += [
             f"motion: {self.start_s:.2f} s to {self.end_s:.2f} s ({self.duration_s:.2f} s; speed over "
             f"{SPEED_WINDOW_S:g} s above {self.threshold_mps:.3f} m/s = {MOTION_SPEED_BL_S:g} BL/s)",
-            f"walked {self.forward_m:.3f} m forward, {self.lateral_m:+.3f} m sideways (left +); path {self.path_m:.3f} m",
+            f"walked {self.forward_m:.3f} m forward, {self.lateral_m:+.3f} m sideways (left +); "
+            f"path {self.path_m:.3f} m",
             f"speed {self.speed_mps:.3f} m/s = {self.speed_bl_s:.2f} BL/s (BL {self.body_length_m:.3f} m)",
             f"heading drift {self.heading_drift_rad:+.3f} rad ({math.degrees(self.heading_drift_rad):+.1f} deg, "
             f"{math.degrees(self.heading_drift_rad) / max(self.duration_s, 1e-9):+.2f} deg/s)",

@@ -17,7 +17,7 @@ import numpy as np
 
 from sweep.config.schema import RobotConfig, SimConfig
 
-from .world import BodyPose, World
+from .world import CAMERA_FOV_DEG, BodyPose, World
 
 CAMERA_YAW_DEG = 50.0  # from the front left, looking at the robot's side and front
 CAMERA_PITCH_DEG = -20.0
@@ -108,9 +108,85 @@ def write_video(frames: list[np.ndarray], fps: float, gif: Path, mp4: Path) -> t
     return gif, mp4
 
 
+def write_mp4(frames: list[np.ndarray], fps: float, mp4: Path) -> Path:
+    """Write the frames as an MP4 (H.264, ``fps``); ValueError without frames."""
+    if not frames:
+        raise ValueError("no frames to write")
+    _write_mp4(np.stack(frames), fps, mp4)
+    return mp4
+
+
 def _write_mp4(stack: np.ndarray, fps: float, path: Path) -> None:
     import imageio.v2 as imageio  # the v2 writer streams frames to imageio-ffmpeg
 
     with imageio.get_writer(path, fps=fps, codec="libx264", quality=7, macro_block_size=8) as writer:
         for frame in stack:
             writer.append_data(frame)
+
+
+TOP_MARGIN_M = 0.2
+"""m of floor the top-down view shows beyond the robot's path on every side."""
+TOP_MIN_FIELD_M = 0.6
+"""m, the shortest side of floor the top-down view shows (a robot that barely moves is not filmed from a hand away)."""
+FLOOR_TILE_PX = 1024
+"""px of the floor's picture: one copy covers 2 m of the plane, 2 mm a pixel."""
+
+
+def floor_texture(seed: int = 0, px: int = FLOOR_TILE_PX) -> np.ndarray:
+    """A wood-like floor picture (px, px, 3) uint8: grain at several scales, stretched along the boards, with board
+    seams; it tiles the plane, so a tracker sees a textured floor as on a real one (no flat colour, no checkers)."""
+    rng = np.random.default_rng(seed)
+    grain = np.zeros((px, px))
+    for cells, weight in ((8, 1.0), (32, 0.5), (128, 0.3)):
+        small = rng.normal(size=(cells, max(2, cells // 4)))  # finer across the boards than along them
+        grain += weight * _upsample(small, px)
+    grain = (grain - grain.min()) / np.ptp(grain)
+    board = (np.arange(px) // (px // 8)) % 2  # boards 25 cm wide, alternately lighter
+    grain = 0.15 * board[:, None] + 0.85 * grain
+    grain[np.arange(px) % (px // 8) < 2, :] *= 0.5  # the seams
+    tint = np.array([170, 120, 70])  # RGB of a mid-brown
+    return np.clip(tint * (0.55 + 0.7 * grain[..., None]), 0, 255).astype(np.uint8)
+
+
+def _upsample(small: np.ndarray, px: int) -> np.ndarray:
+    """``small`` stretched to (px, px) by linear interpolation along each axis, wrapping (the picture tiles)."""
+    out = small
+    for axis in (0, 1):
+        n = out.shape[axis]
+        x = np.arange(px) * n / px
+        i = np.floor(x).astype(int)
+        f = (x - i).reshape([-1 if a == axis else 1 for a in range(2)])
+        out = np.take(out, i % n, axis=axis) * (1 - f) + np.take(out, (i + 1) % n, axis=axis) * f
+    return out
+
+
+def render_top_down(
+    robot: RobotConfig,
+    sim: SimConfig,
+    poses: list[tuple[float, BodyPose]],
+    width: int,
+    height: int,
+    decal: Path,
+    decal_m: float,
+    floor: Path,
+) -> list[np.ndarray]:
+    """Draw each (t, pose) from a fixed camera straight above the whole path, the floor drawn with the picture
+    ``floor`` and the picture ``decal`` (``decal_m`` a side) on the robot's back, in a world of its own. The
+    picture's x is the world's x, its top the world's +y."""
+    world = World(robot, sim, visual=True)
+    try:
+        world.texture_floor(floor)
+        world.add_decal(decal, decal_m)
+        xy = np.array([pose.pos[:2] for _, pose in poses])
+        lo, hi = xy.min(axis=0) - TOP_MARGIN_M, xy.max(axis=0) + TOP_MARGIN_M
+        half = np.maximum((hi - lo) / 2, TOP_MIN_FIELD_M / 2)
+        tan = np.tan(np.radians(CAMERA_FOV_DEG / 2))
+        distance = max(half[1] / tan, half[0] / (tan * width / height)) + robot.nominal_height_m
+        target = (*((lo + hi) / 2), 0.0)
+        frames = []
+        for _, pose in poses:
+            world.place(pose)
+            frames.append(world.render(width, height, target, distance=distance, yaw_deg=0.0, pitch_deg=-90.0))
+        return frames
+    finally:
+        world.close()

@@ -34,6 +34,8 @@ from sweep.trial.metrics import actuator_metrics
 from sweep.trial.model import Heightfield, Physics, resolve_urdf, world_key
 
 _AXES = {"x": 0, "y": 1, "z": 2}
+CAMERA_FOV_DEG = 60.0
+"""deg, the vertical field of view of :meth:`World.render`'s camera."""
 SATURATED = 0.98
 """A joint counts as at its speed (torque) limit at this share of robot.motor.max_speed_rad_s (force_nm) or more:
 the engine's servo reaches the limit only to within its solver's tolerance."""
@@ -65,6 +67,7 @@ class World:
         self.visual = visual or gui  # the model's meshes for a camera: 0.2 s of its load, no effect on the physics
         self.com_offset_m = (0.0, 0.0, 0.0)
         self.heightfield: Heightfield | None = None
+        self._decal: tuple[int, tuple[float, float, float]] | None = None  # (body, offset on the base) to film
         self._connect_and_build()
 
     def _connect_and_build(self) -> None:
@@ -467,6 +470,42 @@ class World:
         pb.resetBasePositionAndOrientation(body, list(pose.pos), list(pose.quat), physicsClientId=c)
         for j, q in enumerate(pose.joints):
             pb.resetJointState(body, j, q, physicsClientId=c)
+        if self._decal is not None:  # the picture on the robot's back goes with it
+            decal, offset = self._decal
+            pos, quat = pb.multiplyTransforms(pose.pos, pose.quat, offset, (0, 0, 0, 1), physicsClientId=c)
+            pb.resetBasePositionAndOrientation(decal, pos, quat, physicsClientId=c)
+
+    def add_decal(self, texture: Path, size_m: float) -> None:
+        """Lay a square picture (a PNG, ``size_m`` a side, its top edge towards the base's +x) on the top of the
+        base, drawn only (no mass, no collision), for a camera: :meth:`place` moves it with the robot."""
+        c = self.client
+        h = size_m / 2
+        shape = pb.createVisualShape(
+            pb.GEOM_MESH,
+            vertices=[[-h, -h, 0], [h, -h, 0], [h, h, 0], [-h, h, 0]],
+            indices=[0, 1, 2, 0, 2, 3],
+            uvs=[[1, 0], [1, 1], [0, 1], [0, 0]],  # the picture's top (v 1 in the renderer) at +x, its left at +y
+            normals=[[0, 0, 1]] * 4,
+            physicsClientId=c,
+        )
+        lo, hi = pb.getAABB(self.body, -1, physicsClientId=c)  # the base as built: level
+        base = pb.getBasePositionAndOrientation(self.body, physicsClientId=c)[0]
+        offset = ((lo[0] + hi[0]) / 2 - base[0], (lo[1] + hi[1]) / 2 - base[1], hi[2] - base[2] + 1e-3)
+        decal = pb.createMultiBody(0, -1, shape, list(base), physicsClientId=c)
+        pb.changeVisualShape(
+            decal,
+            -1,
+            textureUniqueId=pb.loadTexture(str(texture), physicsClientId=c),
+            rgbaColor=[1, 1, 1, 1],
+            physicsClientId=c,
+        )
+        self._decal = (decal, offset)
+
+    def texture_floor(self, texture: Path) -> None:
+        """Draw the plane with a picture (a PNG, one copy every 2 m: the plane's own texture coordinates)."""
+        c = self.client
+        tex = pb.loadTexture(str(texture), physicsClientId=c)
+        pb.changeVisualShape(self.plane, -1, textureUniqueId=tex, rgbaColor=[1, 1, 1, 1], physicsClientId=c)
 
     def base_velocity(self) -> tuple[np.ndarray, np.ndarray]:
         """Linear (m/s) and angular (rad/s) velocity of the base, world frame."""
@@ -490,7 +529,7 @@ class World:
             raise RuntimeError("this world was built without its visual shapes: build it with World(..., visual=True)")
         c = self.client
         view = pb.computeViewMatrixFromYawPitchRoll(list(target), distance, yaw_deg, pitch_deg, 0, 2, physicsClientId=c)
-        proj = pb.computeProjectionMatrixFOV(60, width / height, 0.01, 50, physicsClientId=c)
+        proj = pb.computeProjectionMatrixFOV(CAMERA_FOV_DEG, width / height, 0.01, 50, physicsClientId=c)
         _, _, rgba, _, _ = pb.getCameraImage(width, height, view, proj, renderer=pb.ER_TINY_RENDERER, physicsClientId=c)
         return np.reshape(np.asarray(rgba, dtype=np.uint8), (height, width, 4))[:, :, :3].copy()
 
