@@ -442,7 +442,8 @@ def plot_track(track: Track, summary: Summary, path: Path) -> Path:
         title = f"{summary.speed_mps:.3f} m/s = {summary.speed_bl_s:.2f} BL/s"
     else:
         title = "no motion"
-    head.set(xlabel="t (s)", ylabel="heading (deg)", title=f"heading; {title}; lost {summary.lost} frames (red)")
+    head.set(xlabel="t (s)", ylabel="heading (deg)", title="heading (red: marker lost)")
+    fig.suptitle(f"{title}; marker lost in {summary.lost} of {summary.frames} frames", fontsize=10)
     top.legend(loc="best", fontsize=8)
     fig.savefig(path, dpi=120)
     return Path(path)
