@@ -41,6 +41,7 @@ from .record import Recorder, default_dir, write_measured
 from .replay import POSES, PoseSession, ReplaySession, Session, SkillRefused, SkillSession
 from .skill_plan import DEFAULT_NAME, SkillPlan, c_array, skill_plan
 from .stream import TickHook
+from .vision import cli as vision
 
 EXIT_OK = 0
 EXIT_FAULT = 1
@@ -68,6 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_replay(sub)
     _add_export(sub)
     _add_calibrate(sub)
+    vision.add_parsers(sub)
     p = sub.add_parser("pose", help="send one posture after the handshake (checks the link)")
     p.add_argument("name", choices=POSES)
     p.add_argument("--port", required=True, help="serial port of the robot")
@@ -529,4 +531,6 @@ def main(
         return export(args)
     if args.command == "calibrate":
         return calibrate(args)
+    if args.command in vision.COMMANDS:
+        return vision.run(args)
     return pose(args, timing)
