@@ -1,7 +1,7 @@
 """What the OpenCat firmware of a Petoi Bittle does and says, as pure functions (numpy and the standard library).
 
-Every rule names the firmware file and function it was read from. The sources are PetoiCamp/OpenCat at 54da7b7
-(the NyBoard, firmware ``N_250224``) and PetoiCamp/OpenCatEsp32 at 9cac32e (the BiBoard, firmware ``B10_250712``);
+Every rule names the firmware file and function it was read from. The sources are PetoiCamp/OpenCat (the
+NyBoard) and PetoiCamp/OpenCatEsp32 (the BiBoard), at the commits and firmware versions docs/architecture.md names;
 a path such as ``src/motion.h`` means that file in the board's repository, or in both when the board is not named.
 
 Modules: :mod:`opencat.boards` (names, baud, buffers, joint order), :mod:`opencat.protocol` (tokens and framing),

@@ -46,7 +46,7 @@ from opencat.postures import posture
 from opencat.protocol import BOOT_LINES, OVERFLOW, READY_BANNER, print_lines
 
 from .reaction import Reactions
-from .rules import OVERFLOW_WAIT_S, Counters, Faults, Identity, Message, Motion, NoMotion, Skill, _Read
+from .rules import OVERFLOW_WAIT_S, Counters, Faults, Identity, Message, Motion, NoMotion, StoredSkill, _Read
 
 
 class Board(Reactions):
@@ -61,7 +61,7 @@ class Board(Reactions):
         seed: int = 0,
         start_t: float = 0.0,
         motion_model: BoardModel | None = None,
-        gaits: Callable[[str], Skill | None] | None = None,
+        gaits: Callable[[str], StoredSkill | None] | None = None,
         extra: dict[str, Callable[[float, bytes], list[str]]] | None = None,
     ) -> None:
         """``motion_model`` replaces the board's own L timing (a measured pass time); ``gaits`` looks up the gait
@@ -79,7 +79,7 @@ class Board(Reactions):
         self.after_rest = False  # the last command was d (or c): the next one turns balance on
         self.paused = False
         self.current = posture("rest")  # commanded angles (currentAng), deg
-        self.playing: Skill | None = None  # the gait the board plays on its own
+        self.playing: StoredSkill | None = None  # the gait the board plays on its own
         self.messages: list[Message] = []
         self.move_s: list[float] = []  # duration of each L move, s
         self.counters = Counters()

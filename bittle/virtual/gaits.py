@@ -12,14 +12,14 @@ import numpy as np
 from sweep.config.errors import ConfigError
 from sweep.trial.controllers.petoi_skill import load_skill
 
-from .rules import Skill
+from .rules import StoredSkill
 
 
-def gait_lookup(board: str) -> Callable[[str], Skill | None]:
+def gait_lookup(board: str) -> Callable[[str], StoredSkill | None]:
     """``name`` -> the board's shipped gait of that name (period > 1), or None (a posture or no such skill)."""
-    cache: dict[str, Skill | None] = {}
+    cache: dict[str, StoredSkill | None] = {}
 
-    def find(name: str) -> Skill | None:
+    def find(name: str) -> StoredSkill | None:
         if name not in cache:
             try:
                 found = load_skill(name, None, board)
@@ -28,7 +28,7 @@ def gait_lookup(board: str) -> Callable[[str], Skill | None]:
             else:
                 roll, pitch = found.expected_rp
                 cache[name] = (
-                    Skill(name, found.period, int(roll), int(pitch), 1, np.asarray(found.frames, dtype=float))
+                    StoredSkill(name, found.period, int(roll), int(pitch), 1, np.asarray(found.frames, dtype=float))
                     if found.period > 1
                     else None
                 )

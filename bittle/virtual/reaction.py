@@ -19,7 +19,7 @@ from opencat.protocol import FRAME_BYTES, int8_values
 from opencat.skills import MIRROR_P, mirror
 from opencat.versions import BIBOARD_GB_QUERY_SINCE, gyro_state_line
 
-from .rules import COMMAND_MOVES, INDEXED_SPEED, Message, Skill, skill_of_array
+from .rules import COMMAND_MOVES, INDEXED_SPEED, Message, StoredSkill, skill_of_array
 
 
 class Reactions:
@@ -184,7 +184,7 @@ class Reactions:
             skill = dataclasses.replace(skill, name=name, frames=frames, roll=int(roll), pitch=int(pitch))
         self._play(skill, t, "k")
 
-    def _play(self, skill: Skill, t: float, echo: str) -> None:
+    def _play(self, skill: StoredSkill, t: float, echo: str) -> None:
         into = self.motion.play(max(t, self._busy_until), skill, self.gyro_on)
         t = max(t, self._busy_until)
         self.current = self.current.copy()

@@ -34,7 +34,7 @@ from sweep.trial.joint_map import FirmwareMap
 from sweep.trial.video import PoseRecorder
 from sweep.trial.world import World
 
-from .rules import Skill
+from .rules import StoredSkill
 
 WALK_KINDS = {"L": "stream"}
 """Board commands that walk the robot, by the name of the walk they make (a gait skill is a walk too)."""
@@ -157,7 +157,7 @@ class Robot:
         self._legs_deg = target[8:16].copy()
         self._push(t, "move", (target, kind))
 
-    def play(self, t: float, skill: Skill, balance: bool) -> float:
+    def play(self, t: float, skill: StoredSkill, balance: bool) -> float:
         """The board plays ``skill`` from ``t`` through the sweep's own model of it (:class:`OnboardPlay` in the
         board plant: :mod:`opencat.gait`), with the board's balance as it is then; the s the move into the
         gait takes, from that model (:class:`opencat.gait.SkillPlayer`)."""

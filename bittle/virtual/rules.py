@@ -131,7 +131,7 @@ class Motion(Protocol):
 
     def move(self, t: float, target: np.ndarray, speed: float, kind: str) -> None: ...
 
-    def play(self, t: float, skill: Skill, balance: bool) -> float: ...
+    def play(self, t: float, skill: StoredSkill, balance: bool) -> float: ...
 
     def rest(self, t: float) -> None: ...
 
@@ -141,7 +141,7 @@ class Motion(Protocol):
 
 
 @dataclass(frozen=True)
-class Skill:
+class StoredSkill:
     """A skill as the firmware stores it: ``period`` (> 1: a gait of that many frames), expected roll and pitch,
     ``angle_ratio``, and the frames (period, 8) of joints 8-15, deg, the ratio applied; ``name`` is ``k``'s or
     ``tmp`` for an upload."""
@@ -155,7 +155,7 @@ class Skill:
 
 
 # The emulator's own reader of a K payload, kept apart from opencat.skills.read_table as an oracle in the tests.
-def skill_of_array(name: str, array: list[int] | bytes) -> Skill | str:
+def skill_of_array(name: str, array: list[int] | bytes) -> StoredSkill | str:
     """A gait skill from the firmware's skill array ``{period, roll, pitch, angleRatio, frames...}`` (int8), or
     why it is not one (a text for the board to print)."""
     values = int8_values(array) if isinstance(array, bytes) else list(array)
@@ -168,7 +168,7 @@ def skill_of_array(name: str, array: list[int] | bytes) -> Skill | str:
     if len(values) < need:
         return f"skill array of {len(values)} bytes, a gait of {period} frames needs {need}"
     frames = np.array(values[4:need], dtype=int).reshape(period, 8) * max(ratio, 1)
-    return Skill(name, period, roll, pitch, max(ratio, 1), frames)
+    return StoredSkill(name, period, roll, pitch, max(ratio, 1), frames)
 
 
 class NoMotion:
@@ -177,7 +177,7 @@ class NoMotion:
     def move(self, t: float, target: np.ndarray, speed: float, kind: str) -> None:
         pass
 
-    def play(self, t: float, skill: Skill, balance: bool) -> float:
+    def play(self, t: float, skill: StoredSkill, balance: bool) -> float:
         return 0.0
 
     def rest(self, t: float) -> None:

@@ -59,7 +59,7 @@ def plan_sweep(cfg: DictConfig, measure: Callable[..., float] | None = None) -> 
 
 
 def _one_local_worker(cfg: DictConfig) -> bool:
-    """An ``n_jobs=1`` run on this machine: its one worker, started early, can build the world it will use."""
+    """A local ``n_jobs=1`` run (loky): its one worker, started early, can build the world it will use."""
     return int(cfg.n_jobs) == 1 and str(cfg.get("backend", "loky")) == "loky"
 
 
