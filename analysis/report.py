@@ -12,36 +12,21 @@ written into the run but the report). ``--render`` reruns the best cell to make 
 (:mod:`analysis.plots`, :mod:`analysis.video`), which are then kept in the run as those commands keep them.
 """
 
-from __future__ import annotations
-
 import argparse
-import base64
 import functools
-import html
-import io
-import shlex
 import subprocess
 import sys
 import tempfile
-from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from collections.abc import Callable
 from datetime import datetime, timezone
 from pathlib import Path
 
 import pandas as pd
-import yaml
-from omegaconf import OmegaConf
 
-from sweep.config.errors import ConfigError, first_line
-from sweep.config.identity import HARNESS_VERSION, cell_key
-from sweep.run.checks import stability_limits
+from sweep.config.errors import first_line
 from sweep.run.search import JOURNAL_NAME, load_study
-from sweep.run.selection import Choice, NoStableCell, select_best
-from sweep.trial.spec import trial_config
 
-from .best import controller_line
-from .figures import headless_pyplot
-from .heatmap import draw_heatmap, heatmap_table, title_for
+from .heatmap import draw_heatmap, title_for
 from .optimize_report import (
     TABLE_COLUMNS,
     draw_importance,
@@ -51,243 +36,27 @@ from .optimize_report import (
     study_title,
     trials_table,
 )
+from .report_facts import (
+    GRID_METRICS,
+    best_choice,
+    best_yaml_cell,
+    grid_tables,
+    header_facts,
+    is_search,
+    load_checked,
+    paper_reference,
+    seed_table,
+)
+from .report_html import CSS, Section, esc, facts_html, figure_uri, file_img, fmt, frame_html, img, section_html
 from .robust import CSV_NAME as ROBUST_CSV
 from .robust import SHOWN as ROBUST_SHOWN
 from .robust import SPEED_TARGET, SURVIVAL_TARGET, draw_suite, suite_title
-from .run import BEST_NAME, DEFAULT_RUN, PAPER_PHYSICAL_BLS, PAPER_SIM_BLS, Run, RunError, load_run, write_and_report
+from .run import BEST_NAME, DEFAULT_RUN, Run, RunError, write_and_report
 
 REPORT_NAME = "report.html"
 EXIT_REFUSED = 2  # not a run, no rows, another harness version: nothing written
-FIGURE_DPI = 100  # embedded figures: sharp on a laptop screen, a few hundred kB each
-GRID_METRICS = (
-    ("speed_bls", "speed (BL/s)"),
-    ("survival", "survival (share of seeds up)"),
-    ("cost_of_transport", "cost of transport"),
-    ("abs_yaw_rad", "|yaw| at the end (rad)"),
-)
-"""The heatmaps of a grid: (metric of :func:`grid_tables`, its heading)."""
-SEED_COLUMNS = (
-    "seed_index",
-    "seed",
-    "status",
-    "speed_bls",
-    "speed_mps",
-    "distance_m",
-    "cost_of_transport",
-    "yaw_rad",
-    "fall_cause",
-    "error_kind",
-)
-"""The per-seed table's columns after the gait and the grid's axes."""
 BEST_FIGURES = ("best_footfall.png", "best_trajectory.png", "best_joints.png", "best_limit_cycle.png", "best.gif")
 """What ``make plots`` and ``make video`` leave in a run, in the order shown."""
-MIME = {".png": "image/png", ".gif": "image/gif"}
-CSS = """
-body{font:14px/1.45 system-ui,-apple-system,'Segoe UI',sans-serif;margin:0 auto;max-width:1200px;padding:1em 2em;
-color:#222;background:#fff}
-h1{font-size:1.45em;margin-bottom:.2em}h2{font-size:1.15em;border-bottom:1px solid #ccc;padding-bottom:.2em;
-margin-top:1.8em}h3{font-size:1em;margin-bottom:.3em}
-table{border-collapse:collapse;font-size:12px;margin:.4em 0}td,th{border:1px solid #ddd;padding:2px 7px;
-text-align:right}th{background:#f3f3f3}td:first-child,th:first-child{text-align:left}
-table.facts td{text-align:left}table.facts th{text-align:left;white-space:nowrap;vertical-align:top}
-code,pre{font:12px ui-monospace,Menlo,Consolas,monospace;background:#f5f5f5;padding:1px 4px}
-pre{padding:.5em;white-space:pre-wrap;word-break:break-all}
-.figs{display:flex;flex-wrap:wrap;gap:12px;align-items:flex-start}
-figure{margin:0}img{max-width:100%;height:auto;border:1px solid #eee}
-.why{color:#666;font-style:italic}.warn{background:#fff4e0;border-left:4px solid #e0a000;padding:.4em .8em}
-nav a{margin-right:1em}footer{margin-top:3em;color:#888;font-size:12px}
-"""
-
-
-@dataclass(frozen=True)
-class Section:
-    """One part of the page: its HTML ``body``, or (body empty) ``why`` it is left out, in one line."""
-
-    anchor: str
-    title: str
-    body: str = ""
-    why: str = ""
-
-
-def esc(value: object) -> str:
-    return html.escape(str(value))
-
-
-def data_uri(data: bytes, mime: str) -> str:
-    """``data:<mime>;base64,...``: an image inside the page, so that it opens offline."""
-    return f"data:{mime};base64,{base64.b64encode(data).decode('ascii')}"
-
-
-def figure_uri(fig) -> str:
-    """A matplotlib figure as a PNG data URI (the figure is closed)."""
-    plt = headless_pyplot()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=FIGURE_DPI, bbox_inches="tight")
-    plt.close(fig)
-    return data_uri(buf.getvalue(), "image/png")
-
-
-def img(uri: str, caption: str) -> str:
-    return f'<figure><img src="{uri}" alt="{esc(caption)}"><figcaption class="why">{esc(caption)}</figcaption></figure>'
-
-
-def file_img(path: Path) -> str:
-    return img(data_uri(path.read_bytes(), MIME[path.suffix]), path.name)
-
-
-def frame_html(df: pd.DataFrame) -> str:
-    """A plain HTML table of ``df`` (values escaped, floats to 3 decimals)."""
-    return df.to_html(index=False, border=0, na_rep="", float_format=lambda v: f"{v:.3f}", escape=True)
-
-
-def facts_html(facts: Iterable[tuple[str, str]], code: Iterable[str] = ()) -> str:
-    """A two-column table of (name, value); the values named in ``code`` shown as code."""
-    code = set(code)
-    rows = "".join(
-        f"<tr><th>{esc(k)}</th><td>{f'<code>{esc(v)}</code>' if k in code else esc(v)}</td></tr>" for k, v in facts
-    )
-    return f'<table class="facts">{rows}</table>'
-
-
-def fmt(value: object) -> str:
-    return f"{value:g}" if isinstance(value, float) else str(value)
-
-
-# ---- compute ---------------------------------------------------------------------------------------------------
-
-
-def load_checked(run_dir: Path | str) -> tuple[Run, list[tuple[Path, str]]]:
-    """The run and the results files skipped as unreadable; RunError if it has no rows or another harness's."""
-    damaged: list[tuple[Path, str]] = []
-    run = load_run(run_dir, on_damaged=lambda p, why: damaged.append((p, why)))
-    if run.results.empty:
-        raise RunError(f"{run.path}: its results hold no rows (no trial has finished yet)")
-    versions = sorted({int(v) for v in run.results["harness_version"].dropna()})
-    if versions != [HARNESS_VERSION]:
-        raise RunError(
-            f"{run.path} was made by harness version {', '.join(map(str, versions)) or 'unknown'}, this is version "
-            f"{HARNESS_VERSION} (its metrics may mean something else; see sweep/config/identity.py): report it from "
-            "a checkout of that version, or rerun the sweep"
-        )
-    return run, damaged
-
-
-def is_search(run: Run) -> bool:
-    return run.config.grid.get("name") == "search" or (run.path / JOURNAL_NAME).is_file()
-
-
-def run_command(run_dir: Path) -> str | None:
-    """The command that made the run, as a user pastes it (from Hydra's ``.hydra/overrides.yaml``), or None."""
-    path = run_dir / ".hydra" / "overrides.yaml"
-    if not path.is_file():
-        return None
-    overrides = yaml.safe_load(path.read_text()) or []
-    return shlex.join(["python", "-m", "sweep", *map(str, overrides)])
-
-
-def space_text(run: Run) -> str:
-    """The searched space (``key low..high``) of a search run, else the grid's axes (``key [values]``)."""
-    if is_search(run):
-        space = OmegaConf.to_container(run.config.search.space, resolve=True)
-        parts: list[str] = []
-
-        def walk(prefix: str, node: object) -> None:
-            if isinstance(node, dict) and ("low" in node or "choices" in node):
-                span = f"{node['low']:g}..{node['high']:g}" if "low" in node else str(node["choices"])
-                parts.append(f"{prefix} {span}" + (" (log)" if node.get("log") else ""))
-            elif isinstance(node, dict):
-                for k, v in node.items():
-                    walk(f"{prefix}.{k}" if prefix else str(k), v)
-
-        walk("", space)
-        return f"search={run.config.search.name}: " + "; ".join(parts)
-    if not run.axes:
-        return "a single cell (grid=none)"
-    return "; ".join(f"{a.key} [{', '.join(fmt(v) for v in a.values)}]" for a in run.axes)
-
-
-def header_facts(run: Run) -> list[tuple[str, str]]:
-    """The header's (name, value) rows: what ran, from which code, when, and what came of it."""
-    df = run.results
-    first = df.iloc[0]
-    start = pd.to_datetime(df["started_at"], utc=True, errors="coerce")
-    end = (start + pd.to_timedelta(df["wall_s"].fillna(0), unit="s")).max()
-    errors = df.loc[df["status"] == "error", "error_kind"].replace("", "unknown").value_counts()
-    commits = sorted(set(df["git_commit"].fillna("")) - {""})
-    controller = OmegaConf.to_container(run.config.controller, resolve=True)
-    fell = int((df["status"] == "fell").sum())
-    return [
-        (
-            "command",
-            run_command(run.path) or "not recorded (no .hydra/overrides.yaml: the run was started from Python)",
-        ),
-        ("robot", f"{first['robot']} (BL = {first['robot.body_length.definition']} = {first['body_length_m']:.3f} m)"),
-        ("controller", controller_line(controller).removeprefix("controller ")),
-        ("gait", ", ".join(sorted(df["gait"].unique()))),
-        ("search space" if is_search(run) else "grid", space_text(run)),
-        ("seeds", f"{run.config.seeds} per {'point' if is_search(run) else 'cell'}"),
-        ("trial", f"{first['trial.duration_s']:g} s after {first['trial.settle_s']:g} s settling"),
-        ("harness version", f"{HARNESS_VERSION} (project {', '.join(sorted(set(df['project_version'].astype(str))))})"),
-        ("git commit", (", ".join(commits) or "not recorded") + " (whether the tree was dirty is not recorded)"),
-        ("started", f"{start.min():%Y-%m-%d %H:%M:%S} UTC" if start.notna().any() else "not recorded"),
-        ("ended", f"{end:%Y-%m-%d %H:%M:%S} UTC (the last trial's end)" if pd.notna(end) else "not recorded"),
-        ("trials", f"{len(df)} in {df['cell_key'].nunique()} {'points' if is_search(run) else 'cells'}"),
-        ("falls", f"{fell} ({fell / len(df):.0%})"),
-        ("errors", ", ".join(f"{k} {n}" for k, n in errors.items()) or "none"),
-        (
-            "wall time",
-            f"{(end - start.min()).total_seconds():.1f} s from first start to last end; "
-            f"{df['wall_s'].sum():.1f} s of trials summed over workers",
-        ),
-    ]
-
-
-def grid_tables(run: Run) -> dict[str, pd.DataFrame]:
-    """The heatmap tables of :data:`GRID_METRICS` (:func:`analysis.heatmap.heatmap_table`); survival from its
-    ``up``/``seeds`` counts, |yaw| from ``yaw_rad``."""
-    df = run.results.assign(abs_yaw_rad=run.results["yaw_rad"].abs())
-    tables = {m: heatmap_table(df, m, run.axis_keys) for m in ("speed_bls", "cost_of_transport", "abs_yaw_rad")}
-    survival = tables["speed_bls"].copy()
-    survival["mean"] = survival["up"] / survival["seeds"]
-    survival["std"] = float("nan")
-    survival["metric"] = "survival"
-    tables["survival"] = survival
-    return tables
-
-
-def seed_table(run: Run) -> pd.DataFrame:
-    """Every trial of the grid: its cell (gait, axis values) and what it did, sorted by cell and seed."""
-    keys = ["gait", *run.axis_keys]
-    return run.results[[*keys, *SEED_COLUMNS]].sort_values([*keys, "seed_index"])
-
-
-def best_choice(run: Run) -> Choice:
-    """The best cell as ``make best`` picks it (fastest stable mean speed, the run's stability limits)."""
-    try:
-        return select_best(run.results, run.axis_keys, stability_limits(run.config))
-    except (NoStableCell, ConfigError) as exc:
-        raise RunError(str(exc)) from None
-
-
-def paper_reference(robot: str) -> tuple[float, str]:
-    """(BL/s, what it is) of the paper's figure to compare a run of ``robot`` with."""
-    if robot == "bittle":
-        return PAPER_PHYSICAL_BLS, "the paper's trot on the real Bittle"
-    return PAPER_SIM_BLS, "the paper's best simulated trot (Laikago)"
-
-
-def best_yaml_cell(run: Run) -> str | None:
-    """The cell key of the run's best.yaml (which the gait plots and the GIF were made from), or None."""
-    path = run.path / BEST_NAME
-    if not path.is_file():
-        return None
-    cfg = OmegaConf.load(path)
-    for key in ("defaults", "hydra"):
-        cfg.pop(key, None)
-    return cell_key(trial_config(cfg))
-
-
-# ---- draw --------------------------------------------------------------------------------------------------------
 
 
 def header_section(run: Run, damaged: list[tuple[Path, str]]) -> str:
@@ -476,7 +245,7 @@ def bittle_section(run: Run) -> Section:
 
 
 DRY_RUN_TIMEOUT_S = 120.0
-"""s: the replay's dry run plans the frames (about a second for 10 s at 50 Hz); bounded all the same."""
+"""s: the replay's dry run plans the frames in seconds; bounded all the same."""
 
 
 def predicted_pace(config: Path) -> str:
@@ -500,11 +269,6 @@ def predicted_pace(config: Path) -> str:
         return f'<p class="why">the predicted pace is left out: the dry run said {esc(why)}</p>'
     pace = [line for line in out[start:] if not line.startswith("dry run:")]
     return f"<p>predicted frame pace per board (the replay's dry run):</p><pre>{esc(chr(10).join(pace))}</pre>"
-
-
-def section_html(s: Section) -> str:
-    inner = s.body or f'<p class="why">left out: {esc(s.why)}</p>'
-    return f'<section id="{s.anchor}"><h2>{esc(s.title)}</h2>{inner}</section>'
 
 
 def build_report(run: Run, damaged: list[tuple[Path, str]], render: bool = False, say=print) -> str:
