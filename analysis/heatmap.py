@@ -80,8 +80,8 @@ def heatmap_table(df: pd.DataFrame, metric: str, axis_keys: list[str]) -> pd.Dat
 
 
 ANNOTATED_CELLS = 400
-"""A panel of more cells than this (20 x 20) is drawn without its numbers and at a fixed size: 10^4 cells of text
-took minutes and gigabytes to draw and could not be read; the CSV beside the figure holds every number."""
+"""A panel of more cells than this (20 x 20) is drawn without its numbers and at a fixed size: thousands of cells
+of text are slow to draw and cannot be read; the CSV beside the figure holds every number."""
 DENSE_PANEL_IN = 9.0  # inches, the longer side of a dense panel
 MAX_TICKS = 20
 

@@ -40,7 +40,7 @@ from .run import BEST_NAME, RunError, cannot_write
 from .tables import markdown_table
 
 SURVIVAL_TARGET = 0.9
-"""The issue's bar: each condition keeps at least this share of seeds up..."""
+"""The suite's bar: each condition keeps at least this share of seeds up..."""
 SPEED_TARGET = 0.7
 """... at at least this share of the nominal speed."""
 NOMINAL = "nominal"
@@ -284,7 +284,7 @@ def suite_title(suite: str, robot: str, cell_key: str, seeds: int, controller: s
 
 
 def draw_suite(table: pd.DataFrame, title: str):
-    """Survival and speed retained per condition, with the issue's bars (90 %, 70 %)."""
+    """Survival and speed retained per condition, with the suite's bars (SURVIVAL_TARGET, SPEED_TARGET)."""
     plt = headless_pyplot()
     fig, ax = plt.subplots(figsize=(max(6.0, 0.55 * len(table) + 2), 4.2))
     x = range(len(table))

@@ -63,7 +63,7 @@ def check_axes(df: pd.DataFrame, axis_keys: list[str], path: Path) -> None:
     """RunError if the rows of one grid point (gait and axis values) come from more than one cell.
 
     Their config then differs in a key that the run's config.yaml does not sweep: every mean over "seeds" would
-    average over that key. (A run whose config.yaml was overwritten by a smaller grid, before issue 17.)
+    average over that key (an old run whose config.yaml was overwritten by a smaller grid).
     """
     keys = ["gait", *(k for k in axis_keys if k in df.columns)]
     cells = df.groupby(keys, dropna=False)["cell_key"].nunique()

@@ -3,8 +3,8 @@ as Markdown tables (docs/results/bench.md).
 
 Parts: ``trial`` the trial loop against bare stepping (``bench.harness``); ``e2e`` start-up and whole grids against
 bare stepping run beside them (``bench.e2e``); ``scale`` a synthetic run of 10^5 trials (``bench.scale``);
-``journal`` the optimiser's time per trial as a study grows to 10^4 trials (``bench.journal``). All by default
-(about 25 minutes on 2 cores); ``--quick`` runs a smoke test of ``trial`` only.
+``journal`` the optimiser's time per trial as a study grows to 10^4 trials (``bench.journal``). All by default;
+``--quick`` runs a smoke test of ``trial`` only.
 """
 
 import argparse

@@ -39,8 +39,8 @@ ROWS = (
     ("Petoi trF, streamed", ["robot=bittle", "controller=skill", "controller.skill=trF", "robot.delivery=stream"]),
 )
 STREAM_SLEW_DEG_S = 200.0
-"""deg/s a stream moves a joint through the BiBoard's eased L moves at most (10 deg frames at 20 Hz, 8 ms passes:
-docs/guide/bittle-model.md); another board's scales with its pass time (the NyBoard's 5 ms estimate: 320 deg/s)."""
+"""deg/s a stream moves a joint through the BiBoard's eased L moves at most (10 deg frames at 20 Hz:
+docs/guide/bittle-model.md); another board's scales with its pass time."""
 HIP_SWING_RAD = 0.5
 SHOULDER_TO_FOOT_M = 0.081
 

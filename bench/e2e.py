@@ -2,7 +2,7 @@
 measured beside it in the same run.
 
 1. Start-up: the one-cell command ``python -m sweep grid=none seeds=1 trial.settle_s=0 trial.duration_s=0.1
-   n_jobs=1``, whole (a new process, as typed), in wall time and as the bare Laikago steps this machine makes in
+   n_jobs=1``, whole (a new process, as typed), in wall time and as the bare Laikago steps the same process makes in
    that time (goal: at most 6,000); beside it the floor of any such command: the interpreter alone and
    ``import sweep.cli``.
 2. End to end: ``python -m sweep gait=trot grid=omega seeds=1`` and ``grid=gains`` (324 trials), whole, as physics
@@ -29,7 +29,7 @@ from pathlib import Path
 BARE_STEPS = 6000
 ONE_CELL = ["grid=none", "seeds=1", "trial.settle_s=0", "trial.duration_s=0.1", "n_jobs=1", "progress=false"]
 GRIDS = {
-    "omega": (["gait=trot", "grid=omega", "seeds=1"], 0.85),  # the paper's grid: 36 trials; issue 23's goal
+    "omega": (["gait=trot", "grid=omega", "seeds=1"], 0.85),  # the paper's grid: 36 trials
     "gains": (["gait=trot", "grid=gains", "seeds=1"], 0.9),  # 324 trials
 }
 STARTUP_GOAL_STEPS = 6000

@@ -56,7 +56,7 @@ class Figure:
 
 def _clock() -> float:
     """This process's CPU time, s: single-process figures do not count time the scheduler gave other processes.
-    On a shared VM it still varies with the host's load (frequency, caches, stolen time): hence the spreads."""
+    It still varies with the host's load (frequency, caches, stolen time): hence the spreads."""
     return time.process_time()
 
 

@@ -93,10 +93,10 @@ TPE_CHEAP_POINTS beyond which the harness warns."""
 SAMPLER_WINDOW = {"tpe": 250}
 """Trials a window, where not :data:`WINDOW`: TPE's in quarters of a thousand, to see where it passes 5 %."""
 REFERENCE_STEPS_PER_S = 4000.0
-"""Bare Laikago steps/s of this machine on an idle day (docs/results/bench.md): times scaled to it."""
+"""Bare Laikago steps/s of the reference machine (docs/results/bench.md): times are also given scaled to it."""
 IDLE_TRIAL_S = 0.87
-"""s, a study trial on the idle machine (3 seeds of experiment=laikago_fast over 2 cores, 2026-12-16): the
-optimiser's time scaled to REFERENCE_STEPS_PER_S is also given as a share of it."""
+"""s, a study trial's wall time on the reference machine (docs/results/bench.md): the optimiser's time scaled to
+REFERENCE_STEPS_PER_S is also given as a share of it."""
 
 
 def bare_rate() -> float:

@@ -1,13 +1,13 @@
 """``python -m bench.loop_profile``: where a walking trial's work goes, counted in machine instructions (valgrind's
 callgrind), so that the answer does not depend on what else the machine is running.
 
-Wall-time profiles of the trial loop move by +-20 % on a shared 2-core machine; instruction counts do not. The
-walking cell of ``bench.e2e`` (``WALKING_CELL``, 0.5 s settle + 2 s run) runs twice under callgrind: once
-warming up only (imports, the world, one trial), once warming up and then running two more trials. The
-difference is the two trials' own instructions, split by the PyBullet calls the trial makes (inclusive of
-everything each runs) and the rest (the Python of the controller, the actuator, the sensing and the metrics).
+Wall-time profiles of the trial loop move with the machine's load; instruction counts do not. The walking cell of
+``bench.e2e`` (``WALKING_CELL``, 0.5 s settle + 2 s run) runs twice under callgrind: once warming up only (imports,
+the world, one trial), once warming up and then running two more trials. The difference is the two trials' own
+instructions, split by the PyBullet calls the trial makes (inclusive of everything each runs) and the rest (the
+Python of the controller, the actuator, the sensing and the metrics).
 
-Needs ``valgrind`` on the PATH; about 10 minutes on 2 cores (callgrind runs code ~50x slower).
+Needs ``valgrind`` on the PATH; slow (callgrind runs code tens of times slower).
 """
 
 from __future__ import annotations

@@ -29,11 +29,11 @@ import numpy as np
 GRID_SIDE = 100
 SEEDS = 10
 REFERENCE_STEPS_PER_S = 4000.0
-"""Bare Laikago steps/s of this machine on an idle day (docs/results/bench.md): the phase times scaled to it."""
+"""Bare Laikago steps/s of the reference machine (docs/results/bench.md): phase times are also given scaled to it."""
 BARE_STEPS = 3000
 
 GOALS = {"plan": 10.0, "compact": 60.0}
-"""s (at the measured speed scaled to REFERENCE_STEPS_PER_S): issue 23's goals."""
+"""s, the goals of each phase (at the measured speed scaled to REFERENCE_STEPS_PER_S)."""
 MAX_RSS_GOAL_MB = 2048
 MAX_FILES_GOAL = 10_000
 
@@ -96,8 +96,8 @@ def synthetic_rows(plan, template: dict) -> list[dict]:
 
 def write_run(run: Path, side: int, seeds: int) -> dict:
     """Plan the grid and store its rows as a sweep's store leaves them at the worst moment: every merged chunk
-    (:data:`sweep.run.store.PARTS_PER_CHUNK` rows each, written whole: merging 10^5 single parts would take this
-    benchmark ~15 minutes) and ``PARTS_PER_CHUNK - 1`` single-trial parts, appended one at a time as the sweep
+    (:data:`sweep.run.store.PARTS_PER_CHUNK` rows each, written whole: merging 10^5 single parts would make this
+    benchmark far longer) and ``PARTS_PER_CHUNK - 1`` single-trial parts, appended one at a time as the sweep
     appends them. Also times a merge of ``PARTS_PER_CHUNK`` single parts, as a sweep makes one."""
     from sweep import compose_config, run_trial
     from sweep.run.grid_run import check_same_experiment, plan_sweep

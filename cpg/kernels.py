@@ -1,6 +1,6 @@
 """The oscillator network's integrator compiled by numba: :func:`cpg.hopf.hopf_derivative`'s own source, RK4 and
 forward Euler, one step, many steps, and a recorded rollout. Imported by :class:`cpg.network.HopfNetwork` when it
-first integrates (numba's import costs 0.2 s)."""
+first integrates (numba's import is slow: a process that never integrates does not pay it)."""
 
 import numba
 import numpy as np

@@ -3,18 +3,15 @@
 State is two arrays ``x, y`` of shape (4,) in leg order LF, RF, LH, RH; every operation is vectorised over legs.
 
 The integrator is compiled with numba from the same numpy source as :func:`hopf_derivative` (:mod:`cpg.kernels`):
-on (4,) arrays numpy spends ~75 us per RK4 step in call overhead, a quarter of one PyBullet step of the Laikago,
-while the compiled step costs ~2 us. No fast-math: results are IEEE-exact and repeat bit for bit. numba is imported
-by the first network that integrates, not by ``import cpg`` (0.2 s of a sweep's start-up, in a process that only
-checks configs), and :func:`warm_up` loads the compiled code from numba's cache ahead of a first trial.
+on (4,) arrays numpy's call overhead would cost a sizeable share of a physics step. No fast-math: results are
+IEEE-exact and repeat bit for bit. numba is imported by the first network that integrates, not by ``import cpg``
+(a process that only checks configs never pays for it), and :func:`warm_up` loads the compiled code from numba's
+cache ahead of a first trial.
 
-Step size (measured with ``tests/test_cpg_network.py::test_rk4_step_size_is_converged``): with b = 100 the
-stance/swing switch is sharp in y, but y crosses zero at a finite speed, so RK4 is not stiff here. For the trot at
-omega_stance = 4, omega_swing = 2 (x6 rad/s, gamma = 5) the period at dt = 1/600 s and 1/300 s differs from a
-dt = 1/8000 s reference by less than 2e-5 (relative; the resolution of the measurement), at 1/240 s by 1e-4, at
-1/120 s by 1.5e-3, at 1/60 s by 5.7e-3. The default ``cpg.dt`` is 1/300 s: converged, cheap (5 steps per 60 Hz
-control step, ~1.3 us each), and a whole number of steps in both a 60 Hz and a 50 Hz control period.
-Forward Euler (``integrator="euler"``) is offered for comparison only: at 1/300 s its period is off by 7.7e-4.
+RK4 is not stiff here (y crosses zero at a finite speed, however sharp b makes the switch). The default ``cpg.dt``
+of 1/300 s is converged (``tests/test_cpg_network.py::test_rk4_step_size_is_converged``) and a whole number of
+steps in both a 60 Hz and a 50 Hz control period; the step-size study is on docs/results/cpg-rhythm.md. Forward
+Euler (``integrator="euler"``) is offered for comparison only.
 """
 
 from __future__ import annotations
@@ -39,7 +36,7 @@ def _kernels():
 
 def warm_up() -> None:
     """Load the compiled integrator ahead of a first trial: numba's cache is read, and its typing set up, on a
-    kernel's first call (0.2-0.3 s), which a worker can pay while it waits for its first task."""
+    kernel's first call, which a worker can pay while it waits for its first task."""
     params = HopfParams(5.0, 5.0, 100.0, 5.0, 1.0, 4.0, 2.0, 6.0, 0.0, False)  # any values: the types matter
     x, y = initial_state(0)
     HopfNetwork(params, np.zeros((N_LEGS, N_LEGS))).advance(x, y, 1.0 / 300.0, 1)
