@@ -1,6 +1,7 @@
 # Every target sets up a local virtual environment on first use (.venv, the project installed editable).
 # make sweep           run the default grid, then draw its heatmap
-# make test            lint (ruff) and the test suite
+# make test            lint (ruff, import contract) and the quick tests: every test not marked slow (a few minutes)
+# make test-all        lint and every test, the slow ones too: whole sweeps, the virtual Bittle end to end, CLIs
 # make heatmap|best|plots|video [RUN=outputs/<date>/<time>]   analyse a run (default outputs/latest)
 # make cpg-plots [GAIT=trot]                                  oscillator time series and limit cycle
 # make replay PORT=/dev/ttyUSB0 [RUN=...]                     replay a run's best gait on a Bittle
@@ -10,7 +11,7 @@
 # make optimize-report [RUN=...] [ARGS="--grid <grid run>"]    what a search run found (python -m sweep search=tpe)
 # make report [RUN=...] [ARGS=--render]                       one self-contained HTML page of a run: <run>/report.html
 # make bench-delivery  the Bittle's CPG streamed vs played on the board as a skill, each board, next to Petoi's trF
-# make bench-search    trials TPE, CMA-ES and random need to reach 95 % of the grid's best (30–60 minutes on 2 cores)
+# make bench-search    trials TPE, CMA-ES and random need to reach 95 % of the grid's best (long: docs/results/search.md)
 # make docs            the documentation site into docs/_build/html (Sphinx, MyST; warnings are errors)
 
 PYTHON ?= python3
@@ -21,7 +22,7 @@ RUN ?= outputs/latest
 GAIT ?= trot
 ARGS ?=
 
-.PHONY: install sweep test lint format heatmap best robust plots video cpg-plots replay virtual bench optimize-report report bench-search bench-delivery docs clean
+.PHONY: install sweep test test-all lint format heatmap best robust plots video cpg-plots replay virtual bench optimize-report report bench-search bench-delivery docs clean
 
 install: $(STAMP)
 
@@ -36,6 +37,9 @@ sweep: $(STAMP)
 	$(PY) -m analysis.heatmap outputs/latest
 
 test: $(STAMP) lint
+	$(PY) -m pytest -m "not slow" $(ARGS)
+
+test-all: $(STAMP) lint
 	$(PY) -m pytest $(ARGS)
 
 lint: $(STAMP)

@@ -22,6 +22,7 @@ def test_with_every_gain_at_zero_it_is_the_open_loop_cpg_bit_for_bit():
     assert same_row(open_loop, closed)
 
 
+@pytest.mark.slow
 def test_contact_feedback_holds_legs_and_raises_the_laikagos_duty_factor():
     hold = [*OFF, "controller.contact_gain=1", "controller.contact_window=0.3"]  # contact feedback alone
     cfg = compose_config([*WALK, "controller=cpg_feedback", *hold, "trial.record=true"])

@@ -76,10 +76,15 @@ SHORT = ("trial.settle_s=0.1", "trial.duration_s=0.2")
 @pytest.mark.parametrize(
     ("args", "workers", "engines"),
     [
-        (("grid.axes.cpg.omega_stance=[3.5,4.5]", "grid.axes.cpg.omega_swing=[2.5]", "seeds=2", "n_jobs=2"), 2, 3),
-        (("grid=none", "seeds=1", "n_jobs=1"), 1, 1),
+        pytest.param(
+            ("grid.axes.cpg.omega_stance=[3.5,4.5]", "grid.axes.cpg.omega_swing=[2.5]", "seeds=2", "n_jobs=2"),
+            2,
+            3,
+            id="grid-2-workers",
+            marks=pytest.mark.slow,
+        ),
+        pytest.param(("grid=none", "seeds=1", "n_jobs=1"), 1, 1, id="one-cell-1-worker"),
     ],
-    ids=["grid-2-workers", "one-cell-1-worker"],
 )
 def test_a_plain_grid_run_imports_no_unused_package_in_any_process(tmp_path, args, workers, engines):
     seen = watched_run(tmp_path, *args, *SHORT)

@@ -20,6 +20,7 @@ def row(*overrides: str, seed: int = 1) -> dict:
     return run_trial(compose_config([*WALK, *overrides]), seed)
 
 
+@pytest.mark.slow
 def test_a_perturbed_trial_leaves_nothing_behind_the_next_unperturbed_trial_is_the_same_bit_for_bit():
     """PyBullet's restoreState does not undo changeDynamics: setup sets every value each trial."""
     before = row()
@@ -107,6 +108,7 @@ def test_a_centre_of_mass_moved_forward_loads_the_front_legs():
     assert pitch[0.0][0] == pitch[0.0][1]  # back to the nominal model, bit for bit
 
 
+@pytest.mark.slow
 def test_a_heightfield_of_amplitude_zero_is_the_flat_floor_and_a_seeded_one_is_the_seeds():
     assert same_row(row(), row("perturb.terrain_amplitude_m=0", "perturb.terrain_feature_m=0.2"))
     spec = trial_spec(compose_config([*WALK, "perturb.terrain_amplitude_m=0.05", "perturb.terrain_feature_m=0.3"]))

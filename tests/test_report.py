@@ -106,6 +106,7 @@ def test_search_report_draws_progress_points_and_importances(tmp_path, capsys):
     assert "edge of the grid" not in section(text, "best")  # a search's points lie on no grid
 
 
+@pytest.mark.slow
 def test_robustness_report_shows_the_suites_table_and_figure(grid_run, tmp_path, capsys):
     run = copy_run(grid_run, tmp_path / "robust-run")
     suite = tmp_path / "mini.yaml"
@@ -168,6 +169,7 @@ def test_a_damaged_results_file_is_named_skipped_and_said_in_the_report(grid_run
     assert "skipped results file <code>part-damaged.parquet</code>" in header and "4 in 2 cells" in header
 
 
+@pytest.mark.slow
 def test_render_makes_and_embeds_the_best_cells_plots_and_gif(grid_run, tmp_path, capsys):
     run = copy_run(grid_run, tmp_path / "render")
     text = page(run, capsys, "--render")

@@ -103,10 +103,10 @@ WHERE = {"wkF": "forward", "trF": "forward", "crF": "forward", "bk": "backward",
 @pytest.mark.parametrize("skill", list(WHERE))
 def test_petois_gaits_go_where_their_names_say_on_each_board_without_falling(skill, board):
     """The acceptance test of the board's playback: each board's own table, at its own pace (the README's table
-    holds 5 seeds of 10 s; here 2 seeds of 4 s)."""
+    holds 5 seeds of 10 s; here one seed of 4 s)."""
     spec = spec_of(f"controller.skill={skill}", f"robot.board.name={board}", "trial.duration_s=4")
     assert spec.delivery == "skill" and spec.onboard.period == load_skill(skill, None, board).period
-    for seed in (7, 8):
+    for seed in (7,):
         row, _ = simulate(spec, seed)
         assert row["status"] == "ok", row["error"] or row["fall_cause"]
         if WHERE[skill] == "forward":

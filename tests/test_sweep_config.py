@@ -246,6 +246,7 @@ def test_a_fixed_value_for_a_swept_key_is_refused():
     axis_conflicts(["cpg.omega_swing=3"], ["cpg.omega_stance"])
 
 
+@pytest.mark.slow
 def test_schemas_hold_types_only_so_every_value_is_said_once_in_the_yaml_files():
     """A default in a schema dataclass and a value in a shipped YAML file drift apart (they did: roll_max_rad
     0.6 vs 0.55). Schemas carry types; values live in conf/, and every shipped option composes and checks."""

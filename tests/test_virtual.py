@@ -168,9 +168,9 @@ START = ("--start", "balance")
 """The robot found standing, as the sweep's trial spawns it (a BiBoard does not reset when the port opens; a NyBoard
 does, and rests): the gait played on the board depends on its start (the BiBoard's walks 2.6 m or 1.0 m by how it
 stood up), and this compares the board's play, not a stand-up the trial does not have."""
-SKILL_SPEED = 4.0
-"""The virtual board plays an uploaded skill on its own: at four times real time, the replay's wait of --duration
-s is four times that of the board's (the robot's) time."""
+SKILL_SPEED = 8.0
+"""The virtual board plays an uploaded skill on its own: at eight times real time, the replay's wait of --duration
+s is an eighth of the board's (the robot's) time."""
 
 
 @pytest.mark.slow
