@@ -80,6 +80,7 @@ def test_bad_deliveries_and_board_timings_are_refused_naming_the_key():
         trial_spec(compose_config(["robot=laikago", "robot.delivery=skill"]))
 
 
+@pytest.mark.slow
 def test_a_table_over_the_buffer_exits_2_before_any_trial_and_leaves_no_run(tmp_path):
     out = subprocess.run(
         [

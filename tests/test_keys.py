@@ -39,6 +39,7 @@ def test_an_edited_skill_file_is_another_trial_and_the_shipped_tables_keep_their
     assert task.key == trial_key(trial_config(shipped), task.seed, model_fingerprint(task.spec.robot))
 
 
+@pytest.mark.slow
 def test_a_resume_after_editing_the_skill_file_runs_the_new_table(tmp_path):
     """It said "0 run now, 1 already done" and kept the old distance."""
     path = tmp_path / "InstinctMine.h"

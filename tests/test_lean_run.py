@@ -99,6 +99,7 @@ def test_a_plain_grid_run_imports_no_unused_package_in_any_process(tmp_path, arg
     assert not unused, f"a plain grid run imported {unused} (module: pids)"
 
 
+@pytest.mark.slow
 def test_the_watch_sees_an_unused_package_when_a_run_does_use_one(tmp_path):
     """The check can fail: a search run does import Optuna, and the hook reports it."""
     seen = watched_run(tmp_path, "search=random", "search.budget=1", "seeds=1", "n_jobs=1", *SHORT)

@@ -48,7 +48,8 @@ def test_the_dataset_reads_with_pandas_and_pyarrow_after_a_damaged_file_is_set_a
     assert not (tmp_path / RESULTS_DIR / DAMAGED_DIR).exists()
 
 
-@pytest.mark.parametrize("tool", ["analysis.best", pytest.param("analysis.heatmap", marks=pytest.mark.slow)])
+@pytest.mark.slow
+@pytest.mark.parametrize("tool", ["analysis.best", "analysis.heatmap"])
 def test_an_analysis_that_cannot_write_says_which_file_in_one_line(tmp_path, tool, capsys):
     """A read-only run folder gave an OSError traceback. A directory where the file goes refuses the write even
     to root, as a read-only folder refuses it to a user."""

@@ -216,6 +216,7 @@ def test_report_renders_in_headless_chromium(grid_run, tmp_path, capsys):
     assert len(np.unique(pixels.reshape(-1, pixels.shape[-1]), axis=0)) > 1
 
 
+@pytest.mark.slow
 def test_bittle_single_cell_report_compares_with_the_real_bittle_and_says_how_to_replay(tmp_path, capsys):
     run = tmp_path / "bittle"
     sweep(run, *BITTLE, "seeds=1", *TINY[3:])

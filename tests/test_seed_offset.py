@@ -63,6 +63,7 @@ def test_the_command_line_refuses_a_bad_offset_before_any_trial(tmp_path):
     assert proc.stderr.strip() == "error: seed_offset must be an integer, got 'abc'", proc.stderr
 
 
+@pytest.mark.slow
 def test_a_run_stores_the_offset_seeds_and_the_study_knows_its_offset(tmp_path):
     run = tmp_path / "run"
     short = ("trial.settle_s=0.1", "trial.duration_s=0.1")

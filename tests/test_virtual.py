@@ -359,6 +359,7 @@ def test_the_servos_go_limp_after_a_rest_and_the_next_command_powers_them():
 
 
 # ---------------------------------------------------------------------------------------------- the GIF
+@pytest.mark.slow
 def test_the_gif_shows_what_the_robot_did_at_the_robots_pace(tmp_path):
     gif = tmp_path / "walk.gif"
     with virtual(tmp_path, "--board", "biboard", "--speed", "4", "--start", "balance", "--gif", str(gif)) as v:
@@ -413,6 +414,7 @@ def short_plan(tmp_path_factory):
     return path, make_plan(load_config(path), rate_hz=50.0, duration_s=1.5)
 
 
+@pytest.mark.slow
 def test_a_dropped_echo_costs_the_replay_one_timeout(tmp_path, short_plan):
     _, plan = short_plan
     timing = dataclasses.replace(BIBOARD_LINK, echo_timeout_s=0.3)
@@ -433,6 +435,7 @@ def test_a_reset_mid_stream_stops_the_replay_and_rests_the_robot(tmp_path, short
     assert report["state"]["resting"]
 
 
+@pytest.mark.slow
 def test_old_biboard_gyro_semantics_are_handled_by_the_replay(tmp_path, short_plan, capsys):
     config_file, _ = short_plan
     with virtual(tmp_path, "--board", "biboard", "--firmware", "B10_241013") as v:
