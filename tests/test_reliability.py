@@ -245,6 +245,7 @@ def test_a_grown_grid_resumed_with_its_first_command_keeps_every_axis_in_the_run
     assert best.returncode == 0 and "hip_range=" in best.stdout, best.stderr
 
 
+@pytest.mark.slow
 def test_analysis_refuses_rows_that_differ_in_a_key_the_grid_does_not_list(run_copy):
     from analysis.run import RunError, load_run
 
