@@ -1,5 +1,5 @@
-"""Command line of ``python -m bittle``: ``replay <best.yaml> --port P [--as-skill]``, ``export <best.yaml>`` and
-``pose balance|rest --port P``.
+"""Command line of ``python -m bittle``: ``replay <best.yaml> --port P [--as-skill]``, ``export <best.yaml>``,
+``pose balance|rest --port P``, and the subcommands of :mod:`bittle.calibrate_command` and :mod:`bittle.vision.cli`.
 
 Exit status: 0 done, 1 a fault of the link or the board (one-line message, robot sent to rest if it had moved),
 2 a bad command line or config (nothing sent), 130 interrupted (Ctrl-C; robot sent to rest if it had moved).
@@ -17,13 +17,13 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import serial
-import yaml
 
 from opencat.boards import BIBOARD, BOARD_NAMES
 from sweep.commands import python_command
 from sweep.config.errors import ConfigError
 from sweep.trial.joint_map import FirmwareMap
 
+from . import calibrate_command
 from .config_file import load_config, project_bittle
 from .dry_run import describe_plan, write_dry_run
 from .link import (
@@ -68,7 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     _add_replay(sub)
     _add_export(sub)
-    _add_calibrate(sub)
+    calibrate_command.add_parser(sub)
     vision.add_parsers(sub)
     p = sub.add_parser("pose", help="send one posture after the handshake (checks the link)")
     p.add_argument("name", choices=POSES)
@@ -138,15 +138,6 @@ def _add_record_options(r) -> None:
     r.add_argument(
         "--no-imu", action="store_true", help="do not turn the board's IMU print on (the record then has no samples)"
     )
-
-
-def _add_calibrate(sub) -> None:
-    c = sub.add_parser("calibrate", help="fit the model's servo and feet to replay records (their IMU and speed)")
-    c.add_argument("records", nargs="+", type=Path, metavar="RECORD", help="replay records (<run>/replays/<time>)")
-    c.add_argument("--track", type=Path, metavar="FILE", help="the walk's track CSV (bittle track -o), for the speed")
-    c.add_argument("-o", "--output", type=Path, metavar="FILE", help="write the calibration here (default: print it)")
-    c.add_argument("--trials", type=int, default=60, metavar="N", help="CMA-ES evaluations (default 60)")
-    c.add_argument("--seed", type=int, default=0, metavar="N", help="the search's seed (default 0)")
 
 
 def _add_export(sub) -> None:
@@ -259,27 +250,31 @@ def _gait_name(config: dict) -> str:
     return str((config.get("gait") or {}).get("name", controller.get("name", "")))
 
 
+def _replay_refusal(args: argparse.Namespace) -> str | None:
+    """Why the replay's command line cannot run (one line), or None."""
+    if args.config is None:
+        return "error: replay needs a config file, e.g. outputs/latest/best.yaml (or --list-ports)"
+    if args.dry_run is None and not args.port:
+        return (
+            f"error: replay needs --port <serial port> ({python_command()} -m bittle replay --list-ports), "
+            "or --dry-run FILE"
+        )
+    if (refusal := _record_refusal(args)) is not None:
+        return refusal
+    if args.duration > MAX_DURATION_S:
+        return (
+            f"error: --duration must be at most {MAX_DURATION_S:g} s (about a Bittle's battery life walking), "
+            f"got {args.duration:g}"
+        )
+    return None
+
+
 def replay(args: argparse.Namespace, timing: LinkTiming, on_tick: TickHook | None) -> int:
     if args.list_ports:
         print(list_ports_text())
         return EXIT_OK
-    if args.config is None:
-        _err("error: replay needs a config file, e.g. outputs/latest/best.yaml (or --list-ports)")
-        return EXIT_USAGE
-    if args.dry_run is None and not args.port:
-        _err(
-            f"error: replay needs --port <serial port> ({python_command()} -m bittle replay --list-ports), "
-            "or --dry-run FILE"
-        )
-        return EXIT_USAGE
-    if (refusal := _record_refusal(args)) is not None:
+    if (refusal := _replay_refusal(args)) is not None:
         _err(refusal)
-        return EXIT_USAGE
-    if args.duration > MAX_DURATION_S:
-        _err(
-            f"error: --duration must be at most {MAX_DURATION_S:g} s (about a Bittle's battery life walking), "
-            f"got {args.duration:g}"
-        )
         return EXIT_USAGE
     if args.as_skill or (not args.stream and _config_delivery(args.config) == "skill"):
         return replay_skill(args, timing)
@@ -447,65 +442,6 @@ def export(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def calibrate(args: argparse.Namespace) -> int:
-    """``calibrate``: the model fitted to the records, written to ``-o`` (bittle/calibrate.py)."""
-    from . import calibrate as cal  # numpy, Optuna and the simulation: only for this command
-
-    if args.trials < 1:
-        _err(f"error: --trials must be >= 1, got {args.trials}")
-        return EXIT_USAGE
-    if args.track is not None and len(args.records) != 1:
-        _err("error: --track is the track of one walk: give it with one record")
-        return EXIT_USAGE
-    if args.output is not None and (why := _unwritable(args.output)):
-        _err(f"error: -o {why}")
-        return EXIT_USAGE
-    try:
-        track = cal.read_track(args.track) if args.track is not None else None
-        observed = [cal.observe(r, track, args.track) for r in args.records]
-        board, firmware = cal.check_same_board(observed)
-    except cal.CalibrationError as exc:
-        _err(f"error: {exc}")
-        return EXIT_USAGE
-    for o in observed:
-        f = o.features
-        speed = "no speed (no walked_m, no track)" if f.speed_m_s is None else f"speed {f.speed_m_s:.3f} m/s"
-        print(
-            f"{o.record.path}: {o.record.delivery} {o.record.gait}, {o.gait_s:.1f} s of gait, "
-            f"{len(o.record.imu)} IMU samples; gait line {f.freq_hz:.2f} Hz, pitch {abs(f.pitch):.2f} deg, "
-            f"roll {abs(f.roll):.2f} deg; {speed}"
-        )
-    print(
-        f"fitting {len(cal.PARAMETERS)} parameters to {len(observed)} record(s) of a {board} ({firmware}), "
-        f"{args.trials} CMA-ES trials"
-    )
-    result = cal.fit(observed, trials=args.trials, seed=args.seed, progress=print)
-    data = cal.calibration_data(result, observed)
-    for line in cal.describe(data):
-        print(line)
-    print(f"took {result.wall_s:.0f} s")
-    if args.output is None:
-        sys.stdout.write(yaml.safe_dump(data, sort_keys=False))
-        return EXIT_OK
-    try:
-        cal.write_calibration(data, args.output)
-        traces = cal.write_traces(observed, result.values, args.output)
-    except OSError as exc:
-        _err(f"error: cannot write {args.output}: {exc.strerror or exc}")
-        return EXIT_FAULT
-    print(f"wrote {traces}: the robot's IMU beside the calibrated model's, per record")
-    print(f"wrote {args.output}; sweep with it: python -m sweep robot=bittle robot.calibration={args.output}")
-    return EXIT_OK
-
-
-def _unwritable(path: Path) -> str | None:
-    if path.is_dir():
-        return f"{path} is a directory"
-    if not path.parent.is_dir():
-        return f"{path}: folder {path.parent} does not exist"
-    return None
-
-
 def pose(args: argparse.Namespace, timing: LinkTiming) -> int:
     fw = FirmwareMap.of(project_bittle().firmware)
     balance, _ = fw.clamp(balance_degrees(fw))
@@ -529,8 +465,8 @@ def main(
         return replay(args, timing, on_tick)
     if args.command == "export":
         return export(args)
-    if args.command == "calibrate":
-        return calibrate(args)
+    if args.command == calibrate_command.COMMAND:
+        return calibrate_command.run(args)
     if args.command in vision.COMMANDS:
         return vision.run(args)
     return pose(args, timing)

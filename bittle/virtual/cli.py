@@ -63,23 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"model it reports (default {DEFAULT_MODELS['nyboard']!r} NyBoard, {DEFAULT_MODELS['biboard']!r} BiBoard)",
     )
     p.add_argument("--speed", type=float, default=1.0, metavar="F", help="times real time, board timings alike")
-    p.add_argument("--report", type=Path, metavar="FILE", help="write the JSON report here at exit")
-    p.add_argument(
-        "--gif",
-        type=Path,
-        metavar="FILE",
-        help=f"write a GIF of what the robot did here at exit ({GIF_SIZE[0]}x{GIF_SIZE[1]}, the last "
-        f"{GIF_KEEP_S:g} s; drawn after the run, so the board keeps real time)",
-    )
-    p.add_argument(
-        "--video",
-        type=Path,
-        metavar="FILE",
-        help=f"write an MP4 filmed from straight above here at exit ({VIDEO_SIZE[0]}x{VIDEO_SIZE[1]}, "
-        f"{VIDEO_FPS:g} fps, the last {GIF_KEEP_S:g} s), the marker of `python -m bittle marker` "
-        f"({VIDEO_MARKER_MM:g} mm) on the robot's back: `python -m bittle track FILE --marker-mm "
-        f"{VIDEO_MARKER_MM:g}` follows it",
-    )
+    _add_outputs(p)
     p.add_argument(
         "--boot-s",
         type=float,
@@ -104,6 +88,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--exit-after", type=float, metavar="S", help="stop after S s of board time")
     _add_faults(p.add_argument_group("faults"))
     return p
+
+
+def _add_outputs(p) -> None:
+    """What the virtual Bittle writes at exit: its report, a GIF, a video from above."""
+    p.add_argument("--report", type=Path, metavar="FILE", help="write the JSON report here at exit")
+    p.add_argument(
+        "--gif",
+        type=Path,
+        metavar="FILE",
+        help=f"write a GIF of what the robot did here at exit ({GIF_SIZE[0]}x{GIF_SIZE[1]}, the last "
+        f"{GIF_KEEP_S:g} s; drawn after the run, so the board keeps real time)",
+    )
+    p.add_argument(
+        "--video",
+        type=Path,
+        metavar="FILE",
+        help=f"write an MP4 filmed from straight above here at exit ({VIDEO_SIZE[0]}x{VIDEO_SIZE[1]}, "
+        f"{VIDEO_FPS:g} fps, the last {GIF_KEEP_S:g} s), the marker of `python -m bittle marker` "
+        f"({VIDEO_MARKER_MM:g} mm) on the robot's back: `python -m bittle track FILE --marker-mm "
+        f"{VIDEO_MARKER_MM:g}` follows it",
+    )
 
 
 def _add_faults(f) -> None:
@@ -236,31 +241,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         virtual.pty.close()  # the client sees the line go
         virtual.finish()
         report = virtual.report()
-        gif_error = gif_frames = None
-        if args.gif is not None:
-            try:
-                gif_frames = virtual.write_gif(args.gif)
-            except (OSError, ValueError) as exc:
-                gif_error = f"cannot write the GIF {args.gif}: {getattr(exc, 'strerror', None) or exc}"
-        video_error = video_frames = None
-        if args.video is not None:
-            try:
-                video_frames = virtual.write_video(args.video)
-            except (OSError, ValueError) as exc:
-                video_error = f"cannot write the video {args.video}: {getattr(exc, 'strerror', None) or exc}"
+        errors = _write_films(virtual, args)
         virtual.close()
-    if video_error is not None:
-        _err(f"error: {video_error}")
-    elif video_frames is not None:
-        print(
-            f"wrote {args.video}: {video_frames} frames at {virtual.gif_fps:g} fps from above, marker "
-            f"{virtual.video_marker()} (python -m bittle track {args.video} --marker-mm {VIDEO_MARKER_MM:g})",
-            flush=True,
-        )
-    if gif_error is not None:
-        _err(f"error: {gif_error}")
-    elif gif_frames is not None:
-        print(f"wrote {args.gif}: {gif_frames} frames at {virtual.gif_fps:g} fps", flush=True)
     if args.report is not None:
         try:
             write_report(report, args.report)
@@ -275,4 +257,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         + (f"; report {args.report}" if args.report else ""),
         flush=True,
     )
-    return EXIT_FAULT if gif_error is not None or video_error is not None else EXIT_OK
+    return EXIT_FAULT if errors else EXIT_OK
+
+
+def _write_films(virtual: VirtualBittle, args: argparse.Namespace) -> list[str]:
+    """Draw the ``--gif`` and ``--video`` the run kept, say each, and return what could not be written."""
+    errors = []
+    if args.video is not None:
+        try:
+            n = virtual.write_video(args.video)
+            print(
+                f"wrote {args.video}: {n} frames at {virtual.gif_fps:g} fps from above, marker "
+                f"{virtual.video_marker()} (python -m bittle track {args.video} --marker-mm {VIDEO_MARKER_MM:g})",
+                flush=True,
+            )
+        except (OSError, ValueError) as exc:
+            errors.append(f"cannot write the video {args.video}: {getattr(exc, 'strerror', None) or exc}")
+    if args.gif is not None:
+        try:
+            n = virtual.write_gif(args.gif)
+            print(f"wrote {args.gif}: {n} frames at {virtual.gif_fps:g} fps", flush=True)
+        except (OSError, ValueError) as exc:
+            errors.append(f"cannot write the GIF {args.gif}: {getattr(exc, 'strerror', None) or exc}")
+    for error in errors:
+        _err(f"error: {error}")
+    return errors
