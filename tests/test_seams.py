@@ -64,7 +64,7 @@ def test_the_trial_loop_knows_controllers_and_actuators_only_by_their_interfaces
         cwd=root,
     )
     assert grep.returncode == 0, grep.stderr
-    assert grep.stdout.split() == ["sweep/trial/world.py"]
+    assert grep.stdout.split() and all(path.startswith("sweep/trial/world/") for path in grep.stdout.split())
     out = subprocess.run(
         [sys.executable, "-c", "import sys, cpg; print(sorted(m for m in sys.modules if m.startswith('sweep')))"],
         capture_output=True,
