@@ -96,6 +96,8 @@ class World(Drive, Readings, Dynamics, Camera):
         self._push: list[float] | None = None
         self.powered = True  # the servos hold their targets (False after servos_off, until the next command)
         self._st: tuple = ()  # the driven joints' states after the last step (empty: not read since the reset)
+        self._qv: np.ndarray | None = None  # the same as (angle, speed) pairs, for the pd law (None: not read)
+        self._contacts_step = -1  # the physics step whose contacts the log holds last
         self.count_saturation()
         self._logging = False
 
@@ -117,6 +119,7 @@ class World(Drive, Readings, Dynamics, Camera):
         self.log_effort = True  # log every physics step of the run phase (False: the benchmark's baseline only)
         self._target: np.ndarray | None = None  # the targets the motors track, rad
         self._strength = np.ones(len(self.driven))  # the motors' torque limits x perturb.motor_strength
+        self._no_torque = np.zeros(len(self.driven))  # N*m, the pd law's torque while the servos are off
 
     def effective_inertia(self) -> dict[str, float]:
         """kg*m^2, per joint group the smallest inertia one of its joints sees with every other degree of freedom
@@ -156,7 +159,7 @@ class World(Drive, Readings, Dynamics, Camera):
         self.steps = 0  # physics steps since the reset
         self._push = None
         self.powered = True
-        self._st = ()
+        self._st, self._qv, self._contacts_step = (), None, -1
         if self.pd is not None:
             self.pd.reset()
         self.count_saturation()

@@ -16,9 +16,14 @@ import numpy as np
 import pybullet as pb
 
 from sweep.trial.actuator import OnboardPlay
+from sweep.trial.motor import positive_power
 
 _ANGLE_SPEED = itemgetter(0, 1)  # of a getJointStates entry
-_SPEED = itemgetter(1)
+
+
+def _angles_speeds(st, count: int) -> np.ndarray:
+    """(angle rad, speed rad/s) of each joint of a getJointStates answer, interleaved, ``count`` numbers."""
+    return np.fromiter(chain.from_iterable(map(_ANGLE_SPEED, st)), dtype=float, count=count)
 
 
 class Drive:
@@ -91,59 +96,92 @@ class Drive:
         that moves early in a control period and then holds would be missed by one reading per control step.
         While logging (:meth:`count_saturation`), each step's raw readings go to :attr:`log`.
         """
+        if self.pd is not None:
+            return self._advance_pd(n)
         step, states, c, body, driven = pb.stepSimulation, pb.getJointStates, self.client, self.body, self.driven
-        contacts, links = pb.getContactPoints, pb.getLinkStates
-        due, pd, log = self.actuator.due, self.pd, self.log if self._logging else None
-        feet = self.feet_first if log is not None else None
+        due, log, clip = self.actuator.due, self.log if self._logging else None, self.clip is not None
         power = 0.0
         st = self._st
         for _ in range(n):
             q = due(self.steps)
             if q is not None and self.powered:
                 self._drive(q)
-            tau = None
-            if self.powered and (pd is not None or self.clip is not None):
-                tau = self._limit(st)
+            if clip and self.powered:
+                self._clip_force(st)
             if self._push is not None:
-                pos, _ = pb.getBasePositionAndOrientation(body, physicsClientId=c)
-                pb.applyExternalForce(body, -1, self._push, pos, pb.WORLD_FRAME, physicsClientId=c)
-                self._push = None
+                self._apply_push()
             step(physicsClientId=c)
             self.steps += 1
             st = states(body, driven, physicsClientId=c)
-            if pd is None:
-                power += sum([abs(s[1] * s[3]) for s in st])
-            else:
-                tau = tau if tau is not None else np.zeros(len(driven))
-                power += float(np.abs(tau * np.fromiter(map(_SPEED, st), dtype=float, count=len(st))).sum())
+            power += sum([abs(s[1] * s[3]) for s in st])
             if log is not None:
-                log.joints.append(st)
-                if pd is not None:
-                    log.torques.append(tau)
-                log.contacts.append(contacts(bodyA=body, bodyB=self.plane, physicsClientId=c))
-        if log is not None and n:  # the feet's speed once per call (a control step): the engine's costliest read
-            log.feet.append(links(body, feet, computeLinkVelocity=1, physicsClientId=c))
-            log.feet_steps.append(len(log.joints) - 1)
+                self._log_step(log, st, None)
+        self._log_feet(log, n)
         self._st = st
         return power * self.sim_cfg.dt, [s[0] for s in st]
 
-    def _limit(self, st) -> np.ndarray | None:
-        """This step's torques (N*m) from the pd law, applied; or, with ``robot.motor.envelope_clip``, the engine
-        servo's force limit set to the torque-speed line at each joint's speed (None then)."""
+    def _advance_pd(self, n: int) -> tuple[float, list[float]]:
+        """:meth:`advance` on the ``pd`` law: the joints' states converted once a step, for the work and the next
+        step's torque (two compiled calls), the torques applied in one call."""
+        step, states, c, body, driven = pb.stepSimulation, pb.getJointStates, self.client, self.body, self.driven
+        control, by_torque, law = pb.setJointMotorControlArray, pb.TORQUE_CONTROL, self.pd
+        due, log, count = self.actuator.due, self.log if self._logging else None, 2 * len(driven)
+        power, st, qv = 0.0, self._st, self._qv
+        for _ in range(n):
+            q = due(self.steps)
+            if q is not None and self.powered:
+                self._target = q
+            if self.powered:
+                if qv is None:
+                    qv = _angles_speeds(states(body, driven, physicsClientId=c), count)
+                tau = law.torque_of_states(self._target, qv)
+                control(body, driven, by_torque, forces=tau.tolist(), physicsClientId=c)
+            else:
+                tau = self._no_torque
+            if self._push is not None:
+                self._apply_push()
+            step(physicsClientId=c)
+            self.steps += 1
+            st = states(body, driven, physicsClientId=c)
+            qv = _angles_speeds(st, count)
+            power += positive_power(tau, qv)
+            if log is not None:
+                self._log_step(log, st, tau)
+        self._log_feet(log, n)
+        self._st, self._qv = st, qv
+        return power * self.sim_cfg.dt, [s[0] for s in st]
+
+    def _apply_push(self) -> None:
         c, body = self.client, self.body
+        pos, _ = pb.getBasePositionAndOrientation(body, physicsClientId=c)
+        pb.applyExternalForce(body, -1, self._push, pos, pb.WORLD_FRAME, physicsClientId=c)
+        self._push = None
+
+    def _log_step(self, log, st, tau) -> None:
+        """One physics step's raw readings: the joints (and the pd law's torques), the contacts with the floor."""
+        log.joints.append(st)
+        if tau is not None:
+            log.torques.append(tau)
+        log.contacts.append(pb.getContactPoints(bodyA=self.body, bodyB=self.plane, physicsClientId=self.client))
+        self._contacts_step = self.steps
+
+    def _log_feet(self, log, n: int) -> None:
+        """The feet's speed once per call (a control step): the engine's costliest read."""
+        if log is not None and n:
+            feet = pb.getLinkStates(self.body, self.feet_first, computeLinkVelocity=1, physicsClientId=self.client)
+            log.feet.append(feet)
+            log.feet_steps.append(len(log.joints) - 1)
+
+    def _clip_force(self, st) -> None:
+        """With ``robot.motor.envelope_clip``: the engine servo's force limit set to the torque-speed line at each
+        joint's speed, towards its target."""
         if not st:
-            st = pb.getJointStates(body, self.driven, physicsClientId=c)
-        qv = np.fromiter(chain.from_iterable(map(_ANGLE_SPEED, st)), dtype=float, count=2 * len(st))
+            st = pb.getJointStates(self.body, self.driven, physicsClientId=self.client)
+        qv = _angles_speeds(st, 2 * len(st))
         q, qd = qv[0::2], qv[1::2]
-        if self.pd is not None:
-            tau = self.pd.torque(self._target, q, qd)
-            pb.setJointMotorControlArray(body, self.driven, pb.TORQUE_CONTROL, forces=tau, physicsClientId=c)
-            return tau
-        a = self.actuator
         sign = np.where(self._target >= q, 1.0, -1.0)  # the servo pushes towards its target
-        limit = np.minimum(a.forces, self.clip.available(qd, sign) * self._strength)
+        limit = np.minimum(self.actuator.forces, self.clip.available(qd, sign) * self._strength)
         self._drive(self._target, limit)
-        return None
 
     def _drive(self, targets: np.ndarray, forces: np.ndarray | None = None) -> None:
         """Position targets (rad) for every driven joint: kept for the pd law, or handed to the engine's servo as

@@ -18,7 +18,11 @@ class Readings:
         """Base position (m), roll/pitch/yaw (rad, world frame), which feet touch the ground (four bools, leg
         order) and whether a body link does: the control loop's one read per control step."""
         pos, quat = pb.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
-        links = {cp[3] for cp in pb.getContactPoints(bodyA=self.body, bodyB=self.plane, physicsClientId=self.client)}
+        if self._contacts_step == self.steps:  # the log read this step's contacts: the same points, read once
+            points = self.log.contacts[-1]
+        else:
+            points = pb.getContactPoints(bodyA=self.body, bodyB=self.plane, physicsClientId=self.client)
+        links = {cp[3] for cp in points}
         feet = [not links.isdisjoint(group) for group in self.foot_links]
         return pos, pb.getEulerFromQuaternion(quat), feet, not links.isdisjoint(self.body_link_ids)
 
@@ -48,6 +52,7 @@ class Readings:
         skipped = board.skipped if board is not None else 0
         self.saturation = {"from_step": self.steps, "skipped": skipped}
         self.log.reset()
+        self._contacts_step = -1
         self._logging = self.log_effort
 
     def actuator_metrics(self) -> dict[str, object]:
