@@ -1,9 +1,10 @@
-"""``python -m bench [--part trial,e2e,scale,journal] [--repeats 5] [--quick]`` (``make bench``): the harness's speed,
-as Markdown tables (docs/results/bench.md).
+"""``python -m bench [--part trial,e2e,scale,journal,motors] [--repeats 5] [--quick]`` (``make bench``): the
+harness's speed, as Markdown tables (docs/results/bench.md).
 
 Parts: ``trial`` the trial loop against bare stepping (``bench.harness``); ``e2e`` start-up and whole grids against
 bare stepping run beside them (``bench.e2e``); ``scale`` a synthetic run of 10^5 trials (``bench.scale``);
-``journal`` the optimiser's time per trial as a study grows to 10^4 trials (``bench.journal``). All by default
+``journal`` the optimiser's time per trial as a study grows to 10^4 trials (``bench.journal``); ``motors`` the
+explicit motor model and the effort columns against the paper's model (``bench.motors``). All by default
 (about 25 minutes on 2 cores); ``--quick`` runs a smoke test of ``trial`` only.
 """
 
@@ -13,7 +14,7 @@ from pathlib import Path
 
 from bench.harness import machine, markdown, run
 
-PARTS = ("trial", "e2e", "scale", "journal")
+PARTS = ("trial", "e2e", "scale", "journal", "motors")
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(prog="python -m bench", description=__doc__.splitlines()[0])
@@ -47,6 +48,10 @@ if __name__ == "__main__":
 
         _, text = journal.run(journal.SAMPLER_TRIALS)
         sections += ["## A study of 10^4 trials", "", text]
+    if "motors" in parts:
+        from bench import motors
+
+        sections += ["## Motor models", "", motors.run(args.repeats)]
     text = "\n".join(sections)
     path = out / f"{dt.datetime.now().strftime('%Y-%m-%d_%H-%M-%S')}.md"
     path.write_text(text)

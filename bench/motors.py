@@ -1,9 +1,12 @@
-"""``python -m bench.motors [--repeats 3]``: what the explicit motor model and the effort columns cost a trial.
+"""``python -m bench.motors [--repeats 5]`` (``make bench`` part ``motors``): what the explicit motor model and the
+effort columns cost a trial.
 
-One run, interleaved, the same gait (the paper grid's best cell) and seed, at the same physics step (the PD's,
-conf/sim/laikago_pd.yaml): the paper's motor model (``robot/motor=urdf``), the explicit PD
-(``robot/motor=unitree``), and the paper's model with the per-step effort log off (what the effort columns cost).
-Prints a Markdown table (docs/results/bench.md, "Motor models").
+One run, interleaved, the same gait (the paper grid's best cell) and seed: at the PD's physics step
+(conf/sim/laikago_pd.yaml) the paper's motor model (``robot/motor=urdf``), the explicit PD (``robot/motor=unitree``)
+and the paper's model with the per-step effort log off (what the effort columns cost); at the paper's step, the
+paper's model with the log on and off. Each trial is timed in CPU time of this process (the engine runs in it), so
+that other jobs on a shared machine move the figures less than wall time would; wall time beside it. Prints a
+Markdown table (docs/results/bench.md, "Motor models").
 """
 
 from __future__ import annotations
@@ -20,49 +23,73 @@ from sweep.trial.world import close_worlds, get_world
 GAIT = ["grid=none", "cpg.omega_stance=3.5", "cpg.omega_swing=4.5"]
 FINE = ["sim=laikago_pd"]
 CASES = {
-    "urdf": [*GAIT, *FINE],
-    "unitree": [*GAIT, "robot/motor=unitree"],
-    "urdf, effort log off": [*GAIT, *FINE],
+    "urdf, dt 1/960": [*GAIT, *FINE],
+    "unitree (pd), dt 1/960": [*GAIT, "robot/motor=unitree"],
+    "urdf, dt 1/960, effort log off": [*GAIT, *FINE],
+    "urdf, dt 1/240 (the paper's run)": GAIT,
+    "urdf, dt 1/240, effort log off": GAIT,
 }
 SEED = 1
 
 
-def _time(overrides: list[str], log: bool) -> tuple[float, int]:
+def _time(overrides: list[str], log: bool) -> tuple[float, float, int]:
+    """CPU s, wall s and physics steps of one trial (its world built and warmed first)."""
     spec = trial_spec(compose_config(overrides))
     world = get_world(spec.robot, spec.sim)
     world.log_effort = log
-    t = time.perf_counter()
+    cpu, wall = time.process_time(), time.perf_counter()
     row, _ = simulate(spec, SEED, world=world)
-    wall = time.perf_counter() - t
+    cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
     world.log_effort = True
     if row["status"] == "error":
         raise RuntimeError(row["error"])
-    return wall, int(row["sim_steps"])
+    return cpu, wall, int(row["sim_steps"])
+
+
+def measure(repeats: int) -> dict[str, tuple[float, float, int]]:
+    """Per case: median CPU s, median wall s, physics steps of a trial, the cases interleaved ``repeats`` times."""
+    cpu: dict[str, list[float]] = {name: [] for name in CASES}
+    wall: dict[str, list[float]] = {name: [] for name in CASES}
+    steps: dict[str, int] = {}
+    for overrides in CASES.values():  # numba's cache and the engine warm before the first timing
+        _time(overrides, log=True)
+        close_worlds()
+    for _ in range(repeats):
+        for name, overrides in CASES.items():
+            c, w, steps[name] = _time(overrides, log="off" not in name)
+            cpu[name].append(c)
+            wall[name].append(w)
+            close_worlds()
+    return {name: (statistics.median(cpu[name]), statistics.median(wall[name]), steps[name]) for name in CASES}
+
+
+def markdown(med: dict[str, tuple[float, float, int]], repeats: int) -> str:
+    """The table, the two ratios against their targets."""
+    lines = [
+        f"| case | CPU s per trial (median of {repeats}) | wall s | physics steps | µs CPU a step | vs urdf, same dt |",
+        "|---|---|---|---|---|---|",
+    ]
+    base = {"1/960": med["urdf, dt 1/960"][0], "1/240": med["urdf, dt 1/240 (the paper's run)"][0]}
+    for name, (cpu, wall, n) in med.items():
+        ratio = cpu / base["1/960" if "1/960" in name else "1/240"]
+        lines.append(f"| {name} | {cpu:.3f} | {wall:.3f} | {n} | {1e6 * cpu / n:.0f} | {ratio:.3f} |")
+    pd = med["unitree (pd), dt 1/960"][0] / base["1/960"]
+    fine = 1 - med["urdf, dt 1/960, effort log off"][0] / base["1/960"]
+    coarse = 1 - med["urdf, dt 1/240, effort log off"][0] / base["1/240"]
+    lines += [
+        "",
+        f"- Explicit motor model against the paper's at the same step: {pd:.2f}x (target <= 1.25x).",
+        f"- Effort columns (per-step log and metrics): {100 * coarse:.1f} % of a trial at 1/240 s, "
+        f"{100 * fine:.1f} % at 1/960 s (target <= 5 %).",
+    ]
+    return "\n".join(lines)
 
 
 def run(repeats: int) -> str:
-    walls: dict[str, list[float]] = {name: [] for name in CASES}
-    steps: dict[str, int] = {}
-    for _ in range(repeats):
-        for name, overrides in CASES.items():
-            wall, n = _time(overrides, log="off" not in name)
-            walls[name].append(wall)
-            steps[name] = n
-            close_worlds()
-    med = {name: statistics.median(v) for name, v in walls.items()}
-    lines = [
-        "| motor model | median s per trial | physics steps | µs per step | vs urdf |",
-        "|---|---|---|---|---|",
-    ]
-    for name in CASES:
-        us = 1e6 * med[name] / steps[name]
-        lines.append(f"| {name} | {med[name]:.3f} | {steps[name]} | {us:.0f} | {med[name] / med['urdf']:.3f} |")
-    share = (med["urdf"] - med["urdf, effort log off"]) / med["urdf"]
-    lines += ["", f"Effort columns (log and metrics): {100 * share:.1f} % of a trial on the paper's model."]
-    return "\n".join(lines)
+    return markdown(measure(repeats), repeats)
 
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(prog="python -m bench.motors", description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=3, help="interleaved repeats of each case (default 3)")
+    ap.add_argument("--repeats", type=int, default=5, help="interleaved repeats of each case (default 5)")
     print(run(ap.parse_args().repeats))
