@@ -172,6 +172,8 @@ def test_randomisation_draws_from_the_trials_seed_within_the_ranges_and_keeps_th
         ("+perturb.randomize.mass_scale=[0,1]", r"perturb\.randomize\.mass_scale must be > 0, got 0\.0"),
         ("+perturb.randomize.terrain=[0,1]", r"perturb\.randomize\.terrain is not a key that can be randomised"),
         ("+perturb.randomize.push_dv=[[0,1],[0,1]]", r"perturb\.randomize\.push_dv must be three ranges"),
+        ("perturb.max_speed_rad_s=-1", r"perturb\.max_speed_rad_s must be > 0, got -1\.0"),
+        ("+perturb.randomize.max_speed_rad_s=[0,9]", r"perturb\.randomize\.max_speed_rad_s must be > 0, got 0\.0"),
     ],
 )
 def test_every_perturbation_key_is_checked_naming_it(override, message):
@@ -245,3 +247,24 @@ def test_a_recorded_trial_and_a_swept_one_see_the_same_perturbation():
     swept, _ = simulate(spec, 2)
     recorded, rec = simulate(spec, 2, record=True)
     assert same_row(swept, recorded) and len(rec.t) > 0
+
+
+def test_the_servo_slew_of_a_trial_caps_the_bittles_joint_speed_and_is_drawn_by_its_preset():
+    """perturb.max_speed_rad_s replaces robot.motor.max_speed_rad_s for the trial: the servos turn slower at
+    250 deg/s than at 857 deg/s (impacts can still spin a joint past its servo's limit); randomize=bittle_envelope draws it (and the floor) per seed."""
+    base = [*BITTLE, "robot.delivery=skill", "trial.duration_s=2"]
+    slow = run_trial(compose_config([*base, "perturb.max_speed_rad_s=4.363"]), 0)
+    fast = run_trial(compose_config([*base, "perturb.max_speed_rad_s=14.96"]), 0)
+    assert slow["joint_speed_peak_rad_s"] < fast["joint_speed_peak_rad_s"] and slow["speed_bls"] != fast["speed_bls"]
+    assert same_row(
+        run_trial(compose_config(base), 0), run_trial(compose_config([*base, "perturb.max_speed_rad_s=null"]), 0)
+    )
+    spec = trial_spec(compose_config([*base, "randomize=bittle_envelope"]))
+    draws = [Perturbations(spec.perturb, seed).config for seed in range(20)]
+    assert all(4.363 <= c.max_speed_rad_s <= 14.96 and 0.3 <= c.ground_friction <= 0.6 for c in draws)
+    assert len({c.max_speed_rad_s for c in draws}) == 20
+
+
+def test_a_servo_slew_on_the_pd_law_is_refused_naming_the_key():
+    with pytest.raises(ConfigError, match=r"perturb\.max_speed_rad_s must be null: .* robot\.motor\.law is pd"):
+        trial_spec(compose_config(["grid=none", "robot/motor=unitree", "perturb.max_speed_rad_s=5"]))

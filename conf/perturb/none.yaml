@@ -13,6 +13,8 @@ added_mass_kg: 0.0         # kg of payload spread over the base (its inertia gro
 added_mass_frac: 0.0       # payload as a share of the robot's mass, added to added_mass_kg
 com_offset_m: [0.0, 0.0, 0.0]  # m, the base's centre of mass moved [forward, left, up] in the body frame
 motor_strength: 1.0        # every motor's torque limit times this
+max_speed_rad_s: null      # rad/s, the servos' speed limit in this trial (law position: the engine's servo);
+                           # null = robot.motor.max_speed_rad_s. The Bittle's servo alone: 4.36-14.96 (250-857 deg/s)
 latency_s: 0.0             # s of command latency on top of robot.motor.latency_s, whole physics steps (sim.dt)
 terrain: bumps             # bumps: smooth seeded heightfield | boxes: seeded boxes on the floor
 terrain_amplitude_m: 0.0   # m: bumps +-amplitude, boxes up to this height; 0 = the flat plane

@@ -27,7 +27,7 @@ READ_BY_CONTROLLER = {"skill": ("hip_sign", "knee_sign", "hip_offset_deg", "knee
 """Parts of ``robot.firmware`` (in NOT_IN_KEYS) that a controller reads, by ``controller.name``: controller=skill
 maps Petoi's frames through the firmware's joint map, so for it they decide the simulation and are in the keys."""
 
-ABSENT_IF_NULL = ("robot.board", "robot.delivery")
+ABSENT_IF_NULL = ("robot.board", "robot.delivery", "perturb.max_speed_rad_s")
 """Keys added after results existed whose null means what their absence meant (no firmware board): hashed as
 absent when null, so the keys and seeds of older configs (the Laikago's) stay as they were."""
 

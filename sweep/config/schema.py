@@ -253,6 +253,7 @@ class PerturbConfig:
     added_mass_frac: float = MISSING  # payload as a share of the robot's mass (added to added_mass_kg)
     com_offset_m: list[float] = MISSING  # m, shift of the base's centre of mass [forward, left, up]
     motor_strength: float = MISSING  # the motors' torque limit times this
+    max_speed_rad_s: float | None = MISSING  # rad/s, the servos' speed limit in this trial; null = robot.motor's
     latency_s: float = MISSING  # s of command latency on top of robot.motor.latency_s (whole sim.dt steps)
     terrain: str = MISSING  # one of TERRAINS
     terrain_amplitude_m: float = MISSING  # m: bumps +-amplitude, boxes up to it; 0 = the flat plane

@@ -21,7 +21,8 @@ latency_s: 0.02
 resolution_rad: 0.017453292519943295   # whole degrees: the serial protocol and the firmware carry integers
 name: servo
 law: position
-# The engine's servo force limited every physics step to robot.envelope's torque-speed line at each joint's speed.
-# Off: the measured servo as the rows have been made (its rows say how far outside the P1S envelope they went).
-envelope_clip: false
+# The engine's servo force limited every physics step to robot.envelope's torque-speed line at each joint's speed
+# (the P1S: 0.29 N*m at stall falling to 0 at 857 deg/s). On: the engine's servo otherwise delivers its full
+# force_nm at any speed, which the P1S cannot (docs/results/bittle.md, "Servo slew and the torque-speed line").
+envelope_clip: true
 pd: null

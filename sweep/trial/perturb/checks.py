@@ -99,6 +99,8 @@ def _check_values(p: PerturbConfig, prefix: str, t: _Trial, whole_latency: bool 
     positive(key("added_mass_kg"), p.added_mass_kg, allow_zero=True)
     positive(key("added_mass_frac"), p.added_mass_frac, allow_zero=True)
     positive(key("motor_strength"), p.motor_strength)
+    if p.max_speed_rad_s is not None:
+        positive(key("max_speed_rad_s"), p.max_speed_rad_s)
     positive(key("latency_s"), p.latency_s, allow_zero=True)
     if p.latency_s > 0 and whole_latency:
         steps_per(key("latency_s"), p.latency_s, "sim.dt", dt)
@@ -147,6 +149,13 @@ def check_perturb(p: PerturbConfig, robot: RobotConfig, sim: SimConfig, trial: T
     height = robot.nominal_height_m
     t = _Trial(sim.dt, sim.dt * sim.control_every, height, trial.duration_s)
     drawn = ranges(p)
+    if (p.max_speed_rad_s is not None or "max_speed_rad_s" in drawn) and robot.motor.law != "position":
+        key = "perturb.randomize.max_speed_rad_s" if "max_speed_rad_s" in drawn else "perturb.max_speed_rad_s"
+        fail(
+            key,
+            f"null: the servo's speed limit applies to motor law position, robot.motor.law is {robot.motor.law}",
+            p.max_speed_rad_s if "max_speed_rad_s" not in drawn else list(drawn["max_speed_rad_s"]),
+        )
     _check_values(p, "perturb", t)
     for end in (0, 1):
         values = {k: [r[end] for r in v] if k in VECTORS else v[end] for k, v in drawn.items()}

@@ -54,16 +54,18 @@ class Push:
 
 
 class PerturbedActuator:
-    """The world's actuator behind extra command latency (whole physics steps) and scaled torque limits.
+    """The world's actuator behind extra command latency (whole physics steps), scaled torque limits and another
+    speed limit (rad/s; None: the actuator's own).
 
     Commands wait ``delay_steps`` here, then enter the actuator (which adds its own latency); everything else is the
     actuator's own.
     """
 
-    def __init__(self, inner, delay_steps: int, strength: float) -> None:
+    def __init__(self, inner, delay_steps: int, strength: float, max_speed_rad_s: float | None = None) -> None:
         self.inner = inner
         self.delay_steps = delay_steps
         self.forces = [f * strength for f in inner.forces]
+        self.max_speed_rad_s = inner.max_speed_rad_s if max_speed_rad_s is None else max_speed_rad_s
         self._queue: deque = deque()
 
     def __getattr__(self, name: str):
@@ -185,8 +187,8 @@ class Perturbations:
         world.set_physics(Physics(friction, c.restitution, c.mass_scale, added, math.radians(c.slope_deg)))
         actuator = getattr(world.actuator, "inner", world.actuator)
         delay = round(c.latency_s / spec.dt)
-        if delay or c.motor_strength != 1.0:
-            actuator = PerturbedActuator(actuator, delay, c.motor_strength)
+        if delay or c.motor_strength != 1.0 or c.max_speed_rad_s is not None:
+            actuator = PerturbedActuator(actuator, delay, c.motor_strength, c.max_speed_rad_s)
         world.actuator = actuator
         dv = float(np.linalg.norm(c.push_dv))
         return {

@@ -13,7 +13,8 @@ import pybullet as pb  # the engine itself, for the tools and tests that read it
 
 from sweep.trial.world.cache import close_worlds, get_world, measure_body
 from sweep.trial.world.camera import BodyPose
-from sweep.trial.world.core import SATURATED, World
+from sweep.trial.world.core import World
 from sweep.trial.world.loading import connect
+from sweep.trial.world.readings import SATURATED
 
 __all__ = ["SATURATED", "BodyPose", "World", "close_worlds", "connect", "get_world", "measure_body", "pb"]

@@ -11,7 +11,6 @@ per-trial physics (:mod:`~sweep.trial.world.dynamics`), drawing (:mod:`~sweep.tr
 from __future__ import annotations
 
 import contextlib
-import math
 from pathlib import Path
 
 import numpy as np
@@ -35,12 +34,9 @@ from sweep.trial.world.loading import (
     name_parts,
     set_up_contacts,
 )
-from sweep.trial.world.readings import Readings
+from sweep.trial.world.readings import SATURATED, Readings
 
 _AXES = {"x": 0, "y": 1, "z": 2}
-SATURATED = 0.98
-"""A joint counts as at its speed (torque) limit at this share of robot.motor.max_speed_rad_s (force_nm) or more:
-the engine's servo reaches the limit only to within its solver's tolerance."""
 
 
 class World(Drive, Readings, Dynamics, Camera):
@@ -108,8 +104,6 @@ class World(Drive, Readings, Dynamics, Camera):
         self.actuator = Actuator(motor, self.sim_cfg.dt, len(self.driven), self.robot_cfg.board)
         if self.actuator.board is not None:
             self.actuator.board.attitude = self.imu_deg  # what the board's IMU reads, when its balance needs it
-        speed = motor.max_speed_rad_s
-        self._slew_at = SATURATED * speed if speed is not None else math.inf  # rad/s: a joint at its speed limit
         self._torque_at = SATURATED * motor.force_nm  # N*m: a joint at its torque limit
         self.groups = group_of_driven(len(self.hip_joints), len(self.knee_joints), len(self.fixed_joints))
         self.envelope = envelope_of(self.robot_cfg.envelope, self.groups)

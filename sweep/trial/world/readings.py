@@ -3,12 +3,18 @@ velocity, the board's IMU, and the run phase's effort, feasibility and saturatio
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pybullet as pb
 
 from opencat.imu import imu_deg
 from sweep.trial.effort import Judge, effort_metrics
 from sweep.trial.metrics import actuator_metrics
+
+SATURATED = 0.98
+"""A joint counts as at its speed (torque) limit at this share of its speed limit (robot.motor.force_nm) or more:
+the engine's servo reaches the limit only to within its solver's tolerance."""
 
 
 class Readings:
@@ -65,7 +71,9 @@ class Readings:
             out.update(actuator_metrics([], [], 0, None, None, dt))
             return out
         w, tau = self._speeds_torques()
-        slew = list((np.abs(w) >= self._slew_at).sum(axis=0)) if len(w) else []
+        speed = self.actuator.max_speed_rad_s  # the trial's (perturb.max_speed_rad_s) or robot.motor's
+        slew_at = SATURATED * speed if speed is not None else math.inf  # rad/s: a joint at its speed limit
+        slew = list((np.abs(w) >= slew_at).sum(axis=0)) if len(w) else []
         torque = list((np.abs(tau) >= self._torque_at).sum(axis=0)) if len(tau) else []
         frames = [k for k in board.started if k >= sat["from_step"]]
         steps = self.steps - sat["from_step"]
