@@ -1,8 +1,9 @@
 """What the motors and the feet did over the run phase, every physics step, judged against the real robot.
 
-The world (:class:`sweep.trial.world.World`) keeps each physics step's raw readings in an :class:`EffortLog` (the
-engine's tuples, appended as they come: no per-step conversion); :func:`effort_metrics` turns them into the row's
-columns at the end, vectorised over every step, joint and contact at once. Pure numpy, no engine.
+The world (:class:`sweep.trial.world.World`) keeps each physics step's readings in an :class:`EffortLog`, the
+numbers it needs of the engine's tuples as one flat array a step (arrays, which the garbage collector does not
+traverse: a log of the tuples themselves made its passes most of the log's cost); :func:`effort_metrics` turns them
+into the row's columns at the end, vectorised over every step, joint and contact at once. Pure numpy, no engine.
 """
 
 from __future__ import annotations
@@ -49,17 +50,24 @@ _VELOCITY = itemgetter(6)  # world linear velocity of a getLinkStates entry
 
 @dataclass
 class EffortLog:
-    """Raw readings of each physics step since :meth:`reset`: the driven joints' states (and the torques applied,
+    """Readings of each physics step since :meth:`reset`: the driven joints' states (and the torques applied,
     when the engine does not report them), the robot's contacts with the floor, its feet's velocities."""
 
-    joints: list = field(default_factory=list)
+    joints: list = field(default_factory=list)  # per step (angle, speed, motor torque) of each joint, flat
     torques: list = field(default_factory=list)  # per step (n_joints,) N*m; empty when joints carry them
-    contacts: list = field(default_factory=list)
+    contacts: list = field(default_factory=list)  # per step (link, normal force, lateral 1, lateral 2) each, flat
     feet: list = field(default_factory=list)  # at the last physics step of each control step
     feet_steps: list = field(default_factory=list)  # the logged step of each entry of ``feet``
 
     def reset(self) -> None:
         self.joints, self.torques, self.contacts, self.feet, self.feet_steps = [], [], [], [], []
+
+    def add(self, joint_states, torques: np.ndarray | None, contact_points) -> None:
+        """One physics step: a getJointStates and a getContactPoints answer, the pd law's torques (or None)."""
+        self.joints.append(_floats(map(_JOINT, joint_states)))
+        if torques is not None:
+            self.torques.append(torques)
+        self.contacts.append(_floats(map(_CONTACT, contact_points)))
 
 
 @dataclass(frozen=True)
@@ -85,7 +93,7 @@ def effort_metrics(log: EffortLog, judge: Judge) -> dict[str, object]:
     n = len(log.joints)
     if n == 0:
         return out
-    qvt = _floats(map(_JOINT, chain.from_iterable(log.joints))).reshape(n, -1, 3)
+    qvt = joint_samples(log)
     q, w = qvt[:, :, 0], qvt[:, :, 1]
     tau = np.array(log.torques, dtype=float) if log.torques else qvt[:, :, 2]
     groups = np.array(judge.groups)
@@ -118,9 +126,9 @@ def effort_metrics(log: EffortLog, judge: Judge) -> dict[str, object]:
 def _contact_steps(log: EffortLog, judge: Judge, n: int, out: dict) -> tuple:
     """Per step: feet down (n, 4), stance samples at the friction limit, no foot down; all stance samples. Fills
     the contact columns of ``out``."""
-    counts = np.fromiter(map(len, log.contacts), dtype=np.int64, count=n)
+    counts = np.fromiter(map(len, log.contacts), dtype=np.int64, count=n) // 4
     step_of = np.repeat(np.arange(n), counts)
-    c = _floats(map(_CONTACT, chain.from_iterable(log.contacts))).reshape(-1, 4)
+    c = np.concatenate(log.contacts).reshape(-1, 4)
     link = c[:, 0].astype(np.int64) + 1
     leg = judge.leg_of_link[link]
     foot = (leg >= 0) & (c[:, 1] > 0)
@@ -142,6 +150,11 @@ def _contact_steps(log: EffortLog, judge: Judge, n: int, out: dict) -> tuple:
     else:
         out["grf_peak_bw"] = 0.0
     return down, at_cone, flight, len(c)
+
+
+def joint_samples(log: EffortLog) -> np.ndarray:
+    """(steps, joints, 3): each logged step's angle (rad), speed (rad/s) and engine motor torque (N*m) per joint."""
+    return np.concatenate(log.joints).reshape(len(log.joints), -1, 3)
 
 
 def _feasibility(per_step: dict[str, tuple[np.ndarray, int]], limits: FeasibilityConfig) -> dict[str, object]:

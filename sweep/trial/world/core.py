@@ -93,7 +93,8 @@ class World(Drive, Readings, Dynamics, Camera):
         self.powered = True  # the servos hold their targets (False after servos_off, until the next command)
         self._st: tuple = ()  # the driven joints' states after the last step (empty: not read since the reset)
         self._qv: np.ndarray | None = None  # the same as (angle, speed) pairs, for the pd law (None: not read)
-        self._contacts_step = -1  # the physics step whose contacts the log holds last
+        self._contacts_step = -1  # the physics step whose contacts the log read last (self._points)
+        self._points: tuple = ()
         self.count_saturation()
         self._logging = False
 

@@ -159,10 +159,8 @@ class Drive:
 
     def _log_step(self, log, st, tau) -> None:
         """One physics step's raw readings: the joints (and the pd law's torques), the contacts with the floor."""
-        log.joints.append(st)
-        if tau is not None:
-            log.torques.append(tau)
-        log.contacts.append(pb.getContactPoints(bodyA=self.body, bodyB=self.plane, physicsClientId=self.client))
+        self._points = pb.getContactPoints(bodyA=self.body, bodyB=self.plane, physicsClientId=self.client)
+        log.add(st, tau, self._points)
         self._contacts_step = self.steps
 
     def _log_feet(self, log, n: int) -> None:

@@ -9,7 +9,7 @@ import numpy as np
 import pybullet as pb
 
 from opencat.imu import imu_deg
-from sweep.trial.effort import Judge, effort_metrics
+from sweep.trial.effort import Judge, effort_metrics, joint_samples
 from sweep.trial.metrics import actuator_metrics
 
 SATURATED = 0.98
@@ -25,7 +25,7 @@ class Readings:
         order) and whether a body link does: the control loop's one read per control step."""
         pos, quat = pb.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
         if self._contacts_step == self.steps:  # the log read this step's contacts: the same points, read once
-            points = self.log.contacts[-1]
+            points = self._points
         else:
             points = pb.getContactPoints(bodyA=self.body, bodyB=self.plane, physicsClientId=self.client)
         links = {cp[3] for cp in points}
@@ -85,8 +85,8 @@ class Readings:
         log = self.log
         if not log.joints:
             return np.empty((0, len(self.driven))), np.empty((0, len(self.driven)))
-        a = np.array([[(s[1], s[3]) for s in st] for st in log.joints], dtype=float)
-        return a[:, :, 0], (np.array(log.torques, dtype=float) if log.torques else a[:, :, 1])
+        a = joint_samples(log)
+        return a[:, :, 1], (np.array(log.torques, dtype=float) if log.torques else a[:, :, 2])
 
     def _judge(self) -> Judge:
         """What the run is judged by, with the floor's friction and the robot's weight of this trial."""
