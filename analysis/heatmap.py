@@ -1,8 +1,10 @@
-"""The paper's Figure 6 for a run: a metric over omega_stance x omega_swing, falls crossed out.
+"""The paper's Figure 6 for a run: a metric over omega_stance x omega_swing, falls crossed out, infeasible hatched.
 
 ``python -m analysis.heatmap [RUN] [--metric distance_m]`` (``make heatmap [RUN=...]``) writes, per gait,
 ``heatmap_<gait>_<metric>.png`` and the table behind it as ``.csv`` into the run directory and prints the paths.
-Extra grid axes (e.g. mapping gains) become a grid of small heatmaps on one colour scale.
+Extra grid axes (e.g. mapping gains) become a grid of small heatmaps on one colour scale. A cell a seed of which
+is not ``feasible`` on the robot's real envelope (:mod:`analysis.feasibility`) keeps its colour and number, hatched
+and outlined; any numeric column is a ``--metric`` (``envelope_exceeded_share``, ``torque_peak_nm_knee``...).
 :func:`heatmap_table` computes, :func:`draw_heatmap` draws.
 """
 
@@ -16,7 +18,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 from matplotlib import patheffects
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch, Rectangle
 
+from .feasibility import cell_feasibility
 from .figures import headless_pyplot
 from .run import DEFAULT_RUN, Run, RunError, load_run, write_and_report
 
@@ -34,7 +39,24 @@ FIXED_IN_TITLE = (
     "mapping.knee_base",
     "mapping.knee_range",
 )
-UNITS = {"distance_m": "m", "speed_mps": "m/s", "speed_bls": "BL/s", "lateral_m": "m", "cost_of_transport": ""}
+UNITS = {
+    "distance_m": "m",
+    "speed_mps": "m/s",
+    "speed_bls": "BL/s",
+    "lateral_m": "m",
+    "cost_of_transport": "",
+    "envelope_exceeded_share": "",
+    "torque_peak_nm_knee": "N·m",
+    "torque_peak_nm_hip": "N·m",
+    "torque_peak_nm_abduction": "N·m",
+    "joint_speed_peak_rad_s": "rad/s",
+    "power_mean_w": "W",
+    "power_peak_w": "W",
+    "friction_cone_share": "",
+    "flight_share": "",
+}
+INFEASIBLE_STYLE = {"fill": False, "hatch": "///", "edgecolor": "darkorange", "linewidth": 1.6}
+"""How a cell that is not feasible on the robot's envelope is drawn: over its colour, under its numbers."""
 
 
 def plane_axes(axis_keys: list[str]) -> tuple[str | None, str | None, list[str]]:
@@ -49,10 +71,11 @@ def plane_axes(axis_keys: list[str]) -> tuple[str | None, str | None, list[str]]
 
 
 def heatmap_table(df: pd.DataFrame, metric: str, axis_keys: list[str]) -> pd.DataFrame:
-    """One row per gait and cell: mean of ``metric`` over seeds, seeds, falls, errors, survival, all_fell.
+    """One row per gait and cell: mean of ``metric`` over seeds, seeds, falls, errors, survival, all_fell, and
+    ``feasible`` (every seed), ``feasible_seeds``, ``infeasible_cause`` (:func:`analysis.feasibility.cell_feasibility`).
 
     The mean is over every seed that produced the metric (a fallen trial counts with what it did before it
-    fell; an errored trial has no value). Cells where every seed fell are kept.
+    fell; an errored trial has no value). Cells where every seed fell, or that are not feasible, are kept.
     """
     if metric not in df.columns:
         raise RunError(f"--metric must be a column of the results, got {metric!r}")
@@ -75,6 +98,8 @@ def heatmap_table(df: pd.DataFrame, metric: str, axis_keys: list[str]) -> pd.Dat
     out["up"] = out["seeds"] - out["fell"] - out["errors"]
     out["survival"] = out["up"].astype(str) + "/" + out["seeds"].astype(str)
     out["all_fell"] = out["fell"] == out["seeds"]
+    feasibility = cell_feasibility(df, keys).reset_index()
+    out = out.merge(feasibility, on=keys, how="left", validate="one_to_one")
     out.insert(len(keys), "metric", metric)
     return out
 
@@ -87,7 +112,8 @@ MAX_TICKS = 20
 
 
 def draw_heatmap(table: pd.DataFrame, gait: str, axis_keys: list[str], title: str):
-    """Figure 6 for one gait: colour = mean metric, value in each cell, red cross where a seed fell."""
+    """Figure 6 for one gait: colour = mean metric, value in each cell, red cross where a seed fell, hatched and
+    outlined where a seed is not feasible on the robot's envelope; a legend for the two marks it uses."""
     plt = headless_pyplot()
     t = table[table["gait"] == gait]
     y, x, facets = plane_axes(axis_keys)
@@ -122,7 +148,21 @@ def draw_heatmap(table: pd.DataFrame, gait: str, axis_keys: list[str], title: st
         unit = UNITS.get(metric, "")
         fig.colorbar(image, ax=axes, shrink=0.8, label=f"mean {metric}" + (f" ({unit})" if unit else ""))
     fig.suptitle(title, fontsize=8)
+    marks = _legend_marks(t)
+    if marks:
+        fig.legend(handles=marks, loc="outside lower center", ncols=len(marks), fontsize=7, frameon=False)
     return fig
+
+
+def _legend_marks(t: pd.DataFrame) -> list:
+    """The legend's entries for the marks the table's cells carry: a fall, not feasible."""
+    marks = []
+    if (t["fell"] > 0).any():
+        marks.append(Line2D([], [], marker="x", color="red", ls="", markersize=7, label="a seed fell"))
+    if "feasible" in t and (~t["feasible"].astype(bool)).any():
+        style = {k: v for k, v in INFEASIBLE_STYLE.items() if k != "fill"}
+        marks.append(Patch(facecolor="none", **style, label="infeasible on the robot's envelope (a seed is)"))
+    return marks
 
 
 def _colour_scale(means: pd.Series, cmap) -> dict:
@@ -152,6 +192,10 @@ def _draw_panel(ax, sel: pd.DataFrame, y_axis: tuple, x_axis: tuple, scale: dict
     ii = sel[y].map(row_of).to_numpy() if y else np.zeros(len(sel), dtype=int)
     jj = sel[x].map(col_of).to_numpy() if x else np.zeros(len(sel), dtype=int)
     grid[ii, jj] = sel["mean"].to_numpy()
+    if "feasible" in sel:
+        bad = ~sel["feasible"].to_numpy(dtype=bool)
+        for i, j in zip(ii[bad], jj[bad], strict=True):
+            ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, zorder=2, **_infeasible_style(annotate)))
     if annotate:
         for i, j, (_, row) in zip(ii, jj, sel.iterrows(), strict=True):
             _annotate_cell(ax, i, j, row, mid)
@@ -167,10 +211,22 @@ def _draw_panel(ax, sel: pd.DataFrame, y_axis: tuple, x_axis: tuple, scale: dict
     return image
 
 
+def _infeasible_style(annotate: bool) -> dict:
+    """The hatch and outline of an infeasible cell; thinner on a dense panel, whose cells are small."""
+    return INFEASIBLE_STYLE if annotate else {**INFEASIBLE_STYLE, "linewidth": 0.6, "hatch": "//"}
+
+
+def _format(metric: str, value: float) -> str:
+    """A cell's number: shares in per cent, large values (N*m, W) without decimals, the rest to two decimals."""
+    if metric.endswith("_share"):
+        return f"{value:.1%}"
+    return f"{value:.0f}" if abs(value) >= 100 else f"{value:.2f}"
+
+
 def _annotate_cell(ax, i: int, j: int, row: pd.Series, mid: float) -> None:
     """The cell's mean (``err`` if every seed errored), ``up k/n`` with several seeds, a red cross if one fell."""
     color = "white" if np.isfinite(row["mean"]) and row["mean"] > mid else "black"
-    text = "err" if row["errors"] == row["seeds"] else f"{row['mean']:.2f}"
+    text = "err" if row["errors"] == row["seeds"] else _format(str(row["metric"]), row["mean"])
     if row["fell"] > 0:  # under the numbers, so they stay readable
         ax.plot(j, i, marker="x", color="red", markersize=22, markeredgewidth=1.5, alpha=0.55, zorder=2)
     outline = [patheffects.withStroke(linewidth=2, foreground="white" if color == "black" else "black")]
@@ -196,7 +252,8 @@ def title_for(run: Run, gait: str, metric: str) -> str:
     seeds = int(df.groupby("cell_key")["trial_key"].count().max())
     return (
         f"{gait} on {first['robot']}, controller {first['controller']}: mean {metric} over {seeds} seed(s), "
-        f"{first['trial.duration_s']:g} s trials; red x = a seed fell, 'up k/n' = seeds that stayed up\n"
+        f"{first['trial.duration_s']:g} s trials; red x = a seed fell, 'up k/n' = seeds that stayed up, hatched = "
+        f"infeasible on the robot's envelope ({first.get('robot.motor.name', 'its')} motor model)\n"
         f"BL = {first['robot.body_length.definition']} = {first['body_length_m']:.3f} m\n{fixed}"
     )
 
