@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 from matplotlib import patheffects
+from matplotlib.collections import PatchCollection
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 
@@ -194,8 +195,11 @@ def _draw_panel(ax, sel: pd.DataFrame, y_axis: tuple, x_axis: tuple, scale: dict
     grid[ii, jj] = sel["mean"].to_numpy()
     if "feasible" in sel:
         bad = ~sel["feasible"].to_numpy(dtype=bool)
-        for i, j in zip(ii[bad], jj[bad], strict=True):
-            ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, zorder=2, **_infeasible_style(annotate)))
+        if bad.any():  # one collection, not a patch per cell: a dense panel has thousands
+            cells = [Rectangle((j - 0.5, i - 0.5), 1, 1) for i, j in zip(ii[bad], jj[bad], strict=True)]
+            style = _infeasible_style(annotate)
+            style = {"facecolor": "none", **{k: v for k, v in style.items() if k != "fill"}}
+            ax.add_collection(PatchCollection(cells, zorder=2, gid="infeasible", **style))
     if annotate:
         for i, j, (_, row) in zip(ii, jj, sel.iterrows(), strict=True):
             _annotate_cell(ax, i, j, row, mid)

@@ -40,8 +40,10 @@ from .report_facts import (
     GRID_METRICS,
     best_choice,
     best_yaml_cell,
+    feasibility_facts,
     grid_tables,
     header_facts,
+    infeasible_note,
     is_search,
     load_checked,
     paper_reference,
@@ -50,7 +52,7 @@ from .report_facts import (
 from .report_html import CSS, Section, esc, facts_html, figure_uri, file_img, fmt, frame_html, img, section_html
 from .robust import CSV_NAME as ROBUST_CSV
 from .robust import SHOWN as ROBUST_SHOWN
-from .robust import SPEED_TARGET, SURVIVAL_TARGET, draw_suite, suite_title
+from .robust import bar_line, draw_suite, suite_title
 from .run import BEST_NAME, DEFAULT_RUN, Run, RunError, write_and_report
 from .sim_vs_robot import sim_vs_robot
 
@@ -76,11 +78,13 @@ def grid_section(run: Run) -> Section:
     if not run.axis_keys:
         return Section("grid", title, why="a single cell (grid=none): no grid to draw; the best cell's card shows it")
     tables = grid_tables(run)
-    parts = []
+    note = infeasible_note(run)
+    parts = [f'<p class="warn">{esc(note)}</p>'] if note else []
     for gait in sorted(run.results["gait"].unique()):
         figs = [
             img(figure_uri(draw_heatmap(tables[m], gait, run.axis_keys, title_for(run, gait, m))), heading)
             for m, heading in GRID_METRICS
+            if m in tables
         ]
         parts.append(f'<h3>{esc(gait)}</h3><div class="figs">{"".join(figs)}</div>')
     seeds = seed_table(run)
@@ -93,9 +97,10 @@ def grid_section(run: Run) -> Section:
 def best_section(run: Run, render: bool = False, say: Callable[[str], None] = print) -> Section:
     title = "Best cell"
     try:
-        choice = best_choice(run)
+        best = best_choice(run)
     except RunError as exc:
         return Section("best", title, why=f"no best cell: {exc}")
+    choice = best.choice
     first = run.results.iloc[0]
     paper, which = paper_reference(str(first["robot"]))
     where = ", ".join(f"{k}={fmt(v)}" for k, v in choice.values.items()) or "the single cell"
@@ -104,7 +109,8 @@ def best_section(run: Run, render: bool = False, say: Callable[[str], None] = pr
         ("speed", f"{choice.speed_bls:.3f} BL/s = {choice.speed_mps:.3f} m/s ({choice.distance_m:.2f} m)"),
         ("against the paper", f"{choice.speed_bls / paper:.0%} of {paper} BL/s, {which}"),
         ("seeds", f"mean of {choice.seeds}, none fell"),
-        ("stable cells", f"{choice.stable_cells} of {choice.cells}"),
+        ("stable and feasible cells", f"{choice.stable_cells} of {choice.cells}"),
+        *feasibility_facts(run, best),
     ]
     if choice.excluded:
         facts.append(("excluded", "; ".join(f"{n} cells: {r}" for r, n in choice.excluded.items())))
@@ -215,10 +221,8 @@ def robust_section(run: Run) -> Section:
         name, _, key = csv.parent.name.rpartition("-")
         seeds = int(table["seeds"].max()) if len(table) else 0
         text = suite_title(name or csv.parent.name, str(first["robot"]), key, seeds, str(first.get("controller", "")))
-        met = int(table["meets"].sum())
         parts.append(
-            f"<h3>{esc(csv.parent.name)}</h3><p>{met} of {len(table)} conditions keep &ge; {SURVIVAL_TARGET:.0%} of "
-            f"seeds up at &ge; {SPEED_TARGET:.0%} of the nominal speed</p>"
+            f"<h3>{esc(csv.parent.name)}</h3><p>{esc(bar_line(table, '≥'))}</p>"
             f"{frame_html(table[[c for c in ROBUST_SHOWN if c in table.columns]])}"
             f'<div class="figs">{img(figure_uri(draw_suite(table, text)), "survival and speed retained")}</div>'
         )

@@ -1,6 +1,7 @@
 """What the report shows, computed from a run: its header's facts, the grid's tables, the best cell.
 
-Nothing here is new analysis: the tables are :mod:`analysis.heatmap`'s and :mod:`sweep.run.selection`'s.
+Nothing here is new analysis: the tables are :mod:`analysis.heatmap`'s, :mod:`sweep.run.selection`'s and
+:mod:`analysis.feasibility`'s.
 """
 
 from __future__ import annotations
@@ -16,10 +17,11 @@ from sweep.config.errors import ConfigError
 from sweep.config.identity import HARNESS_VERSION, cell_key
 from sweep.run.checks import stability_limits
 from sweep.run.search import JOURNAL_NAME
-from sweep.run.selection import Choice, NoStableCell, select_best
+from sweep.run.selection import NoStableCell
 from sweep.trial.spec import trial_config
 
 from .best import controller_line
+from .feasibility import Best, cell_feasibility, choose, needs
 from .heatmap import heatmap_table
 from .report_html import fmt
 from .run import BEST_NAME, PAPER_PHYSICAL_BLS, PAPER_SIM_BLS, Run, RunError, load_run
@@ -29,6 +31,7 @@ GRID_METRICS = (
     ("survival", "survival (share of seeds up)"),
     ("cost_of_transport", "cost of transport"),
     ("abs_yaw_rad", "|yaw| at the end (rad)"),
+    ("envelope_exceeded_share", "outside the robot's envelope (share of joint samples)"),
 )
 """The heatmaps of a grid: (metric of :func:`grid_tables`, its heading)."""
 SEED_COLUMNS = (
@@ -42,6 +45,9 @@ SEED_COLUMNS = (
     "yaw_rad",
     "fall_cause",
     "error_kind",
+    "feasible",
+    "infeasible_cause",
+    "envelope_exceeded_share",
 )
 """The per-seed table's columns after the gait and the grid's axes."""
 
@@ -136,7 +142,8 @@ def grid_tables(run: Run) -> dict[str, pd.DataFrame]:
     """The heatmap tables of :data:`GRID_METRICS` (:func:`analysis.heatmap.heatmap_table`); survival from its
     ``up``/``seeds`` counts, |yaw| from ``yaw_rad``."""
     df = run.results.assign(abs_yaw_rad=run.results["yaw_rad"].abs())
-    tables = {m: heatmap_table(df, m, run.axis_keys) for m in ("speed_bls", "cost_of_transport", "abs_yaw_rad")}
+    metrics = [m for m, _ in GRID_METRICS if m != "survival" and m in df.columns]
+    tables = {m: heatmap_table(df, m, run.axis_keys) for m in metrics}
     survival = tables["speed_bls"].copy()
     survival["mean"] = survival["up"] / survival["seeds"]
     survival["std"] = float("nan")
@@ -148,15 +155,58 @@ def grid_tables(run: Run) -> dict[str, pd.DataFrame]:
 def seed_table(run: Run) -> pd.DataFrame:
     """Every trial of the grid: its cell (gait, axis values) and what it did, sorted by cell and seed."""
     keys = ["gait", *run.axis_keys]
-    return run.results[[*keys, *SEED_COLUMNS]].sort_values([*keys, "seed_index"])
+    shown = [c for c in SEED_COLUMNS if c in run.results.columns]
+    return run.results[[*keys, *shown]].sort_values([*keys, "seed_index"])
 
 
-def best_choice(run: Run) -> Choice:
-    """The best cell as ``make best`` picks it (fastest stable mean speed, the run's stability limits)."""
+def best_choice(run: Run) -> Best:
+    """The best cell as ``make best`` picks it (fastest stable feasible mean speed, the run's stability limits);
+    with no stable feasible cell, the fastest stable one, flagged (:func:`analysis.feasibility.choose`)."""
     try:
-        return select_best(run.results, run.axis_keys, stability_limits(run.config))
+        return choose(run.results, run.axis_keys, stability_limits(run.config))
     except (NoStableCell, ConfigError) as exc:
         raise RunError(str(exc)) from None
+
+
+def motor_name(run: Run) -> str:
+    """The run's motor model (``robot.motor.name``), or "its" for a run that does not say."""
+    motor = run.config.robot.get("motor")
+    return str(motor.get("name", "its")) if motor is not None else "its"
+
+
+def feasibility_facts(run: Run, best: Best) -> list[tuple[str, str]]:
+    """The best card's rows on the real motors: feasible or not and why (the first limit each infeasible seed
+    crossed), then what its seeds asked of the motors against the run's ``robot.envelope``."""
+    robot = str(run.results.iloc[0]["robot"])
+    source = run.config.robot.get("envelope", {}).get("source", "robot.envelope")
+    if best.feasible:
+        verdict = f"yes: every seed inside the {robot}'s real envelope ({source}) within robot.feasibility"
+    else:
+        causes = cell_feasibility(best.rows)["infeasible_cause"].iloc[0]
+        cells = best.choice.cells
+        some = f"{best.feasible_cells} of {cells} cells are feasible, none of them stable"
+        verdict = (
+            f"no, first limit crossed: {causes or 'not said'} (seeds); "
+            f"{some if best.feasible_cells else f'none of the {cells} cells is feasible'}, "
+            f"so this is the fastest stable cell on the {motor_name(run)} "
+            f"motor model, which a real {robot} could not make: it would need what the rows below say "
+            f"(against the envelope of {source})"
+        )
+    facts = [("feasible", verdict)]
+    facts += [(f"needs: {k}" if not best.feasible else k, v) for k, v in needs(best.rows, run.config)]
+    return facts
+
+
+def infeasible_note(run: Run) -> str:
+    """One sentence for the grid when no cell of the run is feasible on the robot's envelope, else ""."""
+    cells = cell_feasibility(run.results)
+    if cells["feasible"].any():
+        return ""
+    robot = str(run.results.iloc[0]["robot"])
+    return (
+        f"no cell of this run is feasible on the {robot}'s real envelope (robot.envelope, {motor_name(run)} motor "
+        f"model): every cell is hatched; the best cell's card says what its gait would need from a real {robot}"
+    )
 
 
 def paper_reference(robot: str) -> tuple[float, str]:

@@ -7,9 +7,11 @@ condition as a sweep of its own (:func:`sweep.cli.run_sweep`: the same runner, s
 suite's run directory, ``<run>/robust/<suite>-<cell key>/`` by default. Run again, it completes what is missing.
 It writes ``robust.csv`` (one row per condition) and ``robust.png`` there, and prints the table.
 
-Per condition: ``survival`` (share of seeds that stayed up), ``speed_retained`` (median speed of the seeds that
-stayed up over the nominal condition's), ``heading_change_rad`` (median |final yaw|), the push's impulse and the
-fall causes. A seed's trial starts from the same initial state in every condition (its seed ignores the perturb
+Per condition: ``survival`` (share of seeds that stayed up), ``feasible_share`` (share of seeds inside the robot's
+real envelope, :mod:`analysis.feasibility`), ``up_feasible`` (share of seeds both), ``speed_retained`` (median
+speed of the seeds that stayed up over the nominal condition's), ``heading_change_rad`` (median |final yaw|), the
+push's impulse and the fall and infeasible causes. A condition meets the suite's bar only if its seeds stay up
+and feasible. A seed's trial starts from the same initial state in every condition (its seed ignores the perturb
 group), so differences come from the condition.
 """
 
@@ -35,12 +37,13 @@ from sweep.run.runner import stop_workers
 from sweep.run.store import load_results
 from sweep.trial.spec import trial_config, trial_spec
 
+from .feasibility import feasible_rows
 from .figures import headless_pyplot
 from .run import BEST_NAME, RunError, cannot_write
 from .tables import markdown_table
 
 SURVIVAL_TARGET = 0.9
-"""The suite's bar: each condition keeps at least this share of seeds up..."""
+"""The suite's bar: each condition keeps at least this share of seeds up and feasible..."""
 SPEED_TARGET = 0.7
 """... at at least this share of the nominal speed."""
 NOMINAL = "nominal"
@@ -241,9 +244,13 @@ def condition_row(df: pd.DataFrame, nominal_speed: float) -> dict:
     up = df[df["status"] == "ok"]
     speed = float(up["speed_bls"].median()) if len(up) else float("nan")
     causes = df.loc[df["status"] == "fell", "fall_cause"].value_counts()
+    feasible = feasible_rows(df)
+    infeasible = df.loc[~feasible, "infeasible_cause"].value_counts() if "infeasible_cause" in df else pd.Series()
     return {
         "seeds": len(df),
         "survival": float((df["status"] == "ok").mean()),
+        "feasible_share": float(feasible.mean()) if len(df) else float("nan"),
+        "up_feasible": float(((df["status"] == "ok") & feasible).mean()) if len(df) else float("nan"),
         "speed_bls": speed,
         "speed_retained": speed / nominal_speed if nominal_speed > 0 else float("nan"),
         "heading_change_rad": float(df["yaw_rad"].abs().median()),
@@ -252,6 +259,7 @@ def condition_row(df: pd.DataFrame, nominal_speed: float) -> dict:
         "mass_kg": float(df["mass_kg"].median()),
         "fall_time_s": float(df["fall_time_s"].median()) if causes.sum() else float("nan"),
         "fall_causes": ", ".join(f"{c} {n}" for c, n in causes.items()),
+        "infeasible_causes": ", ".join(f"{c} {n}" for c, n in infeasible.items()),
         "errors": int((df["status"] == "error").sum()),
     }
 
@@ -273,8 +281,17 @@ def suite_table(out: Path, names: list[str], seeds: int) -> pd.DataFrame:
     ref = float(up["speed_bls"].median()) if len(up) else float("nan")
     rows = [{"condition": name, **condition_row(frames[name], ref)} for name in names]
     table = pd.DataFrame(rows)
-    table["meets"] = (table["survival"] >= SURVIVAL_TARGET) & (table["speed_retained"] >= SPEED_TARGET)
+    table["meets"] = (table["up_feasible"] >= SURVIVAL_TARGET) & (table["speed_retained"] >= SPEED_TARGET)
     return table
+
+
+def bar_line(table: pd.DataFrame, ge: str = ">=") -> str:
+    """How many conditions meet the suite's bar, in one sentence (``ge``: how >= is written)."""
+    met = int(table["meets"].sum())
+    return (
+        f"{met} of {len(table)} conditions keep {ge} {SURVIVAL_TARGET:.0%} of seeds up and feasible at {ge} "
+        f"{SPEED_TARGET:.0%} of the nominal speed"
+    )
 
 
 def suite_title(suite: str, robot: str, cell_key: str, seeds: int, controller: str = "") -> str:
@@ -284,18 +301,19 @@ def suite_title(suite: str, robot: str, cell_key: str, seeds: int, controller: s
 
 
 def draw_suite(table: pd.DataFrame, title: str):
-    """Survival and speed retained per condition, with the suite's bars (SURVIVAL_TARGET, SPEED_TARGET)."""
+    """Survival, feasible share and speed retained per condition, with the suite's bars (SURVIVAL_TARGET for
+    the seeds up and feasible, SPEED_TARGET)."""
     plt = headless_pyplot()
-    fig, ax = plt.subplots(figsize=(max(6.0, 0.55 * len(table) + 2), 4.2))
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.7 * len(table) + 2), 4.2))
     x = range(len(table))
-    ax.bar([i - 0.2 for i in x], table["survival"], 0.4, label="survival (share of seeds up)", color="#4c72b0")
-    ax.bar(
-        [i + 0.2 for i in x],
-        table["speed_retained"].fillna(0),
-        0.4,
-        label="speed retained (median / nominal)",
-        color="#dd8452",
-    )
+    bars = [("survival", "survival (share of seeds up)", "#4c72b0")]
+    if "feasible_share" in table:  # a table of a suite from before the column has none
+        bars.append(("feasible_share", "feasible (share of seeds inside the envelope)", "#55a868"))
+    bars.append(("speed_retained", "speed retained (median / nominal)", "#dd8452"))
+    width = 0.8 / len(bars)
+    for k, (col, label, color) in enumerate(bars):
+        offset = (k - (len(bars) - 1) / 2) * width
+        ax.bar([i + offset for i in x], table[col].fillna(0), width, label=label, color=color)
     ax.axhline(SURVIVAL_TARGET, color="#4c72b0", ls="--", lw=0.8)
     ax.axhline(SPEED_TARGET, color="#dd8452", ls="--", lw=0.8)
     ax.set_xticks(list(x), table["condition"], rotation=45, ha="right", fontsize=8)
@@ -315,6 +333,8 @@ SHOWN = [
     "push_n_s",
     "mass_kg",
     "fall_causes",
+    "feasible_share",
+    "infeasible_causes",
     "meets",
 ]
 
@@ -370,11 +390,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write(f"{what}: the finished trials are kept; the same command completes the suite\n")
         return EXIT_TERMINATED if isinstance(exc, _Terminated) else EXIT_INTERRUPTED
     print(markdown_table(table[SHOWN], floatfmt=".2f"))
-    met = int(table["meets"].sum())
-    print(
-        f"\n{met} of {len(table)} conditions keep >= {SURVIVAL_TARGET:.0%} of seeds up at >= {SPEED_TARGET:.0%} "
-        "of the nominal speed"
-    )
+    print(f"\n{bar_line(table)}")
     print(f"wrote {out / CSV_NAME}\nwrote {out / PNG_NAME}")
     return 0
 

@@ -224,3 +224,79 @@ def test_a_dense_grid_is_drawn_without_numbers_at_a_bounded_size_with_its_falls(
     assert len(ax.get_xticks()) <= heatmap.MAX_TICKS
     small = heatmap.heatmap_table(synthetic(rows[:3]), "distance_m", AXES)  # a paper-sized grid keeps its numbers
     assert heatmap.draw_heatmap(small, "trot", AXES, "small").axes[0].texts
+
+
+# ------------------------------------------------------------------------------------------- feasibility
+def with_feasibility(df: pd.DataFrame, infeasible: dict) -> pd.DataFrame:
+    """``df`` with the effort columns: ``infeasible`` maps a trial key to its cause, every other row feasible."""
+    cause = df["trial_key"].map(infeasible).fillna("")
+    return df.assign(
+        feasible=cause == "",
+        infeasible_cause=cause,
+        envelope_exceeded_share=np.where(cause == "envelope", 0.17, 0.001),
+        torque_peak_nm_knee=np.where(cause == "envelope", 100.0, 30.0),
+    )
+
+
+FOUR_CELLS = [
+    (2.0, 2.0, 0, "ok", 4, 1.0, 0.1),
+    (2.0, 2.0, 1, "fell", 2, 0.5, 0.1),
+    (3.0, 2.0, 0, "ok", 5, 1.2, 0.1),
+    (3.0, 2.0, 1, "ok", 5, 1.2, 0.1),
+    (2.0, 3.0, 0, "ok", 6, 1.4, 0.1),
+    (2.0, 3.0, 1, "ok", 6, 1.4, 0.1),
+    (3.0, 3.0, 0, "fell", 1, 0.2, 0.1),
+    (3.0, 3.0, 1, "fell", 1, 0.2, 0.1),
+]
+
+
+def test_heatmap_marks_infeasible_cells_with_their_numbers_kept_and_a_legend():
+    df = with_feasibility(synthetic(FOUR_CELLS), {"3.0-2.0-0": "envelope", "3.0-3.0-1": "no_run"})
+    t = heatmap.heatmap_table(df, "speed_bls", AXES).set_index(AXES)
+    assert not t.loc[(3.0, 2.0), "feasible"] and t.loc[(3.0, 2.0), "feasible_seeds"] == 1  # one seed is enough
+    assert t.loc[(3.0, 2.0), "infeasible_cause"] == "envelope 1" and t.loc[(3.0, 2.0), "mean"] == pytest.approx(1.2)
+    assert t.loc[(2.0, 3.0), "feasible"] and t.loc[(2.0, 3.0), "infeasible_cause"] == ""
+    fig = heatmap.draw_heatmap(t.reset_index(), "trot", AXES, "t")
+    ax = fig.axes[0]
+    (marks,) = [c for c in ax.collections if c.get_gid() == "infeasible"]
+    corners = sorted(tuple(p.vertices.min(axis=0)) for p in marks.get_paths())
+    assert corners == [(-0.5, 0.5), (0.5, 0.5)]  # row omega_stance=3 (index 1), both columns
+    assert marks.get_hatch() and marks.get_zorder() < min(x.get_zorder() for x in ax.texts)
+    texts = [x.get_text() for x in ax.texts]
+    assert {"1.20", "0.20", "1.40", "0.75"} <= set(texts)  # hidden by nothing
+    crosses = [line for line in ax.lines if line.get_marker() == "x"]
+    assert len(crosses) == 2 and max(c.get_zorder() for c in crosses) < min(x.get_zorder() for x in ax.texts)
+    labels = [x.get_text() for x in fig.legends[0].get_texts()]
+    assert labels == ["a seed fell", "infeasible on the robot's envelope (a seed is)"]
+    plain = heatmap.draw_heatmap(heatmap.heatmap_table(synthetic(FOUR_CELLS[2:6]), "speed_bls", AXES), "trot", AXES, "")
+    assert not plain.legends and not plain.axes[0].collections  # no falls, rows that do not say: all feasible
+
+
+def test_heatmap_colours_by_the_effort_columns(tmp_path):
+    df = with_feasibility(synthetic(FOUR_CELLS), {"3.0-2.0-0": "envelope", "3.0-2.0-1": "envelope"})
+    for metric in ("envelope_exceeded_share", "torque_peak_nm_knee", "feasible"):
+        t = heatmap.heatmap_table(df, metric, AXES).set_index(AXES)
+        assert np.isfinite(t["mean"]).all(), metric
+    t = heatmap.heatmap_table(df, "envelope_exceeded_share", AXES)
+    texts = [x.get_text() for x in heatmap.draw_heatmap(t, "trot", AXES, "").axes[0].texts]
+    assert "17.0%" in texts and "0.1%" in texts  # a share in per cent, not 0.17 / 0.00
+    t = heatmap.heatmap_table(df, "torque_peak_nm_knee", AXES)
+    fig = heatmap.draw_heatmap(t, "trot", AXES, "")
+    assert "100" in [x.get_text() for x in fig.axes[0].texts] and "N·m" in fig.axes[-1].get_ylabel()
+
+
+def test_the_reports_best_is_the_fastest_feasible_stable_cell_and_counts_what_it_excluded():
+    from analysis.feasibility import REASON, choose
+
+    df = with_feasibility(synthetic(FOUR_CELLS), {"2.0-3.0-1": "envelope"})  # the fastest stable cell is not
+    best = choose(df, AXES, LOOSE)
+    assert best.feasible and best.choice.values == {"cpg.omega_stance": 3.0, "cpg.omega_swing": 2.0}
+    assert best.choice.excluded == {"a seed fell or failed": 2, REASON.format(cause="envelope"): 1}
+    assert best.choice.cells == 4 and best.choice.stable_cells == 1 and best.feasible_cells == 3
+    assert best.choice.on_edge == AXES  # against the whole grid, not the feasible cells alone
+    none = with_feasibility(synthetic(FOUR_CELLS), {k: "envelope" for k in synthetic(FOUR_CELLS)["trial_key"]})
+    fallback = choose(none, AXES, LOOSE)  # the paper's model: the fastest stable cell, flagged
+    assert not fallback.feasible and fallback.choice.values == {"cpg.omega_stance": 2.0, "cpg.omega_swing": 3.0}
+    assert fallback.choice.stable_cells == 0 and fallback.feasible_cells == 0
+    assert set(fallback.rows["trial_key"]) == {"2.0-3.0-0", "2.0-3.0-1"}
+    assert choose(synthetic(FOUR_CELLS), AXES, LOOSE).feasible  # rows that do not say count as feasible

@@ -77,8 +77,8 @@ def test_grid_report_holds_every_section_with_images_that_decode(grid_run, capsy
     df = load_results(grid_run)
     assert df["git_commit"].iloc[0] in header
     grid = section(text, "grid")
-    assert len(images(grid)) == 4  # speed, survival, cost of transport, |yaw| of the one gait
-    for heading in ("speed (BL/s)", "survival", "cost of transport", "|yaw|"):
+    assert len(images(grid)) == 5  # speed, survival, cost of transport, |yaw|, outside the envelope
+    for heading in ("speed (BL/s)", "survival", "cost of transport", "|yaw|", "outside the robot&#x27;s envelope"):
         assert heading in grid
     for seed, speed in zip(df["seed"], df["speed_bls"], strict=True):  # every trial in the seeds' table
         assert f"<td>{seed}</td>" in grid and f"<td>{speed:.3f}</td>" in grid
@@ -158,6 +158,54 @@ def test_bad_runs_are_refused_in_one_line_with_nothing_written(grid_run, tmp_pat
     rewrite_results(old, version_3)
     err = refused(old, capsys)
     assert f"made by harness version 3, this is version {HARNESS_VERSION}" in err
+
+
+def set_feasible(run: Path, feasible) -> None:
+    """Rewrite the run's ``feasible`` column to ``feasible(table)`` (a list of bools), the cause to match."""
+
+    def change(t: pa.Table) -> pa.Table:
+        ok = feasible(t)
+        t = t.set_column(t.schema.get_field_index("feasible"), "feasible", pa.array(ok, pa.bool_()))
+        causes = ["" if f else "envelope" for f in ok]
+        return t.set_column(t.schema.get_field_index("infeasible_cause"), "infeasible_cause", pa.array(causes))
+
+    rewrite_results(run, change)
+
+
+def test_a_run_with_no_feasible_cell_keeps_the_papers_figures_and_says_what_a_real_laikago_would_need(grid_run, capsys):
+    """The paper's model (urdf, 100 N*m) crosses Unitree's 40 N*m: the card names its best anyway, flagged."""
+    df = load_results(grid_run)
+    assert not df["feasible"].any() and set(df["infeasible_cause"]) == {"envelope"}
+    text = page(grid_run, capsys)
+    grid = section(text, "grid")
+    assert "no cell of this run is feasible on the laikago&#x27;s real envelope" in grid and "urdf" in grid
+    best = section(text, "best")
+    assert "of 1.94 BL/s" in best  # the paper's figure is still there
+    assert "<th>feasible</th><td>no, first limit crossed: envelope 2 (seeds)" in best
+    stance = float(re.search(r"cpg\.omega_stance=([0-9.]+)", best).group(1))
+    cell = df[df["cpg.omega_stance"] == stance]
+    knee = cell["torque_peak_nm_knee"].max()
+    assert "<th>needs: torque peak</th><td>" in best and f"knee {knee:.1f} (envelope 40)" in best
+    assert f"{cell['joint_speed_peak_rad_s'].max():.1f} rad/s" in best and "hip 12.794" in best
+    assert f"mean {cell['power_mean_w'].mean():.0f} W" in best
+    assert f"{cell['envelope_exceeded_share'].mean():.1%} of joint samples" in best and "allowed: 0.5%" in best
+    assert "2 cells: infeasible on the robot&#x27;s envelope (envelope)" in best
+    assert "<th>stable and feasible cells</th><td>0 of 2</td>" in best
+
+
+def test_a_feasible_best_card_says_so_and_counts_the_infeasible_cells_it_excluded(grid_run, tmp_path, capsys):
+    run = copy_run(grid_run, tmp_path / "feasible")
+    df = load_results(run)
+    chosen = report.best_choice(report.load_checked(run)[0]).choice.cell_key
+    set_feasible(run, lambda t: [k == chosen for k in t.column("cell_key").to_pylist()])
+    text = page(run, capsys)
+    best = section(text, "best")
+    speed = df.loc[df["cell_key"] == chosen, "speed_bls"].mean()
+    assert f"{speed:.3f} BL/s" in best
+    assert "<th>feasible</th><td>yes: every seed inside the laikago&#x27;s real envelope" in best
+    assert "<th>torque peak</th>" in best and "needs:" not in best
+    assert "1 cells: infeasible on the robot&#x27;s envelope (envelope)" in best
+    assert "no cell of this run is feasible" not in section(text, "grid")
 
 
 def test_a_damaged_results_file_is_named_skipped_and_said_in_the_report(grid_run, tmp_path, capsys):

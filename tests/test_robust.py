@@ -212,3 +212,63 @@ def test_make_best_robust_objective_writes_best_yaml(tmp_path, capsys):
         assert "by the robust objective" in (run / "best.yaml").read_text()
     else:  # every seed of both cells fell: said so, nothing written
         assert "none stayed up" in out.err and not (run / "best.yaml").exists()
+
+
+def condition_rows(statuses: list[str], feasible: list[bool], causes: list[str]) -> pd.DataFrame:
+    """One condition's rows: a status, feasibility and cause per seed, the other columns plain."""
+    n = len(statuses)
+    return pd.DataFrame(
+        {
+            "status": statuses,
+            "speed_bls": [1.0] * n,
+            "yaw_rad": [0.1] * n,
+            "lateral_m": [0.1] * n,
+            "distance_m": [5.0] * n,
+            "push_impulse_n_s": [0.0] * n,
+            "mass_kg": [25.0] * n,
+            "fall_time_s": [float("nan")] * n,
+            "fall_cause": [""] * n,
+            "feasible": feasible,
+            "infeasible_cause": causes,
+        }
+    )
+
+
+def test_a_condition_meets_the_bar_only_with_its_seeds_up_and_feasible(tmp_path):
+    """All ten seeds up at the nominal speed, but three outside the robot's envelope: not met."""
+    up = ["ok"] * 10
+    row = robust.condition_row(condition_rows(up, [True] * 7 + [False] * 3, [""] * 7 + ["envelope"] * 3), 1.0)
+    assert row["survival"] == 1.0 and row["feasible_share"] == pytest.approx(0.7)
+    assert row["up_feasible"] == pytest.approx(0.7) and row["infeasible_causes"] == "envelope 3"
+    fell = condition_rows(["fell"] + ["ok"] * 9, [True] * 10, [""] * 10)
+    assert robust.condition_row(fell, 1.0)["up_feasible"] == pytest.approx(0.9)  # up and feasible, both
+    frames = {
+        robust.NOMINAL: condition_rows(up, [True] * 10, [""] * 10),
+        "infeasible": condition_rows(up, [True] * 7 + [False] * 3, [""] * 7 + ["envelope"] * 3),
+        "old_rows": condition_rows(up, [True] * 10, [""] * 10).drop(columns=["feasible", "infeasible_cause"]),
+    }
+    for name, df in frames.items():
+        results = tmp_path / name / "results"
+        results.mkdir(parents=True)
+        df = df.assign(seed_index=range(10), trial_key=[f"{name}-{i}" for i in range(10)])
+        df.to_parquet(results / "results.parquet")
+    table = robust.suite_table(tmp_path, list(frames), 10).set_index("condition")
+    assert list(table["meets"]) == [True, False, True]  # rows that do not say count as feasible
+    assert list(table["feasible_share"]) == [1.0, pytest.approx(0.7), 1.0]
+    assert {"feasible_share", "infeasible_causes"} <= set(robust.SHOWN)
+    line = "2 of 3 conditions keep >= 90% of seeds up and feasible at >= 70% of the nominal speed"
+    assert robust.bar_line(table) == line
+    fig = robust.draw_suite(table.reset_index(), "t")
+    assert "feasible (share of seeds inside the envelope)" in [t.get_text() for t in fig.axes[0].get_legend().texts]
+
+
+def test_every_suite_file_shipped_is_a_valid_suite_of_its_robot():
+    """Every conf/robust/*.yaml (the standard suites and any added beside them) loads and composes."""
+    paths = sorted((CONF_DIR / "robust").glob("*.yaml"))
+    assert len(paths) >= 2
+    for path in paths:
+        suite = robust.load_suite(path)
+        base = compose_config(["grid=none", f"robot={suite.robot}"])
+        for name, overrides in suite.conditions.items():
+            cfg = robust.condition_config(base, overrides, suite.seeds, robust.nominal_perturb())
+            assert trial_spec(cfg).perturb.config.randomize == {}, f"{path.name}: {name}"
