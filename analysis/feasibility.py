@@ -118,6 +118,11 @@ def peak_power_w(entry: dict) -> float:
     return peak * w * min(1.0, (w0 - w) / (w0 - corner))
 
 
+def num(value: float) -> str:
+    """A measured value as the card shows it: whole above 100, else three significant digits (a Bittle's 0.213)."""
+    return f"{value:.0f}" if abs(value) >= 100 else f"{value:.3g}"
+
+
 def needs(rows: pd.DataFrame, config: DictConfig) -> list[tuple[str, str]]:
     """(name, text) facts: what the seeds of one cell asked of the motors against the run's ``robot.envelope``:
     torque peaks per group, joint-speed peak, power, share of samples outside the envelope and its allowance."""
@@ -128,19 +133,19 @@ def needs(rows: pd.DataFrame, config: DictConfig) -> list[tuple[str, str]]:
         col = f"{PEAK}{g}"
         if col in rows.columns and rows[col].notna().any():
             real = f" (envelope {env[g]['peak_torque_nm']:g})" if g in env else ""
-            peaks.append(f"{g} {rows[col].max():.1f}{real}")
+            peaks.append(f"{g} {num(rows[col].max())}{real}")
     if peaks:
         facts.append(("torque peak", ", ".join(peaks) + " N·m, the largest of the seeds"))
     if "joint_speed_peak_rad_s" in rows.columns and rows["joint_speed_peak_rad_s"].notna().any():
         limit = ", ".join(f"{g} {e['no_load_speed_rad_s']:g}" for g, e in env.items())
-        speed = f"{rows['joint_speed_peak_rad_s'].max():.1f} rad/s"
+        speed = f"{num(rows['joint_speed_peak_rad_s'].max())} rad/s"
         facts.append(("joint-speed peak", speed + (f" (envelope's no-load speed: {limit})" if limit else "")))
     if "power_mean_w" in rows.columns and rows["power_mean_w"].notna().any():
-        top = ", ".join(f"{g} {peak_power_w(e):.0f}" for g, e in env.items())
+        top = ", ".join(f"{g} {num(peak_power_w(e))}" for g, e in env.items())
         facts.append(
             (
                 "power",
-                f"mean {rows['power_mean_w'].mean():.0f} W, peak {rows['power_peak_w'].max():.0f} W of all joints"
+                f"mean {num(rows['power_mean_w'].mean())} W, peak {num(rows['power_peak_w'].max())} W of all joints"
                 + (f" (the envelope's most per joint: {top} W)" if top else ""),
             )
         )

@@ -185,9 +185,10 @@ def feasibility_facts(run: Run, best: Best) -> list[tuple[str, str]]:
         causes = cell_feasibility(best.rows)["infeasible_cause"].iloc[0]
         cells = best.choice.cells
         some = f"{best.feasible_cells} of {cells} cells are feasible, none of them stable"
+        none = "the run's one cell is not feasible" if cells == 1 else f"none of the {cells} cells is feasible"
         verdict = (
             f"no, first limit crossed: {causes or 'not said'} (seeds); "
-            f"{some if best.feasible_cells else f'none of the {cells} cells is feasible'}, "
+            f"{some if best.feasible_cells else none}, "
             f"so this is the fastest stable cell on the {motor_name(run)} "
             f"motor model, which a real {robot} could not make: it would need what the rows below say "
             f"(against the envelope of {source})"

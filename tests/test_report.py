@@ -16,6 +16,7 @@ import yaml
 from support import BITTLE, TINY, sweep
 
 from analysis import report, robust
+from analysis.feasibility import num
 from sweep.config.identity import HARNESS_VERSION
 from sweep.run.store import load_results
 
@@ -185,9 +186,9 @@ def test_a_run_with_no_feasible_cell_keeps_the_papers_figures_and_says_what_a_re
     stance = float(re.search(r"cpg\.omega_stance=([0-9.]+)", best).group(1))
     cell = df[df["cpg.omega_stance"] == stance]
     knee = cell["torque_peak_nm_knee"].max()
-    assert "<th>needs: torque peak</th><td>" in best and f"knee {knee:.1f} (envelope 40)" in best
-    assert f"{cell['joint_speed_peak_rad_s'].max():.1f} rad/s" in best and "hip 12.794" in best
-    assert f"mean {cell['power_mean_w'].mean():.0f} W" in best
+    assert "<th>needs: torque peak</th><td>" in best and f"knee {num(knee)} (envelope 40)" in best
+    assert f"{num(cell['joint_speed_peak_rad_s'].max())} rad/s" in best and "hip 12.794" in best
+    assert f"mean {num(cell['power_mean_w'].mean())} W" in best
     assert f"{cell['envelope_exceeded_share'].mean():.1%} of joint samples" in best and "allowed: 0.5%" in best
     assert "2 cells: infeasible on the robot&#x27;s envelope (envelope)" in best
     assert "<th>stable and feasible cells</th><td>0 of 2</td>" in best
