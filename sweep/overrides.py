@@ -131,8 +131,8 @@ def check_overrides(argv: list[str], conf_dir: Path = CONF_DIR) -> None:
             _check_preset_robot(value, _selected("robot", argv, conf_dir), conf_dir)
         if key.startswith(("+", "~", "hydra.", "hydra/")) or "@" in key:
             continue
-        if key in GROUPS:
-            known = options(key, conf_dir)
+        if key in GROUPS or ("/" in key and key.split("/", 1)[0] in GROUPS and (conf_dir / key).is_dir()):
+            known = options(key, conf_dir)  # a group, or a group's own group (robot/motor)
             if value not in known:
                 raise ConfigError(f"{key} must be one of {', '.join(known)} (files in conf/{key}/), got {value!r}")
             continue

@@ -1,4 +1,9 @@
-"""Which cell of a run is best: the fastest mean speed (BL/s) among cells that stayed up and stayed stable.
+"""Which cell of a run is best: the fastest mean speed (BL/s) among cells that stayed up, stable and feasible.
+
+Feasible: every seed's row ``feasible``, inside ``robot.feasibility``'s allowances of the robot's real envelope
+(rows of a harness before it are not judged). A cell that is not is excluded and counted by its seeds' causes,
+as the stability limits are; ``feasibility=False`` asks for the fastest stable cell whatever the motors could
+make (what a run on the paper's model says beside its figures when no cell is feasible).
 
 The one definition of "best": the sweep's summary and ``python -m analysis.best`` both call :func:`select_best`.
 With ``objective="robust"`` a cell need not keep every seed up: it is ranked by its survival-weighted speed (the
@@ -20,6 +25,12 @@ OBJECTIVES = ("speed", "robust")
 survival-weighted speed (survival x mean speed_bls of the seeds that stayed up)."""
 
 
+INFEASIBLE = "infeasible: "
+"""Prefix of :func:`cell_summary`'s columns, one a cause (``infeasible: envelope``): a seed of the cell has it."""
+
+PEAK = "torque_peak_nm_"  # the effort columns' prefix, one a joint group
+
+
 class NoStableCell(RuntimeError):
     """No cell of a run keeps every limit; the message says how many cells fail which limit."""
 
@@ -39,6 +50,9 @@ class Choice:
     objective: str = "speed"  # one of OBJECTIVES
     survival: float = 1.0  # share of the cell's seeds that stayed up
     score: float = float("nan")  # the ranked value: speed_bls, or survival x speed_bls (robust)
+    feasible: bool = True  # every seed inside robot.feasibility (True for rows that do not say)
+    envelope_exceeded_share: float | None = None  # mean over the seeds: joint samples outside the envelope
+    torque_peak_nm: dict | None = None  # joint group -> the largest peak torque of the seeds, N*m
 
 
 def cell_summary(df: pd.DataFrame, axis_keys: list[str], survivors: bool = False) -> pd.DataFrame:
@@ -69,9 +83,27 @@ def cell_summary(df: pd.DataFrame, axis_keys: list[str], survivors: bool = False
     kept = (df["status"] != "error").astype(bool) if survivors else up
     out["all_ok"] = kept.groupby(df["cell_key"], sort=True).all()
     out["score"] = out["survival"] * out["speed_bls"] if survivors else out["speed_bls"]
+    if "feasible" in rows.columns:  # rows of a harness that judges them against the robot's envelope
+        _feasibility(out, rows)
     for key in axis_keys:
         out[key] = g[key].first()
     return out.reset_index()
+
+
+def _feasibility(out: pd.DataFrame, rows: pd.DataFrame) -> None:
+    """Add to ``out`` (indexed by cell key) ``feasible`` (every row of the cell is), one :data:`INFEASIBLE` column
+    per cause its rows give, the mean ``envelope_exceeded_share`` and the largest ``torque_peak_nm_<group>``."""
+    by = rows["cell_key"]
+    bad = ~rows["feasible"].fillna(True).astype(bool)
+    out["feasible"] = (~bad).groupby(by, sort=True).all().reindex(out.index, fill_value=True).astype(bool)
+    cause = rows["infeasible_cause"].astype(str).where(bad, "")
+    for c in sorted(set(cause[bad])):
+        hit = (cause == c).groupby(by, sort=True).any()
+        out[f"{INFEASIBLE}{c}"] = hit.reindex(out.index, fill_value=False).astype(bool)
+    if "envelope_exceeded_share" in rows.columns:
+        out["envelope_exceeded_share"] = rows["envelope_exceeded_share"].groupby(by, sort=True).mean()
+    for col in [c for c in rows.columns if c.startswith(PEAK)]:
+        out[col] = rows[col].groupby(by, sort=True).max()
 
 
 def abs_means(values: pd.Series, by: pd.Series) -> pd.Series:
@@ -94,10 +126,12 @@ def abs_means(values: pd.Series, by: pd.Series) -> pd.Series:
     return pd.Series(means, index=pd.Index(groups, name=by.name))
 
 
-def limit_checks(summary: pd.DataFrame, limits: StabilityConfig, robust: bool = False) -> dict[str, pd.Series]:
-    """Per reason, which cells fail it: a seed fell or failed (robust: a seed failed, or none stayed up), or a mean
-    outside a stability limit. Saturation counts only where rows report it (NaN: a robot without servo limits
-    passes)."""
+def limit_checks(
+    summary: pd.DataFrame, limits: StabilityConfig, robust: bool = False, feasibility: bool = True
+) -> dict[str, pd.Series]:
+    """Per reason, which cells fail it: a seed fell or failed (robust: a seed failed, or none stayed up), a mean
+    outside a stability limit, or (``feasibility``) a seed outside the robot's envelope, one reason a cause.
+    Saturation counts only where rows report it (NaN: a robot without servo limits passes)."""
     first = (
         {"a seed failed or none stayed up": ~summary["all_ok"] | (summary["survival"] == 0)}
         if robust
@@ -114,25 +148,34 @@ def limit_checks(summary: pd.DataFrame, limits: StabilityConfig, robust: bool = 
     limit = limits.saturation_max
     if "saturation" in summary and isinstance(limit, (int, float)):  # a limits object from before it: no limit
         checks[f"servo saturation > {limit:.0%}"] = summary["saturation"] > limit
+    if feasibility:
+        for col in [c for c in summary.columns if c.startswith(INFEASIBLE)]:
+            checks[f"infeasible on the robot's envelope ({col[len(INFEASIBLE) :]})"] = summary[col].astype(bool)
     return checks
 
 
-def stable_cells(summary: pd.DataFrame, limits: StabilityConfig, robust: bool = False) -> pd.DataFrame:
-    """Cells where no seed fell or failed (robust: none failed and one stayed up) and the mean drift (relative to
-    the distance walked), |yaw| and roll/pitch RMS keep within ``limits``."""
-    failing = pd.concat(limit_checks(summary, limits, robust), axis=1).any(axis=1)
+def stable_cells(
+    summary: pd.DataFrame, limits: StabilityConfig, robust: bool = False, feasibility: bool = True
+) -> pd.DataFrame:
+    """Cells where no seed fell or failed (robust: none failed and one stayed up), the mean drift (relative to
+    the distance walked), |yaw| and roll/pitch RMS keep within ``limits`` and (``feasibility``) every seed is
+    feasible."""
+    failing = pd.concat(limit_checks(summary, limits, robust, feasibility), axis=1).any(axis=1)
     return summary[~failing]
 
 
-def select_best(df: pd.DataFrame, axis_keys: list[str], limits: StabilityConfig, objective: str = "speed") -> Choice:
-    """The stable cell with the highest mean speed_bls (``objective="robust"``: survival-weighted speed); ties go
-    to the smaller axis values, then the cell key."""
+def select_best(
+    df: pd.DataFrame, axis_keys: list[str], limits: StabilityConfig, objective: str = "speed", feasibility: bool = True
+) -> Choice:
+    """The stable, feasible cell with the highest mean speed_bls (``objective="robust"``: survival-weighted speed);
+    ties go to the smaller axis values, then the cell key. ``feasibility=False``: the robot's envelope is not a
+    limit (the fastest stable cell, feasible or not; :attr:`Choice.feasible` says which)."""
     if objective not in OBJECTIVES:
         raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
     robust = objective == "robust"
     summary = cell_summary(df, axis_keys, survivors=robust)
-    stable = stable_cells(summary, limits, robust)
-    checks = limit_checks(summary, limits, robust)
+    stable = stable_cells(summary, limits, robust, feasibility)
+    checks = limit_checks(summary, limits, robust, feasibility)
     excluded = {reason: int(fails.sum()) for reason, fails in checks.items() if fails.any()}
     if stable.empty:
         why = "; ".join(f"{n} cells: {reason}" for reason, n in excluded.items())
@@ -158,4 +201,7 @@ def select_best(df: pd.DataFrame, axis_keys: list[str], limits: StabilityConfig,
         objective=objective,
         survival=float(top["survival"]),
         score=float(top["score"]),
+        feasible=bool(top["feasible"]) if "feasible" in top else True,
+        envelope_exceeded_share=float(top["envelope_exceeded_share"]) if "envelope_exceeded_share" in top else None,
+        torque_peak_nm={c.removeprefix(PEAK): float(top[c]) for c in top.index if c.startswith(PEAK)} or None,
     )

@@ -7,27 +7,45 @@ from collections.abc import Collection
 from pathlib import Path
 
 from sweep.config.schema import StabilityConfig
-from sweep.run.selection import NoStableCell, select_best
+from sweep.run.selection import Choice, NoStableCell, select_best
 from sweep.run.tables import pd
 
 
-def best_cell(mine: pd.DataFrame, axis_keys: list[str], limits: StabilityConfig) -> tuple[dict | None, str]:
-    """(the best cell of ``mine`` as the summary says it, or None; why there is none, or "")."""
+def best_cell(
+    mine: pd.DataFrame, axis_keys: list[str], limits: StabilityConfig
+) -> tuple[dict | None, str, dict | None]:
+    """(the best cell of ``mine`` as the summary says it, or None; why there is none, or ""; the fastest stable
+    cell if it is outside the robot's envelope and faster than the best, or None).
+
+    The best is stable and feasible (:func:`select_best`). With no feasible cell the fastest stable one is still
+    given, as infeasible: a run on the paper's model shows its figures, and beside them that the robot could not."""
     if not len(mine):
-        return None, "no trial ran"
+        return None, "no trial ran", None
+    try:
+        anyway = select_best(mine, axis_keys, limits, feasibility=False)
+    except NoStableCell as exc:
+        return None, str(exc), None
     try:
         choice = select_best(mine, axis_keys, limits)
     except NoStableCell as exc:
-        return None, str(exc)
-    best = {
+        return None, str(exc), _cell(anyway)
+    fast = _cell(anyway) if not anyway.feasible and anyway.cell_key != choice.cell_key else None
+    return _cell(choice), "", fast
+
+
+def _cell(choice: Choice) -> dict:
+    """What the summary says of a chosen cell."""
+    return {
         "cell": choice.values,
         "speed_bls": choice.speed_bls,
         "speed_mps": choice.speed_mps,
         "distance_m": choice.distance_m,
         "seeds": choice.seeds,
         "stable_cells": choice.stable_cells,
+        "feasible": choice.feasible,
+        "envelope_exceeded_share": choice.envelope_exceeded_share,
+        "torque_peak_nm": choice.torque_peak_nm,
     }
-    return best, ""
 
 
 def summarize(
@@ -47,7 +65,7 @@ def summarize(
     physics steps of ``dt_s`` s).
     """
     mine = df[df["cell_key"].isin(set(cell_keys))]
-    best, why_none = best_cell(mine, axis_keys, limits)
+    best, why_none, fastest_infeasible = best_cell(mine, axis_keys, limits)
     simulated = stats["sim_steps"] * dt_s
     return {
         "run_dir": str(run_dir),
@@ -59,11 +77,17 @@ def summarize(
         "axes": axis_keys,
         "best": best,
         "why_no_best": why_none,
+        "fastest_infeasible": fastest_infeasible,
         "wall_s": wall_s,
         "simulated_s": simulated,
         "throughput": simulated / wall_s if wall_s > 0 else math.nan,
         "body_length": str(mine["robot.body_length.definition"].iloc[0]) if len(mine) else "",
     }
+
+
+def _where(b: dict) -> str:
+    where = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in b["cell"].items())
+    return where or "the single cell"
 
 
 def format_summary(s: dict, study: str = "") -> str:
@@ -79,15 +103,25 @@ def format_summary(s: dict, study: str = "") -> str:
     ]
     b = s["best"]
     if b:
-        where = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in b["cell"].items())
         lines.append(
-            f"best       {where or 'the single cell'}: {b['speed_bls']:.3f} BL/s ({b['speed_mps']:.3f} m/s, "
+            f"best       {_where(b)}: {b['speed_bls']:.3f} BL/s ({b['speed_mps']:.3f} m/s, "
             f"{b['distance_m']:.2f} m) mean of {b['seeds']} seed(s), none fell, within the stability limits "
-            f"({b['stable_cells']} of {s['cells']} cells stable)"
+            f"and the robot's envelope ({b['stable_cells']} of {s['cells']} cells stable and feasible)"
         )
         lines.append(f"           BL = {s['body_length']}")
     else:
         lines.append(f"best       none: {s['why_no_best']}")
+    fast = s.get("fastest_infeasible")
+    if fast:
+        peaks = ", ".join(f"{g} {v:.0f}" for g, v in (fast["torque_peak_nm"] or {}).items() if math.isfinite(v))
+        lines.append(
+            f"{'fastest' if b else 'stable':<10} {_where(fast)}: {fast['speed_bls']:.3f} BL/s "
+            f"({fast['speed_mps']:.3f} m/s), stable but INFEASIBLE on the robot's envelope: "
+            f"{fast['envelope_exceeded_share']:.1%} of joint samples outside it, torque peaks {peaks or 'n/a'} N*m"
+        )
+        if not b:
+            lines.append(f"           none of the {s['cells']} cells is feasible on the robot's envelope")
+            lines.append(f"           BL = {s['body_length']}")
     if study:
         lines.append(study)
     lines.append(f"dataset    {s['results']}")

@@ -58,6 +58,11 @@ grow so)."""
 IDENTITY = ("name", "space", "seed", "objective", "speed_floor_bls", "seeds", "seed_offset")
 """What a study is: resuming it with another of these is refused (budget and batch may change)."""
 FINISHED = (TrialState.COMPLETE, TrialState.FAIL)
+CONSTRAINT = "feasibility"
+"""The trial's one constraint: how far its point is outside the robot's envelope (objective.violation), 0 inside."""
+CONSTRAINED = ("tpe",)
+"""Samplers told the constraint (Optuna's CMA-ES ignores one, with a warning a trial; random search has no use for
+it): the others rank by the penalty objective.objective tells."""
 
 
 class BatchedJournal(BaseJournalBackend):
@@ -153,14 +158,15 @@ def make_sampler(name: str, seed: int) -> optuna.samplers.BaseSampler:
     """The sampler ``search.name`` names, seeded."""
     if name == "tpe":
         # multivariate: one model of all the keys (the optimum lies along a ridge of omega_swing and the gains);
-        # constant liar: points in flight count as bad, so a batch spreads out instead of asking one point twice
+        # constant liar: points in flight count as bad, so a batch spreads out instead of asking one point twice;
+        # it reads each trial's constraint (SearchStudy.tell): an infeasible point is ranked by its violation
         return optuna.samplers.TPESampler(
             seed=seed,
             multivariate=True,
             constant_liar=True,
             n_startup_trials=TPE_STARTUP,
         )
-    if name == "cmaes":
+    if name == "cmaes":  # Optuna's CMA-ES reads no constraint: it ranks by the penalty objective.objective tells
         return optuna.samplers.CmaEsSampler(seed=seed, warn_independent_sampling=False)
     return optuna.samplers.RandomSampler(seed=seed)
 
@@ -236,9 +242,13 @@ class SearchStudy:
 
     def tell(self, number: int, value: float, result: dict[str, Any]) -> None:
         """Finish trial ``number`` with ``value``; ``result`` becomes its user attribute ``result`` (one journal
-        line: what ``make optimize-report`` plots). A trial in flight since a stop is told as one asked now."""
+        line: what ``make optimize-report`` plots) and, for a sampler of :data:`CONSTRAINED`, its ``violation`` (0 if
+        none) the trial's constraint :data:`CONSTRAINT` (Optuna's ``Trial.set_constraint``: > 0 infeasible, which
+        TPE and ``best_trial`` honour). A trial in flight since a stop is told as one asked now."""
         trial_id = self._storage.get_trial_id_from_study_id_trial_number(self._study_id, number)
         self._storage.set_trial_user_attr(trial_id, "result", result)
+        if self._settings.name in CONSTRAINED:
+            optuna.trial.Trial(self.study, trial_id).set_constraint(CONSTRAINT, float(result.get("violation") or 0.0))
         self.study.tell(number, value)
 
     def flush(self) -> None:
