@@ -1,4 +1,4 @@
-"""The best configuration of a run: fastest mean speed (BL/s) among cells that stayed up and stayed stable.
+"""The best configuration of a run: fastest mean speed (BL/s) among cells that stayed up, stable and feasible.
 
 ``python -m analysis.best [RUN] [--objective speed|robust] [--lateral-max M --yaw-max RAD --roll-rms-max RAD
 --pitch-rms-max RAD]``

@@ -14,7 +14,9 @@ budget: 60        # trials of the study, each a point of the space run with `see
 seed: 0           # the sampler's seed: the same config, seed and batch propose the same points
 batch: null       # points proposed at once (their trials run in parallel); null = n_jobs (all cores for -1)
 # speed: maximise the mean speed_bls over the seeds; a point where a seed fell, or whose means break the
-#        stability limits (stability.*, as make best), is a failure, told to the sampler as -1 BL/s.
+#        stability limits (stability.*, as make best), is a failure, told to the sampler as -1 BL/s; one with a
+#        seed outside the robot's envelope (robot.feasibility) too, less its violation (search=tpe: also as
+#        Optuna's constraint; search=cmaes|random rank by that penalty alone).
 # cot:   minimise the mean cost_of_transport among stable points at >= speed_floor_bls (failures told as 100).
 objective: speed
 speed_floor_bls: 2.0   # BL/s, objective=cot only
