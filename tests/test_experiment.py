@@ -44,6 +44,6 @@ def test_an_unknown_experiment_is_refused_naming_the_options_and_help_lists_them
         check_overrides(["experiment=laikago_fastest"])
     assert (
         str(refused.value)
-        == "experiment must be one of bittle_skill, laikago_fast (files in conf/experiment/), got 'laikago_fastest'"
+        == "experiment must be one of bittle_skill, laikago_fast, laikago_real (files in conf/experiment/), got 'laikago_fastest'"
     )
-    assert "  experiment  (none), bittle_skill, laikago_fast" in help_text()
+    assert "  experiment  (none), bittle_skill, laikago_fast, laikago_real" in help_text()

@@ -120,7 +120,8 @@ def format_summary(s: dict, study: str = "") -> str:
             f"{fast['envelope_exceeded_share']:.1%} of joint samples outside it, torque peaks {peaks or 'n/a'} N*m"
         )
         if not b:
-            lines.append(f"           none of the {s['cells']} cells is feasible on the robot's envelope")
+            which = f"none of the {s['cells']} cells is" if s["cells"] > 1 else "the cell is not"
+            lines.append(f"           {which} feasible on the robot's envelope")
             lines.append(f"           BL = {s['body_length']}")
     if study:
         lines.append(study)
