@@ -4,6 +4,10 @@
 # as the study sampled them. Checked on seeds it was not chosen on:
 #   python -m sweep experiment=laikago_fast grid=none seeds=5 seed_offset=100
 # Measured results and what limits the gait: docs/results/laikago-fast.md.
+# The paper's motor model's record, NOT a gait the real Laikago can make: on that check every seed is infeasible
+# on Unitree's envelope (18.9 % of joint samples outside it, every joint at the URDF's 100 N*m, joint speed to
+# 18 rad/s against 12.8); on Unitree's motors (robot/motor=unitree sim=laikago_pd) it falls within 0.14 s. The
+# fastest gait feasible on the real motors: conf/experiment/laikago_real.yaml (docs/results/laikago-motors.md).
 defaults:
   - override /controller: cpg
   - override /gait: trot
