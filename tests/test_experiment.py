@@ -42,8 +42,8 @@ def test_the_command_line_wins_over_the_experiment_and_no_experiment_is_the_defa
 def test_an_unknown_experiment_is_refused_naming_the_options_and_help_lists_them():
     with pytest.raises(ConfigError) as refused:
         check_overrides(["experiment=laikago_fastest"])
-    assert (
-        str(refused.value)
-        == "experiment must be one of bittle_skill, laikago_fast, laikago_real (files in conf/experiment/), got 'laikago_fastest'"
+    assert str(refused.value) == (
+        "experiment must be one of bittle_skill, laikago_fast, laikago_real (files in conf/experiment/), "
+        "got 'laikago_fastest'"
     )
     assert "  experiment  (none), bittle_skill, laikago_fast, laikago_real" in help_text()
