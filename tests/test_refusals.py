@@ -148,8 +148,8 @@ def test_closed_loop_gains_are_the_robots_own(option):
     assert (laikago.heading_gain, laikago.roll_rate_gain) == (0.0, 0.15)
     assert bittle.contact_gain == laikago.contact_gain == 0.0
     tuned = {
-        "cpg_feedback": ("laikago", "f9168ffac1d3d667"),
-        "cpg_imu": ("bittle", "ff56c615a6dfb092"),
+        "cpg_feedback": ("laikago", "8cd9a37576014703"),
+        "cpg_imu": ("bittle", "5102a7a16aacc4be"),
     }  # Bittle: robot.board has its skill keys
     robot, key = tuned[option]
     assert cell_key(trial_config(compose_config([f"controller={option}", f"robot={robot}"]))) == key

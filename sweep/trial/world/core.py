@@ -20,7 +20,7 @@ from sweep.config.schema import RobotConfig, SimConfig
 from sweep.trial.actuator import Actuator
 from sweep.trial.effort import EffortLog
 from sweep.trial.model import Heightfield, resolve_urdf
-from sweep.trial.motor import PdLaw, check_pd_step, envelope_of, group_of_driven
+from sweep.trial.motor import check_pd_step, envelope_of, group_of_driven
 from sweep.trial.world.camera import Camera
 from sweep.trial.world.drive import Drive
 from sweep.trial.world.dynamics import Dynamics
@@ -109,7 +109,11 @@ class World(Drive, Readings, Dynamics, Camera):
         self.groups = group_of_driven(len(self.hip_joints), len(self.knee_joints), len(self.fixed_joints))
         self.envelope = envelope_of(self.robot_cfg.envelope, self.groups)
         self.clip = self.envelope if motor.envelope_clip else None  # the engine servo's force limited to the line
-        self.pd = None if motor.law != "pd" else PdLaw(motor.pd, self.groups, self.envelope, self.sim_cfg.dt)
+        self.pd = None
+        if motor.law == "pd":
+            from sweep.trial.pd import PdLaw  # compiled (numba): loaded only by a world that steps a pd law
+
+            self.pd = PdLaw(motor.pd, self.groups, self.envelope, self.sim_cfg.dt)
         self.log = EffortLog()
         self.log_effort = True  # log every physics step of the run phase (False: the benchmark's baseline only)
         self._target: np.ndarray | None = None  # the targets the motors track, rad

@@ -3,7 +3,7 @@
 The actuator (:class:`~sweep.trial.actuator.Actuator`) says before each physics step whether a new target takes
 effect; the motor model then sets that step's drive: the engine's position servo (``law: position``, its force
 optionally limited to the envelope's torque-speed line) or the explicit PD torque (``law: pd``,
-:class:`~sweep.trial.motor.PdLaw`). While logging, each step's raw readings go to the world's
+:class:`~sweep.trial.pd.PdLaw`). While logging, each step's raw readings go to the world's
 :class:`~sweep.trial.effort.EffortLog`.
 """
 
@@ -16,7 +16,6 @@ import numpy as np
 import pybullet as pb
 
 from sweep.trial.actuator import OnboardPlay
-from sweep.trial.motor import positive_power
 
 _ANGLE_SPEED = itemgetter(0, 1)  # of a getJointStates entry
 
@@ -126,7 +125,7 @@ class Drive:
         step, states, c, body, driven = pb.stepSimulation, pb.getJointStates, self.client, self.body, self.driven
         control, by_torque, law = pb.setJointMotorControlArray, pb.TORQUE_CONTROL, self.pd
         due, log, count = self.actuator.due, self.log if self._logging else None, 2 * len(driven)
-        power, st, qv = 0.0, self._st, self._qv
+        power, st, qv, positive_power = 0.0, self._st, self._qv, law.power
         for _ in range(n):
             q = due(self.steps)
             if q is not None and self.powered:
