@@ -107,7 +107,8 @@ def group_schema(group: str, yf: YamlFile, path: Path | None = None) -> tuple[An
         return cls, f"{cls.__module__}.{cls.__qualname__}"
     if yf.package == "_global_":  # an experiment: keys of any group, from the top
         return Config, "sweep.config.schema.Config"
-    target = yf.package or group
+    nested = path is not None and path.parent.name != group and path.parent.parent.name == group
+    target = yf.package or (f"{group}.{path.parent.name}" if nested else group)  # conf/robot/motor: robot.motor
     hint, _ = lookup(Config, target.split("."))
     h = inner(hint) if hint is not None else None
     if h is not None and dataclasses.is_dataclass(h):
@@ -222,8 +223,14 @@ def config_page() -> str:
         for f in files:
             out += file_section(group, f, default)
         for sub in sorted(d for d in gdir.iterdir() if d.is_dir()):  # values a group's option picks by robot
-            out.append(f"### `conf/{group}/{sub.name}/`: per robot\n")
-            out.append(f"Picked by the robot group (`{sub.name}@_here_: ${{robot}}` in an option's defaults).\n")
+            if group == "robot":  # a group of its own inside the robot's: robot/motor=<option>
+                out.append(f"### `robot/{sub.name}`: `conf/robot/{sub.name}/`\n")
+                out.append(
+                    f"A robot's file picks its default in its defaults list; `robot/{sub.name}=<option>` another.\n"
+                )
+            else:
+                out.append(f"### `conf/{group}/{sub.name}/`: per robot\n")
+                out.append(f"Picked by the robot group (`{sub.name}@_here_: ${{robot}}` in an option's defaults).\n")
             for f in sorted(sub.glob("*.yaml")):
                 out += file_section(group, f, "")
     return "\n".join(out)
