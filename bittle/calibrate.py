@@ -25,6 +25,7 @@ from __future__ import annotations
 import copy
 import math
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,14 +50,17 @@ GRID_HZ = 50.0
 GAIT_BAND_HZ = (0.5, 8.0)
 """Hz: where the gait's line is looked for in the IMU's spectrum."""
 TOLERANCES = {
-    "amp_deg": 0.5,  # deg, plus 15 % of the robot's amplitude
-    "amp_rel": 0.15,
-    "phase_rad": 0.35,
+    "amp_deg": 0.3,  # deg, plus AMP_REL of the robot's amplitude
+    "amp_rel": 0.05,
+    "lag_s": 0.005,  # the line's phase as a time lag: the same dead time weighs alike at every gait frequency
     "cadence_rel": 0.03,
-    "yaw_rate_deg_s": 2.0,
-    "speed_rel": 0.05,  # plus SPEED_FLOOR_M_S
+    "yaw_rate_deg_s": 3.0,
+    "speed_rel": 0.06,  # plus SPEED_FLOOR_M_S
 }
-SPEED_FLOOR_M_S = 0.005
+"""The error of each compared quantity: about the spread of one gait replayed again on the virtual Bittle (whose
+board runs on the wall clock: its start and its turns vary from run to run), so a term of 1 is a difference a
+second replay could show (docs/guide/robot-to-model.md has the spreads)."""
+SPEED_FLOOR_M_S = 0.004
 CALIBRATION_FORMAT = 1
 
 
@@ -177,8 +181,9 @@ def residual_terms(model: Features, robot: Features) -> dict[str, float]:
         r, m = getattr(robot, name), getattr(model, name)
         scale = tol["amp_deg"] + tol["amp_rel"] * abs(r)
         out[f"{name}_amp"] = (abs(m) - abs(r)) / scale
-        if abs(r) > 2 * tol["amp_deg"]:  # a phase only where there is a line to have one
-            out[f"{name}_phase"] = _wrap(np.angle(m) - np.angle(r)) / tol["phase_rad"]
+        if abs(r) > 3 * tol["amp_deg"]:  # a phase only where there is a line to have one
+            lag_s = -_wrap(np.angle(m) - np.angle(r)) / (2 * math.pi * robot.freq_hz)
+            out[f"{name}_lag"] = lag_s / tol["lag_s"]
         r2, m2 = getattr(robot, f"{name}2"), getattr(model, f"{name}2")
         out[f"{name}_2f_amp"] = (m2 - r2) / (tol["amp_deg"] + tol["amp_rel"] * r2)
         rr, mr = getattr(robot, f"{name}_rms"), getattr(model, f"{name}_rms")
@@ -338,19 +343,49 @@ def trial_config(obs: Observed, values: dict[str, float]) -> dict:
 
 def simulated(obs: Observed, values: dict[str, float], seed: int = 0) -> tuple[Features, pd.DataFrame]:
     """The model's features of ``obs``'s gait (the robot's gait frequency), and its trace on the robot's grid."""
-    spec = trial_spec(trial_config(obs, values))
-    row, rec = simulate(spec, seed, record=True)
+    return _simulate(_job(obs, values), seed)
+
+
+@dataclass(frozen=True)
+class _Job:
+    """One simulation of a record's gait: what a worker process needs, without the record's tables."""
+
+    config: dict
+    grid: np.ndarray
+    freq_hz: float
+    prints_yaw: bool
+    speed_from_s: float
+    gait_s: float
+    what: str
+
+
+def _job(obs: Observed, values: dict[str, float]) -> _Job:
+    return _Job(
+        trial_config(obs, values),
+        obs.trace["t_s"].to_numpy(),
+        obs.features.freq_hz,
+        PRINTS_YAW[obs.record.board],
+        obs.speed_from_s,
+        obs.gait_s,
+        str(obs.record.path),
+    )
+
+
+def _simulate(job: _Job, seed: int = 0) -> tuple[Features, pd.DataFrame]:
+    row, rec = simulate(trial_spec(job.config), seed, record=True)
     if rec is None or len(rec.t) < 2:
-        raise CalibrationError(f"the simulation of {obs.record.path} failed: {row.get('error', '')[:200]}")
+        raise CalibrationError(f"the simulation of {job.what} failed: {row.get('error', '')[:200]}")
     roll, pitch = np.vectorize(imu_deg)(rec.rpy[:, 0], rec.rpy[:, 1])
     yaw = np.degrees(np.unwrap(rec.rpy[:, 2]))
-    grid = obs.trace["t_s"].to_numpy()
-    p, r = resample(rec.t, pitch, grid), resample(rec.t, roll, grid)
-    y = resample(rec.t, yaw, grid) if PRINTS_YAW[obs.record.board] else None
-    speed = walked_speed(rec.t, rec.pos, obs.speed_from_s, obs.gait_s)
-    f = features(grid, p, r, y, speed, freq_hz=obs.features.freq_hz)
-    trace = pd.DataFrame({"t_s": grid, "pitch_deg": p, "roll_deg": r})
-    return f, trace
+    p, r = resample(rec.t, pitch, job.grid), resample(rec.t, roll, job.grid)
+    y = resample(rec.t, yaw, job.grid) if job.prints_yaw else None
+    speed = walked_speed(rec.t, rec.pos, job.speed_from_s, job.gait_s)
+    f = features(job.grid, p, r, y, speed, freq_hz=job.freq_hz)
+    return f, pd.DataFrame({"t_s": job.grid, "pitch_deg": p, "roll_deg": r})
+
+
+def _features_of(job: _Job) -> Features:
+    return _simulate(job)[0]
 
 
 def walked_speed(t: np.ndarray, pos: np.ndarray, from_s: float, gait_s: float) -> float:
@@ -361,19 +396,40 @@ def walked_speed(t: np.ndarray, pos: np.ndarray, from_s: float, gait_s: float) -
     return float(np.hypot(*(pos[-1, :2] - start_pos[:2])) / max(span, 1e-9))
 
 
-def residual(observed: Sequence[Observed], values: dict[str, float]) -> tuple[float, dict[str, float]]:
+def residuals(
+    observed: Sequence[Observed], values_list: Sequence[dict[str, float]], n_jobs: int = 1
+) -> list[tuple[float, dict[str, float]]]:
+    """For each model in ``values_list``: the sum of squared terms over the records, and the terms (named
+    ``<record #>.<term>``). The simulations (models x records) run in ``n_jobs`` worker processes (1: in this
+    one; -1: one a core)."""
+    jobs = [_job(o, v) for v in values_list for o in observed]
+    if n_jobs == 1 or len(jobs) == 1:
+        models = [_features_of(j) for j in jobs]
+    else:
+        from joblib import Parallel, delayed
+
+        models = Parallel(n_jobs=n_jobs)(delayed(_features_of)(j) for j in jobs)
+    out = []
+    for k in range(len(values_list)):
+        terms: dict[str, float] = {}
+        for i, obs in enumerate(observed):
+            for name, v in residual_terms(models[k * len(observed) + i], obs.features).items():
+                terms[f"{i}.{name}"] = v
+        out.append((float(sum(v * v for v in terms.values())), terms))
+    return out
+
+
+def residual(observed: Sequence[Observed], values: dict[str, float], n_jobs: int = 1) -> tuple[float, dict[str, float]]:
     """The sum of squared terms over the records, and the terms (named ``<record #>.<term>``)."""
-    terms: dict[str, float] = {}
-    for i, obs in enumerate(observed):
-        model, _ = simulated(obs, values)
-        for k, v in residual_terms(model, obs.features).items():
-            terms[f"{i}.{k}"] = v
-    return float(sum(v * v for v in terms.values())), terms
+    return residuals(observed, [values], n_jobs)[0]
 
 
 # ------------------------------------------------------------------------------------------ the fit
 @dataclass
 class Fit:
+    """The values written (the search's best, and the model's own value for a parameter not pinned down), their
+    residual and terms; the search's own best."""
+
     values: dict[str, float]
     residual: float
     terms: dict[str, float]
@@ -382,6 +438,9 @@ class Fit:
     uncertainty: dict[str, float | None]
     pinned: dict[str, bool]
     wall_s: float
+    searched: dict[str, float]  # the search's best, unpinned parameters included
+    search_residual: float
+    evaluations: int  # models simulated (the search, the start, the profile, the values written)
 
 
 def _normalised(p: Parameter, v: float) -> float:
@@ -401,11 +460,14 @@ def _value(p: Parameter, u: float) -> float:
 def fit(
     observed: Sequence[Observed],
     parameters: Sequence[Parameter] = PARAMETERS,
-    trials: int = 60,
+    trials: int = 80,
     seed: int = 0,
     progress: Callable[[str], None] | None = None,
+    n_jobs: int = -1,
 ) -> Fit:
-    """CMA-ES (Optuna) over ``parameters`` from the records' own model values; then the profile of each."""
+    """CMA-ES (Optuna) over ``parameters``, each on its normalised (log where marked) range, from the records' own
+    model values; then the profile of each. A generation's models are asked together and simulated in parallel
+    (``n_jobs`` processes) before they are told."""
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -413,37 +475,49 @@ def fit(
     base = observed[0].config
     start = {p.key: float(min(p.high, max(p.low, _get(base, p.key)))) for p in parameters}
     x0 = {p.key: _normalised(p, start[p.key]) for p in parameters}
-    sampler = optuna.samplers.CmaEsSampler(x0=x0, sigma0=0.2, seed=seed, n_startup_trials=0)
+    popsize = 4 + int(3 * math.log(len(parameters)))
+    with warnings.catch_warnings():  # Optuna marks x0 and sigma0 deprecated, with no replacement yet
+        warnings.simplefilter("ignore", FutureWarning)
+        sampler = optuna.samplers.CmaEsSampler(
+            x0=x0, sigma0=SIGMA0, seed=seed, n_startup_trials=0, popsize=popsize, warn_independent_sampling=False
+        )
     study = optuna.create_study(sampler=sampler, direction="minimize")
     study.enqueue_trial(x0)
     cache: dict[tuple, tuple[float, dict[str, float]]] = {}
 
+    def evaluate_all(models: list[dict[str, float]]) -> list[tuple[float, dict[str, float]]]:
+        keys = [tuple(round(m[p.key], 9) for p in parameters) for m in models]
+        todo = {k: m for k, m in zip(keys, models, strict=True) if k not in cache}
+        for k, r in zip(todo, residuals(observed, list(todo.values()), n_jobs), strict=True):
+            cache[k] = r
+        return [cache[k] for k in keys]
+
     def evaluate(values: dict[str, float]) -> tuple[float, dict[str, float]]:
-        key = tuple(round(values[p.key], 9) for p in parameters)
-        if key not in cache:
-            cache[key] = residual(observed, values)
-        return cache[key]
+        return evaluate_all([values])[0]
 
-    def objective(trial) -> float:
-        values = {p.key: _value(p, trial.suggest_float(p.key, 0.0, 1.0)) for p in parameters}
-        r, _ = evaluate(values)
-        if progress is not None and (trial.number % 10 == 0 or trial.number == trials - 1):
-            progress(f"trial {trial.number + 1}/{trials}: residual {r:.2f} (best {min(r, _best(study)):.2f})")
-        return r
-
-    study.optimize(objective, n_trials=trials)
+    done = 0
+    while done < trials:
+        batch = [study.ask() for _ in range(min(popsize, trials - done))]
+        models = [{p.key: _value(p, t.suggest_float(p.key, 0.0, 1.0)) for p in parameters} for t in batch]
+        for t, (r, _) in zip(batch, evaluate_all(models), strict=True):
+            study.tell(t, r)
+        done += len(batch)
+        if progress is not None:
+            progress(
+                f"trial {done}/{trials}: best residual {study.best_value:.2f} ({time.perf_counter() - wall0:.0f} s)"
+            )
     best = {p.key: _value(p, study.best_params[p.key]) for p in parameters}
     best_r, terms = evaluate(best)
     start_r, _ = evaluate(start)
-    uncertainty, pinned = profile(evaluate, best, best_r, parameters)
-    return Fit(best, best_r, terms, start_r, trials, uncertainty, pinned, time.perf_counter() - wall0)
+    uncertainty, pinned = profile(evaluate_all, best, best_r, parameters)
+    written = {k: (v if pinned[k] else start[k]) for k, v in best.items()}  # no number the records do not support
+    written_r, written_terms = evaluate(written)
+    wall = time.perf_counter() - wall0
+    return Fit(written, written_r, written_terms, start_r, trials, uncertainty, pinned, wall, best, best_r, len(cache))
 
 
-def _best(study) -> float:
-    try:
-        return float(study.best_value)
-    except ValueError:
-        return math.inf
+SIGMA0 = 0.25
+"""CMA-ES's initial step, as a share of each parameter's normalised range."""
 
 
 PROFILE_STEP = 0.08
@@ -453,22 +527,24 @@ PINNED_SHARE = 0.25
 
 
 def profile(
-    evaluate: Callable[[dict[str, float]], tuple[float, dict[str, float]]],
+    evaluate_all: Callable[[list[dict[str, float]]], list[tuple[float, dict[str, float]]]],
     best: dict[str, float],
     best_r: float,
     parameters: Sequence[Parameter],
 ) -> tuple[dict[str, float | None], dict[str, bool]]:
     """Each parameter's half-width (its units) where the residual rises by 1, the others held; and whether the
-    records pin it down."""
+    records pin it down. The steps either side of every parameter are evaluated together."""
     sigma: dict[str, float | None] = {}
     pinned: dict[str, bool] = {}
+    steps = {}
     for p in parameters:
         u0 = _normalised(p, best[p.key])
-        us = [min(1.0, max(0.0, u0 + s * PROFILE_STEP)) for s in (-1, 1)]
-        rs = []
-        for u in us:
-            r, _ = evaluate({**best, p.key: _value(p, u)})
-            rs.append(r)
+        steps[p.key] = (u0, [min(1.0, max(0.0, u0 + s * PROFILE_STEP)) for s in (-1, 1)])
+    models = [{**best, p.key: _value(p, u)} for p in parameters for u in steps[p.key][1]]
+    results = iter(evaluate_all(models))
+    for p in parameters:
+        u0, us = steps[p.key]
+        rs = [next(results)[0] for _ in us]
         xs = np.array([us[0], u0, us[1]])
         ys = np.array([rs[0], best_r, rs[1]])
         if len(set(np.round(xs, 12))) < 3:
@@ -498,7 +574,9 @@ def calibration_data(result: Fit, observed: Sequence[Observed], parameters: Sequ
         "residual": round(result.residual, 4),
         "start_residual": round(result.start_residual, 4),
         "terms": len(result.terms),
+        "search_residual": round(result.search_residual, 4),
         "trials": result.trials,
+        "evaluations": result.evaluations,
         "wall_s": round(result.wall_s, 1),
         "parameters": {
             p.key: {
@@ -507,6 +585,7 @@ def calibration_data(result: Fit, observed: Sequence[Observed], parameters: Sequ
                 "high": p.high,
                 "uncertainty": None if result.uncertainty[p.key] is None else _round(result.uncertainty[p.key]),
                 "pinned": bool(result.pinned[p.key]),
+                "search_ended_at": _round(result.searched[p.key]),
                 "what": p.what,
             }
             for p in parameters
@@ -532,7 +611,7 @@ def write_traces(observed: Sequence[Observed], values: dict[str, float], calibra
     from the start of motion), and a row per record of speeds in ``<calibration>.speeds.csv``; the traces' path."""
     rows, speeds = [], []
     for o in observed:
-        model, trace = simulated(o, values)
+        model, trace = simulated(o, values)  # one record at a time: the traces are wanted, not just the features
         rows.append(
             pd.DataFrame(
                 {
@@ -569,7 +648,7 @@ def describe(data: dict) -> list[str]:
     for key, p in data["parameters"].items():
         u = p["uncertainty"]
         pm = f" +- {u:.3g}" if u is not None else ""
-        note = "" if p["pinned"] else "  (not pinned down by these records)"
+        note = "" if p["pinned"] else "  (not pinned down by these records: kept at the model's own value)"
         lines.append(f"  {key} = {p['value']:.4g}{pm}  [{p['low']:g}, {p['high']:g}]{note}")
     return lines
 
@@ -588,5 +667,6 @@ __all__ = [
     "fit",
     "observe",
     "residual",
+    "residuals",
     "simulated",
 ]

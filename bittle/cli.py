@@ -143,7 +143,8 @@ def _add_calibrate(sub) -> None:
     c.add_argument("records", nargs="+", type=Path, metavar="RECORD", help="replay records (<run>/replays/<time>)")
     c.add_argument("--track", type=Path, metavar="FILE", help="the walk's track CSV (bittle track -o), for the speed")
     c.add_argument("-o", "--output", type=Path, metavar="FILE", help="write the calibration here (default: print it)")
-    c.add_argument("--trials", type=int, default=60, metavar="N", help="CMA-ES evaluations (default 60)")
+    c.add_argument("--trials", type=int, default=80, metavar="N", help="CMA-ES evaluations (default 80)")
+    c.add_argument("--jobs", type=int, default=-1, metavar="N", help="simulations run at once (default -1: one a core)")
     c.add_argument("--seed", type=int, default=0, metavar="N", help="the search's seed (default 0)")
 
 
@@ -452,6 +453,9 @@ def calibrate(args: argparse.Namespace) -> int:
     if args.trials < 1:
         _err(f"error: --trials must be >= 1, got {args.trials}")
         return EXIT_USAGE
+    if args.jobs == 0:
+        _err("error: --jobs must be a number of processes (or -1, one a core), got 0")
+        return EXIT_USAGE
     if args.track is not None and len(args.records) != 1:
         _err("error: --track is the track of one walk: give it with one record")
         return EXIT_USAGE
@@ -477,7 +481,7 @@ def calibrate(args: argparse.Namespace) -> int:
         f"fitting {len(cal.PARAMETERS)} parameters to {len(observed)} record(s) of a {board} ({firmware}), "
         f"{args.trials} CMA-ES trials"
     )
-    result = cal.fit(observed, trials=args.trials, seed=args.seed, progress=print)
+    result = cal.fit(observed, trials=args.trials, seed=args.seed, progress=print, n_jobs=args.jobs)
     data = cal.calibration_data(result, observed)
     for line in cal.describe(data):
         print(line)

@@ -31,13 +31,15 @@ HIDDEN = {
 """The virtual robot's model, unknown to the calibration: slew 180 deg/s, friction 0.35, dead time 30 ms."""
 FIT_GAITS = {
     "cpg_skill": [*BITTLE, "robot.delivery=skill"],
-    "cpg_stream": [*BITTLE, "robot.delivery=stream"],
-    "walk_skill": [*BITTLE, "controller=skill", "controller.skill=wkF"],
+    "crawl_skill": [*BITTLE, "controller=skill", "controller.skill=crF"],
+    "back_skill": [*BITTLE, "controller=skill", "controller.skill=bk"],
 }
+"""Three skills the board plays (a stream's frame rate is the loaded host's, which the simulation does not model):
+the CPG trot at 3.3 Hz, Petoi's crawl at 0.8 Hz and its walk backwards at 1.9 Hz."""
 HELD_OUT = {"trot_skill": [*BITTLE, "controller=skill", "controller.skill=trF"]}
 GAIT_S = 6.0
 """s of each replay: a few seconds keep the real-time virtual Bittle's part short."""
-TRIALS = 40
+TRIALS = 80
 
 
 # ---------------------------------------------------------------------------------------------- quick: the files
@@ -188,8 +190,9 @@ def _replay_recorded(port: str, config: Path, record: Path, skill: bool) -> dict
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(3600)  # real-time replays, then the fit's simulations
+@pytest.mark.timeout(900)  # four real-time replays, then the fit's simulations on every core
 def test_calibration_recovers_a_hidden_model(tmp_path):
+    t_start = time.perf_counter()
     overrides = [f"{k}={v}" for k, v in HIDDEN.items()]
     records, walks = {}, {}
     with virtual(tmp_path, *overrides) as v:
@@ -215,7 +218,11 @@ def test_calibration_recovers_a_hidden_model(tmp_path):
         "uncertainty": {k: p["uncertainty"] for k, p in cal["parameters"].items()},
         "not_pinned_down": cal["not_pinned_down"],
         "residual": cal["residual"],
+        "search_residual": cal["search_residual"],
         "start_residual": cal["start_residual"],
+        "evaluations": cal["evaluations"],
+        "evaluation_wall_s": wall / cal["evaluations"],
+        "replays_wall_s": t0 - t_start,
         "held_out_walked_m_s": walked,
         "held_out_predicted_m_s": predicted.speed_m_s,
         "calibration_wall_s": wall,
@@ -230,6 +237,8 @@ def test_calibration_recovers_a_hidden_model(tmp_path):
     assert abs(mu / hidden_mu - 1) <= 0.20, mu
     assert abs(got["robot.motor.latency_s"] - HIDDEN["robot.motor.latency_s"]) <= 0.005, got["robot.motor.latency_s"]
     assert abs(predicted.speed_m_s / walked - 1) <= 0.10, (predicted.speed_m_s, walked)
+    assert "robot.motor.force_nm" in cal["not_pinned_down"]  # the torque limit does not bind in these gaits
+    assert cal["parameters"]["robot.motor.force_nm"]["value"] == pytest.approx(0.25)  # kept, not a made-up number
 
 
 # ---------------------------------------------------------------------------------------------- quick: a sweep takes it
