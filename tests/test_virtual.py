@@ -163,9 +163,9 @@ START = ("--start", "balance")
 """The robot found standing, as the sweep's trial spawns it (a BiBoard does not reset when the port opens; a NyBoard
 does, and rests): the gait played on the board depends on its start (the BiBoard's walks 2.6 m or 1.0 m by how it
 stood up), and this compares the board's play, not a stand-up the trial does not have."""
-SKILL_SPEED = 4.0
-"""The virtual board plays an uploaded skill on its own: at four times real time, the replay's wait of --duration
-s is four times that of the board's (the robot's) time."""
+SKILL_SPEED = 8.0
+"""The virtual board plays an uploaded skill on its own: at eight times real time, the replay's wait of --duration
+s is an eighth of the board's (the robot's) time."""
 
 
 @pytest.mark.slow
@@ -354,6 +354,7 @@ def test_the_servos_go_limp_after_a_rest_and_the_next_command_powers_them():
 
 
 # ---------------------------------------------------------------------------------------------- the GIF
+@pytest.mark.slow
 def test_the_gif_shows_what_the_robot_did_at_the_robots_pace(tmp_path):
     gif = tmp_path / "walk.gif"
     with virtual(tmp_path, "--board", "biboard", "--speed", "4", "--start", "balance", "--gif", str(gif)) as v:
@@ -408,6 +409,7 @@ def short_plan(tmp_path_factory):
     return path, make_plan(load_config(path), rate_hz=50.0, duration_s=1.5)
 
 
+@pytest.mark.slow
 def test_a_dropped_echo_costs_the_replay_one_timeout(tmp_path, short_plan):
     _, plan = short_plan
     timing = dataclasses.replace(BIBOARD_LINK, echo_timeout_s=0.3)
@@ -428,6 +430,7 @@ def test_a_reset_mid_stream_stops_the_replay_and_rests_the_robot(tmp_path, short
     assert report["state"]["resting"]
 
 
+@pytest.mark.slow
 def test_old_biboard_gyro_semantics_are_handled_by_the_replay(tmp_path, short_plan, capsys):
     config_file, _ = short_plan
     with virtual(tmp_path, "--board", "biboard", "--firmware", "B10_241013") as v:
