@@ -61,6 +61,8 @@ TOLERANCES = {
 board runs on the wall clock: its start and its turns vary from run to run), so a term of 1 is a difference a
 second replay could show (docs/guide/robot-to-model.md has the spreads)."""
 SPEED_FLOOR_M_S = 0.004
+STILL_DEG = 0.3
+"""deg RMS of pitch and roll below which a record's IMU shows a body that did not walk: nothing to fit."""
 CALIBRATION_FORMAT = 1
 
 
@@ -281,6 +283,11 @@ def observe(path: Path, track: pd.DataFrame | None = None, track_path: Path | No
         speed, speed_from = track_speed(track, start + SKIP_S, start + gait_s, track_path or Path("track")), SKIP_S
     elif rec.walked_m is not None:
         speed = rec.walked_m / gait_s
+    if max(np.std(pitch), np.std(roll)) < STILL_DEG:
+        raise CalibrationError(
+            f"record {path}: the IMU's pitch and roll swing less than {STILL_DEG:g} deg RMS during the gait: the "
+            "body did not walk while the board printed (a robot held up, or a virtual Bittle whose physics lagged)"
+        )
     trace = pd.DataFrame({"t_s": grid, "pitch_deg": pitch, "roll_deg": roll})
     if yaw is not None:
         trace["yaw_deg"] = yaw
@@ -460,7 +467,7 @@ def _value(p: Parameter, u: float) -> float:
 def fit(
     observed: Sequence[Observed],
     parameters: Sequence[Parameter] = PARAMETERS,
-    trials: int = 80,
+    trials: int = 120,
     seed: int = 0,
     progress: Callable[[str], None] | None = None,
     n_jobs: int = -1,

@@ -39,7 +39,7 @@ the CPG trot at 3.3 Hz, Petoi's crawl at 0.8 Hz and its walk backwards at 1.9 Hz
 HELD_OUT = {"trot_skill": [*BITTLE, "controller=skill", "controller.skill=trF"]}
 GAIT_S = 6.0
 """s of each replay: a few seconds keep the real-time virtual Bittle's part short."""
-TRIALS = 80
+TRIALS = 120
 
 
 # ---------------------------------------------------------------------------------------------- quick: the files
@@ -111,7 +111,14 @@ def test_features_find_the_line_and_its_amplitude():
 
 
 # ---------------------------------------------------------------------------------------------- quick: refusals
-def _record(tmp_path: Path, name: str, board: str = "biboard", firmware: str = "B10_250712", imu: bool = True) -> Path:
+def _record(
+    tmp_path: Path,
+    name: str,
+    board: str = "biboard",
+    firmware: str = "B10_250712",
+    imu: bool = True,
+    swing: float = 1.0,
+) -> Path:
     config = resolved_config(tmp_path / f"{name}.yaml", [*BITTLE, "robot.delivery=skill"])
     rec = Recorder(
         tmp_path / name,
@@ -121,7 +128,7 @@ def _record(tmp_path: Path, name: str, board: str = "biboard", firmware: str = "
     rec.t0 = 0.0
     rec.command(b"K\x03~", now=1.0)
     for t in np.arange(1.0, 6.0, 0.02) if imu else []:
-        rec.line(imu_sample(board, 0.05 * math.sin(15 * t), 0.02 * math.cos(15 * t), 0.0), now=float(t))
+        rec.line(imu_sample(board, swing * 0.05 * math.sin(15 * t), swing * 0.02 * math.cos(15 * t), 0.0), now=float(t))
     rec.command(b"d\n", now=6.0)
     rec.meta.update(board=board)
     return rec.write()
@@ -136,6 +143,13 @@ def test_calibrate_refuses_a_record_without_imu(tmp_path, capsys):
     assert _calibrate(str(_record(tmp_path, "a", imu=False)), "-o", str(out)) == cli.EXIT_USAGE
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "has no IMU samples" in err[0] and not out.exists()
+
+
+def test_calibrate_refuses_a_record_whose_body_did_not_walk(tmp_path, capsys):
+    out = tmp_path / "cal.yaml"
+    assert _calibrate(str(_record(tmp_path, "still", swing=0.0)), "-o", str(out)) == cli.EXIT_USAGE
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "did not walk while the board printed" in err[0] and not out.exists()
 
 
 def test_calibrate_refuses_records_of_two_boards(tmp_path, capsys):
