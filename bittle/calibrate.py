@@ -5,19 +5,21 @@ board, its duration), through the same board model; the trial's body attitude is
 prints (:func:`opencat.imu.imu_deg`) and compared with what the robot printed, from the start of motion
 (the record's first gait command, the trial's t = 0), after :data:`SKIP_S`:
 
-- the pitch and roll at the gait's frequency (the strongest line of the robot's spectrum): amplitude and phase, and
-  the amplitude at twice it; their RMS;
+- the pitch and roll at the gait's frequency (the strongest line of the robot's spectrum): amplitude and phase (as a
+  time lag, s: a dead time shifts every gait's line by the same time), and the amplitude at twice it; their RMS;
 - the cadence (the simulated body's own strongest line);
 - the yaw drift, deg/s, where the board prints yaw (the BiBoard);
 - the speed: the track's (``--track``: columns ``t_s, x_m, y_m, heading_rad, visible``) or ``measured.yaml``'s
   ``walked_m`` over the record's duration.
 
-Each difference is divided by its tolerance (:data:`TOLERANCES`) and squared; the residual is their sum over the
-records (a chi-square with those tolerances as the errors). Optuna's CMA-ES searches the parameters
-(:data:`PARAMETERS`, each by the dotted config key a sweep takes, over its plausible range) from the model's own
-values. Each fitted value gets a profile uncertainty: the residual is evaluated a step either side with the others
-held, a parabola through the three gives the half-width where the residual rises by 1; a parameter whose half-width
-exceeds a quarter of its range, or whose residual does not rise, is reported as not pinned down.
+Each difference is divided by its tolerance (:data:`TOLERANCES`, about a replay's spread) and squared; the residual is
+their sum over the records (a chi-square with those tolerances as the errors). Optuna's CMA-ES searches the
+parameters (:data:`PARAMETERS`, each by the dotted config key a sweep takes, over its plausible range, on a log scale
+where marked) from the model's own values, a generation at a time: its models' simulations run in parallel worker
+processes (joblib). Each fitted value gets a profile uncertainty: the residual is evaluated a step either side with
+the others held, a parabola through the three gives the half-width where the residual rises by 1; a parameter whose
+half-width exceeds a quarter of its range, or whose residual does not rise, is reported as not pinned down and keeps
+the model's own value in the file (the search's end is kept beside it, as information only).
 """
 
 from __future__ import annotations
