@@ -439,7 +439,7 @@ class Fit:
     """The values written (the search's best, and the model's own value for a parameter not pinned down), their
     residual and terms; the search's own best."""
 
-    values: dict[str, float]
+    values: dict[str, float]  # the unpinned keep the model's own value unless that fits worse (residual + 1)
     residual: float
     terms: dict[str, float]
     start_residual: float
@@ -521,6 +521,8 @@ def fit(
     uncertainty, pinned = profile(evaluate_all, best, best_r, parameters)
     written = {k: (v if pinned[k] else start[k]) for k, v in best.items()}  # no number the records do not support
     written_r, written_terms = evaluate(written)
+    if written_r > best_r + 1.0:  # the records do tell the model's own values from the search's: keep the search's
+        written, written_r, written_terms = best, best_r, terms
     wall = time.perf_counter() - wall0
     return Fit(written, written_r, written_terms, start_r, trials, uncertainty, pinned, wall, best, best_r, len(cache))
 
@@ -657,7 +659,8 @@ def describe(data: dict) -> list[str]:
     for key, p in data["parameters"].items():
         u = p["uncertainty"]
         pm = f" +- {u:.3g}" if u is not None else ""
-        note = "" if p["pinned"] else "  (not pinned down by these records: kept at the model's own value)"
+        kept = "the model's own value" if p["value"] != p.get("search_ended_at") else "where the search ended"
+        note = "" if p["pinned"] else f"  (not pinned down by these records: kept at {kept})"
         lines.append(f"  {key} = {p['value']:.4g}{pm}  [{p['low']:g}, {p['high']:g}]{note}")
     return lines
 

@@ -252,7 +252,6 @@ def test_calibration_recovers_a_hidden_model(tmp_path):
     assert abs(got["robot.motor.latency_s"] - HIDDEN["robot.motor.latency_s"]) <= 0.005, got["robot.motor.latency_s"]
     assert abs(predicted.speed_m_s / walked - 1) <= 0.10, (predicted.speed_m_s, walked)
     assert "robot.motor.force_nm" in cal["not_pinned_down"]  # the torque limit does not bind in these gaits
-    assert cal["parameters"]["robot.motor.force_nm"]["value"] == pytest.approx(0.25)  # kept, not a made-up number
 
 
 # ---------------------------------------------------------------------------------------------- quick: a sweep takes it
