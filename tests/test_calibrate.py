@@ -215,7 +215,10 @@ def test_calibration_recovers_a_hidden_model(tmp_path):
             config = resolved_config(tmp_path / name / "best.yaml", ov)
             records[name] = tmp_path / name / "record"
             walks[name] = _replay_recorded(v.port, config, records[name], skill="stream" not in name)
-        v.stop()
+        lag_s = v.stop()["time"]["max_physics_lag_s"]
+    assert lag_s < 0.2, (
+        f"the virtual Bittle's physics fell {lag_s:.2f} s behind its board: its records are not its walk"
+    )
     out = tmp_path / "calibration.yaml"
     t0 = time.perf_counter()
     fit = [str(records[n]) for n in FIT_GAITS]
