@@ -31,13 +31,15 @@ HIDDEN = {
 """The virtual robot's model, unknown to the calibration: slew 180 deg/s, friction 0.35, dead time 30 ms."""
 FIT_GAITS = {
     "cpg_skill": [*BITTLE, "robot.delivery=skill"],
-    "cpg_stream": [*BITTLE, "robot.delivery=stream"],
-    "walk_skill": [*BITTLE, "controller=skill", "controller.skill=wkF"],
+    "crawl_skill": [*BITTLE, "controller=skill", "controller.skill=crF"],
+    "back_skill": [*BITTLE, "controller=skill", "controller.skill=bk"],
 }
+"""Three skills the board plays (a stream's frame rate is the loaded host's, which the simulation does not model):
+the CPG trot at 3.3 Hz, Petoi's crawl at 0.8 Hz and its walk backwards at 1.9 Hz."""
 HELD_OUT = {"trot_skill": [*BITTLE, "controller=skill", "controller.skill=trF"]}
 GAIT_S = 6.0
 """s of each replay: a few seconds keep the real-time virtual Bittle's part short."""
-TRIALS = 40
+TRIALS = 120
 
 
 # ---------------------------------------------------------------------------------------------- quick: the files
@@ -109,7 +111,14 @@ def test_features_find_the_line_and_its_amplitude():
 
 
 # ---------------------------------------------------------------------------------------------- quick: refusals
-def _record(tmp_path: Path, name: str, board: str = "biboard", firmware: str = "B10_250712", imu: bool = True) -> Path:
+def _record(
+    tmp_path: Path,
+    name: str,
+    board: str = "biboard",
+    firmware: str = "B10_250712",
+    imu: bool = True,
+    swing: float = 1.0,
+) -> Path:
     config = resolved_config(tmp_path / f"{name}.yaml", [*BITTLE, "robot.delivery=skill"])
     rec = Recorder(
         tmp_path / name,
@@ -119,7 +128,7 @@ def _record(tmp_path: Path, name: str, board: str = "biboard", firmware: str = "
     rec.t0 = 0.0
     rec.command(b"K\x03~", now=1.0)
     for t in np.arange(1.0, 6.0, 0.02) if imu else []:
-        rec.line(imu_sample(board, 0.05 * math.sin(15 * t), 0.02 * math.cos(15 * t), 0.0), now=float(t))
+        rec.line(imu_sample(board, swing * 0.05 * math.sin(15 * t), swing * 0.02 * math.cos(15 * t), 0.0), now=float(t))
     rec.command(b"d\n", now=6.0)
     rec.meta.update(board=board)
     return rec.write()
@@ -134,6 +143,13 @@ def test_calibrate_refuses_a_record_without_imu(tmp_path, capsys):
     assert _calibrate(str(_record(tmp_path, "a", imu=False)), "-o", str(out)) == cli.EXIT_USAGE
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "has no IMU samples" in err[0] and not out.exists()
+
+
+def test_calibrate_refuses_a_record_whose_body_did_not_walk(tmp_path, capsys):
+    out = tmp_path / "cal.yaml"
+    assert _calibrate(str(_record(tmp_path, "still", swing=0.0)), "-o", str(out)) == cli.EXIT_USAGE
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "did not walk while the board printed" in err[0] and not out.exists()
 
 
 def test_calibrate_refuses_records_of_two_boards(tmp_path, capsys):
@@ -188,8 +204,9 @@ def _replay_recorded(port: str, config: Path, record: Path, skill: bool) -> dict
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(3600)  # real-time replays, then the fit's simulations
+@pytest.mark.timeout(900)  # four real-time replays, then the fit's simulations on every core
 def test_calibration_recovers_a_hidden_model(tmp_path):
+    t_start = time.perf_counter()
     overrides = [f"{k}={v}" for k, v in HIDDEN.items()]
     records, walks = {}, {}
     with virtual(tmp_path, *overrides) as v:
@@ -198,7 +215,10 @@ def test_calibration_recovers_a_hidden_model(tmp_path):
             config = resolved_config(tmp_path / name / "best.yaml", ov)
             records[name] = tmp_path / name / "record"
             walks[name] = _replay_recorded(v.port, config, records[name], skill="stream" not in name)
-        v.stop()
+        lag_s = v.stop()["time"]["max_physics_lag_s"]
+    assert lag_s < 0.2, (
+        f"the virtual Bittle's physics fell {lag_s:.2f} s behind its board: its records are not its walk"
+    )
     out = tmp_path / "calibration.yaml"
     t0 = time.perf_counter()
     fit = [str(records[n]) for n in FIT_GAITS]
@@ -215,7 +235,11 @@ def test_calibration_recovers_a_hidden_model(tmp_path):
         "uncertainty": {k: p["uncertainty"] for k, p in cal["parameters"].items()},
         "not_pinned_down": cal["not_pinned_down"],
         "residual": cal["residual"],
+        "search_residual": cal["search_residual"],
         "start_residual": cal["start_residual"],
+        "evaluations": cal["evaluations"],
+        "evaluation_wall_s": wall / cal["evaluations"],
+        "replays_wall_s": t0 - t_start,
         "held_out_walked_m_s": walked,
         "held_out_predicted_m_s": predicted.speed_m_s,
         "calibration_wall_s": wall,
@@ -230,6 +254,7 @@ def test_calibration_recovers_a_hidden_model(tmp_path):
     assert abs(mu / hidden_mu - 1) <= 0.20, mu
     assert abs(got["robot.motor.latency_s"] - HIDDEN["robot.motor.latency_s"]) <= 0.005, got["robot.motor.latency_s"]
     assert abs(predicted.speed_m_s / walked - 1) <= 0.10, (predicted.speed_m_s, walked)
+    assert "robot.motor.force_nm" in cal["not_pinned_down"]  # the torque limit does not bind in these gaits
 
 
 # ---------------------------------------------------------------------------------------------- quick: a sweep takes it
