@@ -3,7 +3,7 @@
 Each record's gait is replayed in the simulation as the sweep's trial (the record's ``best.yaml``, its delivery and
 board, its duration), through the same board model; the trial's body attitude is turned into what the board's IMU
 prints (:func:`opencat.imu.imu_deg`) and compared with what the robot printed, from the start of motion
-(the record's first gait command, the trial's t = 0), after :data:`SKIP_S`:
+(the record's first gait command, the trial's t = 0), after :data:`bittle.observation.SKIP_S`:
 
 - the pitch and roll at the gait's frequency (the strongest line of the robot's spectrum): amplitude and phase (as a
   time lag, s: a dead time shifts every gait's line by the same time), and the amplitude at twice it; their RMS;
@@ -36,35 +36,13 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from opencat.boards import BYTE_S
 from opencat.imu import PRINTS_YAW, imu_deg
-from sweep.config.errors import ConfigError
 from sweep.trial.episode import simulate
 from sweep.trial.spec import trial_spec
 
-from .config_file import load_config
-from .record import Record, RecordError, read_record
+from .gait_signal import Features, features, resample, residual_terms
+from .observation import CalibrationError, Observed, check_same_board
 
-SKIP_S = 1.0
-"""s after the start of motion left out of the comparison: the move into the gait and the amplitude ramp."""
-GRID_HZ = 50.0
-"""Hz of the common time grid the robot's IMU lines are resampled to (the simulation's control rate)."""
-GAIT_BAND_HZ = (0.5, 8.0)
-"""Hz: where the gait's line is looked for in the IMU's spectrum."""
-TOLERANCES = {
-    "amp_deg": 0.3,  # deg, plus AMP_REL of the robot's amplitude
-    "amp_rel": 0.05,
-    "lag_s": 0.005,  # the line's phase as a time lag: the same dead time weighs alike at every gait frequency
-    "cadence_rel": 0.03,
-    "yaw_rate_deg_s": 3.0,
-    "speed_rel": 0.06,  # plus SPEED_FLOOR_M_S
-}
-"""The error of each compared quantity: about the spread of one gait replayed again on the virtual Bittle (whose
-board runs on the wall clock: its start and its turns vary from run to run), so a term of 1 is a difference a
-second replay could show (docs/guide/robot-to-model.md has the spreads)."""
-SPEED_FLOOR_M_S = 0.004
-STILL_DEG = 0.3
-"""deg RMS of pitch and roll below which a record's IMU shows a body that did not walk: nothing to fit."""
 CALIBRATION_FORMAT = 1
 
 
@@ -93,236 +71,6 @@ firmware's ramp up to the datasheet's 857 deg/s; lag 20-90 ms; dead time widened
 friction mu 0.05-0.55 on the 0.44 floor; torque 0.85-1.0 of 0.18 up to the 0.29 N*m stall, widened)."""
 
 
-class CalibrationError(ValueError):
-    """Input the calibration refuses; one line for the user."""
-
-
-# ------------------------------------------------------------------------------------------ what is compared
-@dataclass(frozen=True)
-class Features:
-    """What a record (or its simulation) shows, in the units of TOLERANCES."""
-
-    freq_hz: float  # the gait line's frequency
-    pitch: complex  # deg, the pitch's complex amplitude at the gait frequency (phase from the start of motion)
-    roll: complex
-    pitch2: float  # deg, amplitude at twice the frequency
-    roll2: float
-    pitch_rms: float
-    roll_rms: float
-    cadence_hz: float  # the strongest line of this signal's own spectrum
-    yaw_rate_deg_s: float | None
-    speed_m_s: float | None
-
-
-def resample(t: np.ndarray, values: np.ndarray, grid: np.ndarray) -> np.ndarray:
-    """``values`` (n,) at times ``t`` linearly interpolated onto ``grid`` (NaN samples dropped)."""
-    ok = np.isfinite(values) & np.isfinite(t)
-    return np.interp(grid, t[ok], values[ok])
-
-
-def line(t: np.ndarray, x: np.ndarray, f_hz: float) -> complex:
-    """Complex amplitude (deg) of ``x`` at ``f_hz`` by least squares on cos and sin, with a mean and a slope."""
-    w = 2 * math.pi * f_hz
-    a = np.column_stack([np.cos(w * t), np.sin(w * t), np.ones_like(t), t - t.mean()])
-    c, *_ = np.linalg.lstsq(a, x, rcond=None)
-    return complex(c[0], -c[1])
-
-
-def strongest_hz(t: np.ndarray, x: np.ndarray, band: tuple[float, float] = GAIT_BAND_HZ) -> float:
-    """Frequency of the strongest line of ``x`` in ``band``: the periodogram's peak, refined on a fine grid."""
-    dt = float(np.median(np.diff(t)))
-    n = len(x)
-    spec = np.abs(np.fft.rfft((x - x.mean()) * np.hanning(n), 8 * n))
-    f = np.fft.rfftfreq(8 * n, dt)
-    inside = (f >= band[0]) & (f <= band[1])
-    if not inside.any():
-        return math.nan
-    f0 = float(f[inside][np.argmax(spec[inside])])
-    fine = np.linspace(max(band[0], f0 * 0.95), f0 * 1.05, 41)
-    return float(fine[np.argmax([abs(line(t, x, fi)) for fi in fine])])
-
-
-def features(
-    t: np.ndarray,
-    pitch: np.ndarray,
-    roll: np.ndarray,
-    yaw: np.ndarray | None,
-    speed_m_s: float | None,
-    freq_hz: float | None = None,
-) -> Features:
-    """The features of an IMU trace on a uniform grid ``t`` (s from the start of motion, after SKIP_S); the gait
-    frequency is this trace's own strongest line unless ``freq_hz`` (the robot's) is given."""
-    own = _cadence(t, pitch, roll)
-    f0 = own if freq_hz is None else freq_hz
-    yaw_rate = None
-    if yaw is not None and np.isfinite(yaw).all():
-        yaw_rate = float(np.polyfit(t, np.unwrap(np.radians(yaw)), 1)[0] * 180 / math.pi)
-    return Features(
-        freq_hz=f0,
-        pitch=line(t, pitch, f0),
-        roll=line(t, roll, f0),
-        pitch2=abs(line(t, pitch, 2 * f0)),
-        roll2=abs(line(t, roll, 2 * f0)),
-        pitch_rms=float(np.std(pitch)),
-        roll_rms=float(np.std(roll)),
-        cadence_hz=own,
-        yaw_rate_deg_s=yaw_rate,
-        speed_m_s=speed_m_s,
-    )
-
-
-def _cadence(t: np.ndarray, pitch: np.ndarray, roll: np.ndarray) -> float:
-    """The gait's frequency: the strongest line of whichever of pitch and roll swings more."""
-    x = pitch if np.std(pitch) >= np.std(roll) else roll
-    return strongest_hz(t, x)
-
-
-def residual_terms(model: Features, robot: Features) -> dict[str, float]:
-    """Each compared quantity's difference over its tolerance (see TOLERANCES)."""
-    tol = TOLERANCES
-    out: dict[str, float] = {}
-    for name in ("pitch", "roll"):
-        r, m = getattr(robot, name), getattr(model, name)
-        scale = tol["amp_deg"] + tol["amp_rel"] * abs(r)
-        out[f"{name}_amp"] = (abs(m) - abs(r)) / scale
-        if abs(r) > 3 * tol["amp_deg"]:  # a phase only where there is a line to have one
-            lag_s = -_wrap(np.angle(m) - np.angle(r)) / (2 * math.pi * robot.freq_hz)
-            out[f"{name}_lag"] = lag_s / tol["lag_s"]
-        r2, m2 = getattr(robot, f"{name}2"), getattr(model, f"{name}2")
-        out[f"{name}_2f_amp"] = (m2 - r2) / (tol["amp_deg"] + tol["amp_rel"] * r2)
-        rr, mr = getattr(robot, f"{name}_rms"), getattr(model, f"{name}_rms")
-        out[f"{name}_rms"] = (mr - rr) / (tol["amp_deg"] + tol["amp_rel"] * rr)
-    out["cadence"] = (model.cadence_hz - robot.cadence_hz) / (tol["cadence_rel"] * robot.cadence_hz)
-    if robot.yaw_rate_deg_s is not None and model.yaw_rate_deg_s is not None:
-        out["yaw_rate"] = (model.yaw_rate_deg_s - robot.yaw_rate_deg_s) / tol["yaw_rate_deg_s"]
-    if robot.speed_m_s is not None and model.speed_m_s is not None:
-        scale = tol["speed_rel"] * abs(robot.speed_m_s) + SPEED_FLOOR_M_S
-        out["speed"] = (model.speed_m_s - robot.speed_m_s) / scale
-    return {k: float(v) for k, v in out.items() if math.isfinite(v)}
-
-
-def _wrap(a: float) -> float:
-    return float((a + math.pi) % (2 * math.pi) - math.pi)
-
-
-# ------------------------------------------------------------------------------------------ the robot's side
-@dataclass(frozen=True)
-class Observed:
-    """A record ready to compare: its config, the window, and the robot's features."""
-
-    record: Record
-    config: dict
-    gait_s: float  # s of gait: from the start of motion to the end of the replay
-    features: Features
-    trace: pd.DataFrame  # t_s from the start of motion, pitch_deg, roll_deg, yaw_deg (the robot's, on the grid)
-    speed_from_s: float  # s after the start of motion from which the speed is measured: 0 (a tape), SKIP_S (a track)
-
-
-def read_track(path: Path) -> pd.DataFrame:
-    """The track CSV (``t_s, x_m, y_m, heading_rad, visible``); CalibrationError naming what is wrong."""
-    try:
-        track = pd.read_csv(path)
-    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
-        raise CalibrationError(f"--track {path} cannot be read: {' '.join(str(exc).split())[:100]}") from None
-    need = ["t_s", "x_m", "y_m", "heading_rad", "visible"]
-    missing = [c for c in need if c not in track.columns]
-    if missing:
-        raise CalibrationError(f"--track {path} lacks the columns {', '.join(missing)}")
-    return track
-
-
-def track_speed(track: pd.DataFrame, start_s: float, end_s: float, path: Path) -> float:
-    """m/s along the track's mean heading between ``start_s`` and ``end_s`` (the record's times), from the visible
-    samples; CalibrationError if the track does not overlap the window."""
-    seen = track[track["visible"].astype(bool)]
-    inside = seen[(seen["t_s"] >= start_s) & (seen["t_s"] <= end_s)]
-    if len(inside) < 2 or inside["t_s"].iloc[-1] - inside["t_s"].iloc[0] < 0.5 * (end_s - start_s):
-        have = f"{seen['t_s'].min():.1f}..{seen['t_s'].max():.1f} s" if len(seen) else "no visible sample"
-        raise CalibrationError(
-            f"--track {path} does not overlap the record's gait ({start_s:.1f}..{end_s:.1f} s on the record's "
-            f"clock; the track has {have}): line it up with `bittle track --sync RECORD`"
-        )
-    t = inside["t_s"].to_numpy()
-    xy = inside[["x_m", "y_m"]].to_numpy()
-    d = xy[-1] - xy[0]
-    return float(np.hypot(*d) / (t[-1] - t[0]))
-
-
-def observe(path: Path, track: pd.DataFrame | None = None, track_path: Path | None = None) -> Observed:
-    """A record read and reduced to what the calibration compares; CalibrationError (one line) if it cannot be."""
-    try:
-        rec = read_record(path)
-    except RecordError as exc:
-        raise CalibrationError(str(exc)) from None
-    if not rec.imu_available:
-        why = rec.meta.get("imu_reason") or "the board printed none"
-        raise CalibrationError(f"record {path} has no IMU samples ({why}): nothing to calibrate against")
-    start = gait_start_s(rec)
-    if start is None:
-        raise CalibrationError(f"record {path} has no gait command (no L frame, no K upload): nothing was walked")
-    end_cmd = rec.commands[rec.commands["t_s"] > start]
-    ends = end_cmd[end_cmd["token"] == "d"]["t_s"]
-    end = float(ends.iloc[0]) if len(ends) else float(rec.imu["t_s"].iloc[-1])
-    gait_s = min(rec.duration_s, end - start)
-    if gait_s < SKIP_S + 2.0:
-        raise CalibrationError(f"record {path} holds {gait_s:.1f} s of gait: at least {SKIP_S + 2:g} s are needed")
-    config_path = rec.config_path
-    if config_path is None or not config_path.is_file():
-        raise CalibrationError(f"record {path}: the config it replayed ({config_path}) is not there to replay again")
-    try:
-        config = load_config(config_path)
-    except ConfigError as exc:
-        raise CalibrationError(f"record {path}: {exc}") from None
-    imu = rec.imu
-    grid = np.arange(SKIP_S, gait_s, 1 / GRID_HZ)
-    t = imu["t_s"].to_numpy() - start
-    pitch = resample(t, imu["pitch_deg"].to_numpy(float), grid)
-    roll = resample(t, imu["roll_deg"].to_numpy(float), grid)
-    yaw_col = imu["yaw_deg"].to_numpy(float)
-    yaw = resample(t, yaw_col, grid) if np.isfinite(yaw_col).any() else None
-    speed, speed_from = None, 0.0
-    if track is not None:
-        speed, speed_from = track_speed(track, start + SKIP_S, start + gait_s, track_path or Path("track")), SKIP_S
-    elif rec.walked_m is not None:
-        speed = rec.walked_m / gait_s
-    if max(np.std(pitch), np.std(roll)) < STILL_DEG:
-        raise CalibrationError(
-            f"record {path}: the IMU's pitch and roll swing less than {STILL_DEG:g} deg RMS during the gait: the "
-            "body did not walk while the board printed (a robot held up, or a virtual Bittle whose physics lagged)"
-        )
-    trace = pd.DataFrame({"t_s": grid, "pitch_deg": pitch, "roll_deg": roll})
-    if yaw is not None:
-        trace["yaw_deg"] = yaw
-    return Observed(rec, config, gait_s, features(grid, pitch, roll, yaw, speed), trace, speed_from)
-
-
-def gait_start_s(rec: Record) -> float | None:
-    """t_s the simulation's t = 0 stands for: a stream's first ``L`` written (the board model carries it from
-    there); a skill's ``K`` once on the board (its bytes on the wire), where the trial starts the move into it."""
-    start = rec.motion_start_s
-    if start is None or rec.delivery != "skill":
-        return start
-    c = rec.commands
-    upload = c[(c["t_s"] >= start) & (c["token"] == "K")]
-    if not len(upload) or "bytes" not in c.columns:
-        return start
-    return float(upload["t_s"].iloc[0] + upload["bytes"].iloc[0] * BYTE_S)
-
-
-def check_same_board(observed: Sequence[Observed]) -> tuple[str, str | None]:
-    """(board, firmware) the records share; CalibrationError naming the odd one out."""
-    first = observed[0].record
-    for o in observed[1:]:
-        r = o.record
-        if (r.board, r.firmware) != (first.board, first.firmware):
-            raise CalibrationError(
-                f"record {r.path} is from a {r.board} with firmware {r.firmware}, record {first.path} from a "
-                f"{first.board} with {first.firmware}: a calibration is of one board and firmware"
-            )
-    return first.board, first.firmware
-
-
-# ------------------------------------------------------------------------------------------ the model's side
 def _set(config: dict, key: str, value: object) -> None:
     node = config
     *parents, last = key.split(".")
@@ -663,22 +411,3 @@ def describe(data: dict) -> list[str]:
         note = "" if p["pinned"] else f"  (not pinned down by these records: kept at {kept})"
         lines.append(f"  {key} = {p['value']:.4g}{pm}  [{p['low']:g}, {p['high']:g}]{note}")
     return lines
-
-
-__all__ = [
-    "PARAMETERS",
-    "CalibrationError",
-    "Features",
-    "Fit",
-    "Observed",
-    "Parameter",
-    "calibration_data",
-    "check_same_board",
-    "describe",
-    "features",
-    "fit",
-    "observe",
-    "residual",
-    "residuals",
-    "simulated",
-]

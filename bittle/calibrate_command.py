@@ -34,6 +34,7 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     """``calibrate``: the model fitted to the records, written to ``-o`` (bittle/calibrate.py)."""
     from . import calibrate as cal  # numpy, Optuna and the simulation: only for this command
+    from . import observation as obs
 
     if args.trials < 1:
         _err(f"error: --trials must be >= 1, got {args.trials}")
@@ -48,10 +49,10 @@ def run(args: argparse.Namespace) -> int:
         _err(f"error: -o {why}")
         return EXIT_USAGE
     try:
-        track = cal.read_track(args.track) if args.track is not None else None
-        observed = [cal.observe(r, track, args.track) for r in args.records]
-        board, firmware = cal.check_same_board(observed)
-    except cal.CalibrationError as exc:
+        track = obs.read_track(args.track) if args.track is not None else None
+        observed = [obs.observe(r, track, args.track) for r in args.records]
+        board, firmware = obs.check_same_board(observed)
+    except obs.CalibrationError as exc:
         _err(f"error: {exc}")
         return EXIT_USAGE
     for o in observed:
