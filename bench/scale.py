@@ -89,6 +89,8 @@ def synthetic_rows(plan, template: dict) -> list[dict]:
             "distance_m": speed * 0.583 * 0.2,
             "status": "fell" if fell else "ok",
             "fall_cause": "roll" if fell else "",
+            "feasible": True,  # the synthetic rows stand for a run judged feasible: its best is found and written
+            "infeasible_cause": "",
         }
         rows.append(stored_row(row, cell, task, columns[cell.key], prov))
     return rows

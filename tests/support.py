@@ -29,6 +29,7 @@ __all__ = [
     "FAST_LINK",
     "LOSSY_LINK",
     "SKIP_ALLOWANCE",
+    "ANY_MOTORS",
     "TINY",
     "gait_coupling",
     "local_cluster",
@@ -48,7 +49,11 @@ __all__ = [
 
 BITTLE = ("robot=bittle", "grid=none")
 """Overrides of the Bittle's default config: one cell, no grid."""
+ANY_MOTORS = ("robot.feasibility.envelope_exceeded_max=1", "robot.feasibility.range_exceeded_max=1")
+"""Feasibility judged with no envelope limit: the paper's Laikago model is outside Unitree's envelope in every cell,
+so a test of what a best cell is used for (best.yaml, plots, reruns, suites) sweeps it with these."""
 TINY = (
+    *ANY_MOTORS,
     "grid.axes.cpg.omega_stance=[3.5,4.5]",
     "grid.axes.cpg.omega_swing=[2.5]",
     "seeds=2",

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 from matplotlib.image import imread
 from omegaconf import OmegaConf
-from support import sweep
+from support import ANY_MOTORS, sweep
 
 from analysis import best, heatmap, plots, video
 from analysis.run import load_run
@@ -115,6 +115,7 @@ def test_best_respects_the_stability_limits_and_breaks_ties_deterministically():
 def run_dir(tmp_path_factory):
     run = tmp_path_factory.mktemp("analysis") / "run"
     args = [
+        *ANY_MOTORS,
         "grid.axes.cpg.omega_stance=[3.5,4.5]",
         "grid.axes.cpg.omega_swing=[3.0]",
         "seeds=2",

@@ -6,7 +6,7 @@ import pandas as pd
 import pytest
 import yaml
 from matplotlib.image import imread
-from support import BITTLE, sweep
+from support import ANY_MOTORS, BITTLE, sweep
 from test_analysis import AXES, LOOSE, synthetic
 
 from analysis import robust
@@ -183,6 +183,7 @@ def test_make_best_robust_objective_writes_best_yaml(tmp_path, capsys):
     """A randomised two-cell sweep, then analysis.best --objective robust."""
     run = tmp_path / "run"
     args = [
+        *ANY_MOTORS,
         "grid.axes.cpg.omega_stance=[3.5,4.5]",
         "grid.axes.cpg.omega_swing=[4.5]",
         "seeds=2",

@@ -7,7 +7,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 from omegaconf import OmegaConf
-from support import sigkill_sweep_after, sweep
+from support import ANY_MOTORS, sigkill_sweep_after, sweep
 
 from analysis.best import write_best
 from analysis.optimize_report import write_report
@@ -151,7 +151,7 @@ def test_the_command_line_precheck_names_searched_keys_with_suggestions(argv, me
 @pytest.mark.slow
 def test_a_tiny_search_writes_one_row_per_trial_with_search_trial_and_make_best_reruns_its_cell(tmp_path):
     run = tmp_path / "run"
-    summary = search(run, "search=tpe", "search.budget=6", *SHORT)
+    summary = search(run, "search=tpe", "search.budget=6", *SHORT, *ANY_MOTORS)
     assert summary["search"]["finished"] == 6 and summary["search"]["in_flight"] == 0
     df = load_results(run)
     assert len(df) == 6 and df["trial_key"].is_unique

@@ -3,7 +3,7 @@
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-from support import store_row, sweep
+from support import ANY_MOTORS, store_row, sweep
 
 from sweep.config.errors import StoreError
 from sweep.config.identity import HARNESS_VERSION
@@ -61,6 +61,7 @@ def test_a_run_of_another_shape_is_a_one_line_error_naming_the_columns(tmp_path)
 
 
 ARGS = [
+    *ANY_MOTORS,
     "grid.axes.cpg.omega_stance=[3.0,3.5]",
     "grid.axes.cpg.omega_swing=[3.0,4.5]",
     "seeds=1",
