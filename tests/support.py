@@ -53,13 +53,13 @@ ANY_MOTORS = ("robot.feasibility.envelope_exceeded_max=1", "robot.feasibility.ra
 """Feasibility judged with no envelope limit: the paper's Laikago model is outside Unitree's envelope in every cell,
 so a test of what a best cell is used for (best.yaml, plots, reruns, suites) sweeps it with these."""
 TINY = (
-    *ANY_MOTORS,
     "grid.axes.cpg.omega_stance=[3.5,4.5]",
     "grid.axes.cpg.omega_swing=[2.5]",
     "seeds=2",
     "trial.settle_s=0.2",
     "trial.duration_s=0.5",
     "progress=false",
+    *ANY_MOTORS,
 )
 """A sweep of 2 cells x 2 seeds of short trials: seconds through the command line."""
 

@@ -13,7 +13,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 import yaml
-from support import BITTLE, TINY, sweep
+from support import ANY_MOTORS, BITTLE, TINY, sweep
 
 from analysis import report, robust
 from analysis.feasibility import num
@@ -30,8 +30,17 @@ MINI_SUITE = {"robot": "laikago", "seeds": 1, "conditions": {"nominal": {}, "hea
 
 @pytest.fixture(scope="module")
 def grid_run(tmp_path_factory) -> Path:
-    """2 cells x 2 seeds of 0.5 s trials, through the command line (so that Hydra records the overrides)."""
+    """2 cells x 2 seeds of 0.5 s trials, through the command line (so that Hydra records the overrides), on the
+    paper's Laikago model judged against Unitree's envelope: no cell is feasible."""
     run = tmp_path_factory.mktemp("report") / "grid"
+    sweep(run, *(a for a in TINY if a not in ANY_MOTORS))
+    return run
+
+
+@pytest.fixture(scope="module")
+def judged_run(tmp_path_factory) -> Path:
+    """The same grid judged with no envelope limit (support.ANY_MOTORS): it has a best cell to suite and render."""
+    run = tmp_path_factory.mktemp("report") / "judged"
     sweep(run, *TINY)
     return run
 
@@ -108,8 +117,8 @@ def test_search_report_draws_progress_points_and_importances(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_robustness_report_shows_the_suites_table_and_figure(grid_run, tmp_path, capsys):
-    run = copy_run(grid_run, tmp_path / "robust-run")
+def test_robustness_report_shows_the_suites_table_and_figure(judged_run, tmp_path, capsys):
+    run = copy_run(judged_run, tmp_path / "robust-run")
     suite = tmp_path / "mini.yaml"
     suite.write_text(yaml.safe_dump(MINI_SUITE))
     out, table = robust.run_suite(run, robust.load_suite(suite), say=lambda m: None)
@@ -219,8 +228,8 @@ def test_a_damaged_results_file_is_named_skipped_and_said_in_the_report(grid_run
 
 
 @pytest.mark.slow
-def test_render_makes_and_embeds_the_best_cells_plots_and_gif(grid_run, tmp_path, capsys):
-    run = copy_run(grid_run, tmp_path / "render")
+def test_render_makes_and_embeds_the_best_cells_plots_and_gif(judged_run, tmp_path, capsys):
+    run = copy_run(judged_run, tmp_path / "render")
     text = page(run, capsys, "--render")
     assert_self_contained(text)
     best = section(text, "best")
