@@ -1,5 +1,5 @@
-"""``python -m bittle calibrate RECORD... [--track FILE] [-o FILE]``: the subcommand of :mod:`bittle.cli` that fits
-the model's servo and feet to replay records (:mod:`bittle.calibrate`).
+"""The ``calibrate`` subcommand of :mod:`bittle.cli`: ``python -m bittle calibrate RECORD [RECORD ...] [--track FILE]
+[-o FILE]`` fits the model's servo and feet to replay records (:mod:`bittle.calibrate`).
 
 Exit status: 0 done, 1 a file that cannot be written, 2 bad input (one line, nothing written).
 """
