@@ -15,9 +15,9 @@ from sweep.run.search.loop import search_point
 from sweep.trial.model import model_fingerprint
 from sweep.trial.spec import trial_config
 
-CELL_KEY, TRIAL_KEY = "3c974313b0bfd186", "3e3957db7d31c3d7"
+CELL_KEY, TRIAL_KEY = "3c974313b0bfd186", "49161bb09b86748a"
 """The default trial's cell key, and the key of its first trial with the model "model" (harness
-6: the robot's envelope, motor and feasibility keys)."""
+7: the effort log's contacts once a control step)."""
 SKILL = ["robot=bittle", "controller=skill", "grid=none", "seeds=1"]
 
 

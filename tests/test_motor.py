@@ -103,17 +103,18 @@ def test_the_first_limit_whose_allowance_runs_out_is_the_cause():
     limits = FeasibilityConfig(envelope_exceeded_max=0.1, range_exceeded_max=0.1, friction_cone_max=None, flight_max=0)
     n = 10
     envelope = np.zeros(n)
-    envelope[6:] = 1  # 4 of 10 samples, the allowance of 1 runs out at step 7
-    flight = np.zeros(n)
-    flight[8] = 1  # no flight allowed: crossed at step 8
+    envelope[6:] = 1  # 4 of 10 samples, the allowance of 1 runs out at physics step 7
+    at = np.array([1, 3, 5, 7, 9])  # the contacts are read once a control step, at these physics steps
+    flight = np.zeros(len(at))
+    flight[4] = 1  # no flight allowed: crossed at the reading of physics step 9
     steps = {
-        "envelope_exceeded_max": (envelope, n),
-        "range_exceeded_max": (np.zeros(n), n),
-        "friction_cone_max": (np.ones(n), n),  # at the cone always, but not a limit
-        "flight_max": (flight, n),
+        "envelope_exceeded_max": (envelope, n, None),
+        "range_exceeded_max": (np.zeros(n), n, None),
+        "friction_cone_max": (np.ones(len(at)), len(at), at),  # at the cone always, but not a limit
+        "flight_max": (flight, len(at), at),
     }
     assert _feasibility(steps, limits) == {"feasible": False, "infeasible_cause": "envelope"}
-    flight[8], flight[2] = 0, 1
+    flight[4], flight[2] = 0, 1  # the reading of physics step 5, before the envelope's step 7
     assert _feasibility(steps, limits)["infeasible_cause"] == "flight"
     flight[2] = 0
     envelope[7:] = 0  # 1 of 10: within its 10 %

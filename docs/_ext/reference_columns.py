@@ -69,7 +69,8 @@ COLUMN_NOTES = {
     "git_commit": "the checkout's commit",
     "engine_version": "PyBullet's version",
     "host": "the machine's name",
-    # every physics step of the run phase, judged against robot.envelope (sweep/trial/effort.py)
+    # the run phase, judged against robot.envelope (sweep/trial/effort.py): the joints every physics step, the
+    # contacts with the floor and the feet at the last physics step of every control step
     "torque_peak_nm_abduction": "N·m, largest absolute torque of an abduction joint; NaN on a robot without them",
     "torque_peak_nm_hip": "N·m, largest absolute torque of a hip joint",
     "torque_peak_nm_knee": "N·m, largest absolute torque of a knee joint",
@@ -82,11 +83,11 @@ COLUMN_NOTES = {
     "range_exceeded_share": "share of joint samples outside the joint range of `robot.envelope`",
     "power_mean_w": "W, mean over steps of the joints' positive mechanical power Σ max(0, τω)",
     "power_peak_w": "W, its largest value in a step",
-    "friction_cone_share": "share of the feet's stance contact samples (contact points with normal force) at the "
-    "friction limit: friction force ≥ 0.99 µN, µ the floor's times the foot's",
+    "friction_cone_share": "share of the feet's stance contact samples (contact points with normal force, read at "
+    "each control step) at the friction limit: friction force ≥ 0.99 µN, µ the floor's times the foot's",
     "slip_speed_median_mps": "m/s, median horizontal speed of a foot while it is down, read at each control step",
-    "grf_peak_bw": "largest total normal force of the feet in a step over the robot's weight",
-    "flight_share": "share of steps with no foot down",
+    "grf_peak_bw": "largest total normal force of the feet at a control step's reading over the robot's weight",
+    "flight_share": "share of control steps with no foot down",
     "feasible": "no limit of `robot.feasibility` crossed over the run (false without a run phase); a fall is "
     "separate (`fell`)",
     "infeasible_cause": "the `robot.feasibility` limit whose allowance ran out first: envelope, range, "

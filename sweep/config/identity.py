@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-HARNESS_VERSION = 6
+HARNESS_VERSION = 7
 """Bumped whenever a trial's result changes meaning (the loop, a metric, a model default); its history is in
 ``docs/results/changelog.md``."""
 

@@ -1,7 +1,8 @@
-"""What the motors and the feet did over the run phase, every physics step, judged against the real robot.
+"""What the motors and the feet did over the run phase, judged against the real robot: the joints every physics
+step, the contacts with the floor and the feet at every control step.
 
-The world (:class:`sweep.trial.world.World`) keeps each physics step's readings in an :class:`EffortLog`, the
-numbers it needs of the engine's tuples as one flat array a step (arrays, which the garbage collector does not
+The world (:class:`sweep.trial.world.World`) keeps the readings in an :class:`EffortLog`, the numbers it needs of
+the engine's tuples as one flat array a reading (arrays, which the garbage collector does not
 traverse: a log of the tuples themselves made its passes most of the log's cost); :func:`effort_metrics` turns them
 into the row's columns at the end, vectorised over every step, joint and contact at once. Pure numpy, no engine.
 """
@@ -50,24 +51,30 @@ _VELOCITY = itemgetter(6)  # world linear velocity of a getLinkStates entry
 
 @dataclass
 class EffortLog:
-    """Readings of each physics step since :meth:`reset`: the driven joints' states (and the torques applied,
-    when the engine does not report them), the robot's contacts with the floor, its feet's velocities."""
+    """Readings since :meth:`reset`: the driven joints' states (and the torques applied, when the engine does not
+    report them) of every physics step; the robot's contacts with the floor and its feet's velocities at the last
+    physics step of every control step (a contact read costs a large share of a physics step)."""
 
-    joints: list = field(default_factory=list)  # per step (angle, speed, motor torque) of each joint, flat
-    torques: list = field(default_factory=list)  # per step (n_joints,) N*m; empty when joints carry them
-    contacts: list = field(default_factory=list)  # per step (link, normal force, lateral 1, lateral 2) each, flat
-    feet: list = field(default_factory=list)  # at the last physics step of each control step
-    feet_steps: list = field(default_factory=list)  # the logged step of each entry of ``feet``
+    joints: list = field(default_factory=list)  # per physics step (angle, speed, motor torque) of each joint, flat
+    torques: list = field(default_factory=list)  # per physics step (n_joints,) N*m; empty when joints carry them
+    contacts: list = field(default_factory=list)  # per control step (link, normal, lateral 1, lateral 2) each, flat
+    feet: list = field(default_factory=list)  # per control step, the feet's getLinkStates
+    feet_steps: list = field(default_factory=list)  # the physics step (index into ``joints``) of each control step
 
     def reset(self) -> None:
         self.joints, self.torques, self.contacts, self.feet, self.feet_steps = [], [], [], [], []
 
-    def add(self, joint_states, torques: np.ndarray | None, contact_points) -> None:
-        """One physics step: a getJointStates and a getContactPoints answer, the pd law's torques (or None)."""
+    def add_joints(self, joint_states, torques: np.ndarray | None) -> None:
+        """One physics step: a getJointStates answer and the pd law's torques (or None)."""
         self.joints.append(_floats(map(_JOINT, joint_states)))
         if torques is not None:
             self.torques.append(torques)
+
+    def add_contacts(self, contact_points, feet) -> None:
+        """The last physics step of a control step: a getContactPoints and the feet's getLinkStates answer."""
         self.contacts.append(_floats(map(_CONTACT, contact_points)))
+        self.feet.append(feet)
+        self.feet_steps.append(len(self.joints) - 1)
 
 
 @dataclass(frozen=True)
@@ -111,45 +118,47 @@ def effort_metrics(log: EffortLog, judge: Judge) -> dict[str, object]:
     power = np.maximum(tau * w, 0.0).sum(axis=1)  # W, positive mechanical power of all joints
     out["power_mean_w"] = float(power.mean())
     out["power_peak_w"] = float(power.max())
-    stance, at_cone, flight, contact = _contact_steps(log, judge, n, out)
-    out["flight_share"] = float(flight.mean())
+    at_cone, flight, contact = _contact_samples(log, judge, out)
+    out["flight_share"] = float(flight.mean()) if flight.size else math.nan
+    at = np.asarray(log.feet_steps, dtype=np.int64)  # the physics step of each control step's reading
     per_step = {
-        "envelope_exceeded_max": (outside.sum(axis=1), outside.size),
-        "range_exceeded_max": (off_range.sum(axis=1), off_range.size),
-        "friction_cone_max": (at_cone, contact),
-        "flight_max": (flight.astype(float), n),
+        "envelope_exceeded_max": (outside.sum(axis=1), outside.size, None),
+        "range_exceeded_max": (off_range.sum(axis=1), off_range.size, None),
+        "friction_cone_max": (at_cone, contact, at),
+        "flight_max": (flight.astype(float), flight.size, at),
     }
     out.update(_feasibility(per_step, judge.limits))
     return out
 
 
-def _contact_steps(log: EffortLog, judge: Judge, n: int, out: dict) -> tuple:
-    """Per step: feet down (n, 4), stance samples at the friction limit, no foot down; all stance samples. Fills
-    the contact columns of ``out``."""
-    counts = np.fromiter(map(len, log.contacts), dtype=np.int64, count=n) // 4
-    step_of = np.repeat(np.arange(n), counts)
-    c = np.concatenate(log.contacts).reshape(-1, 4)
+def _contact_samples(log: EffortLog, judge: Judge, out: dict) -> tuple:
+    """Per control step: stance samples at the friction limit, no foot down; all stance samples. Fills the
+    contact columns of ``out``."""
+    m = len(log.contacts)
+    counts = np.fromiter(map(len, log.contacts), dtype=np.int64, count=m) // 4
+    step_of = np.repeat(np.arange(m), counts)
+    c = np.concatenate(log.contacts).reshape(-1, 4) if m else np.empty((0, 4))
     link = c[:, 0].astype(np.int64) + 1
     leg = judge.leg_of_link[link]
     foot = (leg >= 0) & (c[:, 1] > 0)
     leg, step_of, c, link = leg[foot], step_of[foot], c[foot], link[foot]
-    down = np.zeros((n, 4), dtype=bool)
+    down = np.zeros((m, 4), dtype=bool)
     down[step_of, leg] = True
     limit = judge.mu_of_link[link] * c[:, 1]
     cone = np.hypot(c[:, 2], c[:, 3]) >= AT_LIMIT * limit  # the engine's friction cone (enableConeFriction)
-    at_cone = np.bincount(step_of, weights=cone, minlength=n)
+    at_cone = np.bincount(step_of, weights=cone, minlength=m)
     flight = ~down.any(axis=1)
     if len(c):
         out["friction_cone_share"] = float(cone.mean())
-        grf = np.bincount(step_of, weights=c[:, 1], minlength=n)
+        grf = np.bincount(step_of, weights=c[:, 1], minlength=m)
         out["grf_peak_bw"] = float(grf.max() / judge.weight_n)
         v = _floats(map(_VELOCITY, chain.from_iterable(log.feet))).reshape(-1, 4, 3)  # m/s
-        slip = np.hypot(v[:, :, 0], v[:, :, 1])[down[log.feet_steps]]
+        slip = np.hypot(v[:, :, 0], v[:, :, 1])[down]
         if slip.size:
             out["slip_speed_median_mps"] = float(np.median(slip))
-    else:
+    elif m:
         out["grf_peak_bw"] = 0.0
-    return down, at_cone, flight, len(c)
+    return at_cone, flight, len(c)
 
 
 def joint_samples(log: EffortLog) -> np.ndarray:
@@ -157,17 +166,22 @@ def joint_samples(log: EffortLog) -> np.ndarray:
     return np.concatenate(log.joints).reshape(len(log.joints), -1, 3)
 
 
-def _feasibility(per_step: dict[str, tuple[np.ndarray, int]], limits: FeasibilityConfig) -> dict[str, object]:
-    """``feasible`` and the cause whose allowance (its share of all its samples) ran out at the earliest step."""
+def _feasibility(per_step: dict[str, tuple], limits: FeasibilityConfig) -> dict[str, object]:
+    """``feasible`` and the cause whose allowance (its share of all its samples) ran out at the earliest physics
+    step. ``per_step``: limit -> (samples over it per reading, all its samples, each reading's physics step or None
+    for one reading a physics step)."""
     first, cause = math.inf, ""
     for key, name in CAUSES.items():
         share = getattr(limits, key)
-        counts, total = per_step[key]
+        counts, total, steps = per_step[key]
         if share is None or total == 0:
             continue
         over = np.flatnonzero(np.cumsum(counts) > share * total)
-        if over.size and over[0] < first:
-            first, cause = over[0], name
+        if not over.size:
+            continue
+        at = over[0] if steps is None else steps[over[0]]
+        if at < first:
+            first, cause = at, name
     return {"feasible": cause == "", "infeasible_cause": cause}
 
 

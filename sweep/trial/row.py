@@ -30,7 +30,7 @@ OUTCOME_COLUMNS: dict[str, type] = {
     "fall_time_s": float,
     "fall_cause": str,
     **dict.fromkeys(METRIC_COLUMNS, float),
-    **dict.fromkeys(EFFORT_COLUMNS, float),  # every physics step of the run, against robot.envelope
+    **dict.fromkeys(EFFORT_COLUMNS, float),  # the run phase, against robot.envelope
     **FEASIBILITY_COLUMNS,  # feasible: no robot.feasibility limit crossed; the first crossed, or no_run
     "sim_steps": int,
     "wall_s": float,

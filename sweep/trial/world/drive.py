@@ -3,8 +3,8 @@
 The actuator (:class:`~sweep.trial.actuator.Actuator`) says before each physics step whether a new target takes
 effect; the motor model then sets that step's drive: the engine's position servo (``law: position``, its force
 optionally limited to the envelope's torque-speed line) or the explicit PD torque (``law: pd``,
-:class:`~sweep.trial.pd.PdLaw`). While logging, each step's raw readings go to the world's
-:class:`~sweep.trial.effort.EffortLog`.
+:class:`~sweep.trial.pd.PdLaw`). While logging, each physics step's joint readings and each control step's
+contacts go to the world's :class:`~sweep.trial.effort.EffortLog`.
 """
 
 from __future__ import annotations
@@ -93,7 +93,8 @@ class Drive:
         Before each step the actuator says whether a new motor target takes effect, and the pd law (or the
         envelope's limit on the engine's servo) sets this step's torques. Power is read after every step: a servo
         that moves early in a control period and then holds would be missed by one reading per control step.
-        While logging (:meth:`count_saturation`), each step's raw readings go to :attr:`log`.
+        While logging (:meth:`count_saturation`), each step's joint readings go to :attr:`log`, and the last
+        step's contacts and feet.
         """
         if self.pd is not None:
             return self._advance_pd(n)
@@ -114,8 +115,8 @@ class Drive:
             st = states(body, driven, physicsClientId=c)
             power += sum([abs(s[1] * s[3]) for s in st])
             if log is not None:
-                self._log_step(log, st, None)
-        self._log_feet(log, n)
+                log.add_joints(st, None)
+        self._log_contacts(log, n)
         self._st = st
         return power * self.sim_cfg.dt, [s[0] for s in st]
 
@@ -145,8 +146,8 @@ class Drive:
             qv = _angles_speeds(st, count)
             power += positive_power(tau, qv)
             if log is not None:
-                self._log_step(log, st, tau)
-        self._log_feet(log, n)
+                log.add_joints(st, tau)
+        self._log_contacts(log, n)
         self._st, self._qv = st, qv
         return power * self.sim_cfg.dt, [s[0] for s in st]
 
@@ -156,18 +157,15 @@ class Drive:
         pb.applyExternalForce(body, -1, self._push, pos, pb.WORLD_FRAME, physicsClientId=c)
         self._push = None
 
-    def _log_step(self, log, st, tau) -> None:
-        """One physics step's raw readings: the joints (and the pd law's torques), the contacts with the floor."""
-        self._points = pb.getContactPoints(bodyA=self.body, bodyB=self.plane, physicsClientId=self.client)
-        log.add(st, tau, self._points)
-        self._contacts_step = self.steps
-
-    def _log_feet(self, log, n: int) -> None:
-        """The feet's speed once per call (a control step): the engine's costliest read."""
+    def _log_contacts(self, log, n: int) -> None:
+        """The contacts with the floor and the feet's speed once per call (a control step), at its last physics
+        step: a contact read costs a fraction of a physics step by itself, and the control loop's read reuses it."""
         if log is not None and n:
-            feet = pb.getLinkStates(self.body, self.feet_first, computeLinkVelocity=1, physicsClientId=self.client)
-            log.feet.append(feet)
-            log.feet_steps.append(len(log.joints) - 1)
+            c = self.client
+            self._points = pb.getContactPoints(bodyA=self.body, bodyB=self.plane, physicsClientId=c)
+            feet = pb.getLinkStates(self.body, self.feet_first, computeLinkVelocity=1, physicsClientId=c)
+            log.add_contacts(self._points, feet)
+            self._contacts_step = self.steps
 
     def _clip_force(self, st) -> None:
         """With ``robot.motor.envelope_clip``: the engine servo's force limit set to the torque-speed line at each

@@ -52,8 +52,9 @@ class Readings:
         return imu_deg(roll, pitch)
 
     def count_saturation(self) -> None:
-        """Log from now on, every physics step, the driven joints, the contacts and the feet (the run phase): the
-        steps at the speed or torque limit, the effort columns and the feasibility (:meth:`actuator_metrics`)."""
+        """Log from now on the driven joints every physics step, the contacts and the feet every control step (the
+        run phase): the steps at the speed or torque limit, the effort columns and the feasibility
+        (:meth:`actuator_metrics`)."""
         board = self.actuator.board
         skipped = board.skipped if board is not None else 0
         self.saturation = {"from_step": self.steps, "skipped": skipped}
