@@ -415,6 +415,24 @@ class BoardLink:
         """Drop the lines read so far (echoes and overflows stay counted): a stream reads counts, not lines."""
         self._queue.clear()
 
+    def take_lines(self) -> list[str]:
+        """The lines read so far and not yet waited for, in order; the queue is left empty."""
+        lines, self._queue = self._queue, []
+        return lines
+
+    def wait_quiet(self, quiet_s: float, limit_s: float, ignore: Callable[[str], bool]) -> bool:
+        """Read until no line but those ``ignore`` takes (the IMU's print) has come for ``quiet_s`` s (True), or
+        ``limit_s`` s passed (False): the board has read and run what was still on its way."""
+        end = time.monotonic() + limit_s
+        last = time.monotonic()
+        while (now := time.monotonic()) < end:
+            if now - last >= quiet_s:
+                return True
+            self.poll(min(end, last + quiet_s) - now)
+            if any(not ignore(line) for line in self.take_lines()):
+                last = time.monotonic()
+        return False
+
     def rest(self) -> None:
         """``d``: servos off, robot folded; wait briefly for the echo so the byte is out before the port closes."""
         self.write(protocol.REST)

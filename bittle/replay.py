@@ -17,7 +17,7 @@ import numpy as np
 import serial
 
 from opencat import protocol, versions
-from opencat.boards import BAUD, DISPLAY_NAMES
+from opencat.boards import BAUD, DISPLAY_NAMES, LONG_GAP_S
 from opencat.imu import ImuPrint, imu_print, parse_imu_line
 from opencat.motion import StreamForecast
 from opencat.skills import upload_s
@@ -213,24 +213,49 @@ class SkillSession(Session):
         return self.played_s
 
     def _play(self, link: BoardLink, plan: SkillPlan, board: str) -> None:
-        """Upload the skill and let the board play it for ``duration_s``, listening."""
+        """Upload the skill and let the board play it for ``duration_s``, listening: a reset, a line before the
+        echo that is not the IMU's (the board's complaint) or an echo while it plays (a command the replay never
+        sent: the payload's tail) ends the play, and the session rests the robot."""
         upload = upload_s(plan.array) + plan.skill.cycle_s + self.timing.skill_timeout_s
         echo = protocol.SKILL_DATA_ECHO[board]
-        link.command(plan.message, upload, f"K (the skill, {len(plan.message)} bytes)", echo=echo)
+        resets = link.reboots_before_stream  # a banner of a late boot came before the stand: not a reset
+        seen = link.command(plan.message, upload, f"K (the skill, {len(plan.message)} bytes)", echo=echo)
+        if link.board_reset or link.reboots_before_stream > resets:
+            raise LinkError(f"the {board} reset while the skill was uploaded (its boot banner came before the echo)")
         if link.overflows:
             raise LinkError(f"the {board} printed OVF: its command buffer overflowed on the skill upload")
+        imu = lambda line: parse_imu_line(line, board) is not None  # noqa: E731
+        said = [line for line in seen if not imu(line)]
+        if said:
+            self._cut_short(link, board, imu, f"it printed {said[0]!r} before its echo {echo!r}")
         self.out(f"skill uploaded and confirmed (echo {echo!r}); the board plays it for {self.duration_s:g} s")
         start = time.monotonic()
         while (elapsed := time.monotonic() - start) < self.duration_s:
             link.poll(self.duration_s - elapsed)  # woken by what the board prints, else at the end
-            link.forget_lines()
-            if link.board_reset or link.late_boots or link.reboots_before_stream:
+            if link.board_reset or link.reboots_before_stream > resets:
                 raise LinkError(f"the {board} reset while playing the skill (boot banner after {elapsed:.1f} s)")
+            stray = [line for line in link.take_lines() if len(line) == 1]  # every command ends with its echo
+            if stray:
+                self._cut_short(link, board, imu, f"it ran a command the replay never sent (echo {stray[0]!r})")
         self.played_s = time.monotonic() - start
+
+    def _cut_short(self, link: BoardLink, board: str, imu: Callable[[str], bool], what: str) -> None:
+        """The K message did not arrive whole: wait for the board to have read the rest of it, then fail (the
+        session rests the robot; a ``d`` sent sooner would be read inside the payload's tail)."""
+        link.wait_quiet(2 * LONG_GAP_S, self.timing.skill_timeout_s, imu)
+        raise SkillRejected(
+            f"the {board} did not take the skill as sent: {what}; the K message was cut on the wire (a pause of "
+            f"{LONG_GAP_S * 1e3:.0f} ms ends it: Bluetooth, a busy host) and the rest of it was read as commands, "
+            "which can change the board's settings: power the board off and on, and replay over USB"
+        )
 
 
 class SkillRefused(LinkError):
     """The board that answered has no skill of this config (e.g. its buffer is too small); nothing was sent."""
+
+
+class SkillRejected(LinkError):
+    """The board did not get the ``K`` message whole (it complained, or ran its tail as commands)."""
 
 
 class PoseSession(Session):
@@ -295,6 +320,7 @@ __all__ = [
     "ReplaySession",
     "Session",
     "SkillRefused",
+    "SkillRejected",
     "SkillSession",
     "StreamReport",
     "stream",

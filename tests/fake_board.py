@@ -41,6 +41,8 @@ class FakeBoard:
         reset_after_frames: int | None = None,
         gb_ignored: bool = False,
         seed: int = 0,
+        gap_every_bytes: int | None = None,
+        gap_s: float = 0.0,
     ) -> None:
         identity = Identity.of(model, version)
         faults = Faults(
@@ -51,6 +53,8 @@ class FakeBoard:
             boot_from_first_byte=boot_from_first_byte,
             reset_after_frames=reset_after_frames,
             gb_ignored=gb_ignored,
+            gap_every_bytes=gap_every_bytes,
+            gap_s=gap_s,
         )
         motion = dataclasses.replace(identity.rules.motion, pass_s=pass_s)
         self.board = Board(

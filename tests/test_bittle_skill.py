@@ -14,6 +14,9 @@ from support import FAST_LINK, replay, wait_until
 from bittle import cli
 from bittle.config_file import load_config
 from bittle.skill_plan import skill_plan
+from opencat import protocol
+from opencat.imu import imu_print
+from opencat.versions import parse_version
 from sweep import compose_config, trial_spec
 
 BITTLE = ["robot=bittle"]
@@ -174,3 +177,45 @@ def test_a_board_that_reboots_after_the_stand_gets_no_skill(bittle_config_file, 
         code = replay(bittle_config_file, fake.port, "--as-skill", "--duration", "0.3")
     assert code == cli.EXIT_FAULT and "K" not in fake.tokens() and fake.tokens()[-1] == "d"
     assert "rebooted after kbalance" in one_line(capsys.readouterr().err)
+
+
+def test_a_skill_upload_cut_short_on_the_wire_fails_and_rests_the_robot(bittle_config_file, capsys):
+    # a pause of 250 ms after every 100 bytes (Bluetooth): over the 200 ms that close a K message, so the board
+    # reads a short skill array, says so, and reads the rest of the payload as commands
+    with FakeBoard(version="N_250224", gap_every_bytes=100, gap_s=0.25) as fake:
+        code = replay(bittle_config_file, fake.port, "--as-skill", "--duration", "3")
+        wait_until(fake.settled, 5, "the board to have run the last command")
+    out, err = capsys.readouterr()
+    assert code == cli.EXIT_FAULT, out + err
+    assert "skill uploaded and confirmed" not in out and "played" not in out
+    line = one_line(err)
+    assert "skill array of" in line and "robot sent to rest (d)" in line, line  # the board's complaint, quoted
+    tokens = fake.tokens()
+    assert tokens[-1] == "d" and fake.playing is None and fake.after_rest, tokens  # d read as its own command
+    assert tokens.index("K") < len(tokens) - 2  # the tail did run as commands: the replay saw it and rested
+
+
+def test_a_skill_whose_terminator_came_late_runs_a_stray_command_and_fails(bittle_config_file, capsys):
+    # the pause falls just before the final ~: the array is whole (played), then '~' is read as a token of its own
+    plan = skill_plan(load_config(bittle_config_file), "nyboard")
+    imu_on = imu_print(parse_version("N_250224")).on
+    before = len(protocol.QUERY) + len(protocol.BALANCE) + len(protocol.GYRO_TOGGLE) + len(imu_on)  # balance was on
+    with FakeBoard(version="N_250224", gap_every_bytes=before + len(plan.message) - 1, gap_s=0.25) as fake:
+        code = replay(bittle_config_file, fake.port, "--as-skill", "--duration", "3")
+        wait_until(fake.settled, 5, "the board to have run the last command")
+    out, err = capsys.readouterr()
+    assert code == cli.EXIT_FAULT, out + err
+    line = one_line(err)
+    assert "'~'" in line and "robot sent to rest (d)" in line, line
+    assert fake.tokens()[-1] == "d" and fake.playing is None
+
+
+def test_a_nyboard_still_booting_after_the_boot_wait_plays_the_skill(bittle_config_file, capsys):
+    # its banner comes after the replay's boot wait (0.2 s), while '?' waits unread: a late boot, not a reset
+    with FakeBoard(version="N_250224", banner_after_s=0.6, boot_from_first_byte=True) as fake:
+        code = replay(bittle_config_file, fake.port, "--as-skill", "--duration", "0.5")
+        wait_until(fake.settled, 5, "the board to have run the last command")
+    out, err = capsys.readouterr()
+    assert code == cli.EXIT_OK, out + err
+    assert "it was still booting" in out and "played 0.5 s" in out
+    assert [m.token for m in fake.messages].count("K") == 1 and fake.tokens()[-1] == "d"
