@@ -420,6 +420,17 @@ class BoardLink:
         lines, self._queue = self._queue, []
         return lines
 
+    def resync(self) -> bool:
+        """Send ``?`` until the board answers it (model, version, echo), at most query_attempts times: a ``?`` read
+        inside the rest of a message cut short gets no answer, and once one is answered the board reads each command
+        as sent. True if it answered."""
+        for _ in range(self.timing.query_attempts + 1):
+            self.write(protocol.QUERY)
+            seen, echo = self.wait_for(lambda line: line == protocol.QUERY_TOKEN, self.timing.query_timeout_s)
+            if echo is not None and versions.parse_query_reply(seen) is not None:
+                return True
+        return False
+
     def wait_quiet(self, quiet_s: float, limit_s: float, ignore: Callable[[str], bool]) -> bool:
         """Read until no line but those ``ignore`` takes (the IMU's print) has come for ``quiet_s`` s (True), or
         ``limit_s`` s passed (False): the board has read and run what was still on its way."""

@@ -240,13 +240,15 @@ class SkillSession(Session):
         self.played_s = time.monotonic() - start
 
     def _cut_short(self, link: BoardLink, board: str, imu: Callable[[str], bool], what: str) -> None:
-        """The K message did not arrive whole: wait for the board to have read the rest of it, then fail (the
-        session rests the robot; a ``d`` sent sooner would be read inside the payload's tail)."""
+        """The K message did not arrive whole: let the board read the rest of it, and answer a ``?`` (a command
+        sent sooner is read inside the payload's tail), then fail; the session rests the robot."""
         link.wait_quiet(2 * LONG_GAP_S, self.timing.skill_timeout_s, imu)
+        answered = link.resync()
         raise SkillRejected(
             f"the {board} did not take the skill as sent: {what}; the K message was cut on the wire (a pause of "
             f"{LONG_GAP_S * 1e3:.0f} ms ends it: Bluetooth, a busy host) and the rest of it was read as commands, "
             "which can change the board's settings: power the board off and on, and replay over USB"
+            + ("" if answered else f"; the board did not answer '?' after it ({link.name}: check the robot)")
         )
 
 

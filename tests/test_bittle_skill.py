@@ -192,6 +192,7 @@ def test_a_skill_upload_cut_short_on_the_wire_fails_and_rests_the_robot(bittle_c
     assert "skill array of" in line and "robot sent to rest (d)" in line, line  # the board's complaint, quoted
     tokens = fake.tokens()
     assert tokens[-1] == "d" and fake.playing is None and fake.after_rest, tokens  # d read as its own command
+    assert not fake.board.imu_printing  # and the IMU print's off (V) too, not inside the payload's tail
     assert tokens.index("K") < len(tokens) - 2  # the tail did run as commands: the replay saw it and rested
 
 
