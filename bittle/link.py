@@ -145,6 +145,11 @@ def list_ports_text(platform: str = sys.platform) -> str:
     return "\n".join([*lines, f"hint: {port_hint(platform)}"])
 
 
+EXCLUSIVE = True if os.name == "posix" else None
+"""pyserial's ``exclusive``: on POSIX an advisory lock (``flock``) that a second exclusive open of the port is refused
+by; None elsewhere (Windows opens a COM port for one program only)."""
+
+
 def open_port(name: str, timing: LinkTiming = DEFAULT_TIMING) -> serial.Serial:
     """Open ``name`` at the boards' baud, 8N1; PortNotFound (listing the ports found) if there is no such port,
     LinkError if ``name`` is a file or a directory, not a device."""
@@ -163,9 +168,15 @@ def open_port(name: str, timing: LinkTiming = DEFAULT_TIMING) -> serial.Serial:
             stopbits=serial.STOPBITS_ONE,
             timeout=timing.poll_s,
             write_timeout=timing.write_timeout_s,
+            exclusive=EXCLUSIVE,
         )
     except serial.SerialException as exc:
         code = getattr(exc, "errno", None)
+        if code in (errno.EAGAIN, errno.EWOULDBLOCK):  # the exclusive lock is held
+            raise LinkError(
+                f"serial port {name} is in use by another program (another replay, a monitor): two programs on "
+                "one board interleave their commands; stop the other one first"
+            ) from None
         found = port_names()
         if code == errno.ENOENT or (code is None and name not in found):
             raise PortNotFound(

@@ -104,6 +104,22 @@ def test_gyro_found_off_is_toggled_twice_to_end_off(bittle_config_file):
     assert not any(m.gyro_on for m in board.frames())
 
 
+def test_a_second_replay_on_a_port_in_use_is_refused_and_sends_nothing(bittle_config_file, capsys):
+    with FakeBoard() as board:
+        first = open_port(board.port, FAST)  # the port as a replay under way holds it
+        try:
+            code = replay(bittle_config_file, board.port, "--duration", "0.2")
+            first.write(b"?\n")  # the first one's line still works
+            deadline = time.monotonic() + 5
+            while board.tokens() != ["?"] and time.monotonic() < deadline:
+                time.sleep(0.01)
+        finally:
+            first.close()
+    assert code == cli.EXIT_FAULT and board.tokens() == ["?"]  # the second one sent nothing
+    err = capsys.readouterr().err
+    assert f"serial port {board.port} is in use by another program" in err and "Traceback" not in err, err
+
+
 def test_a_board_that_resets_on_open_is_waited_for(bittle_config_file):
     timing = LinkTiming(boot_timeout_s=10.0, query_timeout_s=FAST.query_timeout_s)
     with FakeBoard(banner_after_s=0.3) as board:

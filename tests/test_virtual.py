@@ -384,6 +384,8 @@ def test_the_gif_shows_what_the_robot_did_at_the_robots_pace(tmp_path):
         (["cpg.omega_swing=3"], "robot.*=VALUE or sim.*=VALUE"),
         (["robot.motor.force_nmm=1"], "robot.motor.force_nmm"),
         (["--firmware", "X_250101"], "firmware version must read as OpenCat's"),
+        (["--seed", "-1"], "--seed must be a whole number >= 0, got -1"),
+        (["--board", "nyboard", "--firmware", "B10_241013"], "--firmware B10_241013 is a biboard version"),
     ],
 )
 def test_bad_command_lines_are_one_line_and_open_nothing(args, says, capsys):
@@ -396,10 +398,25 @@ def test_bad_command_lines_are_one_line_and_open_nothing(args, says, capsys):
 def test_a_firmware_of_the_other_board_is_one_line_from_the_process_and_opens_nothing():
     args = ["--board", "nyboard", "--firmware", "B10_250712"]
     proc = subprocess.run([sys.executable, "-m", "bittle.virtual", *args], capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert proc.returncode == virtual_cli.EXIT_USAGE, proc.stdout + proc.stderr
     err = [line for line in proc.stderr.splitlines() if line and not line.startswith("pybullet build")]
     assert len(err) == 1 and "is a biboard version" in err[0] and "Traceback" not in proc.stderr, proc.stderr
     assert proc.stdout == ""  # no port was opened, and PyBullet's own prints stay off the port's line
+
+
+def test_a_refused_command_line_leaves_no_report_file(tmp_path, capsys):
+    report = tmp_path / "r.json"
+    assert virtual_cli.main(["--report", str(report), "robot.motor.force_nmm=1"]) == virtual_cli.EXIT_USAGE
+    assert "robot.motor.force_nmm" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []  # no empty report left behind by the check that it can be written
+
+
+@pytest.mark.slow
+def test_a_killed_virtual_bittle_leaves_no_empty_report(tmp_path):
+    with virtual(tmp_path) as v:  # up: its port printed
+        v.proc.kill()
+        v.proc.wait(10)
+    assert not v.report_path.exists()  # the report is written whole at exit, or not at all
 
 
 # ---------------------------------------------------------------------------------------------- faults

@@ -9,9 +9,12 @@ Exit status: 0 stopped, 1 a fault (the pty, the report file, the GIF), 2 a bad c
 from __future__ import annotations
 
 import argparse
+import errno
 import math
+import os
 import signal
 import sys
+import tempfile
 import threading
 from collections.abc import Sequence
 from pathlib import Path
@@ -160,6 +163,8 @@ def options_of(args: argparse.Namespace) -> Options:
             raise ValueError(f"--byte-gaps must be N:MS (bytes, then ms), got {args.byte_gaps!r}") from None
     if any(n < 1 for n in args.drop_echo) or (args.reset_after is not None and args.reset_after < 1):
         raise ValueError("--drop-echo and --reset-after count L frames from 1")
+    if args.seed < 0:
+        raise ValueError(f"--seed must be a whole number >= 0, got {args.seed}")
     if args.late_banner is not None and not (math.isfinite(args.late_banner) and 0 <= args.late_banner <= 60):
         raise ValueError(f"--late-banner must be within 0..60 s, got {args.late_banner!r}")
     faults = Faults(
@@ -189,18 +194,28 @@ def options_of(args: argparse.Namespace) -> Options:
         imu=not args.no_imu,
         film=args.video is not None,
     )
-    Identity.of(options.model or DEFAULT_MODELS[options.board], options.firmware or DEFAULT_VERSIONS[options.board])
+    ident = Identity.of(
+        options.model or DEFAULT_MODELS[options.board], options.firmware or DEFAULT_VERSIONS[options.board]
+    )
+    if ident.rules.name != options.board:
+        raise ValueError(
+            f"--firmware {ident.version} is a {ident.rules.name} version, not a {options.board} one "
+            f"(N... NyBoard, B... BiBoard): give --board {ident.rules.name}, or a {options.board} firmware"
+        )
     return options
 
 
 def _writable(path: Path, option: str) -> str | None:
-    """Why ``option``'s file cannot be written to ``path``, or None."""
+    """Why ``option``'s file cannot be written to ``path``, or None; the file is neither made nor touched (it is
+    written whole at exit: a run killed before leaves no empty file)."""
     if path.is_dir():
         return f"{option} {path} is a directory"
     if not path.parent.is_dir():
         return f"{option} {path}: folder {path.parent} does not exist"
     try:
-        with open(path, "a"):
+        if path.exists() and not os.access(path, os.W_OK):
+            raise PermissionError(errno.EACCES, os.strerror(errno.EACCES))
+        with tempfile.TemporaryFile(dir=path.parent):  # the folder takes a new file (written beside, then renamed)
             pass
     except OSError as exc:
         return f"{option} {path} cannot be written: {exc.strerror or exc}"
