@@ -419,6 +419,35 @@ def test_a_killed_virtual_bittle_leaves_no_empty_report(tmp_path):
     assert not v.report_path.exists()  # the report is written whole at exit, or not at all
 
 
+def test_a_link_to_the_port_is_there_while_it_runs_and_gone_after(tmp_path):
+    link = tmp_path / "ttyUSB0"  # where Petoi's tools look (/dev/ttyUSB*: root), here in a folder of the test's
+    with virtual(tmp_path, "--link", str(link)) as v:
+        assert link.is_symlink() and os.readlink(link) == v.port and str(link) in v.info
+        client = open_client(str(link))  # a client that knows only the link's name
+        assert command(client, b"?\n", "?")[-3:] == ["Bittle X", "B10_250712", "?"]
+        client.close()
+        v.stop(signal.SIGTERM)
+    assert not os.path.lexists(link)
+
+
+@pytest.mark.slow
+def test_ctrl_c_removes_the_link_too(tmp_path):
+    link = tmp_path / "ttyUSB0"
+    with virtual(tmp_path, "--link", str(link)) as v:
+        assert link.is_symlink()
+        v.stop(signal.SIGINT)
+    assert not os.path.lexists(link)
+
+
+def test_a_link_over_a_file_is_refused_and_the_file_kept(tmp_path, capsys):
+    taken = tmp_path / "ttyUSB0"
+    taken.write_text("not a port")
+    assert virtual_cli.main(["--link", str(taken)]) == virtual_cli.EXIT_USAGE
+    out, err = capsys.readouterr()
+    assert f"--link {taken} exists and is not a link" in err and len(err.splitlines()) == 1 and out == "", err
+    assert taken.read_text() == "not a port"
+
+
 # ---------------------------------------------------------------------------------------------- faults
 @pytest.fixture(scope="module")
 def short_plan(tmp_path_factory):

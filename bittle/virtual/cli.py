@@ -1,8 +1,9 @@
 """Command line of ``python -m bittle.virtual``: a virtual Bittle on a pseudo-terminal until Ctrl-C (or SIGTERM).
 
 It prints the port's path on its first line, then what it is; a client opens that path as it would a Bittle's USB
-port. At exit (Ctrl-C, SIGTERM, SIGHUP, ``--exit-after``) the port is closed, the report written (``--report``) and
-the GIF of what the robot did drawn and written (``--gif``).
+port (``--link PATH``: also at PATH, a symbolic link made once the port is open). At exit (Ctrl-C, SIGTERM, SIGHUP,
+``--exit-after``) the link is removed, the port closed, the report written (``--report``) and the GIF of what the
+robot did drawn and written (``--gif``).
 Exit status: 0 stopped, 1 a fault (the pty, the report file, the GIF), 2 a bad command line (nothing opened).
 """
 
@@ -37,7 +38,7 @@ from .app import (
     robot_spec,
     write_report,
 )
-from .port import PortError
+from .port import PortError, link_refusal, make_link, remove_link
 from .rules import REPORT_TOKEN, Faults, Identity
 
 PROG = "bittle.virtual"
@@ -89,6 +90,13 @@ def build_parser() -> argparse.ArgumentParser:
         "sweep's trial spawns it; a NyBoard still resets to rest when the port opens)",
     )
     p.add_argument("--exit-after", type=float, metavar="S", help="stop after S s of board time")
+    p.add_argument(
+        "--link",
+        type=Path,
+        metavar="PATH",
+        help="a symbolic link to the port at PATH while it runs (e.g. /dev/ttyUSB0, as root, for tools that look "
+        "for a USB port: Petoi's serialMaster); removed at exit; a file there that is not a link is kept",
+    )
     _add_faults(p.add_argument_group("faults"))
     return p
 
@@ -229,6 +237,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         for option, path in (("--report", args.report), ("--gif", args.gif), ("--video", args.video)):
             if path is not None and (why := _writable(path, option)) is not None:
                 raise ValueError(why)
+        if args.link is not None and (why := link_refusal(args.link)) is not None:
+            raise ValueError(why)
         spec = robot_spec(options)
     except (ValueError, ConfigError) as exc:
         _err(f"error: {exc}")
@@ -242,17 +252,27 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (PortError, ValueError) as exc:
         _err(f"error: {exc}")
         return EXIT_FAULT
+    if args.link is not None:
+        try:
+            make_link(args.link, virtual.path)
+        except OSError as exc:
+            virtual.close()
+            _err(f"error: cannot make the link {args.link}: {exc.strerror or exc}")
+            return EXIT_FAULT
     ident = virtual.identity
     print(virtual.path, flush=True)
     print(
-        f"virtual {ident.model} ({ident.rules.name}, firmware {ident.version}) on {virtual.path} at "
-        f"{options.speed:g}x real time; open it as a {BAUD} 8N1 serial port. Ctrl-C stops it"
+        f"virtual {ident.model} ({ident.rules.name}, firmware {ident.version}) on {virtual.path}"
+        + (f" (linked at {args.link})" if args.link is not None else "")
+        + f" at {options.speed:g}x real time; open it as a {BAUD} 8N1 serial port. Ctrl-C stops it"
         + (f" and writes {args.report}" if args.report else ""),
         flush=True,
     )
     try:
         virtual.serve(lambda: stop[0] if stop else None)
     finally:
+        if args.link is not None:
+            remove_link(args.link, virtual.path)
         virtual.pty.close()  # the client sees the line go
         virtual.finish()
         report = virtual.report()

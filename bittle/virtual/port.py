@@ -15,6 +15,7 @@ import select
 import tty
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 from opencat.protocol import print_lines
 
@@ -103,6 +104,40 @@ class Pty:
             with contextlib.suppress(OSError):
                 os.close(self._slave)
             self._slave = None
+
+
+def link_refusal(path: Path) -> str | None:
+    """Why ``--link`` cannot make a link to the port at ``path``, or None: anything there but a link (one a killed
+    run left) is kept, and the folder must exist and take a new entry."""
+    if os.path.lexists(path) and not path.is_symlink():
+        return f"--link {path} exists and is not a link: it is not replaced (remove it, or give another path)"
+    if not path.parent.is_dir():
+        return f"--link {path}: folder {path.parent} does not exist"
+    if not os.access(path.parent, os.W_OK | os.X_OK):
+        return f"--link {path}: folder {path.parent} is not writable (/dev needs root)"
+    return None
+
+
+def make_link(path: Path, target: str) -> None:
+    """A symbolic link to ``target`` at ``path``, made beside it and renamed over it (a link a killed run left is
+    replaced in one step); OSError if it cannot be."""
+    if (why := link_refusal(path)) is not None:  # checked again: something may have appeared since the start
+        raise OSError(why)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.link")
+    os.symlink(target, tmp)
+    try:
+        os.replace(tmp, path)
+    except OSError:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def remove_link(path: Path, target: str) -> None:
+    """Remove the link at ``path`` if it still points to ``target`` (not one another run made since)."""
+    with contextlib.suppress(OSError):
+        if path.is_symlink() and os.readlink(path) == target:
+            os.unlink(path)
 
 
 @dataclass
