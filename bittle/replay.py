@@ -225,7 +225,7 @@ class SkillSession(Session):
         if link.overflows:
             raise LinkError(f"the {board} printed OVF: its command buffer overflowed on the skill upload")
         imu = lambda line: parse_imu_line(line, board) is not None  # noqa: E731
-        said = [line for line in seen if not imu(line)]
+        said = [line for line in seen if not imu(line) and len(line) > 1]  # an echo here is an earlier command's
         if said:
             self._cut_short(link, board, imu, f"it printed {said[0]!r} before its echo {echo!r}")
         self.out(f"skill uploaded and confirmed (echo {echo!r}); the board plays it for {self.duration_s:g} s")
