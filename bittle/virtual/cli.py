@@ -23,6 +23,7 @@ from pathlib import Path
 from opencat.boards import BAUD
 from opencat.versions import BIBOARD_GB_SINCE
 from sweep.config.errors import ConfigError
+from sweep.trial.spec import TrialSpec
 
 from .app import (
     DEFAULT_BOOT_S,
@@ -202,6 +203,12 @@ def options_of(args: argparse.Namespace) -> Options:
         imu=not args.no_imu,
         film=args.video is not None,
     )
+    _check_identity(options)
+    return options
+
+
+def _check_identity(options: Options) -> None:
+    """ValueError if the firmware is not a version string, or is one of the other board."""
     ident = Identity.of(
         options.model or DEFAULT_MODELS[options.board], options.firmware or DEFAULT_VERSIONS[options.board]
     )
@@ -210,7 +217,18 @@ def options_of(args: argparse.Namespace) -> Options:
             f"--firmware {ident.version} is a {ident.rules.name} version, not a {options.board} one "
             f"(N... NyBoard, B... BiBoard): give --board {ident.rules.name}, or a {options.board} firmware"
         )
-    return options
+
+
+def checked(args: argparse.Namespace) -> tuple[Options, TrialSpec]:
+    """The options, the output files, the link and the robot checked at the door; ValueError or ConfigError (one
+    line, naming what is wrong) before anything is opened."""
+    options = options_of(args)
+    for option, path in (("--report", args.report), ("--gif", args.gif), ("--video", args.video)):
+        if path is not None and (why := _writable(path, option)) is not None:
+            raise ValueError(why)
+    if args.link is not None and (why := link_refusal(args.link)) is not None:
+        raise ValueError(why)
+    return options, robot_spec(options)
 
 
 def _writable(path: Path, option: str) -> str | None:
@@ -233,13 +251,7 @@ def _writable(path: Path, option: str) -> str | None:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        options = options_of(args)
-        for option, path in (("--report", args.report), ("--gif", args.gif), ("--video", args.video)):
-            if path is not None and (why := _writable(path, option)) is not None:
-                raise ValueError(why)
-        if args.link is not None and (why := link_refusal(args.link)) is not None:
-            raise ValueError(why)
-        spec = robot_spec(options)
+        options, spec = checked(args)
     except (ValueError, ConfigError) as exc:
         _err(f"error: {exc}")
         return EXIT_USAGE
