@@ -421,6 +421,7 @@ def test_a_killed_virtual_bittle_leaves_no_empty_report(tmp_path):
 
 def test_a_link_to_the_port_is_there_while_it_runs_and_gone_after(tmp_path):
     link = tmp_path / "ttyUSB0"  # where Petoi's tools look (/dev/ttyUSB*: root), here in a folder of the test's
+    os.symlink("/dev/pts/no-such-port", link)  # a link a killed run left: replaced
     with virtual(tmp_path, "--link", str(link)) as v:
         assert link.is_symlink() and os.readlink(link) == v.port and str(link) in v.info
         client = open_client(str(link))  # a client that knows only the link's name
