@@ -145,6 +145,11 @@ def list_ports_text(platform: str = sys.platform) -> str:
     return "\n".join([*lines, f"hint: {port_hint(platform)}"])
 
 
+EXCLUSIVE = True if os.name == "posix" else None
+"""pyserial's ``exclusive``: on POSIX an advisory lock (``flock``) that a second exclusive open of the port is refused
+by; None elsewhere (Windows opens a COM port for one program only)."""
+
+
 def open_port(name: str, timing: LinkTiming = DEFAULT_TIMING) -> serial.Serial:
     """Open ``name`` at the boards' baud, 8N1; PortNotFound (listing the ports found) if there is no such port,
     LinkError if ``name`` is a file or a directory, not a device."""
@@ -163,9 +168,15 @@ def open_port(name: str, timing: LinkTiming = DEFAULT_TIMING) -> serial.Serial:
             stopbits=serial.STOPBITS_ONE,
             timeout=timing.poll_s,
             write_timeout=timing.write_timeout_s,
+            exclusive=EXCLUSIVE,
         )
     except serial.SerialException as exc:
         code = getattr(exc, "errno", None)
+        if code in (errno.EAGAIN, errno.EWOULDBLOCK):  # the exclusive lock is held
+            raise LinkError(
+                f"serial port {name} is in use by another program (another replay, a monitor): two programs on "
+                "one board interleave their commands; stop the other one first"
+            ) from None
         found = port_names()
         if code == errno.ENOENT or (code is None and name not in found):
             raise PortNotFound(
@@ -414,6 +425,35 @@ class BoardLink:
     def forget_lines(self) -> None:
         """Drop the lines read so far (echoes and overflows stay counted): a stream reads counts, not lines."""
         self._queue.clear()
+
+    def take_lines(self) -> list[str]:
+        """The lines read so far and not yet waited for, in order; the queue is left empty."""
+        lines, self._queue = self._queue, []
+        return lines
+
+    def resync(self) -> bool:
+        """Send ``?`` until the board answers it (model, version, echo), at most query_attempts times: a ``?`` read
+        inside the rest of a message cut short gets no answer, and once one is answered the board reads each command
+        as sent. True if it answered."""
+        for _ in range(self.timing.query_attempts + 1):
+            self.write(protocol.QUERY)
+            seen, echo = self.wait_for(lambda line: line == protocol.QUERY_TOKEN, self.timing.query_timeout_s)
+            if echo is not None and versions.parse_query_reply(seen) is not None:
+                return True
+        return False
+
+    def wait_quiet(self, quiet_s: float, limit_s: float, ignore: Callable[[str], bool]) -> bool:
+        """Read until no line but those ``ignore`` takes (the IMU's print) has come for ``quiet_s`` s (True), or
+        ``limit_s`` s passed (False): the board has read and run what was still on its way."""
+        end = time.monotonic() + limit_s
+        last = time.monotonic()
+        while (now := time.monotonic()) < end:
+            if now - last >= quiet_s:
+                return True
+            self.poll(min(end, last + quiet_s) - now)
+            if any(not ignore(line) for line in self.take_lines()):
+                last = time.monotonic()
+        return False
 
     def rest(self) -> None:
         """``d``: servos off, robot folded; wait briefly for the echo so the byte is out before the port closes."""

@@ -1,17 +1,21 @@
 """Command line of ``python -m bittle.virtual``: a virtual Bittle on a pseudo-terminal until Ctrl-C (or SIGTERM).
 
 It prints the port's path on its first line, then what it is; a client opens that path as it would a Bittle's USB
-port. At exit (Ctrl-C, SIGTERM, SIGHUP, ``--exit-after``) the port is closed, the report written (``--report``) and
-the GIF of what the robot did drawn and written (``--gif``).
+port (``--link PATH``: also at PATH, a symbolic link made once the port is open). At exit (Ctrl-C, SIGTERM, SIGHUP,
+``--exit-after``) the link is removed, the port closed, the report written (``--report``) and the GIF of what the
+robot did drawn and written (``--gif``).
 Exit status: 0 stopped, 1 a fault (the pty, the report file, the GIF), 2 a bad command line (nothing opened).
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import math
+import os
 import signal
 import sys
+import tempfile
 import threading
 from collections.abc import Sequence
 from pathlib import Path
@@ -19,6 +23,7 @@ from pathlib import Path
 from opencat.boards import BAUD
 from opencat.versions import BIBOARD_GB_SINCE
 from sweep.config.errors import ConfigError
+from sweep.trial.spec import TrialSpec
 
 from .app import (
     DEFAULT_BOOT_S,
@@ -34,7 +39,7 @@ from .app import (
     robot_spec,
     write_report,
 )
-from .port import PortError
+from .port import PortError, link_refusal, make_link, remove_link
 from .rules import REPORT_TOKEN, Faults, Identity
 
 PROG = "bittle.virtual"
@@ -86,6 +91,13 @@ def build_parser() -> argparse.ArgumentParser:
         "sweep's trial spawns it; a NyBoard still resets to rest when the port opens)",
     )
     p.add_argument("--exit-after", type=float, metavar="S", help="stop after S s of board time")
+    p.add_argument(
+        "--link",
+        type=Path,
+        metavar="PATH",
+        help="a symbolic link to the port at PATH while it runs (e.g. /dev/ttyUSB0, as root, for tools that look "
+        "for a USB port: Petoi's serialMaster); removed at exit; a file there that is not a link is kept",
+    )
     _add_faults(p.add_argument_group("faults"))
     return p
 
@@ -160,6 +172,8 @@ def options_of(args: argparse.Namespace) -> Options:
             raise ValueError(f"--byte-gaps must be N:MS (bytes, then ms), got {args.byte_gaps!r}") from None
     if any(n < 1 for n in args.drop_echo) or (args.reset_after is not None and args.reset_after < 1):
         raise ValueError("--drop-echo and --reset-after count L frames from 1")
+    if args.seed < 0:
+        raise ValueError(f"--seed must be a whole number >= 0, got {args.seed}")
     if args.late_banner is not None and not (math.isfinite(args.late_banner) and 0 <= args.late_banner <= 60):
         raise ValueError(f"--late-banner must be within 0..60 s, got {args.late_banner!r}")
     faults = Faults(
@@ -189,18 +203,45 @@ def options_of(args: argparse.Namespace) -> Options:
         imu=not args.no_imu,
         film=args.video is not None,
     )
-    Identity.of(options.model or DEFAULT_MODELS[options.board], options.firmware or DEFAULT_VERSIONS[options.board])
+    _check_identity(options)
     return options
 
 
+def _check_identity(options: Options) -> None:
+    """ValueError if the firmware is not a version string, or is one of the other board."""
+    ident = Identity.of(
+        options.model or DEFAULT_MODELS[options.board], options.firmware or DEFAULT_VERSIONS[options.board]
+    )
+    if ident.rules.name != options.board:
+        raise ValueError(
+            f"--firmware {ident.version} is a {ident.rules.name} version, not a {options.board} one "
+            f"(N... NyBoard, B... BiBoard): give --board {ident.rules.name}, or a {options.board} firmware"
+        )
+
+
+def checked(args: argparse.Namespace) -> tuple[Options, TrialSpec]:
+    """The options, the output files, the link and the robot checked at the door; ValueError or ConfigError (one
+    line, naming what is wrong) before anything is opened."""
+    options = options_of(args)
+    for option, path in (("--report", args.report), ("--gif", args.gif), ("--video", args.video)):
+        if path is not None and (why := _writable(path, option)) is not None:
+            raise ValueError(why)
+    if args.link is not None and (why := link_refusal(args.link)) is not None:
+        raise ValueError(why)
+    return options, robot_spec(options)
+
+
 def _writable(path: Path, option: str) -> str | None:
-    """Why ``option``'s file cannot be written to ``path``, or None."""
+    """Why ``option``'s file cannot be written to ``path``, or None; the file is neither made nor touched (it is
+    written whole at exit: a run killed before leaves no empty file)."""
     if path.is_dir():
         return f"{option} {path} is a directory"
     if not path.parent.is_dir():
         return f"{option} {path}: folder {path.parent} does not exist"
     try:
-        with open(path, "a"):
+        if path.exists() and not os.access(path, os.W_OK):
+            raise PermissionError(errno.EACCES, os.strerror(errno.EACCES))
+        with tempfile.TemporaryFile(dir=path.parent):  # the folder takes a new file (written beside, then renamed)
             pass
     except OSError as exc:
         return f"{option} {path} cannot be written: {exc.strerror or exc}"
@@ -210,11 +251,7 @@ def _writable(path: Path, option: str) -> str | None:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        options = options_of(args)
-        for option, path in (("--report", args.report), ("--gif", args.gif), ("--video", args.video)):
-            if path is not None and (why := _writable(path, option)) is not None:
-                raise ValueError(why)
-        spec = robot_spec(options)
+        options, spec = checked(args)
     except (ValueError, ConfigError) as exc:
         _err(f"error: {exc}")
         return EXIT_USAGE
@@ -227,17 +264,27 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (PortError, ValueError) as exc:
         _err(f"error: {exc}")
         return EXIT_FAULT
+    if args.link is not None:
+        try:
+            make_link(args.link, virtual.path)
+        except OSError as exc:
+            virtual.close()
+            _err(f"error: cannot make the link {args.link}: {exc.strerror or exc}")
+            return EXIT_FAULT
     ident = virtual.identity
     print(virtual.path, flush=True)
     print(
-        f"virtual {ident.model} ({ident.rules.name}, firmware {ident.version}) on {virtual.path} at "
-        f"{options.speed:g}x real time; open it as a {BAUD} 8N1 serial port. Ctrl-C stops it"
+        f"virtual {ident.model} ({ident.rules.name}, firmware {ident.version}) on {virtual.path}"
+        + (f" (linked at {args.link})" if args.link is not None else "")
+        + f" at {options.speed:g}x real time; open it as a {BAUD} 8N1 serial port. Ctrl-C stops it"
         + (f" and writes {args.report}" if args.report else ""),
         flush=True,
     )
     try:
         virtual.serve(lambda: stop[0] if stop else None)
     finally:
+        if args.link is not None:
+            remove_link(args.link, virtual.path)
         virtual.pty.close()  # the client sees the line go
         virtual.finish()
         report = virtual.report()
