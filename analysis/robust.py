@@ -363,6 +363,8 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.seeds is not None and args.seeds < 1:
         ap.error(f"--seeds must be >= 1, got {args.seeds}")
+    if args.n_jobs is not None and (args.n_jobs == 0 or args.n_jobs < -1):  # else blamed on the first condition
+        ap.error(f"--n-jobs must be >= 1 or -1 (all cores), got {args.n_jobs}")
     signal.signal(signal.SIGTERM, _terminate)
     try:
         suite = load_suite(args.suite) if args.suite else None

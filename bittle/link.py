@@ -167,6 +167,11 @@ def open_port(name: str, timing: LinkTiming = DEFAULT_TIMING) -> serial.Serial:
     except serial.SerialException as exc:
         code = getattr(exc, "errno", None)
         found = port_names()
+        if code is None and os.path.exists(name) and name not in found:  # /dev/null: a device, but no tty
+            raise LinkError(
+                f"{name} is not a serial port (it cannot be configured as one: {exc}); give the robot's port "
+                f"({python_command()} -m bittle replay --list-ports), or a virtual Bittle's (python -m bittle.virtual)"
+            ) from None
         if code == errno.ENOENT or (code is None and name not in found):
             raise PortNotFound(
                 f"serial port {name} not found; ports found: {', '.join(found) or 'none'} "

@@ -45,11 +45,17 @@ its LEDC PWM in microseconds and reads the IMU in its own task, so the loop is m
 joints' ``sin``; chosen so that Petoi's tables of one gait for the two boards run at about the same cycle time
 (docs/results/bittle.md, "Gaits played on the board")."""
 BIBOARD_LOOP_RANGE_MS = (0.0, 5.0)
+"""The loop times ``robot.board.loop_ms`` may take, ms: from nothing besides the delay to five times the default.
+The source has no number; the fit of Petoi's twin tables (docs/guide/bittle-model.md, "Gaits played on the board")
+puts it near 1 ms, and 5 ms would already make the BiBoard's trF 25 % slower than its NyBoard twin."""
 NYBOARD_PASS_MS = 2.5
 """ms of one NyBoard ``loop()`` pass while a gait plays (one joint written): not in the source. The pass that makes
 Petoi's NyBoard tables run at the cycle time of their BiBoard twins (docs/results/bittle.md, "Gaits played on the
 board"): a PCA9685 write over I2C, the float ``adjust()`` on the AVR, the serial poll and the MPU6050 read."""
 NYBOARD_PASS_RANGE_MS = (1.0, 6.0)
+"""The pass times ``robot.board.skill_pass_ms`` may take, ms: the fit of Petoi's twin tables gives 2.0-3.0 ms per
+gait (docs/guide/bittle-model.md); one PCA9685 write over 500 kHz I2C is about 0.15 ms, so below 1 ms the AVR would
+do nothing else in a pass, and above 6 ms every NyBoard table would play at under half its BiBoard twin's pace."""
 NYBOARD_PASSES_PER_FRAME = 12
 """Loop passes per gait frame on a NyBoard Bittle: joints 0, 1, 2, 3 (``HEAD``, ``TAIL``), then 8..15 (src/skill.h)."""
 NYBOARD_FIRST_WALKING_PASS = 4

@@ -33,6 +33,10 @@ BIBOARD_PASS_S = 0.008
 NYBOARD_PASS_S = 0.005
 """s per pass on a NyBoard, an estimate: 16 servo writes, each a PCA9685 ``setPWM`` of 6 bytes over 500 kHz I2C
 plus the AVR's software-float ``cos`` and scaling; src/motion.h has no delay."""
+PASS_RANGE_S = (0.002, 0.020)
+"""The pass times ``robot.board.pass_s`` may take, s: at least a NyBoard's 16 servo writes over I2C (about 0.15 ms
+each, 2.4 ms); at most the 15-20 ms echo round trip bittlejuice measured for a small move on a BiBoard, which holds
+a whole pass."""
 
 
 @dataclass(frozen=True)

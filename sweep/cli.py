@@ -116,6 +116,16 @@ def _drop_empty_run_dir(run_dir: Path) -> None:
     run_dir.rmdir()
 
 
+def stop_message(what: str, run_dir: Path, overrides: list[str]) -> str:
+    """The line a stopped run ends with: where its trials are kept, or, stopped before any (its folder removed),
+    that nothing was stored, with the run's command rather than a folder that is not there."""
+    if run_dir.is_dir():
+        return f"{what}: the finished trials are kept in {run_dir}; complete the run with {resume_command(run_dir, overrides)}"
+    kept = [a for a in overrides if not a.startswith(("resume=", "hydra.run.dir="))]
+    command = shlex.join([python_command(), "-m", "sweep", *kept])
+    return f"{what} before any trial was stored (no run directory is left): run it again with {command}"
+
+
 def run_sweep(
     cfg: DictConfig, run_dir: Path | str, overrides: list[str] = (), say: Callable[[str], None] | None = None
 ) -> dict:
@@ -292,8 +302,8 @@ def main(cfg: DictConfig) -> None:
     except KeyboardInterrupt as exc:
         stop_workers()
         what = "terminated (SIGTERM)" if isinstance(exc, Terminated) else "interrupted"
-        sys.stderr.write(f"{what}: the finished trials are kept in {run_dir}; complete the run with {resume}\n")
         _drop_empty_run_dir(run_dir)
+        sys.stderr.write(stop_message(what, run_dir, list(hc.overrides.task)) + "\n")
         raise SystemExit(EXIT_TERMINATED if isinstance(exc, Terminated) else EXIT_INTERRUPTED) from None
     except OSError as exc:
         if exc.errno is None:  # not the disk's refusal (a timeout, a lost connection): a bug to report in full

@@ -23,6 +23,7 @@ from sweep.config.schema import Config
 from sweep.config.typed import optional_inner, schema_hints
 from sweep.run.grid import parse_axes
 from sweep.trial.controllers import CONTROLLERS
+from sweep.trial.delivery import HOST_LOOP, SKILL, host_loop_refusal
 
 
 def schema_keys(schema: type = Config, prefix: str = "") -> list[str]:
@@ -71,6 +72,7 @@ def _known(key: str, controller: str) -> bool:
 
 _INTEGER = re.compile(r"[+-]?\d[\d_]*")
 _WORDS = {int: "an integer", float: "a number", bool: "true or false"}
+_SHAPES = {str: "a string", list: "a list", dict: "a mapping"}
 
 
 def check_value(key: str, value: str, hint: Any) -> None:
@@ -152,8 +154,10 @@ def check_overrides(argv: list[str], conf_dir: Path = CONF_DIR) -> None:
         if hint is _UNKNOWN:
             raise ConfigError(_unknown_key(key, arg, controller, conf_dir))
         _check_group_value(key, value, hint)
+        _check_null(key, value, hint, arg)
         check_value(key, value, hint)
     _check_robot_files(argv, conf_dir)
+    _check_delivery(argv, conf_dir)
 
 
 def _check_robot_files(argv: list[str], conf_dir: Path) -> None:
@@ -173,6 +177,16 @@ def _check_robot_files(argv: list[str], conf_dir: Path) -> None:
                         f"and robot={robot} has none (robots with one: {known}): write "
                         f"conf/controller/{sub}/{robot}.yaml"
                     )
+
+
+def _check_delivery(argv: list[str], conf_dir: Path) -> None:
+    """A skill played on the board cannot close a feedback controller's loop: name the option the command line
+    chose (controller=cpg_imu is controller=cpg_feedback with the IMU's gains; the trial's check sees only the
+    latter)."""
+    delivery = [a.split("=", 1)[1] for a in argv if a.lstrip("+").startswith("robot.delivery=")]
+    option = _selected("controller", argv, conf_dir)
+    if delivery and delivery[-1] == SKILL and _controller_name(option, conf_dir) in HOST_LOOP:
+        raise ConfigError(host_loop_refusal(option))
 
 
 def _check_preset_robot(preset: str, robot: str, conf_dir: Path) -> None:
@@ -198,6 +212,17 @@ def _unknown_key(key: str, arg: str, controller: str, conf_dir: Path) -> str:
     near = [k for k in difflib.get_close_matches(key, schema_keys(), n=4, cutoff=0.6) if k != key][:3]
     hint = f" (did you mean {' or '.join(near)}?)" if near else " (see conf/config.yaml and conf/<group>/)"
     return f"{key} is not a config key{hint}; got {arg!r}"
+
+
+def _check_null(key: str, value: str, hint: Any, arg: str) -> None:
+    """null on a key the schema does not make optional: one line naming the key (Hydra's page exits 1)."""
+    if value not in ("null", "~") or hint is Any or optional_inner(hint) is not hint:
+        return
+    if dataclasses.is_dataclass(hint):
+        expected = f"a group of the keys {', '.join(f.name for f in dataclasses.fields(hint))}"
+    else:
+        expected = _WORDS.get(hint) or _SHAPES.get(typing.get_origin(hint) or hint, "set")
+    raise ConfigError(f"{key} must be {expected}, not null (the key is not optional); got {arg!r}")
 
 
 def _check_group_value(key: str, value: str, hint: Any) -> None:

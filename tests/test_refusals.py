@@ -275,3 +275,165 @@ def test_a_search_point_refused_mid_study_is_told_as_failed_and_the_study_goes_o
     assert "refused, told as failed (no trial ran)" in proc.stderr and "3 of 3 trials finished" in proc.stdout
     again = subprocess.run([sys.executable, "-m", "sweep", *args, f"resume={run}"], capture_output=True, text=True)
     assert again.returncode == 0 and "3 of 3 trials finished (0 now" in again.stdout, again.stdout + again.stderr
+
+
+@pytest.mark.parametrize(("arg", "expected"), [("seeds=null", "an integer"), ("trial.duration_s=null", "a number")])
+def test_null_on_a_key_that_is_not_optional_is_one_line_naming_the_key_and_exit_2(capsys, arg, expected):
+    """Hydra's "field is not Optional" page and exit 1; optional keys still take null."""
+    from sweep.cli import precheck
+
+    key = arg.split("=", 1)[0]
+    with pytest.raises(ConfigError) as err:
+        check_overrides([arg])
+    assert str(err.value) == f"{key} must be {expected}, not null (the key is not optional); got {arg!r}"
+    with pytest.raises(SystemExit) as stop:
+        precheck([arg])
+    assert stop.value.code == 2 and capsys.readouterr().err.count("\n") == 1
+    check_overrides(["robot=bittle", "robot.board.loop_ms=null", "perturb.push_every_s=null", "resume=null"])
+
+
+def skill_spec(*extra: str):
+    from sweep import compose_config
+    from sweep.trial.spec import trial_spec
+
+    return trial_spec(compose_config(["robot=bittle", "grid=none", "robot.delivery=skill", *extra]))
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (  # 2 frames for 8 cycles: the board idled 100 s a frame
+            ["robot.board.loop_ms=100000"],
+            r"robot\.board\.loop_ms must be null \(= 1\) or within 0\.\.5 ms \(opencat\.gait\.BIBOARD_LOOP_RANGE_MS",
+        ),
+        (
+            ["robot.board.name=nyboard", "robot.board.skill_pass_ms=60"],
+            r"robot\.board\.skill_pass_ms must be null \(= 2\.5\) or within 1\.\.6 ms \(opencat\.gait\.NYBOARD_PASS",
+        ),
+        (["robot.board.pass_s=5"], r"robot\.board\.pass_s must be null or within 0\.002\.\.0\.02 s \(opencat\.motion"),
+        (  # the host link's share of a dead time cannot be more than the dead time
+            ["robot.board.link_latency_s=0.5"],
+            r"robot\.board\.link_latency_s must be at most robot\.motor\.latency_s \(0\.02 s\)",
+        ),
+        (  # 4 frames for 5 cycles: a "cycle" shorter than a frame
+            ["cpg.omega_stance=100", "cpg.omega_swing=100"],
+            r"one CPG cycle of 0\.009\d* s is 0\.8 frames of the biboard's 12\.0 ms: fewer than 4 frames a cycle",
+        ),
+    ],
+)
+def test_absurd_board_timing_and_aliased_tables_are_refused_naming_the_key(extra, message):
+    with pytest.raises(ConfigError, match=message):
+        skill_spec(*extra)
+
+
+def test_the_skill_check_of_a_very_slow_cpg_is_refused_at_once():
+    """omega 1e-3: the limit cycle was sampled for 12 guessed cycles of 17 minutes each, silent for minutes."""
+    import time
+
+    start = time.monotonic()
+    with pytest.raises(ConfigError, match=r"one CPG cycle of about 1\.05e\+03 s .* longer than the biboard's longest"):
+        skill_spec("cpg.omega_stance=1e-3", "cpg.omega_swing=1e-3")
+    assert time.monotonic() - start < 5
+
+
+def test_a_stop_before_any_trial_names_no_folder_that_is_not_there(tmp_path):
+    """SIGTERM while the plan was checked said "the finished trials are kept in <dir>" of a dir it then removed."""
+    from sweep.cli import stop_message
+
+    gone = tmp_path / "run"
+    line = stop_message("terminated (SIGTERM)", gone, ["cpg.gamma=4", f"hydra.run.dir={gone}"])
+    assert str(gone) not in line and "before any trial was stored" in line and line.endswith("-m sweep cpg.gamma=4")
+    gone.mkdir()
+    line = stop_message("terminated (SIGTERM)", gone, ["cpg.gamma=4"])
+    assert f"the finished trials are kept in {gone}; complete the run with " in line
+    assert line.endswith(f"-m sweep cpg.gamma=4 resume={gone}")
+
+
+WIDE = ["mapping.hip_range=0.8", "mapping.knee_range=1.2"]
+
+
+def test_a_skill_table_the_export_refuses_is_refused_by_the_sweep_too(tmp_path, capsys):
+    """84 angles clamped by up to 12 deg: the sweep played them with no column saying so, export refused them."""
+    from support import resolved_config
+
+    from bittle.cli import main as bittle_main
+
+    rule = r"84 angle\(s\) of the biboard's skill would need clamping to the safe limits, by up to 12 deg \(more than 3"
+    with pytest.raises(ConfigError, match=rf"robot\.delivery=skill: {rule}"):
+        skill_spec(*WIDE)
+    config = resolved_config(tmp_path / "best.yaml", ["robot=bittle", "grid=none", "robot.delivery=skill", *WIDE])
+    assert bittle_main(["export", str(config)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: refused: 84 angle(s) of the biboard's skill would need clamping") and "\n" == err[-1]
+    assert "--allow-clamp" in err
+    assert bittle_main(["export", str(config), "--allow-clamp", "-o", str(tmp_path / "wide.h")]) == 0
+    assert (tmp_path / "wide.h").is_file()
+
+
+def test_a_board_played_gait_refuses_a_latency_it_cannot_feel():
+    """perturb.latency_s delays the host's commands: a skill the board plays gets none after its start, so the
+    condition was bit-identical to nominal and marked met; randomize=bittle's latency draw was dropped alike."""
+    from sweep.trial.perturb import NotApplicable
+
+    with pytest.raises(NotApplicable, match=r"perturb\.latency_s does not apply to a gait the board plays"):
+        skill_spec("perturb.latency_s=0.02")
+    with pytest.raises(NotApplicable, match=r"perturb\.randomize\.latency_s does not apply .* ~perturb\.randomize\."):
+        skill_spec("randomize=bittle")
+    skill_spec("perturb.latency_s=0")  # nothing to delay, nothing refused
+    from sweep import compose_config
+    from sweep.trial.spec import trial_spec
+
+    trial_spec(compose_config(["robot=bittle", "grid=none", "robot.delivery=stream", "perturb.latency_s=0.02"]))
+
+
+def test_the_robust_suite_shows_a_condition_that_does_not_apply_as_not_applicable(tmp_path):
+    from omegaconf import OmegaConf
+
+    from analysis import robust
+    from sweep import compose_config
+
+    skill = compose_config(["robot=bittle", "grid=none", "robot.delivery=skill"])
+    suite = robust.load_suite(robust.suite_path("bittle"))
+    skipped = robust.not_applicable(OmegaConf.create(OmegaConf.to_container(skill, resolve=True)), suite)
+    assert list(skipped) == ["latency_40ms"] and skipped["latency_40ms"].startswith("not applicable: ")
+    stream = compose_config(["robot=bittle", "grid=none", "robot.delivery=stream"])
+    assert robust.not_applicable(OmegaConf.create(OmegaConf.to_container(stream, resolve=True)), suite) == {}
+
+
+def test_messages_name_what_the_user_wrote():
+    """controller=cpg_imu was called controller=cpg_feedback (the controller its file names)."""
+    with pytest.raises(ConfigError, match=r"cannot close controller=cpg_imu's loop"):
+        check_overrides(["robot=bittle", "robot.delivery=skill", "controller=cpg_imu"])
+
+
+def test_the_robust_suite_names_n_jobs_when_it_is_bad(tmp_path, capsys):
+    from analysis import robust
+
+    with pytest.raises(SystemExit) as stop:
+        robust.main([str(tmp_path), "--n-jobs", "0"])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and "--n-jobs must be >= 1 or -1 (all cores), got 0" in err and "nominal" not in err
+
+
+def test_a_table_over_the_int8_period_says_that_limit_not_the_buffer():
+    """134 frames, 1077 bytes: the BiBoard's buffer holds 2507; the message gave the bytes and both limits."""
+    from opencat.gait import SkillPace
+    from sweep.trial.controllers.skill_table import _frames_for
+
+    with pytest.raises(ConfigError) as err:
+        _frames_for(1.6, SkillPace("biboard"))
+    text = str(err.value)
+    assert "over the firmware's 125 frames a gait (its period is an int8)" in text and "2507" not in text
+    with pytest.raises(
+        ConfigError, match=r"over the board's command buffer of 467 bytes on the nyboard \(at most 57 gait frames\)"
+    ):
+        _frames_for(1.8, SkillPace("nyboard"))
+
+
+def test_a_file_that_is_not_a_serial_port_is_called_that():
+    from bittle.link import LinkError, PortNotFound, open_port
+
+    with pytest.raises(LinkError) as err:
+        open_port("/dev/null")
+    assert not isinstance(err.value, PortNotFound)
+    assert str(err.value).startswith("/dev/null is not a serial port") and "not found" not in str(err.value)

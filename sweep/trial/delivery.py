@@ -101,21 +101,32 @@ def check_delivery(robot: RobotConfig, controller: str) -> str:
             f"robot.board.name must be one of {', '.join(SKILL_BOARDS)} for a skill played on the board "
             f"(robot.delivery=skill), got {robot.board.name!r}"
         )
-    if controller == "cpg_feedback":
-        raise ConfigError(
-            "robot.delivery=skill plays a fixed table on the board, which cannot close controller=cpg_feedback's "
-            "loop through the host: use robot.delivery=stream, or controller=cpg"
-        )
+    if controller in HOST_LOOP:
+        raise ConfigError(host_loop_refusal("cpg_feedback (or cpg_imu, the same controller from the IMU alone)"))
     return delivery
+
+
+HOST_LOOP = ("cpg_feedback",)
+"""Controllers (by the name their file gives) that close their loop through the host: no skill can play them."""
+
+
+def host_loop_refusal(option: str) -> str:
+    """Why ``robot.delivery=skill`` refuses ``controller=<option>``, naming the option as the user chose it."""
+    return (
+        f"robot.delivery=skill plays a fixed table on the board, which cannot close controller={option}'s loop "
+        "through the host: use robot.delivery=stream, or controller=cpg"
+    )
 
 
 __all__ = [
     "DELIVERIES",
+    "HOST_LOOP",
     "SKILL",
     "SKILL_BOARDS",
     "STREAM",
     "BoardSkill",
     "check_delivery",
     "delivery_of",
+    "host_loop_refusal",
     "skill_pace",
 ]

@@ -20,7 +20,7 @@ from opencat.gait import (
     NYBOARD_PASS_RANGE_MS,
     RUN_DELAY_RANGE_MS,
 )
-from opencat.motion import BOARDS
+from opencat.motion import BOARDS, PASS_RANGE_S
 from sweep.config.errors import ConfigError
 from sweep.config.schema import (
     FAULTS,
@@ -113,9 +113,12 @@ def check_board(board: BoardConfig) -> None:
     """Range checks of ``robot.board``: the board, its L-move pass time and its skill loop (opencat.gait)."""
     if board.pass_s is not None:
         positive("robot.board.pass_s", board.pass_s)
-    for key, default, (lo, hi) in (
-        ("loop_ms", BIBOARD_LOOP_MS, BIBOARD_LOOP_RANGE_MS),
-        ("skill_pass_ms", NYBOARD_PASS_MS, NYBOARD_PASS_RANGE_MS),
+        lo, hi = PASS_RANGE_S
+        if not lo <= board.pass_s <= hi:
+            fail("robot.board.pass_s", f"null or within {lo:g}..{hi:g} s (opencat.motion.PASS_RANGE_S)", board.pass_s)
+    for key, default, (lo, hi), source in (
+        ("loop_ms", BIBOARD_LOOP_MS, BIBOARD_LOOP_RANGE_MS, "opencat.gait.BIBOARD_LOOP_RANGE_MS"),
+        ("skill_pass_ms", NYBOARD_PASS_MS, NYBOARD_PASS_RANGE_MS, "opencat.gait.NYBOARD_PASS_RANGE_MS"),
     ):
         value = getattr(board, key)
         if value is not None and not (_real(value) and value >= 0):
@@ -124,8 +127,14 @@ def check_board(board: BoardConfig) -> None:
                 f"null (= {default:g}) or a finite number of ms >= 0 (plausible {lo:g}-{hi:g})",
                 value,
             )
-    if board.skill_pass_ms is not None and board.skill_pass_ms == 0:
-        fail("robot.board.skill_pass_ms", "> 0 ms (a loop pass takes time)", board.skill_pass_ms)
+        if key == "skill_pass_ms" and value == 0:
+            fail("robot.board.skill_pass_ms", "> 0 ms (a loop pass takes time)", value)
+        if value is not None and not lo <= value <= hi:
+            fail(
+                f"robot.board.{key}",
+                f"null (= {default:g}) or within {lo:g}..{hi:g} ms ({source}, the plausible range)",
+                value,
+            )
     lo, hi = RUN_DELAY_RANGE_MS
     delay = board.run_delay_ms
     if not (_real(delay) and lo <= delay <= hi and delay == int(delay)):
@@ -194,6 +203,12 @@ def check_robot(robot: RobotConfig) -> None:
         if robot.board.name not in BOARDS:
             fail("robot.board.name", f"one of {', '.join(BOARDS)}", robot.board.name)
         check_board(robot.board)
+        if robot.board.link_latency_s > m.latency_s:  # the host link's share of the command's dead time
+            fail(
+                "robot.board.link_latency_s",
+                f"at most robot.motor.latency_s ({m.latency_s:g} s), the dead time it is a share of",
+                robot.board.link_latency_s,
+            )
     if robot.body_length.axis not in ("x", "y", "z"):
         fail("robot.body_length.axis", "x, y or z", robot.body_length.axis)
     for name in ("foot_friction", "foot_spinning_friction", "foot_stiffness", "foot_damping"):

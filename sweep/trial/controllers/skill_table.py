@@ -15,7 +15,7 @@ import numpy as np
 
 from opencat.boards import FIRST_JOINT, GAIT_JOINTS
 from opencat.gait import SkillPace
-from opencat.skills import HEADER, check_fits, max_frames, skill_array
+from opencat.skills import HEADER, MAX_GAIT_FRAMES, check_fits, max_frames, skill_array
 from sweep.config.errors import ConfigError
 from sweep.config.schema import RobotConfig
 from sweep.trial.controllers.base import Sensed
@@ -25,6 +25,15 @@ from sweep.trial.joint_map import FirmwareMap
 
 MAX_CYCLES = 8
 """At most this many CPG cycles in one table (a longer table repeats the same cycle with other rounding)."""
+MIN_FRAMES_PER_CYCLE = 4
+"""Fewest gait frames a CPG cycle may take at the board's pace: the walk's legs lift a quarter cycle apart
+(``gait.coupling``), so with fewer frames two legs' lifts share a frame, and below 2 the table aliases the cycle
+(Nyquist) into a slower gait or none."""
+GUESS_SLACK = 1.5
+"""A cycle guessed from the clock rates, pi/omega_stance + pi/omega_swing (each times cpg.omega_scale), more than
+this times the board's longest table is refused before the limit cycle is sampled: the measured period is within
+a few percent of the guess on the Bittle's grid (at most 10 % above it), and sampling 12 cycles of a slow clock takes
+minutes."""
 SAMPLED_CYCLES = 12
 """Cycles (of the period's first guess) sampled after the transient, whatever the table's length: the zero line and
 the phase of the first frame come from the same window, so the table does not depend on MAX_CYCLES."""
@@ -36,6 +45,14 @@ def _limit_cycle(net: CpgSpec, robot: RobotConfig) -> tuple[np.ndarray, np.ndarr
     controller.reset(0)
     h = net.hopf
     guess = math.pi / (h.omega_stance * h.omega_scale) + math.pi / (h.omega_swing * h.omega_scale)
+    pace = skill_pace(robot.board)
+    if guess > GUESS_SLACK * max_frames(pace.board) * pace.frame_s:
+        raise ConfigError(
+            f"robot.delivery=skill: one CPG cycle of about {guess:.3g} s (pi / (cpg.omega_stance * cpg.omega_scale) "
+            "+ pi / (cpg.omega_swing * cpg.omega_scale)) is "
+            + _too_long(round(guess / pace.frame_s), pace, f"longer than the {pace.board}'s longest table, ")
+            + ": faster clock rates, or another board"
+        )
     t_end = controller.transient_s + SAMPLED_CYCLES * guess
     times = np.arange(0.0, t_end, net.cpg_dt)
     targets, x0 = np.empty((len(times), 8)), np.empty(len(times))
@@ -54,9 +71,31 @@ def _limit_cycle(net: CpgSpec, robot: RobotConfig) -> tuple[np.ndarray, np.ndarr
     return times, targets, float(np.mean(np.diff(crossings))), float(crossings[0])
 
 
+def _too_long(n: int, pace: SkillPace, lead: str = "") -> str:
+    """Which limit a table of ``n`` frames is over on the board: the command buffer, or the int8 period."""
+    need, limit = HEADER + GAIT_JOINTS * n + 1, max_frames(pace.board)
+    if need > pace.buffer_bytes:
+        return (
+            f"{lead}{n} frames at {pace.frame_s * 1000:.1f} ms a frame, {need} bytes with its header and terminator: "
+            f"over the board's command buffer of {pace.buffer_bytes} bytes on the {pace.board} (at most {limit} gait frames)"
+        )
+    return (
+        f"{lead}{n} frames at {pace.frame_s * 1000:.1f} ms a frame: over the firmware's {MAX_GAIT_FRAMES} frames a "
+        "gait (its period is an int8)"
+    )
+
+
 def _frames_for(period_s: float, pace: SkillPace, max_cycles: int = MAX_CYCLES) -> tuple[int, int]:
     """(cycles, frames): the whole number of CPG cycles (at most ``max_cycles``, the ones sampled) whose table,
-    played at ``pace``, is closest to their time."""
+    played at ``pace``, is closest to their time; ConfigError if one cycle takes fewer than MIN_FRAMES_PER_CYCLE
+    frames or more than the board's table holds."""
+    per_cycle = period_s / pace.frame_s
+    if per_cycle < MIN_FRAMES_PER_CYCLE:
+        raise ConfigError(
+            f"robot.delivery=skill: one CPG cycle of {period_s:.3g} s is {per_cycle:.1f} frames of the {pace.board}'s "
+            f"{pace.frame_s * 1000:.1f} ms: fewer than {MIN_FRAMES_PER_CYCLE} frames a cycle, the table would alias the "
+            "gait: slower clock rates (cpg.omega_stance, cpg.omega_swing, cpg.omega_scale), or a faster board pace"
+        )
     limit = max_frames(pace.board)
     best = None
     for cycles in range(1, max(1, min(MAX_CYCLES, max_cycles)) + 1):
@@ -67,12 +106,10 @@ def _frames_for(period_s: float, pace: SkillPace, max_cycles: int = MAX_CYCLES) 
         if best is None or error < best[0] - 1e-12:
             best = (error, cycles, n)
     if best is None:
-        n = round(period_s / pace.frame_s)
         raise ConfigError(
-            f"robot.delivery=skill: one CPG cycle of {period_s:.3f} s is {n} frames at the {pace.board}'s "
-            f"{pace.frame_s * 1000:.1f} ms a frame, {HEADER + GAIT_JOINTS * n + 1} bytes with its header and "
-            f"terminator: over the board's command buffer of {pace.buffer_bytes} bytes or the firmware's int8 period "
-            f"(at most {limit} gait frames): a faster gait, or another board"
+            f"robot.delivery=skill: one CPG cycle of {period_s:.3f} s is "
+            + _too_long(round(per_cycle), pace)
+            + ": a faster gait, or another board"
         )
     return best[1], best[2]
 
