@@ -21,7 +21,7 @@ import serial
 from opencat.boards import BIBOARD, BOARD_NAMES
 from sweep.commands import python_command
 from sweep.config.errors import ConfigError
-from sweep.trial.joint_map import FirmwareMap
+from sweep.trial.joint_map import FirmwareMap, clamp_refusal
 
 from . import calibrate_command
 from .config_file import load_config, project_bittle
@@ -36,7 +36,7 @@ from .link import (
     list_ports_text,
 )
 from .pace import forecasts, pace_lines
-from .plan import CLAMP_TOLERANCE_DEG, ClampRefused, balance_degrees, check_plan, make_plan, refuse_clamping
+from .plan import ClampRefused, balance_degrees, check_plan, make_plan, refuse_clamping
 from .record import Recorder, default_dir, write_measured
 from .replay import POSES, PoseSession, ReplaySession, Session, SkillRefused, SkillSession
 from .skill_plan import DEFAULT_NAME, SkillPlan, c_array, skill_plan
@@ -345,12 +345,8 @@ def _config_board(config: dict) -> str:
 
 def _clamp_refusal(plan: SkillPlan, allow_clamp: bool) -> str | None:
     sk = plan.skill
-    if allow_clamp or sk.worst_clamp_deg <= CLAMP_TOLERANCE_DEG:
-        return None
-    return (
-        f"refused: {sk.clamped} angle(s) of the {plan.board}'s skill would need clamping, by up to "
-        f"{sk.worst_clamp_deg} deg (more than {CLAMP_TOLERANCE_DEG}; pass --allow-clamp to send them clamped)"
-    )
+    refusal = None if allow_clamp else clamp_refusal(sk.clamped, sk.worst_clamp_deg, f"the {plan.board}'s skill")
+    return f"refused: {refusal}; pass --allow-clamp to send them clamped" if refusal else None
 
 
 def _skill_plans(config: dict, boards: Sequence[str], allow_clamp: bool) -> dict[str, SkillPlan | str]:

@@ -21,16 +21,13 @@ from sweep.config.errors import ConfigError
 from sweep.config.identity import cell_key, trial_seed
 from sweep.config.schema import RobotConfig
 from sweep.trial.controllers import CpgSpec, Sensed, build_controller
-from sweep.trial.joint_map import ClampTracker, FirmwareMap, JointClamp
+from sweep.trial.joint_map import CLAMP_TOLERANCE_DEG, ClampTracker, FirmwareMap, JointClamp
 from sweep.trial.spec import TrialSpec, trial_spec
 
 from .config_file import project_bittle
 
 OPEN_LOOP = ("cpg",)
 """Controllers the replay can stream: they sense only the clock."""
-CLAMP_TOLERANCE_DEG = 3
-"""deg of clamping accepted without ``--allow-clamp``: within the firmware's own random posture shift (-5..+4 deg
-on a NyBoard, -3..+2 on a BiBoard)."""
 MAX_RATE_HZ = 100.0
 """Hz, the highest planned frame rate accepted. The board's real pace is slower for most gaits: each L frame is a
 blocking eased move of (round(largest change / 2) + 1) passes (8 ms each on a BiBoard), see

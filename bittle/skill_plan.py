@@ -97,7 +97,7 @@ def skill_plan(config: dict, board: str) -> SkillPlan:
         raise ConfigError("robot.board must name the Bittle's board (biboard or nyboard) for a skill, got null")
     robot["board"] = {**robot["board"], "name": board}
     robot["delivery"] = SKILL
-    spec = trial_spec(cfg)
+    spec = trial_spec(cfg, allow_clamp=True)  # the caller refuses clamping with or without --allow-clamp
     assert spec.onboard is not None  # delivery skill
     return SkillPlan(spec.onboard, board, cell_key(config), controller, tuned_on)
 

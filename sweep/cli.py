@@ -120,7 +120,8 @@ def stop_message(what: str, run_dir: Path, overrides: list[str]) -> str:
     """The line a stopped run ends with: where its trials are kept, or, stopped before any (its folder removed),
     that nothing was stored, with the run's command rather than a folder that is not there."""
     if run_dir.is_dir():
-        return f"{what}: the finished trials are kept in {run_dir}; complete the run with {resume_command(run_dir, overrides)}"
+        resume = resume_command(run_dir, overrides)
+        return f"{what}: the finished trials are kept in {run_dir}; complete the run with {resume}"
     kept = [a for a in overrides if not a.startswith(("resume=", "hydra.run.dir="))]
     command = shlex.join([python_command(), "-m", "sweep", *kept])
     return f"{what} before any trial was stored (no run directory is left): run it again with {command}"

@@ -364,7 +364,7 @@ def test_a_skill_table_the_export_refuses_is_refused_by_the_sweep_too(tmp_path, 
     config = resolved_config(tmp_path / "best.yaml", ["robot=bittle", "grid=none", "robot.delivery=skill", *WIDE])
     assert bittle_main(["export", str(config)]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: refused: 84 angle(s) of the biboard's skill would need clamping") and "\n" == err[-1]
+    assert "error: refused: 84 angle(s) of the biboard's skill would need clamping" in err and err.count("\n") == 1
     assert "--allow-clamp" in err
     assert bittle_main(["export", str(config), "--allow-clamp", "-o", str(tmp_path / "wide.h")]) == 0
     assert (tmp_path / "wide.h").is_file()

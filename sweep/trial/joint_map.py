@@ -22,6 +22,23 @@ from opencat.protocol import MAX_BINARY_ANGLE
 from sweep.config.errors import ConfigError
 from sweep.config.schema import FirmwareConfig
 
+CLAMP_TOLERANCE_DEG = 3
+"""deg of clamping to the safe limits a gait may need and still be played: within the firmware's own random posture
+shift (-5..+4 deg on a NyBoard, -3..+2 on a BiBoard). The sweep refuses a skill table past it, and the replay and
+export refuse it without ``--allow-clamp`` (:func:`clamp_refusal`), so all three play the same tables."""
+
+
+def clamp_refusal(clamped: int, worst_deg: int, what: str) -> str | None:
+    """Why ``what`` (e.g. "the biboard's skill") may not be played as it is: ``clamped`` angles need clamping to the
+    safe limits, the worst by ``worst_deg`` deg, more than CLAMP_TOLERANCE_DEG; None if it may."""
+    if worst_deg <= CLAMP_TOLERANCE_DEG:
+        return None
+    return (
+        f"{clamped} angle(s) of {what} would need clamping to the safe limits, by up to {worst_deg} deg "
+        f"(more than {CLAMP_TOLERANCE_DEG})"
+    )
+
+
 IDLE_DEG = 0
 """deg sent to joints 0-7 (head, tail, unused on a Bittle): their calibrated zero, as in ``balance``."""
 

@@ -35,6 +35,7 @@ from sweep.config.typed import CONTROL_PERIOD, fail, positive, steps_per, typed
 from sweep.trial.controllers import ControllerSpec, check_controller
 from sweep.trial.controllers.on_board import board_skill
 from sweep.trial.delivery import SKILL, STREAM, BoardSkill, check_delivery
+from sweep.trial.joint_map import clamp_refusal
 from sweep.trial.motor import check_motor
 from sweep.trial.perturb import PerturbSpec, check_perturb
 
@@ -63,13 +64,18 @@ def trial_config(cfg: DictConfig | dict) -> dict[str, Any]:
     return {g: OmegaConf.to_container(cfg[g], resolve=True) for g in TRIAL_GROUPS}
 
 
-def trial_spec(cfg: DictConfig | dict, like: tuple[dict[str, Any], TrialSpec] | None = None) -> TrialSpec:
+def trial_spec(
+    cfg: DictConfig | dict, like: tuple[dict[str, Any], TrialSpec] | None = None, allow_clamp: bool = False
+) -> TrialSpec:
     """Check the trial part of a resolved config and return its typed form. Raises ConfigError naming the key.
 
     ``like``: (the plain groups of a config already checked, its spec): a robot, sim, trial or perturb group that
     is the very object it was there is taken from that spec rather than typed and checked again (a grid's cells
     share the groups no axis sets: 10^4 cells are checked in seconds), and so are the controller's groups it
     shares (:func:`sweep.trial.controllers.check_controller`). The relations between groups are checked every time.
+
+    ``allow_clamp``: keep a board-played table whose angles need clamping past CLAMP_TOLERANCE_DEG (the replay's
+    ``--allow-clamp``); a sweep refuses it (:func:`sweep.trial.joint_map.clamp_refusal`).
     """
     groups = trial_config(cfg) if isinstance(cfg, DictConfig) else cfg
     for group in TRIAL_GROUPS:
@@ -101,6 +107,13 @@ def trial_spec(cfg: DictConfig | dict, like: tuple[dict[str, Any], TrialSpec] | 
     )
     delivery = check_delivery(robot, controller.name)
     onboard = board_skill(controller.name, controller.spec, robot) if delivery == SKILL else None
+    if onboard is not None and not allow_clamp:
+        refusal = clamp_refusal(onboard.clamped, onboard.worst_clamp_deg, f"the {robot.board.name}'s skill")
+        if refusal:  # export and the replay refuse the same table
+            raise ConfigError(
+                f"robot.delivery=skill: {refusal}: smaller amplitudes or other bases "
+                "(mapping.hip_range, mapping.knee_range, mapping.hip_base, mapping.knee_base)"
+            )
     if trial.settle_s > 0:
         steps_per("trial.settle_s", trial.settle_s, CONTROL_PERIOD, control_dt)
     steps_per("trial.duration_s", trial.duration_s, CONTROL_PERIOD, control_dt)

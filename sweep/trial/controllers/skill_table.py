@@ -77,7 +77,8 @@ def _too_long(n: int, pace: SkillPace, lead: str = "") -> str:
     if need > pace.buffer_bytes:
         return (
             f"{lead}{n} frames at {pace.frame_s * 1000:.1f} ms a frame, {need} bytes with its header and terminator: "
-            f"over the board's command buffer of {pace.buffer_bytes} bytes on the {pace.board} (at most {limit} gait frames)"
+            f"over the board's command buffer of {pace.buffer_bytes} bytes on the {pace.board} "
+            f"(at most {limit} gait frames)"
         )
     return (
         f"{lead}{n} frames at {pace.frame_s * 1000:.1f} ms a frame: over the firmware's {MAX_GAIT_FRAMES} frames a "
@@ -92,9 +93,10 @@ def _frames_for(period_s: float, pace: SkillPace, max_cycles: int = MAX_CYCLES) 
     per_cycle = period_s / pace.frame_s
     if per_cycle < MIN_FRAMES_PER_CYCLE:
         raise ConfigError(
-            f"robot.delivery=skill: one CPG cycle of {period_s:.3g} s is {per_cycle:.1f} frames of the {pace.board}'s "
-            f"{pace.frame_s * 1000:.1f} ms: fewer than {MIN_FRAMES_PER_CYCLE} frames a cycle, the table would alias the "
-            "gait: slower clock rates (cpg.omega_stance, cpg.omega_swing, cpg.omega_scale), or a faster board pace"
+            f"robot.delivery=skill: one CPG cycle of {period_s:.3g} s is {per_cycle:.1f} frames of the "
+            f"{pace.board}'s {pace.frame_s * 1000:.1f} ms: fewer than {MIN_FRAMES_PER_CYCLE} frames a cycle, the "
+            "table would alias the gait: slower clock rates (cpg.omega_stance, cpg.omega_swing, cpg.omega_scale), "
+            "or a faster board pace"
         )
     limit = max_frames(pace.board)
     best = None
