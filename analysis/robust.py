@@ -11,8 +11,10 @@ Per condition: ``survival`` (share of seeds that stayed up), ``feasible_share`` 
 real envelope, :mod:`analysis.feasibility`), ``up_feasible`` (share of seeds both), ``speed_retained`` (median
 speed of the seeds that stayed up over the nominal condition's), ``heading_change_rad`` (median |final yaw|), the
 push's impulse and the fall and infeasible causes. A condition meets the suite's bar only if its seeds stay up
-and feasible. A seed's trial starts from the same initial state in every condition (its seed ignores the perturb
-group), so differences come from the condition.
+and feasible. A condition with nothing to act on in the tested gait's delivery (a latency of the host's commands
+for a gait the board plays) is not run: its row says "not applicable: ..." in ``note``, never meets the bar, and the
+bar's count leaves it out. A seed's trial starts from the same initial state in every condition (its seed ignores
+the perturb group), so differences come from the condition.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from sweep.config.errors import ConfigError, StoreError
 from sweep.config.identity import cell_key
 from sweep.run.runner import stop_workers
 from sweep.run.store import load_results
+from sweep.trial.spec import not_applicable as spec_not_applicable
 from sweep.trial.spec import trial_config, trial_spec
 
 from .feasibility import feasible_rows
@@ -163,7 +166,8 @@ def run_suite(
     if suite.robot != robot:
         raise RunError(f"{suite.path} is the suite of the {suite.robot}, the config is of the {robot} (pass --suite)")
     seeds = seeds or suite.seeds
-    names = _condition_names(suite, only)
+    skipped = not_applicable(base, suite)
+    names = [n for n in _condition_names(suite, only) if n not in skipped]
     configs = _checked_configs(base, suite, names, seeds)
     nominal_cfg = condition_config(base, {}, seeds, nominal_perturb())
     out = Path(out) if out else folder / "robust" / f"{suite.name}-{cell_key(trial_config(nominal_cfg))[:8]}"
@@ -186,12 +190,31 @@ def run_suite(
                 f"[{i}/{len(names)}] {name}: {int((df['status'] == 'ok').sum())} of {len(df)} up "
                 f"({summary['trials_run']} run now, {summary['wall_s']:.0f} s)"
             )
-    ran = [NOMINAL, *(n for n in suite.conditions if n != NOMINAL and (out / n / "results").is_dir())]
-    table = suite_table(out, ran, seeds)  # every condition run so far (--only adds to the table, never shrinks it)
+    for name, why in skipped.items():
+        say(f"[-] {name}: {why}")
+    shown = [n for n in suite.conditions if n in skipped or (out / n / "results").is_dir()]
+    ran = [NOMINAL, *(n for n in shown if n != NOMINAL)]
+    table = suite_table(out, ran, seeds, skipped)  # every condition run so far (--only adds to it, never shrinks it)
     table.to_csv(out / CSV_NAME, index=False)
     title = suite_title(suite.name, robot, out.name.rpartition("-")[2], seeds, str(base.controller.name))
     draw_suite(table, title).savefig(out / PNG_NAME, dpi=110)
     return out, table
+
+
+NOT_APPLICABLE = "not applicable: "
+"""How the ``note`` column starts for a condition that has nothing to act on in the tested gait's delivery."""
+
+
+def not_applicable(base: DictConfig, suite: Suite) -> dict[str, str]:
+    """The suite's conditions that have nothing to act on in the tested config (a latency of the host's commands
+    for a gait the board plays), each with its ``note``: they are not run, and their rows say why."""
+    perturb = nominal_perturb()
+    out = {}
+    for name, overrides in suite.conditions.items():
+        why = spec_not_applicable(condition_config(base, overrides, 1, perturb))
+        if why:
+            out[name] = NOT_APPLICABLE + why
+    return out
 
 
 def _condition_names(suite: Suite, only: list[str] | None) -> list[str]:
@@ -273,24 +296,49 @@ def condition_frame(run_dir: Path, seeds: int) -> pd.DataFrame:
     return df[df["seed_index"] < seeds]
 
 
-def suite_table(out: Path, names: list[str], seeds: int) -> pd.DataFrame:
-    """One row per condition (``names``, the nominal first) from the condition runs under ``out``, ``seeds`` each."""
-    frames = {name: condition_frame(out / name, seeds) for name in names}
+def suite_table(out: Path, names: list[str], seeds: int, skipped: dict[str, str] | None = None) -> pd.DataFrame:
+    """One row per condition (``names``, the nominal first) from the condition runs under ``out``, ``seeds`` each;
+    a condition of ``skipped`` (name -> note) has no trials: its row says why in ``note`` and never meets the bar."""
+    skipped = skipped or {}
+    frames = {name: condition_frame(out / name, seeds) for name in names if name not in skipped}
     nominal = frames[NOMINAL]
     up = nominal[nominal["status"] == "ok"]
     ref = float(up["speed_bls"].median()) if len(up) else float("nan")
-    rows = [{"condition": name, **condition_row(frames[name], ref)} for name in names]
+    rows = [
+        {"condition": name, **condition_row(frames[name], ref), "note": ""}
+        if name not in skipped
+        else {
+            "condition": name,
+            "seeds": 0,
+            "fall_causes": "",
+            "infeasible_causes": "",
+            "errors": 0,
+            "note": skipped[name],
+        }
+        for name in names
+    ]
     table = pd.DataFrame(rows)
     table["meets"] = (table["up_feasible"] >= SURVIVAL_TARGET) & (table["speed_retained"] >= SPEED_TARGET)
     return table
 
 
+def applies(table: pd.DataFrame) -> pd.Series:
+    """True for the rows of conditions that apply to the tested gait (all of a table from before ``note``)."""
+    if "note" not in table:
+        return pd.Series(True, index=table.index)
+    return ~table["note"].fillna("").astype(str).str.startswith(NOT_APPLICABLE)
+
+
 def bar_line(table: pd.DataFrame, ge: str = ">=") -> str:
     """How many conditions meet the suite's bar, in one sentence (``ge``: how >= is written)."""
-    met = int(table["meets"].sum())
+    ok = applies(table)
+    met = int(table.loc[ok, "meets"].sum())
+    names = table["condition"] if "condition" in table else table.index.to_series(index=table.index)
+    skipped = names[~ok].astype(str).tolist()
     return (
-        f"{met} of {len(table)} conditions keep {ge} {SURVIVAL_TARGET:.0%} of seeds up and feasible at {ge} "
+        f"{met} of {int(ok.sum())} conditions keep {ge} {SURVIVAL_TARGET:.0%} of seeds up and feasible at {ge} "
         f"{SPEED_TARGET:.0%} of the nominal speed"
+        + (f" ({len(skipped)} not applicable to this gait: {', '.join(skipped)})" if skipped else "")
     )
 
 
@@ -316,7 +364,10 @@ def draw_suite(table: pd.DataFrame, title: str):
         ax.bar([i + offset for i in x], table[col].fillna(0), width, label=label, color=color)
     ax.axhline(SURVIVAL_TARGET, color="#4c72b0", ls="--", lw=0.8)
     ax.axhline(SPEED_TARGET, color="#dd8452", ls="--", lw=0.8)
-    ax.set_xticks(list(x), table["condition"], rotation=45, ha="right", fontsize=8)
+    labels = [
+        f"{c} (not applicable)" if not a else str(c) for c, a in zip(table["condition"], applies(table), strict=True)
+    ]
+    ax.set_xticks(list(x), labels, rotation=45, ha="right", fontsize=8)
     ax.set_ylim(0, max(1.2, float(table["speed_retained"].max(skipna=True) or 0) + 0.1))
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=8, loc="lower left")
@@ -391,7 +442,8 @@ def main(argv: list[str] | None = None) -> int:
         what = "terminated (SIGTERM)" if isinstance(exc, _Terminated) else "interrupted"
         sys.stderr.write(f"{what}: the finished trials are kept; the same command completes the suite\n")
         return EXIT_TERMINATED if isinstance(exc, _Terminated) else EXIT_INTERRUPTED
-    print(markdown_table(table[SHOWN], floatfmt=".2f"))
+    shown = SHOWN + (["note"] if (~applies(table)).any() else [])
+    print(markdown_table(table[shown], floatfmt=".2f"))
     print(f"\n{bar_line(table)}")
     print(f"wrote {out / CSV_NAME}\nwrote {out / PNG_NAME}")
     return 0

@@ -375,9 +375,12 @@ def test_a_board_played_gait_refuses_a_latency_it_cannot_feel():
     condition was bit-identical to nominal and marked met; randomize=bittle's latency draw was dropped alike."""
     from sweep.trial.perturb import NotApplicable
 
-    with pytest.raises(NotApplicable, match=r"perturb\.latency_s does not apply to a gait the board plays"):
+    with pytest.raises(NotApplicable, match=r"perturb\.latency_s delays the host's commands, and a gait the board"):
         skill_spec("perturb.latency_s=0.02")
-    with pytest.raises(NotApplicable, match=r"perturb\.randomize\.latency_s does not apply .* ~perturb\.randomize\."):
+    with pytest.raises(
+        NotApplicable,
+        match=r"perturb\.randomize\.latency_s delays .* never applied: take it out with ~perturb\.randomize\.latency_s",
+    ):
         skill_spec("randomize=bittle")
     skill_spec("perturb.latency_s=0")  # nothing to delay, nothing refused
     from sweep import compose_config

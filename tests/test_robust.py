@@ -273,3 +273,20 @@ def test_every_suite_file_shipped_is_a_valid_suite_of_its_robot():
         for name, overrides in suite.conditions.items():
             cfg = robust.condition_config(base, overrides, suite.seeds, robust.nominal_perturb())
             assert trial_spec(cfg).perturb.config.randomize == {}, f"{path.name}: {name}"
+
+
+def test_a_condition_that_does_not_apply_is_a_row_saying_so_never_met(tmp_path):
+    """latency_40ms on a board-played gait was bit-identical to nominal and counted as met."""
+    results = tmp_path / robust.NOMINAL / "results"
+    results.mkdir(parents=True)
+    nominal = condition_rows(["ok"] * 3, [True] * 3, [""] * 3)
+    nominal.assign(seed_index=range(3), trial_key=[f"n-{i}" for i in range(3)]).to_parquet(results / "r.parquet")
+    why = robust.NOT_APPLICABLE + "perturb.latency_s delays the host's commands"
+    table = robust.suite_table(tmp_path, [robust.NOMINAL, "latency_40ms"], 3, {"latency_40ms": why})
+    row = table.set_index("condition").loc["latency_40ms"]
+    assert not row["meets"] and row["seeds"] == 0 and row["note"] == why
+    line = "1 of 1 conditions keep >= 90% of seeds up and feasible at >= 70% of the nominal speed"
+    assert robust.bar_line(table) == line + " (1 not applicable to this gait: latency_40ms)"
+    table.to_csv(tmp_path / robust.CSV_NAME, index=False)
+    assert robust.bar_line(pd.read_csv(tmp_path / robust.CSV_NAME)) == robust.bar_line(table)
+    robust.draw_suite(table, "t")

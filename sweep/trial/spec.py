@@ -34,10 +34,10 @@ from sweep.config.schema import (
 from sweep.config.typed import CONTROL_PERIOD, fail, positive, steps_per, typed
 from sweep.trial.controllers import ControllerSpec, check_controller
 from sweep.trial.controllers.on_board import board_skill
-from sweep.trial.delivery import SKILL, STREAM, BoardSkill, check_delivery
+from sweep.trial.delivery import SKILL, STREAM, BoardSkill, check_delivery, delivery_of
 from sweep.trial.joint_map import clamp_refusal
 from sweep.trial.motor import check_motor
-from sweep.trial.perturb import PerturbSpec, check_perturb
+from sweep.trial.perturb import NotApplicable, PerturbSpec, check_board_played, check_perturb
 
 
 @dataclass(frozen=True)
@@ -106,6 +106,8 @@ def trial_spec(
         groups, control_dt, None if like is None else (like[0], like[1].controller, like[1].control_dt)
     )
     delivery = check_delivery(robot, controller.name)
+    if delivery == SKILL:
+        check_board_played(perturb.config)
     onboard = board_skill(controller.name, controller.spec, robot) if delivery == SKILL else None
     if onboard is not None and not allow_clamp:
         refusal = clamp_refusal(onboard.clamped, onboard.worst_clamp_deg, f"the {robot.board.name}'s skill")
@@ -120,6 +122,26 @@ def trial_spec(
     if robot.motor.latency_s > 0:
         steps_per("robot.motor.latency_s", robot.motor.latency_s, "sim.dt", sim.dt)
     return TrialSpec(controller, robot, sim, trial, perturb, control_dt, delivery, onboard)
+
+
+def not_applicable(cfg: DictConfig | dict) -> str | None:
+    """Why a config's perturbations have nothing to act on in its delivery (:class:`NotApplicable`'s reason), or
+    None.
+
+    Cheap (no skill table is sampled): the robustness suite asks it of every condition. Any other error of the
+    config is left to :func:`trial_spec`.
+    """
+    groups = trial_config(cfg) if isinstance(cfg, DictConfig) else cfg
+    try:
+        robot = typed(groups["robot"], RobotConfig, "robot")
+        if delivery_of(robot, str((groups.get("controller") or {}).get("name"))) != SKILL:
+            return None
+        check_board_played(typed(groups["perturb"], PerturbConfig, "perturb"))
+    except NotApplicable as exc:
+        return exc.reason
+    except ConfigError:
+        return None
+    return None
 
 
 def check_board(board: BoardConfig) -> None:

@@ -30,6 +30,39 @@ VECTORS = ("push_dv", "com_offset_m")
 NOT_RANDOMIZED = ("randomize", "terrain")
 
 
+class NotApplicable(ConfigError):
+    """A perturbation the trial's delivery gives nothing to act on: refused for the trial, and a robustness suite
+    shows its condition as not applicable rather than as met (``reason``: why, without the remedy)."""
+
+    def __init__(self, message: str, reason: str) -> None:
+        super().__init__(message)
+        self.reason = reason
+
+
+def check_board_played(p: PerturbConfig) -> None:
+    """NotApplicable if ``p`` delays commands of a gait the board plays (``robot.delivery=skill``).
+
+    ``perturb.latency_s`` holds back the host's commands; the board gets none once it plays its table, so the
+    latency would only shift the start of a periodic gait (the servo's own dead time, robot.motor.latency_s less
+    robot.board.link_latency_s, is in every such trial). A drawn latency would be drawn, stored and never applied.
+    """
+    why = "delays the host's commands, and a gait the board plays (robot.delivery=skill) gets none once it starts"
+    if p.latency_s > 0:
+        reason = f"perturb.latency_s {why}"
+        raise NotApplicable(
+            f"{reason}: set perturb.latency_s=0, or stream the gait (robot.delivery=stream); got {p.latency_s!r}",
+            reason,
+        )
+    drawn = ranges(p).get("latency_s")
+    if drawn is not None and drawn[1] > 0:
+        reason = f"perturb.randomize.latency_s {why}, so its draw would be stored and never applied"
+        raise NotApplicable(
+            f"{reason}: take it out with ~perturb.randomize.latency_s, or stream the gait (robot.delivery=stream); "
+            f"got {list(drawn)}",
+            reason,
+        )
+
+
 @dataclass(frozen=True)
 class PerturbSpec:
     """The checked ``perturb`` group of a trial, with what it needs of the rest of the trial."""
