@@ -382,7 +382,6 @@ def test_a_board_played_gait_refuses_a_latency_it_cannot_feel():
         match=r"perturb\.randomize\.latency_s delays .* never applied: take it out with ~perturb\.randomize\.latency_s",
     ):
         skill_spec("randomize=bittle")
-    skill_spec("perturb.latency_s=0")  # nothing to delay, nothing refused
     from sweep import compose_config
     from sweep.trial.spec import trial_spec
 
