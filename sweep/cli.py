@@ -27,14 +27,16 @@ from omegaconf import DictConfig
 from sweep.commands import python_command
 from sweep.config.compose import CONF_DIR, GROUPS, HYDRA_VERSION_BASE, default_option, options
 from sweep.config.errors import ConfigError, StoreError
-from sweep.config.schema import register_schemas
+from sweep.config.schema import RobotConfig, register_schemas
+from sweep.config.typed import typed
 from sweep.overrides import check_overrides
 from sweep.run.checks import search_name
-from sweep.run.grid import parse_axes
+from sweep.run.grid import count_cells, parse_axes
 from sweep.run.grid_run import run_grid
 from sweep.run.runner import stop_workers
 from sweep.run.store import load_results
 from sweep.run.summary import format_summary
+from sweep.trial.delivery import SKILL, delivery_of
 
 EXIT_NOT_FINISHED = 1
 EXIT_USAGE = 2
@@ -125,6 +127,24 @@ def stop_message(what: str, run_dir: Path, overrides: list[str]) -> str:
     kept = [a for a in overrides if not a.startswith(("resume=", "hydra.run.dir="))]
     command = shlex.join([python_command(), "-m", "sweep", *kept])
     return f"{what} before any trial was stored (no run directory is left): run it again with {command}"
+
+
+def planning_note(cfg: DictConfig) -> str:
+    """What a grid does before its first trial when that takes a while ("" otherwise): a CPG played on the board
+    is sampled into a skill table once per cell (:func:`sweep.trial.controllers.skill_table.cpg_skill`)."""
+    if search_name(cfg) != "none":
+        return ""
+    try:
+        robot = typed(cfg.robot, RobotConfig, "robot")
+        n = count_cells(parse_axes(cfg.grid.axes))
+    except (ConfigError, KeyError, AttributeError):
+        return ""  # the plan says what is wrong
+    if n < 2 or str(cfg.controller.get("name")) != "cpg" or delivery_of(robot, "cpg") != SKILL:
+        return ""
+    return (
+        f"robot.delivery=skill: sampling the CPG's limit cycle into the {robot.board.name}'s skill table for each of "
+        f"the {n} cells before the first trial"
+    )
 
 
 def run_sweep(
@@ -294,6 +314,9 @@ def main(cfg: DictConfig) -> None:
     # joblib warns, on a stop, that the trials in flight were cancelled: the one line below says what happened
     warnings.filterwarnings("ignore", message=r".*tasks which were still being processed", category=UserWarning)
     resume = resume_command(run_dir, list(hc.overrides.task))
+    note = planning_note(cfg)
+    if note:
+        sys.stderr.write(note + "\n")
     try:
         summary = run_sweep(cfg, run_dir, overrides=list(hc.overrides.task))
     except (ConfigError, StoreError) as exc:

@@ -439,3 +439,15 @@ def test_a_file_that_is_not_a_serial_port_is_called_that():
         open_port("/dev/null")
     assert not isinstance(err.value, PortNotFound)
     assert str(err.value).startswith("/dev/null is not a serial port") and "not found" not in str(err.value)
+
+
+def test_a_grid_of_board_played_cpg_gaits_says_it_samples_a_table_per_cell():
+    from sweep import compose_config
+    from sweep.cli import planning_note
+
+    note = planning_note(compose_config(["robot=bittle", "robot.delivery=skill", "grid=bittle"]))
+    assert note == (
+        "robot.delivery=skill: sampling the CPG's limit cycle into the biboard's skill table for each of the 81 "
+        "cells before the first trial"
+    )
+    assert planning_note(compose_config(["robot=bittle", "robot.delivery=skill", "grid=none"])) == ""
