@@ -331,7 +331,10 @@ def test_the_skill_check_of_a_very_slow_cpg_is_refused_at_once():
     import time
 
     start = time.monotonic()
-    with pytest.raises(ConfigError, match=r"one CPG cycle of about 1\.05e\+03 s .* longer than the biboard's longest"):
+    with pytest.raises(
+        ConfigError,
+        match=r"one CPG cycle of about 1\.05e\+03 s .* longer than the biboard's longest table, 125 frames of 12\.0 ms",
+    ):
         skill_spec("cpg.omega_stance=1e-3", "cpg.omega_swing=1e-3")
     assert time.monotonic() - start < 5
 

@@ -45,13 +45,13 @@ def _limit_cycle(net: CpgSpec, robot: RobotConfig) -> tuple[np.ndarray, np.ndarr
     controller.reset(0)
     h = net.hopf
     guess = math.pi / (h.omega_stance * h.omega_scale) + math.pi / (h.omega_swing * h.omega_scale)
-    pace = skill_pace(robot.board)
-    if guess > GUESS_SLACK * max_frames(pace.board) * pace.frame_s:
+    pace, longest = skill_pace(robot.board), max_frames(robot.board.name)
+    if guess > GUESS_SLACK * longest * pace.frame_s:
         raise ConfigError(
             f"robot.delivery=skill: one CPG cycle of about {guess:.3g} s (pi / (cpg.omega_stance * cpg.omega_scale) "
-            "+ pi / (cpg.omega_swing * cpg.omega_scale)) is "
-            + _too_long(round(guess / pace.frame_s), pace, f"longer than the {pace.board}'s longest table, ")
-            + ": faster clock rates, or another board"
+            f"+ pi / (cpg.omega_swing * cpg.omega_scale)) is longer than the {pace.board}'s longest table, "
+            f"{longest} frames of {pace.frame_s * 1000:.1f} ms = {longest * pace.frame_s:.2f} s: faster clock rates, "
+            "or another board"
         )
     t_end = controller.transient_s + SAMPLED_CYCLES * guess
     times = np.arange(0.0, t_end, net.cpg_dt)
@@ -71,17 +71,17 @@ def _limit_cycle(net: CpgSpec, robot: RobotConfig) -> tuple[np.ndarray, np.ndarr
     return times, targets, float(np.mean(np.diff(crossings))), float(crossings[0])
 
 
-def _too_long(n: int, pace: SkillPace, lead: str = "") -> str:
+def _too_long(n: int, pace: SkillPace) -> str:
     """Which limit a table of ``n`` frames is over on the board: the command buffer, or the int8 period."""
     need, limit = HEADER + GAIT_JOINTS * n + 1, max_frames(pace.board)
     if need > pace.buffer_bytes:
         return (
-            f"{lead}{n} frames at {pace.frame_s * 1000:.1f} ms a frame, {need} bytes with its header and terminator: "
+            f"{n} frames at {pace.frame_s * 1000:.1f} ms a frame, {need} bytes with its header and terminator: "
             f"over the board's command buffer of {pace.buffer_bytes} bytes on the {pace.board} "
             f"(at most {limit} gait frames)"
         )
     return (
-        f"{lead}{n} frames at {pace.frame_s * 1000:.1f} ms a frame: over the firmware's {MAX_GAIT_FRAMES} frames a "
+        f"{n} frames at {pace.frame_s * 1000:.1f} ms a frame: over the firmware's {MAX_GAIT_FRAMES} frames a "
         "gait (its period is an int8)"
     )
 
