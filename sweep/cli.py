@@ -124,7 +124,7 @@ def stop_message(what: str, run_dir: Path, overrides: list[str]) -> str:
     if run_dir.is_dir():
         resume = resume_command(run_dir, overrides)
         return f"{what}: the finished trials are kept in {run_dir}; complete the run with {resume}"
-    kept = [a for a in overrides if not a.startswith(("resume=", "hydra.run.dir="))]
+    kept = [a for a in overrides if not a.startswith("resume=")]  # a run dir given is made again, as asked
     command = shlex.join([python_command(), "-m", "sweep", *kept])
     return f"{what} before any trial was stored (no run directory is left): run it again with {command}"
 

@@ -345,7 +345,8 @@ def test_a_stop_before_any_trial_names_no_folder_that_is_not_there(tmp_path):
 
     gone = tmp_path / "run"
     line = stop_message("terminated (SIGTERM)", gone, ["cpg.gamma=4", f"hydra.run.dir={gone}"])
-    assert str(gone) not in line and "before any trial was stored" in line and line.endswith("-m sweep cpg.gamma=4")
+    assert "before any trial was stored (no run directory is left): run it again with " in line
+    assert line.endswith(f"-m sweep cpg.gamma=4 hydra.run.dir={gone}") and "kept in" not in line
     gone.mkdir()
     line = stop_message("terminated (SIGTERM)", gone, ["cpg.gamma=4"])
     assert f"the finished trials are kept in {gone}; complete the run with " in line
