@@ -20,7 +20,7 @@ from opencat.gait import (
     NYBOARD_PASS_RANGE_MS,
     RUN_DELAY_RANGE_MS,
 )
-from opencat.motion import BOARDS
+from opencat.motion import BOARDS, PASS_RANGE_S
 from sweep.config.errors import ConfigError
 from sweep.config.schema import (
     FAULTS,
@@ -34,9 +34,10 @@ from sweep.config.schema import (
 from sweep.config.typed import CONTROL_PERIOD, fail, positive, steps_per, typed
 from sweep.trial.controllers import ControllerSpec, check_controller
 from sweep.trial.controllers.on_board import board_skill
-from sweep.trial.delivery import SKILL, STREAM, BoardSkill, check_delivery
+from sweep.trial.delivery import SKILL, STREAM, BoardSkill, check_delivery, delivery_of
+from sweep.trial.joint_map import clamp_refusal
 from sweep.trial.motor import check_motor
-from sweep.trial.perturb import PerturbSpec, check_perturb
+from sweep.trial.perturb import NotApplicable, PerturbSpec, check_board_played, check_perturb
 
 
 @dataclass(frozen=True)
@@ -63,13 +64,18 @@ def trial_config(cfg: DictConfig | dict) -> dict[str, Any]:
     return {g: OmegaConf.to_container(cfg[g], resolve=True) for g in TRIAL_GROUPS}
 
 
-def trial_spec(cfg: DictConfig | dict, like: tuple[dict[str, Any], TrialSpec] | None = None) -> TrialSpec:
+def trial_spec(
+    cfg: DictConfig | dict, like: tuple[dict[str, Any], TrialSpec] | None = None, allow_clamp: bool = False
+) -> TrialSpec:
     """Check the trial part of a resolved config and return its typed form. Raises ConfigError naming the key.
 
     ``like``: (the plain groups of a config already checked, its spec): a robot, sim, trial or perturb group that
     is the very object it was there is taken from that spec rather than typed and checked again (a grid's cells
     share the groups no axis sets: 10^4 cells are checked in seconds), and so are the controller's groups it
     shares (:func:`sweep.trial.controllers.check_controller`). The relations between groups are checked every time.
+
+    ``allow_clamp``: keep a board-played table whose angles need clamping past CLAMP_TOLERANCE_DEG (the replay's
+    ``--allow-clamp``); a sweep refuses it (:func:`sweep.trial.joint_map.clamp_refusal`).
     """
     groups = trial_config(cfg) if isinstance(cfg, DictConfig) else cfg
     for group in TRIAL_GROUPS:
@@ -100,7 +106,16 @@ def trial_spec(cfg: DictConfig | dict, like: tuple[dict[str, Any], TrialSpec] | 
         groups, control_dt, None if like is None else (like[0], like[1].controller, like[1].control_dt)
     )
     delivery = check_delivery(robot, controller.name)
+    if delivery == SKILL:
+        check_board_played(perturb.config)
     onboard = board_skill(controller.name, controller.spec, robot) if delivery == SKILL else None
+    if onboard is not None and not allow_clamp:
+        refusal = clamp_refusal(onboard.clamped, onboard.worst_clamp_deg, f"the {robot.board.name}'s skill")
+        if refusal:  # export and the replay refuse the same table
+            raise ConfigError(
+                f"robot.delivery=skill: {refusal}: smaller amplitudes or other bases "
+                "(mapping.hip_range, mapping.knee_range, mapping.hip_base, mapping.knee_base)"
+            )
     if trial.settle_s > 0:
         steps_per("trial.settle_s", trial.settle_s, CONTROL_PERIOD, control_dt)
     steps_per("trial.duration_s", trial.duration_s, CONTROL_PERIOD, control_dt)
@@ -109,13 +124,36 @@ def trial_spec(cfg: DictConfig | dict, like: tuple[dict[str, Any], TrialSpec] | 
     return TrialSpec(controller, robot, sim, trial, perturb, control_dt, delivery, onboard)
 
 
+def not_applicable(cfg: DictConfig | dict) -> str | None:
+    """Why a config's perturbations have nothing to act on in its delivery (:class:`NotApplicable`'s reason), or
+    None.
+
+    Cheap (no skill table is sampled): the robustness suite asks it of every condition. Any other error of the
+    config is left to :func:`trial_spec`.
+    """
+    groups = trial_config(cfg) if isinstance(cfg, DictConfig) else cfg
+    try:
+        robot = typed(groups["robot"], RobotConfig, "robot")
+        if delivery_of(robot, str((groups.get("controller") or {}).get("name"))) != SKILL:
+            return None
+        check_board_played(typed(groups["perturb"], PerturbConfig, "perturb"))
+    except NotApplicable as exc:
+        return exc.reason
+    except ConfigError:
+        return None
+    return None
+
+
 def check_board(board: BoardConfig) -> None:
     """Range checks of ``robot.board``: the board, its L-move pass time and its skill loop (opencat.gait)."""
     if board.pass_s is not None:
         positive("robot.board.pass_s", board.pass_s)
-    for key, default, (lo, hi) in (
-        ("loop_ms", BIBOARD_LOOP_MS, BIBOARD_LOOP_RANGE_MS),
-        ("skill_pass_ms", NYBOARD_PASS_MS, NYBOARD_PASS_RANGE_MS),
+        lo, hi = PASS_RANGE_S
+        if not lo <= board.pass_s <= hi:
+            fail("robot.board.pass_s", f"null or within {lo:g}..{hi:g} s (opencat.motion.PASS_RANGE_S)", board.pass_s)
+    for key, default, (lo, hi), source in (
+        ("loop_ms", BIBOARD_LOOP_MS, BIBOARD_LOOP_RANGE_MS, "opencat.gait.BIBOARD_LOOP_RANGE_MS"),
+        ("skill_pass_ms", NYBOARD_PASS_MS, NYBOARD_PASS_RANGE_MS, "opencat.gait.NYBOARD_PASS_RANGE_MS"),
     ):
         value = getattr(board, key)
         if value is not None and not (_real(value) and value >= 0):
@@ -124,8 +162,14 @@ def check_board(board: BoardConfig) -> None:
                 f"null (= {default:g}) or a finite number of ms >= 0 (plausible {lo:g}-{hi:g})",
                 value,
             )
-    if board.skill_pass_ms is not None and board.skill_pass_ms == 0:
-        fail("robot.board.skill_pass_ms", "> 0 ms (a loop pass takes time)", board.skill_pass_ms)
+        if key == "skill_pass_ms" and value == 0:
+            fail("robot.board.skill_pass_ms", "> 0 ms (a loop pass takes time)", value)
+        if value is not None and not lo <= value <= hi:
+            fail(
+                f"robot.board.{key}",
+                f"null (= {default:g}) or within {lo:g}..{hi:g} ms ({source}, the plausible range)",
+                value,
+            )
     lo, hi = RUN_DELAY_RANGE_MS
     delay = board.run_delay_ms
     if not (_real(delay) and lo <= delay <= hi and delay == int(delay)):
@@ -194,6 +238,12 @@ def check_robot(robot: RobotConfig) -> None:
         if robot.board.name not in BOARDS:
             fail("robot.board.name", f"one of {', '.join(BOARDS)}", robot.board.name)
         check_board(robot.board)
+        if robot.board.link_latency_s > m.latency_s:  # the host link's share of the command's dead time
+            fail(
+                "robot.board.link_latency_s",
+                f"at most robot.motor.latency_s ({m.latency_s:g} s), the dead time it is a share of",
+                robot.board.link_latency_s,
+            )
     if robot.body_length.axis not in ("x", "y", "z"):
         fail("robot.body_length.axis", "x, y or z", robot.body_length.axis)
     for name in ("foot_friction", "foot_spinning_friction", "foot_stiffness", "foot_damping"):
