@@ -52,7 +52,7 @@ from .report_facts import (
 from .report_html import CSS, Section, esc, facts_html, figure_uri, file_img, fmt, frame_html, img, section_html
 from .robust import CSV_NAME as ROBUST_CSV
 from .robust import SHOWN as ROBUST_SHOWN
-from .robust import bar_line, draw_suite, suite_title
+from .robust import bar_line, draw_suite, read_table, suite_title
 from .run import BEST_NAME, DEFAULT_RUN, Run, RunError, write_and_report
 from .sim_vs_robot import sim_vs_robot
 
@@ -210,8 +210,7 @@ def robust_section(run: Run) -> Section:
     parts = []
     for csv in suites:
         try:
-            table = pd.read_csv(csv)
-            table["meets"] = table["meets"].astype(bool)
+            table = read_table(csv)
         except (OSError, ValueError, KeyError) as exc:  # a damaged or foreign CSV: said, the others still shown
             why = f"no column {exc}" if isinstance(exc, KeyError) else first_line(exc)
             parts.append(

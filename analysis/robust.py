@@ -285,6 +285,22 @@ def suite_table(out: Path, names: list[str], seeds: int) -> pd.DataFrame:
     return table
 
 
+def read_table(path: Path) -> pd.DataFrame:
+    """A suite's ``robust.csv`` as :func:`run_suite` wrote it; ValueError naming the column and the conditions if
+    ``meets`` is missing or not True or False in a row (a file cut short is refused, never read as passing)."""
+    table = pd.read_csv(path)
+    if "meets" not in table.columns:
+        raise ValueError("no column 'meets'")
+    meets = table["meets"].map(lambda v: v if isinstance(v, bool) else {"True": True, "False": False}.get(v))
+    bad = meets.isna()
+    if bad.any():
+        names = table["condition"] if "condition" in table.columns else pd.Series(range(len(table)))
+        shown = ", ".join(f"{n} ({table['meets'][i]!r})" for i, n in names[bad].items())
+        raise ValueError(f"column 'meets' is not True or False for {shown} (a file cut short?)")
+    table["meets"] = meets.astype(bool)
+    return table
+
+
 def bar_line(table: pd.DataFrame, ge: str = ">=") -> str:
     """How many conditions meet the suite's bar, in one sentence (``ge``: how >= is written)."""
     met = int(table["meets"].sum())

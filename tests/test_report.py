@@ -136,6 +136,20 @@ def test_robustness_report_shows_the_suites_table_and_figure(judged_run, tmp_pat
     assert "python -m sweep --config-dir" in section(text, "best")  # run_suite wrote best.yaml
 
 
+def test_a_robust_csv_cut_short_is_not_read_as_passing(grid_run, tmp_path, capsys):
+    run = copy_run(grid_run, tmp_path / "cut-robust")
+    suite = run / "robust" / "mini-00000000"
+    suite.mkdir(parents=True)
+    full = "condition,survival,up_feasible,speed_bls,speed_retained,seeds,meets\n"
+    full += "nominal,1.0,1.0,0.5,1.0,1,True\nheavy,0.0,0.0,0.1,0.2,1,False\n"
+    (suite / robust.CSV_NAME).write_text(full[: full.rindex(",False")])  # the last row lost its verdict
+    part = section(page(run, capsys), "robust")
+    assert "robust.csv cannot be read" in part and "meets" in part  # refused, naming the column
+    assert "2 of 2 conditions keep" not in part and "1 of 2 conditions keep" not in part
+    (suite / robust.CSV_NAME).write_text(full.replace("False", "maybe"))  # not a boolean: refused the same
+    assert "robust.csv cannot be read" in section(page(run, capsys), "robust")
+
+
 def refused(run: Path, capsys) -> str:
     """The command's one line for a run it refuses (exit 2), with no report written."""
     assert report.main([str(run)]) == report.EXIT_REFUSED
