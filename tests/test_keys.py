@@ -9,9 +9,12 @@ import pytest
 from support import defined_trial_key, key_of
 
 from sweep import compose_config
+from sweep.cli import run_sweep
+from sweep.config.errors import ConfigError
 from sweep.config.identity import cell_key, trial_seed
 from sweep.run.grid import model_key, tasks
 from sweep.run.search.loop import search_point
+from sweep.run.store import load_results
 from sweep.trial.model import model_fingerprint
 from sweep.trial.spec import trial_config
 
@@ -75,9 +78,28 @@ def test_an_edited_skill_file_is_another_trial_and_the_shipped_tables_keep_their
     assert task.key == defined_trial_key(trial_config(shipped), task.seed, model_fingerprint(task.spec.robot))
 
 
+def test_a_resume_after_editing_the_skill_file_is_refused_and_keeps_the_old_rows(tmp_path):
+    """It ran the edited table's trials beside the old ones under one cell key: "mean of 4 seed(s)" for seeds=2."""
+    path = tmp_path / "InstinctMine.h"
+    path.write_text(step(20))
+    run = tmp_path / "run"
+    args = [*SKILL, "seeds=2", "controller.skill=myStep", f"controller.instinct={path}", "n_jobs=1"]
+    args += ["trial.settle_s=0.1", "trial.duration_s=0.2", "progress=false"]
+    run_sweep(compose_config(args), run, say=lambda m: None)
+    before = load_results(run)
+    path.write_text(step(35))  # one angle edited
+    again = compose_config([*args, f"resume={run}"])
+    with pytest.raises(ConfigError, match=rf"holds trials of this config run on other inputs.*{path.name}"):
+        run_sweep(again, run, say=lambda m: None)
+    after = load_results(run)
+    assert len(after) == 2 and set(after["trial_key"]) == set(before["trial_key"])  # nothing ran
+    path.write_text(step(20))  # the file as it was: the resume finds every trial done
+    assert run_sweep(again, run, say=lambda m: None)["trials_run"] == 0
+
+
 @pytest.mark.slow
-def test_a_resume_after_editing_the_skill_file_runs_the_new_table(tmp_path):
-    """It said "0 run now, 1 already done" and kept the old distance."""
+def test_a_resume_after_editing_the_skill_file_is_refused_on_the_command_line(tmp_path):
+    """The same through ``python -m sweep``: one line naming the file, exit 2, the old rows kept."""
     path = tmp_path / "InstinctMine.h"
     path.write_text(step(20))
     run = tmp_path / "run"
@@ -85,9 +107,10 @@ def test_a_resume_after_editing_the_skill_file_runs_the_new_table(tmp_path):
     args += ["trial.duration_s=1", "progress=false", f"hydra.run.dir={run}"]
     subprocess.run(args, check=True, capture_output=True, timeout=300)
     path.write_text(step(35))
-    subprocess.run([*args, f"resume={run}"], check=True, capture_output=True, timeout=300)
+    proc = subprocess.run([*args, f"resume={run}"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2 and "other inputs" in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
     df = pd.read_parquet(run / "results")
-    assert len(df) == 2 and df["trial_key"].nunique() == 2 and df["status"].eq("ok").all()
+    assert len(df) == 1 and df["status"].eq("ok").all()
 
 
 @pytest.mark.slow

@@ -15,7 +15,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from sweep.config.errors import ConfigError
 from sweep.config.schema import BACKENDS, StabilityConfig
-from sweep.run.grid import Cell, parse_axes, seed_offset
+from sweep.run.grid import Cell, Task, parse_axes, seed_offset
 from sweep.run.store import CONFIG_NAME, RESULTS_DIR, config_columns
 from sweep.trial.spec import trial_config
 
@@ -122,3 +122,29 @@ def check_same_config(cfg: DictConfig, axis_keys: Iterable[str], run_dir: Path) 
             "resume it with the config it was started with, or run into a new directory"
         )
     return old_cfg
+
+
+def check_same_inputs(planned: Iterable[Task], stored: Iterable[tuple[str, str, int]], run_dir: Path) -> None:
+    """A resume whose trials read other files than the stored trials of the same cell and seed index is refused,
+    as another config is: their keys differ only by what :func:`sweep.run.grid.model_key` holds (the URDF's bytes,
+    the engine's release, a user's skill table), and running them would put two results in one cell.
+
+    ``stored``: (trial key, cell key, seed index) of the stored rows the plan does not hold.
+    """
+    by_trial = {(t.cell_key, t.seed_index): t for t in planned}
+    for key, cell, index in stored:
+        task = by_trial.get((cell, index))
+        if task is None or task.key == key:
+            continue
+        raise ConfigError(
+            f"{run_dir} holds trials of this config run on other inputs (cell {cell}, seed index {index}: trial "
+            f"{key} there, {task.key} now): {changed_inputs(task)} changed since; resume it with the files it was "
+            "started with, or run into a new directory"
+        )
+
+
+def changed_inputs(task: Task) -> str:
+    """The files a trial reads beyond its config, as a user names them."""
+    skill = getattr(task.spec.controller.spec, "skill", None)
+    user = "" if skill is None or getattr(skill, "shipped", True) else f"the skill file {skill.source}, "
+    return f"{user}the robot's URDF ({task.spec.robot.urdf}) or the engine's release"

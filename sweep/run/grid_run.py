@@ -15,7 +15,7 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from sweep.config.errors import ConfigError
-from sweep.run.checks import check_same_config, fits_in_timeout, search_name
+from sweep.run.checks import check_same_config, check_same_inputs, fits_in_timeout, search_name
 from sweep.run.grid import Axis, Cell, Task, axis_conflicts, in_cell, nested_axes, parse_axes, tasks
 from sweep.run.runner.loky import measure_in_worker
 from sweep.run.session import RunSession
@@ -124,6 +124,9 @@ def run_grid(
                 + "; ".join(f"{a.key}: {len(a.values)} values" for a in grid_now)
             )
         stored = store.stored_keys()
+        unplanned = stored - {t.key for t in plan.tasks}
+        if unplanned:  # an edited input file makes other keys for the same cells and seeds
+            check_same_inputs(plan.tasks, store.stored_trials(unplanned), session.run_dir)
         done = store.done_keys(retry_errors=bool(cfg.retry_errors))
         todo = [t for t in plan.tasks if t.key not in done]
         with session.progress(len(todo)) as bar:

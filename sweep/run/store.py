@@ -21,7 +21,7 @@ import os
 import sys
 import typing
 import uuid
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Collection, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -283,6 +283,20 @@ class ResultStore:
     def stored_keys(self) -> set[str]:
         """trial_key of every trial with a row stored, finished or not."""
         return {k for t in self._key_tables() for k in t.column("trial_key").to_pylist()}
+
+    def stored_trials(self, keys: Collection[str]) -> list[tuple[str, str, int]]:
+        """(trial key, cell key, seed index) of the stored rows of the trials ``keys``, read from the files (a
+        resume reads them only when the store holds trials its plan does not)."""
+        wanted, out = set(keys), []
+        columns = ["trial_key", "cell_key", "seed_index"]
+        for path in sorted(self.dir.glob("*.parquet")):
+            if not set(columns) <= set(pq.read_schema(path).names):
+                continue
+            table = _read(path, columns)
+            for key, cell, index in zip(*(table.column(c).to_pylist() for c in columns), strict=True):
+                if key in wanted:
+                    out.append((key, cell, int(index)))
+        return out
 
     def done_keys(self, retry_errors: bool = False) -> set[str]:
         """trial_key of every trial stored and finished: not an ``infrastructure`` error (retried by a resume).
