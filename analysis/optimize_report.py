@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from sweep.config.errors import first_line
+from sweep.config.errors import ConfigError, first_line
 from sweep.config.schema import StabilityConfig
 from sweep.run.search import load_study
 from sweep.run.selection import NoStableCell, cell_summary, select_best
@@ -249,7 +249,7 @@ def write_report(
     run = load_run(run_dir)
     try:
         study = load_study(run.path)
-    except FileNotFoundError as exc:
+    except (FileNotFoundError, ConfigError) as exc:  # no journal, or one damaged inside
         raise RunError(str(exc)) from None
     df = trials_table(study)
     identity = study.user_attrs.get("identity", {})

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from sweep.config.errors import first_line
+from sweep.config.errors import ConfigError, first_line
 from sweep.run.search import JOURNAL_NAME, load_study
 
 from .heatmap import draw_heatmap, title_for
@@ -167,7 +167,7 @@ def search_section(run: Run) -> Section:
     try:
         study = load_study(run.path)
         df = trials_table(study)
-    except (FileNotFoundError, RunError) as exc:
+    except (FileNotFoundError, RunError, ConfigError) as exc:  # ConfigError: a journal damaged inside
         return Section("search", title, why=f"the study cannot be read: {exc}")
     identity = study.user_attrs.get("identity", {})
     objective = identity.get("objective", "speed")

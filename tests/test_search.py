@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import pandas as pd
@@ -10,7 +11,9 @@ from omegaconf import OmegaConf
 from support import ANY_MOTORS, sigkill_sweep_after, sweep
 
 from analysis.best import write_best
+from analysis.optimize_report import main as optimize_main
 from analysis.optimize_report import write_report
+from analysis.report import main as report_main
 from analysis.run import load_run
 from sweep import compose_config
 from sweep.cli import run_sweep
@@ -246,6 +249,36 @@ def test_a_resume_with_a_budget_below_the_trials_done_is_refused_naming_it_and_w
     assert again["search"]["finished"] == 3 and again["search"]["told_now"] == 0
     assert "3 of 3 trials finished (0 now" in format_search(again["search"])
     assert len(load_results(run)) == 3
+
+
+@pytest.mark.slow
+def test_a_journal_that_lost_records_or_was_damaged_inside_is_refused_naming_the_trials(tmp_path, capsys):
+    """A journal cut to its first records then resumed with a larger budget numbered new points as the lost ones
+    (two rows for one search_trial, both ranked); a line damaged inside ended resume and reports in a traceback."""
+    args = ["search=random", "search.budget=4", *SHORT, "n_jobs=1"]
+    run = tmp_path / "run"
+    search(run, *args)
+    whole = (run / JOURNAL_NAME).read_bytes()
+    lost = tmp_path / "lost"
+    shutil.copytree(run, lost)
+    third = whole.index(b'"op_code":4', whole.index(b'"op_code":4', whole.index(b'"op_code":4') + 1) + 1)
+    (lost / JOURNAL_NAME).write_bytes(whole[: third + 20])  # trials 2 and 3 lost, their rows stored
+    with pytest.raises(ConfigError, match=r"has lost study trial\(s\) 2-3, whose rows the results hold"):
+        search(lost, *args[:1], "search.budget=6", *args[2:])
+    df = load_results(lost)
+    assert len(df) == 4 and df.groupby("search_trial")["cell_key"].nunique().eq(1).all()  # nothing ran
+    damaged = tmp_path / "damaged"
+    shutil.copytree(run, damaged)
+    lines = whole.split(b"\n")
+    lines[6] = lines[6][:10]  # bytes lost inside the journal, the records after intact
+    (damaged / JOURNAL_NAME).write_bytes(b"\n".join(lines))
+    with pytest.raises(ConfigError, match=r"line 7 of \d+ is not a journal record"):
+        search(damaged, *args)
+    assert optimize_main([str(damaged)]) == 1  # its error status, one line
+    err = capsys.readouterr().err
+    assert "line 7 of" in err and "Traceback" not in err
+    assert report_main([str(damaged)]) == 0
+    assert "the study cannot be read" in (damaged / "report.html").read_text()
 
 
 @pytest.mark.slow

@@ -27,16 +27,19 @@ from optuna.trial import TrialState
 
 from sweep.config.errors import ConfigError
 from sweep.config.identity import cell_text
-from sweep.run.checks import search_name
+from sweep.run.checks import check_same_inputs, search_name
 from sweep.run.grid import Axis, Cell, Task, cell_tasks, model_key, nested_axes
 from sweep.run.search.objective import FAILED_COT, FAILED_SPEED_BLS, objective
 from sweep.run.search.report import Progress, study_summary
 from sweep.run.search.space import Settings, check_conflicts, check_extremes, check_settings, point_config, where
 from sweep.run.search.study import (
     FINISHED,
+    JOURNAL_NAME,
     SearchStudy,
     check_budget,
     check_same_study,
+    lost_trials,
+    numbers_text,
     open_study,
     sampler_cost,
 )
@@ -113,16 +116,39 @@ class SearchLoop:
         self.dists = {p.key: p.distribution() for p in settings.params}
         self.rows = self._done_rows()  # trial key -> stored row, of every finished trial of the run
         trials = study.trials()
+        self._check_journal_holds(trials)
         self.finished = sum(t.state in FINISHED for t in trials)
         self.in_flight = [t for t in trials if t.state == TrialState.RUNNING]
 
     def _done_rows(self) -> dict[str, dict]:
         store = self.session.store
+        self._stored: dict[int, set[str]] = {}  # study trial number -> the cell keys of its stored rows
         if not store.stored_keys():
             return {}
         done = store.done_keys(retry_errors=bool(self.session.cfg.retry_errors))
         old = load_results(self.session.run_dir, on_damaged=None)
+        for number, cell in zip(old["search_trial"], old["cell_key"], strict=True):
+            self._stored.setdefault(int(number), set()).add(cell)
+        self._first = old.iloc[0][["search_trial", "cell_key"]].to_dict()  # a stored point, to check its keys
+        self._first_rows = old.loc[old["cell_key"] == self._first["cell_key"], ["trial_key", "cell_key", "seed_index"]]
         return {r["trial_key"]: r for r in old.to_dict("records") if r["trial_key"] in done}
+
+    def _check_journal_holds(self, trials: list) -> None:
+        """ConfigError naming the study trials whose rows are stored but whose records the journal lost (a journal
+        cut short, or restored from an older copy): new points would be given their numbers. Then the first stored
+        point is made again: other trial keys for its cell and seeds mean that a file its trials read was edited."""
+        lost = lost_trials(trials, self._stored, self.dists)
+        if lost:
+            raise ConfigError(
+                f"{self.session.run_dir / JOURNAL_NAME} has lost study trial(s) {numbers_text(lost)}, whose rows the "
+                f"results hold ({len(trials)} trials in the journal): a resume would give their numbers to new "
+                "points; run the study again into a new directory"
+            )
+        if self._stored:
+            number = int(self._first["search_trial"])
+            params = next(t.params for t in trials if t.number == number)
+            stored = [(k, c, int(i)) for k, c, i in self._first_rows.itertuples(index=False)]
+            check_same_inputs(self.point(number, params).tasks, stored, self.session.run_dir)
 
     def trials_to_run(self) -> int:
         """Trials (points x seeds) this run has left, for the progress bar."""

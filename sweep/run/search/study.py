@@ -22,7 +22,7 @@ import json
 import os
 import pickle
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Collection, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -80,7 +80,7 @@ class BatchedJournal(BaseJournalBackend):
     def __init__(self, path: Path | str) -> None:
         self.torn = cut_torn_tail(Path(path))  # the run lock makes this the only writer
         self._file = JournalFileBackend(str(path), lock_obj=JournalFileOpenLock(str(path)))
-        self._in_file = sum(1 for _ in self._file.read_logs(0))
+        self._in_file = read_journal(Path(path), lambda: sum(1 for _ in self._file.read_logs(0)))
         self._pending: list[str] = []  # JSON lines, as the file will hold them
 
     def read_logs(self, log_number_from: int) -> Iterator[dict[str, Any]]:
@@ -120,6 +120,73 @@ def cut_torn_tail(path: Path) -> int:
     return len(data) - keep
 
 
+CREATE_TRIAL = 4
+"""The op code of Optuna's journal record that creates a trial (``JournalOperation.CREATE_TRIAL``): the trial's
+number is how many came before it in the study."""
+
+
+def journal_damage(path: Path) -> ConfigError | None:
+    """The refusal of a journal with a line that is not a record before its end (damaged inside the file: Optuna's
+    reader stops there with a JSONDecodeError), naming the line and the study trials from it on; None if every
+    line but a torn last one (:func:`cut_torn_tail`) reads."""
+    lines = path.read_bytes().split(b"\n")[:-1]  # what follows the last newline is a torn tail, not damage
+    created, bad = 0, None
+    for n, line in enumerate(lines, 1):
+        try:
+            log = json.loads(line)
+        except ValueError:
+            bad = bad or (n, created)
+            continue
+        if isinstance(log, dict) and log.get("op_code") == CREATE_TRIAL:
+            created += 1
+    if bad is None:
+        return None
+    n, first = bad
+    return ConfigError(
+        f"{path}: line {n} of {len(lines)} is not a journal record (damaged inside the file, not at its end): "
+        f"Optuna cannot read the study past it, so its trials from number {first} on ({created - first} created "
+        "after it) and what was told of earlier ones after it are lost from the journal; the results keep their "
+        "rows: run the study again into a new directory"
+    )
+
+
+def read_journal(path: Path, read: Callable[[], Any]) -> Any:
+    """``read()`` of the journal at ``path``; a line damaged inside it refused (:func:`journal_damage`) instead of
+    Optuna's JSONDecodeError."""
+    try:
+        return read()
+    except ValueError:  # json.JSONDecodeError, or Optuna's "Invalid log format."
+        damage = journal_damage(path)
+        if damage is None:
+            raise
+        raise damage from None
+
+
+def lost_trials(trials: list[FrozenTrial], stored: dict[int, set[str]], keys: Collection[str]) -> list[int]:
+    """The study trial numbers whose rows the results hold (``stored``: number -> the cell keys of its rows) but
+    the journal does not, in order: a number it has no trial of, a trial in flight without all its ``keys``' values,
+    or one told of another cell. A resume would give those numbers to new points: two rows for one number."""
+    held = {t.number: t for t in trials}
+    lost = []
+    for number, cells in sorted(stored.items()):
+        t = held.get(number)
+        told = None if t is None else (t.user_attrs.get("result") or {}).get("cell_key")
+        if t is None or not set(keys) <= set(t.params) or (t.state in FINISHED and cells != {told}):
+            lost.append(number)
+    return lost
+
+
+def numbers_text(numbers: list[int]) -> str:
+    """``0-3, 7`` for [0, 1, 2, 3, 7]."""
+    runs: list[list[int]] = []
+    for n in numbers:
+        if runs and n == runs[-1][-1] + 1:
+            runs[-1].append(n)
+        else:
+            runs.append([n])
+    return ", ".join(f"{r[0]}-{r[-1]}" if len(r) > 1 else str(r[0]) for r in runs)
+
+
 def journal_storage(run_dir: Path, say: Callable[[str], None]) -> tuple[JournalStorage, BatchedJournal]:
     """(storage, journal) of the run's study: Optuna's journal in one file of the run directory."""
     path = run_dir / JOURNAL_NAME
@@ -141,8 +208,8 @@ def load_study(run_dir: Path | str) -> optuna.Study:
     if not path.is_file():
         raise FileNotFoundError(f"no study in {run_dir}: no {JOURNAL_NAME} (is it a run of `python -m sweep search=`?)")
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    storage = JournalStorage(JournalFileBackend(str(path), lock_obj=JournalFileOpenLock(str(path))))
-    return optuna.load_study(study_name=STUDY_NAME, storage=storage)
+    backend = JournalFileBackend(str(path), lock_obj=JournalFileOpenLock(str(path)))
+    return read_journal(path, lambda: optuna.load_study(study_name=STUDY_NAME, storage=JournalStorage(backend)))
 
 
 def sampler_seed(seed: int, trials: int) -> int:
