@@ -28,7 +28,17 @@ from sweep.run.grid import set_key
 from sweep.run.selection import OBJECTIVES, Choice, NoStableCell, select_best
 from sweep.trial.spec import trial_config
 
-from .run import BEST_NAME, DEFAULT_RUN, PAPER_PHYSICAL_BLS, PAPER_SIM_BLS, Run, RunError, cannot_write, load_run
+from .run import (
+    BEST_NAME,
+    DEFAULT_RUN,
+    PAPER_PHYSICAL_BLS,
+    PAPER_SIM_BLS,
+    Run,
+    RunError,
+    cannot_write,
+    completion,
+    load_run,
+)
 
 
 def best_config(run_cfg: DictConfig, values: dict) -> DictConfig:
@@ -83,11 +93,15 @@ def report(choice: Choice, run: Run, path: Path) -> str:
         if choice.objective == "speed"
         else f"of the {choice.survival:.0%} that stayed up; survival-weighted {choice.score:.3f} BL/s"
     )
-    lines = [
+    partial = completion(run).line()
+    planned = int(run.config.get("seeds") or 1)
+    seeds = f"{choice.seeds}" + (f" of {planned} planned" if choice.seeds < planned else "")
+    lines = [f"partial    {partial}"] if partial else []
+    lines += [
         f"best cell  {where or 'the single cell'} ({choice.stable_cells} of {choice.cells} cells stable)"
         + ("" if choice.objective == "speed" else f", by the {choice.objective} objective"),
         f"speed      {choice.speed_bls:.3f} BL/s = {choice.speed_mps:.3f} m/s, {choice.distance_m:.2f} m "
-        f"(mean of {choice.seeds} seed(s), {up}), simulated {first['robot']}",
+        f"(mean of {seeds} seed(s), {up}), simulated {first['robot']}",
         controller_line(OmegaConf.to_container(OmegaConf.load(path).controller, resolve=True)),
         f"BL         {bl}",
         f"paper      {PAPER_SIM_BLS} BL/s on a simulated Laikago (the paper does not say which length BL is), "

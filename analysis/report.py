@@ -53,7 +53,7 @@ from .report_html import CSS, Section, esc, facts_html, figure_uri, file_img, fm
 from .robust import CSV_NAME as ROBUST_CSV
 from .robust import SHOWN as ROBUST_SHOWN
 from .robust import bar_line, draw_suite, read_table, suite_title
-from .run import BEST_NAME, DEFAULT_RUN, Run, RunError, write_and_report
+from .run import BEST_NAME, DEFAULT_RUN, Run, RunError, completion, write_and_report
 from .sim_vs_robot import sim_vs_robot
 
 REPORT_NAME = "report.html"
@@ -108,7 +108,7 @@ def best_section(run: Run, render: bool = False, say: Callable[[str], None] = pr
         ("cell", where),
         ("speed", f"{choice.speed_bls:.3f} BL/s = {choice.speed_mps:.3f} m/s ({choice.distance_m:.2f} m)"),
         ("against the paper", f"{choice.speed_bls / paper:.0%} of {paper} BL/s, {which}"),
-        ("seeds", f"mean of {choice.seeds}, none fell"),
+        ("seeds", f"mean of {choice.seeds}{planned_seeds(run, choice.seeds)}, none fell"),
         ("stable and feasible cells", f"{choice.stable_cells} of {choice.cells}"),
         *feasibility_facts(run, best),
     ]
@@ -117,15 +117,15 @@ def best_section(run: Run, render: bool = False, say: Callable[[str], None] = pr
     if choice.on_edge and not is_search(run):  # a search's points have no grid edge: its bounds are the header's
         facts.append(("note", f"at the edge of the grid in {', '.join(choice.on_edge)}: the optimum may lie beyond"))
     made_from = best_yaml_cell(run)
-    facts.append(
-        (
-            "rerun",
-            f"python -m sweep --config-dir {run.path} --config-name best"
-            if made_from is not None
-            else f"make best RUN={run.path} writes best.yaml, which reruns it",
-        )
-    )
-    body = facts_html(facts, code=("rerun",))
+    if made_from is None:
+        rerun = f"make best RUN={run.path} writes best.yaml, which reruns it"
+    elif made_from != choice.cell_key:  # stale (made before a resume) or by another objective: not this card's
+        rerun = f"make best RUN={run.path} rewrites best.yaml, which now holds another cell than this card's"
+    else:
+        rerun = f"python -m sweep --config-dir {run.path} --config-name best"
+    facts.append(("rerun", rerun))
+    partial = completion(run).line()
+    body = (f'<p class="warn">partial: {esc(partial)}</p>' if partial else "") + facts_html(facts, code=("rerun",))
     if render:
         body += _render_missing(run, say)
         made_from = best_yaml_cell(run)
@@ -143,6 +143,12 @@ def best_section(run: Run, render: bool = False, say: Callable[[str], None] = pr
             )
         body += f'<div class="figs">{"".join(file_img(p) for p in present)}</div>'
     return Section("best", title, body)
+
+
+def planned_seeds(run: Run, seeds: int) -> str:
+    """`` of 3 planned`` when the best cell has fewer seeds in than the run's ``seeds``, else ""."""
+    planned = int(run.config.get("seeds") or 1)
+    return f" of {planned} planned" if seeds < planned else ""
 
 
 def _render_missing(run: Run, say: Callable[[str], None]) -> str:
@@ -234,6 +240,19 @@ def bittle_section(run: Run) -> Section:
     if robot != "bittle":
         return Section("bittle", title, why=f"a run of the {robot}, not the Bittle: nothing to replay on a board")
     config = run.path / BEST_NAME
+    made_from = best_yaml_cell(run)
+    try:
+        best = best_choice(run).choice.cell_key
+    except RunError:
+        best = None
+    if made_from is not None and made_from != best:  # never offer a best.yaml that is not this run's best
+        return Section(
+            "bittle",
+            title,
+            f'<p class="warn">{esc(config)} holds another cell than this run\'s best (made before a resume, or '
+            f"by another objective or limits): <code>make best RUN={esc(run.path)}</code> rewrites it, then "
+            "<code>python -m bittle replay</code> it</p>",
+        )
     lines = [
         f"python -m bittle replay {config} --dry-run frames.txt   # no robot: the plan, every frame with its time",
         f"python -m bittle replay {config} --port /dev/ttyUSB0",

@@ -14,17 +14,17 @@ import yaml
 from omegaconf import OmegaConf
 
 from sweep.config.errors import ConfigError
-from sweep.config.identity import HARNESS_VERSION, cell_key
+from sweep.config.identity import HARNESS_VERSION
 from sweep.run.checks import stability_limits
 from sweep.run.search import JOURNAL_NAME
 from sweep.run.selection import NoStableCell
-from sweep.trial.spec import trial_config
+from sweep.run.summary import best_yaml_cell as yaml_cell
 
 from .best import controller_line
 from .feasibility import Best, cell_feasibility, choose, needs
 from .heatmap import heatmap_table
 from .report_html import fmt
-from .run import BEST_NAME, PAPER_PHYSICAL_BLS, PAPER_SIM_BLS, Run, RunError, load_run
+from .run import PAPER_PHYSICAL_BLS, PAPER_SIM_BLS, Run, RunError, load_run
 
 GRID_METRICS = (
     ("speed_bls", "speed (BL/s)"),
@@ -218,11 +218,6 @@ def paper_reference(robot: str) -> tuple[float, str]:
 
 
 def best_yaml_cell(run: Run) -> str | None:
-    """The cell key of the run's best.yaml (which the gait plots and the GIF were made from), or None."""
-    path = run.path / BEST_NAME
-    if not path.is_file():
-        return None
-    cfg = OmegaConf.load(path)
-    for key in ("defaults", "hydra"):
-        cfg.pop(key, None)
-    return cell_key(trial_config(cfg))
+    """The cell key of the run's best.yaml (which the gait plots and the GIF were made from), or None; "" for a
+    best.yaml that is not a run's config."""
+    return yaml_cell(run.path)

@@ -4,21 +4,29 @@ decode, no network or script, and bad input refused in one line with nothing wri
 from __future__ import annotations
 
 import base64
+import os
 import re
 import shutil
 import subprocess
 from pathlib import Path
 
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 import pytest
 import yaml
+from omegaconf import OmegaConf
 from support import ANY_MOTORS, BITTLE, TINY, sweep
 
 from analysis import report, robust
+from analysis.best import best_config
+from analysis.best import main as best_main
 from analysis.feasibility import num
+from sweep import compose_config
+from sweep.cli import run_sweep
 from sweep.config.identity import HARNESS_VERSION
-from sweep.run.store import load_results
+from sweep.run.store import load_results, run_lock
+from sweep.run.summary import format_summary
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 GIF_SIGNATURE = b"GIF8"
@@ -26,6 +34,8 @@ URI = re.compile(r'src="data:(image/[a-z]+);base64,([A-Za-z0-9+/=]+)"')
 CHROMIUM = Path("/usr/bin/chromium")
 MINI_SUITE = {"robot": "laikago", "seeds": 1, "conditions": {"nominal": {}, "heavy": {"perturb.added_mass_frac": 0.5}}}
 """Two conditions of one seed: the table and figure of a suite in seconds."""
+GRID_ARGS = tuple(a for a in TINY if a not in ANY_MOTORS)
+"""The grid of ``grid_run``: TINY judged against the Laikago's envelope."""
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +43,7 @@ def grid_run(tmp_path_factory) -> Path:
     """2 cells x 2 seeds of 0.5 s trials, through the command line (so that Hydra records the overrides), on the
     paper's Laikago model judged against Unitree's envelope: no cell is feasible."""
     run = tmp_path_factory.mktemp("report") / "grid"
-    sweep(run, *(a for a in TINY if a not in ANY_MOTORS))
+    sweep(run, *GRID_ARGS)
     return run
 
 
@@ -230,6 +240,56 @@ def test_a_feasible_best_card_says_so_and_counts_the_infeasible_cells_it_exclude
     assert "<th>torque peak</th>" in best and "needs:" not in best
     assert "1 cells: infeasible on the robot&#x27;s envelope (envelope)" in best
     assert "no cell of this run is feasible" not in section(text, "grid")
+
+
+def test_a_best_yaml_of_another_cell_is_named_stale_never_offered_to_rerun(grid_run, tmp_path, capsys):
+    """After a resume the card showed the new best and its rerun line the old best.yaml."""
+    run = copy_run(grid_run, tmp_path / "stale")
+    loaded = report.load_checked(run)[0]
+    chosen = report.best_choice(loaded).choice.cell_key
+    other = loaded.results.loc[loaded.results["cell_key"] != chosen].iloc[0]
+    stale = best_config(loaded.config, {k: other[k].item() for k in loaded.axis_keys})
+    (run / "best.yaml").write_text(OmegaConf.to_yaml(stale))  # best.yaml of the other cell, as before a resume
+    best = section(page(run, capsys), "best")
+    assert "--config-name best" not in best and "rewrites best.yaml" in best
+    summary = run_sweep(compose_config([*GRID_ARGS, f"resume={run}"]), run, say=lambda m: None)
+    assert summary["trials_run"] == 0  # the run is complete: its summary names the stale file
+    assert f"best.yaml  {run / 'best.yaml'} holds another cell than this run's best" in format_summary(summary)
+
+
+def test_a_partial_run_says_how_many_planned_trials_are_in_and_whether_it_is_being_written(grid_run, tmp_path, capsys):
+    """An interrupted 2-cell x 2-seed run read as complete: "mean of 1 seed(s) (2 of 2 cells stable)"."""
+    run = copy_run(grid_run, tmp_path / "partial")
+    rewrite_results(run, lambda t: t.filter(pc.equal(t.column("seed_index"), 0)))  # one seed of each cell in
+    set_feasible(run, lambda t: [True] * t.num_rows)
+    assert best_main([str(run)]) == 0
+    out = capsys.readouterr().out
+    assert "partial    2 of 4 planned trials are in (2 cells x 2 seeds in config.yaml)" in out
+    assert "mean of 1 of 2 planned seed(s)" in out
+    text = page(run, capsys)
+    assert "partial: 2 of 4 planned trials are in" in section(text, "best")
+    assert "mean of 1 of 2 planned" in section(text, "best")
+    with run_lock(run):  # a sweep writing the run
+        assert best_main([str(run)]) == 0
+        assert f"a sweep (pid {os.getpid()}) is still writing this run" in capsys.readouterr().out
+    whole = copy_run(grid_run, tmp_path / "whole")
+    set_feasible(whole, lambda t: [True] * t.num_rows)
+    assert best_main([str(whole)]) == 0
+    assert "planned" not in capsys.readouterr().out  # a complete run says nothing of it
+
+
+def test_two_trials_of_one_cell_and_seed_index_are_refused_not_averaged(grid_run, tmp_path, capsys):
+    """A skill file edited before a resume (by a harness that did not refuse it) left 4 seeds in a 2-seed cell."""
+    run = copy_run(grid_run, tmp_path / "mixed")
+
+    def twice(t: pa.Table) -> pa.Table:
+        extra = t.slice(0, 1)
+        i = t.schema.get_field_index("trial_key")
+        return pa.concat_tables([t, extra.set_column(i, t.field(i), pa.array(["0123456789abcdef"]))])
+
+    rewrite_results(run, twice)
+    assert re.search(r"holds 3 trials of 2 seed indices \(seed index \d twice", refused(run, capsys))
+    assert best_main([str(run)]) == 1 and "run it again into a new directory" in capsys.readouterr().err
 
 
 def test_a_damaged_results_file_is_named_skipped_and_said_in_the_report(grid_run, tmp_path, capsys):

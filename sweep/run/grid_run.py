@@ -132,6 +132,13 @@ def run_grid(
         with session.progress(len(todo)) as bar:
             for _ in session.run([(t, cell_of[t.cell_key]) for t in todo], bar):
                 pass
+        done = store.done_keys()
+        missing = sum(t.key not in done for t in plan.tasks)  # a worker lost, or no worker left to run it
     summary = session.summary([a.key for a in plan.axes], [c.key for c in plan.cells], len(plan.tasks))
-    summary.update(skipped=len(plan.tasks) - len(todo), retried=sum(t.key in stored for t in todo))
+    summary.update(
+        skipped=len(plan.tasks) - len(todo),
+        retried=sum(t.key in stored for t in todo),
+        missing=missing,
+        seeds_planned=int(cfg.seeds),
+    )
     return summary

@@ -169,6 +169,23 @@ def run_lock(run_dir: Path | str) -> Iterator[Path]:
         os.close(fd)
 
 
+def run_writer(run_dir: Path | str) -> str | None:
+    """The pid (as the lock file says it) of the sweep writing ``run_dir`` now, or None if none holds its lock
+    (:func:`run_lock`): a shared flock tried and let go at once, the lock file never made."""
+    path = Path(run_dir) / LOCK_NAME
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:  # no lock file: no sweep is writing
+        return None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return os.pread(fd, 32, 0).decode(errors="replace").strip() or "unknown"
+    finally:
+        os.close(fd)  # closing the file lets go of a lock taken
+    return None
+
+
 KEY_READ = ("trial_key", "status", "error_kind", "started_at")
 """The columns that say which trials a run holds and which of them are done (:meth:`ResultStore.done_keys`)."""
 

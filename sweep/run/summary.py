@@ -6,9 +6,19 @@ import math
 from collections.abc import Collection
 from pathlib import Path
 
+import yaml
+from omegaconf import OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from sweep.config.errors import ConfigError
+from sweep.config.identity import cell_key
 from sweep.config.schema import StabilityConfig
 from sweep.run.selection import Choice, NoStableCell, select_best
 from sweep.run.tables import pd
+from sweep.trial.spec import trial_config
+
+BEST_NAME = "best.yaml"
+"""The best cell's config in a run directory (``make best`` writes it), which reruns that cell."""
 
 
 def best_cell(
@@ -37,6 +47,7 @@ def _cell(choice: Choice) -> dict:
     """What the summary says of a chosen cell."""
     return {
         "cell": choice.values,
+        "cell_key": choice.cell_key,
         "speed_bls": choice.speed_bls,
         "speed_mps": choice.speed_mps,
         "distance_m": choice.distance_m,
@@ -67,7 +78,10 @@ def summarize(
     mine = df[df["cell_key"].isin(set(cell_keys))]
     best, why_none, fastest_infeasible = best_cell(mine, axis_keys, limits)
     simulated = stats["sim_steps"] * dt_s
+    made_from = best_yaml_cell(run_dir)
+    stale = made_from is not None and (best is None or made_from != best["cell_key"])
     return {
+        "stale_best": str(run_dir / BEST_NAME) if stale else "",
         "run_dir": str(run_dir),
         "trials": trials,
         "trials_run": stats["run"],
@@ -85,9 +99,29 @@ def summarize(
     }
 
 
+def best_yaml_cell(run_dir: Path) -> str | None:
+    """The cell key of the run's best.yaml, or None without one (or one that is not a run's config)."""
+    path = Path(run_dir) / BEST_NAME
+    if not path.is_file():
+        return None
+    try:
+        cfg = OmegaConf.load(path)
+        for key in ("defaults", "hydra"):
+            cfg.pop(key, None)
+        return cell_key(trial_config(cfg))
+    except (OSError, ValueError, ConfigError, OmegaConfBaseException, yaml.YAMLError):
+        return ""  # a file that is not a run's config holds no cell of this run
+
+
 def _where(b: dict) -> str:
     where = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in b["cell"].items())
     return where or "the single cell"
+
+
+def _of_planned(seeds: int, s: dict) -> str:
+    """`` of 3 planned`` when a cell has fewer seeds in than the run plans (``seeds_planned``), else ""."""
+    planned = s.get("seeds_planned")
+    return f" of {planned} planned" if planned and seeds < planned else ""
 
 
 def format_summary(s: dict, study: str = "") -> str:
@@ -101,11 +135,17 @@ def format_summary(s: dict, study: str = "") -> str:
         f"falls      {s['falls']}    errors {s['errors']}"
         + (f"    workers lost {s['lost_workers']}" if s.get("lost_workers") else ""),
     ]
+    if s.get("missing"):
+        lines.append(
+            f"partial    {s['trials'] - s['missing']} of {s['trials']} planned trials are in: {s['missing']} have no "
+            "result (a worker lost, or none left to run them); the same command with resume=<run> runs them"
+        )
     b = s["best"]
     if b:
         lines.append(
             f"best       {_where(b)}: {b['speed_bls']:.3f} BL/s ({b['speed_mps']:.3f} m/s, "
-            f"{b['distance_m']:.2f} m) mean of {b['seeds']} seed(s), none fell, within the stability limits "
+            f"{b['distance_m']:.2f} m) mean of {b['seeds']}{_of_planned(b['seeds'], s)} seed(s), none fell, "
+            "within the stability limits "
             f"and the robot's envelope ({b['stable_cells']} of {s['cells']} cells stable and feasible)"
         )
         lines.append(f"           BL = {s['body_length']}")
@@ -123,6 +163,11 @@ def format_summary(s: dict, study: str = "") -> str:
             which = f"none of the {s['cells']} cells is" if s["cells"] > 1 else "the cell is not"
             lines.append(f"           {which} feasible on the robot's envelope")
             lines.append(f"           BL = {s['body_length']}")
+    if s.get("stale_best"):
+        lines.append(
+            f"best.yaml  {s['stale_best']} holds another cell than this run's best (written before a resume, or by "
+            "another objective or limits): make best rewrites it"
+        )
     if study:
         lines.append(study)
     lines.append(f"dataset    {s['results']}")
