@@ -179,6 +179,7 @@ def test_n_jobs_1_survives_a_trial_that_kills_its_process(tmp_path):
     assert (df[df["trial.fault"] == "exit"]["status"] == "error").all()
     assert (df[df["trial.fault"] == "none"]["status"] != "error").all()
     assert "workers lost 4" in proc.stdout
+    assert "partial    4 of 8 planned trials are in: 4 have no result" in proc.stdout  # not read as complete
 
 
 def test_a_refused_run_never_deletes_a_folder_it_did_not_make(tmp_path):
