@@ -1,10 +1,13 @@
 """A trial's key: one recipe whichever way a trial is reached (a grid cell, a search point, a resume), made of what
 the trial reads (a user's skill table by its contents, not only its path)."""
 
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pandas as pd
+import pybullet_data
 import pytest
 from support import defined_trial_key, key_of
 
@@ -111,6 +114,23 @@ def test_a_resume_after_editing_the_skill_file_is_refused_on_the_command_line(tm
     assert proc.returncode == 2 and "other inputs" in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
     df = pd.read_parquet(run / "results")
     assert len(df) == 1 and df["status"].eq("ok").all()
+
+
+@pytest.mark.slow
+def test_a_resumed_study_whose_urdf_was_edited_is_refused(tmp_path):
+    """A study's points are made again on resume: an edited model under the same config would mix two robots."""
+    root = tmp_path / "models"
+    shutil.copytree(Path(pybullet_data.getDataPath()) / "laikago", root / "laikago")
+    args = ["search=random", "search.budget=2", "seeds=1", "n_jobs=1", f"robot.urdf_root={root}"]
+    args += ["trial.settle_s=0.2", "trial.duration_s=0.3", "progress=false"]
+    run = tmp_path / "run"
+    run_sweep(compose_config(args), run, overrides=args, say=lambda m: None)
+    urdf = root / "laikago" / "laikago_toes_zup.urdf"
+    urdf.write_text(urdf.read_text() + "\n<!-- edited -->\n")  # other bytes: another model fingerprint
+    more = [*args[:1], "search.budget=3", *args[2:]]
+    with pytest.raises(ConfigError, match="holds trials of this config run on other inputs"):
+        run_sweep(compose_config(more), run, overrides=more, say=lambda m: None)
+    assert len(load_results(run)) == 2
 
 
 @pytest.mark.slow
