@@ -15,7 +15,7 @@ from pathlib import Path
 from omegaconf import DictConfig, OmegaConf
 
 from sweep.config.errors import ConfigError
-from sweep.run.checks import check_same_config, fits_in_timeout, search_name
+from sweep.run.checks import check_same_config, check_same_inputs, fits_in_timeout, search_name
 from sweep.run.grid import Axis, Cell, Task, axis_conflicts, in_cell, nested_axes, parse_axes, tasks
 from sweep.run.runner.loky import measure_in_worker
 from sweep.run.session import RunSession
@@ -124,11 +124,21 @@ def run_grid(
                 + "; ".join(f"{a.key}: {len(a.values)} values" for a in grid_now)
             )
         stored = store.stored_keys()
+        unplanned = stored - {t.key for t in plan.tasks}
+        if unplanned:  # an edited input file makes other keys for the same cells and seeds
+            check_same_inputs(plan.tasks, store.stored_trials(unplanned), session.run_dir)
         done = store.done_keys(retry_errors=bool(cfg.retry_errors))
         todo = [t for t in plan.tasks if t.key not in done]
         with session.progress(len(todo)) as bar:
             for _ in session.run([(t, cell_of[t.cell_key]) for t in todo], bar):
                 pass
+        done = store.done_keys()
+        missing = sum(t.key not in done for t in plan.tasks)  # a worker lost, or no worker left to run it
     summary = session.summary([a.key for a in plan.axes], [c.key for c in plan.cells], len(plan.tasks))
-    summary.update(skipped=len(plan.tasks) - len(todo), retried=sum(t.key in stored for t in todo))
+    summary.update(
+        skipped=len(plan.tasks) - len(todo),
+        retried=sum(t.key in stored for t in todo),
+        missing=missing,
+        seeds_planned=int(cfg.seeds),
+    )
     return summary

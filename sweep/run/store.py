@@ -21,7 +21,7 @@ import os
 import sys
 import typing
 import uuid
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Collection, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -169,6 +169,23 @@ def run_lock(run_dir: Path | str) -> Iterator[Path]:
         os.close(fd)
 
 
+def run_writer(run_dir: Path | str) -> str | None:
+    """The pid (as the lock file says it) of the sweep writing ``run_dir`` now, or None if none holds its lock
+    (:func:`run_lock`): a shared flock tried and let go at once, the lock file never made."""
+    path = Path(run_dir) / LOCK_NAME
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:  # no lock file: no sweep is writing
+        return None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return os.pread(fd, 32, 0).decode(errors="replace").strip() or "unknown"
+    finally:
+        os.close(fd)  # closing the file lets go of a lock taken
+    return None
+
+
 KEY_READ = ("trial_key", "status", "error_kind", "started_at")
 """The columns that say which trials a run holds and which of them are done (:meth:`ResultStore.done_keys`)."""
 
@@ -283,6 +300,20 @@ class ResultStore:
     def stored_keys(self) -> set[str]:
         """trial_key of every trial with a row stored, finished or not."""
         return {k for t in self._key_tables() for k in t.column("trial_key").to_pylist()}
+
+    def stored_trials(self, keys: Collection[str]) -> list[tuple[str, str, int]]:
+        """(trial key, cell key, seed index) of the stored rows of the trials ``keys``, read from the files (a
+        resume reads them only when the store holds trials its plan does not)."""
+        wanted, out = set(keys), []
+        columns = ["trial_key", "cell_key", "seed_index"]
+        for path in sorted(self.dir.glob("*.parquet")):
+            if not set(columns) <= set(pq.read_schema(path).names):
+                continue
+            table = _read(path, columns)
+            for key, cell, index in zip(*(table.column(c).to_pylist() for c in columns), strict=True):
+                if key in wanted:
+                    out.append((key, cell, int(index)))
+        return out
 
     def done_keys(self, retry_errors: bool = False) -> set[str]:
         """trial_key of every trial stored and finished: not an ``infrastructure`` error (retried by a resume).
