@@ -72,7 +72,8 @@ nitpicky = False
 
 html_theme = "furo"
 html_title = "cpg-gait-harness"
-html_static_path: list[str] = []
+html_static_path = ["_static"]
+html_css_files = ["wrap.css"]  # code blocks wrap to the column rather than scroll sideways
 
 
 # ---------------------------------------------------------------- docstrings written as plain text
