@@ -37,6 +37,7 @@ from .link import (
 )
 from .pace import forecasts, pace_lines
 from .plan import CLAMP_TOLERANCE_DEG, ClampRefused, balance_degrees, check_plan, make_plan, refuse_clamping
+from .prediction import SKILL, STREAM, Prediction, imu_heading_rad, outcome_lines, predict, predicted_line
 from .record import Recorder, default_dir, write_measured
 from .replay import POSES, PoseSession, ReplaySession, Session, SkillRefused, SkillSession
 from .skill_plan import DEFAULT_NAME, SkillPlan, c_array, skill_plan
@@ -242,6 +243,15 @@ def _finish_record(recorder: Recorder, session: Session, args: argparse.Namespac
     print(f"record: {path} ({len(recorder.commands)} commands, {n} IMU samples{why})")
 
 
+def _print_outcome(
+    sweep_said: Prediction | str, duration_s: float, recorder: Recorder, args: argparse.Namespace
+) -> None:
+    """What the replay did (the IMU's heading, --walked-m) beside what the sweep predicted."""
+    heading = imu_heading_rad(recorder.imu, recorder.motion_start_s)
+    for line in outcome_lines(sweep_said, duration_s, heading, args.walked_m):
+        print(line)
+
+
 def _gait_name(config: dict) -> str:
     """The gait a config plays: a skill's name, else the CPG's gait."""
     controller = config.get("controller") or {}
@@ -294,7 +304,8 @@ def replay(args: argparse.Namespace, timing: LinkTiming, on_tick: TickHook | Non
         )
     check = check_plan(plan)  # the whole sequence, before any port is opened
     predicted = forecasts(plan)
-    for line in [*describe_plan(plan, check), *pace_lines(predicted)]:
+    sweep_said = predict(load_config(args.config), args.config, STREAM)
+    for line in [*describe_plan(plan, check), *pace_lines(predicted), predicted_line(sweep_said, plan.duration_s)]:
         print(line)
     try:
         refuse_clamping(check, args.allow_clamp)
@@ -323,9 +334,12 @@ def replay(args: argparse.Namespace, timing: LinkTiming, on_tick: TickHook | Non
         imu=not args.no_imu,
     )
     try:
-        return _run(session, lambda: session.report.frames_sent)
+        status = _run(session, lambda: session.report.frames_sent)
     finally:
         _finish_record(recorder, session, args)
+    if status == EXIT_OK:
+        _print_outcome(sweep_said, plan.duration_s, recorder, args)
+    return status
 
 
 def _config_delivery(path: Path) -> str | None:
@@ -390,6 +404,8 @@ def replay_skill(args: argparse.Namespace, timing: LinkTiming) -> int:
     for board, plan in plans.items():
         for line in plan.describe() if isinstance(plan, SkillPlan) else [f"no skill for the {board}: {plan}"]:
             print(line)
+    sweep_said = predict(config, args.config, SKILL)
+    print(predicted_line(sweep_said, args.duration))
     if dry:
         plan = good[boards[0]]
         try:
@@ -412,9 +428,12 @@ def replay_skill(args: argparse.Namespace, timing: LinkTiming) -> int:
         imu=not args.no_imu,
     )
     try:
-        return _run(session)
+        status = _run(session)
     finally:
         _finish_record(recorder, session, args)
+    if status == EXIT_OK:
+        _print_outcome(sweep_said, session.played_s, recorder, args)
+    return status
 
 
 def export(args: argparse.Namespace) -> int:

@@ -13,7 +13,8 @@ def _toctrees(page: Path) -> list[tuple[str | None, list[str]]]:
     """(caption, entries) of each toctree on a MyST page."""
     out = []
     for body in TOCTREE.findall(page.read_text()):
-        caption = next((line.split(":", 2)[2].strip() for line in body.splitlines() if line.startswith(":caption:")), None)
+        lines = body.splitlines()
+        caption = next((line.split(":", 2)[2].strip() for line in lines if line.startswith(":caption:")), None)
         entries = [line.strip() for line in body.splitlines() if line.strip() and not line.startswith(":")]
         out.append((caption, entries))
     return out
