@@ -22,6 +22,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import pandas as pd
+from omegaconf import OmegaConf
 
 from sweep.config.errors import first_line
 from sweep.run.search import JOURNAL_NAME, load_study
@@ -229,23 +230,51 @@ def robust_section(run: Run) -> Section:
     return Section("robust", title, "".join(parts))
 
 
+def run_delivery(run: Run) -> str:
+    """How the run's gait reached the board: ``robot.delivery``, or null (the controller's own way: controller=skill
+    plays on the board, the CPGs are streamed)."""
+    delivery = OmegaConf.select(run.config, "robot.delivery")
+    if delivery in ("stream", "skill"):
+        return str(delivery)
+    return "skill" if OmegaConf.select(run.config, "controller.name") == "skill" else "stream"
+
+
+VIRTUAL_LINE = "python -m bittle.virtual --report virtual.json   # no robot: a virtual Bittle; it prints its port"
+
+
+def _replay_lines(config: Path, delivery: str) -> list[str]:
+    """The commands that replay ``config`` as the run delivered it (and the other way, said as such)."""
+    if delivery == "skill":
+        replay = f"python -m bittle replay {config}"
+        return [
+            f"{replay} --as-skill --dry-run skill.h   # no robot: the skill as a C array and its cycle",
+            f"python -m bittle export {config} -o cpgF.h   # the same table for the firmware's Instinct file",
+            VIRTUAL_LINE,
+            f"{replay} --as-skill --port /dev/ttyUSB0   # uploads it with K: the board plays it",
+            f"{replay} --stream --port /dev/ttyUSB0   # L frames instead: another gait than the sweep's",
+        ]
+    return [
+        f"python -m bittle replay {config} --dry-run frames.txt   # no robot: the plan, every frame with its time",
+        VIRTUAL_LINE,
+        f"python -m bittle replay {config} --port /dev/ttyUSB0",
+    ]
+
+
 def bittle_section(run: Run) -> Section:
     title = "Bittle"
     robot = str(run.results.iloc[0]["robot"])
     if robot != "bittle":
         return Section("bittle", title, why=f"a run of the {robot}, not the Bittle: nothing to replay on a board")
     config = run.path / BEST_NAME
-    lines = [
-        f"python -m bittle replay {config} --dry-run frames.txt   # no robot: the plan, every frame with its time",
-        f"python -m bittle replay {config} --port /dev/ttyUSB0",
-    ]
+    delivery = run_delivery(run)
+    how = "as a skill the board plays (robot.delivery=skill)" if delivery == "skill" else "streamed as L frames"
     return Section(
         "bittle",
         title,
-        "<p>replay the best cell on a Bittle"
+        f"<p>replay the best cell on a Bittle, {how}"
         + ("" if config.is_file() else " (after <code>make best</code> writes best.yaml)")
-        + f":</p><pre>{esc(chr(10).join(lines))}</pre>"
-        + predicted_pace(config),
+        + f":</p><pre>{esc(chr(10).join(_replay_lines(config, delivery)))}</pre>"
+        + (predicted_cycle(config) if delivery == "skill" else predicted_pace(config)),
     )
 
 
@@ -274,6 +303,35 @@ def predicted_pace(config: Path) -> str:
         return f'<p class="why">the predicted pace is left out: the dry run said {esc(why)}</p>'
     pace = [line for line in out[start:] if not line.startswith("dry run:")]
     return f"<p>predicted frame pace per board (the replay's dry run):</p><pre>{esc(chr(10).join(pace))}</pre>"
+
+
+SKILL_LINES = ("skill for the", "predicted cycle on the", "K message")
+"""The lines of a skill's dry run that say what the board plays and how long a cycle takes."""
+
+
+def predicted_cycle(config: Path) -> str:
+    """The gait cycle per board that the replay's skill dry run predicts for ``config``, as it prints it (run as a
+    command, as :func:`predicted_pace` is)."""
+    if not config.is_file():
+        return '<p class="why">the predicted gait cycle per board needs best.yaml (<code>make best</code>)</p>'
+    out, why = _dry_run(config, "skill.h", ["--as-skill"])
+    lines = [line for line in out if line.startswith(SKILL_LINES)]
+    if why is not None or not lines:
+        return f'<p class="why">the predicted gait cycle is left out: the dry run said {esc(why or "no cycle")}</p>'
+    return f"<p>what the board plays (the replay's dry run):</p><pre>{esc(chr(10).join(lines))}</pre>"
+
+
+def _dry_run(config: Path, name: str, extra: list[str]) -> tuple[list[str], str | None]:
+    """The replay's dry run of ``config``: its output lines, and why it failed (None if it did not)."""
+    with tempfile.TemporaryDirectory(prefix="report-dry-run-") as tmp:
+        cmd = [sys.executable, "-m", "bittle", "replay", str(config), *extra, "--dry-run", str(Path(tmp) / name)]
+        try:
+            done = subprocess.run(cmd, capture_output=True, text=True, timeout=DRY_RUN_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            return [], f"nothing within {DRY_RUN_TIMEOUT_S:g} s"
+    if done.returncode != 0:
+        return [], (done.stderr.strip().splitlines() or [f"exit {done.returncode}"])[-1]
+    return done.stdout.splitlines(), None
 
 
 def build_report(run: Run, damaged: list[tuple[Path, str]], render: bool = False, say=print) -> str:

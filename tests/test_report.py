@@ -9,6 +9,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
@@ -17,6 +18,7 @@ from support import ANY_MOTORS, BITTLE, TINY, sweep
 
 from analysis import report, robust
 from analysis.feasibility import num
+from analysis.run import Run
 from sweep.config.identity import HARNESS_VERSION
 from sweep.run.store import load_results
 
@@ -307,3 +309,49 @@ def test_the_self_contained_check_can_fail(bad):
     """The check the report tests rely on catches a fetch, a script, a linked stylesheet, an image that lies."""
     with pytest.raises(AssertionError):
         assert_self_contained(f"<html><body>{bad}</body></html>")
+
+
+def _bittle_run(path: Path, *overrides: str) -> Run:
+    """A Bittle run's identity as the report reads it (its config and one row), with no trial behind it."""
+    from omegaconf import OmegaConf
+
+    from sweep import compose_config
+
+    cfg = OmegaConf.create(OmegaConf.to_container(compose_config([*BITTLE, *overrides]), resolve=False))
+    return Run(path, cfg, pd.DataFrame([{"robot": "bittle", "controller": "cpg"}]), [])
+
+
+@pytest.mark.parametrize("overrides", [("robot.delivery=skill",), ("controller=skill", "controller.skill=trF")])
+def test_a_skill_runs_bittle_section_gives_the_skill_commands(tmp_path, overrides):
+    """A run played on the board: its replay uploads a skill, so the section offers the skill's dry run (a C array),
+    export, the virtual Bittle and --as-skill, never the stream's frames.txt or its pace."""
+    body = report.bittle_section(_bittle_run(tmp_path, *overrides)).body
+    assert "as a skill the board plays" in body
+    for command in (
+        "--as-skill --dry-run skill.h",
+        "python -m bittle export",
+        "python -m bittle.virtual",
+        "--as-skill --port",
+    ):
+        assert command in body, command
+    assert "frames.txt" not in body and "frame pace" not in body
+    assert "the predicted gait cycle per board needs best.yaml" in body
+
+
+def test_a_stream_runs_bittle_section_streams_and_names_the_virtual_bittle(tmp_path):
+    body = report.bittle_section(_bittle_run(tmp_path)).body
+    assert "streamed as L frames" in body and "--dry-run frames.txt" in body and "python -m bittle.virtual" in body
+    assert "--as-skill" not in body
+
+
+@pytest.mark.slow
+def test_a_skill_runs_report_shows_what_the_board_plays(tmp_path, capsys):
+    run = tmp_path / "skill"
+    sweep(run, *BITTLE, "robot.delivery=skill", "seeds=1", *TINY[3:])
+    from analysis.best import main as best_main
+
+    assert best_main([str(run)]) == 0
+    capsys.readouterr()
+    bittle = section(page(run, capsys), "bittle")
+    assert "predicted cycle on the biboard" in bittle and "K message" in bittle, bittle
+    assert "left out" not in bittle
