@@ -86,7 +86,14 @@ def choose(df: pd.DataFrame, axis_keys: list[str], limits: StabilityConfig, obje
     if choice is None:
         choice = select_best(plain, axis_keys, limits, objective)  # NoStableCell if none is stable
     top = summary[summary["cell_key"] == choice.cell_key].iloc[0]
-    edge = [k for k in axis_keys if summary[k].nunique() > 1 and top[k] in (summary[k].min(), summary[k].max())]
+    edge = [  # a named axis (a board, a skill) has no edge: its values have no order
+        k
+        for k in axis_keys
+        if summary[k].nunique() > 1
+        and pd.api.types.is_numeric_dtype(summary[k])
+        and not pd.api.types.is_bool_dtype(summary[k])
+        and top[k] in (summary[k].min(), summary[k].max())
+    ]
     choice = replace(choice, cells=len(summary), stable_cells=int(keep.sum()), excluded=excluded, on_edge=edge)
     return Best(choice, feasible, df[df["cell_key"] == choice.cell_key], int(cells["feasible"].sum()))
 

@@ -247,18 +247,35 @@ def _facet_title(facets: list[str], combo: tuple) -> str:
     )
 
 
+def gait_label(run: Run, gait: str) -> str:
+    """What the run's cells play: the CPG's gait, or Petoi's skill (controller=skill reads no gait group)."""
+    df = run.results
+    if str(df.iloc[0]["controller"]) != "skill" or "controller.skill" not in df.columns:
+        return gait
+    if "controller.skill" in run.axis_keys:
+        return "Petoi's skills"
+    return f"Petoi's {df.iloc[0]['controller.skill']}"
+
+
+def fixed_keys(run: Run) -> list[str]:
+    """The fixed parameters the title names: the CPG's and the mapping's, for the controllers that read them."""
+    df = run.results
+    if str(df.iloc[0]["controller"]) == "skill":  # a table of frames: no oscillator, no mapping
+        return []
+    return [k for k in FIXED_IN_TITLE if k in df.columns and k not in run.axis_keys]
+
+
 def title_for(run: Run, gait: str, metric: str) -> str:
     df = run.results
     first = df.iloc[0]
-    fixed = ", ".join(
-        f"{k.split('.')[-1]}={first[k]:.3g}" for k in FIXED_IN_TITLE if k in df.columns and k not in run.axis_keys
-    )
+    fixed = ", ".join(f"{k.split('.')[-1]}={first[k]:.3g}" for k in fixed_keys(run))
     seeds = int(df.groupby("cell_key")["trial_key"].count().max())
     return (
-        f"{gait} on {first['robot']}, controller {first['controller']}: mean {metric} over {seeds} seed(s), "
-        f"{first['trial.duration_s']:g} s trials; red x = a seed fell, 'up k/n' = seeds that stayed up, hatched = "
-        f"infeasible on the robot's envelope ({first.get('robot.motor.name', 'its')} motor model)\n"
-        f"BL = {first['robot.body_length.definition']} = {first['body_length_m']:.3f} m\n{fixed}"
+        f"{gait_label(run, gait)} on {first['robot']}, controller {first['controller']}: mean {metric} over {seeds} "
+        f"seed(s), {first['trial.duration_s']:g} s trials; red x = a seed fell, 'up k/n' = seeds that stayed up, "
+        f"hatched = infeasible on the robot's envelope ({first.get('robot.motor.name', 'its')} motor model)\n"
+        f"BL = {first['robot.body_length.definition']} = {first['body_length_m']:.3f} m"
+        + (f"\n{fixed}" if fixed else "")
     )
 
 

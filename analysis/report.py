@@ -27,7 +27,7 @@ from omegaconf import OmegaConf
 from sweep.config.errors import first_line
 from sweep.run.search import JOURNAL_NAME, load_study
 
-from .heatmap import draw_heatmap, title_for
+from .heatmap import draw_heatmap, gait_label, title_for
 from .optimize_report import (
     TABLE_COLUMNS,
     draw_importance,
@@ -87,7 +87,7 @@ def grid_section(run: Run) -> Section:
             for m, heading in GRID_METRICS
             if m in tables
         ]
-        parts.append(f'<h3>{esc(gait)}</h3><div class="figs">{"".join(figs)}</div>')
+        parts.append(f'<h3>{esc(gait_label(run, gait))}</h3><div class="figs">{"".join(figs)}</div>')
     seeds = seed_table(run)
     parts.append(
         f"<details open><summary>each cell's seeds ({len(seeds)} trials)</summary>{frame_html(seeds)}</details>"
@@ -339,7 +339,8 @@ def build_report(run: Run, damaged: list[tuple[Path, str]], render: bool = False
     first = run.results.iloc[0]
     kind = "search" if is_search(run) else "grid" if run.axis_keys else "single-cell"
     name = "/".join(run.path.parts[-2:])
-    heading = f"{first['robot']}, {first['controller']}, {', '.join(sorted(run.results['gait'].unique()))}"
+    plays = ", ".join(gait_label(run, g) for g in sorted(run.results["gait"].unique()))
+    heading = f"{first['robot']}, {first['controller']}, {plays}"
     sections = [
         grid_section(run),
         best_section(run, render, say),

@@ -81,6 +81,14 @@ def run_command(run_dir: Path) -> str | None:
     return shlex.join(["python", "-m", "sweep", *map(str, overrides)])
 
 
+def gait_fact(run: Run) -> tuple[str, str]:
+    """The header's gait row: the CPG's gaits, or the skills controller=skill plays (it reads no gait group)."""
+    df = run.results
+    if str(df.iloc[0]["controller"]) == "skill" and "controller.skill" in df.columns:
+        return ("skill", ", ".join(sorted(df["controller.skill"].astype(str).unique())))
+    return ("gait", ", ".join(sorted(df["gait"].unique())))
+
+
 def space_text(run: Run) -> str:
     """The searched space (``key low..high``) of a search run, else the grid's axes (``key [values]``)."""
     if is_search(run):
@@ -119,7 +127,7 @@ def header_facts(run: Run) -> list[tuple[str, str]]:
         ),
         ("robot", f"{first['robot']} (BL = {first['robot.body_length.definition']} = {first['body_length_m']:.3f} m)"),
         ("controller", controller_line(controller).removeprefix("controller ")),
-        ("gait", ", ".join(sorted(df["gait"].unique()))),
+        gait_fact(run),
         ("search space" if is_search(run) else "grid", space_text(run)),
         ("seeds", f"{run.config.seeds} per {'point' if is_search(run) else 'cell'}"),
         ("trial", f"{first['trial.duration_s']:g} s after {first['trial.settle_s']:g} s settling"),

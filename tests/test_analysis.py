@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+from pathlib import Path
 
 import imageio.v3 as iio
 import numpy as np
@@ -301,3 +302,37 @@ def test_the_reports_best_is_the_fastest_feasible_stable_cell_and_counts_what_it
     assert fallback.choice.stable_cells == 0 and fallback.feasible_cells == 0
     assert set(fallback.rows["trial_key"]) == {"2.0-3.0-0", "2.0-3.0-1"}
     assert choose(synthetic(FOUR_CELLS), AXES, LOOSE).feasible  # rows that do not say count as feasible
+
+
+def test_a_named_axis_such_as_the_board_has_no_edge():
+    """A board (or skill) axis has no order: its first and last names are not an edge the optimum may lie beyond."""
+    from analysis.feasibility import choose
+
+    df = synthetic(FOUR_CELLS)
+    df["robot.board.name"] = df["cpg.omega_swing"].map({2.0: "biboard", 3.0: "nyboard"})
+    axes = ["cpg.omega_stance", "robot.board.name"]
+    best = choose(df, axes, LOOSE)
+    assert best.choice.values == {"cpg.omega_stance": 2.0, "robot.board.name": "nyboard"}
+    assert best.choice.on_edge == ["cpg.omega_stance"]
+
+
+def _skill_run(axis_keys):
+    """A controller=skill run's rows as the heatmap's title reads them: every group's columns, the CPG's too."""
+    from analysis.run import Run
+    from sweep.run.grid import Axis
+
+    row = {
+        "trial_key": "t0", "cell_key": "c0", "gait": "trot", "robot": "bittle", "controller": "skill",
+        "controller.skill": "trF", "robot.board.name": "biboard", "trial.duration_s": 10.0, "body_length_m": 0.2,
+        "robot.body_length.definition": "Bittle body box length", "robot.motor.name": "servo",
+        **{k: 1.0 for k in heatmap.FIXED_IN_TITLE},
+    }  # fmt: skip
+    return Run(Path("."), OmegaConf.create({}), pd.DataFrame([row]), [Axis(k, ()) for k in axis_keys])
+
+
+def test_a_skill_runs_heatmap_title_names_the_skill_not_the_cpg_it_does_not_read():
+    title = heatmap.title_for(_skill_run(["robot.board.name"]), "trot", "distance_m")
+    assert title.startswith("Petoi's trF on bittle, controller skill")
+    for key in ("alpha", "mu", "hip_range", "knee_base", "trot"):
+        assert key not in title, key
+    assert heatmap.title_for(_skill_run(["controller.skill"]), "trot", "distance_m").startswith("Petoi's skills on")
