@@ -28,6 +28,7 @@ from sweep.run.grid import set_key
 from sweep.run.selection import OBJECTIVES, Choice, NoStableCell, select_best
 from sweep.trial.spec import trial_config
 
+from .feasibility import excluded_text
 from .run import BEST_NAME, DEFAULT_RUN, PAPER_PHYSICAL_BLS, PAPER_SIM_BLS, Run, RunError, cannot_write, load_run
 
 
@@ -94,9 +95,7 @@ def report(choice: Choice, run: Run, path: Path) -> str:
         f"{PAPER_PHYSICAL_BLS} BL/s on the real Bittle",
     ]
     if choice.excluded:
-        out = choice.cells - choice.stable_cells  # a cell that fails several limits is counted under each
-        several = ", by limit (a cell may fail several)" if sum(choice.excluded.values()) > out else ""
-        lines.append(f"excluded   {out} cells{several}: " + "; ".join(f"{n}: {r}" for r, n in choice.excluded.items()))
+        lines.append(f"excluded   {excluded_text(choice)}")
     if choice.on_edge:
         lines.append(
             f"note       the best cell is at the edge of the grid in {', '.join(choice.on_edge)}: "

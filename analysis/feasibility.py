@@ -162,3 +162,17 @@ def needs(rows: pd.DataFrame, config: DictConfig) -> list[tuple[str, str]]:
         share = rows["envelope_exceeded_share"].mean()
         facts.append(("outside the envelope", f"{share:.1%} of joint samples, mean of the seeds{limit}"))
     return facts
+
+
+def cells(n: int) -> str:
+    """``n`` cell(s), in words: 1 cell, 2 cells."""
+    return f"{n} cell" if n == 1 else f"{n} cells"
+
+
+def excluded_text(choice: Choice) -> str:
+    """The cells the choice left out and why: the total first (cells not stable and feasible), then each limit's
+    count, which may add up to more (a cell that fails several limits is counted under each)."""
+    out = choice.cells - choice.stable_cells
+    several = " (a cell may fail several limits)" if sum(choice.excluded.values()) > out else ""
+    reasons = "; ".join(f"{r}: {cells(n)}" for r, n in choice.excluded.items())
+    return f"{out} of {cells(choice.cells)}{several} — {reasons}"

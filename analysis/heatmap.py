@@ -56,6 +56,8 @@ UNITS = {
     "friction_cone_share": "",
     "flight_share": "",
 }
+FALL_MARK_OFFSET = (0.36, -0.34)
+"""Where a cell's fall mark sits, in cells from its centre (origin lower: -y is down): the corner its numbers leave."""
 INFEASIBLE_STYLE = {"fill": False, "hatch": "///", "edgecolor": "darkorange", "linewidth": 1.6}
 """How a cell that is not feasible on the robot's envelope is drawn: over its colour, under its numbers."""
 
@@ -113,8 +115,8 @@ MAX_TICKS = 20
 
 
 def draw_heatmap(table: pd.DataFrame, gait: str, axis_keys: list[str], title: str):
-    """Figure 6 for one gait: colour = mean metric, value in each cell, red cross where a seed fell, hatched and
-    outlined where a seed is not feasible on the robot's envelope; a legend for the two marks it uses."""
+    """Figure 6 for one gait: colour = mean metric, value in each cell, a red cross in its corner where a seed fell,
+    hatched and outlined where a seed is not feasible on the robot's envelope; a legend for the two marks it uses."""
     plt = headless_pyplot()
     t = table[table["gait"] == gait]
     y, x, facets = plane_axes(axis_keys)
@@ -231,8 +233,9 @@ def _annotate_cell(ax, i: int, j: int, row: pd.Series, mid: float) -> None:
     """The cell's mean (``err`` if every seed errored), ``up k/n`` with several seeds, a red cross if one fell."""
     color = "white" if np.isfinite(row["mean"]) and row["mean"] > mid else "black"
     text = "err" if row["errors"] == row["seeds"] else _format(str(row["metric"]), row["mean"])
-    if row["fell"] > 0:  # under the numbers, so they stay readable
-        ax.plot(j, i, marker="x", color="red", markersize=22, markeredgewidth=1.5, alpha=0.55, zorder=2)
+    if row["fell"] > 0:  # in the cell's lower right corner, clear of the numbers
+        dx, dy = FALL_MARK_OFFSET
+        ax.plot(j + dx, i + dy, marker="x", color="red", markersize=7, markeredgewidth=1.5, zorder=2, gid="fell")
     outline = [patheffects.withStroke(linewidth=2, foreground="white" if color == "black" else "black")]
     style = {"ha": "center", "va": "center", "color": color, "zorder": 3, "path_effects": outline}
     ax.text(j, i - (0.15 if row["seeds"] > 1 else 0), text, fontsize=8, **style)

@@ -103,8 +103,9 @@ def write_plots(run_dir: Path | str, seconds: float = 3.0) -> list[Path]:
     return _draw_all(run_dir, rec, title, seconds)
 
 
-def _draw_all(run_dir: Path, rec: Recording, title: str, seconds: float) -> list[Path]:
-    plt = headless_pyplot()
+def draw_figures(rec: Recording, title: str, seconds: float = 3.0) -> dict:
+    """The trial's figures by file name: footfalls and joint angles over its last ``seconds``, the whole path, and a
+    CPG's limit cycle."""
     w = _window(rec.t, seconds)
     figures = {
         "best_footfall.png": plot_footfalls(rec.t[w], rec.feet[w], title),
@@ -113,8 +114,13 @@ def _draw_all(run_dir: Path, rec: Recording, title: str, seconds: float) -> list
     }
     if "cpg_x" in rec.state and "cpg_y" in rec.state:
         figures["best_limit_cycle.png"] = plot_limit_cycle(rec.state["cpg_x"], rec.state["cpg_y"], title)
+    return figures
+
+
+def _draw_all(run_dir: Path, rec: Recording, title: str, seconds: float) -> list[Path]:
+    plt = headless_pyplot()
     paths = []
-    for name, fig in figures.items():
+    for name, fig in draw_figures(rec, title, seconds).items():
         fig.savefig(run_dir / name, dpi=120)
         plt.close(fig)
         paths.append(run_dir / name)

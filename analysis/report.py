@@ -27,6 +27,7 @@ from omegaconf import OmegaConf
 from sweep.config.errors import first_line
 from sweep.run.search import JOURNAL_NAME, load_study
 
+from .feasibility import excluded_text
 from .heatmap import draw_heatmap, gait_label, title_for
 from .optimize_report import (
     TABLE_COLUMNS,
@@ -77,7 +78,7 @@ def grid_section(run: Run) -> Section:
     if is_search(run):
         return Section("grid", title, why="a search run: its points lie on no grid (the search section shows them)")
     if not run.axis_keys:
-        return Section("grid", title, why="a single cell (grid=none): no grid to draw; the best cell's card shows it")
+        return Section("grid", "The trial", single_cell_figures(run))
     tables = grid_tables(run)
     note = infeasible_note(run)
     parts = [f'<p class="warn">{esc(note)}</p>'] if note else []
@@ -93,6 +94,35 @@ def grid_section(run: Run) -> Section:
         f"<details open><summary>each cell's seeds ({len(seeds)} trials)</summary>{frame_html(seeds)}</details>"
     )
     return Section("grid", title, "".join(parts))
+
+
+def single_cell_figures(run: Run) -> str:
+    """A one-cell run's own trial (its first seed) rerun with its time series, drawn in memory: its path, footfalls
+    and joint angles (and a CPG's limit cycle); nothing is written into the run."""
+    from sweep.trial.spec import trial_spec
+
+    from .plots import describe, draw_figures
+    from .rerun import record_trial
+
+    rows = run.results.sort_values("seed_index")
+    stored = rows.iloc[0]
+    seed = int(stored["seed"])
+    try:
+        spec = trial_spec(run.config)
+        row, rec = record_trial(spec, seed)
+    except Exception as exc:  # a trial that cannot be rerun: said, the rest of the page still made
+        return f'<p class="why">the trial\'s figures are left out: its rerun failed ({esc(first_line(exc))})</p>'
+    again = "as stored" if row["distance_m"] == stored["distance_m"] else f"stored {stored['distance_m']:.3f} m"
+    title = f"{describe(spec)}\nseed index {int(stored['seed_index'])} (seed {seed}): {row['speed_bls']:.2f} BL/s"
+    figs = [
+        img(figure_uri(fig), name.removeprefix("best_").removesuffix(".png"))
+        for name, fig in draw_figures(rec, title).items()
+    ]
+    return (
+        f"<p>a single cell (grid=none): its trial of seed index {int(stored['seed_index'])} (seed {seed}), rerun "
+        f"with its time series, walked {row['distance_m']:.3f} m ({again})</p>"
+        f'<div class="figs">{"".join(figs)}</div>'
+    )
 
 
 def best_section(run: Run, render: bool = False, say: Callable[[str], None] = print) -> Section:
@@ -114,7 +144,7 @@ def best_section(run: Run, render: bool = False, say: Callable[[str], None] = pr
         *feasibility_facts(run, best),
     ]
     if choice.excluded:
-        facts.append(("excluded", "; ".join(f"{n} cells: {r}" for r, n in choice.excluded.items())))
+        facts.append(("excluded", excluded_text(choice)))
     if choice.on_edge and not is_search(run):  # a search's points have no grid edge: its bounds are the header's
         facts.append(("note", f"at the edge of the grid in {', '.join(choice.on_edge)}: the optimum may lie beyond"))
     made_from = best_yaml_cell(run)

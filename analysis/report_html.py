@@ -24,7 +24,7 @@ table{border-collapse:collapse;font-size:12px;margin:.4em 0}td,th{border:1px sol
 text-align:right}th{background:#f3f3f3}td:first-child,th:first-child{text-align:left}
 table.facts td{text-align:left}table.facts th{text-align:left;white-space:nowrap;vertical-align:top}
 code,pre{font:12px ui-monospace,Menlo,Consolas,monospace;background:#f5f5f5;padding:1px 4px}
-pre{padding:.5em;white-space:pre-wrap;word-break:break-all}
+pre{padding:.5em;white-space:pre-wrap;overflow-wrap:anywhere}
 .figs{display:flex;flex-wrap:wrap;gap:12px;align-items:flex-start}
 figure{margin:0}img{max-width:100%;height:auto;border:1px solid #eee}
 .why{color:#666;font-style:italic}.warn{background:#fff4e0;border-left:4px solid #e0a000;padding:.4em .8em}

@@ -336,3 +336,33 @@ def test_a_skill_runs_heatmap_title_names_the_skill_not_the_cpg_it_does_not_read
     for key in ("alpha", "mu", "hip_range", "knee_base", "trot"):
         assert key not in title, key
     assert heatmap.title_for(_skill_run(["controller.skill"]), "trot", "distance_m").startswith("Petoi's skills on")
+
+
+def test_fall_marks_leave_the_heatmaps_numbers_readable():
+    """A cell where a seed fell carries its red cross beside its numbers, never over them."""
+    df = synthetic(FOUR_CELLS)
+    table = heatmap.heatmap_table(df, "distance_m", AXES)
+    fig = heatmap.draw_heatmap(table, "trot", AXES, "t")
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    ax = fig.axes[0]
+    marks = [line.get_window_extent(renderer) for line in ax.lines if line.get_marker() == "x"]
+    numbers = [t.get_window_extent(renderer) for t in ax.texts]
+    assert len(marks) == 2 and len(numbers) == 8  # two cells with a fall; a mean and 'up k/n' in each of four
+    assert not [(m, n) for m in marks for n in numbers if m.overlaps(n)]
+
+
+def test_the_excluded_cells_are_counted_once_with_each_limits_share_beside():
+    """The card's and make best's excluded line: the total of cells left out, then each limit's count, which may
+    overlap (said so), in words that agree with the number (1 cell, 3 cells)."""
+    from analysis.feasibility import excluded_text
+    from sweep.run.selection import Choice
+
+    def choice(excluded, cells=12, stable=8):
+        return Choice("k", {}, 1.0, 1.0, 1.0, 3, stable_cells=stable, cells=cells, excluded=excluded, on_edge=[])
+
+    one = excluded_text(choice({"lateral drift": 3, "servo saturation": 1}))
+    assert one == "4 of 12 cells — lateral drift: 3 cells; servo saturation: 1 cell"
+    overlap = excluded_text(choice({"lateral drift": 3, "servo saturation": 2}))
+    assert overlap.startswith("4 of 12 cells (a cell may fail several limits) — ")
+    assert excluded_text(choice({"a seed fell": 1}, cells=2, stable=1)) == "1 of 2 cells — a seed fell: 1 cell"

@@ -201,7 +201,8 @@ def test_a_run_with_no_feasible_cell_keeps_the_papers_figures_and_says_what_a_re
     assert f"{num(cell['joint_speed_peak_rad_s'].max())} rad/s" in best and "hip 12.794" in best
     assert f"mean {num(cell['power_mean_w'].mean())} W" in best
     assert f"{cell['envelope_exceeded_share'].mean():.1%} of joint samples" in best and "allowed: 0.5%" in best
-    assert "2 cells: infeasible on the robot&#x27;s envelope (envelope)" in best
+    assert "<th>excluded</th><td>2 of 2 cells (a cell may fail several limits) — " in best
+    assert "infeasible on the robot&#x27;s envelope (envelope): 2 cells" in best
     assert "<th>stable and feasible cells</th><td>0 of 2</td>" in best
 
 
@@ -216,7 +217,8 @@ def test_a_feasible_best_card_says_so_and_counts_the_infeasible_cells_it_exclude
     assert f"{speed:.3f} BL/s" in best
     assert "<th>feasible</th><td>yes: every seed inside the laikago&#x27;s real envelope" in best
     assert "<th>torque peak</th>" in best and "needs:" not in best
-    assert "1 cells: infeasible on the robot&#x27;s envelope (envelope)" in best
+    assert "<th>excluded</th><td>1 of 2 cells" in best
+    assert "infeasible on the robot&#x27;s envelope (envelope): 1 cell<" in best
     assert "no cell of this run is feasible" not in section(text, "grid")
 
 
@@ -282,7 +284,9 @@ def test_bittle_single_cell_report_compares_with_the_real_bittle_and_says_how_to
     sweep(run, *BITTLE, "seeds=1", *TINY[3:])
     text = page(run, capsys)
     assert_self_contained(text)
-    assert "left out: a single cell (grid=none)" in section(text, "grid")
+    trial = section(text, "grid")
+    assert "a single cell (grid=none): its trial of seed index 0" in trial and "(as stored)" in trial
+    assert len(images(trial)) == 3  # path, footfalls, joint angles
     bittle = section(text, "bittle")
     assert f"python -m bittle replay {run.resolve() / 'best.yaml'} --port" in bittle
     assert "the predicted frame pace per board needs best.yaml" in bittle
@@ -355,3 +359,33 @@ def test_a_skill_runs_report_shows_what_the_board_plays(tmp_path, capsys):
     bittle = section(page(run, capsys), "bittle")
     assert "predicted cycle on the biboard" in bittle and "K message" in bittle, bittle
     assert "left out" not in bittle
+
+
+@pytest.mark.slow
+def test_a_single_cell_report_draws_that_trials_own_figures(tmp_path):
+    """No grid to draw: the report shows the cell's own trial instead (path, footfalls, joint angles, limit cycle),
+    rerun from the run's config and seed and equal to the stored row."""
+    from omegaconf import OmegaConf
+
+    from sweep import compose_config, run_trial
+    from sweep.config.identity import trial_seed
+    from sweep.trial.spec import trial_config
+
+    cfg = compose_config(["grid=none", "trial.settle_s=0.1", "trial.duration_s=0.3"])
+    seed = trial_seed(trial_config(cfg), 0)
+    row = run_trial(cfg, seed)
+    stored = pd.DataFrame([{**row, "seed": seed, "seed_index": 0, "robot": "laikago", "controller": "cpg"}])
+    run = Run(tmp_path, OmegaConf.create(OmegaConf.to_container(cfg)), stored, [])
+    body = report.grid_section(run).body
+    walked = f"its trial of seed index 0 (seed {seed}), rerun with its time series, walked {row['distance_m']:.3f} m"
+    assert walked in body
+    assert "(as stored)" in body
+    shown = images(body)
+    assert len(shown) == 4 and all(mime == "image/png" for mime, _ in shown)  # a CPG: its limit cycle too
+    assert list(tmp_path.iterdir()) == []  # nothing written into the run
+
+
+def test_preformatted_lines_wrap_between_words():
+    """A command in the report wraps at a space, and breaks a word (a long path) only where it has no space."""
+    pre = re.search(r"(?:^|[}\s])pre\{([^}]*)\}", report.CSS).group(1)
+    assert "white-space:pre-wrap" in pre and "overflow-wrap:anywhere" in pre and "break-all" not in report.CSS
