@@ -244,9 +244,11 @@ def _finish_record(recorder: Recorder, session: Session, args: argparse.Namespac
 
 
 def _print_outcome(
-    sweep_said: Prediction | str, duration_s: float, recorder: Recorder, args: argparse.Namespace
+    status: int, sweep_said: Prediction | str, duration_s: float, recorder: Recorder, args: argparse.Namespace
 ) -> None:
-    """What the replay did (the IMU's heading, --walked-m) beside what the sweep predicted."""
+    """What a replay that ran to its end did (the IMU's heading, --walked-m) beside what the sweep predicted."""
+    if status != EXIT_OK:
+        return
     heading = imu_heading_rad(recorder.imu, recorder.motion_start_s)
     for line in outcome_lines(sweep_said, duration_s, heading, args.walked_m):
         print(line)
@@ -337,8 +339,7 @@ def replay(args: argparse.Namespace, timing: LinkTiming, on_tick: TickHook | Non
         status = _run(session, lambda: session.report.frames_sent)
     finally:
         _finish_record(recorder, session, args)
-    if status == EXIT_OK:
-        _print_outcome(sweep_said, plan.duration_s, recorder, args)
+    _print_outcome(status, sweep_said, plan.duration_s, recorder, args)
     return status
 
 
@@ -431,8 +432,7 @@ def replay_skill(args: argparse.Namespace, timing: LinkTiming) -> int:
         status = _run(session)
     finally:
         _finish_record(recorder, session, args)
-    if status == EXIT_OK:
-        _print_outcome(sweep_said, session.played_s, recorder, args)
+    _print_outcome(status, sweep_said, session.played_s, recorder, args)
     return status
 
 

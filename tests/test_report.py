@@ -286,7 +286,7 @@ def test_bittle_single_cell_report_compares_with_the_real_bittle_and_says_how_to
     assert_self_contained(text)
     trial = section(text, "grid")
     assert "a single cell (grid=none): its trial of seed index 0" in trial and "(as stored)" in trial
-    assert len(images(trial)) == 3  # path, footfalls, joint angles
+    assert len(images(trial)) == 4  # path, footfalls, joint angles, the streamed CPG's limit cycle
     bittle = section(text, "bittle")
     assert f"python -m bittle replay {run.resolve() / 'best.yaml'} --port" in bittle
     assert "the predicted frame pace per board needs best.yaml" in bittle
