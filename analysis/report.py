@@ -22,11 +22,13 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import pandas as pd
+from omegaconf import OmegaConf
 
 from sweep.config.errors import ConfigError, first_line
 from sweep.run.search import JOURNAL_NAME, load_study
 
-from .heatmap import draw_heatmap, title_for
+from .feasibility import excluded_text
+from .heatmap import draw_heatmap, gait_label, title_for
 from .optimize_report import (
     TABLE_COLUMNS,
     draw_importance,
@@ -76,7 +78,7 @@ def grid_section(run: Run) -> Section:
     if is_search(run):
         return Section("grid", title, why="a search run: its points lie on no grid (the search section shows them)")
     if not run.axis_keys:
-        return Section("grid", title, why="a single cell (grid=none): no grid to draw; the best cell's card shows it")
+        return Section("grid", "The trial", single_cell_figures(run))
     tables = grid_tables(run)
     note = infeasible_note(run)
     parts = [f'<p class="warn">{esc(note)}</p>'] if note else []
@@ -86,12 +88,41 @@ def grid_section(run: Run) -> Section:
             for m, heading in GRID_METRICS
             if m in tables
         ]
-        parts.append(f'<h3>{esc(gait)}</h3><div class="figs">{"".join(figs)}</div>')
+        parts.append(f'<h3>{esc(gait_label(run, gait))}</h3><div class="figs">{"".join(figs)}</div>')
     seeds = seed_table(run)
     parts.append(
         f"<details open><summary>each cell's seeds ({len(seeds)} trials)</summary>{frame_html(seeds)}</details>"
     )
     return Section("grid", title, "".join(parts))
+
+
+def single_cell_figures(run: Run) -> str:
+    """A one-cell run's own trial (its first seed) rerun with its time series, drawn in memory: its path, footfalls
+    and joint angles (and a CPG's limit cycle); nothing is written into the run."""
+    from sweep.trial.spec import trial_spec
+
+    from .plots import describe, draw_figures
+    from .rerun import record_trial
+
+    rows = run.results.sort_values("seed_index")
+    stored = rows.iloc[0]
+    seed = int(stored["seed"])
+    try:
+        spec = trial_spec(run.config)
+        row, rec = record_trial(spec, seed)
+    except Exception as exc:  # a trial that cannot be rerun: said, the rest of the page still made
+        return f'<p class="why">the trial\'s figures are left out: its rerun failed ({esc(first_line(exc))})</p>'
+    again = "as stored" if row["distance_m"] == stored["distance_m"] else f"stored {stored['distance_m']:.3f} m"
+    title = f"{describe(spec)}\nseed index {int(stored['seed_index'])} (seed {seed}): {row['speed_bls']:.2f} BL/s"
+    figs = [
+        img(figure_uri(fig), name.removeprefix("best_").removesuffix(".png"))
+        for name, fig in draw_figures(rec, title).items()
+    ]
+    return (
+        f"<p>a single cell (grid=none): its trial of seed index {int(stored['seed_index'])} (seed {seed}), rerun "
+        f"with its time series, walked {row['distance_m']:.3f} m ({again})</p>"
+        f'<div class="figs">{"".join(figs)}</div>'
+    )
 
 
 def best_section(run: Run, render: bool = False, say: Callable[[str], None] = print) -> Section:
@@ -113,7 +144,7 @@ def best_section(run: Run, render: bool = False, say: Callable[[str], None] = pr
         *feasibility_facts(run, best),
     ]
     if choice.excluded:
-        facts.append(("excluded", "; ".join(f"{n} cells: {r}" for r, n in choice.excluded.items())))
+        facts.append(("excluded", excluded_text(choice)))
     if choice.on_edge and not is_search(run):  # a search's points have no grid edge: its bounds are the header's
         facts.append(("note", f"at the edge of the grid in {', '.join(choice.on_edge)}: the optimum may lie beyond"))
     made_from = best_yaml_cell(run)
@@ -234,6 +265,43 @@ def robust_section(run: Run) -> Section:
     return Section("robust", title, "".join(parts))
 
 
+def run_delivery(run: Run) -> str:
+    """How the run's gait reached the board: ``robot.delivery``, or null (the controller's own way: controller=skill
+    plays on the board, the CPGs are streamed)."""
+    delivery = OmegaConf.select(run.config, "robot.delivery")
+    if delivery in ("stream", "skill"):
+        return str(delivery)
+    return "skill" if OmegaConf.select(run.config, "controller.name") == "skill" else "stream"
+
+
+VIRTUAL_LINE = "python -m bittle.virtual --report virtual.json   # no robot: a virtual Bittle; it prints its port"
+
+
+def _replay_lines(config: Path, delivery: str) -> list[str]:
+    """The commands that replay ``config`` as the run delivered it (and the other way, said as such)."""
+    if delivery == "skill":
+        replay = f"python -m bittle replay {config}"
+        return [
+            f"{replay} --as-skill --dry-run skill.h   # no robot: the skill as a C array and its cycle",
+            f"python -m bittle export {config} -o cpgF.h   # the same table for the firmware's Instinct file",
+            VIRTUAL_LINE,
+            f"{replay} --as-skill --port /dev/ttyUSB0   # uploads it with K: the board plays it",
+            f"{replay} --stream --port /dev/ttyUSB0   # L frames instead: another gait than the sweep's",
+        ]
+    return [
+        f"python -m bittle replay {config} --dry-run frames.txt   # no robot: the plan, every frame with its time",
+        VIRTUAL_LINE,
+        f"python -m bittle replay {config} --port /dev/ttyUSB0",
+    ]
+
+
+def _best_cell(run: Run) -> str | None:
+    try:
+        return best_choice(run).choice.cell_key
+    except RunError:
+        return None
+
+
 def bittle_section(run: Run) -> Section:
     title = "Bittle"
     robot = str(run.results.iloc[0]["robot"])
@@ -241,11 +309,7 @@ def bittle_section(run: Run) -> Section:
         return Section("bittle", title, why=f"a run of the {robot}, not the Bittle: nothing to replay on a board")
     config = run.path / BEST_NAME
     made_from = best_yaml_cell(run)
-    try:
-        best = best_choice(run).choice.cell_key
-    except RunError:
-        best = None
-    if made_from is not None and made_from != best:  # never offer a best.yaml that is not this run's best
+    if made_from is not None and made_from != _best_cell(run):  # never offer a best.yaml that is not this run's best
         return Section(
             "bittle",
             title,
@@ -253,17 +317,15 @@ def bittle_section(run: Run) -> Section:
             f"by another objective or limits): <code>make best RUN={esc(run.path)}</code> rewrites it, then "
             "<code>python -m bittle replay</code> it</p>",
         )
-    lines = [
-        f"python -m bittle replay {config} --dry-run frames.txt   # no robot: the plan, every frame with its time",
-        f"python -m bittle replay {config} --port /dev/ttyUSB0",
-    ]
+    delivery = run_delivery(run)
+    how = "as a skill the board plays (robot.delivery=skill)" if delivery == "skill" else "streamed as L frames"
     return Section(
         "bittle",
         title,
-        "<p>replay the best cell on a Bittle"
+        f"<p>replay the best cell on a Bittle, {how}"
         + ("" if config.is_file() else " (after <code>make best</code> writes best.yaml)")
-        + f":</p><pre>{esc(chr(10).join(lines))}</pre>"
-        + predicted_pace(config),
+        + f":</p><pre>{esc(chr(10).join(_replay_lines(config, delivery)))}</pre>"
+        + (predicted_cycle(config) if delivery == "skill" else predicted_pace(config)),
     )
 
 
@@ -294,12 +356,42 @@ def predicted_pace(config: Path) -> str:
     return f"<p>predicted frame pace per board (the replay's dry run):</p><pre>{esc(chr(10).join(pace))}</pre>"
 
 
+SKILL_LINES = ("skill for the", "predicted cycle on the", "K message")
+"""The lines of a skill's dry run that say what the board plays and how long a cycle takes."""
+
+
+def predicted_cycle(config: Path) -> str:
+    """The gait cycle per board that the replay's skill dry run predicts for ``config``, as it prints it (run as a
+    command, as :func:`predicted_pace` is)."""
+    if not config.is_file():
+        return '<p class="why">the predicted gait cycle per board needs best.yaml (<code>make best</code>)</p>'
+    out, why = _dry_run(config, "skill.h", ["--as-skill"])
+    lines = [line for line in out if line.startswith(SKILL_LINES)]
+    if why is not None or not lines:
+        return f'<p class="why">the predicted gait cycle is left out: the dry run said {esc(why or "no cycle")}</p>'
+    return f"<p>what the board plays (the replay's dry run):</p><pre>{esc(chr(10).join(lines))}</pre>"
+
+
+def _dry_run(config: Path, name: str, extra: list[str]) -> tuple[list[str], str | None]:
+    """The replay's dry run of ``config``: its output lines, and why it failed (None if it did not)."""
+    with tempfile.TemporaryDirectory(prefix="report-dry-run-") as tmp:
+        cmd = [sys.executable, "-m", "bittle", "replay", str(config), *extra, "--dry-run", str(Path(tmp) / name)]
+        try:
+            done = subprocess.run(cmd, capture_output=True, text=True, timeout=DRY_RUN_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            return [], f"nothing within {DRY_RUN_TIMEOUT_S:g} s"
+    if done.returncode != 0:
+        return [], (done.stderr.strip().splitlines() or [f"exit {done.returncode}"])[-1]
+    return done.stdout.splitlines(), None
+
+
 def build_report(run: Run, damaged: list[tuple[Path, str]], render: bool = False, say=print) -> str:
     """The page of ``run`` as one HTML string."""
     first = run.results.iloc[0]
     kind = "search" if is_search(run) else "grid" if run.axis_keys else "single-cell"
     name = "/".join(run.path.parts[-2:])
-    heading = f"{first['robot']}, {first['controller']}, {', '.join(sorted(run.results['gait'].unique()))}"
+    plays = ", ".join(gait_label(run, g) for g in sorted(run.results["gait"].unique()))
+    heading = f"{first['robot']}, {first['controller']}, {plays}"
     sections = [
         grid_section(run),
         best_section(run, render, say),

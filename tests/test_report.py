@@ -10,6 +10,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import pandas as pd
 import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
@@ -22,6 +23,7 @@ from analysis import report, robust
 from analysis.best import best_config
 from analysis.best import main as best_main
 from analysis.feasibility import num
+from analysis.run import Run
 from sweep import compose_config
 from sweep.cli import run_sweep
 from sweep.config.identity import HARNESS_VERSION
@@ -223,7 +225,8 @@ def test_a_run_with_no_feasible_cell_keeps_the_papers_figures_and_says_what_a_re
     assert f"{num(cell['joint_speed_peak_rad_s'].max())} rad/s" in best and "hip 12.794" in best
     assert f"mean {num(cell['power_mean_w'].mean())} W" in best
     assert f"{cell['envelope_exceeded_share'].mean():.1%} of joint samples" in best and "allowed: 0.5%" in best
-    assert "2 cells: infeasible on the robot&#x27;s envelope (envelope)" in best
+    assert "<th>excluded</th><td>2 of 2 cells (a cell may fail several limits) — " in best
+    assert "infeasible on the robot&#x27;s envelope (envelope): 2 cells" in best
     assert "<th>stable and feasible cells</th><td>0 of 2</td>" in best
 
 
@@ -238,7 +241,8 @@ def test_a_feasible_best_card_says_so_and_counts_the_infeasible_cells_it_exclude
     assert f"{speed:.3f} BL/s" in best
     assert "<th>feasible</th><td>yes: every seed inside the laikago&#x27;s real envelope" in best
     assert "<th>torque peak</th>" in best and "needs:" not in best
-    assert "1 cells: infeasible on the robot&#x27;s envelope (envelope)" in best
+    assert "<th>excluded</th><td>1 of 2 cells" in best
+    assert "infeasible on the robot&#x27;s envelope (envelope): 1 cell<" in best
     assert "no cell of this run is feasible" not in section(text, "grid")
 
 
@@ -354,7 +358,9 @@ def test_bittle_single_cell_report_compares_with_the_real_bittle_and_says_how_to
     sweep(run, *BITTLE, "seeds=1", *TINY[3:])
     text = page(run, capsys)
     assert_self_contained(text)
-    assert "left out: a single cell (grid=none)" in section(text, "grid")
+    trial = section(text, "grid")
+    assert "a single cell (grid=none): its trial of seed index 0" in trial and "(as stored)" in trial
+    assert len(images(trial)) == 4  # path, footfalls, joint angles, the streamed CPG's limit cycle
     bittle = section(text, "bittle")
     assert f"python -m bittle replay {run.resolve() / 'best.yaml'} --port" in bittle
     assert "the predicted frame pace per board needs best.yaml" in bittle
@@ -381,3 +387,79 @@ def test_the_self_contained_check_can_fail(bad):
     """The check the report tests rely on catches a fetch, a script, a linked stylesheet, an image that lies."""
     with pytest.raises(AssertionError):
         assert_self_contained(f"<html><body>{bad}</body></html>")
+
+
+def _bittle_run(path: Path, *overrides: str) -> Run:
+    """A Bittle run's identity as the report reads it (its config and one row), with no trial behind it."""
+    from omegaconf import OmegaConf
+
+    from sweep import compose_config
+
+    cfg = OmegaConf.create(OmegaConf.to_container(compose_config([*BITTLE, *overrides]), resolve=False))
+    return Run(path, cfg, pd.DataFrame([{"robot": "bittle", "controller": "cpg"}]), [])
+
+
+@pytest.mark.parametrize("overrides", [("robot.delivery=skill",), ("controller=skill", "controller.skill=trF")])
+def test_a_skill_runs_bittle_section_gives_the_skill_commands(tmp_path, overrides):
+    """A run played on the board: its replay uploads a skill, so the section offers the skill's dry run (a C array),
+    export, the virtual Bittle and --as-skill, never the stream's frames.txt or its pace."""
+    body = report.bittle_section(_bittle_run(tmp_path, *overrides)).body
+    assert "as a skill the board plays" in body
+    for command in (
+        "--as-skill --dry-run skill.h",
+        "python -m bittle export",
+        "python -m bittle.virtual",
+        "--as-skill --port",
+    ):
+        assert command in body, command
+    assert "frames.txt" not in body and "frame pace" not in body
+    assert "the predicted gait cycle per board needs best.yaml" in body
+
+
+def test_a_stream_runs_bittle_section_streams_and_names_the_virtual_bittle(tmp_path):
+    body = report.bittle_section(_bittle_run(tmp_path)).body
+    assert "streamed as L frames" in body and "--dry-run frames.txt" in body and "python -m bittle.virtual" in body
+    assert "--as-skill" not in body
+
+
+@pytest.mark.slow
+def test_a_skill_runs_report_shows_what_the_board_plays(tmp_path, capsys):
+    run = tmp_path / "skill"
+    sweep(run, *BITTLE, "robot.delivery=skill", "seeds=1", *TINY[3:])
+    from analysis.best import main as best_main
+
+    assert best_main([str(run)]) == 0
+    capsys.readouterr()
+    bittle = section(page(run, capsys), "bittle")
+    assert "predicted cycle on the biboard" in bittle and "K message" in bittle, bittle
+    assert "left out" not in bittle
+
+
+@pytest.mark.slow
+def test_a_single_cell_report_draws_that_trials_own_figures(tmp_path):
+    """No grid to draw: the report shows the cell's own trial instead (path, footfalls, joint angles, limit cycle),
+    rerun from the run's config and seed and equal to the stored row."""
+    from omegaconf import OmegaConf
+
+    from sweep import compose_config, run_trial
+    from sweep.config.identity import trial_seed
+    from sweep.trial.spec import trial_config
+
+    cfg = compose_config(["grid=none", "trial.settle_s=0.1", "trial.duration_s=0.3"])
+    seed = trial_seed(trial_config(cfg), 0)
+    row = run_trial(cfg, seed)
+    stored = pd.DataFrame([{**row, "seed": seed, "seed_index": 0, "robot": "laikago", "controller": "cpg"}])
+    run = Run(tmp_path, OmegaConf.create(OmegaConf.to_container(cfg)), stored, [])
+    body = report.grid_section(run).body
+    walked = f"its trial of seed index 0 (seed {seed}), rerun with its time series, walked {row['distance_m']:.3f} m"
+    assert walked in body
+    assert "(as stored)" in body
+    shown = images(body)
+    assert len(shown) == 4 and all(mime == "image/png" for mime, _ in shown)  # a CPG: its limit cycle too
+    assert list(tmp_path.iterdir()) == []  # nothing written into the run
+
+
+def test_preformatted_lines_wrap_between_words():
+    """A command in the report wraps at a space, and breaks a word (a long path) only where it has no space."""
+    pre = re.search(r"(?:^|[}\s])pre\{([^}]*)\}", report.CSS).group(1)
+    assert "white-space:pre-wrap" in pre and "overflow-wrap:anywhere" in pre and "break-all" not in report.CSS

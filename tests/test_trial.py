@@ -237,7 +237,8 @@ def test_heading_change_is_unwrapped_past_half_a_turn():
 def test_command_latency_delays_the_joints_by_that_much():
     def lag_samples(latency):
         cfg = compose_config(
-            ["robot=bittle", f"robot.motor.latency_s={latency}", "trial.duration_s=4", "trial.record=true"]
+            ["robot=bittle", f"robot.motor.latency_s={latency}", "robot.board.link_latency_s=0"]
+            + ["trial.duration_s=4", "trial.record=true"]
         )
         _, rec = simulate(trial_spec(cfg), 0)
         cmd = rec.targets[50:, 0] - rec.targets[50:, 0].mean()
