@@ -21,6 +21,9 @@ STAMP := $(VENV)/.installed-stamp
 RUN ?= outputs/latest
 GAIT ?= trot
 ARGS ?=
+# pytest-xdist workers for make test / test-all, whole test files to a worker (0: one process, no workers)
+TEST_WORKERS ?= 2
+TEST_PAR := -n $(TEST_WORKERS) --dist loadfile
 
 .PHONY: install sweep test test-all lint format heatmap best robust plots video cpg-plots replay virtual bench optimize-report report bench-search bench-delivery docs clean
 
@@ -37,10 +40,10 @@ sweep: $(STAMP)
 	$(PY) -m analysis.heatmap outputs/latest
 
 test: $(STAMP) lint
-	$(PY) -m pytest -m "not slow" $(ARGS)
+	$(PY) -m pytest -m "not slow" $(TEST_PAR) $(ARGS)
 
 test-all: $(STAMP) lint
-	$(PY) -m pytest $(ARGS)
+	$(PY) -m pytest $(TEST_PAR) $(ARGS)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -36,6 +36,7 @@ def test_contact_feedback_holds_legs_and_raises_the_laikagos_duty_factor():
     assert duty > duty_open + 0.05
 
 
+@pytest.mark.slow
 def test_the_imu_heading_loop_walks_the_measured_bittle_straight_at_full_speed():
     """Seed 6 of the default cell: the open loop turns by 0.42 rad in 10 s (docs/results/closed-loop.md)."""
     open_loop = run_trial(compose_config(list(BITTLE)), 6)

@@ -251,6 +251,7 @@ def test_a_recorded_trial_and_a_swept_one_see_the_same_perturbation():
     assert same_row(swept, recorded) and len(rec.t) > 0
 
 
+@pytest.mark.slow
 def test_the_servo_slew_of_a_trial_slows_the_bittles_joints_and_is_drawn_by_its_preset():
     """perturb.max_speed_rad_s replaces robot.motor.max_speed_rad_s for the trial: the servos turn slower at
     250 deg/s than at 857 deg/s (impacts can still spin a joint past its servo's limit); randomize=bittle_envelope

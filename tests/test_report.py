@@ -115,6 +115,7 @@ def test_grid_report_holds_every_section_with_images_that_decode(grid_run, capsy
         assert f'<p class="why">left out: {why}' in section(text, anchor)
 
 
+@pytest.mark.slow
 def test_search_report_draws_progress_points_and_importances(tmp_path, capsys):
     run = tmp_path / "search"
     sweep(run, "search=random", "search.budget=3", "seeds=1", "n_jobs=1", *TINY[3:])
@@ -317,6 +318,7 @@ def test_render_makes_and_embeds_the_best_cells_plots_and_gif(judged_run, tmp_pa
     assert (run / "best_footfall.png").is_file() and (run / "best.gif").is_file()
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not CHROMIUM.exists(), reason=f"no {CHROMIUM}: the browser test needs Debian's chromium package")
 def test_report_renders_in_headless_chromium(grid_run, tmp_path, capsys):
     """The page loads in a real browser and its screenshot is not blank (not all one colour)."""

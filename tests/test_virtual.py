@@ -303,6 +303,7 @@ def test_a_signal_closes_the_port_and_writes_the_report(tmp_path, sig):
     assert "stopped (" in v.last_line and "walked" in v.last_line
 
 
+@pytest.mark.slow
 def test_the_speed_factor_scales_the_boards_timings(tmp_path):
     with virtual(tmp_path, "--board", "biboard", "--speed", "4") as v:
         client = open_client(v.port)
@@ -320,6 +321,7 @@ def test_the_speed_factor_scales_the_boards_timings(tmp_path):
 
 
 # ---------------------------------------------------------------------------------------------- servos off
+@pytest.mark.slow
 def test_the_servos_go_limp_after_a_rest_and_the_next_command_powers_them():
     # d and krest make the same move (the same seed draws the same shift); d then shuts the servos (src/reaction.h,
     # case T_REST: loadFrame("rest"), shutServos()), krest holds the posture
