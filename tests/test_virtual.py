@@ -498,7 +498,8 @@ def test_a_silent_board_is_refused_within_the_query_timeouts(tmp_path, short_pla
         code = cli.main(["replay", str(config_file), "--port", v.port], timing=timing)
         took = time.monotonic() - start
         v.stop()
-    assert code == cli.EXIT_FAULT and took < 5, took
+    # boot 0.2 s and two '?' of 0.5 s: 1.2 s, where VIRTUAL_LINK's own timeouts take 9 s (a loaded machine adds)
+    assert code == cli.EXIT_FAULT and took < 7, took
     assert "no reply to '?'" in capsys.readouterr().err
 
 
