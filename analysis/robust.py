@@ -326,7 +326,7 @@ def applies(table: pd.DataFrame) -> pd.Series:
     """True for the rows of conditions that apply to the tested gait (all of a table from before ``note``)."""
     if "note" not in table:
         return pd.Series(True, index=table.index)
-    return ~table["note"].fillna("").astype(str).str.startswith(NOT_APPLICABLE)
+    return ~table["note"].astype(object).fillna("").astype(str).str.startswith(NOT_APPLICABLE)
 
 
 def read_table(path: Path) -> pd.DataFrame:
