@@ -10,6 +10,7 @@ into the row's columns at the end, vectorised over every step, joint and contact
 from __future__ import annotations
 
 import math
+from array import array
 from dataclasses import dataclass, field
 from itertools import chain
 from operator import itemgetter
@@ -53,28 +54,40 @@ _VELOCITY = itemgetter(6)  # world linear velocity of a getLinkStates entry
 class EffortLog:
     """Readings since :meth:`reset`: the driven joints' states (and the torques applied, when the engine does not
     report them) of every physics step; the robot's contacts with the floor and its feet's velocities at the last
-    physics step of every control step (a contact read costs a large share of a physics step)."""
+    physics step of every control step (a contact read costs a large share of a physics step).
 
-    joints: list = field(default_factory=list)  # per physics step (angle, speed, motor torque) of each joint, flat
-    torques: list = field(default_factory=list)  # per physics step (n_joints,) N*m; empty when joints carry them
+    A physics step's numbers are appended to one flat buffer (``array('d')``): no object a step for the garbage
+    collector to traverse."""
+
+    steps: int = 0  # physics steps logged
+    joints: array = field(default_factory=lambda: array("d"))  # per step (angle, speed, motor torque) of each joint
+    torques: array = field(default_factory=lambda: array("d"))  # per step (n_joints,) N*m; empty: joints carry them
     contacts: list = field(default_factory=list)  # per control step (link, normal, lateral 1, lateral 2) each, flat
     feet: list = field(default_factory=list)  # per control step, the feet's getLinkStates
-    feet_steps: list = field(default_factory=list)  # the physics step (index into ``joints``) of each control step
+    feet_steps: list = field(default_factory=list)  # the physics step (index into the steps) of each control step
 
     def reset(self) -> None:
-        self.joints, self.torques, self.contacts, self.feet, self.feet_steps = [], [], [], [], []
+        self.steps, self.joints, self.torques = 0, array("d"), array("d")
+        self.contacts, self.feet, self.feet_steps = [], [], []
 
     def add_joints(self, joint_states, torques: np.ndarray | None) -> None:
         """One physics step: a getJointStates answer and the pd law's torques (or None)."""
-        self.joints.append(_floats(map(_JOINT, joint_states)))
+        self.joints.extend(chain.from_iterable(map(_JOINT, joint_states)))
         if torques is not None:
-            self.torques.append(torques)
+            self.torques.frombytes(torques.tobytes())
+        self.steps += 1
 
     def add_contacts(self, contact_points, feet) -> None:
         """The last physics step of a control step: a getContactPoints and the feet's getLinkStates answer."""
         self.contacts.append(_floats(map(_CONTACT, contact_points)))
         self.feet.append(feet)
-        self.feet_steps.append(len(self.joints) - 1)
+        self.feet_steps.append(self.steps - 1)
+
+    def torque_samples(self) -> np.ndarray | None:
+        """(steps, joints) N*m the pd law applied, or None when the engine's joint states carry the torques."""
+        if not self.torques:
+            return None
+        return np.frombuffer(self.torques, dtype=float).reshape(self.steps, -1)
 
 
 @dataclass(frozen=True)
@@ -97,12 +110,13 @@ def effort_metrics(log: EffortLog, judge: Judge) -> dict[str, object]:
     ``robot.feasibility`` whose allowance ran out first; :data:`NO_RUN` without run samples)."""
     out: dict[str, object] = dict.fromkeys(EFFORT_COLUMNS, math.nan)
     out.update(feasible=False, infeasible_cause=NO_RUN)
-    n = len(log.joints)
+    n = log.steps
     if n == 0:
         return out
     qvt = joint_samples(log)
     q, w = qvt[:, :, 0], qvt[:, :, 1]
-    tau = np.array(log.torques, dtype=float) if log.torques else qvt[:, :, 2]
+    tau = log.torque_samples()
+    tau = qvt[:, :, 2] if tau is None else tau
     groups = np.array(judge.groups)
     for g in GROUPS:
         cols = groups == g
@@ -163,7 +177,7 @@ def _contact_samples(log: EffortLog, judge: Judge, out: dict) -> tuple:
 
 def joint_samples(log: EffortLog) -> np.ndarray:
     """(steps, joints, 3): each logged step's angle (rad), speed (rad/s) and engine motor torque (N*m) per joint."""
-    return np.concatenate(log.joints).reshape(len(log.joints), -1, 3)
+    return np.frombuffer(log.joints, dtype=float).reshape(log.steps, -1, 3)
 
 
 def _feasibility(per_step: dict[str, tuple], limits: FeasibilityConfig) -> dict[str, object]:

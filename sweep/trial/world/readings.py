@@ -84,10 +84,10 @@ class Readings:
     def _speeds_torques(self) -> tuple[np.ndarray, np.ndarray]:
         """(n, joints) rad/s and N*m of the logged steps."""
         log = self.log
-        if not log.joints:
+        if not log.steps:
             return np.empty((0, len(self.driven))), np.empty((0, len(self.driven)))
-        a = joint_samples(log)
-        return a[:, :, 1], (np.array(log.torques, dtype=float) if log.torques else a[:, :, 2])
+        a, tau = joint_samples(log), log.torque_samples()
+        return a[:, :, 1], (a[:, :, 2] if tau is None else tau)
 
     def _judge(self) -> Judge:
         """What the run is judged by, with the floor's friction and the robot's weight of this trial."""
