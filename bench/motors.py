@@ -46,8 +46,9 @@ def _time(overrides: list[str], log: bool) -> tuple[float, float, int]:
     return cpu, wall, int(row["sim_steps"])
 
 
-def measure(repeats: int) -> dict[str, tuple[float, float, int]]:
-    """Per case: median CPU s, median wall s, physics steps of a trial, the cases interleaved ``repeats`` times."""
+def measure(repeats: int) -> dict[str, tuple[list[float], list[float], int]]:
+    """Per case: CPU s and wall s of each repeat, physics steps of a trial, the cases interleaved ``repeats``
+    times."""
     cpu: dict[str, list[float]] = {name: [] for name in CASES}
     wall: dict[str, list[float]] = {name: [] for name in CASES}
     steps: dict[str, int] = {}
@@ -60,27 +61,36 @@ def measure(repeats: int) -> dict[str, tuple[float, float, int]]:
             cpu[name].append(c)
             wall[name].append(w)
             close_worlds()
-    return {name: (statistics.median(cpu[name]), statistics.median(wall[name]), steps[name]) for name in CASES}
+    return {name: (cpu[name], wall[name], steps[name]) for name in CASES}
 
 
-def markdown(med: dict[str, tuple[float, float, int]], repeats: int) -> str:
-    """The table, the two ratios against their targets."""
+def _paired(a: list[float], b: list[float]) -> float:
+    """Median over repeats of a / b, each pair timed one after the other: a load that changes between repeats
+    moves both."""
+    return statistics.median(x / y for x, y in zip(a, b, strict=True))
+
+
+def markdown(runs: dict[str, tuple[list[float], list[float], int]], repeats: int) -> str:
+    """The table (medians), the two ratios against their targets (medians of the ratios of adjacent trials)."""
     lines = [
         f"| case | CPU s per trial (median of {repeats}) | wall s | physics steps | µs CPU a step | vs urdf, same dt |",
         "|---|---|---|---|---|---|",
     ]
-    base = {"1/960": med["urdf, dt 1/960"][0], "1/240": med["urdf, dt 1/240 (the paper's run)"][0]}
+    med = {name: (statistics.median(c), statistics.median(w), n) for name, (c, w, n) in runs.items()}
+    base = {"1/960": "urdf, dt 1/960", "1/240": "urdf, dt 1/240 (the paper's run)"}
     for name, (cpu, wall, n) in med.items():
-        ratio = cpu / base["1/960" if "1/960" in name else "1/240"]
+        ratio = _paired(runs[name][0], runs[base["1/960" if "1/960" in name else "1/240"]][0])
         lines.append(f"| {name} | {cpu:.3f} | {wall:.3f} | {n} | {1e6 * cpu / n:.0f} | {ratio:.3f} |")
-    pd = med["unitree (pd), dt 1/960"][0] / base["1/960"]
-    fine = 1 - med["urdf, dt 1/960, effort log off"][0] / base["1/960"]
-    coarse = 1 - med["urdf, dt 1/240, effort log off"][0] / base["1/240"]
+    pd = _paired(runs["unitree (pd), dt 1/960"][0], runs[base["1/960"]][0])
+    fine = 1 - _paired(runs["urdf, dt 1/960, effort log off"][0], runs[base["1/960"]][0])
+    coarse = 1 - _paired(runs["urdf, dt 1/240, effort log off"][0], runs[base["1/240"]][0])
     lines += [
         "",
         f"- Explicit motor model against the paper's at the same step: {pd:.2f}x (target <= 1.25x).",
         f"- Effort columns (per-step log and metrics): {100 * coarse:.1f} % of a trial at 1/240 s, "
         f"{100 * fine:.1f} % at 1/960 s (target <= 5 %).",
+        "",
+        "The ratios are medians over the repeats of each case against its baseline timed just before it.",
     ]
     return "\n".join(lines)
 
