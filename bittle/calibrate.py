@@ -13,13 +13,15 @@ prints (:func:`opencat.imu.imu_deg`) and compared with what the robot printed, f
   ``walked_m`` over the record's duration.
 
 Each difference is divided by its tolerance (:data:`TOLERANCES`, about a replay's spread) and squared; the residual is
-their sum over the records (a chi-square with those tolerances as the errors). Optuna's CMA-ES searches the
-parameters (:data:`PARAMETERS`, each by the dotted config key a sweep takes, over its plausible range, on a log scale
-where marked) from the model's own values, a generation at a time: its models' simulations run in parallel worker
-processes (joblib). Each fitted value gets a profile uncertainty: the residual is evaluated a step either side with
-the others held, a parabola through the three gives the half-width where the residual rises by 1; a parameter whose
-half-width exceeds a quarter of its range, or whose residual does not rise, is reported as not pinned down and keeps
-the model's own value in the file (the search's end is kept beside it, as information only).
+their sum over the records (a chi-square with those tolerances as the errors). The search over the parameters
+(:data:`PARAMETERS`, each by the dotted config key a sweep takes, over its plausible range, on a log scale where
+marked) starts from the model's own values with a scan of each parameter in turn over its range, the others held
+(the residual's valleys in the friction are narrower than a search in all parameters at once finds), and ends with
+Optuna's CMA-ES over all of them from the scans' best; a scan's models, or a generation's, are simulated together in
+parallel worker processes (joblib). Each fitted value gets a profile uncertainty: the residual is evaluated a step
+either side with the others held, a parabola through the three gives the half-width where the residual rises by 1; a
+parameter whose half-width exceeds a quarter of its range, or whose residual does not rise, is reported as not pinned
+down and keeps the model's own value in the file (the search's end is kept beside it, as information only).
 """
 
 from __future__ import annotations
@@ -91,11 +93,17 @@ def trial_config(obs: Observed, values: dict[str, float]) -> dict:
     cfg = copy.deepcopy(obs.config)
     cfg["robot"]["delivery"] = obs.record.delivery
     cfg["robot"]["board"] = {**cfg["robot"]["board"], "name": obs.record.board}
-    cfg["trial"]["duration_s"] = float(obs.gait_s)
+    cfg["trial"]["duration_s"] = sim_gait_s(obs)
     cfg["trial"]["record"] = True
     for key, value in values.items():
         _set(cfg, key, float(value))
     return cfg
+
+
+def sim_gait_s(obs: Observed) -> float:
+    """s the simulation replays ``obs``'s gait: its span rounded to whole control periods."""
+    period = float(obs.config["sim"]["dt"]) * int(obs.config["sim"]["control_every"])
+    return round(round(obs.gait_s / period) * period, 9)
 
 
 def simulated(obs: Observed, values: dict[str, float], seed: int = 0) -> tuple[Features, pd.DataFrame]:
@@ -123,7 +131,7 @@ def _job(obs: Observed, values: dict[str, float]) -> _Job:
         obs.features.freq_hz,
         PRINTS_YAW[obs.record.board],
         obs.speed_from_s,
-        obs.gait_s,
+        sim_gait_s(obs),
         str(obs.record.path),
     )
 
@@ -222,24 +230,13 @@ def fit(
     progress: Callable[[str], None] | None = None,
     n_jobs: int = -1,
 ) -> Fit:
-    """CMA-ES (Optuna) over ``parameters``, each on its normalised (log where marked) range, from the records' own
-    model values; then the profile of each. A generation's models are asked together and simulated in parallel
-    (``n_jobs`` processes) before they are told."""
-    import optuna
-
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    """From the records' own model values: a scan of each parameter in turn over its whole range, the others held
+    (:func:`scan`), then CMA-ES (Optuna) over all of them from the scans' best for the rest of ``trials``; then the
+    profile of each. The models of a scan's pass, or of a generation, are simulated together in parallel (``n_jobs``
+    processes)."""
     wall0 = time.perf_counter()
     base = observed[0].config
     start = {p.key: float(min(p.high, max(p.low, _get(base, p.key)))) for p in parameters}
-    x0 = {p.key: _normalised(p, start[p.key]) for p in parameters}
-    popsize = 4 + int(3 * math.log(len(parameters)))
-    with warnings.catch_warnings():  # Optuna marks x0 and sigma0 deprecated, with no replacement yet
-        warnings.simplefilter("ignore", FutureWarning)
-        sampler = optuna.samplers.CmaEsSampler(
-            x0=x0, sigma0=SIGMA0, seed=seed, n_startup_trials=0, popsize=popsize, warn_independent_sampling=False
-        )
-    study = optuna.create_study(sampler=sampler, direction="minimize")
-    study.enqueue_trial(x0)
     cache: dict[tuple, tuple[float, dict[str, float]]] = {}
 
     def evaluate_all(models: list[dict[str, float]]) -> list[tuple[float, dict[str, float]]]:
@@ -252,20 +249,14 @@ def fit(
     def evaluate(values: dict[str, float]) -> tuple[float, dict[str, float]]:
         return evaluate_all([values])[0]
 
-    done = 0
-    while done < trials:
-        batch = [study.ask() for _ in range(min(popsize, trials - done))]
-        models = [{p.key: _value(p, t.suggest_float(p.key, 0.0, 1.0)) for p in parameters} for t in batch]
-        for t, (r, _) in zip(batch, evaluate_all(models), strict=True):
-            study.tell(t, r)
-        done += len(batch)
+    def told(what: str, r: float) -> None:
         if progress is not None:
-            progress(
-                f"trial {done}/{trials}: best residual {study.best_value:.2f} ({time.perf_counter() - wall0:.0f} s)"
-            )
-    best = {p.key: _value(p, study.best_params[p.key]) for p in parameters}
-    best_r, terms = evaluate(best)
+            progress(f"{what}: best residual {r:.2f} ({time.perf_counter() - wall0:.0f} s)")
+
     start_r, _ = evaluate(start)
+    scanned, scanned_r = scan(evaluate_all, start, start_r, parameters, trials, told)
+    best, best_r = search(evaluate_all, scanned, scanned_r, parameters, trials - (len(cache) - 1), seed, told)
+    best_r, terms = evaluate(best)
     uncertainty, pinned = profile(evaluate_all, best, best_r, parameters)
     written = {k: (v if pinned[k] else start[k]) for k, v in best.items()}  # no number the records do not support
     written_r, written_terms = evaluate(written)
@@ -275,8 +266,90 @@ def fit(
     return Fit(written, written_r, written_terms, start_r, trials, uncertainty, pinned, wall, best, best_r, len(cache))
 
 
-SIGMA0 = 0.25
-"""CMA-ES's initial step, as a share of each parameter's normalised range."""
+SCAN_ORDER = (
+    "robot.motor.max_speed_rad_s",
+    "robot.foot_friction",
+    "robot.motor.latency_s",
+    "robot.motor.time_constant_s",
+    "robot.motor.force_nm",
+)
+"""The order of the scans: the slew first (it sets every amplitude), then the friction (whose residual has narrow
+valleys a search in all parameters at once steps over), the dead time, the lag, the torque; others after, in order."""
+SCAN_POINTS = 8
+"""Models of a parameter's first scan: evenly over its normalised range (a pass runs together)."""
+FINE_POINTS = 4
+"""Models of its second scan, at a quarter and half of the first scan's spacing either side of the best."""
+
+
+def scan(
+    evaluate_all: Callable[[list[dict[str, float]]], list[tuple[float, dict[str, float]]]],
+    values: dict[str, float],
+    r: float,
+    parameters: Sequence[Parameter],
+    trials: int,
+    told: Callable[[str, float], None],
+) -> tuple[dict[str, float], float]:
+    """Each parameter in turn (:data:`SCAN_ORDER`) set to its best over a scan of its range, the others held; then
+    again finer about the best: ``SCAN_POINTS + FINE_POINTS`` models a parameter, fewer if ``trials`` are fewer."""
+    order = sorted(parameters, key=lambda p: SCAN_ORDER.index(p.key) if p.key in SCAN_ORDER else len(SCAN_ORDER))
+    n = len(order)
+    coarse = max(3, min(SCAN_POINTS, trials // n - FINE_POINTS))
+    spacing = 1.0 / coarse
+    grids = [[(i + 0.5) * spacing for i in range(coarse)]]
+    grids.append([s * spacing for s in (-0.5, -0.25, 0.25, 0.5)][:FINE_POINTS])
+    best = dict(values)
+    for k, grid in enumerate(grids):
+        for p in order:
+            u0 = _normalised(p, best[p.key])
+            us = grid if k == 0 else [u0 + d for d in grid]
+            models = [{**best, p.key: _value(p, u)} for u in us]
+            for m, (rm, _) in zip(models, evaluate_all(models), strict=True):
+                if rm < r:
+                    best, r = m, rm
+            told(f"scan {k + 1} of {p.key}", r)
+    return best, r
+
+
+def search(
+    evaluate_all: Callable[[list[dict[str, float]]], list[tuple[float, dict[str, float]]]],
+    x: dict[str, float],
+    r: float,
+    parameters: Sequence[Parameter],
+    trials: int,
+    seed: int,
+    told: Callable[[str, float], None],
+) -> tuple[dict[str, float], float]:
+    """CMA-ES (Optuna) over ``parameters`` on their normalised ranges from ``x`` (residual ``r``), ``trials``
+    models a generation at a time; the best model seen, ``x`` included."""
+    if trials < 1:
+        return x, r
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    x0 = {p.key: _normalised(p, x[p.key]) for p in parameters}
+    popsize = 4 + int(3 * math.log(len(parameters)))
+    with warnings.catch_warnings():  # Optuna marks x0 and sigma0 deprecated, with no replacement yet
+        warnings.simplefilter("ignore", FutureWarning)
+        sampler = optuna.samplers.CmaEsSampler(
+            x0=x0, sigma0=SIGMA0, seed=seed, n_startup_trials=0, popsize=popsize, warn_independent_sampling=False
+        )
+    study = optuna.create_study(sampler=sampler, direction="minimize")
+    best, best_r = dict(x), r
+    done = 0
+    while done < trials:
+        batch = [study.ask() for _ in range(min(popsize, trials - done))]
+        models = [{p.key: _value(p, t.suggest_float(p.key, 0.0, 1.0)) for p in parameters} for t in batch]
+        for t, m, (rm, _) in zip(batch, models, evaluate_all(models), strict=True):
+            study.tell(t, rm)
+            if rm < best_r:
+                best, best_r = m, rm
+        done += len(batch)
+        told(f"CMA-ES {done}/{trials}", best_r)
+    return best, best_r
+
+
+SIGMA0 = 0.06
+"""CMA-ES's initial step, as a share of each parameter's normalised range: a refinement about the scans' best."""
 
 
 PROFILE_STEP = 0.08

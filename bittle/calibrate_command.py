@@ -26,7 +26,7 @@ def add_parser(sub) -> None:
     c.add_argument("records", nargs="+", type=Path, metavar="RECORD", help="replay records (<run>/replays/<time>)")
     c.add_argument("--track", type=Path, metavar="FILE", help="the walk's track CSV (bittle track -o), for the speed")
     c.add_argument("-o", "--output", type=Path, metavar="FILE", help="write the calibration here (default: print it)")
-    c.add_argument("--trials", type=int, default=120, metavar="N", help="CMA-ES evaluations (default 120)")
+    c.add_argument("--trials", type=int, default=120, metavar="N", help="models tried: scans, CMA-ES (default 120)")
     c.add_argument("--jobs", type=int, default=-1, metavar="N", help="simulations run at once (default -1: one a core)")
     c.add_argument("--seed", type=int, default=0, metavar="N", help="the search's seed (default 0)")
 
@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
         )
     print(
         f"fitting {len(cal.PARAMETERS)} parameters to {len(observed)} record(s) of a {board} ({firmware}), "
-        f"{args.trials} CMA-ES trials"
+        f"{args.trials} trials (scans, then CMA-ES)"
     )
     result = cal.fit(observed, trials=args.trials, seed=args.seed, progress=print, n_jobs=args.jobs)
     data = cal.calibration_data(result, observed)

@@ -15,7 +15,7 @@ GAIT_BAND_HZ = (0.5, 8.0)
 TOLERANCES = {
     "amp_deg": 0.3,  # deg, plus AMP_REL of the robot's amplitude
     "amp_rel": 0.05,
-    "lag_s": 0.005,  # the line's phase as a time lag: the same dead time weighs alike at every gait frequency
+    "lag_s": 0.010,  # the line's phase as a time lag: the same dead time weighs alike at every gait frequency
     "cadence_rel": 0.03,
     "yaw_rate_deg_s": 3.0,
     "speed_rel": 0.06,  # plus SPEED_FLOOR_M_S

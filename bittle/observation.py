@@ -85,8 +85,8 @@ def observe(path: Path, track: pd.DataFrame | None = None, track_path: Path | No
         raise CalibrationError(f"record {path} has no gait command (no L frame, no K upload): nothing was walked")
     end_cmd = rec.commands[rec.commands["t_s"] > start]
     ends = end_cmd[end_cmd["token"] == "d"]["t_s"]
-    end = float(ends.iloc[0]) if len(ends) else float(rec.imu["t_s"].iloc[-1])
-    gait_s = min(rec.duration_s, end - start)
+    # the gait runs until the rest command: a skill's duration counts from its echo, after the move into the gait
+    gait_s = float(ends.iloc[0]) - start if len(ends) else min(rec.duration_s, float(rec.imu["t_s"].iloc[-1]) - start)
     if gait_s < SKIP_S + 2.0:
         raise CalibrationError(f"record {path} holds {gait_s:.1f} s of gait: at least {SKIP_S + 2:g} s are needed")
     config_path = rec.config_path
