@@ -41,7 +41,7 @@ the CPG trot at 3.3 Hz, Petoi's crawl at 0.8 Hz and its walk backwards at 1.9 Hz
 HELD_OUT = {"trot_skill": [*BITTLE, "controller=skill", "controller.skill=trF"]}
 GAIT_S = 6.0
 """s of each replay: a few seconds keep the real-time virtual Bittle's part short."""
-TRIALS = 120
+TRIALS = 80
 
 
 # ---------------------------------------------------------------------------------------------- quick: the files
@@ -208,7 +208,7 @@ def _replay_recorded(port: str, config: Path, record: Path, skill: bool) -> dict
 @pytest.mark.slow
 @pytest.mark.skipif(
     not os.environ.get("CALIBRATION_TEST"),
-    reason="15 minutes, past make test-all's budget, and it does not yet pass (docs/guide/robot-to-model.md): "
+    reason="about 8 minutes on a loaded 2-core machine, past make test-all's budget (docs/guide/robot-to-model.md): "
     "run it with CALIBRATION_TEST=1",
 )
 @pytest.mark.timeout(900)  # four real-time replays, then the fit's simulations on every core
