@@ -257,7 +257,8 @@ def fit(
     scanned, scanned_r = scan(evaluate_all, start, start_r, parameters, trials, told)
     best, best_r = search(evaluate_all, scanned, scanned_r, parameters, trials - (len(cache) - 1), seed, told)
     best_r, terms = evaluate(best)
-    uncertainty, pinned = profile(evaluate_all, best, best_r, parameters)
+    uncertainty, pinned, vertex = profile(evaluate_all, best, best_r, parameters)
+    best, best_r, terms = polish(evaluate_all, best, best_r, terms, vertex)
     written = {k: (v if pinned[k] else start[k]) for k, v in best.items()}  # no number the records do not support
     written_r, written_terms = evaluate(written)
     if written_r > best_r + 1.0:  # the records do tell the model's own values from the search's: keep the search's
@@ -363,26 +364,28 @@ def profile(
     best: dict[str, float],
     best_r: float,
     parameters: Sequence[Parameter],
-) -> tuple[dict[str, float | None], dict[str, bool]]:
-    """Each parameter's half-width (its units) where the residual rises by 1, the others held; and whether the
-    records pin it down. The steps either side of every parameter are evaluated together."""
+) -> tuple[dict[str, float | None], dict[str, bool], dict[str, float]]:
+    """Each parameter's half-width (its units) where the residual rises by 1, the others held; whether the records
+    pin it down; and the parabola's lowest point between the steps, where it has one. The steps either side of
+    every parameter are evaluated together."""
     sigma: dict[str, float | None] = {}
     pinned: dict[str, bool] = {}
+    vertex: dict[str, float] = {}
     steps = {}
     for p in parameters:
         u0 = _normalised(p, best[p.key])
-        steps[p.key] = (u0, [min(1.0, max(0.0, u0 + s * PROFILE_STEP)) for s in (-1, 1)])
-    models = [{**best, p.key: _value(p, u)} for p in parameters for u in steps[p.key][1]]
+        steps[p.key] = (u0, [_value(p, u0 + s * PROFILE_STEP) for s in (-1, 1)])
+    models = [{**best, p.key: v} for p in parameters for v in steps[p.key][1]]
     results = iter(evaluate_all(models))
     for p in parameters:
-        u0, us = steps[p.key]
-        rs = [next(results)[0] for _ in us]
-        xs = np.array([us[0], u0, us[1]])
+        u0, vs = steps[p.key]
+        rs = [next(results)[0] for _ in vs]
+        xs = np.array([_normalised(p, vs[0]), u0, _normalised(p, vs[1])])  # where the models were (steps rounded)
         ys = np.array([rs[0], best_r, rs[1]])
         if len(set(np.round(xs, 12))) < 3:
             sigma[p.key], pinned[p.key] = None, False
             continue
-        a = np.polyfit(xs, ys, 2)[0]
+        a, b, _ = np.polyfit(xs, ys, 2)
         if a <= 0:
             sigma[p.key], pinned[p.key] = None, False
             continue
@@ -390,7 +393,31 @@ def profile(
         lo, hi = _value(p, u0 - half_u), _value(p, u0 + half_u)
         sigma[p.key] = float((hi - lo) / 2)
         pinned[p.key] = half_u <= PINNED_SHARE
-    return sigma, pinned
+        low_u = -b / (2 * a)
+        if xs[0] < low_u < xs[2]:
+            vertex[p.key] = _value(p, low_u)
+    return sigma, pinned, vertex
+
+
+def polish(
+    evaluate_all: Callable[[list[dict[str, float]]], list[tuple[float, dict[str, float]]]],
+    best: dict[str, float],
+    best_r: float,
+    terms: dict[str, float],
+    vertex: dict[str, float],
+) -> tuple[dict[str, float], float, dict[str, float]]:
+    """The best of ``best`` and the models with one parameter, or all of them, moved to its profile parabola's
+    lowest point (a search's end lies on its own grid: a scan's points, a dead time's whole ms)."""
+    moved = {k: v for k, v in vertex.items() if not math.isclose(v, best[k], rel_tol=1e-9)}
+    if not moved:
+        return best, best_r, terms
+    models = [{**best, k: v} for k, v in moved.items()]
+    if len(moved) > 1:
+        models.append({**best, **moved})
+    for m, (r, t) in zip(models, evaluate_all(models), strict=True):
+        if r < best_r:
+            best, best_r, terms = m, r, t
+    return best, best_r, terms
 
 
 # ------------------------------------------------------------------------------------------ the file
