@@ -10,7 +10,7 @@ prints (:func:`opencat.imu.imu_deg`) and compared with what the robot printed, f
 - the cadence (the simulated body's own strongest line);
 - the yaw drift, deg/s, where the board prints yaw (the BiBoard);
 - the speed: the track's (``--track``: columns ``t_s, x_m, y_m, heading_rad, visible``) or ``measured.yaml``'s
-  ``walked_m`` over the record's duration.
+  ``walked_m`` over the gait's span (from the start of motion to the rest command).
 
 Each difference is divided by its tolerance (:data:`TOLERANCES`, about a replay's spread) and squared; the residual is
 their sum over the records (a chi-square with those tolerances as the errors). The search over the parameters
@@ -291,7 +291,8 @@ def scan(
     told: Callable[[str, float], None],
 ) -> tuple[dict[str, float], float]:
     """Each parameter in turn (:data:`SCAN_ORDER`) set to its best over a scan of its range, the others held; then
-    again finer about the best: ``SCAN_POINTS + FINE_POINTS`` models a parameter, fewer if ``trials`` are fewer."""
+    again finer about the best: ``SCAN_POINTS + FINE_POINTS`` models a parameter, down to ``3 + FINE_POINTS`` if
+    ``trials`` are fewer."""
     order = sorted(parameters, key=lambda p: SCAN_ORDER.index(p.key) if p.key in SCAN_ORDER else len(SCAN_ORDER))
     n = len(order)
     coarse = max(3, min(SCAN_POINTS, trials // n - FINE_POINTS))
