@@ -34,6 +34,7 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     """``calibrate``: the model fitted to the records, written to ``-o`` (bittle/calibrate.py)."""
     from . import calibrate as cal  # numpy, Optuna and the simulation: only for this command
+    from . import calibration_file as cal_file
     from . import observation as obs
 
     if args.trials < 1:
@@ -68,16 +69,16 @@ def run(args: argparse.Namespace) -> int:
         f"{args.trials} trials (scans, then CMA-ES)"
     )
     result = cal.fit(observed, trials=args.trials, seed=args.seed, progress=print, n_jobs=args.jobs)
-    data = cal.calibration_data(result, observed)
-    for line in cal.describe(data):
+    data = cal_file.calibration_data(result, observed)
+    for line in cal_file.describe(data):
         print(line)
     print(f"took {result.wall_s:.0f} s")
     if args.output is None:
         sys.stdout.write(yaml.safe_dump(data, sort_keys=False))
         return EXIT_OK
     try:
-        cal.write_calibration(data, args.output)
-        traces = cal.write_traces(observed, result.values, args.output)
+        cal_file.write_calibration(data, args.output)
+        traces = cal_file.write_traces(observed, result.values, args.output)
     except OSError as exc:
         _err(f"error: cannot write {args.output}: {exc.strerror or exc}")
         return EXIT_FAULT
