@@ -77,6 +77,9 @@ def test_an_infeasible_fast_cell_is_never_the_best_and_is_counted_by_its_cause()
     assert anyway.envelope_exceeded_share == pytest.approx(0.085)
     with pytest.raises(NoStableCell, match="2 cells: infeasible on the robot's envelope"):
         select_best(grid(with_feasible=False), AXES, LIMITS)
+    one = grid(with_feasible=False).iloc[2:]  # one infeasible cell left
+    with pytest.raises(NoStableCell, match="1 cell: infeasible on the robot's envelope"):
+        select_best(one, AXES, LIMITS)
 
 
 def summary_text(df: pd.DataFrame) -> str:

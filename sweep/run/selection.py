@@ -178,7 +178,7 @@ def select_best(
     checks = limit_checks(summary, limits, robust, feasibility)
     excluded = {reason: int(fails.sum()) for reason, fails in checks.items() if fails.any()}
     if stable.empty:
-        why = "; ".join(f"{n} cells: {reason}" for reason, n in excluded.items())
+        why = "; ".join(f"{n} cell{'' if n == 1 else 's'}: {reason}" for reason, n in excluded.items())
         raise NoStableCell(
             f"no stable cell among {len(summary)} ({why}); loosen the limits (python -m analysis.best --help) "
             "or sweep elsewhere"
