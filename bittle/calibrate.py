@@ -186,6 +186,10 @@ def residual(observed: Sequence[Observed], values: dict[str, float], n_jobs: int
 
 
 # ------------------------------------------------------------------------------------------ the fit
+Evaluate = Callable[[list[dict[str, float]]], list[tuple[float, dict[str, float]]]]
+"""Residuals and terms of each model in a list (:func:`residuals` with the records bound), evaluated together."""
+
+
 @dataclass
 class Fit:
     """The values written (the search's best, and the model's own value for a parameter not pinned down), their
@@ -279,7 +283,7 @@ FINE_POINTS = 4
 
 
 def scan(
-    evaluate_all: Callable[[list[dict[str, float]]], list[tuple[float, dict[str, float]]]],
+    evaluate_all: Evaluate,
     values: dict[str, float],
     r: float,
     parameters: Sequence[Parameter],
@@ -309,7 +313,7 @@ def scan(
 
 
 def search(
-    evaluate_all: Callable[[list[dict[str, float]]], list[tuple[float, dict[str, float]]]],
+    evaluate_all: Evaluate,
     x: dict[str, float],
     r: float,
     parameters: Sequence[Parameter],
@@ -357,7 +361,7 @@ PINNED_SHARE = 0.25
 
 
 def profile(
-    evaluate_all: Callable[[list[dict[str, float]]], list[tuple[float, dict[str, float]]]],
+    evaluate_all: Evaluate,
     best: dict[str, float],
     best_r: float,
     parameters: Sequence[Parameter],
@@ -397,7 +401,7 @@ def profile(
 
 
 def polish(
-    evaluate_all: Callable[[list[dict[str, float]]], list[tuple[float, dict[str, float]]]],
+    evaluate_all: Evaluate,
     best: dict[str, float],
     best_r: float,
     terms: dict[str, float],
