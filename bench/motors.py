@@ -5,8 +5,10 @@ One run, interleaved, the same gait (the paper grid's best cell) and seed: at th
 (conf/sim/laikago_pd.yaml) the paper's motor model (``robot/motor=urdf``), the explicit PD (``robot/motor=unitree``)
 and the paper's model with the per-step effort log off (what the effort columns cost); at the paper's step, the
 paper's model with the log on and off. Each trial is timed in CPU time of this process (the engine runs in it), so
-that other jobs on a shared machine move the figures less than wall time would; wall time beside it. Prints a
-Markdown table (docs/results/bench.md, "Motor models").
+that other jobs on a shared machine move the figures less than wall time would; wall time beside it. Then the
+effort log's own calls are timed one by one in the same trials (:func:`account`): the difference of two whole
+trials moves by a few per cent on a shared machine, the calls' own time does not. Prints a Markdown table
+(docs/results/bench.md, "Motor models").
 """
 
 from __future__ import annotations
@@ -14,11 +16,15 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 from sweep.config.compose import compose_config
+from sweep.trial.effort import EffortLog
 from sweep.trial.episode import simulate
 from sweep.trial.spec import trial_spec
-from sweep.trial.world import close_worlds, get_world
+from sweep.trial.world import close_worlds, get_world, readings
+from sweep.trial.world.drive import Drive
 
 GAIT = ["grid=none", "cpg.omega_stance=3.5", "cpg.omega_swing=4.5"]
 FINE = ["sim=laikago_pd"]
@@ -30,6 +36,22 @@ CASES = {
     "urdf, dt 1/240, effort log off": GAIT,
 }
 SEED = 1
+ACCOUNTED = {
+    "urdf, dt 1/240": GAIT,
+    "urdf, dt 1/960": [*GAIT, *FINE],
+    "unitree (pd), dt 1/960": [*GAIT, "robot/motor=unitree"],
+}
+"""The cases whose effort log is also timed call by call (:func:`account`)."""
+LOG_CALLS = (
+    (EffortLog, "add_joints"),
+    (EffortLog, "add_pd"),
+    (EffortLog, "add_contacts"),
+    (Drive, "_feet_states"),
+    (readings, "effort_metrics"),
+)
+"""Every call the effort columns add to a trial: a physics step's joints, a control step's contacts and feet, the
+columns at the end. Not the contact read itself: the control loop reads the contacts at that step anyway, and
+takes the log's."""
 
 
 def _time(overrides: list[str], log: bool) -> tuple[float, float, int]:
@@ -46,32 +68,105 @@ def _time(overrides: list[str], log: bool) -> tuple[float, float, int]:
     return cpu, wall, int(row["sim_steps"])
 
 
+@contextmanager
+def _timed(calls, spent: list[float]) -> Iterator[None]:
+    """While inside, each of ``calls`` ((owner, name)) adds the seconds it takes to ``spent[0]``, less what the
+    timing itself adds inside its window (:func:`_timing_overhead`)."""
+    originals = [(owner, name, getattr(owner, name)) for owner, name in calls]
+    overhead = _timing_overhead()
+
+    def timed(fn):
+        def call(*args, **kwargs):
+            t = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                spent[0] += time.perf_counter() - t - overhead
+
+        return call
+
+    for owner, name, fn in originals:
+        setattr(owner, name, timed(fn))
+    try:
+        yield
+    finally:
+        for owner, name, fn in originals:
+            setattr(owner, name, fn)
+
+
+def _timing_overhead(n: int = 100_000) -> float:
+    """Seconds a timed call of nothing measures (the clock read and the call's dispatch), median of 5 runs of
+    ``n``."""
+
+    def nothing(*args, **kwargs):
+        return None
+
+    runs = []
+    for _ in range(5):
+        spent = 0.0
+        for _ in range(n):
+            t = time.perf_counter()
+            try:
+                nothing(1, 2)
+            finally:
+                spent += time.perf_counter() - t
+        runs.append(spent / n)
+    return statistics.median(runs)
+
+
+def account(repeats: int) -> dict[str, list[float]]:
+    """Per case of :data:`ACCOUNTED`: the share of each repeat's trial (wall time) spent in the effort columns'
+    calls (:data:`LOG_CALLS`). The difference of two whole trials, log on and off, moves by several per cent on a
+    shared machine; this sum of the calls themselves does not, though it leaves out what they cost indirectly
+    (caches)."""
+    shares: dict[str, list[float]] = {name: [] for name in ACCOUNTED}
+    for _ in range(repeats):
+        for name, overrides in ACCOUNTED.items():
+            spec = trial_spec(compose_config(overrides))
+            world, spent = get_world(spec.robot, spec.sim), [0.0]
+            with _timed(LOG_CALLS, spent):
+                wall = time.perf_counter()
+                simulate(spec, SEED, world=world)
+                wall = time.perf_counter() - wall
+            shares[name].append(spent[0] / wall)
+            close_worlds()
+    return shares
+
+
 def measure(repeats: int) -> dict[str, tuple[list[float], list[float], int]]:
-    """Per case: CPU s and wall s of each repeat, physics steps of a trial, the cases interleaved ``repeats``
-    times."""
+    """Per case: CPU s and wall s of each repeat, physics steps of a trial. Each repeat times every case twice, in
+    order and then in reverse (A B ... B A), and keeps the sum: a load that rises or falls over a repeat moves
+    each case alike."""
     cpu: dict[str, list[float]] = {name: [] for name in CASES}
     wall: dict[str, list[float]] = {name: [] for name in CASES}
     steps: dict[str, int] = {}
     for overrides in CASES.values():  # numba's cache and the engine warm before the first timing
         _time(overrides, log=True)
         close_worlds()
+    order = [*CASES, *reversed(CASES)]
     for _ in range(repeats):
-        for name, overrides in CASES.items():
-            c, w, steps[name] = _time(overrides, log="off" not in name)
-            cpu[name].append(c)
-            wall[name].append(w)
+        c_sum = dict.fromkeys(CASES, 0.0)
+        w_sum = dict.fromkeys(CASES, 0.0)
+        for name in order:
+            c, w, steps[name] = _time(CASES[name], log="off" not in name)
+            c_sum[name] += c / 2
+            w_sum[name] += w / 2
             close_worlds()
+        for name in CASES:
+            cpu[name].append(c_sum[name])
+            wall[name].append(w_sum[name])
     return {name: (cpu[name], wall[name], steps[name]) for name in CASES}
 
 
 def _paired(a: list[float], b: list[float]) -> float:
-    """Median over repeats of a / b, each pair timed one after the other: a load that changes between repeats
-    moves both."""
+    """Median over repeats of a / b, both timed in the same repeat (:func:`measure`)."""
     return statistics.median(x / y for x, y in zip(a, b, strict=True))
 
 
-def markdown(runs: dict[str, tuple[list[float], list[float], int]], repeats: int) -> str:
-    """The table (medians), the two ratios against their targets (medians of the ratios of adjacent trials)."""
+def markdown(
+    runs: dict[str, tuple[list[float], list[float], int]], repeats: int, shares: dict[str, list[float]]
+) -> str:
+    """The table (medians), the motor model's ratio and the effort columns' share against their targets."""
     lines = [
         f"| case | CPU s per trial (median of {repeats}) | wall s | physics steps | µs CPU a step | vs urdf, same dt |",
         "|---|---|---|---|---|---|",
@@ -84,19 +179,27 @@ def markdown(runs: dict[str, tuple[list[float], list[float], int]], repeats: int
     pd = _paired(runs["unitree (pd), dt 1/960"][0], runs[base["1/960"]][0])
     fine = 1 - _paired(runs["urdf, dt 1/960, effort log off"][0], runs[base["1/960"]][0])
     coarse = 1 - _paired(runs["urdf, dt 1/240, effort log off"][0], runs[base["1/240"]][0])
+    calls = "; ".join(
+        f"{name} {100 * statistics.median(v):.1f} % ({100 * min(v):.1f} - {100 * max(v):.1f})"
+        for name, v in shares.items()
+    )
     lines += [
         "",
         f"- Explicit motor model against the paper's at the same step: {pd:.2f}x (target <= 1.25x).",
-        f"- Effort columns (per-step log and metrics): {100 * coarse:.1f} % of a trial at 1/240 s, "
-        f"{100 * fine:.1f} % at 1/960 s (target <= 5 %).",
+        f"- Effort columns, their calls timed one by one (median of {repeats}, min - max): {calls} of a trial "
+        "(target <= 5 %).",
+        f"- Effort columns, whole trials with the log on against off: {100 * coarse:.1f} % of a trial at 1/240 s, "
+        f"{100 * fine:.1f} % at 1/960 s (within this difference's noise on a shared machine, a few per cent).",
         "",
-        "The ratios are medians over the repeats of each case against its baseline timed just before it.",
+        "Each table figure is the mean of two trials a repeat, timed in order and in reverse; the ratios are medians",
+        "over the repeats of each case against its baseline in the same repeat. The calls timed one by one are the",
+        "effort log's entry points (bench.motors.LOG_CALLS), less the timing's own cost, over the trial's wall time.",
     ]
     return "\n".join(lines)
 
 
 def run(repeats: int) -> str:
-    return markdown(measure(repeats), repeats)
+    return markdown(measure(repeats), repeats, account(repeats))
 
 
 if __name__ == "__main__":

@@ -1,9 +1,9 @@
 """What the motors and the feet did over the run phase, judged against the real robot: the joints every physics
 step, the contacts with the floor and the feet at every control step.
 
-The world (:class:`sweep.trial.world.World`) keeps the readings in an :class:`EffortLog`, the numbers it needs of
-the engine's tuples as one flat array a reading (arrays, which the garbage collector does not
-traverse: a log of the tuples themselves made its passes most of the log's cost); :func:`effort_metrics` turns them
+The world (:class:`sweep.trial.world.World`) keeps the readings in an :class:`EffortLog`: the numbers it needs of
+the engine's tuples, appended to flat ``array`` buffers, which the garbage collector does not track (a log that
+kept the tuples themselves set off collections that cost more than the log); :func:`effort_metrics` turns them
 into the row's columns at the end, vectorised over every step, joint and contact at once. Pure numpy, no engine.
 """
 
@@ -47,7 +47,7 @@ CAUSES = {
 
 _JOINT = itemgetter(0, 1, 3)  # angle, speed, applied motor torque of a getJointStates entry
 _CONTACT = itemgetter(3, 9, 10, 12)  # link, normal force, the two lateral friction forces of a contact point
-_VELOCITY = itemgetter(6)  # world linear velocity of a getLinkStates entry
+_VELOCITY = itemgetter(6)  # world linear velocity of a getLinkStates entry (a 3-tuple)
 
 
 @dataclass
@@ -56,38 +56,49 @@ class EffortLog:
     report them) of every physics step; the robot's contacts with the floor and its feet's velocities at the last
     physics step of every control step (a contact read costs a large share of a physics step).
 
-    A physics step's numbers are appended to one flat buffer (``array('d')``): no object a step for the garbage
-    collector to traverse."""
+    Every reading goes into flat numeric buffers (``array``) at once: nothing the log keeps is an object for the
+    garbage collector to track, so a long run triggers no more collections than an unlogged one."""
 
     steps: int = 0  # physics steps logged
-    joints: array = field(default_factory=lambda: array("d"))  # per step (angle, speed, motor torque) of each joint
-    torques: array = field(default_factory=lambda: array("d"))  # per step (n_joints,) N*m; empty: joints carry them
-    contacts: list = field(default_factory=list)  # per control step (link, normal, lateral 1, lateral 2) each, flat
-    feet: list = field(default_factory=list)  # per control step, the feet's getLinkStates
-    feet_steps: list = field(default_factory=list)  # the physics step (index into the steps) of each control step
+    joints: array = field(default_factory=lambda: array("d"))  # per step and joint (angle, speed[, motor torque])
+    torques: array = field(default_factory=lambda: array("d"))  # per step (n_joints,) N*m of the pd law, or empty
+    contacts: array = field(default_factory=lambda: array("d"))  # (link, normal, lateral 1, lateral 2) each point
+    contact_counts: array = field(default_factory=lambda: array("q"))  # per control step, its contact points
+    feet: array = field(default_factory=lambda: array("d"))  # per control step, each foot's world velocity, m/s
+    feet_steps: array = field(default_factory=lambda: array("q"))  # the physics step of each control step
 
     def reset(self) -> None:
         self.steps, self.joints, self.torques = 0, array("d"), array("d")
-        self.contacts, self.feet, self.feet_steps = [], [], []
+        self.contacts, self.contact_counts = array("d"), array("q")
+        self.feet, self.feet_steps = array("d"), array("q")
 
-    def add_joints(self, joint_states, torques: np.ndarray | None) -> None:
-        """One physics step: a getJointStates answer and the pd law's torques (or None)."""
+    def add_joints(self, joint_states) -> None:
+        """One physics step on the engine's servo: a getJointStates answer (angles, speeds, motor torques)."""
         self.joints.extend(chain.from_iterable(map(_JOINT, joint_states)))
-        if torques is not None:
-            self.torques.frombytes(torques.tobytes())
+        self.steps += 1
+
+    def add_pd(self, angles_speeds: np.ndarray, torques: np.ndarray) -> None:
+        """One physics step on the pd law: each joint's (angle, speed) after it, interleaved, as the law read them,
+        and the torques it applied (N*m)."""
+        self.joints.frombytes(angles_speeds.tobytes())
+        self.torques.frombytes(torques.tobytes())
         self.steps += 1
 
     def add_contacts(self, contact_points, feet) -> None:
         """The last physics step of a control step: a getContactPoints and the feet's getLinkStates answer."""
-        self.contacts.append(_floats(map(_CONTACT, contact_points)))
-        self.feet.append(feet)
+        self.contacts.extend(chain.from_iterable(map(_CONTACT, contact_points)))
+        self.contact_counts.append(len(contact_points))
+        self.feet.extend(chain.from_iterable(map(_VELOCITY, feet)))
         self.feet_steps.append(self.steps - 1)
 
-    def torque_samples(self) -> np.ndarray | None:
-        """(steps, joints) N*m the pd law applied, or None when the engine's joint states carry the torques."""
-        if not self.torques:
-            return None
-        return np.frombuffer(self.torques, dtype=float).reshape(self.steps, -1)
+    def samples(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(steps, joints) each: the angle (rad), speed (rad/s) and torque (N*m: the pd law's, or the engine's motor
+        torque) of every logged step; at least one step logged."""
+        if self.torques:
+            qw = np.frombuffer(self.joints, dtype=float).reshape(self.steps, -1, 2)
+            return qw[:, :, 0], qw[:, :, 1], np.frombuffer(self.torques, dtype=float).reshape(self.steps, -1)
+        qwt = np.frombuffer(self.joints, dtype=float).reshape(self.steps, -1, 3)
+        return qwt[:, :, 0], qwt[:, :, 1], qwt[:, :, 2]
 
 
 @dataclass(frozen=True)
@@ -113,10 +124,7 @@ def effort_metrics(log: EffortLog, judge: Judge) -> dict[str, object]:
     n = log.steps
     if n == 0:
         return out
-    qvt = joint_samples(log)
-    q, w = qvt[:, :, 0], qvt[:, :, 1]
-    tau = log.torque_samples()
-    tau = qvt[:, :, 2] if tau is None else tau
+    q, w, tau = log.samples()
     groups = np.array(judge.groups)
     for g in GROUPS:
         cols = groups == g
@@ -148,10 +156,10 @@ def effort_metrics(log: EffortLog, judge: Judge) -> dict[str, object]:
 def _contact_samples(log: EffortLog, judge: Judge, out: dict) -> tuple:
     """Per control step: stance samples at the friction limit, no foot down; all stance samples. Fills the
     contact columns of ``out``."""
-    m = len(log.contacts)
-    counts = np.fromiter(map(len, log.contacts), dtype=np.int64, count=m) // 4
+    counts = np.frombuffer(log.contact_counts, dtype=np.int64)
+    m = len(counts)
     step_of = np.repeat(np.arange(m), counts)
-    c = np.concatenate(log.contacts).reshape(-1, 4) if m else np.empty((0, 4))
+    c = np.frombuffer(log.contacts, dtype=float).reshape(-1, 4)
     link = c[:, 0].astype(np.int64) + 1
     leg = judge.leg_of_link[link]
     foot = (leg >= 0) & (c[:, 1] > 0)
@@ -166,18 +174,13 @@ def _contact_samples(log: EffortLog, judge: Judge, out: dict) -> tuple:
         out["friction_cone_share"] = float(cone.mean())
         grf = np.bincount(step_of, weights=c[:, 1], minlength=m)
         out["grf_peak_bw"] = float(grf.max() / judge.weight_n)
-        v = _floats(map(_VELOCITY, chain.from_iterable(log.feet))).reshape(-1, 4, 3)  # m/s
+        v = np.frombuffer(log.feet, dtype=float).reshape(-1, 4, 3)  # m/s
         slip = np.hypot(v[:, :, 0], v[:, :, 1])[down]
         if slip.size:
             out["slip_speed_median_mps"] = float(np.median(slip))
     elif m:
         out["grf_peak_bw"] = 0.0
     return at_cone, flight, len(c)
-
-
-def joint_samples(log: EffortLog) -> np.ndarray:
-    """(steps, joints, 3): each logged step's angle (rad), speed (rad/s) and engine motor torque (N*m) per joint."""
-    return np.frombuffer(log.joints, dtype=float).reshape(log.steps, -1, 3)
 
 
 def _feasibility(per_step: dict[str, tuple], limits: FeasibilityConfig) -> dict[str, object]:
@@ -197,8 +200,3 @@ def _feasibility(per_step: dict[str, tuple], limits: FeasibilityConfig) -> dict[
         if at < first:
             first, cause = at, name
     return {"feasible": cause == "", "infeasible_cause": cause}
-
-
-def _floats(rows) -> np.ndarray:
-    """The numbers of an iterable of equal-length tuples, flat, as float64 (C-level iteration, no Python loop)."""
-    return np.fromiter(chain.from_iterable(rows), dtype=float)

@@ -115,7 +115,7 @@ class Drive:
             st = states(body, driven, physicsClientId=c)
             power += sum([abs(s[1] * s[3]) for s in st])
             if log is not None:
-                log.add_joints(st, None)
+                log.add_joints(st)
         self._log_contacts(log, n)
         self._st = st
         return power * self.sim_cfg.dt, [s[0] for s in st]
@@ -146,7 +146,7 @@ class Drive:
             qv = _angles_speeds(st, count)
             power += positive_power(tau, qv)
             if log is not None:
-                log.add_joints(st, tau)
+                log.add_pd(qv, tau)
         self._log_contacts(log, n)
         self._st, self._qv = st, qv
         return power * self.sim_cfg.dt, [s[0] for s in st]
@@ -161,11 +161,13 @@ class Drive:
         """The contacts with the floor and the feet's speed once per call (a control step), at its last physics
         step: a contact read costs a fraction of a physics step by itself, and the control loop's read reuses it."""
         if log is not None and n:
-            c = self.client
-            self._points = pb.getContactPoints(bodyA=self.body, bodyB=self.plane, physicsClientId=c)
-            feet = pb.getLinkStates(self.body, self.feet_first, computeLinkVelocity=1, physicsClientId=c)
-            log.add_contacts(self._points, feet)
+            self._points = pb.getContactPoints(bodyA=self.body, bodyB=self.plane, physicsClientId=self.client)
             self._contacts_step = self.steps
+            log.add_contacts(self._points, self._feet_states())
+
+    def _feet_states(self) -> tuple:
+        """The feet's getLinkStates, with their world velocities."""
+        return pb.getLinkStates(self.body, self.feet_first, computeLinkVelocity=1, physicsClientId=self.client)
 
     def _clip_force(self, st) -> None:
         """With ``robot.motor.envelope_clip``: the engine servo's force limit set to the torque-speed line at each

@@ -9,7 +9,7 @@ import numpy as np
 import pybullet as pb
 
 from opencat.imu import imu_deg
-from sweep.trial.effort import Judge, effort_metrics, joint_samples
+from sweep.trial.effort import Judge, effort_metrics
 from sweep.trial.metrics import actuator_metrics
 
 SATURATED = 0.98
@@ -86,8 +86,8 @@ class Readings:
         log = self.log
         if not log.steps:
             return np.empty((0, len(self.driven))), np.empty((0, len(self.driven)))
-        a, tau = joint_samples(log), log.torque_samples()
-        return a[:, :, 1], (a[:, :, 2] if tau is None else tau)
+        _, w, tau = log.samples()
+        return w, tau
 
     def _judge(self) -> Judge:
         """What the run is judged by, with the floor's friction and the robot's weight of this trial."""
