@@ -14,6 +14,7 @@ trials moves by a few per cent on a shared machine, the calls' own time does not
 from __future__ import annotations
 
 import argparse
+import gc
 import statistics
 import time
 from collections.abc import Iterator
@@ -59,6 +60,7 @@ def _time(overrides: list[str], log: bool) -> tuple[float, float, int]:
     spec = trial_spec(compose_config(overrides))
     world = get_world(spec.robot, spec.sim)
     world.log_effort = log
+    gc.collect()  # a trial pays for its own garbage, not for a full collection its predecessors left due
     cpu, wall = time.process_time(), time.perf_counter()
     row, _ = simulate(spec, SEED, world=world)
     cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
@@ -124,6 +126,7 @@ def account(repeats: int) -> dict[str, list[float]]:
         for name, overrides in ACCOUNTED.items():
             spec = trial_spec(compose_config(overrides))
             world, spent = get_world(spec.robot, spec.sim), [0.0]
+            gc.collect()
             with _timed(LOG_CALLS, spent):
                 wall = time.perf_counter()
                 simulate(spec, SEED, world=world)
@@ -163,6 +166,13 @@ def _paired(a: list[float], b: list[float]) -> float:
     return statistics.median(x / y for x, y in zip(a, b, strict=True))
 
 
+def _saved(off: list[float], on: list[float]) -> tuple[float, float, float]:
+    """The share of a trial the log costs, 1 - off / on of each repeat: median, first and third quartile."""
+    shares = [1 - a / b for a, b in zip(off, on, strict=True)]
+    q1, _, q3 = statistics.quantiles(shares, n=4) if len(shares) > 1 else (shares[0],) * 3
+    return statistics.median(shares), q1, q3
+
+
 def markdown(
     runs: dict[str, tuple[list[float], list[float], int]], repeats: int, shares: dict[str, list[float]]
 ) -> str:
@@ -177,8 +187,7 @@ def markdown(
         ratio = _paired(runs[name][0], runs[base["1/960" if "1/960" in name else "1/240"]][0])
         lines.append(f"| {name} | {cpu:.3f} | {wall:.3f} | {n} | {1e6 * cpu / n:.0f} | {ratio:.3f} |")
     pd = _paired(runs["unitree (pd), dt 1/960"][0], runs[base["1/960"]][0])
-    fine = 1 - _paired(runs["urdf, dt 1/960, effort log off"][0], runs[base["1/960"]][0])
-    coarse = 1 - _paired(runs["urdf, dt 1/240, effort log off"][0], runs[base["1/240"]][0])
+    whole = {dt: _saved(runs[f"urdf, dt {dt}, effort log off"][0], runs[base[dt]][0]) for dt in ("1/240", "1/960")}
     calls = "; ".join(
         f"{name} {100 * statistics.median(v):.1f} % ({100 * min(v):.1f} - {100 * max(v):.1f})"
         for name, v in shares.items()
@@ -188,8 +197,9 @@ def markdown(
         f"- Explicit motor model against the paper's at the same step: {pd:.2f}x (target <= 1.25x).",
         f"- Effort columns, their calls timed one by one (median of {repeats}, min - max): {calls} of a trial "
         "(target <= 5 %).",
-        f"- Effort columns, whole trials with the log on against off: {100 * coarse:.1f} % of a trial at 1/240 s, "
-        f"{100 * fine:.1f} % at 1/960 s (within this difference's noise on a shared machine, a few per cent).",
+        "- Effort columns, whole trials with the log on against off (median, quartiles of the repeats): "
+        + "; ".join(f"{100 * m:.1f} % at {dt} s ({100 * lo:.1f} - {100 * hi:.1f})" for dt, (m, lo, hi) in whole.items())
+        + ".",
         "",
         "Each table figure is the mean of two trials a repeat, timed in order and in reverse; the ratios are medians",
         "over the repeats of each case against its baseline in the same repeat. The calls timed one by one are the",
