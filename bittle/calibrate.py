@@ -36,7 +36,9 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from opencat.gait import SkillPlayer
 from opencat.imu import PRINTS_YAW, imu_deg
+from sweep.trial.controllers.on_board import OnBoard
 from sweep.trial.episode import simulate
 from sweep.trial.spec import trial_spec
 
@@ -102,9 +104,45 @@ def sim_gait_s(obs: Observed) -> float:
     return round(round(obs.gait_s / period) * period, 9)
 
 
-def simulated(obs: Observed, values: dict[str, float], seed: int = 0) -> tuple[Features, pd.DataFrame]:
-    """The model's features of ``obs``'s gait (the robot's gait frequency), and its trace on the robot's grid."""
-    return _simulate(_job(obs, values), seed)
+START_SEEDS = 64
+"""Trial seeds tried for the one whose ``kbalance`` shift moves into the gait as long as the record's board did."""
+ECHO_EARLY_S = 0.0005
+"""s by which a record's echo may seem to come before the board's move into the gait was over: the start of motion
+is the upload's last byte on the wire as the host reckons it, which the board may read a little sooner."""
+
+
+def start_seed(obs: Observed) -> int:
+    """The trial seed that starts ``obs``'s gait from where its board started it: the seed whose ``kbalance`` shift
+    (:class:`~sweep.trial.controllers.on_board.OnBoard`) makes the move into the gait's first frame take as long as
+    the record says it took, never one that mirrors the table (a ``K`` upload plays it as sent). The echo reaches
+    the host after the move (its line on the wire, the host's read), never before: the longest move that ends by
+    the echo (:data:`ECHO_EARLY_S`), seed 0 among equals; the nearest if none does; seed 0 without an echo."""
+    if obs.into_s is None:
+        return 0
+    spec = trial_spec(trial_config(obs, {}))
+    if spec.onboard is None:
+        return 0
+    board = OnBoard(spec.onboard, spec.robot)
+    into: dict[int, float] = {}
+    for seed in range(START_SEEDS):
+        board.reset(seed)
+        if not board.mirrored:
+            skill = board.play()
+            start = np.rint(skill.to_firmware(board.targets(None)))
+            into[seed] = SkillPlayer(skill.frames_deg, skill.pace, start, skill.expected_rp).transform_s
+    if not into:
+        return 0
+    ended = {s: v for s, v in into.items() if v <= obs.into_s + ECHO_EARLY_S}
+    if ended:
+        longest = max(ended.values())
+        return min(ended, key=lambda s: (ended[s] < longest - 1e-9, s))
+    return min(into, key=lambda s: (abs(into[s] - obs.into_s), s))
+
+
+def simulated(obs: Observed, values: dict[str, float], seed: int | None = None) -> tuple[Features, pd.DataFrame]:
+    """The model's features of ``obs``'s gait (the robot's gait frequency), and its trace on the robot's grid; the
+    trial's seed is :func:`start_seed`'s unless given."""
+    return _simulate(_job(obs, values, seed))
 
 
 @dataclass(frozen=True)
@@ -118,9 +156,10 @@ class _Job:
     speed_from_s: float
     gait_s: float
     what: str
+    seed: int  # the trial's: where the gait starts from (start_seed)
 
 
-def _job(obs: Observed, values: dict[str, float]) -> _Job:
+def _job(obs: Observed, values: dict[str, float], seed: int | None = None) -> _Job:
     return _Job(
         trial_config(obs, values),
         obs.trace["t_s"].to_numpy(),
@@ -129,11 +168,12 @@ def _job(obs: Observed, values: dict[str, float]) -> _Job:
         obs.speed_from_s,
         sim_gait_s(obs),
         str(obs.record.path),
+        start_seed(obs) if seed is None else seed,
     )
 
 
-def _simulate(job: _Job, seed: int = 0) -> tuple[Features, pd.DataFrame]:
-    row, rec = simulate(trial_spec(job.config), seed, record=True)
+def _simulate(job: _Job) -> tuple[Features, pd.DataFrame]:
+    row, rec = simulate(trial_spec(job.config), job.seed, record=True)
     if rec is None or len(rec.t) < 2:
         raise CalibrationError(f"the simulation of {job.what} failed: {row.get('error', '')[:200]}")
     roll, pitch = np.vectorize(imu_deg)(rec.rpy[:, 0], rec.rpy[:, 1])
@@ -163,7 +203,8 @@ def residuals(
     """For each model in ``values_list``: the sum of squared terms over the records, and the terms (named
     ``<record #>.<term>``). The simulations (models x records) run in ``n_jobs`` worker processes (1: in this
     one; -1: one a core)."""
-    jobs = [_job(o, v) for v in values_list for o in observed]
+    seeds = [start_seed(o) for o in observed]
+    jobs = [_job(o, v, seed) for v in values_list for o, seed in zip(observed, seeds, strict=True)]
     if n_jobs == 1 or len(jobs) == 1:
         models = [_features_of(j) for j in jobs]
     else:

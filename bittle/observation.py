@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 
 from opencat.boards import BYTE_S
+from opencat.protocol import SKILL_DATA_ECHO
 from sweep.config.errors import ConfigError
 
 from .config_file import load_config
@@ -39,6 +40,7 @@ class Observed:
     features: Features
     trace: pd.DataFrame  # t_s from the start of motion, pitch_deg, roll_deg, yaw_deg (the robot's, on the grid)
     speed_from_s: float  # s after the start of motion from which the speed is measured: 0 (a tape), SKIP_S (a track)
+    into_s: float | None = None  # s from the start of motion to the skill's echo (the move into the gait); None: none
 
 
 def read_track(path: Path) -> pd.DataFrame:
@@ -116,7 +118,8 @@ def observe(path: Path, track: pd.DataFrame | None = None, track_path: Path | No
     trace = pd.DataFrame({"t_s": grid, "pitch_deg": pitch, "roll_deg": roll})
     if yaw is not None:
         trace["yaw_deg"] = yaw
-    return Observed(rec, config, gait_s, features(grid, pitch, roll, yaw, speed), trace, speed_from)
+    feats = features(grid, pitch, roll, yaw, speed)
+    return Observed(rec, config, gait_s, feats, trace, speed_from, into_echo_s(rec, start))
 
 
 def gait_start_s(rec: Record) -> float | None:
@@ -130,6 +133,21 @@ def gait_start_s(rec: Record) -> float | None:
     if not len(upload) or "bytes" not in c.columns:
         return start
     return float(upload["t_s"].iloc[0] + upload["bytes"].iloc[0] * BYTE_S)
+
+
+def into_echo_s(rec: Record, start_s: float) -> float | None:
+    """s from ``start_s`` (the skill on the board) to the board's echo of the upload, which it prints once it has
+    moved into the gait's first frame: how long that move took, which says where it started from (the posture's
+    random shift). None for a stream, or where no echo came before the rest command."""
+    echo = SKILL_DATA_ECHO.get(rec.board or "")
+    if rec.delivery != "skill" or echo is None or not len(rec.echoes):
+        return None
+    e = rec.echoes
+    after = e[(e["t_s"] >= start_s) & (e["text"] == echo)]
+    ends = rec.commands[(rec.commands["t_s"] > start_s) & (rec.commands["token"] == "d")]["t_s"]
+    if not len(after) or (len(ends) and float(after["t_s"].iloc[0]) > float(ends.iloc[0])):
+        return None
+    return float(after["t_s"].iloc[0]) - start_s
 
 
 def check_same_board(observed: Sequence[Observed]) -> tuple[str, str | None]:
