@@ -19,11 +19,14 @@ from support import BITTLE, FAST_LINK, resolved_config
 from virtual_support import open_client, query, virtual
 
 from bittle import cli
-from bittle.calibrate import simulated
+from bittle.calibrate import simulated, start_seed, trial_config
 from bittle.gait_signal import features, residual_terms
-from bittle.observation import observe, track_speed
+from bittle.observation import gait_start_s, observe, track_speed
 from bittle.record import Recorder, read_record, write_measured
+from opencat.gait import SkillPlayer
 from opencat.imu import biboard_line, imu_sample, nyboard_line, parse_imu_line
+from sweep.trial.controllers.on_board import OnBoard
+from sweep.trial.spec import trial_spec
 
 HIDDEN = {
     "robot.motor.max_speed_rad_s": math.radians(180.0),
@@ -42,6 +45,8 @@ HELD_OUT = {"trot_skill": [*BITTLE, "controller=skill", "controller.skill=trF"]}
 GAIT_S = 6.0
 """s of each replay: a few seconds keep the real-time virtual Bittle's part short."""
 TRIALS = 80
+VIRTUAL_SEED = 3
+"""The first virtual Bittle's seed (one more for each gait): kbalance shifts other than the simulation's seed 0's."""
 
 
 # ---------------------------------------------------------------------------------------------- quick: the files
@@ -185,6 +190,37 @@ def test_replay_refuses_a_record_dir_that_holds_one(tmp_path, capsys, bittle_con
     assert code == cli.EXIT_USAGE and "holds a record already" in capsys.readouterr().err
 
 
+# ---------------------------------------------------------------------------------------------- quick: the gait's start
+def _echoed_record(tmp_path: Path, name: str, into_s: float | None) -> Path:
+    """A record of the CPG skill whose board echoed the upload ``into_s`` after it was on the board (None: no echo)."""
+    path = _record(tmp_path, name)
+    if into_s is not None:
+        rec = read_record(path)
+        start = gait_start_s(rec)
+        echoes = pd.concat([rec.echoes, pd.DataFrame({"t_s": [start + into_s], "text": ["K"]})])
+        echoes.sort_values("t_s").to_csv(path / "echoes.csv", index=False)
+    return path
+
+
+def test_the_simulation_starts_the_gait_from_the_posture_the_board_moved_from(tmp_path):
+    """The firmware shifts kbalance by a random whole degree (-3..+2 on a BiBoard), and the move into the gait takes
+    one 4 ms pass a degree: the record's echo says which shift the board drew, and the simulation starts there."""
+    obs = observe(_record(tmp_path, "probe"))
+    spec = trial_spec(trial_config(obs, {}))
+    board = OnBoard(spec.onboard, spec.robot)
+    frames = board.play().frames_deg
+    for shift in (-3, 0, 2):
+        start = np.full(8, 30.0 + shift)
+        into = SkillPlayer(frames, board.skill.pace, start, board.skill.expected_rp).transform_s
+        for late_s in (0.0003, 0.003):  # the echo's line on the wire and the host's read come after the move
+            seed = start_seed(observe(_echoed_record(tmp_path, f"s{shift}_{late_s}", into + late_s)))
+            board.reset(seed)
+            assert not board.mirrored  # a K upload plays the table as sent
+            got = np.rint(board.play().to_firmware(board.targets(None)))
+            assert got.tolist() == start.tolist(), (shift, late_s, seed, got)
+    assert start_seed(observe(_echoed_record(tmp_path, "none", None))) == 0  # no echo: the trial's own seed
+
+
 # ---------------------------------------------------------------------------------------------- slow: a hidden model
 def _replay_recorded(port: str, config: Path, record: Path, skill: bool) -> dict:
     """Replay ``config`` for GAIT_S with a record; then the virtual robot's own walk (its report), which the record's
@@ -215,14 +251,16 @@ def _replay_recorded(port: str, config: Path, record: Path, skill: bool) -> dict
 def test_calibration_recovers_a_hidden_model(tmp_path):
     t_start = time.perf_counter()
     overrides = [f"{k}={v}" for k, v in HIDDEN.items()]
-    records, walks = {}, {}
-    with virtual(tmp_path, *overrides) as v:
-        for name, ov in {**FIT_GAITS, **HELD_OUT}.items():
-            (tmp_path / name).mkdir()
-            config = resolved_config(tmp_path / name / "best.yaml", ov)
-            records[name] = tmp_path / name / "record"
+    records, walks, lag_s = {}, {}, 0.0
+    for i, (name, ov) in enumerate({**FIT_GAITS, **HELD_OUT}.items()):
+        (tmp_path / name).mkdir()
+        config = resolved_config(tmp_path / name / "best.yaml", ov)
+        records[name] = tmp_path / name / "record"
+        # each gait from heading 0, standing, as a trial spawns it (the simulated floor's friction is not the same
+        # at every heading); the board's own seed, so that its kbalance shift is not the simulation's seed 0's
+        with virtual(tmp_path / name, "--start", "balance", "--seed", str(VIRTUAL_SEED + i), *overrides) as v:
             walks[name] = _replay_recorded(v.port, config, records[name], skill="stream" not in name)
-        lag_s = v.stop()["time"]["max_physics_lag_s"]
+            lag_s = max(lag_s, v.stop()["time"]["max_physics_lag_s"])
     assert lag_s < 0.2, (
         f"the virtual Bittle's physics fell {lag_s:.2f} s behind its board: its records are not its walk"
     )
