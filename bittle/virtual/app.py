@@ -192,6 +192,7 @@ class VirtualBittle:
             port_first = replying or (due is not None and due - t <= IO_FIRST_S * self.speed)
             if not port_first:  # a reply due now, or the client's to what was printed, is not kept waiting
                 robot.advance_to(t, STEPS_PER_PASS)
+                due = board.next_due()  # what the step printed (an IMU read) goes out now, not after the wait
             lag = t - robot.t
             self.max_lag_s = max(self.max_lag_s, lag)
             if lag > dt and not port_first:
