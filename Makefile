@@ -2,6 +2,7 @@
 # make sweep           run the default grid, then draw its heatmap
 # make test            lint (ruff, import contract) and the quick tests: every test not marked slow (a few minutes)
 # make test-all        lint and every test, the slow ones too: whole sweeps, the virtual Bittle end to end, CLIs
+# make test-calibration  the calibration recovering a hidden model from the virtual Bittle's records (minutes)
 # make heatmap|best|plots|video [RUN=outputs/<date>/<time>]   analyse a run (default outputs/latest)
 # make cpg-plots [GAIT=trot]                                  oscillator time series and limit cycle
 # make replay PORT=/dev/ttyUSB0 [RUN=...]                     replay a run's best gait on a Bittle
@@ -25,7 +26,7 @@ ARGS ?=
 TEST_WORKERS ?= 2
 TEST_PAR := -n $(TEST_WORKERS) --dist loadfile
 
-.PHONY: install sweep test test-all lint format heatmap best robust plots video cpg-plots replay virtual bench optimize-report report bench-search bench-delivery docs clean
+.PHONY: install sweep test test-all test-calibration lint format heatmap best robust plots video cpg-plots replay virtual bench optimize-report report bench-search bench-delivery docs clean
 
 install: $(STAMP)
 
@@ -44,6 +45,9 @@ test: $(STAMP) lint
 
 test-all: $(STAMP) lint
 	$(PY) -m pytest $(TEST_PAR) $(ARGS)
+
+test-calibration: $(STAMP)
+	CALIBRATION_TEST=1 $(PY) -m pytest tests/test_calibrate.py -k hidden_model -s $(ARGS)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

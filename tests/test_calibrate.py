@@ -244,8 +244,8 @@ def _replay_recorded(port: str, config: Path, record: Path, skill: bool) -> dict
 @pytest.mark.slow
 @pytest.mark.skipif(
     not os.environ.get("CALIBRATION_TEST"),
-    reason="minutes of replays and fitting, past make test-all's budget (docs/guide/robot-to-model.md): run it with "
-    "CALIBRATION_TEST=1",
+    reason="minutes of replays and fitting, past make test-all's budget: make test-calibration runs it (as .ci/run "
+    "does), or CALIBRATION_TEST=1",
 )
 @pytest.mark.timeout(900)  # four real-time replays, then the fit's simulations on every core
 def test_calibration_recovers_a_hidden_model(tmp_path):
