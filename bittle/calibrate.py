@@ -112,13 +112,13 @@ is the upload's last byte on the wire as the host reckons it, which the board ma
 
 
 def start_seed(obs: Observed) -> int:
-    """The trial seed that starts ``obs``'s gait from where its board started it: the seed whose ``kbalance`` shift
+    """The trial seed that starts ``obs``'s gait as its board started it: a seed whose ``kbalance`` shift
     (:class:`~sweep.trial.controllers.on_board.OnBoard`) makes the move into the gait's first frame take as long as
     the record says it took, never one that mirrors the table (a ``K`` upload plays it as sent). The echo reaches
     the host after the move (its line on the wire, the host's read), never before: the longest move that ends by
-    the echo (:data:`ECHO_EARLY_S`), seed 0 among equals; the nearest if none does; seed 0 without an echo."""
-    if obs.into_s is None:
-        return 0
+    the echo (:data:`ECHO_EARLY_S`), the lowest such seed among equals; the nearest if none does; without an echo,
+    the lowest seed that does not mirror. Two shifts can take equally long (a first frame on either side of the
+    posture): then the move's length is the record's, the posture may be a few degrees off."""
     spec = trial_spec(trial_config(obs, {}))
     if spec.onboard is None:
         return 0
@@ -132,6 +132,8 @@ def start_seed(obs: Observed) -> int:
             into[seed] = SkillPlayer(skill.frames_deg, skill.pace, start, skill.expected_rp).transform_s
     if not into:
         return 0
+    if obs.into_s is None:
+        return min(into)
     ended = {s: v for s, v in into.items() if v <= obs.into_s + ECHO_EARLY_S}
     if ended:
         longest = max(ended.values())

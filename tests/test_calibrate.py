@@ -125,8 +125,9 @@ def _record(
     firmware: str = "B10_250712",
     imu: bool = True,
     swing: float = 1.0,
+    overrides: tuple[str, ...] = (),
 ) -> Path:
-    config = resolved_config(tmp_path / f"{name}.yaml", [*BITTLE, "robot.delivery=skill"])
+    config = resolved_config(tmp_path / f"{name}.yaml", [*BITTLE, "robot.delivery=skill", *overrides])
     rec = Recorder(
         tmp_path / name,
         meta={"delivery": "skill", "gait": "trot", "duration_s": 5.0, "config": str(config), "firmware": firmware},
@@ -219,6 +220,20 @@ def test_the_simulation_starts_the_gait_from_the_posture_the_board_moved_from(tm
             got = np.rint(board.play().to_firmware(board.targets(None)))
             assert got.tolist() == start.tolist(), (shift, late_s, seed, got)
     assert start_seed(observe(_echoed_record(tmp_path, "none", None))) == 0  # no echo: the trial's own seed
+
+
+def test_a_shipped_table_uploaded_with_k_is_never_simulated_mirrored_even_without_an_echo(tmp_path):
+    """A NyBoard's k<name> mirrors Petoi's tables at random (seed 0 mirrors trF), but the replay uploads them with
+    K, which plays the table as sent: the calibration's simulation of such a record must not mirror it."""
+    trf = ("controller=skill", "controller.skill=trF")
+    obs = observe(_record(tmp_path, "trf", board="nyboard", firmware="N_250224", overrides=trf))
+    assert obs.into_s is None  # no echo in this record
+    spec = trial_spec(trial_config(obs, {}))
+    board = OnBoard(spec.onboard, spec.robot)
+    board.reset(0)
+    assert board.mirrored  # the case: the trial's own seed would mirror it
+    board.reset(start_seed(obs))
+    assert not board.mirrored
 
 
 # ---------------------------------------------------------------------------------------------- slow: a hidden model
