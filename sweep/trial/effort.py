@@ -93,7 +93,8 @@ class EffortLog:
 
     def samples(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(steps, joints) each: the angle (rad), speed (rad/s) and torque (N*m: the pd law's, or the engine's motor
-        torque) of every logged step; at least one step logged."""
+        torque) of every logged step; at least one step logged. Views of the buffers, for the end of a run: a buffer
+        cannot grow while a view of it lives (:meth:`reset` starts new ones)."""
         if self.torques:
             qw = np.frombuffer(self.joints, dtype=float).reshape(self.steps, -1, 2)
             return qw[:, :, 0], qw[:, :, 1], np.frombuffer(self.torques, dtype=float).reshape(self.steps, -1)
