@@ -194,7 +194,7 @@ def markdown(
     )
     lines += [
         "",
-        f"- Explicit motor model against the paper's at the same step: {pd:.2f}x (target <= 1.25x).",
+        f"- Explicit motor model against the paper's at the same step: {pd:.3f}x (target <= 1.25x).",
         f"- Effort columns, their calls timed one by one (median of {repeats}, min - max): {calls} of a trial "
         "(target <= 5 %).",
         "- Effort columns, whole trials with the log on against off (median, quartiles of the repeats): "
